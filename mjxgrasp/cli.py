@@ -1,0 +1,58 @@
+"""The `mjxgrasp` command: one subcommand per pipeline stage, plus `run` for the whole job.
+
+Each subcommand lives in `mjxgrasp/commands/<name>.py` and exposes `HELP` (one line),
+`add_arguments(parser)` and `run(args) -> int`. Command modules import the heavy libraries
+(JAX, MuJoCo, OpenCV) inside `run`, so `mjxgrasp --help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# Order is the order of the pipeline, and the order shown by --help.
+COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mjxgrasp",
+        description="Stereo primitives -> grasp hypotheses -> batched grasp execution in MuJoCo MJX.",
+    )
+    from mjxgrasp import __version__
+
+    parser.add_argument("--version", action="version", version=f"mjxgrasp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(f"mjxgrasp.commands.{name}")
+        except ModuleNotFoundError as e:  # a stage not built yet must not break the others
+            if e.name != f"mjxgrasp.commands.{name}":
+                raise
+            continue
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "_run"):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        # Bad input is reported as one clear line, not a traceback.
+        print(f"mjxgrasp {args.command}: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mjxgrasp {args.command}: interrupted; finished rows are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

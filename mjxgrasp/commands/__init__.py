@@ -1,0 +1,1 @@
+"""Subcommands of `mjxgrasp` (see mjxgrasp/cli.py for the contract)."""

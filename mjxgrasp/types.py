@@ -1,0 +1,205 @@
+"""Typed data passed between the pipeline stages.
+
+Every bundle is a frozen dataclass registered as a JAX pytree, so it can cross `jax.jit`,
+`jax.vmap` and `jax.lax.scan` boundaries unchanged. Array fields hold either `numpy` or
+`jax.numpy` arrays; the stage that produces a bundle says which. Shapes use `N` for primitives,
+`K` for neighbour slots, `G` for groups and `M` for grasps. Units are SI (metres, radians) and
+pixels for image coordinates.
+
+Conventions fixed here (SPEC sections 1 and 5):
+- A 2D orientation `theta` is in [0, pi): an edge has no direction in the image.
+- Colours are RGB in [0, 1]; `color[:, 0]` is the left side of the primitive, `color[:, 1]`
+  the middle, `color[:, 2]` the right. "Left" is the side of the image normal
+  `(-sin theta, cos theta)` rotated +90 deg from the orientation vector `(cos theta, sin theta)`
+  in image coordinates (x right, y down): i.e. the side where the 2D cross product
+  `orient x (p - x) > 0`.
+- A grasp frame is `(p, n, a)`: `p` the gripper centre (between the fingertips), `n` the unit
+  approach direction (the gripper moves along `+n` towards the object), `a` the unit normal of the
+  plane between the fingers. The fingers close along `c = n x a`. The gripper's rotation matrix has
+  columns `(c, a, n)` (x = closing axis, y = a, z = approach), and `(roll, pitch, yaw)` are the
+  extrinsic x-y-z Euler angles of that matrix: `R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`.
+- `delta` is the initial finger opening in metres (distance between the pads).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+
+Array = Any  # numpy.ndarray or jax.Array
+
+# Elementary grasping actions (ERG sec. V). Integer codes used in every table.
+EGA1, EGA2, EGA3, EGA4, EGA5 = 1, 2, 3, 4, 5
+EGA_NAMES = {EGA1: "EGA1", EGA2: "EGA2", EGA3: "EGA3", EGA4: "EGA4", EGA5: "EGA5"}
+
+# Reinforcement codes (ERG sec. V, SPEC section 6). Integer codes used in every table.
+R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW = 0, 1, 2, 3, 4, 5, 6
+CODE_NAMES = {
+    R_G: "R_g",
+    R_FE: "R_fe",
+    R_FL: "R_fl",
+    R_FT: "R_ft",
+    R_FH: "R_fh",
+    R_FC: "R_fc",
+    R_OVERFLOW: "overflow",
+}
+
+
+def _pytree(cls):
+    """Frozen dataclass registered as a pytree; fields marked static=True are metadata."""
+    cls = dataclasses.dataclass(frozen=True)(cls)
+    data, meta = [], []
+    for f in dataclasses.fields(cls):
+        (meta if f.metadata.get("static", False) else data).append(f.name)
+    return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
+
+
+def static(default=dataclasses.MISSING):
+    """A dataclass field that is pytree metadata (hashable, not traced)."""
+    if default is dataclasses.MISSING:
+        return dataclasses.field(metadata={"static": True})
+    return dataclasses.field(default=default, metadata={"static": True})
+
+
+@_pytree
+class Primitives2D:
+    """Sparse multi-modal 2D primitives of one image (ERG sec. IV, Fig. 1f).
+
+    Fields:
+      xy: (N, 2) float, pixel position (x right, y down).
+      theta: (N,) float, orientation in [0, pi) rad.
+      phase: (N,) float, contrast transition in (-pi, pi] rad: 0 bright line, pi dark line,
+        +-pi/2 step edges (sign = polarity of the step across the normal).
+      color: (N, 3, 3) float, RGB in [0, 1] of the left, middle and right side.
+      flow: (N, 2) float, optical flow in px/frame (zeros when one frame only).
+      neighbors: (N, K) int, indices of collinear neighbours in this image, -1 padded.
+      contour_id: (N,) int, index of the image contour the primitive was sampled on.
+    """
+
+    xy: Array
+    theta: Array
+    phase: Array
+    color: Array
+    flow: Array
+    neighbors: Array
+    contour_id: Array
+
+
+@_pytree
+class Primitives3D:
+    """Spatial primitives with their left-image 2D parents (ERG sec. IV; the `.npz` format).
+
+    Fields:
+      position: (N, 3) float, Lambda, metres (scene/world frame, or the left camera frame for a
+        user's images).
+      direction: (N, 3) float, Theta, unit edge direction (sign arbitrary).
+      phase: (N,) float, Omega, rad.
+      color: (N, 3, 3) float, (c_l, c_m, c_r) RGB in [0, 1].
+      xy: (N, 2) float, pixel position of the left-image 2D primitive.
+      theta: (N,) float, orientation in [0, pi) rad of the left-image 2D primitive.
+      neighbors: (N, K) int, collinear 2D neighbours (indices into this set), -1 padded; K may
+        be 0 when unknown (grouping then uses the radius rule on `xy`).
+      object_id: (N,) int, ground-truth object index, -1 for background/unknown.
+    """
+
+    position: Array
+    direction: Array
+    phase: Array
+    color: Array
+    xy: Array
+    theta: Array
+    neighbors: Array
+    object_id: Array
+
+    @property
+    def n(self) -> int:
+        return int(self.position.shape[0])
+
+
+@_pytree
+class Relations:
+    """Second-order relations over all primitive pairs (ERG sec. IV, SPEC section 2).
+
+    Fields:
+      cop: (N, N) float in [0, 1], co-planarity (1 = coplanar), computed in 3D.
+      col: (N, N) float in [0, 1], collinearity, computed on the 2D parents.
+      coc: (N, N) float in [0, 1], co-colority of the facing sides, computed in 2D.
+      plane_ok: (N, N) bool, False where the pair defines no plane (both primitives on the
+        joining line, or coincident points); such pairs yield no grasp.
+    """
+
+    cop: Array
+    col: Array
+    coc: Array
+    plane_ok: Array
+
+
+@_pytree
+class Groups:
+    """Collinear grouping (ERG sec. V.B.1, SPEC section 3).
+
+    Fields:
+      small: (N, K+1) int, small group of each primitive: itself first, then its collinear
+        neighbours, -1 padded.
+      large: (N,) int, large group label in [0, G), -1 for primitives dropped (group too small).
+      size: (G,) int, number of primitives in each large group.
+    """
+
+    small: Array
+    large: Array
+    size: Array
+
+    @property
+    def n_groups(self) -> int:
+        return int(self.size.shape[0])
+
+
+@_pytree
+class Grasps:
+    """Grasp hypotheses (ERG sec. V.A): EGA(x, y, z, roll, pitch, yaw, delta) plus the frame.
+
+    Fields:
+      pair_i, pair_j: (M,) int, the primitive pair that produced the grasp (for EGA1/3/4 the
+        gripper sits at primitive `pair_i`).
+      ega: (M,) int in 1..5.
+      position: (M, 3) float, gripper centre `p`, metres.
+      rpy: (M, 3) float, roll, pitch, yaw in rad (see module docstring).
+      delta: (M,) float, initial finger opening, metres.
+      approach: (M, 3) float, unit approach direction `n`.
+      normal: (M, 3) float, unit `a`, normal of the plane between the fingers.
+    """
+
+    pair_i: Array
+    pair_j: Array
+    ega: Array
+    position: Array
+    rpy: Array
+    delta: Array
+    approach: Array
+    normal: Array
+
+    @property
+    def m(self) -> int:
+        return int(self.ega.shape[0])
+
+
+@_pytree
+class Outcomes:
+    """Result of executing grasps in simulation (SPEC section 6).
+
+    Fields:
+      code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
+        contact buffer overflowed (outcome not trusted).
+      held: (M,) bool, object lifted and still between the fingers after the hold phase.
+      opening: (M,) float, final finger opening, metres.
+      lifted: (M,) float, height gained by the grasped object, metres.
+      object_index: (M,) int, which scene object ended between the fingers, -1 if none.
+    """
+
+    code: Array
+    held: Array
+    opening: Array
+    lifted: Array
+    object_index: Array
