@@ -102,6 +102,8 @@ class Primitives3D:
       neighbors: (N, K) int, collinear 2D neighbours (indices into this set), -1 padded; K may
         be 0 when unknown (grouping then uses the radius rule on `xy`).
       object_id: (N,) int, ground-truth object index, -1 for background/unknown.
+      viewpoint: (3,) float, centre of the left camera in the same frame as `position` (zeros
+        when positions are in the left camera frame). Plane normals are oriented toward it.
     """
 
     position: Array
@@ -112,6 +114,7 @@ class Primitives3D:
     theta: Array
     neighbors: Array
     object_id: Array
+    viewpoint: Array
 
     @property
     def n(self) -> int:
@@ -169,6 +172,8 @@ class Grasps:
       delta: (M,) float, initial finger opening, metres.
       approach: (M, 3) float, unit approach direction `n`.
       normal: (M, 3) float, unit `a`, normal of the plane between the fingers.
+      valid: (M,) bool, False for a hypothesis whose frame is undefined (degenerate pair); it
+        is counted (Table II counts every generated hypothesis) but never executed.
     """
 
     pair_i: Array
@@ -179,6 +184,7 @@ class Grasps:
     delta: Array
     approach: Array
     normal: Array
+    valid: Array
 
     @property
     def m(self) -> int:
