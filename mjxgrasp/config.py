@@ -1,0 +1,125 @@
+"""Thresholds and constants of the geometric stages (relations, grouping, EGAs, hypotheses).
+
+One frozen dataclass, `GeometryConfig`, holds every number; `default_config()` returns the
+locked defaults and `replace(cfg, overrides)` applies a flat `{name: value}` dict (values may be
+strings, as given on the command line with `--set cop_min=0.9`). Unknown names and values that
+do not parse are a `ValueError` naming them.
+
+Choices where the paper is silent:
+- Relation thresholds: the paper gives none. 0.9 for co-planarity and collinearity keeps pairs
+  whose planes (or orientations) differ by less than ~6 deg; 0.8 for co-colority keeps facing
+  colours within an RGB distance of 0.35. They are swept in the ablations.
+- Grouping radius: 2D primitives are ~5 px apart (SPEC section 1); 7.5 px reaches the next
+  primitive along a contour but not the one after it.
+- Openings: EGA1/EGA3 (pinch) start at 4 cm, EGA2/EGA4 start closed and open, EGA5 starts at
+  the gripper's maximum opening of 10 cm.
+- EGA4 shift `eps`: 1.5 cm, a fingertip's depth below the edge.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+
+@dataclasses.dataclass(frozen=True)
+class GeometryConfig:
+    """Every threshold and constant of the geometry stages.
+
+    Fields (units in brackets):
+      cop_min: [1] co-planarity threshold, relation holds when cop >= cop_min.
+      col_min: [1] collinearity threshold (grouping, radius rule).
+      coc_min: [1] co-colority threshold.
+      group_radius_px: [px] 2D distance for collinear neighbours when `neighbors` is absent.
+      min_group_size: [primitives] large groups smaller than this are dropped.
+      ega4_eps: [m] EGA4 goes in `eps` below the primitive, along minus the plane normal.
+      delta_pinch: [m] initial opening of EGA1 and EGA3 (pinch, then close).
+      delta_closed: [m] initial opening of EGA2 and EGA4 (start closed, then open).
+      delta_open: [m] initial opening of EGA5 = the gripper's maximum opening.
+      eps_sin: [1] sine below which a direction counts as lying along the joining line
+        (3D co-planarity and EGA frames; 2D facing side for co-colority).
+      eps_dist_m: [m] 3D distance below which two primitives coincide.
+      eps_px: [px] 2D distance below which two 2D primitives coincide.
+      unit_tol: [1] allowed | |direction| - 1 | in input validation.
+      chunk_size: [rows] row block of the N x N relation computation (memory ~ chunk * N).
+    """
+
+    cop_min: float = 0.9
+    col_min: float = 0.9
+    coc_min: float = 0.8
+    group_radius_px: float = 7.5
+    min_group_size: int = 4
+    ega4_eps: float = 0.015
+    delta_pinch: float = 0.04
+    delta_closed: float = 0.0
+    delta_open: float = 0.10
+    eps_sin: float = 1e-3
+    eps_dist_m: float = 1e-6
+    eps_px: float = 1e-3
+    unit_tol: float = 1e-3
+    chunk_size: int = 512
+
+    def __post_init__(self):
+        for name in ("cop_min", "col_min", "coc_min"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {v}")
+        for name in ("group_radius_px", "ega4_eps", "delta_pinch", "delta_closed",
+                     "delta_open", "eps_sin", "eps_dist_m", "eps_px", "unit_tol"):
+            v = getattr(self, name)
+            if not v >= 0.0:
+                raise ValueError(f"{name} must be >= 0, got {v}")
+        if self.min_group_size < 1:
+            raise ValueError(f"min_group_size must be >= 1, got {self.min_group_size}")
+        if self.chunk_size < 1:
+            raise ValueError(f"chunk_size must be >= 1, got {self.chunk_size}")
+
+    def replace(self, **overrides: Any) -> "GeometryConfig":
+        """A copy with some fields changed (see module-level `replace`)."""
+        return replace(self, overrides)
+
+
+def default_config() -> GeometryConfig:
+    """The locked defaults."""
+    return GeometryConfig()
+
+
+def field_names() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(GeometryConfig))
+
+
+def replace(cfg: GeometryConfig, overrides: Mapping[str, Any]) -> GeometryConfig:
+    """Apply a flat dict of overrides; string values are parsed to the field's type.
+
+    Raises:
+      ValueError: unknown field (the message lists the valid ones) or unparsable value.
+    """
+    fields = {f.name: f for f in dataclasses.fields(GeometryConfig)}
+    unknown = sorted(set(overrides) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown config field(s) {unknown}; valid: {sorted(fields)}")
+    parsed = {}
+    for name, value in overrides.items():
+        typ = int if fields[name].type in ("int", int) else float
+        try:
+            if typ is int and isinstance(value, str):
+                f = float(value)
+                if f != int(f):
+                    raise ValueError
+                parsed[name] = int(f)
+            else:
+                parsed[name] = typ(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"config field {name} expects {typ.__name__}, got {value!r}") from None
+    return dataclasses.replace(cfg, **parsed)
+
+
+def parse_sets(items: list[str] | None) -> dict[str, str]:
+    """`["cop_min=0.9", "chunk_size=256"]` -> dict; an item without `=` is a ValueError."""
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
