@@ -1,0 +1,164 @@
+"""Cue filters (Table II): which primitive pairs become grasp hypotheses, and how many.
+
+Cue combinations (paper notation: "pl" co-planarity, "col" CO-COLORITY, "gr" collinear
+grouping): none, pl, col, pl+col, gr, gr+pl, gr+col, gr+pl+col. `parse_cues` accepts any order
+of the parts ("col+pl" = "pl+col").
+
+Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.ega`):
+- Without grouping, the pairs are the unordered primitive pairs i < j that pass the active
+  relations: "pl" = cop >= cop_min AND plane_ok (a pair without a plane can give no grasp
+  plane, so it is not co-planar evidence); "col" = coc >= coc_min. `none` takes every pair,
+  degenerate ones included (their hypotheses have valid = False), so `none` = 8 C(N, 2).
+- With grouping, primitives outside the large groups are dropped; a primitive pair (i, j)
+  qualifies when i and j lie in different large groups and pass the active relations at the
+  small-group level (`grouping.group_min`: every cross pair of g_i x g_j passes; "pl" also
+  needs plane_ok(i, j)). A pair of large groups qualifies when one of its primitive pairs does;
+  it yields one representative primitive pair (so one hypothesis of each EGA kind per group
+  pair), and Table I's "tested" column is the number of qualifying group pairs.
+  Representative: among the qualifying primitive pairs of the group pair, the one with the
+  highest score = plane_ok + (cop_g + coc_g) / 4 (cop_g, coc_g the small-group minima, whether
+  or not the cue is active): a pair that defines a plane first, then the most coplanar and
+  cocolour one; ties go to the smallest (i, j) in row-major order. Reported with i < j.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjxgrasp import ega as ega_mod
+from mjxgrasp import grouping
+from mjxgrasp.config import GeometryConfig, default_config
+from mjxgrasp.io import to_numpy_grasps
+from mjxgrasp.relations import relations, to_numpy
+from mjxgrasp.types import Grasps, Groups, Primitives3D, Relations
+
+CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
+_PARTS = ("gr", "pl", "col")
+
+
+@dataclasses.dataclass(frozen=True)
+class Cues:
+    gr: bool
+    pl: bool
+    col: bool
+
+    @property
+    def name(self) -> str:
+        parts = [p for p in _PARTS if getattr(self, p)]
+        return "+".join(parts) if parts else "none"
+
+
+def parse_cues(text: str) -> Cues:
+    """'gr+pl+col' -> Cues(gr=True, pl=True, col=True). Unknown -> ValueError listing CUES."""
+    raw = str(text).strip().lower()
+    parts = [p.strip() for p in raw.split("+")] if raw not in ("", "none") else []
+    if any(p not in _PARTS for p in parts) or len(set(parts)) != len(parts):
+        raise ValueError(f"unknown cues {text!r}; valid: {', '.join(CUES)}")
+    return Cues(gr="gr" in parts, pl="pl" in parts, col="col" in parts)
+
+
+@dataclasses.dataclass(frozen=True)
+class Selection:
+    """Qualifying pairs of one cue combination (NumPy).
+
+    Fields:
+      pair_i, pair_j: (P,) int, primitive pairs with pair_i < pair_j.
+      group_i, group_j: (P,) int, their large groups (-1 without grouping).
+    """
+
+    pair_i: np.ndarray
+    pair_j: np.ndarray
+    group_i: np.ndarray
+    group_j: np.ndarray
+
+    @property
+    def pairs(self) -> int:
+        return int(self.pair_i.shape[0])
+
+
+class _Context:
+    """Relations and groups of one primitive set, computed once and shared by all cues."""
+
+    def __init__(self, prims: Primitives3D, cfg: GeometryConfig, rel: Relations | None = None):
+        self.prims, self.cfg = prims, cfg
+        self.rel = to_numpy(rel if rel is not None else relations(prims, cfg))
+        self._groups = None
+        self._gmin = None
+
+    @property
+    def groups(self) -> Groups:
+        if self._groups is None:
+            self._groups = grouping.group(self.prims, self.rel, self.cfg)
+        return self._groups
+
+    @property
+    def group_min(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._gmin is None:
+            small = self.groups.small
+            self._gmin = (grouping.group_min(self.rel.cop, small),
+                          grouping.group_min(self.rel.coc, small))
+        return self._gmin
+
+    def select(self, cues: Cues) -> Selection:
+        cfg, rel = self.cfg, self.rel
+        n = rel.cop.shape[0]
+        upper = np.triu(np.ones((n, n), dtype=bool), k=1)
+        if not cues.gr:
+            mask = upper.copy()
+            if cues.pl:
+                mask &= (rel.cop >= cfg.cop_min) & rel.plane_ok
+            if cues.col:
+                mask &= rel.coc >= cfg.coc_min
+            pi, pj = np.nonzero(mask)
+            none = np.full(pi.shape, -1, dtype=np.int64)
+            return Selection(pi.astype(np.int64), pj.astype(np.int64), none, none.copy())
+        label = self.groups.large
+        cop_g, coc_g = self.group_min
+        mask = upper & (label[:, None] >= 0) & (label[None, :] >= 0) & (label[:, None] != label[None, :])
+        if cues.pl:
+            mask &= (cop_g >= cfg.cop_min) & rel.plane_ok
+        if cues.col:
+            mask &= coc_g >= cfg.coc_min
+        pi, pj = np.nonzero(mask)  # row-major order
+        if pi.size == 0:
+            e = np.zeros(0, dtype=np.int64)
+            return Selection(e, e.copy(), e.copy(), e.copy())
+        score = rel.plane_ok[pi, pj] + (np.minimum(cop_g[pi, pj], 1.0) + np.minimum(coc_g[pi, pj], 1.0)) / 4
+        gi, gj = label[pi], label[pj]
+        lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
+        key = lo * (self.groups.n_groups + 1) + hi
+        rank = np.arange(pi.size)  # row-major position: tie break
+        order = np.lexsort((rank, -score, key))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = key[order][1:] != key[order][:-1]
+        pick = order[first]  # one per group pair, sorted by (lo, hi)
+        return Selection(pi[pick].astype(np.int64), pj[pick].astype(np.int64),
+                         gi[pick].astype(np.int64), gj[pick].astype(np.int64))
+
+
+def select(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None = None,
+           rel: Relations | None = None) -> Selection:
+    """The qualifying primitive pairs of one cue combination."""
+    cues = parse_cues(cues) if isinstance(cues, str) else cues
+    return _Context(prims, cfg or default_config(), rel).select(cues)
+
+
+def count_table(prims: Primitives3D, cfg: GeometryConfig | None = None,
+                rel: Relations | None = None) -> list[tuple[str, int, int]]:
+    """Table II for one primitive set: [(cues, pairs, hypotheses)] for the 8 combinations."""
+    ctx = _Context(prims, cfg or default_config(), rel)
+    rows = []
+    for name in CUES:
+        p = ctx.select(parse_cues(name)).pairs
+        rows.append((name, p, ega_mod.HYPOTHESES_PER_PAIR * p))
+    return rows
+
+
+def generate(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None = None,
+             rel: Relations | None = None) -> Grasps:
+    """The hypotheses of one cue combination: 8 per qualifying pair, pair-major (NumPy)."""
+    cfg = cfg or default_config()
+    sel = select(prims, cues, cfg, rel)
+    return to_numpy_grasps(ega_mod.egas(prims, sel.pair_i, sel.pair_j, cfg))
