@@ -1,0 +1,423 @@
+"""Object library: household objects of the two papers, built in code as MjSpec bodies.
+
+Every object is one body `obj_<name>` with one freejoint, its origin at the centre of its
+footprint on the table (z = 0 of the body is the table contact plane when it rests upright),
+and geoms named `obj_<name>/<part>`. Sizes are real sizes in metres, masses in kg.
+
+Choices made where the papers are silent (they give no object models):
+- MJX (JAX backend) has no cylinder-box collider, and the gripper's fingers and pads are boxes
+  and capsules, so no object uses a cylinder. Round things are rings of thin boxes (hollow cup,
+  tape roll, plate rim), small convex polygonal prisms built as meshes (<= 32 vertices: cup
+  bottom, bottle, tea canister), capsules (cup handle, bottle neck) and boxes.
+- The cup is hollow: a 16-tile wall 4 mm thick on a 16-gon bottom 6 mm thick, so that a pinch
+  on the rim (EGA1/3) and an opening inside the cup (EGA2) can both work. The wall starts
+  1 mm above the table: the bottom alone carries the cup at rest (fewer live contacts).
+- Masses are set exactly: each part gets `mass = M * rho_i V_i / sum(rho_j V_j)` with the
+  volumes computed here analytically and `rho_i` a relative material density (steel blade vs
+  plastic handle, liquid-filled bottle body vs empty neck); MuJoCo then computes the inertia
+  from the geoms.
+- Friction is per object (sliding, torsional, rolling); condim 3 and margin 0 on every geom.
+  Contact softness (solref/solimp) is left to the assembly code that adds the gripper.
+- Collision bits (`contype`/`conaffinity`): the table is `CT_TABLE`, objects are `CT_OBJECT`,
+  the gripper is expected to be `CT_GRIPPER` with conaffinity `CT_OBJECT` (plus `CT_TABLE` if
+  it should hit the table). With `table_contacts="base"` only the parts that touch the table
+  when the object rests upright collide with it (cheaper; a toppled object may sink partly
+  into the table); the default `"all"` lets every part collide with the table. With
+  `object_contacts=False` objects do not collide with each other (in clutter, two hollow
+  16-tile objects alone give 256 box-box pairs: the main MJX cost of cluttered scenes).
+- Visual-only helpers (none on objects yet) would use contype = conaffinity = 0 and group
+  `GROUP_VISUAL`; collision geoms of objects are in group `GROUP_OBJECT`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+CT_TABLE = 1  # contype bit of the table plane
+CT_OBJECT = 2  # contype bit of every object geom
+CT_GRIPPER = 4  # reserved for the gripper (execution stage)
+
+GROUP_TABLE = 0  # geom group of the table plane
+GROUP_OBJECT = 1  # geom group of object geoms (collision and visual)
+GROUP_VISUAL = 2  # geom group of visual-only helpers (contype = conaffinity = 0)
+
+_MAX_MESH_VERTS = 32  # MJX convex colliders cost grows with vertex count
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectInfo:
+    """What a scene needs to know about one object kind.
+
+    Fields:
+      kind: catalog key ('cup', 'plate', ...).
+      mass: total mass in kg.
+      height: m, top of the object above the table when resting upright.
+      footprint: m, radius of the object's bounding circle on the table (about the body
+        origin), used for non-overlapping placement.
+      friction: (3,) sliding, torsional, rolling friction of every geom of the object.
+      description: one line.
+    """
+
+    kind: str
+    mass: float
+    height: float
+    footprint: float
+    friction: tuple[float, float, float]
+    description: str
+
+
+@dataclasses.dataclass
+class _Part:
+    geom: object  # mujoco.MjsGeom
+    volume: float  # m^3
+    rho: float  # relative density
+
+
+class _Builder:
+    """Adds parts to one object body and assigns masses at the end."""
+
+    def __init__(self, spec: mujoco.MjSpec, body, name: str, friction, table_contacts: str,
+                 object_contacts: bool):
+        if table_contacts not in ("all", "base"):
+            raise ValueError(f"table_contacts must be 'all' or 'base', got {table_contacts!r}")
+        self.object_contacts = bool(object_contacts)
+        self.spec, self.body, self.name = spec, body, name
+        self.friction = tuple(float(f) for f in friction)
+        self.table_contacts = table_contacts
+        self.parts: list[_Part] = []
+
+    def _geom(self, part: str, gtype, rgba, material, base: bool, rho: float, volume: float, **kw):
+        g = self.body.add_geom()
+        g.name = f"{self.name}/{part}"
+        g.type = gtype
+        for k, v in kw.items():
+            setattr(g, k, v)
+        g.friction = self.friction
+        g.condim = 3
+        g.margin = 0.0
+        g.group = GROUP_OBJECT
+        g.contype = CT_OBJECT
+        touches_table = base or self.table_contacts == "all"
+        g.conaffinity = (CT_GRIPPER | (CT_TABLE if touches_table else 0)
+                         | (CT_OBJECT if self.object_contacts else 0))
+        if rgba is not None:
+            g.rgba = rgba
+        if material is not None:
+            g.material = material
+        self.parts.append(_Part(g, volume, rho))
+        return g
+
+    def box(self, part, half, pos, yaw=0.0, pitch=0.0, rgba=None, material=None, base=False, rho=1.0):
+        """A box of half sizes `half` (3,), centre `pos` (3,), rotated Rz(yaw) @ Ry(pitch)."""
+        half = np.asarray(half, float)
+        return self._geom(
+            part, mujoco.mjtGeom.mjGEOM_BOX, rgba, material, base, rho, 8.0 * float(np.prod(half)),
+            size=half, pos=np.asarray(pos, float), quat=_quat_zy(yaw, pitch),
+        )
+
+    def capsule(self, part, p0, p1, radius, rgba=None, material=None, base=False, rho=1.0):
+        """A capsule of `radius` between the segment ends `p0`, `p1` (3,)."""
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        length = float(np.linalg.norm(p1 - p0))
+        vol = math.pi * radius**2 * length + 4.0 / 3.0 * math.pi * radius**3
+        return self._geom(
+            part, mujoco.mjtGeom.mjGEOM_CAPSULE, rgba, material, base, rho, vol,
+            fromto=np.concatenate([p0, p1]), size=[radius, 0, 0],
+        )
+
+    def prism(self, part, outline, z0, z1, scale_top=1.0, rgba=None, material=None, base=False, rho=1.0):
+        """A convex prism (or frustum) mesh: `outline` (n, 2) convex polygon in the body xy
+        plane, extruded from z0 to z1, the top outline scaled by `scale_top` about the origin."""
+        outline = np.asarray(outline, float)
+        n = len(outline)
+        if 2 * n > _MAX_MESH_VERTS:
+            raise ValueError(f"{self.name}/{part}: {2 * n} mesh vertices > {_MAX_MESH_VERTS}")
+        bottom = np.column_stack([outline, np.full(n, z0)])
+        top = np.column_stack([outline * scale_top, np.full(n, z1)])
+        mesh = self.spec.add_mesh()
+        mesh.name = f"{self.name}/{part}"
+        mesh.uservert = np.concatenate([bottom, top]).ravel().tolist()
+        a0 = _polygon_area(outline)
+        a1 = a0 * scale_top**2
+        vol = (z1 - z0) / 3.0 * (a0 + a1 + math.sqrt(a0 * a1))
+        return self._geom(
+            part, mujoco.mjtGeom.mjGEOM_MESH, rgba, material, base, rho, vol, meshname=mesh.name,
+        )
+
+    def finish(self, mass: float):
+        """Distribute `mass` over the parts by rho * volume."""
+        w = np.array([p.rho * p.volume for p in self.parts])
+        for p, wi in zip(self.parts, w):
+            p.geom.mass = float(mass * wi / w.sum())
+
+
+def _quat_zy(yaw: float, pitch: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of Rz(yaw) @ Ry(pitch)."""
+    qz = np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+    qy = np.array([math.cos(pitch / 2), 0, math.sin(pitch / 2), 0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, qz, qy)
+    return out
+
+
+def _polygon_area(p: np.ndarray) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def ngon(apothem: float, n: int = 16, phase: float = 0.5) -> np.ndarray:
+    """(n, 2) regular polygon whose edges are at distance `apothem` from the origin; with
+    phase=0.5 its edge midpoints lie at angles 2 pi k / n (matching a ring of n tiles)."""
+    r = apothem / math.cos(math.pi / n)
+    ang = 2 * math.pi * (np.arange(n) + phase) / n
+    return r * np.column_stack([np.cos(ang), np.sin(ang)])
+
+
+def _ring(b: _Builder, prefix: str, n: int, r_out: float, thick: float, z0: float, z1: float, **kw):
+    """n thin box tiles forming a closed ring: outer faces at distance r_out (their outer edges
+    meet), radial thickness `thick`, from height z0 to z1."""
+    half_w = r_out * math.tan(math.pi / n)
+    r_mid = r_out - thick / 2
+    for k in range(n):
+        a = 2 * math.pi * k / n
+        b.box(
+            f"{prefix}{k:02d}", [thick / 2, half_w, (z1 - z0) / 2],
+            [r_mid * math.cos(a), r_mid * math.sin(a), (z0 + z1) / 2], yaw=a, **kw,
+        )
+
+
+# ---------------------------------------------------------------- materials and colours
+
+# RGBA colours (realistic, distinct from the wooden table and from each other).
+TABLE_RGBA = (0.62, 0.47, 0.32, 1.0)
+_WHITE_CERAMIC = (0.93, 0.93, 0.90, 1.0)
+_CUP_BLUE = (0.16, 0.36, 0.72, 1.0)
+_STEEL = (0.80, 0.81, 0.84, 1.0)
+_BLACK_PLASTIC = (0.08, 0.08, 0.09, 1.0)
+_BOX_RED = (0.80, 0.12, 0.10, 1.0)
+_BOTTLE_GREEN = (0.12, 0.55, 0.28, 1.0)
+_CAP_WHITE = (0.95, 0.95, 0.95, 1.0)
+_PUNCHER_GREY = (0.35, 0.37, 0.40, 1.0)
+_PUNCHER_LEVER = (0.20, 0.30, 0.55, 1.0)
+_TAPE_SILVER = (0.70, 0.72, 0.75, 1.0)
+_LID_GOLD = (0.85, 0.68, 0.20, 1.0)
+_MAGNIFIER_CYAN = (0.30, 0.70, 0.85, 1.0)
+
+
+_TEA_TIN_SEED = 7  # fixed: the pattern is part of the object, not of the scene's randomness
+_TEA_TIN_PX = 128  # px, side of one cube-texture face
+
+
+def tea_tin_texture(px: int = _TEA_TIN_PX, seed: int = _TEA_TIN_SEED) -> np.ndarray:
+    """(6 px, px, 3) uint8 cube-texture faces: dark red tin with gold bands and many small gold,
+    black, cream and green marks (a strongly textured surface for edge and contour cues)."""
+    rng = np.random.default_rng(seed)
+    img = np.empty((6 * px, px, 3), np.uint8)
+    img[:] = (170, 28, 34)
+    palette = np.array([(236, 196, 74), (22, 20, 20), (240, 236, 220), (34, 96, 62)], np.uint8)
+    for _ in range(6 * px * px // 180):
+        y, x = int(rng.integers(0, 6 * px)), int(rng.integers(0, px))
+        hy, hx = int(rng.integers(1, 6)), int(rng.integers(1, 6))
+        img[max(0, y - hy) : y + hy, max(0, x - hx) : x + hx] = palette[rng.integers(0, len(palette))]
+    for f in range(6):  # two gold bands across every face
+        for row in (px // 8, 7 * px // 8):
+            img[f * px + row - 2 : f * px + row + 2] = palette[0]
+    return img
+
+
+def ensure_materials(spec: mujoco.MjSpec) -> None:
+    """Add the textured materials used by objects (idempotent).
+
+    The tea canister uses a cube texture: MuJoCo maps cube textures by direction in the geom
+    frame, so a mesh needs no texture coordinates (a 2D texture on a mesh without them
+    renders as one flat colour)."""
+    if any(m.name == "tea_tin" for m in spec.materials):
+        return
+    img = tea_tin_texture()
+    tex = spec.add_texture()
+    tex.name = "tea_tin"
+    tex.type = mujoco.mjtTexture.mjTEXTURE_CUBE
+    tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_NONE
+    tex.width, tex.height = img.shape[1], img.shape[0]
+    tex.nchannel = 3
+    tex.data = img.tobytes()
+    mat = spec.add_material()
+    mat.name = "tea_tin"
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "tea_tin"
+    mat.specular = 0.3
+
+
+# ---------------------------------------------------------------- the objects
+
+
+def _plate(b: _Builder):
+    # Flat base (16-gon, apothem 8.5 cm) and a rim of 16 tiles sloping up to 12.5 cm radius,
+    # 2.2 cm high: the rim has air under it, as on a real plate.
+    n, r_in, r_out, h, t = 16, 0.083, 0.125, 0.022, 0.004
+    b.prism("base", ngon(0.086, n), 0.0, 0.006, rgba=_WHITE_CERAMIC, base=True)
+    z_in, z_out = 0.0045, h - t / 2  # tile mid-plane heights at its two ends
+    pitch = math.atan2(z_out - z_in, r_out - r_in)
+    length = math.hypot(r_out - r_in, z_out - z_in)
+    r_c, z_c = (r_in + r_out) / 2, (z_in + z_out) / 2
+    half_w = r_out * math.tan(math.pi / n)
+    for k in range(n):
+        a = 2 * math.pi * k / n
+        # pitch about the tile's local y: -pitch raises the outer (+x) end
+        b.box(f"rim{k:02d}", [length / 2, half_w, t / 2],
+              [r_c * math.cos(a), r_c * math.sin(a), z_c], yaw=a, pitch=-pitch,
+              rgba=_WHITE_CERAMIC)
+
+
+def _cup(b: _Builder):
+    n, r, t, h = 16, 0.040, 0.004, 0.095
+    b.prism("bottom", ngon(r, n), 0.0, 0.006, rgba=_CUP_BLUE, base=True)
+    _ring(b, "wall", n, r, t, 0.001, h, rgba=_CUP_BLUE)
+    hr, xo = 0.005, r + 0.022
+    b.capsule("handle_top", [r - 0.002, 0, 0.078], [xo, 0, 0.078], hr, rgba=_CUP_BLUE)
+    b.capsule("handle_side", [xo, 0, 0.078], [xo, 0, 0.030], hr, rgba=_CUP_BLUE)
+    b.capsule("handle_bottom", [xo, 0, 0.030], [r - 0.002, 0, 0.030], hr, rgba=_CUP_BLUE)
+
+
+def _knife(b: _Builder):
+    # Lying flat: handle (10 x 2 x 1.4 cm) and a tapered 2 mm blade (12 cm) as a convex prism.
+    b.box("handle", [0.05, 0.010, 0.007], [-0.06, 0, 0.007], rgba=_BLACK_PLASTIC, base=True, rho=1.0)
+    blade = np.array([[-0.010, -0.011], [0.08, -0.011], [0.11, -0.006], [0.12, 0.004],
+                      [0.10, 0.011], [-0.010, 0.011]])
+    b.prism("blade", blade, 0.0, 0.002, rgba=_STEEL, base=True, rho=7.0)
+
+
+def _cereal_box(b: _Builder):
+    # 6 cm deep (graspable across), 15 cm wide, 21 cm high.
+    b.box("box", [0.030, 0.075, 0.105], [0, 0, 0.105], rgba=_BOX_RED, base=True)
+
+
+def _bottle(b: _Builder):
+    n, r = 16, 0.035
+    b.prism("body", ngon(r, n), 0.0, 0.150, rgba=_BOTTLE_GREEN, base=True, rho=1.0)
+    b.prism("shoulder", ngon(r, n), 0.150, 0.190, scale_top=0.4, rgba=_BOTTLE_GREEN, rho=0.3)
+    b.capsule("neck", [0, 0, 0.192], [0, 0, 0.212], 0.013, rgba=_CAP_WHITE, rho=0.3)
+
+
+def _puncher(b: _Builder):
+    # Two-hole puncher, 14 cm wide: base plate, mechanism block at the back, sloping lever.
+    b.box("base", [0.070, 0.045, 0.004], [0, 0, 0.004], rgba=_BLACK_PLASTIC, base=True, rho=3.0)
+    b.box("body", [0.065, 0.022, 0.026], [0, 0.018, 0.034], rgba=_PUNCHER_GREY, rho=2.0)
+    pitch = math.atan2(0.020, 0.085)
+    # yaw pi/2 puts the lever's local +x towards the back (+y); -pitch raises that end.
+    b.box("lever", [0.045, 0.066, 0.006], [0, -0.005, 0.058], yaw=math.pi / 2, pitch=-pitch,
+          rgba=_PUNCHER_LEVER, rho=1.0)
+
+
+def _tape(b: _Builder):
+    # Tape roll lying flat: 10 cm outer, 7.6 cm inner diameter, 5 cm wide.
+    _ring(b, "ring", 16, 0.050, 0.012, 0.0, 0.050, rgba=_TAPE_SILVER, base=True)
+
+
+def _canister(b: _Builder):
+    # Tea canister, 8 cm diameter, 12 cm body and a 2.5 cm lid, strongly textured.
+    ensure_materials(b.spec)
+    b.prism("body", ngon(0.040, 16), 0.0, 0.120, material="tea_tin", rgba=(1, 1, 1, 1), base=True)
+    b.prism("lid", ngon(0.0415, 16), 0.118, 0.145, rgba=_LID_GOLD, rho=0.5)
+
+
+def _magnifier(b: _Builder):
+    # Magnifier in its cardboard box: 12 x 7 x 3 cm.
+    b.box("box", [0.060, 0.035, 0.015], [0, 0, 0.015], rgba=_MAGNIFIER_CYAN, base=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Kind:
+    info: ObjectInfo
+    build: Callable[[_Builder], None]
+
+
+_FRICTION_CERAMIC = (0.6, 0.005, 0.0001)
+_FRICTION_PLASTIC = (0.5, 0.005, 0.0001)
+_FRICTION_METAL = (0.45, 0.005, 0.0001)
+_FRICTION_CARDBOARD = (0.7, 0.005, 0.0001)
+_FRICTION_TAPE = (0.8, 0.005, 0.0001)
+
+CATALOG: dict[str, _Kind] = {
+    k.info.kind: k
+    for k in [
+        _Kind(ObjectInfo("plate", 0.40, 0.022, 0.128, _FRICTION_CERAMIC,
+                         "ceramic plate, 25 cm diameter, 2.2 cm high, sloping rim"), _plate),
+        _Kind(ObjectInfo("cup", 0.25, 0.095, 0.068, _FRICTION_CERAMIC,
+                         "hollow cup, 8 cm diameter, 9.5 cm high, 4 mm wall, handle"), _cup),
+        _Kind(ObjectInfo("knife", 0.07, 0.014, 0.112, _FRICTION_METAL,
+                         "table knife, 22 cm, lying flat"), _knife),
+        _Kind(ObjectInfo("cereal_box", 0.30, 0.210, 0.084, _FRICTION_CARDBOARD,
+                         "cereal box, 6 x 15 x 21 cm"), _cereal_box),
+        _Kind(ObjectInfo("bottle", 0.50, 0.225, 0.037, _FRICTION_PLASTIC,
+                         "plastic bottle, 7 cm diameter, 22.5 cm high"), _bottle),
+        _Kind(ObjectInfo("puncher", 0.40, 0.074, 0.084, _FRICTION_METAL,
+                         "two-hole puncher, 14 x 9 x 7.4 cm"), _puncher),
+        _Kind(ObjectInfo("tape", 0.15, 0.050, 0.051, _FRICTION_TAPE,
+                         "tape roll lying flat, 10 cm outer diameter, 5 cm wide"), _tape),
+        _Kind(ObjectInfo("canister", 0.25, 0.145, 0.043, _FRICTION_METAL,
+                         "textured tea canister with lid, 8 cm diameter, 14.5 cm high"), _canister),
+        _Kind(ObjectInfo("magnifier", 0.10, 0.030, 0.070, _FRICTION_CARDBOARD,
+                         "magnifier box, 12 x 7 x 3 cm"), _magnifier),
+    ]
+}
+
+
+def kinds() -> list[str]:
+    """Names of the object kinds in the catalog."""
+    return list(CATALOG)
+
+
+def info(kind: str) -> ObjectInfo:
+    """The ObjectInfo of `kind`; ValueError naming the known kinds otherwise."""
+    if kind not in CATALOG:
+        raise ValueError(f"unknown object kind {kind!r}; known: {', '.join(CATALOG)}")
+    return CATALOG[kind].info
+
+
+def add_object(
+    spec: mujoco.MjSpec,
+    kind: str,
+    *,
+    xy: tuple[float, float] = (0.0, 0.0),
+    yaw: float = 0.0,
+    name: str | None = None,
+    drop: float = 0.001,
+    table_contacts: str = "all",
+    object_contacts: bool = True,
+) -> ObjectInfo:
+    """Add object `kind` to the worldbody of `spec` as body `obj_<name>` with a freejoint.
+
+    Args:
+      spec: the scene being built.
+      kind: a catalog key (see `kinds()`).
+      xy: (2,) m, position of the footprint centre on the table.
+      yaw: rad, rotation about the world z axis.
+      name: body name suffix (default: `kind`); must be unique in the scene.
+      drop: m, initial clearance above the table (the object settles onto it).
+      table_contacts: 'all' or 'base' (see the module docstring).
+      object_contacts: whether this object collides with other objects (its conaffinity has
+        `CT_OBJECT`); the gripper and the table are not affected.
+
+    Returns:
+      The kind's ObjectInfo.
+    """
+    inf = info(kind)
+    name = name or kind
+    xy = np.asarray(xy, float)
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not math.isfinite(yaw):
+        raise ValueError(f"object {name}: xy must be 2 finite numbers and yaw finite, got {xy}, {yaw}")
+    body = spec.worldbody.add_body()
+    body.name = f"obj_{name}"
+    body.pos = [xy[0], xy[1], drop]
+    body.quat = _quat_zy(yaw, 0.0)
+    fj = body.add_freejoint()
+    fj.name = f"obj_{name}/free"
+    b = _Builder(spec, body, body.name, inf.friction, table_contacts, object_contacts)
+    CATALOG[kind].build(b)
+    b.finish(inf.mass)
+    return inf

@@ -1,0 +1,343 @@
+"""Scenes of the two papers: a table, objects from `objects.CATALOG`, lights and a stereo rig.
+
+`build_scene(name)` returns a `mujoco.MjSpec` with no gripper; the execution stage attaches
+its gripper and sets solver, cone and contact softness itself. Only `timestep = 0.002` is set
+here.
+
+Conventions: world z up; the table top is the plane z = 0 (a `plane` geom named "table", with
+a visual-only box under it); objects rest on it, each a body `obj_<name>` with one freejoint.
+Two cameras "left" and "right" form a calibrated stereo rig: same fovy, parallel optical axes,
+`right = left + baseline * x_left` (x_left the left camera's x axis, pointing to the image
+right). Both look at the scene's target point from `distance` metres, `elevation` degrees
+below the horizontal, along world +y (azimuth 90 deg): the camera's image x is world +x.
+
+Choices where the papers are silent:
+- ERG shows its four scenes from a stereo pair above a table; distances and angles are not
+  given. The rig here: baseline 0.11 m, fovy 30 deg, 640 x 480, elevation 50 deg, distance
+  0.6-0.8 m per scene (so the objects fill a good part of the image). The target point is the
+  centre of the objects' footprints, at half the tallest object's height.
+- `clutter` draws 3 to 5 distinct kinds (no plate) from a seeded numpy Generator, with
+  uniform yaw and positions in a 0.52 x 0.36 m table region, rejection-sampled (largest
+  footprint first) so that the footprint circles keep a 1 cm gap (100 tries an object); a
+  layout where some object found no place is redrawn (up to 100 times, then the fullest one
+  is kept, so a rare seed may have fewer objects than drawn).
+- Lighting: one directional light from above and behind the cameras plus the headlight,
+  no shadows (fast offscreen rendering; edges come from shading and colour).
+
+Collision pairs that MJX (JAX backend) evaluates, by scene, with the default
+`table_contacts="all"` (P = plane, B = box, M = convex mesh, C = capsule; a pair `B-B 16x1`
+means 16 x 1 geom pairs of that type; pairs inside one body are never collided):
+
+| scene             | object-table                     | object-object                      |
+|-------------------|----------------------------------|------------------------------------|
+| plate             | P-M 1, P-B 16                    | -                                  |
+| cup               | P-M 1, P-B 16, P-C 3             | -                                  |
+| cup_knife         | P-M 2, P-B 17, P-C 3             | B-B 16, B-M 16+1, M-M 1, C-B 3, C-M 3 |
+| box_cup_bottle    | P-M 3, P-B 17, P-C 4             | cup-box, cup-bottle, box-bottle    |
+| puncher           | P-B 3                            | -                                  |
+| tape              | P-B 16                           | -                                  |
+| canister          | P-M 2                            | -                                  |
+| magnifier_clutter | see `collision_pairs(model)`     | see `collision_pairs(model)`       |
+| clutter           | see `collision_pairs(model)`     | see `collision_pairs(model)`       |
+
+`collision_pairs(model)` counts them for any compiled model (the test checks the table
+above against it). No cylinder is used anywhere, so MJX's missing cylinder-box collider is
+never needed; `mujoco.mjx.put_model` accepts every scene.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from mjxgrasp.sim import objects
+from mjxgrasp.sim.objects import CT_TABLE, GROUP_TABLE, GROUP_VISUAL
+
+TIMESTEP = 0.002  # s
+TABLE_HALF = (0.6, 0.5)  # m, rendered half extents of the table plane (it collides infinitely)
+_TABLE_FRICTION = (0.5, 0.005, 0.0001)
+_CLUTTER_REGION = (0.26, 0.18)  # m, half extents of the clutter placement region
+_CLUTTER_GAP = 0.01  # m, minimum gap between footprint circles
+_CLUTTER_TRIES = 100
+_CLUTTER_RESTARTS = 100
+
+
+@dataclasses.dataclass(frozen=True)
+class StereoRig:
+    """A calibrated, rectified stereo pair.
+
+    Fields:
+      baseline: m, right camera centre = left centre + baseline * left camera x axis.
+      fovy: deg, vertical field of view of both cameras.
+      width, height: px, image size the rig is designed for.
+      distance: m, default distance from the rig centre to the target point (scenes may
+        override it, see `Scene.distance`).
+      elevation: deg, angle of the optical axes below the horizontal.
+      azimuth: deg, direction of the optical axes in the table plane (90 = world +y).
+    """
+
+    baseline: float = 0.11
+    fovy: float = 30.0
+    width: int = 640
+    height: int = 480
+    distance: float = 0.7
+    elevation: float = 50.0
+    azimuth: float = 90.0
+
+    def focal_px(self) -> float:
+        """Focal length in pixels (square pixels, MuJoCo's pinhole model)."""
+        return 0.5 * self.height / math.tan(math.radians(self.fovy) / 2)
+
+
+STEREO = StereoRig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Placement:
+    """One object of a scene: kind, body-name suffix, footprint centre (x, y) in m, yaw in rad."""
+
+    kind: str
+    name: str
+    xy: tuple[float, float]
+    yaw: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A scene layout: objects, rig distance in m, description."""
+
+    name: str
+    placements: tuple[Placement, ...]
+    distance: float
+    description: str
+
+
+def _p(kind, x, y, yaw_deg=0.0, name=None):
+    return Placement(kind, name or kind, (float(x), float(y)), math.radians(yaw_deg))
+
+
+_FIXED: dict[str, Scene] = {
+    s.name: s
+    for s in [
+        Scene("plate", (_p("plate", 0.0, 0.0),), 0.70, "ERG 'Plane': a ceramic plate on the table"),
+        Scene("cup", (_p("cup", 0.0, 0.0, -30.0),), 0.60, "ERG 'Cup': a hollow cup with a handle"),
+        Scene("cup_knife", (_p("cup", -0.07, 0.04, -40.0), _p("knife", 0.06, -0.06, 20.0)), 0.65,
+              "ERG 'Cup + knife': a cup and a table knife"),
+        Scene("box_cup_bottle",
+              (_p("cereal_box", -0.13, 0.05, 15.0), _p("cup", 0.0, -0.05, -30.0),
+               _p("bottle", 0.12, 0.05)), 0.75,
+              "ERG 'Box + cup + bottle': a cereal box, a cup and a bottle"),
+        Scene("puncher", (_p("puncher", 0.0, 0.0, 15.0),), 0.60, "IVC: a two-hole puncher"),
+        Scene("tape", (_p("tape", 0.0, 0.0),), 0.55, "IVC: a tape roll lying flat"),
+        Scene("canister", (_p("canister", 0.0, 0.0),), 0.60,
+              "IVC: a strongly textured tea canister with a lid"),
+        Scene("magnifier_clutter",
+              (_p("magnifier", 0.0, -0.05, 20.0), _p("cup", -0.15, 0.06, 200.0),
+               _p("tape", 0.14, -0.03), _p("bottle", 0.05, 0.11), _p("canister", -0.08, -0.10)),
+              0.80, "IVC: a magnifier box in clutter (cup, tape, bottle, canister)"),
+    ]
+}
+_SCENE_NAMES = (*_FIXED, "clutter")
+
+
+def list_scenes() -> list[str]:
+    """Names of all scenes, in a fixed order."""
+    return list(_SCENE_NAMES)
+
+
+def _check_name(name: str) -> None:
+    if name not in _SCENE_NAMES:
+        raise ValueError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)}")
+
+
+def clutter_layout(seed: int) -> Scene:
+    """The seeded random clutter: same seed, same scene (numpy Generator PCG64)."""
+    rng = np.random.default_rng(seed)
+    pool = [k for k in objects.kinds() if k != "plate"]
+    k = int(rng.integers(3, 6))
+    chosen = [str(c) for c in rng.choice(pool, size=k, replace=False)]
+    chosen.sort(key=lambda c: -objects.info(c).footprint)  # big ones first: fewer dropped
+    best: list[tuple[Placement, float]] = []
+    for _ in range(_CLUTTER_RESTARTS):
+        placed = _place(rng, chosen)
+        if len(placed) > len(best):
+            best = placed
+        if len(best) == len(chosen):
+            break
+    placed = best
+    kinds = ", ".join(p.kind for p, _ in placed)
+    return Scene("clutter", tuple(p for p, _ in placed), 0.80,
+                 f"random clutter (seed {seed}): {kinds}")
+
+
+def _place(rng: np.random.Generator, chosen: list[str]) -> list[tuple[Placement, float]]:
+    """One sequential rejection-sampling pass; returns the (placement, radius) that fitted."""
+    placed: list[tuple[Placement, float]] = []
+    for kind in chosen:
+        r = objects.info(kind).footprint
+        hx, hy = _CLUTTER_REGION[0] - r, _CLUTTER_REGION[1] - r
+        xy = rng.uniform([-hx, -hy], [hx, hy], size=(_CLUTTER_TRIES, 2))
+        yaw = rng.uniform(-math.pi, math.pi, size=_CLUTTER_TRIES)
+        ok = np.ones(_CLUTTER_TRIES, bool)
+        for q, rq in placed:
+            ok &= np.hypot(*(xy - q.xy).T) >= r + rq + _CLUTTER_GAP
+        if ok.any():
+            i = int(np.argmax(ok))  # the first free candidate
+            placed.append((Placement(kind, kind, (float(xy[i, 0]), float(xy[i, 1])), float(yaw[i])), r))
+    return placed
+
+
+def layout(name: str, *, seed: int = 0) -> Scene:
+    """The Scene (object placements, rig distance) of `name`; `seed` matters for 'clutter'."""
+    _check_name(name)
+    return clutter_layout(seed) if name == "clutter" else _FIXED[name]
+
+
+def describe(name: str) -> str:
+    """One line for `mjxgrasp scenes`."""
+    s = layout(name)
+    if name == "clutter":
+        return "clutter: seeded random clutter of 3-5 objects (--seed picks which and where)"
+    objs = ", ".join(p.kind for p in s.placements)
+    return f"{name}: {s.description} [{objs}]"
+
+
+def _look_at_quat(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera quaternion looking along `forward`, image x horizontal; returns (quat, x_axis)."""
+    f = forward / np.linalg.norm(forward)
+    x = np.cross(f, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    z = -f  # MuJoCo cameras look along their -z axis
+    y = np.cross(z, x)
+    mat = np.column_stack([x, y, z])
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat.ravel())
+    return q, x
+
+
+def rig_poses(scene: Scene, rig: StereoRig = STEREO) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{'left': (pos (3,), quat (4,)), 'right': ...} of the two cameras for `scene`."""
+    xy = np.array([p.xy for p in scene.placements])
+    rad = np.array([objects.info(p.kind).footprint for p in scene.placements])
+    lo, hi = (xy - rad[:, None]).min(0), (xy + rad[:, None]).max(0)
+    top = max(objects.info(p.kind).height for p in scene.placements)
+    target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top / 2])
+    el, az = math.radians(rig.elevation), math.radians(rig.azimuth)
+    fwd = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), -math.sin(el)])
+    centre = target - scene.distance * fwd
+    quat, x = _look_at_quat(fwd)
+    half = 0.5 * rig.baseline * x
+    return {"left": (centre - half, quat), "right": (centre + half, quat)}
+
+
+def _add_table(spec: mujoco.MjSpec) -> None:
+    g = spec.worldbody.add_geom()
+    g.name = "table"
+    g.type = mujoco.mjtGeom.mjGEOM_PLANE
+    g.size = [TABLE_HALF[0], TABLE_HALF[1], 0.01]
+    g.rgba = objects.TABLE_RGBA
+    g.friction = _TABLE_FRICTION
+    g.condim = 3
+    g.margin = 0.0
+    g.contype, g.conaffinity = CT_TABLE, 0
+    g.group = GROUP_TABLE
+    v = spec.worldbody.add_geom()
+    v.name = "table_visual"
+    v.type = mujoco.mjtGeom.mjGEOM_BOX
+    v.size = [TABLE_HALF[0], TABLE_HALF[1], 0.02]
+    v.pos = [0, 0, -0.023]  # top 3 mm under the plane: no z-fighting, edges visible
+    v.rgba = [c * 0.8 for c in objects.TABLE_RGBA[:3]] + [1.0]
+    v.contype = v.conaffinity = 0
+    v.group = GROUP_VISUAL
+
+
+def _add_lights_and_visual(spec: mujoco.MjSpec) -> None:
+    light = spec.worldbody.add_light()
+    light.name = "sun"
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    light.pos = [0.0, -0.4, 1.5]
+    light.dir = [0.25, 0.45, -1.0]
+    light.diffuse = [0.65, 0.65, 0.65]
+    light.specular = [0.25, 0.25, 0.25]
+    light.ambient = [0.0, 0.0, 0.0]
+    light.castshadow = False
+    hl = spec.visual.headlight
+    hl.ambient = [0.30, 0.30, 0.30]
+    hl.diffuse = [0.35, 0.35, 0.35]
+    hl.specular = [0.10, 0.10, 0.10]
+    spec.visual.global_.offwidth = 2 * STEREO.width
+    spec.visual.global_.offheight = 2 * STEREO.height
+    spec.visual.map.znear = 0.01  # x extent (1 m): near plane at 1 cm
+    spec.stat.extent = 1.0
+    spec.stat.center = [0.0, 0.0, 0.1]
+
+
+def build_scene(
+    name: str, *, seed: int = 0, table_contacts: str = "all", object_contacts: bool = True
+) -> mujoco.MjSpec:
+    """Table + objects + lights + stereo cameras (no gripper).
+
+    Args:
+      name: one of `list_scenes()`.
+      seed: for 'clutter' only: which objects and where.
+      table_contacts: 'all' (every object geom collides with the table) or 'base' (only the
+        parts touching it at rest; cheaper in MJX, see `objects`).
+      object_contacts: whether objects collide with each other (False: cheaper in clutter).
+
+    Returns:
+      An uncompiled MjSpec; `spec.compile()` gives the MjModel.
+    """
+    scene = layout(name, seed=seed)
+    spec = mujoco.MjSpec()
+    spec.modelname = f"mjxgrasp_{name}"
+    spec.option.timestep = TIMESTEP
+    _add_table(spec)
+    _add_lights_and_visual(spec)
+    for p in scene.placements:
+        objects.add_object(spec, p.kind, xy=p.xy, yaw=p.yaw, name=p.name,
+                           table_contacts=table_contacts, object_contacts=object_contacts)
+    for cam_name, (pos, quat) in rig_poses(scene).items():
+        cam = spec.worldbody.add_camera()
+        cam.name = cam_name
+        cam.pos = pos
+        cam.quat = quat
+        cam.fovy = STEREO.fovy
+    return spec
+
+
+def object_bodies(model: mujoco.MjModel) -> list[str]:
+    """Names of the movable object bodies (`obj_*` with a freejoint), in body order."""
+    out = []
+    for i in range(model.nbody):
+        b = model.body(i)
+        if b.name.startswith("obj_") and model.body_jntnum[i] == 1:
+            if model.jnt_type[model.body_jntadr[i]] == mujoco.mjtJoint.mjJNT_FREE:
+                out.append(b.name)
+    return out
+
+
+_TYPE_LETTER = {
+    int(mujoco.mjtGeom.mjGEOM_PLANE): "P",
+    int(mujoco.mjtGeom.mjGEOM_SPHERE): "S",
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "C",
+    int(mujoco.mjtGeom.mjGEOM_BOX): "B",
+    int(mujoco.mjtGeom.mjGEOM_MESH): "M",
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "Y",
+    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "E",
+}
+
+
+def collision_pairs(model: mujoco.MjModel) -> collections.Counter:
+    """Counter {'P-B': n, ...} of the geom pairs MJX's collision driver evaluates each step."""
+    from mujoco.mjx._src import collision_driver
+
+    out: collections.Counter = collections.Counter()
+    for g1, g2, _ in collision_driver.geom_pairs(model):
+        a, b = sorted((_TYPE_LETTER[int(model.geom_type[g1])], _TYPE_LETTER[int(model.geom_type[g2])]),
+                      key="PSCEYBM".index)
+        out[f"{a}-{b}"] += 1
+    return out
