@@ -178,7 +178,7 @@ def save_primitives(path: str | os.PathLike, prims: Primitives3D) -> None:
         np.savez(f, **arrays)
 
 
-def load_primitives(path: str | os.PathLike) -> Primitives3D:
+def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Primitives3D:
     """Read and validate a `.npz` primitive set.
 
     Raises:
@@ -200,7 +200,7 @@ def load_primitives(path: str | os.PathLike) -> Primitives3D:
                                    if k in data})
     except (TypeError, ValueError) as e:
         raise ValueError(f"malformed .npz {os.fspath(path)!r}: {e}") from None
-    validate_primitives(prims)
+    validate_primitives(prims, unit_tol)
     return prims
 
 
