@@ -32,7 +32,8 @@ The rotation is the matrix with columns (a x n, a, n) and rpy its extrinsic x-y-
 
 Undefined frames -> valid = False with finite placeholder values (never NaN): coincident
 primitives, both primitives on the joining line (no plane), and for EGA1 an edge parallel to
-the approach (perp_n(Theta) ~ 0). Placeholders: n = (0, 0, -1), a = (0, 1, 0), position the
+the approach (perp_n(Theta) ~ 0; exactly that cannot happen, since Theta_i is orthogonal to n_1
+and n_1 . (sw n_2) >= 0, so this is a guard against round-off only). Placeholders: n = (0, 0, -1), a = (0, 1, 0), position the
 formula's (finite) value.
 """
 
