@@ -187,7 +187,7 @@ class StereoRig:
         import cv2
 
         R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(
-            self.K1, self.D1, self.K2, self.D2, self.image_size, self.R, self.T,
+            self.K1, self.D1, self.K2, self.D2, self.image_size, self.R, self.T.reshape(3, 1),
             flags=cv2.CALIB_ZERO_DISPARITY, alpha=-1,
         )
         if abs(P2[1, 3]) > abs(P2[0, 3]):

@@ -1,0 +1,190 @@
+"""Images -> 3D spatial primitives, for a user's stereo pair or a rendered scene (ERG sec. IV).
+
+`extract_3d(left, right, rig)` runs 2D extraction on both images, stereo matching and
+reconstruction, and returns a `Primitives3D` whose 2D fields (xy, theta) are the LEFT 2D
+primitive, whose phase and colours are the left primitive's, and whose neighbours are the left
+2D collinear neighbours remapped to indices of the 3D set (-1 where the neighbour found no
+match). Positions are in the rig's world frame: the left camera frame (OpenCV: x right, y down,
+z forward; viewpoint zeros) for a rig read from a calibration file, the MuJoCo world (viewpoint
+= left camera centre) for a rendered scene.
+
+`scene_primitives(name)` renders a scene of `mjxgrasp.sim.scenes` (no gripper) and adds
+`object_id` from the segmentation: for each primitive, among the left-image pixels within 2 px
+of its position, the one whose depth is closest to the primitive's depth gives the object
+(an edge pixel borders two surfaces; the reconstructed depth says which one it lies on).
+
+`ground_truth_errors` compares primitives with the rendered depth (SPEC: the simulator's
+ground truth), per primitive:
+- `position`: distance to the reference point, the left viewing ray through the primitive's
+  pixel at the nearest depth within its 3x3 pixel neighbourhood (at an occluding contour the
+  edge belongs to the nearer, occluding surface);
+- `surface`: distance to the nearest point of the left depth map's point cloud (all pixels);
+- `direction`: angle (rad, sign-free) to the reference edge direction, the chord between the
+  reference points of the previous and next 2D primitive on the same left contour (~5 px on
+  each side; the primitive itself where one end has none), which does not use the primitive's
+  own orientation; NaN where the chord's reference depths differ by more than 2 cm (it
+  crosses a depth discontinuity) or it is longer than 12 px.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjxgrasp.types import Primitives2D, Primitives3D
+from mjxgrasp.vision.primitives import PrimitiveParams, as_rgb_float, extract_primitives
+from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.vision.stereo import StereoMatches, StereoParams, match, reconstruct
+
+
+def _check_pair(left, right, rig: StereoRig):
+    a = as_rgb_float(left, "left image")
+    b = as_rgb_float(right, "right image")
+    if a.shape != b.shape:
+        raise ValueError(f"left and right images differ in size: {a.shape[1]}x{a.shape[0]} vs {b.shape[1]}x{b.shape[0]}")
+    if (a.shape[1], a.shape[0]) != tuple(rig.image_size):
+        raise ValueError(
+            f"images are {a.shape[1]}x{a.shape[0]} but the calibration is for "
+            f"{rig.image_size[0]}x{rig.image_size[1]}"
+        )
+    return a, b
+
+
+def assemble(left2d: Primitives2D, matches: StereoMatches, rig: StereoRig) -> Primitives3D:
+    """Primitives3D (world frame of the rig) from matched left primitives."""
+    pos_cam, dir_cam = reconstruct(matches, rig)
+    idx = matches.left
+    remap = np.full(len(left2d.xy), -1, dtype=np.int64)
+    remap[idx] = np.arange(len(idx))
+    nb = np.asarray(left2d.neighbors)[idx]
+    nb3 = np.where(nb >= 0, remap[np.maximum(nb, 0)], -1).astype(np.int64)
+    return Primitives3D(
+        position=rig.left_to_world(pos_cam),
+        direction=rig.rotate_to_world(dir_cam),
+        phase=np.asarray(left2d.phase, dtype=np.float64)[idx],
+        color=np.asarray(left2d.color, dtype=np.float64)[idx],
+        xy=np.asarray(left2d.xy, dtype=np.float64)[idx],
+        theta=np.asarray(left2d.theta, dtype=np.float64)[idx],
+        neighbors=nb3.reshape(len(idx), -1),
+        object_id=np.full(len(idx), -1, dtype=np.int64),
+        viewpoint=rig.left_centre_world,
+    )
+
+
+def extract_3d(left, right, rig: StereoRig, *, params: PrimitiveParams | None = None,
+               stereo: StereoParams | None = None, next_left=None, next_right=None,
+               return_details: bool = False):
+    """Stereo images -> Primitives3D.
+
+    Args:
+      left, right: (H, W, 3) RGB images (uint8 or float in [0, 1]) of the calibrated pair,
+        rectified or not; their size must be the calibration's `image_size`.
+      rig: the StereoRig.
+      params, stereo: extraction and matching parameters (defaults if None).
+      next_left, next_right: optional next frames for the optical flow of the 2D primitives.
+      return_details: also return a dict with the 2D sets (`left2d`, `right2d`) and `matches`.
+    """
+    a, b = _check_pair(left, right, rig)
+    l2 = extract_primitives(a, params, next_left)
+    r2 = extract_primitives(b, params, next_right)
+    m = match(l2, r2, rig, stereo)
+    p3 = assemble(l2, m, rig)
+    if return_details:
+        return p3, {"left2d": l2, "right2d": r2, "matches": m}
+    return p3
+
+
+def _window(img: np.ndarray, xy: np.ndarray, r: int):
+    """(N, (2r+1)^2) values of img around the rounded pixel positions (clamped at borders)."""
+    h, w = img.shape[:2]
+    o = np.arange(-r, r + 1)
+    ox, oy = np.meshgrid(o, o)
+    x = np.clip(np.rint(xy[:, 0]).astype(np.intp)[:, None] + ox.ravel(), 0, w - 1)
+    y = np.clip(np.rint(xy[:, 1]).astype(np.intp)[:, None] + oy.ravel(), 0, h - 1)
+    return img[y, x]
+
+
+def object_ids_from_segmentation(prims: Primitives3D, rig: StereoRig, depth: np.ndarray, seg: np.ndarray,
+                                 radius: int = 2) -> np.ndarray:
+    """(N,) object index per primitive (see module docstring), -1 for background."""
+    if prims.n == 0:
+        return np.zeros(0, dtype=np.int64)
+    z = rig.world_to_left(prims.position)[:, 2]
+    dw = _window(depth, prims.xy, radius)
+    sw = _window(seg, prims.xy, radius)
+    k = np.argmin(np.abs(dw - z[:, None]), axis=1)
+    return sw[np.arange(prims.n), k].astype(np.int64)
+
+
+def reference_points(rig: StereoRig, depth: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(N, 3) left-camera-frame points on the left rays through xy at the 3x3 nearest depth."""
+    z = _window(depth, xy, 1).min(axis=1)
+    return rig.backproject(xy, z)
+
+
+def ground_truth_errors(prims: Primitives3D, rig: StereoRig, depth_left: np.ndarray, left2d: Primitives2D,
+                        left_index: np.ndarray) -> dict:
+    """Per-primitive errors against the rendered left depth map (see module docstring).
+
+    Args:
+      prims: the 3D primitives (world frame of `rig`).
+      rig, depth_left: the rig and the left z-depth map (metres) it was rendered with.
+      left2d, left_index: the full left 2D set and, per 3D primitive, its index there
+        (`matches.left`), for the contour neighbours that define the reference direction.
+
+    Returns dict of (N,) arrays: position (m), surface (m), direction (rad, NaN where undefined).
+    """
+    from scipy.spatial import cKDTree
+
+    pos = rig.world_to_left(prims.position)
+    xy = np.asarray(prims.xy, dtype=np.float64)
+    ref = reference_points(rig, depth_left, xy)
+    h, w = depth_left.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    cloud = rig.backproject(np.stack([xx.ravel(), yy.ravel()], 1), depth_left.ravel())
+    surf, _ = cKDTree(cloud).query(pos)
+    # reference direction: chord between the reference points of the contour neighbours
+    idx = np.asarray(left_index, dtype=np.intp)
+    n2 = len(left2d.xy)
+    cid = np.asarray(left2d.contour_id)
+    xy2 = np.asarray(left2d.xy, dtype=np.float64)
+    prev_ok = (idx > 0) & (cid[np.maximum(idx - 1, 0)] == cid[idx])
+    next_ok = (idx < n2 - 1) & (cid[np.minimum(idx + 1, n2 - 1)] == cid[idx])
+    pa = np.where(prev_ok[:, None], xy2[np.maximum(idx - 1, 0)], xy)
+    pb = np.where(next_ok[:, None], xy2[np.minimum(idx + 1, n2 - 1)], xy)
+    a, b = reference_points(rig, depth_left, pa), reference_points(rig, depth_left, pb)
+    g = b - a
+    valid = (prev_ok | next_ok) & (np.abs(b[:, 2] - a[:, 2]) <= 0.02) & (np.hypot(*(pb - pa).T) <= 12.0)
+    g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
+    d = rig.world_to_left(prims.position + prims.direction) - pos  # direction in the camera frame
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    ang = np.arccos(np.clip(np.abs(np.sum(d * g, axis=1)), 0.0, 1.0))
+    return {
+        "position": np.linalg.norm(pos - ref, axis=1),
+        "surface": surf,
+        "direction": np.where(valid, ang, np.nan),
+    }
+
+
+def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height: int = 480,
+                     params: PrimitiveParams | None = None, stereo: StereoParams | None = None):
+    """Render a scene (no gripper) and extract its 3D primitives in the world frame.
+
+    Returns:
+      (Primitives3D with object_id from segmentation, extras) where extras holds `frame`
+      (render.StereoFrame), `rig`, `left2d`, `right2d`, `matches` and `model`.
+    """
+    import mujoco
+
+    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.vision.render import StereoRenderer
+
+    model = build_scene(scene_name, seed=seed).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with StereoRenderer(model, width, height) as r:
+        frame = r.render(data)
+        rig = r.rig(data)
+    p3, det = extract_3d(frame.left, frame.right, rig, params=params, stereo=stereo, return_details=True)
+    oid = object_ids_from_segmentation(p3, rig, frame.depth_left, frame.seg_left)
+    p3 = Primitives3D(**{**{k: getattr(p3, k) for k in p3.__dataclass_fields__}, "object_id": oid})
+    return p3, {"frame": frame, "rig": rig, "model": model, **det}
