@@ -128,7 +128,7 @@ def _deltas(cfg: GeometryConfig) -> tuple[float, ...]:
 
 @functools.partial(jax.jit, static_argnames=("eps_sin", "eps_dist", "eps", "deltas"))
 def _egas_jax(pos, dirn, viewpoint, pi, pj, *, eps_sin, eps_dist, eps, deltas):
-    return _egas_xp(jnp, pos, dirn, viewpoint, pi, pj, eps_sin, eps_dist, eps, deltas)
+    return _pack(jnp, _egas_xp(jnp, pos, dirn, viewpoint, pi, pj, eps_sin, eps_dist, eps, deltas))
 
 
 def _pack(xp, out) -> Grasps:
@@ -163,11 +163,18 @@ def egas(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None)
     cfg = cfg or default_config()
     n = int(np.shape(prims.position)[0])
     pi, pj = _pairs(pair_i, pair_j, n)
+    p = pi.shape[0]
+    # pad P to a power of two (>= 64) so that varying pair counts reuse a few compilations
+    padded = max(64, 1 << max(0, p - 1).bit_length())
+    pad = np.zeros(padded - p, dtype=np.int64)
     out = _egas_jax(jnp.asarray(prims.position, jnp.float32), jnp.asarray(prims.direction, jnp.float32),
-                    jnp.asarray(prims.viewpoint, jnp.float32), jnp.asarray(pi, jnp.int32),
-                    jnp.asarray(pj, jnp.int32), eps_sin=float(cfg.eps_sin),
+                    jnp.asarray(prims.viewpoint, jnp.float32),
+                    jnp.asarray(np.concatenate([pi, pad]), jnp.int32),
+                    jnp.asarray(np.concatenate([pj, pad]), jnp.int32), eps_sin=float(cfg.eps_sin),
                     eps_dist=float(cfg.eps_dist_m), eps=float(cfg.ega4_eps), deltas=_deltas(cfg))
-    return _pack(jnp, out)
+    if padded != p:
+        out = jax.tree_util.tree_map(lambda x: x[:HYPOTHESES_PER_PAIR * p], out)
+    return out
 
 
 def egas_numpy(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None) -> Grasps:
