@@ -298,11 +298,13 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
         missing = [c for c in GRASP_COLUMNS if c not in names]
         if missing:
             raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: missing columns {missing}")
+        body = f.read()
+    if body.strip():
         try:
-            table = np.loadtxt(f, delimiter=",", ndmin=2, dtype=np.float64)
+            table = np.loadtxt(body.splitlines(), delimiter=",", ndmin=2, dtype=np.float64)
         except ValueError as e:
             raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: {e}") from None
-    if table.size == 0:
+    else:
         table = np.zeros((0, len(names)))
     if table.shape[1] != len(names):
         raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: {table.shape[1]} values per "

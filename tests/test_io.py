@@ -1,0 +1,201 @@
+"""Interchange formats (.npz primitives, grasp CSV) and the rpy helpers (scipy as oracle)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from conftest import random_primitives
+from mjxgrasp import io
+from mjxgrasp.io import make_grasps, make_primitives
+
+FIELDS = ("position", "direction", "phase", "color", "xy", "theta", "neighbors", "object_id", "viewpoint")
+
+
+def _replace(p, **kw):
+    d = {f: getattr(p, f) for f in FIELDS}
+    d.update(kw)
+    return make_primitives(**d)
+
+
+def _random_grasps(rng, m):
+    rot = Rotation.random(m, random_state=int(rng.integers(1 << 31))).as_matrix()
+    n, a = rot[:, :, 2], rot[:, :, 1]
+    return make_grasps(pair_i=rng.integers(0, 50, m), pair_j=rng.integers(0, 50, m),
+                       ega=rng.integers(1, 6, m), position=rng.normal(size=(m, 3)),
+                       rpy=io.frame_to_rpy(n, a), delta=rng.uniform(0, 0.1, m), approach=n,
+                       normal=a, valid=rng.random(m) < 0.7)
+
+
+# ---------------------------------------------------------------- rpy helpers
+
+def test_rpy_to_matrix_matches_scipy_extrinsic_xyz():
+    rng = np.random.default_rng(0)
+    rpy = rng.uniform(-np.pi, np.pi, (50, 3)) * [1, 0.5, 1]
+    np.testing.assert_allclose(io.rpy_to_matrix(rpy), Rotation.from_euler("xyz", rpy).as_matrix(), atol=1e-12)
+
+
+def test_frame_to_rpy_roundtrip_including_gimbal_lock():
+    rot = Rotation.random(200, random_state=1).as_matrix()
+    extra = Rotation.from_euler("xyz", [[0.3, np.pi / 2, -1.0], [0.0, -np.pi / 2, 2.0]]).as_matrix()
+    rot = np.concatenate([rot, extra])
+    n, a = rot[:, :, 2], rot[:, :, 1]
+    rpy = io.frame_to_rpy(n, a)
+    np.testing.assert_allclose(io.rpy_to_matrix(rpy), rot, atol=1e-9)
+    np.testing.assert_allclose(io.frame_matrix(n, a), rot, atol=1e-12)  # x = a x n
+    assert (np.abs(rpy[-2:, 0]) < 1e-12).all()  # gimbal lock: roll set to 0
+
+
+def test_io_and_geometry_do_not_import_opencv_or_mujoco():
+    code = ("import sys; import mjxgrasp.io, mjxgrasp.relations, mjxgrasp.ega, mjxgrasp.grouping, "
+            "mjxgrasp.hypotheses, mjxgrasp.synthetic, mjxgrasp.config; "
+            "bad = [m for m in ('cv2', 'mujoco') if m in sys.modules]; assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ---------------------------------------------------------------- primitives
+
+def test_primitives_roundtrip(tmp_path):
+    p = random_primitives(np.random.default_rng(1), 9, k=3)
+    path = tmp_path / "p.npz"
+    io.save_primitives(path, p)
+    q = io.load_primitives(path)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(p, f), getattr(q, f), err_msg=f)
+
+
+def test_optional_keys_default(tmp_path):
+    p = random_primitives(np.random.default_rng(2), 5)
+    path = tmp_path / "p.npz"
+    np.savez(path, **{f: getattr(p, f) for f in io.PRIMITIVE_REQUIRED})
+    q = io.load_primitives(path)
+    assert q.neighbors.shape == (5, 0) and (q.object_id == -1).all() and (q.viewpoint == 0).all()
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda p: {"position": _rows_set(p.position, [3, 17], np.nan)},
+     r"primitives contain NaN at rows \[3, 17\] \(field position\)"),
+    (lambda p: {"theta": _rows_set(p.theta, [4], np.inf)}, r"primitives contain inf at rows \[4\]"),
+    (lambda p: {"color": _rows_set(p.color, [2], np.nan)}, r"NaN at rows \[2\] \(field color\)"),
+    (lambda p: {"direction": _rows_set(p.direction, [1, 5], 0.5)}, r"direction is not unit length at rows \[1, 5\]"),
+    (lambda p: {"xy": p.xy[:, :1]}, r"xy must have shape \(20, 2\), got \(20, 1\)"),
+    (lambda p: {"color": p.color[:, :2]}, r"color must have shape \(20, 3, 3\)"),
+    (lambda p: {"viewpoint": np.zeros(2)}, r"viewpoint must have shape \(3,\)"),
+    (lambda p: {"color": _rows_set(p.color, [7], 1.5)}, r"color outside \[0, 1\] at rows \[7\]"),
+    (lambda p: {"neighbors": _rows_set(np.full((20, 2), -1), [6], 20)}, r"neighbors out of range \[-1, 20\) at rows \[6\]"),
+    (lambda p: {"neighbors": np.zeros(20, dtype=int)}, r"neighbors must have shape \(N, K\)"),
+])
+def test_validate_primitives_names_the_problem(change, match):
+    p = random_primitives(np.random.default_rng(3), 20)
+    with pytest.raises(ValueError, match=match):
+        io.validate_primitives(_replace(p, **change(p)))
+
+
+def _rows_set(arr, rows, value):
+    arr = np.array(arr, dtype=np.float64 if np.asarray(arr).dtype.kind == "f" else None)
+    arr[rows] = value
+    return arr
+
+
+def test_too_few_primitives(tmp_path):
+    p = random_primitives(np.random.default_rng(4), 1)
+    with pytest.raises(ValueError, match="need at least 2 primitives, got N = 1"):
+        io.validate_primitives(p)
+    with pytest.raises(ValueError, match="at least 2"):
+        io.save_primitives(tmp_path / "x.npz", p)
+
+
+def test_malformed_npz(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"this is not a zip file")
+    with pytest.raises(ValueError, match="malformed .npz"):
+        io.load_primitives(bad)
+    p = random_primitives(np.random.default_rng(5), 4)
+    part = tmp_path / "part.npz"
+    np.savez(part, position=p.position, direction=p.direction)
+    with pytest.raises(ValueError, match=r"missing keys \['phase', 'color', 'xy', 'theta'\]"):
+        io.load_primitives(part)
+    nan = tmp_path / "nan.npz"
+    np.savez(nan, **{f: getattr(p, f) for f in FIELDS} | {"phase": np.array([0, np.nan, 0, 0])})
+    with pytest.raises(ValueError, match=r"NaN at rows \[1\]"):
+        io.load_primitives(nan)
+    with pytest.raises(FileNotFoundError):
+        io.load_primitives(tmp_path / "missing.npz")
+
+
+# ---------------------------------------------------------------- grasps
+
+def test_grasp_csv_roundtrip(tmp_path):
+    g = _random_grasps(np.random.default_rng(6), 40)
+    path = tmp_path / "g.csv"
+    io.save_grasps_csv(path, g)
+    header = path.read_text().splitlines()[0]
+    assert header == "pair_i,pair_j,ega,x,y,z,roll,pitch,yaw,delta,nx,ny,nz,ax,ay,az,valid"
+    h = io.load_grasps_csv(path)
+    for f in ("pair_i", "pair_j", "ega", "valid"):
+        np.testing.assert_array_equal(getattr(g, f), getattr(h, f))
+    for f in ("position", "rpy", "delta", "approach", "normal"):
+        np.testing.assert_allclose(getattr(g, f), getattr(h, f), rtol=1e-8, atol=1e-9)
+
+
+def test_empty_grasp_csv_roundtrip(tmp_path):
+    g = _random_grasps(np.random.default_rng(7), 0)
+    path = tmp_path / "g.csv"
+    io.save_grasps_csv(path, g)
+    assert io.load_grasps_csv(path).m == 0
+
+
+def _csv_with(tmp_path, g, edit):
+    path = tmp_path / "g.csv"
+    io.save_grasps_csv(path, g)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(edit(lines)) + "\n")
+    return path
+
+
+def _set_cell(lines, row, col, value):
+    cols = lines[0].split(",")
+    cells = lines[row + 1].split(",")
+    cells[cols.index(col)] = value
+    return lines[: row + 1] + [",".join(cells)] + lines[row + 2:]
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda ls: [ls[0].replace(",nz", "")] + [",".join(l.split(",")[:12] + l.split(",")[13:]) for l in ls[1:]],
+     r"missing columns \['nz'\]"),
+    (lambda ls: _set_cell(ls, 2, "x", "abc"), "malformed grasp CSV"),
+    (lambda ls: _set_cell(ls, 3, "y", "nan"), r"grasps contain NaN at rows \[3\] \(field position\)"),
+    (lambda ls: _set_cell(ls, 1, "ega", "7"), r"ega outside 1..5 at rows \[1\]"),
+    (lambda ls: _set_cell(ls, 4, "delta", "-0.01"), r"negative delta at rows \[4\]"),
+    (lambda ls: _set_cell(ls, 0, "nx", "2.0"), r"approach n is not unit length at rows \[0\]"),
+    (lambda ls: _set_cell(ls, 2, "valid", "3"), "valid not 0/1"),
+    (lambda ls: _set_cell(ls, 2, "pair_i", "1.5"), "column pair_i is not integer"),
+    (lambda ls: ls[:2] + [ls[2] + ",5"], "malformed grasp CSV .*column"),
+    (lambda ls: [], "empty file"),
+])
+def test_malformed_grasp_csv(tmp_path, edit, match):
+    g = _random_grasps(np.random.default_rng(8), 6)
+    with pytest.raises(ValueError, match=match):
+        io.load_grasps_csv(_csv_with(tmp_path, g, edit))
+
+
+def test_validate_grasps_frame_errors():
+    g = _random_grasps(np.random.default_rng(9), 6)
+    a = g.normal.copy()
+    a[2] = g.approach[2]  # a = n: not orthogonal
+    with pytest.raises(ValueError, match=r"not orthogonal at rows \[2\]"):
+        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position, g.rpy, g.delta,
+                                       g.approach, a, g.valid))
+    rpy = g.rpy.copy()
+    rpy[5, 2] += 0.1
+    with pytest.raises(ValueError, match=r"rpy inconsistent .* at rows \[5\]"):
+        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position, rpy, g.delta,
+                                       g.approach, g.normal, g.valid))
+    # the (n x a, a, n) matrix of types.py would be a reflection: the rpy of the proper
+    # rotation (a x n, a, n) is what validates
+    with pytest.raises(ValueError, match="rpy inconsistent"):
+        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position,
+                                       io.frame_to_rpy(g.approach, -g.normal), g.delta,
+                                       g.approach, g.normal, g.valid))
