@@ -8,7 +8,9 @@ match). Positions are in the rig's world frame: the left camera frame (OpenCV: x
 z forward; viewpoint zeros) for a rig read from a calibration file, the MuJoCo world (viewpoint
 = left camera centre) for a rendered scene.
 
-`scene_primitives(name)` renders a scene of `mjxgrasp.sim.scenes` (no gripper) and adds
+`scene_primitives(name)` renders a scene of `mjxgrasp.sim.scenes` (no gripper; 4x multisample
+anti-aliasing by default, as a real camera integrates light over each pixel: without it the
+jagged edges cost ~3 deg of median direction error on the cup) and adds
 `object_id` from the segmentation: for each primitive, among the left-image pixels within 2 px
 of its position, the one whose depth is closest to the primitive's depth gives the object
 (an edge pixel borders two surfaces; the reconstructed depth says which one it lies on).
@@ -20,10 +22,10 @@ ground truth), per primitive:
   edge belongs to the nearer, occluding surface);
 - `surface`: distance to the nearest point of the left depth map's point cloud (all pixels);
 - `direction`: angle (rad, sign-free) to the reference edge direction, the chord between the
-  reference points of the previous and next 2D primitive on the same left contour (~5 px on
-  each side; the primitive itself where one end has none), which does not use the primitive's
-  own orientation; NaN where the chord's reference depths differ by more than 2 cm (it
-  crosses a depth discontinuity) or it is longer than 12 px.
+  reference points of the 2D primitives `span` (default 2, ~10 px) samples before and after it
+  on the same left contour, which does not use the primitive's own orientation (a symmetric
+  chord is parallel to the tangent of a circular arc at its middle); NaN where a side has no
+  sample or the chord's reference depths differ by more than 2 cm (a depth discontinuity).
 """
 
 from __future__ import annotations
@@ -122,7 +124,7 @@ def reference_points(rig: StereoRig, depth: np.ndarray, xy: np.ndarray) -> np.nd
 
 
 def ground_truth_errors(prims: Primitives3D, rig: StereoRig, depth_left: np.ndarray, left2d: Primitives2D,
-                        left_index: np.ndarray) -> dict:
+                        left_index: np.ndarray, span: int = 2) -> dict:
     """Per-primitive errors against the rendered left depth map (see module docstring).
 
     Args:
@@ -147,13 +149,19 @@ def ground_truth_errors(prims: Primitives3D, rig: StereoRig, depth_left: np.ndar
     n2 = len(left2d.xy)
     cid = np.asarray(left2d.contour_id)
     xy2 = np.asarray(left2d.xy, dtype=np.float64)
-    prev_ok = (idx > 0) & (cid[np.maximum(idx - 1, 0)] == cid[idx])
-    next_ok = (idx < n2 - 1) & (cid[np.minimum(idx + 1, n2 - 1)] == cid[idx])
-    pa = np.where(prev_ok[:, None], xy2[np.maximum(idx - 1, 0)], xy)
-    pb = np.where(next_ok[:, None], xy2[np.minimum(idx + 1, n2 - 1)], xy)
+    pa, pb = xy.copy(), xy.copy()
+    got_a, got_b = np.zeros(len(idx), bool), np.zeros(len(idx), bool)
+    for k in range(1, span + 1):  # the farthest same-contour sample within `span` on each side
+        ka, kb = np.maximum(idx - k, 0), np.minimum(idx + k, n2 - 1)
+        ok_a = (idx - k >= 0) & (cid[ka] == cid[idx]) & (np.hypot(*(xy2[ka] - xy).T) <= 6.0 * k)
+        ok_b = (idx + k < n2) & (cid[kb] == cid[idx]) & (np.hypot(*(xy2[kb] - xy).T) <= 6.0 * k)
+        pa = np.where(ok_a[:, None], xy2[ka], pa)
+        pb = np.where(ok_b[:, None], xy2[kb], pb)
+        got_a |= ok_a
+        got_b |= ok_b
     a, b = reference_points(rig, depth_left, pa), reference_points(rig, depth_left, pb)
     g = b - a
-    valid = (prev_ok | next_ok) & (np.abs(b[:, 2] - a[:, 2]) <= 0.02) & (np.hypot(*(pb - pa).T) <= 12.0)
+    valid = got_a & got_b & (np.abs(b[:, 2] - a[:, 2]) <= 0.02)
     g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
     d = rig.world_to_left(prims.position + prims.direction) - pos  # direction in the camera frame
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
@@ -166,7 +174,8 @@ def ground_truth_errors(prims: Primitives3D, rig: StereoRig, depth_left: np.ndar
 
 
 def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height: int = 480,
-                     params: PrimitiveParams | None = None, stereo: StereoParams | None = None):
+                     params: PrimitiveParams | None = None, stereo: StereoParams | None = None,
+                     multisamples: int = 4):
     """Render a scene (no gripper) and extract its 3D primitives in the world frame.
 
     Returns:
@@ -181,7 +190,7 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
     model = build_scene(scene_name, seed=seed).compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    with StereoRenderer(model, width, height) as r:
+    with StereoRenderer(model, width, height, multisamples=multisamples) as r:
         frame = r.render(data)
         rig = r.rig(data)
     p3, det = extract_3d(frame.left, frame.right, rig, params=params, stereo=stereo, return_details=True)

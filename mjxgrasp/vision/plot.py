@@ -53,7 +53,7 @@ def draw_primitives_3d(ax, prims: Primitives3D, length: float = 0.006, title: st
     if len(p):
         segs = np.stack([p - d * length / 2, p + d * length / 2], axis=1)
         ax.add_collection3d(Line3DCollection(segs, colors=c, linewidths=1.5))
-        lo, hi = p.min(axis=0), p.max(axis=0)
+        lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)  # robust to outliers
         mid, r = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-3)
         ax.set_xlim(mid[0] - r, mid[0] + r)
         ax.set_ylim(mid[1] - r, mid[1] + r)

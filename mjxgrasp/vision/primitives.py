@@ -12,7 +12,7 @@ Choices made here, where the papers give no numbers:
   single energy maximum across the contour (a plain g g^T + H H gives side lobes beside lines).
   Amplitude `A = sqrt(trace(B) / 3)` is in intensity units: a step of contrast c has A ~ 0.56 c.
 - Orientation theta in [0, pi): the principal axis of the sub-pixel edge points within
-  `fit_halfwidth` (default 4) traced pixels on both sides along the contour (more accurate than
+  `fit_halfwidth` (default 6) traced pixels on both sides along the contour (more accurate than
   the filter's own orientation on aliased rendered edges; the stereo direction needs it); the
   minor eigenvector of B (smoothed with `tensor_sigma`) where fewer than 3 points are there.
 - Points of interest: non-maximum suppression of A along the normal (compared with the
@@ -59,7 +59,7 @@ class PrimitiveParams:
     color_offset: float = 3.0  # px from the contour where the side colours are read
     col_min: float = 0.85  # collinearity needed for a neighbour link
     flow_window: int = 15  # px, Lucas-Kanade window
-    fit_halfwidth: int = 4  # traced pixels on each side used to fit the orientation
+    fit_halfwidth: int = 6  # traced pixels on each side used to fit the orientation
 
 
 def as_rgb_float(image, name: str = "image") -> np.ndarray:

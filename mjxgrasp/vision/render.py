@@ -82,10 +82,11 @@ class StereoRenderer:
       width, height: image size in pixels (default 640 x 480).
       left, right: camera names.
       geomgroup: 6 flags, which geom groups are drawn (default groups 0-2).
+      multisamples: MSAA samples per pixel (0 = off, the fast default).
     """
 
     def __init__(self, model, width: int = 640, height: int = 480, left: str = "left",
-                 right: str = "right", geomgroup=(1, 1, 1, 0, 0, 0)):
+                 right: str = "right", geomgroup=(1, 1, 1, 0, 0, 0), multisamples: int = 0):
         import mujoco
 
         if width <= 0 or height <= 0:
@@ -100,7 +101,7 @@ class StereoRenderer:
         old = (model.vis.global_.offwidth, model.vis.global_.offheight, model.vis.quality.offsamples)
         model.vis.global_.offwidth = max(old[0], self.width)
         model.vis.global_.offheight = max(old[1], self.height)
-        model.vis.quality.offsamples = 0
+        model.vis.quality.offsamples = int(multisamples)
         try:
             self._renderer = mujoco.Renderer(model, self.height, self.width)
         finally:

@@ -1,0 +1,83 @@
+"""`mjxgrasp primitives`: stereo images (rendered scene or your own pair) -> 3D primitives (.npz).
+
+Examples:
+  mjxgrasp primitives --scene cup --out P.npz --plot P.png
+  mjxgrasp primitives --left L.png --right R.png --calib C.yaml --out P.npz
+
+For a scene, positions are in the MuJoCo world frame and the viewpoint is the left camera
+centre; object_id comes from the rendered segmentation. For your own images, positions are in
+the left camera frame (OpenCV: x right, y down, z forward, metres), viewpoint zeros and
+object_id -1. The calibration is OpenCV FileStorage YAML with K1, D1, K2, D2, R, T,
+image_width, image_height (see mjxgrasp.vision.rig).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "3D spatial primitives from a rendered scene or a calibrated stereo pair (.npz, optional Fig. 1 plot)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scene", help="render this scene (see `mjxgrasp scenes`)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only; default 0)")
+    parser.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
+    parser.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
+    parser.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")
+    parser.add_argument("--out", metavar="P.npz", required=True, help="write the primitives here")
+    parser.add_argument("--plot", metavar="F.png", help="also draw a Fig. 1 style figure")
+    parser.add_argument("--width", type=int, default=640, help="render width for --scene (default 640)")
+    parser.add_argument("--height", type=int, default=480, help="render height for --scene (default 480)")
+    parser.add_argument("--max-depth", type=float, default=5.0, help="farthest depth searched, m (default 5)")
+    parser.add_argument("--min-depth", type=float, default=0.1, help="nearest depth searched, m (default 0.1)")
+
+
+def read_rgb(path: str):
+    """Read an image file as RGB; ValueError for unreadable or grayscale files."""
+    import os
+
+    import cv2
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"no image file {path!r}")
+    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if img is None or img.size == 0:
+        raise ValueError(f"cannot read image {path!r} (empty or not an image)")
+    if img.ndim == 2 or img.shape[2] == 1:
+        raise ValueError(f"image {path!r} is grayscale: a colour image is needed for the colour modality")
+    return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjxgrasp import io
+    from mjxgrasp.vision import pipeline
+    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.vision.stereo import StereoParams
+
+    stereo = StereoParams(min_depth=args.min_depth, max_depth=args.max_depth)
+    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
+    if args.scene and own:
+        raise ValueError("give either --scene or --left/--right/--calib, not both")
+    if args.scene:
+        prims, ex = pipeline.scene_primitives(args.scene, seed=args.seed, width=args.width,
+                                              height=args.height, stereo=stereo)
+        left_img, right_img, camera_frame = ex["frame"].left, ex["frame"].right, False
+    else:
+        if len(own) != 3:
+            missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
+            raise ValueError(f"own images need --left, --right and --calib (missing {', '.join(missing)}), or use --scene")
+        rig = StereoRig.from_yaml(args.calib)
+        left_img, right_img = read_rgb(args.left), read_rgb(args.right)
+        prims, ex = pipeline.extract_3d(left_img, right_img, rig, stereo=stereo, return_details=True)
+        camera_frame = True
+    io.save_primitives(args.out, prims)
+    if args.plot:
+        from mjxgrasp.vision.plot import figure_1
+
+        figure_1(args.plot, left_img, prims, ex["left2d"], right_img, ex["right2d"], camera_frame=camera_frame,
+                 title=args.scene or args.left)
+    rej = ex["matches"].rejected
+    print(f"{prims.n} 3D primitives from {len(ex['left2d'].xy)} left / {len(ex['right2d'].xy)} right 2D "
+          f"primitives (rejected: {rej}) -> {args.out}", file=sys.stderr)
+    return 0
