@@ -308,6 +308,8 @@ def primitives(objects, camera: Camera | None = None, rng: np.random.Generator |
             uv = cam.project(pts)
             o = cam.project(pts + 1e-3 * tan) - uv
             o /= np.maximum(np.linalg.norm(o, axis=1, keepdims=True), 1e-12)
+            # theta is stored in [0, pi): left/right are relative to that orientation vector
+            o = np.where((np.mod(np.arctan2(o[:, 1], o[:, 0]), 2 * np.pi) >= np.pi)[:, None], -o, o)
             qa = cam.project(pts + 5e-3 * np.asarray(offa)) - uv
             a_left = (o[:, 0] * qa[:, 1] - o[:, 1] * qa[:, 0]) > 0
             left = np.where(a_left[:, None], cola, colb)
