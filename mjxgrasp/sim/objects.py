@@ -9,7 +9,7 @@ Choices made where the papers are silent (they give no object models):
   and capsules, so no object uses a cylinder. Round things are rings of thin boxes (hollow cup,
   tape roll, plate rim), small convex polygonal prisms built as meshes (<= 32 vertices: cup
   bottom, bottle, tea canister), capsules (cup handle, bottle neck) and boxes.
-- The cup is hollow: a 16-tile wall 4 mm thick on a 16-gon bottom 6 mm thick, so that a pinch
+- The cup is hollow: a 16-tile wall 4 mm thick on a 16-gon floor 6 mm thick, so that a pinch
   on the rim (EGA1/3) and an opening inside the cup (EGA2) can both work. The wall starts
   1 mm above the table: the bottom alone carries the cup at rest (fewer live contacts).
 - Masses are set exactly: each part gets `mass = M * rho_i V_i / sum(rho_j V_j)` with the
@@ -25,8 +25,14 @@ Choices made where the papers are silent (they give no object models):
   into the table); the default `"all"` lets every part collide with the table. With
   `object_contacts=False` objects do not collide with each other (in clutter, two hollow
   16-tile objects alone give 256 box-box pairs: the main MJX cost of cluttered scenes).
-- Visual-only helpers (none on objects yet) would use contype = conaffinity = 0 and group
-  `GROUP_VISUAL`; collision geoms of objects are in group `GROUP_OBJECT`.
+- Geom groups: object geoms that collide and render are in `GROUP_OBJECT` (1); where a shape
+  is drawn by a visual-only mesh (contype = conaffinity = 0, no mass, also `GROUP_OBJECT`),
+  the boxes that collide in its place are in `GROUP_COLLISION` (3), which MuJoCo does not
+  render by default. Renders, depth and segmentation therefore show every object fully and
+  every rendered geom belongs to its object's body. This keeps the number of distinct
+  meshes that collide small: the cup, plate, knife, box, puncher, tape and magnifier have
+  none; the bottle and the canister have one each (MJX compiles a convex collider per
+  distinct mesh and geom type pair).
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from typing import Callable
 
 import mujoco
 import numpy as np
+import scipy.spatial
 
 CT_TABLE = 1  # contype bit of the table plane
 CT_OBJECT = 2  # contype bit of every object geom
@@ -44,7 +51,8 @@ CT_GRIPPER = 4  # reserved for the gripper (execution stage)
 
 GROUP_TABLE = 0  # geom group of the table plane
 GROUP_OBJECT = 1  # geom group of object geoms (collision and visual)
-GROUP_VISUAL = 2  # geom group of visual-only helpers (contype = conaffinity = 0)
+GROUP_VISUAL = 2  # geom group of visual-only scene helpers (contype = conaffinity = 0)
+GROUP_COLLISION = 3  # collision-only helpers under a visual-only mesh (not rendered by default)
 
 _MAX_MESH_VERTS = 32  # MJX convex colliders cost grows with vertex count
 
@@ -130,30 +138,35 @@ class _Builder:
             fromto=np.concatenate([p0, p1]), size=[radius, 0, 0],
         )
 
-    def prism(self, part, outline, z0, z1, scale_top=1.0, rgba=None, material=None, base=False, rho=1.0):
-        """A convex prism (or frustum) mesh: `outline` (n, 2) convex polygon in the body xy
-        plane, extruded from z0 to z1, the top outline scaled by `scale_top` about the origin."""
-        outline = np.asarray(outline, float)
-        n = len(outline)
-        if 2 * n > _MAX_MESH_VERTS:
-            raise ValueError(f"{self.name}/{part}: {2 * n} mesh vertices > {_MAX_MESH_VERTS}")
-        bottom = np.column_stack([outline, np.full(n, z0)])
-        top = np.column_stack([outline * scale_top, np.full(n, z1)])
+    def mesh(self, part, rings, rgba=None, material=None, base=False, rho=1.0, visual=False):
+        """A convex mesh through horizontal polygon `rings`: a list of ((n_i, 2) convex outline
+        in the body xy plane, z). `visual=True`: rendered only (no collision, no mass)."""
+        pts = np.concatenate([np.column_stack([np.asarray(o, float), np.full(len(o), z)])
+                              for o, z in rings])
+        if len(pts) > _MAX_MESH_VERTS and not visual:
+            raise ValueError(f"{self.name}/{part}: {len(pts)} mesh vertices > {_MAX_MESH_VERTS}")
         mesh = self.spec.add_mesh()
         mesh.name = f"{self.name}/{part}"
-        mesh.uservert = np.concatenate([bottom, top]).ravel().tolist()
-        a0 = _polygon_area(outline)
-        a1 = a0 * scale_top**2
-        vol = (z1 - z0) / 3.0 * (a0 + a1 + math.sqrt(a0 * a1))
-        return self._geom(
-            part, mujoco.mjtGeom.mjGEOM_MESH, rgba, material, base, rho, vol, meshname=mesh.name,
+        mesh.uservert = pts.ravel().tolist()
+        g = self._geom(
+            part, mujoco.mjtGeom.mjGEOM_MESH, rgba, material, base, 0.0 if visual else rho,
+            float(scipy.spatial.ConvexHull(pts).volume), meshname=mesh.name,
         )
+        if visual:
+            g.contype = g.conaffinity = 0
+        return g
+
+    def prism(self, part, outline, z0, z1, scale_top=1.0, **kw):
+        """A convex prism (or frustum) mesh: `outline` (n, 2) extruded from z0 to z1, the top
+        outline scaled by `scale_top` about the origin."""
+        outline = np.asarray(outline, float)
+        return self.mesh(part, [(outline, z0), (outline * scale_top, z1)], **kw)
 
     def finish(self, mass: float):
         """Distribute `mass` over the parts by rho * volume."""
         w = np.array([p.rho * p.volume for p in self.parts])
         for p, wi in zip(self.parts, w):
-            p.geom.mass = float(mass * wi / w.sum())
+            p.geom.mass = float(mass * wi / w.sum())  # 0 for visual-only parts
 
 
 def _quat_zy(yaw: float, pitch: float) -> np.ndarray:
@@ -195,14 +208,14 @@ def _ring(b: _Builder, prefix: str, n: int, r_out: float, thick: float, z0: floa
 
 # RGBA colours (realistic, distinct from the wooden table and from each other).
 TABLE_RGBA = (0.62, 0.47, 0.32, 1.0)
-_WHITE_CERAMIC = (0.93, 0.93, 0.90, 1.0)
+_WHITE_CERAMIC = (0.86, 0.86, 0.83, 1.0)
 _CUP_BLUE = (0.16, 0.36, 0.72, 1.0)
 _STEEL = (0.80, 0.81, 0.84, 1.0)
 _BLACK_PLASTIC = (0.08, 0.08, 0.09, 1.0)
 _BOX_RED = (0.80, 0.12, 0.10, 1.0)
 _BOTTLE_GREEN = (0.12, 0.55, 0.28, 1.0)
 _CAP_WHITE = (0.95, 0.95, 0.95, 1.0)
-_PUNCHER_GREY = (0.35, 0.37, 0.40, 1.0)
+_PUNCHER_GREY = (0.55, 0.57, 0.60, 1.0)
 _PUNCHER_LEVER = (0.20, 0.30, 0.55, 1.0)
 _TAPE_SILVER = (0.70, 0.72, 0.75, 1.0)
 _LID_GOLD = (0.85, 0.68, 0.20, 1.0)
@@ -255,11 +268,23 @@ def ensure_materials(spec: mujoco.MjSpec) -> None:
 # ---------------------------------------------------------------- the objects
 
 
+def _floor(b: _Builder, part: str, apothem: float, z1: float, rgba):
+    """A flat 16-gon floor from z = 0 to z1: a visual-only 16-gon mesh over two collision boxes
+    (squares at 0 and 45 deg whose corners reach `apothem`), which keeps MJX free of a mesh
+    collider for it (each distinct mesh is its own collision group)."""
+    b.prism(part, ngon(apothem, 16), 0.0, z1, rgba=rgba, visual=True)
+    a = apothem / math.sqrt(2.0)
+    for k in range(2):
+        g = b.box(f"{part}_c{k}", [a, a, z1 / 2], [0, 0, z1 / 2], yaw=k * math.pi / 4,
+                  rgba=rgba, base=True)
+        g.group = GROUP_COLLISION
+
+
 def _plate(b: _Builder):
-    # Flat base (16-gon, apothem 8.5 cm) and a rim of 16 tiles sloping up to 12.5 cm radius,
-    # 2.2 cm high: the rim has air under it, as on a real plate.
+    # Flat base (16-gon, apothem 8.6 cm, 6 mm) and a rim of 16 tiles sloping up to 12.5 cm
+    # radius, 2.2 cm high: the rim has air under it, as on a real plate.
     n, r_in, r_out, h, t = 16, 0.083, 0.125, 0.022, 0.004
-    b.prism("base", ngon(0.086, n), 0.0, 0.006, rgba=_WHITE_CERAMIC, base=True)
+    _floor(b, "base", 0.086, 0.006, _WHITE_CERAMIC)
     z_in, z_out = 0.0045, h - t / 2  # tile mid-plane heights at its two ends
     pitch = math.atan2(z_out - z_in, r_out - r_in)
     length = math.hypot(r_out - r_in, z_out - z_in)
@@ -275,7 +300,7 @@ def _plate(b: _Builder):
 
 def _cup(b: _Builder):
     n, r, t, h = 16, 0.040, 0.004, 0.095
-    b.prism("bottom", ngon(r, n), 0.0, 0.006, rgba=_CUP_BLUE, base=True)
+    _floor(b, "bottom", r, 0.006, _CUP_BLUE)
     _ring(b, "wall", n, r, t, 0.001, h, rgba=_CUP_BLUE)
     hr, xo = 0.005, r + 0.022
     b.capsule("handle_top", [r - 0.002, 0, 0.078], [xo, 0, 0.078], hr, rgba=_CUP_BLUE)
@@ -284,11 +309,14 @@ def _cup(b: _Builder):
 
 
 def _knife(b: _Builder):
-    # Lying flat: handle (10 x 2 x 1.4 cm) and a tapered 2 mm blade (12 cm) as a convex prism.
+    # Lying flat: handle (10 x 2 x 1.4 cm) and a 2 mm blade (12 cm): a box collides, a tapered
+    # visual-only prism is what the cameras see.
     b.box("handle", [0.05, 0.010, 0.007], [-0.06, 0, 0.007], rgba=_BLACK_PLASTIC, base=True, rho=1.0)
+    g = b.box("blade_c", [0.060, 0.011, 0.001], [0.05, 0, 0.001], rgba=_STEEL, base=True, rho=7.0)
+    g.group = GROUP_COLLISION
     blade = np.array([[-0.010, -0.011], [0.08, -0.011], [0.11, -0.006], [0.12, 0.004],
                       [0.10, 0.011], [-0.010, 0.011]])
-    b.prism("blade", blade, 0.0, 0.002, rgba=_STEEL, base=True, rho=7.0)
+    b.prism("blade", blade, 0.0, 0.002, rgba=_STEEL, visual=True)
 
 
 def _cereal_box(b: _Builder):
@@ -297,9 +325,11 @@ def _cereal_box(b: _Builder):
 
 
 def _bottle(b: _Builder):
-    n, r = 16, 0.035
-    b.prism("body", ngon(r, n), 0.0, 0.150, rgba=_BOTTLE_GREEN, base=True, rho=1.0)
-    b.prism("shoulder", ngon(r, n), 0.150, 0.190, scale_top=0.4, rgba=_BOTTLE_GREEN, rho=0.3)
+    # One convex mesh (12-gon body to 15 cm, shoulder up to an 8-gon at 19 cm: 32 vertices)
+    # and a capsule neck with its cap.
+    body = ngon(0.035, 12)
+    b.mesh("body", [(body, 0.0), (body, 0.150), (ngon(0.014, 8), 0.190)],
+           rgba=_BOTTLE_GREEN, base=True, rho=1.0)
     b.capsule("neck", [0, 0, 0.192], [0, 0, 0.212], 0.013, rgba=_CAP_WHITE, rho=0.3)
 
 
@@ -307,9 +337,9 @@ def _puncher(b: _Builder):
     # Two-hole puncher, 14 cm wide: base plate, mechanism block at the back, sloping lever.
     b.box("base", [0.070, 0.045, 0.004], [0, 0, 0.004], rgba=_BLACK_PLASTIC, base=True, rho=3.0)
     b.box("body", [0.065, 0.022, 0.026], [0, 0.018, 0.034], rgba=_PUNCHER_GREY, rho=2.0)
-    pitch = math.atan2(0.020, 0.085)
+    pitch = math.atan2(0.025, 0.080)
     # yaw pi/2 puts the lever's local +x towards the back (+y); -pitch raises that end.
-    b.box("lever", [0.045, 0.066, 0.006], [0, -0.005, 0.058], yaw=math.pi / 2, pitch=-pitch,
+    b.box("lever", [0.042, 0.055, 0.005], [0, -0.010, 0.056], yaw=math.pi / 2, pitch=-pitch,
           rgba=_PUNCHER_LEVER, rho=1.0)
 
 
@@ -321,8 +351,10 @@ def _tape(b: _Builder):
 def _canister(b: _Builder):
     # Tea canister, 8 cm diameter, 12 cm body and a 2.5 cm lid, strongly textured.
     ensure_materials(b.spec)
-    b.prism("body", ngon(0.040, 16), 0.0, 0.120, material="tea_tin", rgba=(1, 1, 1, 1), base=True)
-    b.prism("lid", ngon(0.0415, 16), 0.118, 0.145, rgba=_LID_GOLD, rho=0.5)
+    # One collision mesh to the top (1 mm under the lid's top: no z-fighting); the lid,
+    # 1.5 mm wider, is visual only.
+    b.prism("body", ngon(0.040, 16), 0.0, 0.144, material="tea_tin", rgba=(1, 1, 1, 1), base=True)
+    b.prism("lid", ngon(0.0415, 16), 0.118, 0.145, rgba=_LID_GOLD, visual=True)
 
 
 def _magnifier(b: _Builder):

@@ -14,32 +14,37 @@ below the horizontal, along world +y (azimuth 90 deg): the camera's image x is w
 Choices where the papers are silent:
 - ERG shows its four scenes from a stereo pair above a table; distances and angles are not
   given. The rig here: baseline 0.11 m, fovy 30 deg, 640 x 480, elevation 50 deg, distance
-  0.6-0.8 m per scene (so the objects fill a good part of the image). The target point is the
+  0.55-0.85 m per scene (so the objects fill a good part of the image). The target point is the
   centre of the objects' footprints, at half the tallest object's height.
 - `clutter` draws 3 to 5 distinct kinds (no plate) from a seeded numpy Generator, with
-  uniform yaw and positions in a 0.52 x 0.36 m table region, rejection-sampled (largest
+  uniform yaw and positions in a 0.48 x 0.36 m table region, rejection-sampled (largest
   footprint first) so that the footprint circles keep a 1 cm gap (100 tries an object); a
   layout where some object found no place is redrawn (up to 100 times, then the fullest one
   is kept, so a rare seed may have fewer objects than drawn).
 - Lighting: one directional light from above and behind the cameras plus the headlight,
   no shadows (fast offscreen rendering; edges come from shading and colour).
 
-Collision pairs that MJX (JAX backend) evaluates, by scene, with the default
-`table_contacts="all"` (P = plane, B = box, M = convex mesh, C = capsule; a pair `B-B 16x1`
-means 16 x 1 geom pairs of that type; pairs inside one body are never collided):
+Collision pairs that MJX (JAX backend) evaluates each step, by scene, with the defaults
+(`table_contacts="all"`, `object_contacts=True`); P = plane (the table), B = box,
+C = capsule, M = convex mesh; `B-B 36` = 36 geom pairs of those types. Pairs inside one body
+are never collided; visual-only geoms (contype = conaffinity = 0) are in no pair. MJX emits
+up to 4 contacts for P-B, P-M, B-B, B-M, M-M, 2 for P-C and C-B/C-M, 1 for C-C.
 
-| scene             | object-table                     | object-object                      |
-|-------------------|----------------------------------|------------------------------------|
-| plate             | P-M 1, P-B 16                    | -                                  |
-| cup               | P-M 1, P-B 16, P-C 3             | -                                  |
-| cup_knife         | P-M 2, P-B 17, P-C 3             | B-B 16, B-M 16+1, M-M 1, C-B 3, C-M 3 |
-| box_cup_bottle    | P-M 3, P-B 17, P-C 4             | cup-box, cup-bottle, box-bottle    |
-| puncher           | P-B 3                            | -                                  |
-| tape              | P-B 16                           | -                                  |
-| canister          | P-M 2                            | -                                  |
-| magnifier_clutter | see `collision_pairs(model)`     | see `collision_pairs(model)`       |
-| clutter           | see `collision_pairs(model)`     | see `collision_pairs(model)`       |
+| scene             | object-table           | object-object                               |
+|-------------------|------------------------|---------------------------------------------|
+| plate             | P-B 18                 | -                                           |
+| cup               | P-B 18, P-C 3          | -                                           |
+| cup_knife         | P-B 20, P-C 3          | B-B 36, C-B 6                               |
+| box_cup_bottle    | P-B 19, P-C 4, P-M 1   | B-B 18, C-B 22, B-M 19, C-M 3, C-C 3        |
+| puncher           | P-B 3                  | -                                           |
+| tape              | P-B 16                 | -                                           |
+| canister          | P-M 1                  | -                                           |
+| magnifier_clutter | P-B 35, P-C 4, P-M 2   | B-B 322, C-B 86, B-M 70, C-M 7, C-C 3, M-M 1 |
+| clutter           | depends on the seed    | depends on the seed                         |
 
+A gripper adds its own pairs with every object geom (and the table, if its conaffinity has
+`CT_TABLE`). In `magnifier_clutter` the cup-tape pairs alone are 256 B-B: pass
+`object_contacts=False` where objects are not expected to push each other.
 `collision_pairs(model)` counts them for any compiled model (the test checks the table
 above against it). No cylinder is used anywhere, so MJX's missing cylinder-box collider is
 never needed; `mujoco.mjx.put_model` accepts every scene.
@@ -55,12 +60,20 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import objects
-from mjxgrasp.sim.objects import CT_TABLE, GROUP_TABLE, GROUP_VISUAL
+from mjxgrasp.sim.objects import (  # noqa: F401  (re-exported for the assembly code)
+    CT_GRIPPER,
+    CT_OBJECT,
+    CT_TABLE,
+    GROUP_COLLISION,
+    GROUP_OBJECT,
+    GROUP_TABLE,
+    GROUP_VISUAL,
+)
 
 TIMESTEP = 0.002  # s
-TABLE_HALF = (0.6, 0.5)  # m, rendered half extents of the table plane (it collides infinitely)
+TABLE_HALF = (1.0, 1.0)  # m, rendered half extents of the table plane (it collides infinitely)
 _TABLE_FRICTION = (0.5, 0.005, 0.0001)
-_CLUTTER_REGION = (0.26, 0.18)  # m, half extents of the clutter placement region
+_CLUTTER_REGION = (0.24, 0.18)  # m, half extents of the clutter placement region
 _CLUTTER_GAP = 0.01  # m, minimum gap between footprint circles
 _CLUTTER_TRIES = 100
 _CLUTTER_RESTARTS = 100
@@ -136,8 +149,8 @@ _FIXED: dict[str, Scene] = {
         Scene("canister", (_p("canister", 0.0, 0.0),), 0.60,
               "IVC: a strongly textured tea canister with a lid"),
         Scene("magnifier_clutter",
-              (_p("magnifier", 0.0, -0.05, 20.0), _p("cup", -0.15, 0.06, 200.0),
-               _p("tape", 0.14, -0.03), _p("bottle", 0.05, 0.11), _p("canister", -0.08, -0.10)),
+              (_p("magnifier", 0.0, -0.06, 20.0), _p("cup", -0.16, 0.03, 200.0),
+               _p("tape", 0.15, -0.05), _p("bottle", 0.10, 0.10), _p("canister", -0.05, 0.10)),
               0.80, "IVC: a magnifier box in clutter (cup, tape, bottle, canister)"),
     ]
 }
@@ -170,7 +183,7 @@ def clutter_layout(seed: int) -> Scene:
             break
     placed = best
     kinds = ", ".join(p.kind for p, _ in placed)
-    return Scene("clutter", tuple(p for p, _ in placed), 0.80,
+    return Scene("clutter", tuple(p for p, _ in placed), 0.85,
                  f"random clutter (seed {seed}): {kinds}")
 
 
@@ -261,13 +274,13 @@ def _add_lights_and_visual(spec: mujoco.MjSpec) -> None:
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     light.pos = [0.0, -0.4, 1.5]
     light.dir = [0.25, 0.45, -1.0]
-    light.diffuse = [0.65, 0.65, 0.65]
+    light.diffuse = [0.55, 0.55, 0.55]
     light.specular = [0.25, 0.25, 0.25]
     light.ambient = [0.0, 0.0, 0.0]
     light.castshadow = False
     hl = spec.visual.headlight
-    hl.ambient = [0.30, 0.30, 0.30]
-    hl.diffuse = [0.35, 0.35, 0.35]
+    hl.ambient = [0.25, 0.25, 0.25]
+    hl.diffuse = [0.30, 0.30, 0.30]
     hl.specular = [0.10, 0.10, 0.10]
     spec.visual.global_.offwidth = 2 * STEREO.width
     spec.visual.global_.offheight = 2 * STEREO.height
