@@ -32,7 +32,8 @@ Choices made here, where the papers give no numbers:
   collinearity `1 - |sin((|a_i| + |a_j|) / 2)|` (SPEC section 2) is at least `col_min`
   (default 0.85, about 8.6 deg mean angle to the joining line); -1 otherwise.
 - Flow: cv2.calcOpticalFlowPyrLK from this image to `next_image` (px/frame); zeros without a
-  second frame or where tracking fails.
+  second frame or where tracking fails (LK's status 0: often on straight edges far from
+  corners, where only the normal component of the motion is defined, the aperture problem).
 """
 
 from __future__ import annotations
