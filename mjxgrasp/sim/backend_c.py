@@ -1,0 +1,104 @@
+"""The same grasps in MuJoCo's C engine, threaded: `mujoco.rollout` over per-thread `MjData`.
+
+The C backend runs exactly the protocol of the MJX rollout: the initial state comes from
+`protocol.initial_base`, the open-loop controls from `protocol.controls` (all steps at once),
+and the recorded per-step `sensordata` is folded by the same `outcomes.update` and
+`outcomes.finalize`. Only the arithmetic differs (float64 here, float32 in MJX; MJX's own
+collision routines).
+
+Contact overflow. The C engine allocates contacts in its arena; when the arena (or an
+explicit `nconmax`) is full it drops contacts and raises `mjWARN_CONTACTFULL` /
+`mjWARN_CNSTRFULL`. The warning counters of each thread's `MjData` are checked after every
+`rollout` call; if any fired, that call's grasps are re-run one at a time to find which ones
+overflowed, and those get R_OVERFLOW (from step 0: the C engine does not say at which step).
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from mjxgrasp.sim import outcomes, protocol
+from mjxgrasp.sim.model import SimModel
+from mjxgrasp.types import Grasps
+
+_OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
+_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class CRunner:
+    """Threaded C rollouts for one `SimModel`.
+
+    Args:
+      sim: the model.
+      nthread: threads (default: all cores, `os.cpu_count()`).
+      chunk: grasps per `rollout` call (memory: chunk * steps * (nstate + nsensordata) doubles).
+    """
+
+    def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256):
+        self.sim = sim
+        self.nthread = int(nthread or os.cpu_count() or 1)
+        self.chunk = int(chunk)
+        m = sim.mj_model
+        self.datas = [mujoco.MjData(m) for _ in range(self.nthread)]
+        self._nstate = mujoco.mj_stateSize(m, _STATE)
+
+    def initial_states(self, g: Grasps) -> np.ndarray:
+        """(M, nstate) full physics states at the pre-grasp poses."""
+        m, d, cfg = self.sim.mj_model, mujoco.MjData(self.sim.mj_model), self.sim.cfg
+        base, fingers = protocol.initial_base(np.asarray(g.position, float),
+                                              np.asarray(g.approach, float),
+                                              np.asarray(g.rpy, float),
+                                              np.asarray(g.delta, float), cfg)
+        out = np.empty((g.m, self._nstate))
+        for i in range(g.m):
+            mujoco.mj_resetData(m, d)
+            d.qpos[self.sim.base_qadr] = base[i]
+            d.qpos[self.sim.finger_qadr] = fingers[i]
+            mujoco.mj_getState(m, d, out[i], _STATE)
+        return out
+
+    def controls(self, g: Grasps) -> np.ndarray:
+        """(M, T, nu) open-loop controls."""
+        t = np.arange(self.sim.cfg.n_steps)[None, :]
+        col = lambda a: np.asarray(a, float)[:, None]  # noqa: E731
+        return protocol.controls(t, col(g.position), col(g.approach), col(g.rpy), col(g.delta),
+                                 np.asarray(g.ega)[:, None], self.sim.cfg)
+
+    def _rollout(self, datas, state0, ctrl):
+        for d in datas:
+            mujoco.mj_resetData(self.sim.mj_model, d)
+        _, sens = mj_rollout.rollout(self.sim.mj_model, datas, state0, ctrl,
+                                     persistent_pool=len(datas) > 1)
+        fired = any(d.warning[w].number > 0 for d in datas for w in _OVERFLOW_WARNINGS)
+        return sens, fired
+
+    def summaries(self, g: Grasps) -> dict:
+        """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
+        cfg, sim = self.sim.cfg, self.sim
+        parts = []
+        for start in range(0, g.m, self.chunk):
+            idx = np.arange(start, min(g.m, start + self.chunk))
+            sub = _take(g, idx)
+            state0, ctrl = self.initial_states(sub), self.controls(sub)
+            sens, fired = self._rollout(self.datas, state0, ctrl)
+            over = np.zeros(idx.size, bool)
+            if fired:  # find the culprits one grasp at a time
+                for i in range(idx.size):
+                    _, over[i] = self._rollout(self.datas[:1], state0[i:i + 1], ctrl[i:i + 1])
+            acc = outcomes.init((idx.size,), sim.n_objects)
+            for t in range(cfg.n_steps):
+                acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
+            if over.any():  # C cannot tell at which step: the whole rollout is suspect
+                acc["overflow_first"] = np.where(over, 0, acc["overflow_first"])
+            parts.append(acc)
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
+
+
+def _take(g: Grasps, idx) -> Grasps:
+    import dataclasses
+
+    return Grasps(**{f.name: np.asarray(getattr(g, f.name))[idx] for f in dataclasses.fields(g)})

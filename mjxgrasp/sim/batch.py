@@ -1,0 +1,140 @@
+"""Many grasps in MJX: vmap over grasps, fixed-size chunks, all local devices.
+
+`MJXRunner(sim, chunk)` compiles one function for a chunk of `chunk` grasps (a multiple of
+`n_devices * sub_batch`; every chunk is padded to it, so there is exactly one compile) and
+`run(grasps)` streams `(start, stop, Outcomes)` chunk by chunk: host memory and device memory
+are bounded by the chunk, whatever the number of grasps (1M grasps = a host loop).
+
+- Devices: the chunk is split over a 1-D mesh of `jax.local_devices()` with `jax.shard_map`
+  (inputs placed with a `NamedSharding`); each device runs its own shard.
+- On CPU, a vmapped step hangs in XLA:CPU at batch >= ~240 (SPEC section 9): each device
+  processes its shard in sub-batches of <= 128 through `jax.lax.map(..., batch_size=...)`.
+  On GPU the whole shard is one vmap.
+- The next chunk is dispatched before the current one is fetched (JAX dispatch is async), so
+  the host's outcome code overlaps the device's physics.
+- Grasps with `valid == False` are not simulated: valid rows are packed, padded, run, and
+  the outcomes scattered back (invalid rows get code -1, `executed == False`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterator
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjxgrasp.sim import outcomes
+from mjxgrasp.sim.model import SimModel
+from mjxgrasp.sim.rollout import make_rollout
+from mjxgrasp.types import Grasps, Outcomes
+
+CPU_SUB_BATCH = 128
+
+
+def grasp_arrays(g: Grasps) -> tuple[np.ndarray, ...]:
+    """(position, approach, rpy, delta, ega) as float32/int32 numpy arrays."""
+    return (np.asarray(g.position, np.float32), np.asarray(g.approach, np.float32),
+            np.asarray(g.rpy, np.float32), np.asarray(g.delta, np.float32),
+            np.asarray(g.ega, np.int32))
+
+
+class MJXRunner:
+    """Compiled batched MJX rollouts for one `SimModel` (see module docstring).
+
+    Args:
+      sim: the model.
+      chunk: grasps per chunk (rounded up to a multiple of n_devices * sub_batch).
+      devices: devices to shard over (default: all local devices).
+      sub_batch: vmap width per `lax.map` step (default 128 on CPU, whole shard on GPU).
+    """
+
+    def __init__(self, sim: SimModel, chunk: int = 1024, devices=None, sub_batch=None):
+        self.sim = sim
+        self.devices = list(devices or jax.local_devices())
+        nd = len(self.devices)
+        cpu = self.devices[0].platform == "cpu"
+        per_dev = max(1, math.ceil(chunk / nd))
+        if sub_batch is None:
+            sub_batch = min(CPU_SUB_BATCH, per_dev) if cpu else per_dev
+        sub_batch = max(1, min(sub_batch, per_dev))
+        per_dev = math.ceil(per_dev / sub_batch) * sub_batch
+        self.sub_batch = sub_batch
+        self.chunk = per_dev * nd
+        rollout = make_rollout(sim)
+
+        def local(pos, app, rpy, delta, ega):
+            if pos.shape[0] == sub_batch:
+                return jax.vmap(rollout)(pos, app, rpy, delta, ega)
+            return jax.lax.map(lambda a: rollout(*a), (pos, app, rpy, delta, ega),
+                               batch_size=sub_batch)
+
+        self.mesh = jax.sharding.Mesh(np.array(self.devices), ("grasps",))
+        spec = jax.sharding.PartitionSpec("grasps")
+        self.sharding = jax.sharding.NamedSharding(self.mesh, spec)
+        fn = local
+        if nd > 1:
+            fn = jax.shard_map(local, mesh=self.mesh, in_specs=spec, out_specs=spec)
+        self._fn = jax.jit(fn)
+
+    def _dispatch(self, arrays):
+        n = arrays[0].shape[0]
+        pad = self.chunk - n
+        arrays = [np.concatenate([a, np.repeat(a[-1:], pad, 0)]) if pad else a for a in arrays]
+        placed = [jax.device_put(a, self.sharding) for a in arrays]
+        return self._fn(*placed)
+
+    def summaries(self, g: Grasps) -> dict:
+        """Raw summaries (numpy) of all grasps of `g` (assumed valid), chunk by chunk."""
+        parts = [s for _, _, s in self._stream(grasp_arrays(g), g.m)]
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
+
+    def _stream(self, arrays, m):
+        pending = None
+        for start in range(0, m, self.chunk):
+            stop = min(m, start + self.chunk)
+            out = self._dispatch([a[start:stop] for a in arrays])
+            if pending is not None:
+                yield pending[0], pending[1], jax.tree.map(lambda x, n=pending[1] - pending[0]:
+                                                           np.asarray(x)[:n], pending[2])
+            pending = (start, stop, out)
+        if pending is not None:
+            yield pending[0], pending[1], jax.tree.map(lambda x, n=pending[1] - pending[0]:
+                                                       np.asarray(x)[:n], pending[2])
+
+    def run(self, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]:
+        """Stream `(start, stop, Outcomes)` over `g` in chunks of `self.chunk` input rows."""
+        return run_chunks(self, g)
+
+
+def run_chunks(runner, g: Grasps, chunk: int | None = None) -> Iterator[tuple[int, int, Outcomes]]:
+    """Shared chunk loop for both engines: `runner.summaries(valid grasps) -> dict`.
+
+    Yields `(start, stop, Outcomes)` for consecutive input rows; invalid rows are not run.
+    """
+    chunk = chunk or runner.chunk
+    cfg = runner.sim.cfg
+    valid = np.asarray(g.valid, bool)
+    for start in range(0, g.m, chunk):
+        stop = min(g.m, start + chunk)
+        idx = np.arange(start, stop)
+        run_idx = idx[valid[start:stop]]
+        summ = outcomes.init((stop - start,), runner.sim.n_objects)
+        if run_idx.size:
+            s = runner.summaries(_take(g, run_idx))
+            for k in summ:
+                summ[k][valid[start:stop]] = s[k]
+        yield start, stop, outcomes.finalize(summ, np.asarray(g.ega)[start:stop], cfg,
+                                             valid[start:stop])
+
+
+def _take(g: Grasps, idx) -> Grasps:
+    import dataclasses
+
+    return Grasps(**{f.name: np.asarray(getattr(g, f.name))[idx] for f in dataclasses.fields(g)})
+
+
+def evaluate(runner, g: Grasps) -> Outcomes:
+    """All outcomes of `g` at once (tests, benchmarks)."""
+    return outcomes.concat([o for _, _, o in run_chunks(runner, g)])

@@ -1,0 +1,185 @@
+"""Scene + gripper -> one compiled MuJoCo model with every id the rollouts need, resolved once.
+
+`build_model(scene, cfg)` takes a scene name (or an `MjSpec` from `mjxgrasp.sim.scenes`),
+adds the gripper, per-object sensors and the physics options of `SimConfig`, compiles, and
+returns a `SimModel`: the `MjModel` plus numpy index arrays into `qpos` and `sensordata`.
+Nothing is looked up by name inside jit.
+
+Physics options chosen here (SPEC section 9):
+- `implicitfast` integration (stiff position servos), Newton solver with few iterations;
+- elliptic friction cones with a high `impratio` (pinched objects creep less);
+- every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a
+  15 N pinch does not sink into a thin wall. This overrides the scene's own solref.
+
+Per-object sensors (K objects, bodies named `obj_<name>`): the body position (framepos).
+(MJX's JAX backend has contact sensors with geom matching only, so which object is held is
+decided from the object motion, see `outcomes`.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from mjxgrasp.sim import gripper as G
+from mjxgrasp.sim.protocol import SimConfig
+
+OBJECT_PREFIX = "obj_"
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorIndex:
+    """Column indices into `sensordata` (all numpy int arrays).
+
+    Fields:
+      touch_all: (3,) palm, left finger, right finger touch [N] (any contact).
+      touch_pad: (2,) inner pads [N].  touch_side: (2,) outer finger sides [N].
+      finger_q: (2,) finger joint positions [m]; opening = their sum.
+      center: (3,) gripper centre position [m].
+      obj_pos: (K, 3) object body positions [m].
+    """
+
+    touch_all: np.ndarray
+    touch_pad: np.ndarray
+    touch_side: np.ndarray
+    finger_q: np.ndarray
+    center: np.ndarray
+    obj_pos: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class SimModel:
+    """A compiled scene with the gripper.
+
+    Fields:
+      mj_model: the `mujoco.MjModel`.
+      cfg: the `SimConfig` it was built with.
+      scene: scene name ('' when built from a spec).
+      object_names: (K,) body names of the objects, `obj_<name>`.
+      object_body: (K,) body ids.
+      base_qadr: (6,) qpos addresses of the base joints (x, y, z, yaw, pitch, roll).
+      finger_qadr: (2,) qpos addresses of the finger joints.
+      sens: `SensorIndex`.
+    """
+
+    mj_model: mujoco.MjModel
+    cfg: SimConfig
+    scene: str
+    object_names: tuple
+    object_body: np.ndarray
+    base_qadr: np.ndarray
+    finger_qadr: np.ndarray
+    sens: SensorIndex
+
+    @property
+    def n_objects(self) -> int:
+        return len(self.object_names)
+
+
+def _sensor_cols(m: mujoco.MjModel, name: str) -> np.ndarray:
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    if i < 0:
+        raise ValueError(f"sensor {name!r} missing")
+    return np.arange(m.sensor_adr[i], m.sensor_adr[i] + m.sensor_dim[i])
+
+
+def configure(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
+    """Set the physics options of `cfg` on `spec` (in place)."""
+    o = spec.option
+    o.timestep = cfg.dt
+    o.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    o.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    o.impratio = cfg.impratio
+    o.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    o.iterations = cfg.iterations
+    o.ls_iterations = cfg.ls_iterations
+    for g in spec.geoms:
+        g.solref = [2 * cfg.dt, 1.0]
+    for j in spec.joints:
+        j.solref_limit = [2 * cfg.dt, 1.0]
+    for name, value in (("max_geom_pairs", cfg.max_geom_pairs),
+                        ("max_contact_points", cfg.max_contact_points)):
+        if value >= 0:
+            spec.add_numeric(name=name, data=[float(value)])
+
+
+def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
+    """Assemble scene + gripper + sensors + options and compile.
+
+    Args:
+      scene: a scene name for `mjxgrasp.sim.scenes.build_scene`, or an `MjSpec` (consumed).
+      cfg: `SimConfig` (defaults if None).
+      seed: scene seed (only with a scene name).
+    Raises:
+      ValueError: unknown scene, or a scene without `obj_*` bodies.
+    """
+    cfg = cfg or SimConfig()
+    name = ""
+    if isinstance(scene, str):
+        from mjxgrasp.sim import scenes
+
+        name = scene
+        spec = scenes.build_scene(scene, seed=seed, table_contacts=cfg.table_contacts)
+    else:
+        spec = scene
+    objects = [b.name for b in spec.bodies
+               if b.name.startswith(OBJECT_PREFIX) and len(b.joints) == 1]
+    if not objects:
+        raise ValueError(f"scene {name or '<spec>'} has no bodies named {OBJECT_PREFIX}*")
+    G.add_gripper(spec)
+    for obj in objects:
+        spec.add_sensor(name=f"pos_{obj}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                        objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=obj)
+    configure(spec, cfg)
+    m = spec.compile()
+    if isinstance(scene, str):
+        from mjxgrasp.sim import scenes
+
+        assert scenes.object_bodies(m) == objects, (scenes.object_bodies(m), objects)
+
+    def jid(j):
+        return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+
+    act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in G.ACTUATORS]
+    if m.nu != len(G.ACTUATORS) or act != list(range(m.nu)):
+        raise ValueError("the scene must have no actuators of its own")
+    cols = lambda names: np.concatenate([_sensor_cols(m, n) for n in names])  # noqa: E731
+    sens = SensorIndex(
+        touch_all=cols(G.TOUCH_ALL),
+        touch_pad=cols(G.TOUCH_PAD),
+        touch_side=cols(G.TOUCH_SIDE),
+        finger_q=cols([f"q_{f}" for f in G.FINGER_JOINTS]),
+        center=_sensor_cols(m, "grip_center"),
+        obj_pos=np.stack([_sensor_cols(m, f"pos_{o}") for o in objects]),
+    )
+    return SimModel(
+        mj_model=m,
+        cfg=cfg,
+        scene=name,
+        object_names=tuple(objects),
+        object_body=np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, o)
+                              for o in objects]),
+        base_qadr=np.array([m.jnt_qposadr[jid(j)] for j in G.BASE_JOINTS]),
+        finger_qadr=np.array([m.jnt_qposadr[jid(j)] for j in G.FINGER_JOINTS]),
+        sens=sens,
+    )
+
+
+def object_boxes(sim: SimModel) -> np.ndarray:
+    """(K, 2, 3) world AABB (min, max) of each object's geoms at the model's initial state."""
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    out = []
+    for b in sim.object_body:
+        pts = []
+        for g in np.nonzero(m.geom_bodyid == b)[0]:
+            c, h = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            local = c + signs * h
+            pts.append(d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T)
+        pts = np.concatenate(pts)
+        out.append([pts.min(0), pts.max(0)])
+    return np.array(out)

@@ -1,0 +1,139 @@
+"""Reinforcement codes from the few signals a rollout records (both engines, SPEC section 6).
+
+A rollout never stores its trajectory. Each step it folds the step's `sensordata` into a
+small `Summary` (per grasp: a handful of scalars and K-object vectors) with `update`; the MJX
+scan calls it on traced arrays, the C backend on the recorded sensordata step by step, so
+both engines run the same reduction. `finalize` (numpy, host) turns summaries into codes.
+
+Signals (all from MuJoCo sensors, so both engines compute them the same way):
+  touch forces of the whole gripper, the inner pads and the outer finger sides [N];
+  the finger joint positions (opening = their sum) [m]; the gripper centre and the object
+  positions [m]; per object and finger the number of contacts (contact sensor "found").
+
+Codes, checked in this order (ERG sec. V, SPEC section 6):
+  R_OVERFLOW  contacts may have been lost at some step (outcome not trusted), unless an
+              early contact (R_fe) was already seen at an earlier step: that one stands;
+  R_fe        the gripper touched anything (object or table) with more than `f_contact`
+              before the end of the settle phase, i.e. before reaching the target pose;
+  R_fl        EGA1/3/5: opening after closing below `closed_max` (fully closed);
+  R_ft        EGA1/3: opening after closing above `delta_min` (halted too early);
+  R_fh        EGA2: opening after opening above `open_min` (fully opened);
+  R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
+  R_g         otherwise.
+`held` is the stricter physical success: both fingers touch something (> `f_contact`) at the
+end, and some object rose at least `lift_frac * lift_height` between the end of the dwell
+and the end of the hold while moving less than `slip_max` relative to the gripper during the
+hold. That object is `object_index` (-1 if none rose with the gripper). MJX's JAX backend has
+no body-level contact sensors, so the object is identified by its motion, not by contacts.
+Thresholds sit between the values physical cases produce (closed on nothing ~0 m vs a
+3 mm wall; fully open 0.100 m vs 0.095 m), so small engine differences do not flip codes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjxgrasp.sim.protocol import SimConfig, closes
+from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, R_FC, R_FE, R_FH, R_FL, R_FT, R_G, \
+    R_OVERFLOW, Outcomes
+
+R_NOT_RUN = -1  # code of grasps with valid == False (never executed)
+NEVER = 2**30  # step index meaning "did not happen"
+
+SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "side", "opening_grasp", "obj_z_pre", "rel_hold0",
+                  "obj_z_end", "rel_end", "touch_end", "opening_end")
+
+
+def init(batch: tuple, n_objects: int, xp=np) -> dict:
+    """Empty summary for `batch` grasps (a shape tuple) and K objects.
+
+    Fields (batch shape B first):
+      touch_fe: B, max whole-gripper touch [N] before the target pose.
+      side: B, max outer-side touch [N] over the dwell (after the fingers opened/closed).
+      opening_grasp: B, opening at the end of the dwell [m].
+      obj_z_pre: B + (K,), object heights at the end of the dwell [m].
+      rel_hold0: B + (K, 3), object minus gripper centre at the start of the hold [m].
+      obj_z_end: B + (K,), rel_end: B + (K, 3), the same at the last step.
+      touch_end: B + (2,), left/right whole-finger touch [N] at the last step.
+      opening_end: B, opening at the last step [m].
+      fe_first: B int, first step with whole-gripper touch > f_contact before the target
+        pose (NEVER if none).
+      overflow_first: B int, first step whose contacts may be incomplete (NEVER if none).
+    """
+    z = lambda *s: xp.zeros(batch + s, dtype=xp.float32 if xp is not np else float)  # noqa
+    big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
+    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), side=z(), opening_grasp=z(), obj_z_pre=z(n_objects),
+                rel_hold0=z(n_objects, 3), obj_z_end=z(n_objects), rel_end=z(n_objects, 3),
+                touch_end=z(2), opening_end=z())
+
+
+def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dict:
+    """Fold the sensordata `sd` (B + (nsensordata,)) of step `t` (scalar) into `acc`."""
+    e_app, e_set, e_grasp, e_dwell, e_lift, e_hold = cfg.phase_ends
+    touch_all = sd[..., sens.touch_all].sum(-1)
+    side = sd[..., sens.touch_side].sum(-1)
+    opening = sd[..., sens.finger_q].sum(-1)
+    obj = sd[..., sens.obj_pos]  # B + (K, 3)
+    rel = obj - sd[..., None, sens.center]
+    fingers = sd[..., sens.touch_all[1:]]  # B + (2,) left, right finger
+
+    def at(step, new, old):
+        flag = t == step
+        return xp.where(flag, new, old)
+
+    return dict(
+        touch_fe=xp.where(t < e_set, xp.maximum(acc["touch_fe"], touch_all), acc["touch_fe"]),
+        side=xp.where((t >= e_grasp) & (t < e_dwell), xp.maximum(acc["side"], side),
+                      acc["side"]),
+        opening_grasp=at(e_dwell - 1, opening, acc["opening_grasp"]),
+        obj_z_pre=at(e_dwell - 1, obj[..., 2], acc["obj_z_pre"]),
+        rel_hold0=at(e_lift - 1, rel, acc["rel_hold0"]),
+        obj_z_end=at(e_hold - 1, obj[..., 2], acc["obj_z_end"]),
+        rel_end=at(e_hold - 1, rel, acc["rel_end"]),
+        touch_end=at(e_hold - 1, fingers, acc["touch_end"]),
+        opening_end=at(e_hold - 1, opening, acc["opening_end"]),
+        fe_first=xp.where((t < e_set) & (touch_all > cfg.f_contact),
+                          xp.minimum(acc["fe_first"], t), acc["fe_first"]),
+        overflow_first=xp.where(overflow, xp.minimum(acc["overflow_first"], t),
+                                acc["overflow_first"]),
+    )
+
+
+def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
+    """Codes and physical success (numpy) from summaries; grasps with valid False -> R_NOT_RUN."""
+    s = {k: np.asarray(v) for k, v in summary.items()}
+    ega = np.asarray(ega)
+    og = s["opening_grasp"]
+    fe = s["fe_first"] < NEVER
+    # an early contact seen before any overflow is a trustworthy R_fe; else nothing is
+    overflow = (s["overflow_first"] < NEVER) & ~(s["fe_first"] < s["overflow_first"])
+    fl = closes(ega) & (og < cfg.closed_max)
+    ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
+    fh = (ega == EGA2) & (og > cfg.open_min)
+    fc = (ega == EGA4) & (s["side"] < cfg.f_contact)
+    code = np.select([overflow, fe, fl, ft, fh, fc],
+                     [R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
+    lift = s["obj_z_end"] - s["obj_z_pre"]  # (M, K)
+    slip = np.linalg.norm(s["rel_end"] - s["rel_hold0"], axis=-1)
+    moved = (lift > cfg.lift_frac * cfg.lift_height) & (slip < cfg.slip_max)
+    # the object that rose with the gripper (the highest if several), else none
+    obj = np.where(moved.any(-1), np.where(moved, lift, -np.inf).argmax(-1), -1)
+    lifted = np.where(obj >= 0, np.take_along_axis(lift, np.maximum(obj, 0)[:, None], 1)[:, 0],
+                      0.0)
+    touching = (s["touch_end"] > cfg.f_contact).all(-1)
+    held_k = moved & touching[:, None]
+    held = held_k.any(-1) & (s["overflow_first"] >= NEVER)
+    executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
+    code = np.where(executed, code, R_NOT_RUN)
+    return Outcomes(code=code, held=held & executed, opening=np.where(executed, s["opening_end"], 0.0),
+                    lifted=np.where(executed, lifted, 0.0), object_index=np.where(executed, obj, -1),
+                    executed=executed)
+
+
+def concat(parts: list[Outcomes]) -> Outcomes:
+    """Concatenate outcome chunks (numpy)."""
+    import dataclasses
+
+    names = [f.name for f in dataclasses.fields(Outcomes)]
+    return Outcomes(**{n: np.concatenate([np.asarray(getattr(p, n)) for p in parts])
+                       for n in names})

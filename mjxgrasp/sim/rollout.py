@@ -1,0 +1,108 @@
+"""One grasp in MJX: `jax.lax.scan` over the protocol's steps, folding signals into a summary.
+
+`make_rollout(sim)` returns `rollout(position, approach, rpy, delta, ega) -> summary` for ONE
+grasp (shapes (3,), (3,), (3,), (), ()), pure and jittable; `mjxgrasp.sim.batch` vmaps it.
+Nothing per step is stored: the scan carries the MJX `Data` and the `outcomes` summary
+(a few floats per grasp), so memory per grasp is one `Data` whatever the step count.
+
+Contact overflow. MJX's JAX backend evaluates every candidate geom pair each step into a
+contact array of fixed size, so with the default `max_geom_pairs = max_contact_points = -1`
+no contact can be lost. With either limit set (a speed knob: fewer pairs, fewer constraint
+rows), contacts may be dropped silently; the rollout then flags a step where
+- a collision group has more geom pairs whose bounding spheres overlap than
+  `max_geom_pairs` (the broadphase kept only the closest ones), or
+- a condim group has all of its `max_contact_points` slots penetrating (some may be lost),
+and the grasp's code becomes R_OVERFLOW.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjxgrasp.sim import outcomes, protocol
+from mjxgrasp.sim.model import SimModel
+
+
+def put_model(sim: SimModel):
+    """The MJX (JAX backend) model of `sim`."""
+    from mujoco import mjx
+
+    return mjx.put_model(sim.mj_model, impl="jax")
+
+
+def _overflow_fn(sim: SimModel):
+    """d -> bool: could this step have lost contacts to the MJX contact limits?"""
+    from mujoco.mjx._src import collision_driver as cd
+
+    cfg = sim.cfg
+    m = sim.mj_model
+    if cfg.max_geom_pairs < 0 and cfg.max_contact_points < 0:
+        return lambda d: jnp.zeros((), bool)
+    checks = []
+    if cfg.max_geom_pairs >= 0:
+        plane = {0, 1}  # plane, hfield: never culled by MJX
+        for key, pairs in cd._geom_groups(m).items():
+            if len(pairs) <= cfg.max_geom_pairs or set(int(t) for t in key.types) & plane:
+                continue
+            g = np.array([(p[0], p[1]) for p in pairs])
+            rb = m.geom_rbound[g]
+            checks.append(("pairs", g, rb))
+    dims = None
+    if cfg.max_contact_points >= 0:
+        dims = np.asarray(cd.make_condim(m))
+
+    def fn(d):
+        flag = jnp.zeros((), bool)
+        for _, g, rb in checks:
+            dist = jnp.linalg.norm(d.geom_xpos[g[:, 1]] - d.geom_xpos[g[:, 0]], axis=-1)
+            overlap = jnp.sum(dist - rb[:, 0] - rb[:, 1] < 0)
+            flag = flag | (overlap > cfg.max_geom_pairs)
+        if dims is not None and dims.size:
+            dist = d._impl.contact.dist
+            for c in np.unique(dims):
+                sel = np.nonzero(dims == c)[0]
+                if sel.size >= cfg.max_contact_points:
+                    flag = flag | (jnp.sum(dist[sel] < 0) >= cfg.max_contact_points)
+        return flag
+
+    return fn
+
+
+def make_rollout(sim: SimModel, mx=None):
+    """Pure single-grasp rollout for `sim` (see module docstring).
+
+    Returns:
+      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> summary dict of
+      `outcomes.init` fields (float32 / bool), to be finalised with `outcomes.finalize`.
+    """
+    from mujoco import mjx
+
+    cfg = sim.cfg
+    mx = put_model(sim) if mx is None else mx
+    d0 = mjx.make_data(mx)
+    sens = sim.sens
+    base_qadr = jnp.asarray(sim.base_qadr)
+    finger_qadr = jnp.asarray(sim.finger_qadr)
+    overflow = _overflow_fn(sim)
+    n_obj = sim.n_objects
+    steps = jnp.arange(cfg.n_steps)
+
+    def rollout(position, approach, rpy, delta, ega):
+        base, fingers = protocol.initial_base(position, approach, rpy, delta, cfg, xp=jnp)
+        ctrl = lambda t: protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)  # noqa
+        qpos = d0.qpos.at[base_qadr].set(base).at[finger_qadr].set(fingers)
+        d = d0.replace(qpos=qpos, ctrl=ctrl(0))
+        acc = outcomes.init((), n_obj, xp=jnp)
+
+        def body(carry, t):
+            d, acc = carry
+            d = mjx.step(mx, d.replace(ctrl=ctrl(t)))
+            acc = outcomes.update(acc, d.sensordata, t, sens, cfg, overflow(d), xp=jnp)
+            return (d, acc), None
+
+        (_, acc), _ = jax.lax.scan(body, (d, acc), steps)
+        return acc
+
+    return rollout
