@@ -197,11 +197,12 @@ class Outcomes:
 
     Fields:
       code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
-        contact buffer overflowed (outcome not trusted).
+        contact buffer overflowed (outcome not trusted), or -1 for a grasp not executed.
       held: (M,) bool, object lifted and still between the fingers after the hold phase.
       opening: (M,) float, final finger opening, metres.
       lifted: (M,) float, height gained by the grasped object, metres.
       object_index: (M,) int, which scene object ended between the fingers, -1 if none.
+      executed: (M,) bool, False for grasps not run (valid == False; code is then -1).
     """
 
     code: Array
@@ -209,3 +210,4 @@ class Outcomes:
     opening: Array
     lifted: Array
     object_index: Array
+    executed: Array
