@@ -177,6 +177,18 @@ def egas(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None)
     return out
 
 
+def egas_arrays(position, direction, viewpoint, pair_i, pair_j,
+                cfg: GeometryConfig | None = None) -> Grasps:
+    """`egas` on device arrays, without host round trips or padding (device pipelines, benchmarks).
+
+    Args: position, direction (N, 3) float32; viewpoint (3,); pair_i, pair_j (P,) int32, valid
+    indices (not checked). Returns `Grasps` of jax arrays, M = 8 P, pair-major.
+    """
+    cfg = cfg or default_config()
+    return _egas_jax(position, direction, viewpoint, pair_i, pair_j, eps_sin=float(cfg.eps_sin),
+                     eps_dist=float(cfg.eps_dist_m), eps=float(cfg.ega4_eps), deltas=_deltas(cfg))
+
+
 def egas_numpy(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None) -> Grasps:
     """Same as `egas`, NumPy float64 (benchmark and test reference)."""
     cfg = cfg or default_config()
