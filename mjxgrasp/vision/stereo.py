@@ -22,8 +22,10 @@ Choices made here, where the papers give no numbers:
 - Uniqueness. Ratio test: the best candidate's cost + 1 must be below `ratio` times the cost + 1
   of the best candidate at a disparity more than `distinct_px` away (candidates from the same
   right contour give the same disparity and are not rivals); otherwise the match is rejected as
-  ambiguous. Left-right consistency: the right primitive's own best left match must give a
-  disparity within `lr_tol_px` of the left primitive's.
+  ambiguous. Left-right consistency: the right primitive's own best left match (searched
+  from its row) must lie on the same left contour as the left primitive and within
+  `lr_radius_px` (12 px) of it; the two are generally different samples of one contour, as
+  the samples of the two images are not the same points.
 - Reconstruction. Position by linear triangulation (DLT, float64) of the left point and its
   sub-pixel correspondence in the rectified frames; direction as the intersection line of the
   two viewing planes, each spanned by a camera centre and its 2D line. Both are returned in the
@@ -54,7 +56,7 @@ class StereoParams:
     max_dcolor: float = 0.3  # RGB distance in [0, sqrt(3)]
     ratio: float = 0.8  # ratio test on (cost + 1)
     distinct_px: float = 2.0  # px, candidates farther apart in disparity are rivals
-    lr_tol_px: float = 1.5  # px, left-right disparity agreement
+    lr_radius_px: float = 12.0  # px, left-right check: back-match on the same contour, this near
 
 
 @dataclasses.dataclass(frozen=True)
@@ -191,7 +193,13 @@ def match(left: Primitives2D, right: Primitives2D, rig: StereoRig, params: Stere
     unambiguous = cost[k] + 1.0 < p.ratio * (rival_l[cand] + 1.0)
     jr = j[k]
     kb = np.where(best_r[jr] >= 0, idx_b[np.maximum(best_r[jr], 0)], -1)
-    lr_ok = (kb >= 0) & (np.abs(np.where(kb >= 0, d_rl[np.maximum(kb, 0)], np.inf) - d_lr[k]) <= p.lr_tol_px)
+    i_back = i[np.maximum(kb, 0)]  # the right primitive's own best left match
+    cid_l = np.asarray(left.contour_id)
+    lr_ok = (
+        (kb >= 0)
+        & (cid_l[i_back] == cid_l[i[k]])
+        & (np.hypot(*(np.asarray(left.xy)[i_back] - np.asarray(left.xy)[i[k]]).T) <= p.lr_radius_px)
+    )
     acc = unambiguous & lr_ok
     ka = k[acc]
     rejected = {
@@ -264,8 +272,7 @@ def triangulate(P1: np.ndarray, P2: np.ndarray, x1: np.ndarray, x2: np.ndarray) 
             x2[:, 1:] * P2[2] - P2[1],
         ],
         axis=1,
-    )  # (N, 4, 4)
-    A /= np.linalg.norm(A, axis=2, keepdims=True)
+    )  # (N, 4, 4), rows as in cv2.triangulatePoints (same least-squares solution)
     _, _, vt = np.linalg.svd(A)
     X = vt[:, -1, :]
     return X[:, :3] / X[:, 3:4]
