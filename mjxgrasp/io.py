@@ -1,6 +1,8 @@
 """Interchange formats: primitive sets (`.npz`) and grasp hypotheses (`.csv`), plus frame helpers.
 
-NumPy only (no JAX, OpenCV or MuJoCo import): the physics worker and the GPU machine read these.
+NumPy only: no OpenCV or MuJoCo import (the physics worker and the GPU machine read these);
+JAX comes in only through `mjxgrasp.types` (pytree registration). The frame helpers take an
+array module `xp` (NumPy by default; `mjxgrasp.ega` passes `jax.numpy`).
 
 Primitive sets (`.npz`, one array per key; see `mjxgrasp.types.Primitives3D`):
   position (N, 3) m, direction (N, 3) unit, phase (N,) rad, color (N, 3, 3) RGB in [0, 1],

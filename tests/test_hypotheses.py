@@ -8,7 +8,7 @@ import pytest
 
 from conftest import random_primitives
 from mjxgrasp import ega, grouping, hypotheses as H, synthetic
-from mjxgrasp.config import default_config
+from mjxgrasp.config import default_config, parse_sets, replace
 from mjxgrasp.relations import relations, to_numpy
 
 CFG = default_config()
@@ -110,3 +110,21 @@ def test_thresholds_change_counts_monotonically():
         assert hi[c] <= lo[c]
     assert hi["pl"] < lo["pl"] and hi["col"] < lo["col"]
     assert hi["none"] == lo["none"] and hi["gr"] == lo["gr"]
+
+
+def test_config_overrides_from_flat_strings():
+    cfg = replace(default_config(), parse_sets(["cop_min=0.95", "chunk_size=256", "ega4_eps=0.02"]))
+    assert (cfg.cop_min, cfg.chunk_size, cfg.ega4_eps) == (0.95, 256, 0.02)
+    assert isinstance(cfg.chunk_size, int)
+    assert default_config().replace(coc_min=0.5).coc_min == 0.5
+    assert default_config().cop_min == 0.9  # defaults are not mutated
+    with pytest.raises(ValueError, match=r"unknown config field\(s\) \['cop'\]; valid: .*cop_min"):
+        replace(default_config(), {"cop": 1})
+    with pytest.raises(ValueError, match="chunk_size expects int, got '2.5'"):
+        replace(default_config(), {"chunk_size": "2.5"})
+    with pytest.raises(ValueError, match="cop_min expects float"):
+        replace(default_config(), {"cop_min": "high"})
+    with pytest.raises(ValueError, match=r"cop_min must be in \[0, 1\]"):
+        default_config().replace(cop_min=1.5)
+    with pytest.raises(ValueError, match="NAME=VALUE"):
+        parse_sets(["cop_min"])
