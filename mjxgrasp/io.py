@@ -197,6 +197,10 @@ def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Pri
     missing = [k for k in PRIMITIVE_REQUIRED if k not in data]
     if missing:
         raise ValueError(f"malformed .npz {os.fspath(path)!r}: missing keys {missing}")
+    for k in ("neighbors", "object_id"):  # checked before the int cast would truncate them
+        if k in data and data[k].size and data[k].dtype.kind not in "iu":
+            raise ValueError(f"malformed .npz {os.fspath(path)!r}: {k} must be integer, "
+                             f"got dtype {data[k].dtype}")
     try:
         prims = make_primitives(**{k: data[k] for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL
                                    if k in data})

@@ -121,6 +121,10 @@ def test_malformed_npz(tmp_path):
     np.savez(nan, **{f: getattr(p, f) for f in FIELDS} | {"phase": np.array([0, np.nan, 0, 0])})
     with pytest.raises(ValueError, match=r"NaN at rows \[1\]"):
         io.load_primitives(nan)
+    flt = tmp_path / "flt.npz"
+    np.savez(flt, **{f: getattr(p, f) for f in FIELDS} | {"neighbors": np.full((4, 2), 1.5)})
+    with pytest.raises(ValueError, match="neighbors must be integer, got dtype float64"):
+        io.load_primitives(flt)
     with pytest.raises(FileNotFoundError):
         io.load_primitives(tmp_path / "missing.npz")
 
