@@ -29,8 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="F.png", help="also draw a Fig. 1 style figure")
     parser.add_argument("--width", type=int, default=640, help="render width for --scene (default 640)")
     parser.add_argument("--height", type=int, default=480, help="render height for --scene (default 480)")
-    parser.add_argument("--max-depth", type=float, default=5.0, help="farthest depth searched, m (default 5)")
-    parser.add_argument("--min-depth", type=float, default=0.1, help="nearest depth searched, m (default 0.1)")
+    parser.add_argument("--max-depth", type=float, default=None,
+                        help="farthest depth searched, m (default 2 for --scene, 5 for your own pair)")
+    parser.add_argument("--min-depth", type=float, default=None,
+                        help="nearest depth searched, m (default 0.2 for --scene, 0.1 for your own pair)")
 
 
 def read_rgb(path: str):
@@ -55,7 +57,11 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.vision.rig import StereoRig
     from mjxgrasp.vision.stereo import StereoParams
 
-    stereo = StereoParams(min_depth=args.min_depth, max_depth=args.max_depth)
+    base = pipeline.SCENE_STEREO if args.scene else StereoParams()
+    stereo = StereoParams(
+        min_depth=base.min_depth if args.min_depth is None else args.min_depth,
+        max_depth=base.max_depth if args.max_depth is None else args.max_depth,
+    )
     own = [a for a in ("left", "right", "calib") if getattr(args, a)]
     if args.scene and own:
         raise ValueError("give either --scene or --left/--right/--calib, not both")

@@ -38,6 +38,12 @@ from mjxgrasp.vision.rig import StereoRig
 from mjxgrasp.vision.stereo import StereoMatches, StereoParams, match, reconstruct
 
 
+# The scenes' rig looks at the table from 0.6-0.8 m: every visible surface is within 0.2-2 m.
+# Searching that range instead of the generic 0.1-5 m removes mismatches of edges whose partner
+# is occluded (on the cup: inner rim edges matched ~3 m away, 1 m below the table).
+SCENE_STEREO = StereoParams(min_depth=0.2, max_depth=2.0)
+
+
 def _check_pair(left, right, rig: StereoRig):
     a = as_rgb_float(left, "left image")
     b = as_rgb_float(right, "right image")
@@ -178,6 +184,8 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
                      multisamples: int = 4):
     """Render a scene (no gripper) and extract its 3D primitives in the world frame.
 
+    `stereo` defaults to SCENE_STEREO (depths 0.2-2 m, the scenes' working range).
+
     Returns:
       (Primitives3D with object_id from segmentation, extras) where extras holds `frame`
       (render.StereoFrame), `rig`, `left2d`, `right2d`, `matches` and `model`.
@@ -193,6 +201,8 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
     with StereoRenderer(model, width, height, multisamples=multisamples) as r:
         frame = r.render(data)
         rig = r.rig(data)
+    if stereo is None:
+        stereo = SCENE_STEREO
     p3, det = extract_3d(frame.left, frame.right, rig, params=params, stereo=stereo, return_details=True)
     oid = object_ids_from_segmentation(p3, rig, frame.depth_left, frame.seg_left)
     p3 = Primitives3D(**{**{k: getattr(p3, k) for k in p3.__dataclass_fields__}, "object_id": oid})

@@ -1,0 +1,129 @@
+"""End to end on the rendered cup scene against the simulator's ground truth (rendered depth
+and segmentation), the `mjxgrasp primitives` command for a scene and for a user's own pair,
+and bad input."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import cv2
+import numpy as np
+import pytest
+
+from mjxgrasp import io
+from mjxgrasp.cli import main
+from mjxgrasp.vision.pipeline import extract_3d, ground_truth_errors, scene_primitives
+from mjxgrasp.vision.rig import StereoRig
+
+
+@pytest.fixture(scope="module")
+def cup():
+    return scene_primitives("cup")
+
+
+def test_cup_accuracy_against_rendered_ground_truth(cup):
+    prims, ex = cup
+    assert 100 <= prims.n <= 500  # paper: 208 on its cup scene
+    err = ground_truth_errors(prims, ex["rig"], ex["frame"].depth_left, ex["left2d"], ex["matches"].left)
+    assert np.median(err["position"]) <= 0.005  # m
+    assert np.nanmedian(np.degrees(err["direction"])) <= 10.0
+    assert np.isfinite(err["direction"]).mean() > 0.7
+    assert np.mean(err["surface"] > 0.01) <= 0.10
+    # the reference itself: a primitive moved 2 cm along its viewing ray is counted as 2 cm off
+    moved = prims.position + 0.02 * (prims.position - prims.viewpoint) / np.linalg.norm(
+        prims.position - prims.viewpoint, axis=1, keepdims=True)
+    shifted = type(prims)(**{**{k: getattr(prims, k) for k in prims.__dataclass_fields__}, "position": moved})
+    err2 = ground_truth_errors(shifted, ex["rig"], ex["frame"].depth_left, ex["left2d"], ex["matches"].left)
+    assert np.median(err2["position"]) > 0.015
+
+
+def test_cup_fields_and_object_ids(cup):
+    prims, ex = cup
+    io.validate_primitives(prims)
+    assert ex["frame"].object_names == ("cup",)
+    assert np.mean(prims.object_id == 0) > 0.8  # the table is plain: nearly all edges are the cup's
+    np.testing.assert_allclose(prims.viewpoint, ex["rig"].left_centre_world)
+    # the object ids agree with the segmentation at the primitive's projection in the right image
+    rig = ex["rig"]
+    pr = np.rint(rig.project(rig.world_to_left(prims.position), "right")).astype(int)
+    seg = ex["frame"].seg_right
+    ok = (pr[:, 0] >= 2) & (pr[:, 0] < seg.shape[1] - 2) & (pr[:, 1] >= 2) & (pr[:, 1] < seg.shape[0] - 2)
+    near = np.zeros(len(pr), bool)
+    for dx in (-2, -1, 0, 1, 2):
+        for dy in (-2, -1, 0, 1, 2):
+            near[ok] |= seg[pr[ok, 1] + dy, pr[ok, 0] + dx] == prims.object_id[ok]
+    assert near[ok].mean() > 0.9
+    # z up: the cup stands on the table, no primitive far below it
+    assert np.percentile(prims.position[:, 2], 2) > -0.01
+    nb = prims.neighbors
+    assert nb.shape[0] == prims.n and nb.max() < prims.n and (nb >= 0).mean() > 0.5
+
+
+def test_command_scene_and_own_pair_agree(cup, tmp_path):
+    prims, ex = cup
+    out = tmp_path / "P.npz"
+    plot = tmp_path / "P.png"
+    assert main(["primitives", "--scene", "cup", "--out", str(out), "--plot", str(plot)]) == 0
+    loaded = io.load_primitives(out)
+    np.testing.assert_allclose(loaded.position, prims.position)
+    assert plot.stat().st_size > 10_000
+    # the same images as a user's own pair: camera frame, viewpoint zeros, object_id -1
+    rig = ex["rig"]
+    cv2.imwrite(str(tmp_path / "L.png"), cv2.cvtColor(ex["frame"].left, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(tmp_path / "R.png"), cv2.cvtColor(ex["frame"].right, cv2.COLOR_RGB2BGR))
+    fs = cv2.FileStorage(str(tmp_path / "C.yaml"), cv2.FILE_STORAGE_WRITE)  # as a user would write it
+    for name in ("K1", "K2", "R"):
+        fs.write(name, getattr(rig, name))
+    fs.write("D1", rig.D1.reshape(1, 5))
+    fs.write("D2", rig.D2.reshape(1, 5))
+    fs.write("T", rig.T.reshape(3, 1))
+    fs.write("image_width", rig.width)
+    fs.write("image_height", rig.height)
+    fs.release()
+    own = tmp_path / "own.npz"
+    assert main(["primitives", "--left", str(tmp_path / "L.png"), "--right", str(tmp_path / "R.png"),
+                 "--calib", str(tmp_path / "C.yaml"), "--out", str(own),
+                 "--min-depth", "0.2", "--max-depth", "2.0"]) == 0  # the scene's search range
+    mine = io.load_primitives(own)
+    assert mine.n == prims.n
+    np.testing.assert_allclose(mine.position, rig.world_to_left(prims.position), atol=1e-9)
+    np.testing.assert_allclose(mine.viewpoint, 0.0)
+    assert np.all(mine.object_id == -1)
+    np.testing.assert_allclose(mine.xy, prims.xy)
+
+
+def test_bad_input(cup, tmp_path, capsys):
+    prims, ex = cup
+    rig, left, right = ex["rig"], ex["frame"].left, ex["frame"].right
+    with pytest.raises(ValueError, match="differ in size"):
+        extract_3d(left, right[:-10], rig)
+    with pytest.raises(ValueError, match="calibration is for"):
+        extract_3d(left[:-10], right[:-10], rig)
+    with pytest.raises(ValueError, match="grayscale"):
+        extract_3d(left.mean(axis=2), right, rig)
+    with pytest.raises(ValueError, match="empty"):
+        extract_3d(np.zeros((0, 0, 3), np.uint8), right, rig)
+    # through the command: one clear line, exit code 2
+    cv2.imwrite(str(tmp_path / "G.png"), cv2.cvtColor(left, cv2.COLOR_RGB2GRAY))
+    cv2.imwrite(str(tmp_path / "R.png"), cv2.cvtColor(right, cv2.COLOR_RGB2BGR))
+    (tmp_path / "E.png").write_bytes(b"")
+    rig.to_yaml(tmp_path / "C.yaml")
+    fs = cv2.FileStorage(str(tmp_path / "noT.yaml"), cv2.FILE_STORAGE_WRITE)
+    for name in ("K1", "K2", "R"):
+        fs.write(name, getattr(rig, name))
+    fs.write("D1", rig.D1.reshape(1, 5))
+    fs.write("D2", rig.D2.reshape(1, 5))
+    fs.write("image_width", rig.width)
+    fs.write("image_height", rig.height)
+    fs.release()
+    cases = [
+        (["--left", "G.png", "--right", "R.png", "--calib", "C.yaml"], "grayscale"),
+        (["--left", "E.png", "--right", "R.png", "--calib", "C.yaml"], "cannot read image"),
+        (["--left", "R.png", "--right", "R.png", "--calib", "noT.yaml"], "missing field T"),
+        (["--left", "R.png", "--right", "R.png"], "missing --calib"),
+    ]
+    for args, msg in cases:
+        argv = ["primitives", *[str(tmp_path / a) if a.endswith((".png", ".yaml")) else a for a in args],
+                "--out", str(tmp_path / "x.npz")]
+        assert main(argv) == 2
+        assert msg in capsys.readouterr().err
