@@ -38,6 +38,7 @@ Choices made where the papers are silent (they give no object models):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Callable
 
@@ -377,11 +378,11 @@ _FRICTION_TAPE = (0.8, 0.005, 0.0001)
 CATALOG: dict[str, _Kind] = {
     k.info.kind: k
     for k in [
-        _Kind(ObjectInfo("plate", 0.40, 0.022, 0.128, _FRICTION_CERAMIC,
+        _Kind(ObjectInfo("plate", 0.40, 0.022, 0.129, _FRICTION_CERAMIC,
                          "ceramic plate, 25 cm diameter, 2.2 cm high, sloping rim"), _plate),
         _Kind(ObjectInfo("cup", 0.25, 0.095, 0.068, _FRICTION_CERAMIC,
                          "hollow cup, 8 cm diameter, 9.5 cm high, 4 mm wall, handle"), _cup),
-        _Kind(ObjectInfo("knife", 0.07, 0.014, 0.112, _FRICTION_METAL,
+        _Kind(ObjectInfo("knife", 0.07, 0.014, 0.122, _FRICTION_METAL,
                          "table knife, 22 cm, lying flat"), _knife),
         _Kind(ObjectInfo("cereal_box", 0.30, 0.210, 0.084, _FRICTION_CARDBOARD,
                          "cereal box, 6 x 15 x 21 cm"), _cereal_box),
@@ -409,6 +410,25 @@ def info(kind: str) -> ObjectInfo:
     if kind not in CATALOG:
         raise ValueError(f"unknown object kind {kind!r}; known: {', '.join(CATALOG)}")
     return CATALOG[kind].info
+
+
+@functools.lru_cache(maxsize=None)
+def footprint_rect(kind: str) -> tuple[float, float, float, float]:
+    """(xmin, xmax, ymin, ymax) in m: the object's extent on the table in its body frame
+    (yaw 0), from the compiled geometry (every geom's bounding box), for dense placement."""
+    spec = mujoco.MjSpec()
+    add_object(spec, kind, drop=0.0)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    pts = []
+    for g in range(m.ngeom):
+        c, h = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+        pts.append(d.geom_xpos[g] + (c + signs * h) @ d.geom_xmat[g].reshape(3, 3).T)
+    pts = np.concatenate(pts)
+    return (float(pts[:, 0].min()), float(pts[:, 0].max()),
+            float(pts[:, 1].min()), float(pts[:, 1].max()))
 
 
 def add_object(

@@ -14,13 +14,15 @@ below the horizontal, along world +y (azimuth 90 deg): the camera's image x is w
 Choices where the papers are silent:
 - ERG shows its four scenes from a stereo pair above a table; distances and angles are not
   given. The rig here: baseline 0.11 m, fovy 30 deg, 640 x 480, elevation 50 deg, distance
-  0.55-0.85 m per scene (so the objects fill a good part of the image). The target point is the
+  0.55-0.8 m per scene (so the objects fill a good part of the image), moved back where
+  needed to keep every object inside both images (random clutter: up to 1 m). The target point is the
   centre of the objects' footprints, at half the tallest object's height.
 - `clutter` draws 3 to 5 distinct kinds (no plate) from a seeded numpy Generator, with
-  uniform yaw and positions in a 0.48 x 0.36 m table region, rejection-sampled (largest
-  footprint first) so that the footprint circles keep a 1 cm gap (100 tries an object); a
+  uniform yaw and positions in a 0.40 x 0.30 m table region (footprint circles inside it),
+  rejection-sampled (largest first, 100 candidates an object) so that the oriented footprint
+  rectangles (from the compiled geometry, `objects.footprint_rect`) keep a 1 cm gap; a
   layout where some object found no place is redrawn (up to 100 times, then the fullest one
-  is kept, so a rare seed may have fewer objects than drawn).
+  is kept: in 300 seeds, 2 have one object fewer than drawn).
 - Lighting: one directional light from above and behind the cameras plus the headlight,
   no shadows (fast offscreen rendering; edges come from shading and colour).
 
@@ -73,7 +75,7 @@ from mjxgrasp.sim.objects import (  # noqa: F401  (re-exported for the assembly 
 TIMESTEP = 0.002  # s
 TABLE_HALF = (1.0, 1.0)  # m, rendered half extents of the table plane (it collides infinitely)
 _TABLE_FRICTION = (0.5, 0.005, 0.0001)
-_CLUTTER_REGION = (0.24, 0.18)  # m, half extents of the clutter placement region
+_CLUTTER_REGION = (0.20, 0.15)  # m, half extents of the clutter placement region
 _CLUTTER_GAP = 0.01  # m, minimum gap between footprint circles
 _CLUTTER_TRIES = 100
 _CLUTTER_RESTARTS = 100
@@ -174,7 +176,7 @@ def clutter_layout(seed: int) -> Scene:
     k = int(rng.integers(3, 6))
     chosen = [str(c) for c in rng.choice(pool, size=k, replace=False)]
     chosen.sort(key=lambda c: -objects.info(c).footprint)  # big ones first: fewer dropped
-    best: list[tuple[Placement, float]] = []
+    best: list[Placement] = []
     for _ in range(_CLUTTER_RESTARTS):
         placed = _place(rng, chosen)
         if len(placed) > len(best):
@@ -182,26 +184,54 @@ def clutter_layout(seed: int) -> Scene:
         if len(best) == len(chosen):
             break
     placed = best
-    kinds = ", ".join(p.kind for p, _ in placed)
-    return Scene("clutter", tuple(p for p, _ in placed), 0.85,
+    kinds = ", ".join(p.kind for p in placed)
+    return Scene("clutter", tuple(placed), 0.80,
                  f"random clutter (seed {seed}): {kinds}")
 
 
-def _place(rng: np.random.Generator, chosen: list[str]) -> list[tuple[Placement, float]]:
-    """One sequential rejection-sampling pass; returns the (placement, radius) that fitted."""
-    placed: list[tuple[Placement, float]] = []
+def _rects(kind: str, xy: np.ndarray, yaw: np.ndarray):
+    """Oriented footprint rectangles of `kind` at T poses: centres (T, 2), axes (T, 2, 2)
+    (rows: the rectangle's x and y axis in the world), half extents (2,) grown by half the gap."""
+    x0, x1, y0, y1 = objects.footprint_rect(kind)
+    c, s = np.cos(yaw), np.sin(yaw)
+    axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)
+    off = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    centres = xy + off[0] * axes[:, 0] + off[1] * axes[:, 1]
+    half = np.array([(x1 - x0) / 2, (y1 - y0) / 2]) + _CLUTTER_GAP / 2
+    return centres, axes, half
+
+
+def _separated(c1, a1, h1, c2, a2, h2) -> np.ndarray:
+    """(T,) bool: 2D separating-axis test of T rectangle pairs (shapes as from `_rects`)."""
+    sep = np.zeros(len(c1), bool)
+    d = c2 - c1
+    for axes in (a1, a2):
+        for k in range(2):
+            ax = axes[:, k]
+            r1 = sum(h1[j] * np.abs(np.einsum("ti,ti->t", a1[:, j], ax)) for j in range(2))
+            r2 = sum(h2[j] * np.abs(np.einsum("ti,ti->t", a2[:, j], ax)) for j in range(2))
+            sep |= np.abs(np.einsum("ti,ti->t", d, ax)) > r1 + r2
+    return sep
+
+
+def _place(rng: np.random.Generator, chosen: list[str]) -> list[Placement]:
+    """One sequential rejection-sampling pass; returns the placements that fitted."""
+    placed: list[tuple[Placement, tuple]] = []
+    region = np.array(_CLUTTER_REGION)
     for kind in chosen:
         r = objects.info(kind).footprint
-        hx, hy = _CLUTTER_REGION[0] - r, _CLUTTER_REGION[1] - r
-        xy = rng.uniform([-hx, -hy], [hx, hy], size=(_CLUTTER_TRIES, 2))
+        xy = rng.uniform(-(region - r), region - r, size=(_CLUTTER_TRIES, 2))
         yaw = rng.uniform(-math.pi, math.pi, size=_CLUTTER_TRIES)
+        rect = _rects(kind, xy, yaw)
         ok = np.ones(_CLUTTER_TRIES, bool)
-        for q, rq in placed:
-            ok &= np.hypot(*(xy - q.xy).T) >= r + rq + _CLUTTER_GAP
+        for _, (c2, a2, h2) in placed:
+            ok &= _separated(*rect, np.broadcast_to(c2, rect[0].shape),
+                             np.broadcast_to(a2, rect[1].shape), h2)
         if ok.any():
             i = int(np.argmax(ok))  # the first free candidate
-            placed.append((Placement(kind, kind, (float(xy[i, 0]), float(xy[i, 1])), float(yaw[i])), r))
-    return placed
+            p = Placement(kind, kind, (float(xy[i, 0]), float(xy[i, 1])), float(yaw[i]))
+            placed.append((p, (rect[0][i], rect[1][i], rect[2])))
+    return [p for p, _ in placed]
 
 
 def layout(name: str, *, seed: int = 0) -> Scene:
@@ -232,8 +262,25 @@ def _look_at_quat(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return q, x
 
 
-def rig_poses(scene: Scene, rig: StereoRig = STEREO) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """{'left': (pos (3,), quat (4,)), 'right': ...} of the two cameras for `scene`."""
+def _bounding_points(scene: Scene) -> np.ndarray:
+    """(8 n_objects, 3) corners of the objects' footprint rectangles, at the table and the top."""
+    pts = []
+    for p in scene.placements:
+        c, ax, h = _rects(p.kind, np.array([p.xy]), np.array([p.yaw]))
+        h = h - _CLUTTER_GAP / 2
+        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            xy = c[0] + sx * h[0] * ax[0, 0] + sy * h[1] * ax[0, 1]
+            pts += [[xy[0], xy[1], 0.0], [xy[0], xy[1], objects.info(p.kind).height]]
+    return np.array(pts)
+
+
+def rig_poses(scene: Scene, rig: StereoRig = STEREO) -> dict:
+    """{'left': (pos (3,), quat (4,)), 'right': (pos, quat), 'target': (3,), 'distance': m}
+    of the two cameras for `scene`.
+
+    The rig looks at the centre of the objects' footprints (at half the tallest height) from
+    `scene.distance`, moved back in 2.5 cm steps (up to 1 m) until the objects' footprint
+    boxes project inside both images with a 16 px margin (matters for random clutter)."""
     xy = np.array([p.xy for p in scene.placements])
     rad = np.array([objects.info(p.kind).footprint for p in scene.placements])
     lo, hi = (xy - rad[:, None]).min(0), (xy + rad[:, None]).max(0)
@@ -241,10 +288,28 @@ def rig_poses(scene: Scene, rig: StereoRig = STEREO) -> dict[str, tuple[np.ndarr
     target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top / 2])
     el, az = math.radians(rig.elevation), math.radians(rig.azimuth)
     fwd = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), -math.sin(el)])
-    centre = target - scene.distance * fwd
     quat, x = _look_at_quat(fwd)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    mat = mat.reshape(3, 3)
     half = 0.5 * rig.baseline * x
-    return {"left": (centre - half, quat), "right": (centre + half, quat)}
+    pts, f, margin = _bounding_points(scene), rig.focal_px(), 16.0
+    dist = scene.distance
+    while dist < 1.0:
+        centre = target - dist * fwd
+        ok = True
+        for c in (centre - half, centre + half):
+            pc = (pts - c) @ mat  # camera frame, looking along -z
+            u = rig.width / 2 + f * pc[:, 0] / -pc[:, 2]
+            v = rig.height / 2 - f * pc[:, 1] / -pc[:, 2]
+            ok &= bool(np.all((u > margin) & (u < rig.width - margin)
+                              & (v > margin) & (v < rig.height - margin)))
+        if ok:
+            break
+        dist += 0.025
+    centre = target - dist * fwd
+    return {"left": (centre - half, quat), "right": (centre + half, quat), "target": target,
+            "distance": dist}
 
 
 def _add_table(spec: mujoco.MjSpec) -> None:
@@ -313,7 +378,9 @@ def build_scene(
     for p in scene.placements:
         objects.add_object(spec, p.kind, xy=p.xy, yaw=p.yaw, name=p.name,
                            table_contacts=table_contacts, object_contacts=object_contacts)
-    for cam_name, (pos, quat) in rig_poses(scene).items():
+    poses = rig_poses(scene)
+    for cam_name in ("left", "right"):
+        pos, quat = poses[cam_name]
         cam = spec.worldbody.add_camera()
         cam.name = cam_name
         cam.pos = pos

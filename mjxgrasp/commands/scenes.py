@@ -1,0 +1,41 @@
+"""`mjxgrasp scenes`: list the scenes, or show one (objects, masses, geoms, collision pairs)."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "list the scenes, or show one scene's objects, masses and collision pairs (--xml saves it)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", nargs="?", help="a scene to show (default: list all scenes)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the 'clutter' scene")
+    parser.add_argument("--xml", metavar="PATH", help="write the scene's MJCF to PATH")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.sim import scenes
+
+    if args.name is None:
+        for name in scenes.list_scenes():
+            print(scenes.describe(name))
+        if args.xml:
+            raise ValueError("--xml needs a scene name")
+        return 0
+    spec = scenes.build_scene(args.name, seed=args.seed)
+    model = spec.compile()
+    s = scenes.layout(args.name, seed=args.seed)
+    print(f"{args.name}: {s.description}")
+    print(f"  geoms {model.ngeom}, bodies {model.nbody}, meshes {model.nmesh}, "
+          f"rig distance {s.distance:.2f} m")
+    for b in scenes.object_bodies(model):
+        bid = model.body(b).id
+        ng = int(model.body_geomnum[bid])
+        print(f"  {b:<20s} mass {model.body_subtreemass[bid]:.3f} kg, {ng} geoms")
+    pairs = scenes.collision_pairs(model)
+    print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
+    if args.xml:
+        with open(args.xml, "w") as f:
+            f.write(spec.to_xml())
+        print(f"  wrote {args.xml}")
+    return 0
