@@ -108,7 +108,7 @@ def test_frames_orthonormal_right_handed_and_rpy_consistent():
 N_PROP = 10
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(st.integers(0, 2**31 - 1), st.integers(0, 2**31 - 1), st.tuples(*[st.floats(-1, 1)] * 3))
 def test_egas_equivariant_under_rigid_motion(seed, rseed, t):
     p = random_primitives(np.random.default_rng(seed), N_PROP, viewpoint=(0.0, 0.0, 1.0))

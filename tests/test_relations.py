@@ -113,7 +113,7 @@ def prim_sets(draw):
     return random_primitives(np.random.default_rng(seed), N_PROP)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(prim_sets())
 def test_symmetric_and_in_unit_range(p):
     rel = R.to_numpy(R.relations(p, CFG))
@@ -126,7 +126,7 @@ def test_symmetric_and_in_unit_range(p):
     assert not rel.plane_ok.diagonal().any()  # a primitive with itself defines no plane
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(prim_sets(), st.integers(0, 2**31 - 1),
        st.tuples(*[st.floats(-2, 2)] * 3))
 def test_cop_invariant_under_rigid_motion(p, seed, t):
@@ -140,7 +140,7 @@ def test_cop_invariant_under_rigid_motion(p, seed, t):
     np.testing.assert_array_equal(a.col, b.col)  # 2D parents unchanged
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(prim_sets(), st.floats(0, 2 * np.pi), st.tuples(st.floats(-100, 100), st.floats(-100, 100)))
 def test_col_coc_invariant_under_image_rotation(p, ang, t):
     c, s = np.cos(ang), np.sin(ang)
