@@ -15,9 +15,10 @@ Conventions fixed here (SPEC sections 1 and 5):
   `orient x (p - x) > 0`.
 - A grasp frame is `(p, n, a)`: `p` the gripper centre (between the fingertips), `n` the unit
   approach direction (the gripper moves along `+n` towards the object), `a` the unit normal of the
-  plane between the fingers. The fingers close along `c = n x a`. The gripper's rotation matrix has
-  columns `(c, a, n)` (x = closing axis, y = a, z = approach), and `(roll, pitch, yaw)` are the
-  extrinsic x-y-z Euler angles of that matrix: `R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`.
+  plane between the fingers. The fingers close along the line of `n x a`. The gripper's rotation
+  matrix has columns `(a x n, a, n)` (x = closing axis, y = a, z = approach; `(n x a, a, n)` would be a
+  mirror, determinant -1), and `(roll, pitch, yaw)` are the extrinsic x-y-z Euler angles of that
+  matrix: `R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`.
 - `delta` is the initial finger opening in metres (distance between the pads).
 """
 
