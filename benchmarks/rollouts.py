@@ -1,0 +1,133 @@
+"""Grasp-rollout throughput: MJX (vmap + scan, all local devices) vs MuJoCo C on all cores.
+
+For one scene, a mixed grasp set is generated from the scene geometry
+(`protocol.mixed_grasps`: rim pinches, inverted and wide grasps, side grasps, grasps inside
+objects, each EGA in empty air). MJX runs chunks of each `--batches` size (one compile per
+size, timed separately and excluded); the C backend (`mujoco.rollout`, `--nthread`
+threads) runs the first `--c-grasps` of the same grasps. The agreement column is the fraction
+of those grasps where MJX gives the same reinforcement code as C.
+
+Prints a table and writes `results/bench/rollouts.csv` (columns `device, backend, batch,
+steps, grasps_per_s, steps_per_s, agreement_vs_c`) plus `rollouts.meta.json` (config,
+versions, commit, devices). `steps` is the protocol's step count per grasp; steps/s counts
+grasp-steps (batch * steps / wall time).
+
+  python benchmarks/rollouts.py                       # CPU: tiny defaults
+  python benchmarks/rollouts.py --batches 1024,4096,16384,65536 --c-grasps 2048   # GPU
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks._meta import write_meta  # noqa: E402
+
+COLUMNS = ["device", "backend", "batch", "steps", "grasps_per_s", "steps_per_s", "agreement_vs_c"]
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--scene", default="cup")
+    p.add_argument("--batches", default=None,
+                   help="comma-separated MJX batch sizes (default: 128 on CPU, 1024,4096,16384 on GPU)")
+    p.add_argument("--c-grasps", type=int, default=None,
+                   help="grasps for the C backend (default: the smallest batch)")
+    p.add_argument("--nthread", type=int, default=None, help="C threads (default: all cores)")
+    p.add_argument("--repeat", type=int, default=2, help="timed MJX runs per batch (best kept)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a SimConfig field (repeatable)")
+    p.add_argument("--out", default="results/bench/rollouts.csv")
+    p.add_argument("--append", action="store_true", help="append rows to an existing CSV")
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    import jax
+    import numpy as np
+
+    from mjxgrasp.sim import backend_c, batch, protocol
+    from mjxgrasp.sim.model import build_model, object_boxes
+
+    overrides = dict(kv.split("=", 1) for kv in args.set)
+    cfg = protocol.replace(protocol.default_config(), overrides)
+    dev0 = jax.devices()[0]
+    device = "cpu" if dev0.platform == "cpu" else dev0.device_kind
+    default_batches = "128" if dev0.platform == "cpu" else "1024,4096,16384"
+    batches = [int(b) for b in (args.batches or default_batches).split(",")]
+    n_c = args.c_grasps or min(batches)
+    nthread = args.nthread or os.cpu_count()
+
+    sim = build_model(args.scene, cfg)
+    steps = cfg.n_steps
+    g_all = protocol.mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
+    take = lambda n: batch._take(g_all, np.arange(n))  # noqa: E731
+
+    rows = []
+    g_c = take(n_c)
+    runner_c = backend_c.CRunner(sim, nthread=nthread, chunk=max(64, n_c // 4))
+    batch.evaluate(runner_c, take(min(n_c, nthread)))  # warm the thread pool
+    t0 = time.perf_counter()
+    out_c = batch.evaluate(runner_c, g_c)
+    t_c = time.perf_counter() - t0
+    rows.append(dict(device=f"{device}" if dev0.platform != "cpu" else "cpu", backend=f"c{nthread}",
+                     batch=n_c, steps=steps, grasps_per_s=n_c / t_c,
+                     steps_per_s=n_c * steps / t_c, agreement_vs_c=1.0))
+    print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
+
+    for b in batches:
+        runner = batch.MJXRunner(sim, chunk=b)
+        g = take(b)
+        t0 = time.perf_counter()
+        out = batch.evaluate(runner, g)
+        t_compile = time.perf_counter() - t0
+        best = float("inf")
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            out = batch.evaluate(runner, g)
+            best = min(best, time.perf_counter() - t0)
+        k = min(b, n_c)
+        agree = float(np.mean(out.code[:k] == out_c.code[:k]))
+        rows.append(dict(device=device, backend="mjx", batch=b, steps=steps,
+                         grasps_per_s=b / best, steps_per_s=b * steps / best,
+                         agreement_vs_c=agree))
+        print(f"MJX batch {b} (chunk {runner.chunk}, {len(runner.devices)} device(s)): "
+              f"first call {t_compile:.1f} s, best {best:.3f} s, agreement {agree:.3f} on {k}",
+              flush=True)
+
+    print()
+    print(" | ".join(f"{c:>14}" for c in COLUMNS))
+    for r in rows:
+        print(" | ".join(f"{r[c]:>14.4g}" if isinstance(r[c], float) else f"{r[c]!s:>14}"
+                         for c in COLUMNS))
+    c_rate = rows[0]["grasps_per_s"]
+    for r in rows[1:]:
+        print(f"MJX batch {r['batch']}: {r['grasps_per_s'] / c_rate:.2f}x the C backend")
+
+    out_path = Path(args.out)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    new = not (args.append and out_path.exists())
+    with open(out_path, "w" if new else "a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        if new:
+            w.writeheader()
+        for r in rows:
+            w.writerow({c: (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c]) for c in COLUMNS})
+    write_meta(out_path, {"scene": args.scene, "batches": batches, "c_grasps": n_c,
+                          "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
+                          "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
+                          "steps": steps}, append=not new)
+    print(f"wrote {out_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,175 @@
+"""MJX grasp rollouts: hand-built grasps with known outcomes, determinism, overflow, invalid rows.
+
+Expected codes are the physics of the case (a rim pinch must hold the cup, closing on air
+must end fully closed, ...), checked in MJX and in MuJoCo's C engine.
+One MJX compile for the module (chunk `CHUNK`, shared through JAX's persistent cache with
+tests/test_backends.py and tests/test_evaluate_cli.py).
+"""
+
+import os
+import tempfile
+
+import jax
+import numpy as np
+import pytest
+
+jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+from mjxgrasp.sim import backend_c, batch, protocol  # noqa: E402
+from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
+from mjxgrasp.types import (EGA1, EGA2, EGA3, EGA4, EGA5, R_FC, R_FE, R_FH, R_FL,  # noqa: E402
+                            R_FT, R_G, R_OVERFLOW)
+
+CHUNK = 16
+DOWN = (0.0, 0.0, -1.0)
+
+
+def hand_cases(sim):
+    """(name, position, approach, normal, ega, delta, expected code, expected held)."""
+    (lo, hi), = object_boxes(sim)
+    top = hi[2]
+    ang = np.radians(150.0)  # away from the handle (cup yaw -30 deg, handle along +x)
+    u = np.array([np.cos(ang), np.sin(ang), 0.0])
+    tangent = np.array([-u[1], u[0], 0.0])
+    rim = 0.038 * u + [0, 0, top]
+    air = np.array([0.25, 0.25, 0.15])
+    side_air = np.array([-0.25, 0.2, 0.08])
+    return [
+        ("rim pinch EGA1", rim, DOWN, tangent, EGA1, 0.04, R_G, True),
+        ("inverted EGA2 in the cup", [0, 0, top - 0.005], DOWN, tangent, EGA2, 0.0, R_G, True),
+        # fingers along the tangent: clear of the handle
+        ("wide EGA5 around the cup", [0, 0, top - 0.02], DOWN, u, EGA5, 0.10, R_G, True),
+        ("EGA1 across the whole cup", [0, 0, top - 0.02], DOWN, u, EGA1, 0.10, R_FT, None),
+        ("EGA1 into the wall", 0.038 * u + [0, 0, top / 2], -u, [0, 0, 1.0], EGA3, 0.04, R_FE,
+         False),
+        ("EGA2 in empty air", air, DOWN, [1.0, 0, 0], EGA2, 0.0, R_FH, False),
+        ("EGA4 beside nothing", side_air, [1.0, 0, 0], [0, 1.0, 0], EGA4, 0.0, R_FC, False),
+        ("EGA5 closing on nothing", air, DOWN, [0, 1.0, 0], EGA5, 0.10, R_FL, False),
+        ("EGA1 on air", air, DOWN, [0, 1.0, 0], EGA1, 0.04, R_FL, False),
+        ("EGA3 pinch on the rim from the side", 0.038 * u + [0, 0, top - 0.008], -u,
+         [0, 0, 1.0], EGA3, 0.04, None, None),
+    ]
+
+
+def grasps_of(cases):
+    return protocol.make_grasps([c[1] for c in cases], [c[2] for c in cases],
+                                [c[3] for c in cases], [c[4] for c in cases],
+                                [c[5] for c in cases])
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return build_model("cup")
+
+
+@pytest.fixture(scope="module")
+def mjx_runner(sim):
+    return batch.MJXRunner(sim, chunk=CHUNK)
+
+
+@pytest.fixture(scope="module")
+def hand(sim, mjx_runner):
+    cases = hand_cases(sim)
+    g = grasps_of(cases)
+    return cases, g, batch.evaluate(mjx_runner, g)
+
+
+@pytest.mark.parametrize("engine", ["mjx", "c"])
+def test_hand_built_cases(sim, hand, engine):
+    cases, g, out_mjx = hand
+    out = out_mjx if engine == "mjx" else batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
+    for i, (name, *_, code, held) in enumerate(cases):
+        if code is not None:
+            assert out.code[i] == code, (engine, name, out.code[i])
+        if held is not None:
+            assert bool(out.held[i]) == held, (engine, name)
+    assert out.executed.all()
+    # held grasps lifted the cup by about the lift height and report it
+    held = out.held
+    assert (out.object_index[held] == 0).all()
+    assert np.all(np.abs(out.lifted[held] - sim.cfg.lift_height) < 0.02)
+    # a rim pinch ends with the pads about one wall (4 mm) apart
+    assert 0.001 < out.opening[0] < 0.008
+
+
+def test_solid_box_is_early_failure():
+    """A grasp centred inside the solid cereal box: contact long before the target (C engine;
+    MJX agreement on such cases is tests/test_backends.py)."""
+    sim = build_model("box_cup_bottle")
+    k = sim.object_names.index("obj_cereal_box")
+    (lo, hi) = object_boxes(sim)[k]
+    centre = (lo + hi) / 2
+    g = protocol.make_grasps([centre, centre], [DOWN, [1.0, 0, 0]], [[1.0, 0, 0], [0, 0, 1.0]],
+                             [EGA1, EGA3], [0.04, 0.04])
+    out = batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
+    assert (out.code == R_FE).all()
+
+
+def test_deterministic(mjx_runner, hand):
+    _, g, out = hand
+    again = batch.evaluate(mjx_runner, g)
+    for f in ("code", "held", "opening", "lifted", "object_index"):
+        np.testing.assert_array_equal(getattr(out, f), getattr(again, f))
+
+
+def test_invalid_rows_not_run(sim, mjx_runner, hand):
+    cases, g, out = hand
+    valid = np.ones(g.m, bool)
+    valid[[1, 4]] = False
+    g2 = batch._take(g, np.arange(g.m))
+    g2 = type(g2)(**{**g2.__dict__, "valid": valid})
+    out2 = batch.evaluate(mjx_runner, g2)
+    assert (out2.code[~valid] == -1).all() and not out2.executed[~valid].any()
+    np.testing.assert_array_equal(out2.code[valid], out.code[valid])
+    assert not out2.held[~valid].any()
+
+
+def test_contact_overflow_is_reported_c(sim):
+    """With an 8 kB arena the C engine cannot hold the constraints (it drops them and warns):
+    R_OVERFLOW, never a silent code. (MuJoCo 4 ignores `nconmax`; the arena is the limit.)"""
+    from mjxgrasp.sim import model as M
+    from mjxgrasp.sim import scenes
+
+    g = grasps_of(hand_cases(sim)[:2])
+    spec = scenes.build_scene("cup", table_contacts=sim.cfg.table_contacts)
+    spec.memory = 8000
+    out = batch.evaluate(backend_c.CRunner(M.build_model(spec, sim.cfg), nthread=2), g)
+    assert (out.code == R_OVERFLOW).all() and not out.held.any()
+
+
+def test_contact_overflow_flag_mjx(sim):
+    """MJX keeps the `max_contact_points` most penetrating contacts: a step is flagged when all
+    kept slots penetrate (some may be lost), not when one is free."""
+    import dataclasses
+    import types
+
+    import jax.numpy as jnp
+    from mujoco.mjx._src import collision_driver as cd
+
+    from mjxgrasp.sim.rollout import _overflow_fn
+
+    cfg = dataclasses.replace(sim.cfg, max_contact_points=4)
+    small = build_model("cup", cfg)
+    k = len(cd.make_condim(small.mj_model))
+    fn = _overflow_fn(small)
+
+    def fake(dist):
+        return types.SimpleNamespace(geom_xpos=None, _impl=types.SimpleNamespace(
+            contact=types.SimpleNamespace(dist=jnp.asarray(dist))))
+
+    assert k == 4
+    assert bool(fn(fake([-1e-3, -2e-4, -1e-5, -1e-3])))
+    assert not bool(fn(fake([-1e-3, -2e-4, 0.01, -1e-3])))
+
+
+def test_overflow_after_early_contact_keeps_r_fe(sim):
+    """An early contact seen before contacts could be lost stands; a later overflow wins."""
+    from mjxgrasp.sim import outcomes
+
+    s = outcomes.init((3,), 1)
+    s["fe_first"][:] = [5, 50, outcomes.NEVER]
+    s["overflow_first"][:] = [20, 10, 10]
+    s["opening_grasp"][:] = 0.005
+    out = outcomes.finalize(s, np.array([EGA1, EGA1, EGA1]), sim.cfg)
+    assert list(out.code) == [R_FE, R_OVERFLOW, R_OVERFLOW]
