@@ -43,12 +43,20 @@ def draw_primitives_2d(ax, image, prims: Primitives2D | Primitives3D, length: fl
 
 
 def draw_primitives_3d(ax, prims: Primitives3D, length: float = 0.006, title: str | None = None,
-                       color_by: str = "middle"):
-    """Draw 3D primitives as short segments (metres) on a matplotlib 3D axis."""
+                       color_by: str = "middle", camera_frame: bool = False):
+    """Draw 3D primitives as short segments (metres) on a matplotlib 3D axis.
+
+    camera_frame: positions are in the OpenCV camera frame (y down); they are drawn as
+    (x, z, -y) so that the plot's vertical axis is "up" in the image."""
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     p = np.asarray(prims.position, dtype=float)
     d = np.asarray(prims.direction, dtype=float)
+    labels = ("x (m)", "y (m)", "z (m)")
+    if camera_frame:
+        swap = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float)
+        p, d = p @ swap.T, d @ swap.T
+        labels = ("x (m)", "z, depth (m)", "-y, up (m)")
     c = np.asarray(prims.color, dtype=float)[:, 1] if color_by == "middle" else color_by
     if len(p):
         segs = np.stack([p - d * length / 2, p + d * length / 2], axis=1)
@@ -58,9 +66,9 @@ def draw_primitives_3d(ax, prims: Primitives3D, length: float = 0.006, title: st
         ax.set_xlim(mid[0] - r, mid[0] + r)
         ax.set_ylim(mid[1] - r, mid[1] + r)
         ax.set_zlim(mid[2] - r, mid[2] + r)
-    ax.set_xlabel("x (m)", fontsize=7)
-    ax.set_ylabel("y (m)", fontsize=7)
-    ax.set_zlabel("z (m)", fontsize=7)
+    ax.set_xlabel(labels[0], fontsize=7)
+    ax.set_ylabel(labels[1], fontsize=7)
+    ax.set_zlabel(labels[2], fontsize=7)
     ax.tick_params(labelsize=6)
     if title:
         ax.set_title(title, fontsize=9)
@@ -96,11 +104,8 @@ def figure_1(path, left_image, prims3d: Primitives3D, prims2d: Primitives2D | No
             axr.imshow(right_image)
             axr.set_axis_off()
     ax3 = fig.add_subplot(1, panels, panels, projection="3d")
-    draw_primitives_3d(ax3, prims3d, title=f"{prims3d.n} 3D primitives")
-    if camera_frame:
-        ax3.view_init(elev=-70, azim=-90)  # looking along +z with y down
-    else:
-        ax3.view_init(elev=35, azim=-70)
+    draw_primitives_3d(ax3, prims3d, title=f"{prims3d.n} 3D primitives", camera_frame=camera_frame)
+    ax3.view_init(elev=20, azim=-60) if camera_frame else ax3.view_init(elev=35, azim=-70)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
