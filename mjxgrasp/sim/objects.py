@@ -303,10 +303,12 @@ def _cup(b: _Builder):
     n, r, t, h = 16, 0.040, 0.004, 0.095
     _floor(b, "bottom", r, 0.006, _CUP_BLUE)
     _ring(b, "wall", n, r, t, 0.001, h, rgba=_CUP_BLUE)
-    hr, xo = 0.005, r + 0.022
-    b.capsule("handle_top", [r - 0.002, 0, 0.078], [xo, 0, 0.078], hr, rgba=_CUP_BLUE)
+    # The stubs start just outside the wall so that their end caps stay inside the wall
+    # (r - t < r + 0.0015 - hr): nothing pokes into the cup's inside.
+    hr, xo, x0 = 0.005, r + 0.022, r + 0.0015
+    b.capsule("handle_top", [x0, 0, 0.078], [xo, 0, 0.078], hr, rgba=_CUP_BLUE)
     b.capsule("handle_side", [xo, 0, 0.078], [xo, 0, 0.030], hr, rgba=_CUP_BLUE)
-    b.capsule("handle_bottom", [xo, 0, 0.030], [r - 0.002, 0, 0.030], hr, rgba=_CUP_BLUE)
+    b.capsule("handle_bottom", [xo, 0, 0.030], [x0, 0, 0.030], hr, rgba=_CUP_BLUE)
 
 
 def _knife(b: _Builder):
