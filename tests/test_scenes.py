@@ -230,6 +230,7 @@ def _tilted_drop(m, d):
         d.qpos[a + 3 : a + 7] = q
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["cup_knife", "canister"])
 def test_mjx_matches_c_engine(name):
     """A jitted MJX rollout (300 steps) lands the objects where the C engine does."""
@@ -387,5 +388,10 @@ def test_cli_lists_and_shows(capsys, tmp_path):
     m = _model("cup")
     assert reloaded.ngeom == m.ngeom
     assert np.allclose(reloaded.body_mass, m.body_mass) and np.allclose(reloaded.geom_size, m.geom_size)
+    xml = tmp_path / "can.xml"
+    assert cli.main(["scenes", "canister", "--xml", str(xml)]) == 0
+    assert (tmp_path / "can_tea_tin.png").exists()
+    reloaded, m = mujoco.MjModel.from_xml_path(str(xml)), _model("canister")
+    assert np.array_equal(reloaded.tex_data, m.tex_data) and reloaded.ngeom == m.ngeom
     assert cli.main(["scenes", "mug"]) == 2
     assert "unknown scene 'mug'" in capsys.readouterr().err

@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     s = scenes.layout(args.name, seed=args.seed)
     print(f"{args.name}: {s.description}")
     print(f"  geoms {model.ngeom}, bodies {model.nbody}, meshes {model.nmesh}, "
-          f"rig distance {s.distance:.2f} m")
+          f"rig distance {scenes.rig_poses(s)['distance']:.3f} m")
     for b in scenes.object_bodies(model):
         bid = model.body(b).id
         ng = int(model.body_geomnum[bid])
@@ -35,7 +35,6 @@ def run(args: argparse.Namespace) -> int:
     pairs = scenes.collision_pairs(model)
     print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     if args.xml:
-        with open(args.xml, "w") as f:
-            f.write(spec.to_xml())
-        print(f"  wrote {args.xml}")
+        for path in scenes.save_xml(spec, args.xml):
+            print(f"  wrote {path}")
     return 0

@@ -55,7 +55,9 @@ never needed; `mujoco.mjx.put_model` accepts every scene.
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
+import io
 import math
 
 import mujoco
@@ -400,6 +402,39 @@ def object_bodies(model: mujoco.MjModel) -> list[str]:
     return out
 
 
+def save_xml(spec: mujoco.MjSpec, path) -> list[str]:
+    """Write `spec` as MJCF to `path`; in-memory textures (the tea tin) go to PNG files beside
+    it (`<stem>_<texture>.png`, cube faces stacked as MuJoCo's "RLUDFB" grid), which MJCF
+    cannot hold inline. Returns the paths written. `spec` itself is not changed."""
+    import pathlib
+
+    import matplotlib.image
+
+    path = pathlib.Path(path)
+    out = spec.copy()
+    written, names = [], {}
+    for t in out.textures:
+        if len(t.data) == 0:
+            continue
+        if t.type != mujoco.mjtTexture.mjTEXTURE_CUBE:
+            raise ValueError(f"texture {t.name!r}: only cube buffer textures can be saved")
+        img = np.frombuffer(bytes(t.data), np.uint8).reshape(t.height, t.width, t.nchannel)
+        png = path.with_name(f"{path.stem}_{t.name}.png").resolve()
+        matplotlib.image.imsave(png, np.ascontiguousarray(img))
+        t.data = b""
+        t.file = str(png)
+        t.gridsize = [6, 1]
+        t.gridlayout = "RLUDFB"
+        t.width = t.height = 0
+        names[str(png)] = png.name
+        written.append(str(png))
+    xml = out.to_xml()
+    for full, name in names.items():
+        xml = xml.replace(f'file="{full}"', f'file="{name}"')
+    path.write_text(xml)
+    return [str(path), *written]
+
+
 _TYPE_LETTER = {
     int(mujoco.mjtGeom.mjGEOM_PLANE): "P",
     int(mujoco.mjtGeom.mjGEOM_SPHERE): "S",
@@ -413,7 +448,8 @@ _TYPE_LETTER = {
 
 def collision_pairs(model: mujoco.MjModel) -> collections.Counter:
     """Counter {'P-B': n, ...} of the geom pairs MJX's collision driver evaluates each step."""
-    from mujoco.mjx._src import collision_driver
+    with contextlib.redirect_stdout(io.StringIO()):  # mjx prints a notice when warp is absent
+        from mujoco.mjx._src import collision_driver
 
     out: collections.Counter = collections.Counter()
     for g1, g2, _ in collision_driver.geom_pairs(model):
