@@ -4,15 +4,15 @@ The original system (Krueger et al., refs [4], [20], [21] of ERG) samples primit
 of high local amplitude of a quadrature filter and codes orientation, phase, colour and flow.
 Choices made here, where the papers give no numbers:
 
-- Filters. One scale, Gaussian derivatives of width `sigma` (default 1.5 px) applied to each
-  RGB channel. Odd response `o = sqrt(2) * sigma * dI/dn`, even response
+- Filters. One scale: each RGB channel blurred with a Gaussian of width `sigma` (default
+  1.5 px), then central differences for the first and second derivatives. Odd response `o = sqrt(2) * sigma * dI/dn`, even response
   `e = -sigma^2 * d2I/dn2` (n = image normal). The local energy is summed over the channels as
   the boundary tensor `B = sum_c 2 sigma^2 g g^T + sigma^4 H H` (g gradient, H Hessian;
   Koethe 2003). With the factor 2 on the odd part, a step edge and a thin line both give a
   single energy maximum across the contour (a plain g g^T + H H gives side lobes beside lines).
   Amplitude `A = sqrt(trace(B) / 3)` is in intensity units: a step of contrast c has A ~ 0.56 c.
 - Orientation theta in [0, pi): the principal axis of the sub-pixel edge points within
-  `fit_halfwidth` (default 6) traced pixels on both sides along the contour (more accurate than
+  `fit_halfwidth` (default 8) traced pixels on both sides along the contour (more accurate than
   the filter's own orientation on aliased rendered edges; the stereo direction needs it); the
   minor eigenvector of B (smoothed with `tensor_sigma`) where fewer than 3 points are there.
 - Points of interest: non-maximum suppression of A along the normal (compared with the
@@ -26,7 +26,7 @@ Choices made here, where the papers give no numbers:
   trace that reaches it; traces are cut where they jump. Primitives are taken every
   `spacing` px of arc length (default 5), centred on each contour piece; pieces shorter than
   `min_length` px are dropped. `contour_id` numbers the pieces.
-- Colour: RGB in [0, 1] of the image smoothed with sigma 1 px, bilinear at `color_offset` px
+- Colour: RGB in [0, 1] of the image smoothed with `sigma`, bilinear at `color_offset` px
   (default 3) on the left (+nl) and right (-nl) side and at the primitive itself (middle).
 - Neighbours: the previous and next primitive on the same contour piece (K = 2) when their
   collinearity `1 - |sin((|a_i| + |a_j|) / 2)|` (SPEC section 2) is at least `col_min`
@@ -60,7 +60,7 @@ class PrimitiveParams:
     color_offset: float = 3.0  # px from the contour where the side colours are read
     col_min: float = 0.85  # collinearity needed for a neighbour link
     flow_window: int = 15  # px, Lucas-Kanade window
-    fit_halfwidth: int = 6  # traced pixels on each side used to fit the orientation
+    fit_halfwidth: int = 8  # traced pixels on each side used to fit the orientation
 
 
 def as_rgb_float(image, name: str = "image") -> np.ndarray:
@@ -86,27 +86,32 @@ def as_rgb_float(image, name: str = "image") -> np.ndarray:
     raise ValueError(f"{name} has unsupported dtype {a.dtype} (uint8, uint16 or float in [0, 1])")
 
 
-def _kernels(sigma: float):
-    r = int(np.ceil(3.5 * sigma))
-    x = np.arange(-r, r + 1, dtype=np.float64)
-    g = np.exp(-0.5 * (x / sigma) ** 2)
-    g /= g.sum()
-    g1 = -x / sigma**2 * g  # first derivative of the Gaussian
-    g2 = (x**2 / sigma**4 - 1 / sigma**2) * g  # second derivative
-    g1 /= -np.sum(x * g1)  # exact on discrete ramps and parabolas
-    g2 -= g2.mean()
-    g2 *= 2.0 / np.sum(x * x * g2)
-    # cv2 filters correlate, so the kernels are reversed (odd g1 flips sign, even g2 does not).
-    return g.astype(np.float32), g1[::-1].astype(np.float32), g2[::-1].astype(np.float32)
+_DX = np.array([[-0.5, 0.0, 0.5]], np.float32)
+_DXX = np.array([[1.0, -2.0, 1.0]], np.float32)
+_DXY = np.array([[0.25, 0.0, -0.25], [0.0, 0.0, 0.0], [-0.25, 0.0, 0.25]], np.float32)
 
 
 def _derivatives(img: np.ndarray, sigma: float):
-    """Ix, Iy, Ixx, Ixy, Iyy of a float32 image (any channels) at scale sigma."""
+    """Ix, Iy, Ixx, Ixy, Iyy of a float32 image (any channels) at scale sigma.
+
+    Gaussian blur, then central differences (exact on ramps and parabolas; half the time of
+    five separable Gaussian-derivative filters)."""
     import cv2
 
-    g, g1, g2 = _kernels(sigma)
-    f = lambda kx, ky: cv2.sepFilter2D(img, cv2.CV_32F, kx, ky, borderType=cv2.BORDER_REFLECT)
-    return f(g1, g), f(g, g1), f(g2, g), f(g1, g1), f(g, g2)
+    g = cv2.GaussianBlur(img, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+    f = lambda k: cv2.filter2D(g, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
+    return (f(_DX), f(_DX.T), f(_DXX), f(_DXY), f(_DXX.T)), g
+
+
+def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Fast bilinear samples (cv2.remap, 1/32 px weights) of a 2D float32 image."""
+    import cv2
+
+    if x.size == 0:
+        return np.zeros(0, np.float32)
+    mx = x.astype(np.float32).reshape(1, -1)
+    my = y.astype(np.float32).reshape(1, -1)
+    return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
 
 
 def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -129,7 +134,7 @@ def _edge_mask(rgb: np.ndarray, p: PrimitiveParams):
     import cv2
 
     s = p.sigma
-    ders = _derivatives(rgb, s)
+    ders, blurred = _derivatives(rgb, s)
     ix, iy, ixx, ixy, iyy = ders
     third = np.full((1, 3), 1.0 / 3.0, np.float32)
     csum = lambda u, v: cv2.transform(cv2.multiply(u, v), third)  # mean over channels of u * v
@@ -153,8 +158,8 @@ def _edge_mask(rgb: np.ndarray, p: PrimitiveParams):
     a0 = amp[ys, xs]
     keep = np.ones(a0.shape, bool)
     for k in (1.0, 2.0):
-        ap = _bilinear(amp, xs + k * nx, ys + k * ny)
-        am = _bilinear(amp, xs - k * nx, ys - k * ny)
+        ap = _remap(amp, xs + k * nx, ys + k * ny)
+        am = _remap(amp, xs - k * nx, ys - k * ny)
         keep &= (a0 >= ap) & (a0 > am) if k == 1.0 else (a0 >= ap) & (a0 >= am)
     mask_low = np.zeros((h, w), np.uint8)
     mask_low[ys[keep], xs[keep]] = 1
@@ -164,7 +169,7 @@ def _edge_mask(rgb: np.ndarray, p: PrimitiveParams):
     good[strong] = True
     good[0] = False
     mask = good[labels]
-    return mask, amp, (bxx, bxy, byy), ders
+    return mask, amp, (bxx, bxy, byy), ders, blurred
 
 
 def _trace(mask: np.ndarray, p: PrimitiveParams):
@@ -241,7 +246,7 @@ def extract_primitives(image, params: PrimitiveParams | None = None, next_image=
         nxt = as_rgb_float(next_image, "next_image")
         if nxt.shape != rgb.shape:
             raise ValueError(f"next_image has size {nxt.shape[1]}x{nxt.shape[0]}, image {rgb.shape[1]}x{rgb.shape[0]}")
-    mask, amp, (bxx, bxy, byy), ders = _edge_mask(rgb, p)
+    mask, amp, (bxx, bxy, byy), ders, smooth = _edge_mask(rgb, p)
     pts, chain, samp, piece = _trace(mask, p)
     n = len(samp)
     # sub-pixel position of every traced pixel: parabola through A at -1, 0, +1 px along the normal
@@ -279,7 +284,6 @@ def extract_primitives(image, params: PrimitiveParams | None = None, next_image=
     even = -(s**2) * (gxx * lx * lx + 2 * gxy * lx * ly + gyy * ly * ly)
     phase = np.arctan2(odd, even)
     # colours
-    smooth = cv2.GaussianBlur(rgb, (5, 5), 1.0)
     d = p.color_offset
     color = np.stack(
         [_bilinear(smooth, x + d * lx, y + d * ly), _bilinear(smooth, x, y), _bilinear(smooth, x - d * lx, y - d * ly)],
