@@ -75,7 +75,9 @@ class MJXRunner:
         self.sharding = jax.sharding.NamedSharding(self.mesh, spec)
         fn = local
         if nd > 1:
-            fn = jax.shard_map(local, mesh=self.mesh, in_specs=spec, out_specs=spec)
+            # MJX uses lax.cond on per-device values: skip the replication (vma) type check
+            fn = jax.shard_map(local, mesh=self.mesh, in_specs=spec, out_specs=spec,
+                               check_vma=False)
         self._fn = jax.jit(fn)
 
     def _dispatch(self, arrays):
