@@ -1,0 +1,138 @@
+"""`mjxgrasp evaluate`: rows, resumability (limit then full, torn partial file), bad input."""
+
+import csv
+import os
+import tempfile
+
+import jax
+import numpy as np
+import pytest
+
+jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+from mjxgrasp import cli, io  # noqa: E402
+from mjxgrasp.sim import batch, protocol  # noqa: E402
+from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
+from mjxgrasp.types import CODE_NAMES  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    from test_rollout import grasps_of, hand_cases
+
+    sim = build_model("cup")
+    hand = grasps_of(hand_cases(sim))
+    mixed = protocol.mixed_grasps(object_boxes(sim), 10, seed=5)
+    g = {f: np.concatenate([getattr(hand, f), getattr(mixed, f)]) for f in hand.__dict__}
+    g["valid"][12] = False
+    g = type(hand)(**g)
+    d = tmp_path_factory.mktemp("evaluate")
+    path = d / "H.csv"
+    io.save_grasps_csv(path, g)
+    return sim, d, path, g, hand_cases(sim)
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _evaluate(*extra):
+    return cli.main(["evaluate", "--scene", "cup", "--no-progress", *map(str, extra)])
+
+
+def test_limit_then_full_no_duplicates(files):
+    sim, d, h, g, _ = files
+    out = d / "R_c.csv"
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--limit", 7, "--chunk", 4) == 0
+    first = _rows(out)
+    assert [int(r["row"]) for r in first] == list(range(7))
+    assert not os.path.exists(str(out) + ".partial")
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--chunk", 4) == 0
+    full = _rows(out)
+    assert [int(r["row"]) for r in full] == list(range(g.m))
+    assert full[:7] == first
+    assert full[12]["code"] == "not_run" and full[12]["held"] == "0"
+    assert {r["code"] for r in full} <= {*CODE_NAMES.values(), "not_run"}
+    # input columns round-trip
+    np.testing.assert_allclose([float(r["x"]) for r in full], g.position[:, 0], atol=1e-8)
+    # a complete file is not recomputed
+    mtime = os.path.getmtime(out)
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "c") == 0
+    assert os.path.getmtime(out) == mtime
+
+
+def test_resume_from_torn_partial(files):
+    sim, d, h, g, _ = files
+    ref = d / "R_ref.csv"
+    assert _evaluate("--grasps", h, "--out", ref, "--backend", "c", "--chunk", 5) == 0
+    lines = open(ref).read().split("\n")
+    out = d / "R_torn.csv"
+    # as if killed while writing row 6: header, rows 0-5, half of row 6
+    with open(str(out) + ".partial", "w") as f:
+        f.write("\n".join(lines[:7]) + "\n" + lines[7][: len(lines[7]) // 2])
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--chunk", 5) == 0
+    assert open(out).read() == open(ref).read()
+    assert not os.path.exists(str(out) + ".partial")
+
+
+def test_other_grasps_refused(files, capsys):
+    sim, d, h, g, _ = files
+    out = d / "R_other.csv"
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--limit", 3) == 0
+    g2 = type(g)(**{**g.__dict__, "position": g.position + [0.01, 0, 0]})
+    h2 = d / "H2.csv"
+    io.save_grasps_csv(h2, g2)
+    assert _evaluate("--grasps", h2, "--out", out, "--backend", "c") == 2
+    assert "other grasps" in capsys.readouterr().err
+
+
+def test_mjx_backend_matches_expected_codes(files):
+    sim, d, h, g, cases = files
+    out = d / "R_mjx.csv"
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "mjx", "--chunk", 16,
+                     "--limit", len(cases)) == 0
+    rows = _rows(out)
+    for r, (name, *_, code, held) in zip(rows, cases):
+        if code is not None:
+            assert r["code"] == CODE_NAMES[code], name
+        if held is not None:
+            assert r["held"] == str(int(held)), name
+    assert rows[0]["object"] == "cup"
+
+
+def _write_bad(d, name, edit):
+    src = open(d / "H.csv").read().split("\n")
+    head = src[0].split(",")
+    src[2] = edit(head, src[2].split(","))
+    path = d / name
+    path.write_text("\n".join(src))
+    return path
+
+
+@pytest.mark.parametrize("kind,message", [
+    ("nan", "NaN"),
+    ("skew", "orthogonal"),
+    ("columns", "missing columns"),
+    ("scene", "unknown scene"),
+])
+def test_bad_input(files, capsys, kind, message):
+    sim, d, h, g, _ = files
+    scene = "cup"
+    if kind == "nan":
+        path = _write_bad(d, "nan.csv", lambda hd, c: ",".join(c[:3] + ["nan"] + c[4:]))
+    elif kind == "skew":
+        path = _write_bad(d, "skew.csv", lambda hd, c: ",".join(
+            c[: hd.index("ax")] + ["0.6", "0.0", "0.8"] + c[hd.index("az") + 1:]))
+    elif kind == "columns":
+        path = d / "cols.csv"
+        path.write_text("a,b\n1,2\n")
+    else:
+        path, scene = h, "no_such_scene"
+    rc = cli.main(["evaluate", "--scene", scene, "--grasps", str(path), "--out",
+                   str(d / f"R_{kind}.csv"), "--backend", "c", "--no-progress"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert message.lower() in err.lower(), err
+    assert not os.path.exists(d / f"R_{kind}.csv")
