@@ -12,7 +12,7 @@ import pytest
 
 from mjxgrasp import io
 from mjxgrasp.cli import main
-from mjxgrasp.vision.pipeline import extract_3d, ground_truth_errors, scene_primitives
+from mjxgrasp.vision.pipeline import SCENE_STEREO, extract_3d, ground_truth_errors, scene_primitives
 from mjxgrasp.vision.rig import StereoRig
 
 
@@ -127,3 +127,24 @@ def test_bad_input(cup, tmp_path, capsys):
                 "--out", str(tmp_path / "x.npz")]
         assert main(argv) == 2
         assert msg in capsys.readouterr().err
+
+
+def test_unrectified_pair_with_rotated_right_camera():
+    """The right camera is yawed by 2 deg (R != I): matching goes through rectification."""
+    import mujoco
+
+    from mjxgrasp.vision.render import StereoRenderer
+    from test_vision_rig import SCENE
+
+    m = mujoco.MjModel.from_xml_string(SCENE)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    with StereoRenderer(m, 640, 480, multisamples=4) as r:
+        frame, rig = r.render(d), r.rig(d)
+    assert np.degrees(np.arccos((np.trace(rig.R) - 1) / 2)) > 1.5
+    prims, det = extract_3d(frame.left, frame.right, rig, stereo=SCENE_STEREO, return_details=True)
+    assert prims.n >= 80
+    err = ground_truth_errors(prims, rig, frame.depth_left, det["left2d"], det["matches"].left)
+    assert np.median(err["position"]) <= 0.005
+    assert np.nanmedian(np.degrees(err["direction"])) <= 10.0
+    assert np.mean(err["surface"] > 0.01) <= 0.10

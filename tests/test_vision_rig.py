@@ -25,7 +25,7 @@ SCENE = """<mujoco><visual><headlight ambient=".4 .4 .4" diffuse=".6 .6 .6" spec
  <geom type="box" size=".03 .005 .045" pos="0 .035 .045" rgba=".2 .4 .8 1"/>
  <geom type="box" size=".03 .005 .045" pos="0 -.035 .045" rgba=".2 .4 .8 1"/>
 </body>
-<body name="gripper" pos="0 0 .3"><geom type="box" size=".05 .05 .05" group="4" rgba="0 1 0 1"/></body>
+<body name="gripper" pos="0 0 .12"><geom type="box" size=".02 .02 .02" group="4" rgba="0 1 0 1"/></body>
 <camera name="left" pos="-0.05 -0.45 0.45" xyaxes="1 0 0 0 0.7071 0.7071" fovy="45"/>
 <camera name="right" pos="0.05 -0.45 0.45" euler="45 0 2" fovy="45"/>
 </worldbody></mujoco>"""
@@ -141,7 +141,15 @@ def test_mujoco_rig_matches_rendered_depth_and_segmentation():
         np.testing.assert_allclose(r.rig(d).K1, rig.K1)
     assert frame.object_names == ("box", "cup")
     assert frame.left.shape == (240, 320, 3) and frame.depth_left.dtype == np.float32
-    # the gripper (group 4) is not drawn: nothing is seen at its height
+    # the gripper (group 4) is not drawn: the camera sees past it; drawn when group 4 is on
+    g = rig.world_to_left(np.array([[0.0, 0.0, 0.12]]))
+    u, v = np.rint(rig.project(g, "left")[0]).astype(int)
+    assert 0 <= u < 320 and 0 <= v < 240
+    assert frame.depth_left[v, u] > g[0, 2] + 0.05  # the table behind it
+    with StereoRenderer(m, 320, 240, geomgroup=(1, 1, 1, 0, 1, 0)) as r:
+        with_gripper = r.render(d)
+    assert g[0, 2] - 0.035 < with_gripper.depth_left[v, u] < g[0, 2]  # its near faces
+    assert with_gripper.seg_left[v, u] == -1  # not an obj_ body
     ys, xs = np.nonzero(frame.seg_left == 0)
     assert len(xs) > 500
     Pw = rig.left_to_world(rig.backproject(np.c_[xs, ys], frame.depth_left[ys, xs]))

@@ -109,9 +109,15 @@ def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
     if x.size == 0:
         return np.zeros(0, np.float32)
-    mx = x.astype(np.float32).reshape(1, -1)
-    my = y.astype(np.float32).reshape(1, -1)
-    return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+    n = x.size
+    cols = 1024  # remap maps must stay below 32767 columns
+    rows = -(-n // cols)
+    mx = np.zeros(rows * cols, np.float32)
+    my = np.zeros(rows * cols, np.float32)
+    mx[:n], my[:n] = x, y
+    out = cv2.remap(img, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.ravel()[:n]
 
 
 def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
