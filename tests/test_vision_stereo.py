@@ -139,3 +139,20 @@ def test_depth_range_limits_matches():
     m = match(left, right, rig, StereoParams(min_depth=0.95, max_depth=5.0))
     z = reconstruct(m, rig)[0][:, 2]
     assert m.m > 0 and z.min() >= 0.94  # only the far segment (0.9-1.2 m) parts remain
+
+
+def test_isolated_matches_need_contour_support():
+    """A segment so short that it gives a single left primitive has no neighbour to agree
+    with: dropped by the continuity check, kept without it."""
+    rig = _rig()
+    short = [(np.array([0.0, 0.0, 0.8]), np.array([0.0, 0.012, 0.8]), np.array([0.2, 0.9, 0.9]))]
+    segs = SEGS + short
+    left, truth = _segment_prims(segs, rig, "left", 0.0)
+    right, _ = _segment_prims(segs, rig, "right", 0.5)
+    lone = np.flatnonzero(left.contour_id == len(SEGS))
+    assert len(lone) == 1
+    m = match(left, right, rig)
+    assert lone[0] not in m.left and m.rejected["unsupported"] >= 1
+    m0 = match(left, right, rig, StereoParams(support=False))
+    assert lone[0] in m0.left and m0.rejected["unsupported"] == 0
+    assert set(m.left) <= set(m0.left)
