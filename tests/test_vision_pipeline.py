@@ -148,3 +148,38 @@ def test_unrectified_pair_with_rotated_right_camera():
     assert np.median(err["position"]) <= 0.005
     assert np.nanmedian(np.degrees(err["direction"])) <= 10.0
     assert np.mean(err["surface"] > 0.01) <= 0.10
+
+
+def test_distorted_pair_with_distortion_in_the_calibration(cup):
+    """Warp the rendered pair with lens distortion and give the coefficients in the rig: the
+    primitives (undistorted back to ideal pixels) meet the same accuracy bounds."""
+    prims, ex = cup
+    rig = ex["rig"]
+    D = np.array([-0.12, 0.03, 0.001, -0.0005, 0.0])
+    drig = StereoRig(rig.K1, D, rig.K2, D, rig.R, rig.T, rig.image_size, rig.T_world_left)
+    h, w = rig.height, rig.width
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+
+    def distort(img, K):
+        ideal = cv2.undistortPoints(np.stack([xx.ravel(), yy.ravel()], 1)[:, None, :], K, D, P=K).reshape(h, w, 2)
+        return cv2.remap(img, ideal[..., 0], ideal[..., 1], cv2.INTER_LINEAR)
+
+    left, right = distort(ex["frame"].left, rig.K1), distort(ex["frame"].right, rig.K2)
+    assert np.abs(left.astype(float) - ex["frame"].left).mean() > 1.0  # really warped
+    p3, det = extract_3d(left, right, drig, stereo=SCENE_STEREO, return_details=True)
+    assert p3.n >= 0.7 * prims.n
+
+    def ideal(p):  # distorted left pixels -> ideal pixels of the rendered depth map
+        return cv2.undistortPoints(np.asarray(p, np.float64)[:, None, :], rig.K1, D, P=rig.K1).reshape(-1, 2)
+
+    l2 = det["left2d"]
+    l2u = type(l2)(**{**{k: getattr(l2, k) for k in l2.__dataclass_fields__}, "xy": ideal(l2.xy)})
+    p3u = type(p3)(**{**{k: getattr(p3, k) for k in p3.__dataclass_fields__}, "xy": ideal(p3.xy)})
+    err = ground_truth_errors(p3u, rig, ex["frame"].depth_left, l2u, det["matches"].left)
+    assert np.median(err["position"]) <= 0.005
+    assert np.nanmedian(np.degrees(err["direction"])) <= 10.0
+    assert np.mean(err["surface"] > 0.01) <= 0.10
+    # ignoring the distortion is measurably worse: the calibration's D is used
+    p3n, detn = extract_3d(left, right, rig, stereo=SCENE_STEREO, return_details=True)
+    errn = ground_truth_errors(p3n, rig, ex["frame"].depth_left, detn["left2d"], detn["matches"].left)
+    assert np.median(errn["position"]) > 1.5 * np.median(err["position"])
