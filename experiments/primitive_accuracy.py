@@ -8,7 +8,9 @@ primitive counts (2D left/right, 3D, and the paper's count where ERG gives one),
 90th percentile of the 3D position error (vs. the left viewing ray at the rendered foreground
 depth), the median distance to the rendered depth map's point cloud, the median and 90th
 percentile of the direction error (vs. the chord of the reference points of the contour
-neighbours two samples away), the share of primitives more than 1 cm off any surface, the share
+neighbours two samples away) and its median over edges at least 30 deg from the epipolar
+lines (`median_dir_deg_steep`; edges within 12 deg are rejected, between 12 and 30 deg the two
+viewing planes meet at a small angle and the direction is least certain), the share of primitives more than 1 cm off any surface, the share
 on objects, and the stereo rejections. `mjxgrasp.vision.pipeline` documents the references.
 Also writes a Fig. 1 style PNG per scene (results/vision/fig1_<scene>.png) and the sidecar
 `accuracy.meta.json` (config, versions, commit).
@@ -31,9 +33,9 @@ sys.path.insert(0, str(ROOT))
 PAPER_COUNTS = {"plate": 108, "cup": 208, "cup_knife": 260, "box_cup_bottle": 482}  # ERG Table II via SPEC s. 4
 
 COLUMNS = ("scene", "seed", "n_2d_left", "n_2d_right", "n_3d", "paper_n", "median_pos_mm", "p90_pos_mm",
-           "median_surface_mm", "median_dir_deg", "p90_dir_deg", "dir_defined_share", "outlier_1cm_share",
+           "median_surface_mm", "median_dir_deg", "p90_dir_deg", "median_dir_deg_steep", "dir_defined_share", "outlier_1cm_share",
            "on_objects_share", "rej_near_epipolar", "rej_no_candidate", "rej_ambiguous", "rej_lr_inconsistent",
-           "seconds")
+           "rej_unsupported", "seconds")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         pos_mm, surf_mm = err["position"] * 1e3, err["surface"] * 1e3
         dir_deg = np.degrees(err["direction"])
         rej = ex["matches"].rejected
+        # edges at least 30 deg from the epipolar lines (rectified rows): better conditioned
+        steep = np.abs(np.sin(ex["matches"].theta_left_rect)) >= 0.5
         row = {
             "scene": name, "seed": args.seed, "n_2d_left": len(ex["left2d"].xy), "n_2d_right": len(ex["right2d"].xy),
             "n_3d": prims.n, "paper_n": PAPER_COUNTS.get(name, ""),
@@ -72,11 +76,13 @@ def main(argv: list[str] | None = None) -> int:
             "median_surface_mm": round(float(np.median(surf_mm)), 3),
             "median_dir_deg": round(float(np.nanmedian(dir_deg)), 3),
             "p90_dir_deg": round(float(np.nanpercentile(dir_deg, 90)), 3),
+            "median_dir_deg_steep": round(float(np.nanmedian(dir_deg[steep])), 3),
             "dir_defined_share": round(float(np.isfinite(dir_deg).mean()), 4),
             "outlier_1cm_share": round(float(np.mean(err["surface"] > 0.01)), 4),
             "on_objects_share": round(float(np.mean(prims.object_id >= 0)), 4),
             "rej_near_epipolar": rej["near_epipolar"], "rej_no_candidate": rej["no_candidate"],
             "rej_ambiguous": rej["ambiguous"], "rej_lr_inconsistent": rej["lr_inconsistent"],
+            "rej_unsupported": rej["unsupported"],
             "seconds": round(secs, 2),
         }
         rows.append(row)
