@@ -1,5 +1,9 @@
 """`mjxgrasp evaluate`: rows, resumability (limit then full, torn partial file), bad input."""
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
+
 import csv
 import os
 import tempfile
@@ -136,3 +140,22 @@ def test_bad_input(files, capsys, kind, message):
     err = capsys.readouterr().err
     assert message.lower() in err.lower(), err
     assert not os.path.exists(d / f"R_{kind}.csv")
+
+
+def test_show_writes_png(files, capsys):
+    import matplotlib.image as mpimg
+
+    sim, d, h, g, _ = files
+    out = d / "grasp.png"
+    rc = cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "0", "--out", str(out),
+                   "--size", "160x120"])
+    assert rc == 0, capsys.readouterr().err
+    img = mpimg.imread(out)
+    assert img.ndim == 3 and img.shape[1] >= 2 * 160 and img.shape[0] >= 120
+    left, right = img[:, : img.shape[1] // 2], img[:, img.shape[1] // 2:]
+    assert left.std() > 0.05 and right.std() > 0.05  # rendered, not blank
+    assert "R_g" in capsys.readouterr().out  # the rim pinch, executed in C
+    assert cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "999",
+                     "--out", str(out)]) == 2
+    assert cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "12",
+                     "--out", str(out)]) == 2  # valid == 0
