@@ -2,7 +2,9 @@
 
 Each 2D primitive is drawn as a short bar along its orientation in its middle colour, with
 two dots on its left and right side in the side colours (Fig. 1f). Each 3D primitive is a short
-3D segment along its direction in its middle colour. Matplotlib with the Agg backend.
+3D segment along its direction in its middle colour; gross outliers (farther from the median
+than 5 times the 95th percentile distance, per axis) are left out of the 3D panel only, so that
+they do not squash it. Matplotlib with the Agg backend.
 """
 
 from __future__ import annotations
@@ -59,10 +61,13 @@ def draw_primitives_3d(ax, prims: Primitives3D, length: float = 0.006, title: st
         labels = ("x (m)", "z, depth (m)", "-y, up (m)")
     c = np.asarray(prims.color, dtype=float)[:, 1] if color_by == "middle" else color_by
     if len(p):
+        inside = np.all(np.abs(p - np.median(p, axis=0)) < 5 * np.percentile(np.abs(p - np.median(p, axis=0)), 95, axis=0) + 1e-6, axis=1)
+        p, d = p[inside], d[inside]  # gross outliers would squash the plot (they stay in the data)
+        c = c[inside] if not isinstance(c, str) else c
         segs = np.stack([p - d * length / 2, p + d * length / 2], axis=1)
         ax.add_collection3d(Line3DCollection(segs, colors=c, linewidths=1.5))
-        lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)  # robust to outliers
-        mid, r = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-3)
+        lo, hi = np.percentile(p, 5, axis=0), np.percentile(p, 95, axis=0)  # robust to outliers
+        mid, r = (lo + hi) / 2, max(float((hi - lo).max()) / 2 * 1.25, 1e-3)
         ax.set_xlim(mid[0] - r, mid[0] + r)
         ax.set_ylim(mid[1] - r, mid[1] + r)
         ax.set_zlim(mid[2] - r, mid[2] + r)
