@@ -25,7 +25,9 @@ Choices made here, where the papers give no numbers:
 - Contours: the edge pixels are traced with cv2.findContours; each pixel belongs to the first
   trace that reaches it; traces are cut where they jump. Primitives are taken every
   `spacing` px of arc length (default 5), centred on each contour piece; pieces shorter than
-  `min_length` px are dropped. `contour_id` numbers the pieces.
+  `min_length` px are dropped. `contour_id` numbers the pieces; the primitives of one piece
+  are consecutive rows, in order along it (stereo matching and the ground-truth directions use
+  this order).
 - Colour: RGB in [0, 1] of the image smoothed with `sigma`, bilinear at `color_offset` px
   (default 3) on the left (+nl) and right (-nl) side and at the primitive itself (middle).
 - Neighbours: the previous and next primitive on the same contour piece (K = 2) when their
