@@ -130,13 +130,14 @@ def test_bad_input(cup, tmp_path, capsys):
 
 
 def test_unrectified_pair_with_rotated_right_camera():
-    """The right camera is yawed by 2 deg (R != I): matching goes through rectification."""
+    """The right camera is rolled by 2 deg (R != I): matching goes through rectification."""
     import mujoco
 
-    from mjxgrasp.vision.render import StereoRenderer
-    from test_vision_rig import SCENE
+    from pathlib import Path
 
-    m = mujoco.MjModel.from_xml_string(SCENE)
+    from mjxgrasp.vision.render import StereoRenderer
+
+    m = mujoco.MjModel.from_xml_path(str(Path(__file__).parent / "data" / "vision_box_cup.xml"))
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     with StereoRenderer(m, 640, 480, multisamples=4) as r:
