@@ -141,7 +141,8 @@ def test_mujoco_rig_matches_rendered_depth_and_segmentation():
     assert len(xs) > 500
     Pw = rig.left_to_world(rig.backproject(np.c_[xs, ys], frame.depth_left[ys, xs]))
     outside = (np.abs(Pw - [0.08, 0.02, 0.05]) - [0.04, 0.03, 0.05]).max(axis=1)
-    assert outside.max() < 2e-3  # back-projected box pixels lie on the box
+    assert outside.max() < 1e-4  # back-projected box pixels lie on the box (a 0.5 px principal
+    # point error would put them ~0.5 mm off)
     pr = np.rint(rig.project(rig.world_to_left(Pw), "right")).astype(int)
     inside = (pr[:, 0] >= 0) & (pr[:, 0] < 320) & (pr[:, 1] >= 0) & (pr[:, 1] < 240)
     agree = np.mean(frame.seg_right[pr[inside, 1], pr[inside, 0]] == 0)
@@ -149,7 +150,7 @@ def test_mujoco_rig_matches_rendered_depth_and_segmentation():
     table = frame.seg_left == -1
     assert table.mean() > 0.3
     Pt = rig.left_to_world(rig.backproject(np.c_[np.nonzero(table)[::-1]], frame.depth_left[table]))
-    assert np.abs(Pt[:, 2]).max() < 2e-3  # the table plane is z = 0
+    assert np.abs(Pt[:, 2]).max() < 1e-4  # the table plane is z = 0
 
 
 def test_mujoco_rig_rejects_missing_camera():
