@@ -11,7 +11,7 @@ Physics options chosen here (SPEC section 9):
 - every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a
   15 N pinch does not sink into a thin wall. This overrides the scene's own solref.
 
-Per-object sensors (K objects, bodies named `obj_<name>`): the body position (framepos).
+Per-object sensors (K objects, bodies named `obj_<name>`): body position and orientation.
 (MJX's JAX backend has contact sensors with geom matching only, so which object is held is
 decided from the object motion, see `outcomes`.)
 """
@@ -39,6 +39,7 @@ class SensorIndex:
       finger_q: (2,) finger joint positions [m]; opening = their sum.
       center: (3,) gripper centre position [m].
       obj_pos: (K, 3) object body positions [m].
+      obj_quat: (K, 4) object body orientations (w, x, y, z).
     """
 
     touch_all: np.ndarray
@@ -47,6 +48,7 @@ class SensorIndex:
     finger_q: np.ndarray
     center: np.ndarray
     obj_pos: np.ndarray
+    obj_quat: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,6 +134,8 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     for obj in objects:
         spec.add_sensor(name=f"pos_{obj}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
                         objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=obj)
+        spec.add_sensor(name=f"quat_{obj}", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+                        objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=obj)
     configure(spec, cfg)
     m = spec.compile()
     if isinstance(scene, str):
@@ -153,6 +157,7 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
         finger_q=cols([f"q_{f}" for f in G.FINGER_JOINTS]),
         center=_sensor_cols(m, "grip_center"),
         obj_pos=np.stack([_sensor_cols(m, f"pos_{o}") for o in objects]),
+        obj_quat=np.stack([_sensor_cols(m, f"quat_{o}") for o in objects]),
     )
     return SimModel(
         mj_model=m,

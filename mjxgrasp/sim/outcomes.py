@@ -20,10 +20,10 @@ Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_fh        EGA2: opening after opening above `open_min` (fully opened);
   R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
   R_g         otherwise.
-`held` is the stricter physical success: both fingers touch something (> `f_contact`) at the
-end, and some object rose at least `lift_frac * lift_height` between the end of the dwell
-and the end of the hold while moving less than `slip_max` relative to the gripper during the
-hold. That object is `object_index` (-1 if none rose with the gripper). MJX's JAX backend has
+`held` is the stricter physical success: both fingers touch something (> `f_contact`) during
+at least half of the hold steps, and some object rose at least `lift_frac * lift_height` between the end of the dwell
+and the end of the hold while the grasp point (the gripper centre in the object's frame) moved less than
+`slip_max` during the hold. That object is `object_index` (-1 if none rose with the gripper). MJX's JAX backend has
 no body-level contact sensors, so the object is identified by its motion, not by contacts.
 Thresholds sit between the values physical cases produce (closed on nothing ~0 m vs a
 3 mm wall; fully open 0.100 m vs 0.095 m), so small engine differences do not flip codes.
@@ -40,8 +40,8 @@ from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, R_FC, R_FE, R_FH, R_FL, R_FT,
 R_NOT_RUN = -1  # code of grasps with valid == False (never executed)
 NEVER = 2**30  # step index meaning "did not happen"
 
-SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "side", "opening_grasp", "obj_z_pre", "rel_hold0",
-                  "obj_z_end", "rel_end", "touch_end", "opening_end")
+SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "side", "opening_grasp",
+                  "obj_z_pre", "rel_hold0", "obj_z_end", "rel_end", "grip_hold", "opening_end")
 
 
 def init(batch: tuple, n_objects: int, xp=np) -> dict:
@@ -52,9 +52,11 @@ def init(batch: tuple, n_objects: int, xp=np) -> dict:
       side: B, max outer-side touch [N] over the dwell (after the fingers opened/closed).
       opening_grasp: B, opening at the end of the dwell [m].
       obj_z_pre: B + (K,), object heights at the end of the dwell [m].
-      rel_hold0: B + (K, 3), object minus gripper centre at the start of the hold [m].
+      rel_hold0: B + (K, 3), the gripper centre in each object's frame at the start of the
+        hold [m] (a grasp point that stays put in the object frame has not slipped, even
+        if the object swings about it).
       obj_z_end: B + (K,), rel_end: B + (K, 3), the same at the last step.
-      touch_end: B + (2,), left/right whole-finger touch [N] at the last step.
+      grip_hold: B, number of hold steps with both fingers touching (> f_contact).
       opening_end: B, opening at the last step [m].
       fe_first: B int, first step with whole-gripper touch > f_contact before the target
         pose (NEVER if none).
@@ -64,7 +66,7 @@ def init(batch: tuple, n_objects: int, xp=np) -> dict:
     big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
     return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), side=z(), opening_grasp=z(), obj_z_pre=z(n_objects),
                 rel_hold0=z(n_objects, 3), obj_z_end=z(n_objects), rel_end=z(n_objects, 3),
-                touch_end=z(2), opening_end=z())
+                grip_hold=z(), opening_end=z())
 
 
 def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dict:
@@ -74,7 +76,7 @@ def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dic
     side = sd[..., sens.touch_side].sum(-1)
     opening = sd[..., sens.finger_q].sum(-1)
     obj = sd[..., sens.obj_pos]  # B + (K, 3)
-    rel = obj - sd[..., None, sens.center]
+    rel = _rotate_inv(sd[..., sens.obj_quat], sd[..., None, sens.center] - obj, xp)
     fingers = sd[..., sens.touch_all[1:]]  # B + (2,) left, right finger
 
     def at(step, new, old):
@@ -90,13 +92,20 @@ def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dic
         rel_hold0=at(e_lift - 1, rel, acc["rel_hold0"]),
         obj_z_end=at(e_hold - 1, obj[..., 2], acc["obj_z_end"]),
         rel_end=at(e_hold - 1, rel, acc["rel_end"]),
-        touch_end=at(e_hold - 1, fingers, acc["touch_end"]),
+        grip_hold=acc["grip_hold"] + ((t >= e_lift) & (fingers > cfg.f_contact).all(-1)),
         opening_end=at(e_hold - 1, opening, acc["opening_end"]),
         fe_first=xp.where((t < e_set) & (touch_all > cfg.f_contact),
                           xp.minimum(acc["fe_first"], t), acc["fe_first"]),
         overflow_first=xp.where(overflow, xp.minimum(acc["overflow_first"], t),
                                 acc["overflow_first"]),
     )
+
+
+def _rotate_inv(q, v, xp):
+    """Rotate v (..., 3) by the inverse of unit quaternions q (..., 4) = (w, x, y, z)."""
+    w, r = q[..., :1], -q[..., 1:]
+    t = 2.0 * xp.cross(r, v)
+    return v + w * t + xp.cross(r, t)
 
 
 def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
@@ -120,7 +129,7 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
     obj = np.where(moved.any(-1), np.where(moved, lift, -np.inf).argmax(-1), -1)
     lifted = np.where(obj >= 0, np.take_along_axis(lift, np.maximum(obj, 0)[:, None], 1)[:, 0],
                       0.0)
-    touching = (s["touch_end"] > cfg.f_contact).all(-1)
+    touching = s["grip_hold"] >= 0.5 * (cfg.phase_ends[5] - cfg.phase_ends[4])
     held_k = moved & touching[:, None]
     held = held_k.any(-1) & (s["overflow_first"] >= NEVER)
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)

@@ -16,10 +16,17 @@ Phases (step counts from `SimConfig`, dt = `SimConfig.dt`):
   hold      everything held; slip is measured over this phase.
 
 Choices where the paper is silent (the robot of the paper is not modelled):
-- pre-grasp distance L = 0.10 m, lift 0.10 m (the brief), approach at ~0.7 m/s;
-- the timestep is 4 ms with `solref` = 2 dt (SPEC section 9: contacts must be stiff for a
-  pinch); 4 ms rather than 2 ms halves the steps, and the C engine and MJX still agree on
-  the mixed test set (tests/test_backends.py). Phases total `SimConfig().n_steps` steps.
+- pre-grasp distance L = 0.10 m, lift 0.10 m (the brief); approach, closing and lift take
+  0.12 s each (smoothstep), settle and dwell 0.06 s, hold 0.12 s: 0.60 s in all;
+- timestep 4 ms with `solref` = 2 dt (SPEC section 9: contacts must be stiff for a pinch),
+  Newton with 6 iterations and 6 line-search steps: 150 steps a grasp. In the C engine, on
+  180 mixed cup grasps, 99.4% of the codes agree with a fine reference (dt 2 ms, 30
+  iterations, slower 0.72 s phases). At 5 ms (120 steps) C still agrees 97.8%, but MJX's
+  fingers squeeze through the 4 mm cup wall in 2 of 58 rim pinches (R_fl where C holds);
+  shorter lifts or holds drop rim pinches (the cup slips); fewer iterations lose 1-2%.
+- `impratio` 1: with elliptic cones, impratio >= 3 made the Newton solver blow up pinched
+  cups at < 20 line-search iterations (cup thrown metres away); at 1 the hold slip of a rim
+  pinch is 2-7 mm, so `slip_max` (2 cm) separates held from slipping out.
 - outcome thresholds (see `mjxgrasp.sim.outcomes`) sit well away from the values that the
   physical cases produce, so that small engine differences do not flip a code.
 """
@@ -70,11 +77,11 @@ class SimConfig:
     max_contact_points: int = 48
     table_contacts: str = "base"
     approach_dist: float = 0.10
-    t_approach: float = 0.16
+    t_approach: float = 0.12
     t_settle: float = 0.06
-    t_grasp: float = 0.16
+    t_grasp: float = 0.12
     t_dwell: float = 0.06
-    t_lift: float = 0.16
+    t_lift: float = 0.12
     t_hold: float = 0.12
     lift_height: float = 0.10
     f_contact: float = 0.5
