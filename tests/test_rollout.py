@@ -171,9 +171,9 @@ def test_overflow_after_early_contact_keeps_r_fe(sim):
     """An early contact seen before contacts could be lost stands; a later overflow wins."""
     from mjxgrasp.sim import outcomes
 
-    s = outcomes.init((3,), 1)
-    s["fe_first"][:] = [5, 50, outcomes.NEVER]
-    s["overflow_first"][:] = [20, 10, 10]
+    s = outcomes.init((4,), 1)
+    s["fe_first"][:] = [5, 10, 50, outcomes.NEVER]
+    s["overflow_first"][:] = [20, 10, 10, 10]
     s["opening_grasp"][:] = 0.005
-    out = outcomes.finalize(s, np.array([EGA1, EGA1, EGA1]), sim.cfg)
-    assert list(out.code) == [R_FE, R_OVERFLOW, R_OVERFLOW]
+    out = outcomes.finalize(s, np.array([EGA1] * 4), sim.cfg)
+    assert list(out.code) == [R_FE, R_FE, R_OVERFLOW, R_OVERFLOW]

@@ -12,7 +12,7 @@ Signals (all from MuJoCo sensors, so both engines compute them the same way):
 
 Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_OVERFLOW  contacts may have been lost at some step (outcome not trusted), unless an
-              early contact (R_fe) was already seen at an earlier step: that one stands;
+              early contact (R_fe) was seen at that step or before: that one stands;
   R_fe        the gripper touched anything (object or table) with more than `f_contact`
               before the end of the settle phase, i.e. before reaching the target pose;
   R_fl        EGA1/3/5: opening after closing below `closed_max` (fully closed);
@@ -114,8 +114,10 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
     ega = np.asarray(ega)
     og = s["opening_grasp"]
     fe = s["fe_first"] < NEVER
-    # an early contact seen before any overflow is a trustworthy R_fe; else nothing is
-    overflow = (s["overflow_first"] < NEVER) & ~(s["fe_first"] < s["overflow_first"])
+    # an early contact seen no later than the first possible loss is a trustworthy R_fe (the
+    # kept contacts are the most penetrating ones, so the touching ones are real); else an
+    # overflow makes everything after it untrustworthy
+    overflow = (s["overflow_first"] < NEVER) & ~(s["fe_first"] <= s["overflow_first"])
     fl = closes(ega) & (og < cfg.closed_max)
     ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
     fh = (ega == EGA2) & (og > cfg.open_min)
