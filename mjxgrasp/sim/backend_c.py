@@ -8,10 +8,11 @@ collision routines).
 
 Contact overflow. The C engine allocates contacts and constraints in its arena (`<size
 memory>`; MuJoCo 4 does not enforce `nconmax`); when the arena is full it drops them and
-raises `mjWARN_CONTACTFULL` / `mjWARN_CNSTRFULL`. The default arena (~14 MB for the cup)
-never fills in a grasp scene; tests shrink it to force the case. The warning counters of each thread's `MjData` are checked after every
-`rollout` call; if any fired, that call's grasps are re-run one at a time to find which ones
-overflowed, and those get R_OVERFLOW (from step 0: the C engine does not say at which step).
+raises `mjWARN_CONTACTFULL` / `mjWARN_CNSTRFULL`. The default arena (~14 MB for the cup) never
+fills in a grasp scene; tests shrink it to force the case. The warning counters of each
+thread's `MjData` are checked after every `rollout` call; if any fired, that call's grasps are
+re-run one at a time to find which ones overflowed, and those get R_OVERFLOW (from step 0: the
+C engine does not say at which step).
 """
 
 from __future__ import annotations

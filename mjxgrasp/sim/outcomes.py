@@ -21,10 +21,11 @@ Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
   R_g         otherwise.
 `held` is the stricter physical success: both fingers touch something (> `f_contact`) during
-at least half of the hold steps, and some object rose at least `lift_frac * lift_height` between the end of the dwell
-and the end of the hold while the grasp point (the gripper centre in the object's frame) moved less than
-`slip_max` during the hold. That object is `object_index` (-1 if none rose with the gripper). MJX's JAX backend has
-no body-level contact sensors, so the object is identified by its motion, not by contacts.
+at least half of the hold steps, and some object rose at least `lift_frac * lift_height`
+between the end of the dwell and the end of the hold while the grasp point (the gripper centre
+in the object's frame) moved less than `slip_max` during the hold. That object is
+`object_index` (-1 if none rose with the gripper). MJX's JAX backend has no body-level contact
+sensors, so the object is identified by its motion, not by contacts.
 Thresholds sit between the values physical cases produce (closed on nothing ~0 m vs a
 3 mm wall; fully open 0.100 m vs 0.095 m), so small engine differences do not flip codes.
 """
@@ -64,7 +65,8 @@ def init(batch: tuple, n_objects: int, xp=np) -> dict:
     """
     z = lambda *s: xp.zeros(batch + s, dtype=xp.float32 if xp is not np else float)  # noqa
     big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
-    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), side=z(), opening_grasp=z(), obj_z_pre=z(n_objects),
+    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), side=z(), opening_grasp=z(),
+                obj_z_pre=z(n_objects),
                 rel_hold0=z(n_objects, 3), obj_z_end=z(n_objects), rel_end=z(n_objects, 3),
                 grip_hold=z(), opening_end=z())
 
@@ -136,9 +138,10 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
     held = held_k.any(-1) & (s["overflow_first"] >= NEVER)
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
     code = np.where(executed, code, R_NOT_RUN)
-    return Outcomes(code=code, held=held & executed, opening=np.where(executed, s["opening_end"], 0.0),
-                    lifted=np.where(executed, lifted, 0.0), object_index=np.where(executed, obj, -1),
-                    executed=executed)
+    return Outcomes(code=code, held=held & executed,
+                    opening=np.where(executed, s["opening_end"], 0.0),
+                    lifted=np.where(executed, lifted, 0.0),
+                    object_index=np.where(executed, obj, -1), executed=executed)
 
 
 def concat(parts: list[Outcomes]) -> Outcomes:
