@@ -107,3 +107,16 @@ def test_config_overrides():
         P.replace(cfg, {"nope": 1})
     with pytest.raises(ValueError, match="not a"):
         P.replace(cfg, {"dt": "fast"})
+
+
+def test_every_scene_assembles_for_both_engines():
+    """Contract over all registered scenes: gripper + sensors compile, MJX accepts the model
+    (no unsupported collider or sensor), the object ids match the scene's own list."""
+    from mjxgrasp.sim import scenes
+    from mjxgrasp.sim.rollout import put_model
+
+    for name in scenes.list_scenes():
+        sim = build_model(name)
+        assert list(sim.object_names) == scenes.object_bodies(sim.mj_model)
+        assert sim.sens.obj_pos.shape == (sim.n_objects, 3)
+        put_model(sim)
