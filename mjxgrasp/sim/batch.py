@@ -12,6 +12,7 @@ are bounded by the chunk, whatever the number of grasps (1M grasps = a host loop
   On GPU the whole shard is one vmap.
 - The next chunk is dispatched before the current one is fetched (JAX dispatch is async), so
   the host's outcome code overlaps the device's physics.
+- Matmuls are traced at "highest" precision (no TF32 on GPUs): see `MATMUL_PRECISION`.
 - Grasps with `valid == False` are not simulated: valid rows are packed, padded, run, and
   the outcomes scattered back (invalid rows get code -1, `executed == False`).
 """
@@ -31,6 +32,9 @@ from mjxgrasp.sim.rollout import make_rollout
 from mjxgrasp.types import Grasps, Outcomes
 
 CPU_SUB_BATCH = 128
+# Float32 matmuls run as TF32 on recent GPUs by default; the constraint solver's small dense
+# products then lose ~3 digits and the outcomes drift from the C engine. Traced as "highest".
+MATMUL_PRECISION = "highest"
 
 
 def grasp_arrays(g: Grasps) -> tuple[np.ndarray, ...]:
@@ -85,7 +89,8 @@ class MJXRunner:
         pad = self.chunk - n
         arrays = [np.concatenate([a, np.repeat(a[-1:], pad, 0)]) if pad else a for a in arrays]
         placed = [jax.device_put(a, self.sharding) for a in arrays]
-        return self._fn(*placed)
+        with jax.default_matmul_precision(MATMUL_PRECISION):
+            return self._fn(*placed)
 
     def summaries(self, g: Grasps) -> dict:
         """Raw summaries (numpy) of all grasps of `g` (assumed valid), chunk by chunk."""
