@@ -9,8 +9,15 @@ of those grasps where MJX gives the same reinforcement code as C.
 
 Prints a table and writes `results/bench/rollouts.csv` (columns `device, backend, batch,
 steps, grasps_per_s, steps_per_s, agreement_vs_c`) plus `rollouts.meta.json` (config,
-versions, commit, devices). `steps` is the protocol's step count per grasp; steps/s counts
-grasp-steps (batch * steps / wall time).
+versions, commit, devices). `device` is the machine's accelerator name ('cpu' without one;
+the C row ran on that machine's CPU cores, `backend` = c<threads>). `steps` is the protocol's
+step count per grasp; steps/s counts grasp-steps (batch * steps / wall time).
+
+What limits MJX speed (measured on the CPU, one vmapped step of 32 pinches): the constraint
+rows. All 254 candidate contacts of the cup: 123 steps/s; capped at 48 (`max_contact_points`,
+the default): 917; at 24: 1520 (but 32 already overflows on ~15% of the mixed set);
+2 instead of 6 solver iterations: 1271. Try `--set max_contact_points=... --set
+iterations=... --set ls_iterations=...` on the GPU; agreement_vs_c shows the cost.
 
   python benchmarks/rollouts.py                       # CPU: tiny defaults
   python benchmarks/rollouts.py --batches 1024,4096,16384,65536 --c-grasps 2048   # GPU
@@ -78,7 +85,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     out_c = batch.evaluate(runner_c, g_c)
     t_c = time.perf_counter() - t0
-    rows.append(dict(device=f"{device}" if dev0.platform != "cpu" else "cpu", backend=f"c{nthread}",
+    rows.append(dict(device=device, backend=f"c{nthread}",
                      batch=n_c, steps=steps, grasps_per_s=n_c / t_c,
                      steps_per_s=n_c * steps / t_c, agreement_vs_c=1.0))
     print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
