@@ -16,7 +16,7 @@ jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 from mjxgrasp import cli, io  # noqa: E402
-from mjxgrasp.sim import batch, protocol  # noqa: E402
+from mjxgrasp.sim import protocol  # noqa: E402
 from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
 from mjxgrasp.types import CODE_NAMES  # noqa: E402
 

@@ -65,7 +65,6 @@ def test_ids_resolved(sim):
 def test_touch_sites_see_their_contacts(sim):
     """Fingers straddling the cup wall light the pads only; fingers inside the cup pressing
     their outer sides against the wall light the sides only (EGA4's tactile sensor)."""
-    m = sim.mj_model
     # radial direction through the centre of a wall tile (the cup is yawed by -30 deg)
     ang = np.radians(-30 + 22.5 * 5)
     c = np.array([np.cos(ang), np.sin(ang), 0.0])

@@ -1,0 +1,15 @@
+"""Physics: scenes and objects (MJCF), the gripper, grasp rollouts in MJX and MuJoCo C, outcomes."""
+
+
+def import_mjx():
+    """`mujoco.mjx`, imported without the notice it prints on stdout when warp is absent.
+
+    mjxgrasp uses MJX's JAX backend (warp-lang is too large for the GPU machine's carry, SPEC
+    section 9), so the notice is noise in every command's output.
+    """
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        from mujoco import mjx
+    return mjx

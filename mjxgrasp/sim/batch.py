@@ -23,7 +23,6 @@ import math
 from typing import Iterator
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from mjxgrasp.sim import outcomes

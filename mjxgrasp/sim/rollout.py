@@ -27,7 +27,9 @@ from mjxgrasp.sim.model import SimModel
 
 def put_model(sim: SimModel):
     """The MJX (JAX backend) model of `sim`."""
-    from mujoco import mjx
+    from mjxgrasp.sim import import_mjx
+
+    mjx = import_mjx()
 
     return mjx.put_model(sim.mj_model, impl="jax")
 
@@ -77,7 +79,9 @@ def make_rollout(sim: SimModel, mx=None):
       rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> summary dict of
       `outcomes.init` fields (float32 / bool), to be finalised with `outcomes.finalize`.
     """
-    from mujoco import mjx
+    from mjxgrasp.sim import import_mjx
+
+    mjx = import_mjx()
 
     cfg = sim.cfg
     mx = put_model(sim) if mx is None else mx

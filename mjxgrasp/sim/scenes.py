@@ -55,9 +55,7 @@ never needed; `mujoco.mjx.put_model` accepts every scene.
 from __future__ import annotations
 
 import collections
-import contextlib
 import dataclasses
-import io
 import math
 
 import mujoco
@@ -448,8 +446,10 @@ _TYPE_LETTER = {
 
 def collision_pairs(model: mujoco.MjModel) -> collections.Counter:
     """Counter {'P-B': n, ...} of the geom pairs MJX's collision driver evaluates each step."""
-    with contextlib.redirect_stdout(io.StringIO()):  # mjx prints a notice when warp is absent
-        from mujoco.mjx._src import collision_driver
+    from mjxgrasp.sim import import_mjx
+
+    import_mjx()  # quietly, before its submodule
+    from mujoco.mjx._src import collision_driver
 
     out: collections.Counter = collections.Counter()
     for g1, g2, _ in collision_driver.geom_pairs(model):

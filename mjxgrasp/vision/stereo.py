@@ -157,7 +157,6 @@ def match(left: Primitives2D, right: Primitives2D, rig: StereoRig, params: Stere
     pl, thl = _rectify_prims(left, rig, "left")
     pr, thr = _rectify_prims(right, rig, "right")
     rect = rig.rectification
-    f = rect["P1"][0, 0]
     fb = -rect["P2"][0, 3]  # f * baseline, px * m
     if fb <= 0:
         raise ValueError("the right camera must be to the right of the left one (T[0] < 0 in OpenCV's convention)")
