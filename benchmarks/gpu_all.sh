@@ -9,7 +9,7 @@ python3 benchmarks/relations.py --out "$OUT/relations.csv" --chunk 4096 2>&1 | g
 first=1
 for b in ${BATCHES:-4096 16384 65536}; do
   extra=(); [ $first = 1 ] || extra=(--append); first=0
-  timeout 200 python3 benchmarks/rollouts.py --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
+  timeout "${ROLL_TIMEOUT:-200}" python3 benchmarks/rollouts.py --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
     --out "$OUT/rollouts.csv" "${extra[@]}" 2>&1 | grep -v warp
 done
 ls -l "$OUT"
