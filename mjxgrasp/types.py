@@ -36,7 +36,7 @@ EGA1, EGA2, EGA3, EGA4, EGA5 = 1, 2, 3, 4, 5
 EGA_NAMES = {EGA1: "EGA1", EGA2: "EGA2", EGA3: "EGA3", EGA4: "EGA4", EGA5: "EGA5"}
 
 # Reinforcement codes (ERG sec. V, SPEC section 6). Integer codes used in every table.
-R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW = 0, 1, 2, 3, 4, 5, 6
+R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW, R_UNSTABLE = 0, 1, 2, 3, 4, 5, 6, 7
 CODE_NAMES = {
     R_G: "R_g",
     R_FE: "R_fe",
@@ -45,6 +45,7 @@ CODE_NAMES = {
     R_FH: "R_fh",
     R_FC: "R_fc",
     R_OVERFLOW: "overflow",
+    R_UNSTABLE: "unstable",
 }
 
 
@@ -198,7 +199,8 @@ class Outcomes:
 
     Fields:
       code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
-        contact buffer overflowed (outcome not trusted), or -1 for a grasp not executed.
+        contact buffer overflowed, or R_UNSTABLE when the simulation diverged (NaN/huge
+        accelerations; outcome not trusted either way), or -1 for a grasp not executed.
       held: (M,) bool, object lifted and still between the fingers after the hold phase.
       opening: (M,) float, final finger opening, metres.
       lifted: (M,) float, height gained by the grasped object, metres.

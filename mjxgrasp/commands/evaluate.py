@@ -6,7 +6,7 @@ Examples:
   mjxgrasp evaluate --scene cup --grasps H.csv --out R.csv --limit 1000 --chunk 256
 
 Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the input row
-index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, or not_run for
+index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
 valid == 0), `held` (0/1, object lifted and still held after the hold), `opening` [m],
 `lifted` [m] and `object` (the object that rose with the gripper, empty if none).
 

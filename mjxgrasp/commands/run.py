@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                  pairs_R_g=f"{r['pairs_success_rg']}/{r['pairs']}",
                  pairs_held=f"{r['pairs_success_held']}/{r['pairs']}",
                  R_fe=r["n_R_fe"], R_fl=r["n_R_fl"], R_ft=r["n_R_ft"], R_fh=r["n_R_fh"],
-                 R_fc=r["n_R_fc"], overflow=r["n_overflow"]) for r in t1]
+                 R_fc=r["n_R_fc"], overflow=r["n_overflow"], unstable=r["n_unstable"]) for r in t1]
     _print_table(rows, list(rows[0]) if rows else ["cues"])
     print(f"\nwrote {out / 'table1.csv'}, {out / 'table2.csv'}, {out / 'outcomes.csv'}")
     return 0

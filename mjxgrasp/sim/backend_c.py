@@ -13,6 +13,11 @@ fills in a grasp scene; tests shrink it to force the case. The warning counters 
 thread's `MjData` are checked after every `rollout` call; if any fired, that call's grasps are
 re-run one at a time to find which ones overflowed, and those get R_OVERFLOW (from step 0: the
 C engine does not say at which step).
+
+Divergence. When a step's accelerations are not finite or exceed mjMAXVAL, MuJoCo warns
+(mjWARN_BADQACC, or BADQPOS / BADQVEL) and silently resets the state, which would make any
+code computed after it meaningless. Those warnings are checked the same way, and the grasps
+that fired them get R_UNSTABLE.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ from mjxgrasp.sim.model import SimModel
 from mjxgrasp.types import Grasps
 
 _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
+_UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                      mujoco.mjtWarning.mjWARN_BADQVEL)
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
@@ -75,8 +82,9 @@ class CRunner:
             mujoco.mj_resetData(self.sim.mj_model, d)
         _, sens = mj_rollout.rollout(self.sim.mj_model, datas, state0, ctrl,
                                      persistent_pool=len(datas) > 1)
-        fired = any(d.warning[w].number > 0 for d in datas for w in _OVERFLOW_WARNINGS)
-        return sens, fired
+        over = any(d.warning[w].number > 0 for d in datas for w in _OVERFLOW_WARNINGS)
+        unstable = any(d.warning[w].number > 0 for d in datas for w in _UNSTABLE_WARNINGS)
+        return sens, over, unstable
 
     def summaries(self, g: Grasps) -> dict:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
@@ -86,16 +94,20 @@ class CRunner:
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = _take(g, idx)
             state0, ctrl = self.initial_states(sub), self.controls(sub)
-            sens, fired = self._rollout(self.datas, state0, ctrl)
+            sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
             over = np.zeros(idx.size, bool)
-            if fired:  # find the culprits one grasp at a time
+            unstable = np.zeros(idx.size, bool)
+            if any_over or any_unstable:  # find the culprits one grasp at a time
                 for i in range(idx.size):
-                    _, over[i] = self._rollout(self.datas[:1], state0[i:i + 1], ctrl[i:i + 1])
+                    _, over[i], unstable[i] = self._rollout(self.datas[:1], state0[i:i + 1],
+                                                            ctrl[i:i + 1])
             acc = outcomes.init((idx.size,), sim.n_objects)
             for t in range(cfg.n_steps):
                 acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
             if over.any():  # C cannot tell at which step: the whole rollout is suspect
                 acc["overflow_first"] = np.where(over, 0, acc["overflow_first"])
+            if unstable.any():
+                acc["unstable_first"] = np.where(unstable, 0, acc["unstable_first"])
             parts.append(acc)
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
 

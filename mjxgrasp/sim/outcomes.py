@@ -11,6 +11,8 @@ Signals (all from MuJoCo sensors, so both engines compute them the same way):
   positions [m]; per object and finger the number of contacts (contact sensor "found").
 
 Codes, checked in this order (ERG sec. V, SPEC section 6):
+  R_UNSTABLE  the simulation diverged at some step (non-finite or huge qacc: MuJoCo C resets
+              the state then, MJX propagates NaN); nothing after it is physics;
   R_OVERFLOW  contacts may have been lost at some step (outcome not trusted), unless an
               early contact (R_fe) was seen at that step or before: that one stands;
   R_fe        the gripper touched anything (object or table) with more than `f_contact`
@@ -36,12 +38,13 @@ import numpy as np
 
 from mjxgrasp.sim.protocol import SimConfig, closes
 from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, R_FC, R_FE, R_FH, R_FL, R_FT, R_G, \
-    R_OVERFLOW, Outcomes
+    R_OVERFLOW, R_UNSTABLE, Outcomes
 
 R_NOT_RUN = -1  # code of grasps with valid == False (never executed)
 NEVER = 2**30  # step index meaning "did not happen"
 
-SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "side", "opening_grasp",
+SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "unstable_first", "side",
+                  "opening_grasp",
                   "obj_z_pre", "rel_hold0", "obj_z_end", "rel_end", "grip_hold", "opening_end")
 
 
@@ -62,17 +65,22 @@ def init(batch: tuple, n_objects: int, xp=np) -> dict:
       fe_first: B int, first step with whole-gripper touch > f_contact before the target
         pose (NEVER if none).
       overflow_first: B int, first step whose contacts may be incomplete (NEVER if none).
+      unstable_first: B int, first step at which the simulation diverged (NEVER if none).
     """
     z = lambda *s: xp.zeros(batch + s, dtype=xp.float32 if xp is not np else float)  # noqa
     big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
-    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), side=z(), opening_grasp=z(),
+    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), unstable_first=big(),
+                side=z(), opening_grasp=z(),
                 obj_z_pre=z(n_objects),
                 rel_hold0=z(n_objects, 3), obj_z_end=z(n_objects), rel_end=z(n_objects, 3),
                 grip_hold=z(), opening_end=z())
 
 
-def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dict:
-    """Fold the sensordata `sd` (B + (nsensordata,)) of step `t` (scalar) into `acc`."""
+def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, unstable=False, xp=np) -> dict:
+    """Fold the sensordata `sd` (B + (nsensordata,)) of step `t` (scalar) into `acc`.
+
+    `overflow` / `unstable`: whether contacts may have been lost / the state diverged at `t`.
+    """
     e_app, e_set, e_grasp, e_dwell, e_lift, e_hold = cfg.phase_ends
     touch_all = sd[..., sens.touch_all].sum(-1)
     side = sd[..., sens.touch_side].sum(-1)
@@ -100,6 +108,8 @@ def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, xp=np) -> dic
                           xp.minimum(acc["fe_first"], t), acc["fe_first"]),
         overflow_first=xp.where(overflow, xp.minimum(acc["overflow_first"], t),
                                 acc["overflow_first"]),
+        unstable_first=xp.where(unstable, xp.minimum(acc["unstable_first"], t),
+                                acc["unstable_first"]),
     )
 
 
@@ -124,8 +134,9 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
     ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
     fh = (ega == EGA2) & (og > cfg.open_min)
     fc = (ega == EGA4) & (s["side"] < cfg.f_contact)
-    code = np.select([overflow, fe, fl, ft, fh, fc],
-                     [R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
+    unstable = s["unstable_first"] < NEVER
+    code = np.select([unstable, overflow, fe, fl, ft, fh, fc],
+                     [R_UNSTABLE, R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
     lift = s["obj_z_end"] - s["obj_z_pre"]  # (M, K)
     slip = np.linalg.norm(s["rel_end"] - s["rel_hold0"], axis=-1)
     moved = (lift > cfg.lift_frac * cfg.lift_height) & (slip < cfg.slip_max)
@@ -135,7 +146,7 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
                       0.0)
     touching = s["grip_hold"] >= 0.5 * (cfg.phase_ends[5] - cfg.phase_ends[4])
     held_k = moved & touching[:, None]
-    held = held_k.any(-1) & (s["overflow_first"] >= NEVER)
+    held = held_k.any(-1) & (s["overflow_first"] >= NEVER) & ~unstable
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
     code = np.where(executed, code, R_NOT_RUN)
     return Outcomes(code=code, held=held & executed,

@@ -13,6 +13,10 @@ rows), contacts may be dropped silently; the rollout then flags a step where
   `max_geom_pairs` (the broadphase kept only the closest ones), or
 - a condim group has all of its `max_contact_points` slots penetrating (some may be lost),
 and the grasp's code becomes R_OVERFLOW.
+
+Divergence. A step whose state is no longer finite (or whose accelerations exceed MuJoCo's
+`mjMAXVAL`, where the C engine warns mjWARN_BADQACC and resets) is flagged and the grasp's
+code becomes R_UNSTABLE, never a code computed from NaNs.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ import numpy as np
 
 from mjxgrasp.sim import outcomes, protocol
 from mjxgrasp.sim.model import SimModel
+
+MAXVAL = 1e10  # MuJoCo's mjMAXVAL: larger accelerations are "unstable" in the C engine
 
 
 def put_model(sim: SimModel):
@@ -72,6 +78,13 @@ def _overflow_fn(sim: SimModel):
     return fn
 
 
+def diverged(d) -> jax.Array:
+    """bool: the state is no longer physics (as MuJoCo C's mjWARN_BADQACC: |qacc| > 1e10 or
+    non-finite, or a non-finite position/velocity)."""
+    return (~jnp.all(jnp.isfinite(d.qpos)) | ~jnp.all(jnp.isfinite(d.qvel))
+            | ~jnp.all(jnp.abs(d.qacc) <= MAXVAL))
+
+
 def make_rollout(sim: SimModel, mx=None):
     """Pure single-grasp rollout for `sim` (see module docstring).
 
@@ -103,7 +116,8 @@ def make_rollout(sim: SimModel, mx=None):
         def body(carry, t):
             d, acc = carry
             d = mjx.step(mx, d.replace(ctrl=ctrl(t)))
-            acc = outcomes.update(acc, d.sensordata, t, sens, cfg, overflow(d), xp=jnp)
+            acc = outcomes.update(acc, d.sensordata, t, sens, cfg, overflow(d), diverged(d),
+                                  xp=jnp)
             return (d, acc), None
 
         (_, acc), _ = jax.lax.scan(body, (d, acc), steps)
