@@ -1,0 +1,77 @@
+"""The main job (`mjxgrasp run`) and the first-paper orchestration (`mjxgrasp.pipeline`).
+
+Oracles: the Table II count of `none` is 8 C(N, 2) of the primitives it saved; the outcomes of
+the deduplicated execution equal a direct, independent execution of each cue set's grasps;
+per-pair successes recomputed here by brute force from the outcome rows.
+"""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from mjxgrasp import cli, hypotheses, io, pipeline
+from mjxgrasp.sim import backend_c, batch
+from mjxgrasp.sim.model import build_model
+
+
+@pytest.fixture(scope="module")
+def cup_prims():
+    from mjxgrasp.vision.pipeline import scene_primitives
+
+    prims, _ = scene_primitives("cup")
+    return prims
+
+
+def test_dedup_execution_equals_direct_execution(cup_prims):
+    cues = ("gr+pl", "gr+pl+col")
+    sets = {c: hypotheses.generate(cup_prims, c) for c in cues}
+    runner = backend_c.CRunner(build_model("cup"), nthread=2)
+    shared = pipeline.execute_unique(runner, sets)
+    for c in cues:
+        direct = batch.evaluate(runner, sets[c])
+        np.testing.assert_array_equal(shared[c].code, direct.code)
+        np.testing.assert_array_equal(shared[c].held, direct.held)
+
+
+def test_success_by_pair_brute_force():
+    g = io.make_grasps(pair_i=[0, 1, 0, 2, 3, 2], pair_j=[1, 0, 1, 3, 2, 3], ega=[1, 1, 2, 1, 1, 2],
+                       position=np.zeros((6, 3)), rpy=np.zeros((6, 3)), delta=np.zeros(6),
+                       approach=np.tile([0, 0, -1.0], (6, 1)), normal=np.tile([0, 1.0, 0], (6, 1)),
+                       valid=np.ones(6, bool))
+    assert pipeline.success_by_pair(g, np.array([0, 1, 0, 0, 0, 0], bool)) == (1, 2)
+    assert pipeline.success_by_pair(g, np.zeros(6, bool)) == (0, 2)
+
+
+def test_run_command_writes_consistent_tables(tmp_path, capsys):
+    rc = cli.main(["run", "--scene", "cup", "--backend", "c", "--cues", "gr,gr+pl+col",
+                   "--out-dir", str(tmp_path)])
+    assert rc == 0
+    assert "Table I" in capsys.readouterr().out
+    n = io.load_primitives(tmp_path / "primitives.npz").n
+    t2 = {r["cues"]: r for r in csv.DictReader(open(tmp_path / "table2.csv"))}
+    assert set(t2) == set(hypotheses.CUES)
+    assert int(t2["none"]["hypotheses"]) == 8 * math.comb(n, 2)
+    t1 = {r["cues"]: r for r in csv.DictReader(open(tmp_path / "table1.csv"))}
+    rows = list(csv.DictReader(open(tmp_path / "outcomes.csv")))
+    for cues in ("gr", "gr+pl+col"):
+        r = t1[cues]
+        assert int(r["hypotheses"]) == int(t2[cues]["hypotheses"]) == 8 * int(t2[cues]["pairs"])
+        mine = [o for o in rows if o["cues"] == cues]
+        assert len(mine) == int(r["hypotheses"])
+        assert int(r["success_rg"]) == sum(o["code"] == "R_g" for o in mine)
+        hit = {}
+        for o in mine:
+            key = tuple(sorted((int(o["pair_i"]), int(o["pair_j"]))))
+            hit[key] = hit.get(key, False) or o["code"] == "R_g"
+        assert int(r["pairs"]) == len(hit) and int(r["pairs_success_rg"]) == sum(hit.values())
+        codes = sum(int(v) for k, v in r.items() if k.startswith("n_"))
+        assert codes == int(r["executed"])
+
+
+def test_run_rejects_unknown_scene_and_cues(tmp_path, capsys):
+    assert cli.main(["run", "--scene", "nope", "--out-dir", str(tmp_path)]) == 2
+    assert "unknown scene" in capsys.readouterr().err
+    assert cli.main(["run", "--scene", "cup", "--cues", "gr+xx", "--out-dir", str(tmp_path)]) == 2
+    assert "unknown cues" in capsys.readouterr().err
