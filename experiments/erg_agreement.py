@@ -1,0 +1,84 @@
+"""MJX against MuJoCo C on the hypotheses the vision front end actually produces.
+
+The rollout benchmark measures agreement on a synthetic mixed grasp set; this runs the real
+ERG hypotheses (stereo primitives -> cue filter) of each scene through both engines with the
+identical protocol and writes, per scene and cue combination, how often the two engines give
+the same reinforcement code and the same `held`, plus the codes where they differ.
+
+    python experiments/erg_agreement.py [--scenes cup cup_knife] [--cues gr+pl+col]
+
+Writes results/erg/agreement.csv (+ .meta.json). MJX runs on whatever JAX device is present
+(on a CPU: sub-batches of <= 128, slow but exact to the same protocol).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import csv
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from _meta import write_meta  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenes", nargs="+", default=["cup", "cup_knife"])
+    ap.add_argument("--cues", default="gr+pl+col")
+    ap.add_argument("--out", default=str(ROOT / "results" / "erg" / "agreement.csv"))
+    args = ap.parse_args(argv)
+
+    import jax
+    import numpy as np
+
+    from mjxgrasp import hypotheses
+    from mjxgrasp.sim import backend_c, batch
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.types import CODE_NAMES
+    from mjxgrasp.vision.pipeline import scene_primitives
+
+    dev = jax.devices()[0]
+    device = "cpu" if dev.platform == "cpu" else dev.device_kind
+    rows = []
+    for scene in args.scenes:
+        prims, _ = scene_primitives(scene)
+        g = hypotheses.generate(prims, args.cues)
+        sim = build_model(scene)
+        t0 = time.perf_counter()
+        out_c = batch.evaluate(backend_c.CRunner(sim), g)
+        t_c = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        out_m = batch.evaluate(batch.MJXRunner(sim, chunk=128), g)
+        t_m = time.perf_counter() - t0
+        ex = np.asarray(out_c.executed, bool)
+        same = out_c.code[ex] == out_m.code[ex]
+        diff = collections.Counter(f"{CODE_NAMES[int(a)]}->{CODE_NAMES[int(b)]}"
+                                   for a, b in zip(out_c.code[ex][~same], out_m.code[ex][~same]))
+        row = dict(scene=scene, cues=args.cues, device=device, grasps=int(ex.sum()),
+                   code_agreement=round(float(same.mean()), 4),
+                   held_agreement=round(float((out_c.held[ex] == out_m.held[ex]).mean()), 4),
+                   rg_c=int((out_c.code[ex] == 0).sum()), rg_mjx=int((out_m.code[ex] == 0).sum()),
+                   held_c=int(out_c.held[ex].sum()), held_mjx=int(out_m.held[ex].sum()),
+                   differences=";".join(f"{k} x{v}" for k, v in sorted(diff.items())),
+                   seconds_c=round(t_c, 2), seconds_mjx_incl_compile=round(t_m, 1))
+        rows.append(row)
+        print(row, flush=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    write_meta(out, {"scenes": args.scenes, "cues": args.cues})
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
