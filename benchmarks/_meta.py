@@ -79,3 +79,16 @@ def write_meta(csv_path: str | os.PathLike, config: dict, append: bool = False) 
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"csv": Path(csv_path).name, "runs": runs}, indent=2, default=str) + "\n")
     return path
+
+
+def write_csv(path: str | os.PathLike, rows: list[dict]) -> Path:
+    """Write `rows` (dicts with the same keys) as a CSV with a header; returns the path."""
+    import csv
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with open(p, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
+        w.writeheader()
+        w.writerows(rows)
+    return p

@@ -63,6 +63,7 @@ def main(argv=None) -> int:
 
     from mjxgrasp.sim import backend_c, batch, protocol
     from mjxgrasp.sim.model import build_model, object_boxes
+    from mjxgrasp.types import take
 
     overrides = dict(kv.split("=", 1) for kv in args.set)
     cfg = protocol.replace(protocol.default_config(), overrides)
@@ -76,12 +77,12 @@ def main(argv=None) -> int:
     sim = build_model(args.scene, cfg)
     steps = cfg.n_steps
     g_all = protocol.mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
-    take = lambda n: batch._take(g_all, np.arange(n))  # noqa: E731
+    first = lambda n: take(g_all, np.arange(n))  # noqa: E731
 
     rows = []
-    g_c = take(n_c)
+    g_c = first(n_c)
     runner_c = backend_c.CRunner(sim, nthread=nthread, chunk=max(64, n_c // 4))
-    batch.evaluate(runner_c, take(min(n_c, nthread)))  # warm the thread pool
+    batch.evaluate(runner_c, first(min(n_c, nthread)))  # warm the thread pool
     t0 = time.perf_counter()
     out_c = batch.evaluate(runner_c, g_c)
     t_c = time.perf_counter() - t0
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
 
     for b in batches:
         runner = batch.MJXRunner(sim, chunk=b)
-        g = take(b)
+        g = first(b)
         t0 = time.perf_counter()
         out = batch.evaluate(runner, g)
         t_compile = time.perf_counter() - t0

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import csv
 import sys
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from _meta import write_meta  # noqa: E402
+from _meta import write_csv, write_meta  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -69,12 +68,7 @@ def main(argv=None) -> int:
                    seconds_c=round(t_c, 2), seconds_mjx_incl_compile=round(t_m, 1))
         rows.append(row)
         print(row, flush=True)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    out = write_csv(args.out, rows)
     write_meta(out, {"scenes": args.scenes, "cues": args.cues})
     print(f"wrote {out}")
     return 0

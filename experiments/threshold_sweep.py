@@ -11,7 +11,6 @@ results/erg/threshold_sweep.csv (+ .meta.json). Geometry only: no physics, fast.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from pathlib import Path
 
@@ -19,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from _meta import write_meta  # noqa: E402
+from _meta import write_csv, write_meta  # noqa: E402
 
 SWEEPS = {"cop_min": (0.7, 0.8, 0.9, 0.95, 0.99), "coc_min": (0.6, 0.7, 0.8, 0.9, 0.95),
           "col_min": (0.7, 0.8, 0.9, 0.95)}
@@ -51,12 +50,7 @@ def main(argv=None) -> int:
                     rows.append(dict(scene=scene, n_primitives=prims.n, param=param, value=v,
                                      cues=cues, pairs=pairs, hypotheses=hyps))
         print(f"{scene}: {prims.n} primitives, {len(params)} thresholds swept", flush=True)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    out = write_csv(args.out, rows)
     write_meta(out, {"scenes": args.scenes, "params": params,
                      "values": {p: list(args.values or SWEEPS[p]) for p in params}})
     print(f"wrote {out} ({len(rows)} rows)")

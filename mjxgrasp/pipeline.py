@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.types import CODE_NAMES, R_G, Grasps, Outcomes, Primitives3D
+from mjxgrasp.types import CODE_NAMES, R_G, Grasps, Outcomes, Primitives3D, take
 
 TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
 BACKENDS = ("auto", "mjx", "c")
@@ -80,10 +80,6 @@ def _concat_grasps(parts: Sequence[Grasps]) -> Grasps:
                      for f in dataclasses.fields(Grasps)})
 
 
-def _take(x, idx):
-    return type(x)(**{f.name: np.asarray(getattr(x, f.name))[idx] for f in dataclasses.fields(x)})
-
-
 def execute_unique(runner, grasp_sets: dict, progress: Callable | None = None) -> dict:
     """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
 
@@ -104,7 +100,7 @@ def execute_unique(runner, grasp_sets: dict, progress: Callable | None = None) -
     key = np.concatenate([np.stack([allg.pair_i, allg.pair_j, allg.ega], 1).astype(np.float64),
                           np.round(np.asarray(allg.position, np.float64), 7)], axis=1)
     uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    todo = _take(allg, first)
+    todo = take(allg, first)
     parts = []
     for start, stop, out in run_chunks(runner, todo):
         parts.append(out)
@@ -116,7 +112,7 @@ def execute_unique(runner, grasp_sets: dict, progress: Callable | None = None) -
     result, offset = {}, 0
     for k in names:
         m = grasp_sets[k].m
-        result[k] = _take(done, inverse.reshape(-1)[offset:offset + m])
+        result[k] = take(done, inverse.reshape(-1)[offset:offset + m])
         offset += m
     return result
 

@@ -58,6 +58,14 @@ def _pytree(cls):
     return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
 
 
+def take(bundle, idx):
+    """The same bundle (Grasps, Outcomes, ...) with rows `idx` of every field, as numpy arrays."""
+    import numpy as np
+
+    return type(bundle)(**{f.name: np.asarray(getattr(bundle, f.name))[idx]
+                           for f in dataclasses.fields(bundle)})
+
+
 def static(default=dataclasses.MISSING):
     """A dataclass field that is pytree metadata (hashable, not traced)."""
     if default is dataclasses.MISSING:

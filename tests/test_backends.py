@@ -21,7 +21,7 @@ jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 from mjxgrasp.sim import backend_c, batch, protocol  # noqa: E402
 from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
-from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_G  # noqa: E402
+from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_G, take  # noqa: E402
 
 CHUNK = 16  # same compiled shape as tests/test_rollout.py
 N_MIXED = 48
@@ -34,7 +34,7 @@ def results():
     sim = build_model("cup")
     mixed = protocol.mixed_grasps(object_boxes(sim), N_MIXED, seed=0)
     hand = grasps_of(hand_cases(sim))
-    g = batch._take(mixed, np.arange(mixed.m))
+    g = take(mixed, np.arange(mixed.m))
     g = type(g)(**{f: np.concatenate([getattr(g, f), getattr(hand, f)]) for f in g.__dict__})
     out_c = batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
     out_m = batch.evaluate(batch.MJXRunner(sim, chunk=CHUNK), g)
@@ -67,7 +67,7 @@ def test_physical_success_and_opening_agree(results):
 def test_same_controls_both_engines(results):
     """The C backend's control array is `protocol.controls` evaluated step by step, as MJX does."""
     sim, g, _, _ = results
-    sub = batch._take(g, np.arange(3))
+    sub = take(g, np.arange(3))
     u = backend_c.CRunner(sim, nthread=1).controls(sub)
     for t in (0, 17, sim.cfg.n_steps - 1):
         for i in range(3):

@@ -23,7 +23,7 @@ jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 from mjxgrasp.sim import backend_c, batch, protocol  # noqa: E402
 from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
 from mjxgrasp.types import (EGA1, EGA2, EGA3, EGA4, EGA5, R_FC, R_FE, R_FH, R_FL,  # noqa: E402
-                            R_FT, R_G, R_OVERFLOW)
+                            R_FT, R_G, R_OVERFLOW, take)
 
 CHUNK = 16
 DOWN = (0.0, 0.0, -1.0)
@@ -121,7 +121,7 @@ def test_invalid_rows_not_run(sim, mjx_runner, hand):
     cases, g, out = hand
     valid = np.ones(g.m, bool)
     valid[[1, 4]] = False
-    g2 = batch._take(g, np.arange(g.m))
+    g2 = take(g, np.arange(g.m))
     g2 = type(g2)(**{**g2.__dict__, "valid": valid})
     out2 = batch.evaluate(mjx_runner, g2)
     assert (out2.code[~valid] == -1).all() and not out2.executed[~valid].any()

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.sim import batch, protocol
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.sim.outcomes import R_NOT_RUN
-    from mjxgrasp.types import CODE_NAMES
+    from mjxgrasp.types import CODE_NAMES, take
 
     if args.limit is not None and args.limit < 0:
         raise ValueError(f"--limit must be >= 0, got {args.limit}")
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
             from mjxgrasp.sim.backend_c import CRunner
 
             runner = CRunner(sim, nthread=args.nthread, chunk=args.chunk or 256)
-        sub = batch._take(g, todo)
+        sub = take(g, todo)
         bar = None
         if not args.no_progress:
             from tqdm import tqdm

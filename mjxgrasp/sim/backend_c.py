@@ -30,7 +30,7 @@ from mujoco import rollout as mj_rollout
 
 from mjxgrasp.sim import outcomes, protocol
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.types import Grasps
+from mjxgrasp.types import Grasps, take
 
 _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
 _UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -92,7 +92,7 @@ class CRunner:
         parts = []
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
-            sub = _take(g, idx)
+            sub = take(g, idx)
             state0, ctrl = self.initial_states(sub), self.controls(sub)
             sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
             over = np.zeros(idx.size, bool)
@@ -110,9 +110,3 @@ class CRunner:
                 acc["unstable_first"] = np.where(unstable, 0, acc["unstable_first"])
             parts.append(acc)
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
-
-
-def _take(g: Grasps, idx) -> Grasps:
-    import dataclasses
-
-    return Grasps(**{f.name: np.asarray(getattr(g, f.name))[idx] for f in dataclasses.fields(g)})

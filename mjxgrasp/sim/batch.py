@@ -28,7 +28,7 @@ import numpy as np
 from mjxgrasp.sim import outcomes
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.sim.rollout import make_rollout
-from mjxgrasp.types import Grasps, Outcomes
+from mjxgrasp.types import Grasps, Outcomes, take
 
 CPU_SUB_BATCH = 128
 # Float32 matmuls run as TF32 on recent GPUs by default; the constraint solver's small dense
@@ -128,17 +128,11 @@ def run_chunks(runner, g: Grasps, chunk: int | None = None) -> Iterator[tuple[in
         run_idx = idx[valid[start:stop]]
         summ = outcomes.init((stop - start,), runner.sim.n_objects)
         if run_idx.size:
-            s = runner.summaries(_take(g, run_idx))
+            s = runner.summaries(take(g, run_idx))
             for k in summ:
                 summ[k][valid[start:stop]] = s[k]
         yield start, stop, outcomes.finalize(summ, np.asarray(g.ega)[start:stop], cfg,
                                              valid[start:stop])
-
-
-def _take(g: Grasps, idx) -> Grasps:
-    import dataclasses
-
-    return Grasps(**{f.name: np.asarray(getattr(g, f.name))[idx] for f in dataclasses.fields(g)})
 
 
 def evaluate(runner, g: Grasps) -> Outcomes:
