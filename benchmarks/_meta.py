@@ -81,14 +81,18 @@ def write_meta(csv_path: str | os.PathLike, config: dict, append: bool = False) 
     return path
 
 
-def write_csv(path: str | os.PathLike, rows: list[dict]) -> Path:
-    """Write `rows` (dicts with the same keys) as a CSV with a header; returns the path."""
+def write_csv(path: str | os.PathLike, rows: list[dict], columns=None, append: bool = False) -> Path:
+    """Write `rows` (dicts) as a CSV with a header, or with `append` add them to an existing file
+    (header only if the file is new); `columns` defaults to the first row's keys."""
     import csv
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    with open(p, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
-        w.writeheader()
+    new = not (append and p.exists() and p.stat().st_size > 0)
+    with open(p, "w" if new else "a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns or (rows[0] if rows else [])))
+        if new:
+            w.writeheader()
         w.writerows(rows)
+        f.flush()
     return p

@@ -17,7 +17,6 @@ Writes results/bench/relations.csv (columns device,impl,stage,n,pairs,ms) and it
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from pathlib import Path
@@ -30,7 +29,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _meta import write_meta  # noqa: E402
+from _meta import write_csv, write_meta  # noqa: E402
 from mjxgrasp import ega, relations  # noqa: E402
 from mjxgrasp.config import default_config  # noqa: E402
 from mjxgrasp.io import make_primitives  # noqa: E402
@@ -139,13 +138,8 @@ def main(argv=None) -> int:
                 print(f"{dev:>14} {impl:>6} {stage:>14} {n:>6} {row['pairs']:>9} {ms:>10.2f}", flush=True)
 
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     new = not (args.append and out.exists())
-    with open(out, "w" if new else "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        if new:
-            w.writeheader()
-        w.writerows(rows)
+    write_csv(out, rows, COLUMNS, append=args.append)
     write_meta(out, {**vars(args), "geometry": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
                      "jax_backend": jax.default_backend()}, append=not new)
     print(f"wrote {out} ({len(rows)} rows)")

@@ -26,7 +26,6 @@ iterations=... --set ls_iterations=...` on the GPU; agreement_vs_c shows the cos
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
@@ -34,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks._meta import write_meta  # noqa: E402
+from benchmarks._meta import write_csv, write_meta  # noqa: E402
 
 COLUMNS = ["device", "backend", "batch", "steps", "grasps_per_s", "steps_per_s", "agreement_vs_c"]
 
@@ -121,14 +120,9 @@ def main(argv=None) -> int:
         print(f"MJX batch {r['batch']}: {r['grasps_per_s'] / c_rate:.2f}x the C backend")
 
     out_path = Path(args.out)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
     new = not (args.append and out_path.exists())
-    with open(out_path, "w" if new else "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        if new:
-            w.writeheader()
-        for r in rows:
-            w.writerow({c: (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c]) for c in COLUMNS})
+    write_csv(out_path, [{c: (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c]) for c in COLUMNS}
+                         for r in rows], COLUMNS, append=args.append)
     write_meta(out_path, {"scene": args.scene, "batches": batches, "c_grasps": n_c,
                           "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
                           "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
