@@ -87,6 +87,8 @@ def write_csv(path: str | os.PathLike, rows: list[dict], columns=None, append: b
     import csv
 
     p = Path(path)
+    if append and not rows:  # nothing to add: leave the file (and its header) as it is
+        return p
     p.parent.mkdir(parents=True, exist_ok=True)
     new = not (append and p.exists() and p.stat().st_size > 0)
     with open(p, "w" if new else "a", newline="") as f:

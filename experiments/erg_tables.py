@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from _meta import write_meta  # noqa: E402
+from _meta import write_csv, write_meta  # noqa: E402
 
 from mjxgrasp import config, pipeline  # noqa: E402
 
@@ -51,18 +51,6 @@ PAPER_T1 = {
     "cup_knife": {"gr": "14/45", "gr+pl": "9/32", "gr+col": "11/35", "gr+pl+col": "5/20"},
     "box_cup_bottle": {"gr": "33/434", "gr+pl": "9/98", "gr+col": "18/139", "gr+pl+col": "8/53"},
 }
-
-
-def _append(path: Path, rows: list[dict]) -> None:
-    if not rows:
-        return
-    new = not path.exists() or path.stat().st_size == 0
-    with open(path, "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        if new:
-            w.writeheader()
-        w.writerows(rows)
-        f.flush()
 
 
 def _done(path: Path, backend: str) -> set[str]:
@@ -103,9 +91,9 @@ def main(argv=None) -> int:
         for r in t1:
             r["paper_success_tested"] = PAPER_T1.get(scene, {}).get(r["cues"], "")
         # outcomes first, table1 last: table1 marks the scene as finished
-        _append(op, pipeline.outcome_rows(run))
-        _append(t2p, t2)
-        _append(t1p, t1)
+        write_csv(op, pipeline.outcome_rows(run), append=True)
+        write_csv(t2p, t2, append=True)
+        write_csv(t1p, t1, append=True)
         dt = time.perf_counter() - t0
         print(f"\n{scene}: {run.primitives.n} primitives, {dt:.1f} s ({backend})")
         for r in t1:

@@ -6,10 +6,6 @@ plus the hand-built cases of tests/test_rollout.py. The C engine is the oracle.
 """
 
 import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
-
-import os
 import tempfile
 
 import jax

@@ -1,9 +1,5 @@
 """`mjxgrasp evaluate`: rows, resumability (limit then full, torn partial file), bad input."""
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
-
 import csv
 import os
 import tempfile

@@ -1,9 +1,5 @@
 """Gripper and model assembly, checked in MuJoCo's C engine against the frame helpers of io."""
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
-
 import mujoco
 import numpy as np
 import pytest

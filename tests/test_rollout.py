@@ -7,10 +7,6 @@ tests/test_backends.py and tests/test_evaluate_cli.py).
 """
 
 import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
-
-import os
 import tempfile
 
 import jax

@@ -5,10 +5,6 @@ Runs in a subprocess because the device count is fixed when JAX starts
 (3 boxes) to keep the two compiles short; the batching code is the same for any scene.
 """
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: rendering tests share the process
-
 import json
 import os
 import subprocess

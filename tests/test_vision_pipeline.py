@@ -2,10 +2,6 @@
 and segmentation), the `mjxgrasp primitives` command for a scene and for a user's own pair,
 and bad input."""
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import cv2
 import numpy as np
 import pytest

@@ -1,10 +1,7 @@
 """StereoRig: OpenCV YAML round trip (read back by plain cv2.FileStorage), MuJoCo cameras
 against the rendered depth and segmentation, epipolar geometry, bad calibrations."""
 
-import os
 from pathlib import Path
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import cv2
 import mujoco

@@ -8,13 +8,12 @@ The grasp is executed in MuJoCo's C engine with the protocol and outcome functio
 `mjxgrasp evaluate` (so the title's code is the C backend's code). The camera looks at the
 grasp point along the finger-plane normal `a` (both fingers side by side in the image), from
 slightly above; the red dot is the gripper centre p. Offscreen rendering uses
-`MUJOCO_GL=egl` unless MUJOCO_GL is already set.
+`MUJOCO_GL=egl` unless MUJOCO_GL is already set (the package sets the default).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 
 HELP = "render one grasp before and after execution (PNG)"
 
@@ -57,7 +56,6 @@ def execute_with_frames(sim, g, i: int, frame_steps):
 
 
 def run(args: argparse.Namespace) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import matplotlib
 
     matplotlib.use("Agg")

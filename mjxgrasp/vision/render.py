@@ -11,19 +11,16 @@ Choices where the papers are silent:
   ancestor body named `obj_<name>` of the geom seen there; -1 for the table, the world and
   anything else (`object_names` lists the objects in index order).
 - Rendering needs an OpenGL backend: set MUJOCO_GL=egl (or osmesa) before importing mujoco;
-  this module sets `egl` when MUJOCO_GL is unset.
+  the `mjxgrasp` package sets `egl` when MUJOCO_GL is unset.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 
 from mjxgrasp.vision.rig import StereoRig
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 OBJECT_PREFIX = "obj_"
 
