@@ -12,4 +12,11 @@ for b in ${BATCHES:-4096 16384 65536}; do
   timeout "${ROLL_TIMEOUT:-200}" python3 benchmarks/rollouts.py --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
     --out "$OUT/rollouts.csv" "${extra[@]}" 2>&1 | grep -v warp
 done
+# Optional: one batch with cheaper MJX settings (TUNED="name=value ...", TUNED_BATCH) against the
+# default C reference, to its own CSV: the speed/agreement trade-off on the same machine.
+if [ -n "${TUNED:-}" ]; then
+  sets=(); for kv in $TUNED; do sets+=(--mjx-set "$kv"); done
+  timeout "${TUNED_TIMEOUT:-120}" python3 benchmarks/rollouts.py --batches "${TUNED_BATCH:-16384}" \
+    --c-grasps "${C_GRASPS:-2048}" "${sets[@]}" --out "$OUT/rollouts_tuned.csv" 2>&1 | grep -v warp
+fi
 ls -l "$OUT"

@@ -49,7 +49,10 @@ def parse_args(argv=None):
     p.add_argument("--repeat", type=int, default=2, help="timed MJX runs per batch (best kept)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a SimConfig field (repeatable)")
+                   help="override a SimConfig field for both engines (repeatable)")
+    p.add_argument("--mjx-set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a SimConfig field for MJX only (repeatable): the agreement "
+                        "column then compares cheaper MJX settings with the C reference")
     p.add_argument("--out", default="results/bench/rollouts.csv")
     p.add_argument("--append", action="store_true", help="append rows to an existing CSV")
     return p.parse_args(argv)
@@ -74,6 +77,8 @@ def main(argv=None) -> int:
     nthread = args.nthread or os.cpu_count()
 
     sim = build_model(args.scene, cfg)
+    cfg_mjx = protocol.replace(cfg, dict(kv.split("=", 1) for kv in args.mjx_set))
+    sim_mjx = build_model(args.scene, cfg_mjx) if args.mjx_set else sim
     steps = cfg.n_steps
     g_all = protocol.mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
     first = lambda n: take(g_all, np.arange(n))  # noqa: E731
@@ -91,7 +96,7 @@ def main(argv=None) -> int:
     print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
 
     for b in batches:
-        runner = batch.MJXRunner(sim, chunk=b)
+        runner = batch.MJXRunner(sim_mjx, chunk=b)
         g = first(b)
         t0 = time.perf_counter()
         out = batch.evaluate(runner, g)
@@ -126,6 +131,7 @@ def main(argv=None) -> int:
     write_meta(out_path, {"scene": args.scene, "batches": batches, "c_grasps": n_c,
                           "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
                           "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
+                          "mjx_overrides": dict(kv.split("=", 1) for kv in args.mjx_set),
                           "steps": steps}, append=not new)
     print(f"wrote {out_path}")
     return 0
