@@ -12,6 +12,11 @@ for b in ${BATCHES:-4096 16384 65536}; do
   timeout "${ROLL_TIMEOUT:-200}" python3 benchmarks/rollouts.py --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
     --out "$OUT/rollouts.csv" "${extra[@]}" 2>&1 | grep -v warp
 done
+# Optional: where a step's time goes (PROFILE="4096,16384": batch sizes).
+if [ -n "${PROFILE:-}" ]; then
+  timeout "${PROFILE_TIMEOUT:-150}" python3 benchmarks/step_profile.py --batches "$PROFILE" \
+    --out "$OUT/step_profile.csv" 2>&1 | grep -v warp
+fi
 # Optional: one batch with cheaper MJX settings (TUNED="name=value ...", TUNED_BATCH) against the
 # default C reference, to its own CSV: the speed/agreement trade-off on the same machine.
 if [ -n "${TUNED:-}" ]; then
