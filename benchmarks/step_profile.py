@@ -10,8 +10,9 @@ state each stage below is jitted, vmapped and timed on its own (median of `--rep
   forward         fwd_position + velocity, actuation, the constraint solver (Newton)
   step            forward + implicitfast integration (the rollout's unit of work)
 
-`solver` (forward - fwd_position) and `integrate` (step - forward) are differences of two
-medians. Prints a table; writes `results/bench/step_profile.csv` (`device, batch, stage, ms,
+`solver` (forward - fwd_position) is a difference of two medians (separately compiled
+functions fuse differently, so `forward` can even come out slower than `step`; integration
+is not split off for that reason). Prints a table; writes `results/bench/step_profile.csv` (`device, batch, stage, ms,
 share_of_step`) with its meta file. Ratios between stages are what this is for: which part to
 cut (contacts, pairs, iterations) to make rollouts faster.
 
@@ -105,7 +106,6 @@ def main(argv=None) -> int:
                 ts.append(1e3 * (time.perf_counter() - t0))
             ms[name] = statistics.median(ts)
         ms["solver"] = ms["forward"] - ms["fwd_position"]
-        ms["integrate"] = ms["step"] - ms["forward"]
         for name, v in ms.items():
             rows.append({"device": device, "batch": b, "stage": name, "ms": f"{v:.4g}",
                          "share_of_step": f"{v / ms['step']:.3f}"})
