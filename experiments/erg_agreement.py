@@ -9,6 +9,10 @@ the same reinforcement code and the same `held`, plus the codes where they diffe
 
 Writes results/erg/agreement.csv (+ .meta.json). MJX runs on whatever JAX device is present
 (on a CPU: sub-batches of <= 128, slow but exact to the same protocol).
+
+The GPU machine has no OpenCV, so the vision stage runs here: `--save-grasps DIR` writes each
+scene's hypotheses as `DIR/<scene>.<cues>.csv` (the `mjxgrasp hypotheses` format) and stops;
+`--grasps-dir DIR` there reads them instead of running the vision front end.
 """
 
 from __future__ import annotations
@@ -31,29 +35,47 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=["cup", "cup_knife"])
     ap.add_argument("--cues", default="gr+pl+col")
     ap.add_argument("--out", default=str(ROOT / "results" / "erg" / "agreement.csv"))
+    ap.add_argument("--save-grasps", metavar="DIR", help="write the hypotheses and stop")
+    ap.add_argument("--grasps-dir", metavar="DIR", help="read the hypotheses (no vision stage)")
+    ap.add_argument("--chunk", type=int, default=None,
+                    help="MJX grasps per chunk (default 128 on CPU, 4096 on an accelerator)")
     args = ap.parse_args(argv)
 
     import jax
     import numpy as np
 
-    from mjxgrasp import hypotheses
+    from mjxgrasp import hypotheses, io
     from mjxgrasp.sim import backend_c, batch
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import CODE_NAMES
-    from mjxgrasp.vision.pipeline import scene_primitives
+
+    def grasps_of(scene):
+        if args.grasps_dir:
+            return io.load_grasps_csv(Path(args.grasps_dir) / f"{scene}.{args.cues}.csv")
+        from mjxgrasp.vision.pipeline import scene_primitives
+
+        return hypotheses.generate(scene_primitives(scene)[0], args.cues)
+
+    if args.save_grasps:
+        for scene in args.scenes:
+            path = Path(args.save_grasps) / f"{scene}.{args.cues}.csv"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            io.save_grasps_csv(path, grasps_of(scene))
+            print(f"wrote {path}")
+        return 0
 
     dev = jax.devices()[0]
     device = "cpu" if dev.platform == "cpu" else dev.device_kind
+    chunk = args.chunk or (128 if dev.platform == "cpu" else 4096)
     rows = []
     for scene in args.scenes:
-        prims, _ = scene_primitives(scene)
-        g = hypotheses.generate(prims, args.cues)
+        g = grasps_of(scene)
         sim = build_model(scene)
         t0 = time.perf_counter()
         out_c = batch.evaluate(backend_c.CRunner(sim), g)
         t_c = time.perf_counter() - t0
         t0 = time.perf_counter()
-        out_m = batch.evaluate(batch.MJXRunner(sim, chunk=128), g)
+        out_m = batch.evaluate(batch.MJXRunner(sim, chunk=chunk), g)
         t_m = time.perf_counter() - t0
         ex = np.asarray(out_c.executed, bool)
         same = out_c.code[ex] == out_m.code[ex]
@@ -69,7 +91,8 @@ def main(argv=None) -> int:
         rows.append(row)
         print(row, flush=True)
     out = write_csv(args.out, rows)
-    write_meta(out, {"scenes": args.scenes, "cues": args.cues})
+    write_meta(out, {"scenes": args.scenes, "cues": args.cues, "chunk": chunk,
+                     "grasps_from": args.grasps_dir or "vision front end"})
     print(f"wrote {out}")
     return 0
 
