@@ -62,6 +62,9 @@ def main(argv=None) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             io.save_grasps_csv(path, grasps_of(scene))
             print(f"wrote {path}")
+        write_meta(Path(args.save_grasps) / "hypotheses.csv",
+                   {"scenes": args.scenes, "cues": args.cues, "source": "vision front end",
+                    "files": [f"{s}.{args.cues}.csv" for s in args.scenes]})
         return 0
 
     dev = jax.devices()[0]
