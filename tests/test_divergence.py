@@ -68,3 +68,19 @@ def test_unstable_wins_over_every_code():
     out = outcomes.finalize(s, np.array([1, 1]), cfg)
     assert out.code[0] == R_G and out.code[1] == R_UNSTABLE
     assert not out.held[1]
+
+
+def test_an_early_contact_before_the_divergence_stands():
+    """R_fe decided at step 10 is physics; a blow-up at step 40 does not undo it, but one at
+    the same step as the contact (the contact may come from the blow-up) does."""
+    from mjxgrasp.sim.protocol import default_config
+    from mjxgrasp.types import R_FE
+
+    cfg = default_config()
+    s = outcomes.init((3,), 1)
+    s["opening_grasp"][:] = 0.01
+    s["fe_first"][:] = 10
+    s["unstable_first"][:] = [40, 10, 5]
+    out = outcomes.finalize(s, np.array([1, 1, 1]), cfg)
+    assert list(out.code) == [R_FE, R_UNSTABLE, R_UNSTABLE]
+    assert not out.held.any()

@@ -12,7 +12,10 @@ Signals (all from MuJoCo sensors, so both engines compute them the same way):
 
 Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_UNSTABLE  the simulation diverged at some step (non-finite or huge qacc: MuJoCo C resets
-              the state then, MJX propagates NaN); nothing after it is physics;
+              the state then, MJX propagates NaN); nothing after it is physics, unless an
+              early contact (R_fe) was seen at a strictly earlier step: the code was decided
+              by then, and R_fe stands (the C engine does not say at which step it diverged,
+              so there an unstable grasp stays R_UNSTABLE);
   R_OVERFLOW  contacts may have been lost at some step (outcome not trusted), unless an
               early contact (R_fe) was seen at that step or before: that one stands;
   R_fe        the gripper touched anything (object or table) with more than `f_contact`
@@ -134,7 +137,8 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
     ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
     fh = (ega == EGA2) & (og > cfg.open_min)
     fc = (ega == EGA4) & (s["side"] < cfg.f_contact)
-    unstable = s["unstable_first"] < NEVER
+    unstable_any = s["unstable_first"] < NEVER
+    unstable = unstable_any & ~(s["fe_first"] < s["unstable_first"])
     code = np.select([unstable, overflow, fe, fl, ft, fh, fc],
                      [R_UNSTABLE, R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
     lift = s["obj_z_end"] - s["obj_z_pre"]  # (M, K)
@@ -146,7 +150,7 @@ def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
                       0.0)
     touching = s["grip_hold"] >= 0.5 * (cfg.phase_ends[5] - cfg.phase_ends[4])
     held_k = moved & touching[:, None]
-    held = held_k.any(-1) & (s["overflow_first"] >= NEVER) & ~unstable
+    held = held_k.any(-1) & (s["overflow_first"] >= NEVER) & ~unstable_any
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
     code = np.where(executed, code, R_NOT_RUN)
     return Outcomes(code=code, held=held & executed,
