@@ -7,10 +7,11 @@ are bounded by the chunk, whatever the number of grasps (1M grasps = a host loop
 
 - Devices: the chunk is split over a 1-D mesh of `jax.local_devices()` with `jax.shard_map`
   (inputs placed with a `NamedSharding`); each device runs its own shard.
-- On CPU, a vmapped step hangs in XLA:CPU (0 % CPU, forever) above a model-dependent batch:
-  ~240 for the cup (SPEC section 9), but already at 128 for cup_knife (seen 2026-12-14; 64
-  ran). Each device processes its shard in sub-batches of <= 64 through
-  `jax.lax.map(..., batch_size=...)`.
+- On CPU, a vmapped rollout can hang in XLA:CPU (every thread parked, 0 % CPU, forever) at a
+  model-dependent batch: ~240 for the cup (SPEC section 9), 128 for cup_knife, and once 64
+  for box_cup_bottle (seen 2026-12-14 with jax 0.10.2; `--xla_cpu_multi_thread_eigen=false`
+  did not help). Each device processes its shard in sub-batches of <= 32 through
+  `jax.lax.map(..., batch_size=...)`: every run so far at <= 64 per lax.map step finished.
   On GPU the whole shard is one vmap.
 - The next chunk is dispatched before the current one is fetched (JAX dispatch is async), so
   the host's outcome code overlaps the device's physics.
@@ -32,7 +33,7 @@ from mjxgrasp.sim.model import SimModel
 from mjxgrasp.sim.rollout import make_rollout
 from mjxgrasp.types import Grasps, Outcomes, take
 
-CPU_SUB_BATCH = 64
+CPU_SUB_BATCH = 32
 # Float32 matmuls run as TF32 on recent GPUs by default; the constraint solver's small dense
 # products then lose ~3 digits and the outcomes drift from the C engine. Traced as "highest".
 MATMUL_PRECISION = "highest"
@@ -52,7 +53,7 @@ class MJXRunner:
       sim: the model.
       chunk: grasps per chunk (rounded up to a multiple of n_devices * sub_batch).
       devices: devices to shard over (default: all local devices).
-      sub_batch: vmap width per `lax.map` step (default 64 on CPU, whole shard on GPU).
+      sub_batch: vmap width per `lax.map` step (default 32 on CPU, whole shard on GPU).
     """
 
     def __init__(self, sim: SimModel, chunk: int = 1024, devices=None, sub_batch=None):
