@@ -77,7 +77,8 @@ def main(argv=None) -> int:
     nthread = args.nthread or os.cpu_count()
 
     sim = build_model(args.scene, cfg)
-    cfg_mjx = protocol.replace(cfg, dict(kv.split("=", 1) for kv in args.mjx_set))
+    mjx_overrides = dict(kv.split("=", 1) for kv in args.mjx_set)
+    cfg_mjx = protocol.replace(cfg, mjx_overrides)
     sim_mjx = build_model(args.scene, cfg_mjx) if args.mjx_set else sim
     steps = cfg.n_steps
     g_all = protocol.mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
@@ -131,7 +132,7 @@ def main(argv=None) -> int:
     write_meta(out_path, {"scene": args.scene, "batches": batches, "c_grasps": n_c,
                           "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
                           "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
-                          "mjx_overrides": dict(kv.split("=", 1) for kv in args.mjx_set),
+                          "mjx_overrides": mjx_overrides,
                           "steps": steps}, append=not new)
     print(f"wrote {out_path}")
     return 0

@@ -5,7 +5,7 @@ the middle of the close phase, when the fingers touch the objects), and from tha
 state each stage below is jitted, vmapped and timed on its own (median of `--repeats`):
 
   kinematics      positions and frames of all bodies and geoms
-  collision       every candidate geom pair (MJX's JAX backend evaluates all of them)
+  collision       kinematics + every candidate geom pair (MJX's JAX backend evaluates all)
   fwd_position    kinematics, inertia, factorisation, collision and constraint rows
   forward         fwd_position + velocity, actuation, the constraint solver (Newton)
   step            forward + implicitfast integration (the rollout's unit of work)
@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     from mjxgrasp.sim import batch as batch_mod
     from mjxgrasp.sim import import_mjx, protocol
     from mjxgrasp.sim.model import build_model, object_boxes
-    from mjxgrasp.sim.rollout import put_model
+    from mjxgrasp.sim.rollout import initial_data, put_model
     from mjxgrasp.types import take
 
     mjx = import_mjx()
@@ -73,12 +73,10 @@ def main(argv=None) -> int:
     sim = build_model(args.scene, cfg)
     mx = put_model(sim)
     d0 = mjx.make_data(mx)
-    base_qadr, finger_qadr = jnp.asarray(sim.base_qadr), jnp.asarray(sim.finger_qadr)
     g_all = protocol.mixed_grasps(object_boxes(sim), max(batches), seed=args.seed)
 
     def state_at(position, approach, rpy, delta, ega):
-        base, fingers = protocol.initial_base(position, approach, rpy, delta, cfg, xp=jnp)
-        d = d0.replace(qpos=d0.qpos.at[base_qadr].set(base).at[finger_qadr].set(fingers))
+        d = initial_data(sim, d0, position, approach, rpy, delta)
 
         def body(d, t):
             ctrl = protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)

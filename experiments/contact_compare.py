@@ -36,9 +36,11 @@ def main(argv=None) -> int:
     import numpy as np
 
     from mjxgrasp import io
-    from mjxgrasp.sim import batch, import_mjx, protocol
+    from mjxgrasp.sim import batch, import_mjx
+    from mjxgrasp.sim.backend_c import CRunner
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.sim.rollout import put_model
+    from mjxgrasp.sim.rollout import initial_data, put_model
+    from mjxgrasp.types import take
 
     mjx = import_mjx()
     jax.config.update("jax_default_matmul_precision", batch.MATMUL_PRECISION)
@@ -57,21 +59,21 @@ def main(argv=None) -> int:
             m, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
 
     mx = put_model(sim)
+    d0 = mjx.make_data(mx)
+    runner_c = CRunner(sim, nthread=1)
     step = jax.jit(lambda d, c: mjx.step(mx, d.replace(ctrl=c)))
     arr = [np.asarray(a, float) for a in batch.grasp_arrays(g)]
     for row in args.rows:
-        pos, app, rpy, delta, ega = (a[row] for a in arr)
-        base, fingers = protocol.initial_base(pos, app, rpy, delta, cfg)
+        one = take(g, [row])
+        state0, ctrl = runner_c.initial_states(one)[0], runner_c.controls(one)[0]
         dc = mujoco.MjData(m)
-        dc.qpos[sim.base_qadr], dc.qpos[sim.finger_qadr] = base, fingers
-        dm = mjx.make_data(mx)
-        dm = dm.replace(qpos=dm.qpos.at[sim.base_qadr].set(base).at[sim.finger_qadr].set(fingers))
-        print(f"row {row}: EGA{int(ega)}")
+        mujoco.mj_setState(m, dc, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        dm = initial_data(sim, d0, *(a[row] for a in arr[:4]))
+        print(f"row {row}: EGA{int(arr[4][row])}")
         for t in range(cfg.n_steps):
-            c = protocol.controls(t, pos, app, rpy, delta, int(ega), cfg)
-            dc.ctrl[:] = c
+            dc.ctrl[:] = ctrl[t]
             mujoco.mj_step(m, dc)
-            dm = step(dm, jnp.asarray(c, jnp.float32))
+            dm = step(dm, jnp.asarray(ctrl[t], jnp.float32))
             if t not in steps:
                 continue
             cc = collections.Counter("-".join(sorted((label(x.geom1), label(x.geom2))))

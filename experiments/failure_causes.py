@@ -95,7 +95,6 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from mjxgrasp import pipeline
-    from mjxgrasp.sim.backend_c import CRunner
     from mjxgrasp.types import EGA_NAMES, R_FE, take
 
     rows = []
@@ -103,7 +102,7 @@ def main(argv=None) -> int:
         run = pipeline.erg_scene(scene, seed=args.seed, cues=(args.cues,), backend="c")
         g, out = run.grasps[args.cues], run.outcomes[args.cues]
         idx = np.nonzero(np.asarray(out.code) == R_FE)[0]
-        runner = CRunner(pipeline.make_runner(scene, "c", seed=args.seed).sim, nthread=1)
+        runner = pipeline.make_runner(scene, "c", seed=args.seed)
         sim = runner.sim
         e_set = sim.cfg.phase_ends[1]
         gf = take(g, idx)

@@ -85,6 +85,14 @@ def diverged(d) -> jax.Array:
             | ~jnp.all(jnp.abs(d.qacc) <= MAXVAL))
 
 
+def initial_data(sim: SimModel, d0, position, approach, rpy, delta):
+    """MJX `Data` of one grasp at its pre-grasp pose: `d0` (from `mjx.make_data`) with the
+    gripper base and fingers placed by `protocol.initial_base`."""
+    base, fingers = protocol.initial_base(position, approach, rpy, delta, sim.cfg, xp=jnp)
+    qpos = d0.qpos.at[jnp.asarray(sim.base_qadr)].set(base)
+    return d0.replace(qpos=qpos.at[jnp.asarray(sim.finger_qadr)].set(fingers))
+
+
 def make_rollout(sim: SimModel, mx=None):
     """Pure single-grasp rollout for `sim` (see module docstring).
 
@@ -100,17 +108,13 @@ def make_rollout(sim: SimModel, mx=None):
     mx = put_model(sim) if mx is None else mx
     d0 = mjx.make_data(mx)
     sens = sim.sens
-    base_qadr = jnp.asarray(sim.base_qadr)
-    finger_qadr = jnp.asarray(sim.finger_qadr)
     overflow = _overflow_fn(sim)
     n_obj = sim.n_objects
     steps = jnp.arange(cfg.n_steps)
 
     def rollout(position, approach, rpy, delta, ega):
-        base, fingers = protocol.initial_base(position, approach, rpy, delta, cfg, xp=jnp)
         ctrl = lambda t: protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)  # noqa
-        qpos = d0.qpos.at[base_qadr].set(base).at[finger_qadr].set(fingers)
-        d = d0.replace(qpos=qpos, ctrl=ctrl(0))
+        d = initial_data(sim, d0, position, approach, rpy, delta).replace(ctrl=ctrl(0))
         acc = outcomes.init((), n_obj, xp=jnp)
 
         def body(carry, t):
