@@ -5,7 +5,8 @@
 #   usage (device tool): <wheel install line>; GIT_COMMIT=<sha> PARTS="..." bash benchmarks/gpu_all.sh
 # PARTS (default "relations rollouts"):
 #   relations  benchmarks/relations.py                      -> relations.csv
-#   rollouts   benchmarks/rollouts.py, one process per batch in BATCHES  -> rollouts.csv
+#   rollouts   benchmarks/rollouts.py, one process per scene in SCENES and batch in BATCHES
+#              (default "cup" and "4096 16384 65536")                    -> rollouts.csv
 #   profile    benchmarks/step_profile.py at PROFILE batches          -> step_profile.csv
 #   agree      experiments/erg_agreement.py on the committed ERG hypotheses (their vision stage
 #              ran on a CPU: erg_agreement.py --save-grasps)          -> agreement.csv
@@ -14,6 +15,8 @@
 set -u
 : "${OUT:?OUT must be set}"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+# one persistent compilation cache for every process of the call (the same shapes compile once)
+export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
 parts=" ${PARTS:-relations rollouts} "
 has() { [[ "$parts" == *" $1 "* ]]; }
 quiet() { grep -v warp; }
@@ -23,10 +26,12 @@ if has relations; then
 fi
 if has rollouts; then
   first=1
-  for b in ${BATCHES:-4096 16384 65536}; do
-    extra=(); [ $first = 1 ] || extra=(--append); first=0
-    timeout "${ROLL_TIMEOUT:-200}" python3 benchmarks/rollouts.py --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
-      --out "$OUT/rollouts.csv" "${extra[@]}" 2>&1 | quiet
+  for s in ${SCENES:-cup}; do
+    for b in ${BATCHES:-4096 16384 65536}; do
+      extra=(); [ $first = 1 ] || extra=(--append); first=0
+      timeout "${ROLL_TIMEOUT:-200}" python3 benchmarks/rollouts.py --scene "$s" --batches "$b" \
+        --c-grasps "${C_GRASPS:-2048}" --out "$OUT/rollouts.csv" "${extra[@]}" 2>&1 | quiet
+    done
   done
 fi
 if has profile; then

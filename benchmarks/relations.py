@@ -21,19 +21,18 @@ import sys
 import time
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjxgrasp.config import default_config
+from mjxgrasp.erg import egas as ega
+from mjxgrasp.erg import relations
+from mjxgrasp.io import make_primitives
+from mjxgrasp.results import write_csv, write_meta
+from mjxgrasp.types import Primitives3D
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-from _meta import write_csv, write_meta  # noqa: E402
-from mjxgrasp import ega, relations  # noqa: E402
-from mjxgrasp.config import default_config  # noqa: E402
-from mjxgrasp.io import make_primitives  # noqa: E402
-from mjxgrasp.types import Primitives3D  # noqa: E402
 
 COLUMNS = ("device", "impl", "stage", "n", "pairs", "ms")
 

@@ -1,13 +1,13 @@
 """Grasp-rollout throughput: MJX (vmap + scan, all local devices) vs MuJoCo C on all cores.
 
 For one scene, a mixed grasp set is generated from the scene geometry
-(`protocol.mixed_grasps`: rim pinches, inverted and wide grasps, side grasps, grasps inside
+(`mjxgrasp.sim.fixtures.mixed_grasps`: rim pinches, inverted and wide grasps, side grasps, grasps inside
 objects, each EGA in empty air). MJX runs chunks of each `--batches` size (one compile per
 size, timed separately and excluded); the C backend (`mujoco.rollout`, `--nthread`
 threads) runs the first `--c-grasps` of the same grasps. The agreement column is the fraction
 of those grasps where MJX gives the same reinforcement code as C.
 
-Prints a table and writes `results/bench/rollouts.csv` (columns `device, backend, batch,
+Prints a table and writes `results/bench/rollouts.csv` (columns `device, scene, backend, batch,
 steps, grasps_per_s, steps_per_s, agreement_vs_c`) plus `rollouts.meta.json` (config,
 versions, commit, devices). `device` is the machine's accelerator name ('cpu' without one;
 the C row ran on that machine's CPU cores, `backend` = c<threads>). `steps` is the protocol's
@@ -31,11 +31,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from mjxgrasp.results import write_csv, write_meta
 
-from benchmarks._meta import write_csv, write_meta  # noqa: E402
-
-COLUMNS = ["device", "backend", "batch", "steps", "grasps_per_s", "steps_per_s", "agreement_vs_c"]
+COLUMNS = ["device", "scene", "backend", "batch", "steps", "grasps_per_s", "steps_per_s",
+           "agreement_vs_c"]
 
 
 def parse_args(argv=None):
@@ -63,12 +62,14 @@ def main(argv=None) -> int:
     import jax
     import numpy as np
 
-    from mjxgrasp.sim import backend_c, batch, protocol
-    from mjxgrasp.sim.model import build_model, object_boxes
+    from mjxgrasp.config import parse_sets, replace
+    from mjxgrasp.execute import evaluate, make_runner
+    from mjxgrasp.sim import protocol
+    from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
+    from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import take
 
-    overrides = dict(kv.split("=", 1) for kv in args.set)
-    cfg = protocol.replace(protocol.default_config(), overrides)
+    cfg = replace(protocol.default_config(), parse_sets(args.set))
     dev0 = jax.devices()[0]
     device = "cpu" if dev0.platform == "cpu" else dev0.device_kind
     default_batches = "128" if dev0.platform == "cpu" else "1024,4096,16384"
@@ -77,39 +78,39 @@ def main(argv=None) -> int:
     nthread = args.nthread or os.cpu_count()
 
     sim = build_model(args.scene, cfg)
-    mjx_overrides = dict(kv.split("=", 1) for kv in args.mjx_set)
-    cfg_mjx = protocol.replace(cfg, mjx_overrides)
+    mjx_overrides = parse_sets(args.mjx_set)
+    cfg_mjx = replace(cfg, mjx_overrides)
     sim_mjx = build_model(args.scene, cfg_mjx) if args.mjx_set else sim
     steps = cfg.n_steps
-    g_all = protocol.mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
+    g_all = mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
     first = lambda n: take(g_all, np.arange(n))  # noqa: E731
 
     rows = []
     g_c = first(n_c)
-    runner_c = backend_c.CRunner(sim, nthread=nthread, chunk=max(64, n_c // 4))
-    batch.evaluate(runner_c, first(min(n_c, nthread)))  # warm the thread pool
+    runner_c = make_runner(sim, "c", nthread=nthread, chunk=max(64, n_c // 4))
+    evaluate(runner_c, first(min(n_c, nthread)))  # warm the thread pool
     t0 = time.perf_counter()
-    out_c = batch.evaluate(runner_c, g_c)
+    out_c = evaluate(runner_c, g_c)
     t_c = time.perf_counter() - t0
-    rows.append(dict(device=device, backend=f"c{nthread}",
+    rows.append(dict(device=device, scene=args.scene, backend=f"c{nthread}",
                      batch=n_c, steps=steps, grasps_per_s=n_c / t_c,
                      steps_per_s=n_c * steps / t_c, agreement_vs_c=1.0))
     print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
 
     for b in batches:
-        runner = batch.MJXRunner(sim_mjx, chunk=b)
+        runner = make_runner(sim_mjx, "mjx", chunk=b)
         g = first(b)
         t0 = time.perf_counter()
-        out = batch.evaluate(runner, g)
+        out = evaluate(runner, g)
         t_compile = time.perf_counter() - t0
         best = float("inf")
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            out = batch.evaluate(runner, g)
+            out = evaluate(runner, g)
             best = min(best, time.perf_counter() - t0)
         k = min(b, n_c)
         agree = float(np.mean(out.code[:k] == out_c.code[:k]))
-        rows.append(dict(device=device, backend="mjx", batch=b, steps=steps,
+        rows.append(dict(device=device, scene=args.scene, backend="mjx", batch=b, steps=steps,
                          grasps_per_s=b / best, steps_per_s=b * steps / best,
                          agreement_vs_c=agree))
         print(f"MJX batch {b} (chunk {runner.chunk}, {len(runner.devices)} device(s)): "

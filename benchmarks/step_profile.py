@@ -1,8 +1,9 @@
 """Where an MJX grasp step spends its time: one vmapped batch, stage by stage.
 
 The mixed grasp set of `benchmarks/rollouts.py` is run to step `--at` of the protocol (default:
-the middle of the close phase, when the fingers touch the objects), and from that batched
-state each stage below is jitted, vmapped and timed on its own (median of `--repeats`):
+the middle of the close phase, when the fingers touch the objects) by the rollout's own steps
+(`rollout.make_state_at`), and from that batched state each stage below is jitted, vmapped and
+timed on its own (median of `--repeats`):
 
   kinematics      positions and frames of all bodies and geoms
   collision       kinematics + every candidate geom pair (MJX's JAX backend evaluates all)
@@ -28,9 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from benchmarks._meta import write_csv, write_meta  # noqa: E402
+from mjxgrasp.results import write_csv, write_meta
 
 COLUMNS = ["device", "batch", "stage", "ms", "share_of_step"]
 STAGES = ("kinematics", "collision", "fwd_position", "forward", "step")
@@ -54,44 +53,37 @@ def main(argv=None) -> int:
     import jax.numpy as jnp
     import numpy as np
 
-    from mjxgrasp.sim import batch as batch_mod
+    from mjxgrasp.config import parse_sets, replace
     from mjxgrasp.sim import import_mjx, protocol
-    from mjxgrasp.sim.model import build_model, object_boxes
-    from mjxgrasp.sim.rollout import initial_data, put_model
+    from mjxgrasp.sim.backend_mjx import MATMUL_PRECISION, grasp_arrays
+    from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.sim.rollout import make_state_at, put_model
     from mjxgrasp.types import take
 
     mjx = import_mjx()
-    jax.config.update("jax_default_matmul_precision", batch_mod.MATMUL_PRECISION)
-    cfg = protocol.replace(protocol.default_config(),
-                           dict(kv.split("=", 1) for kv in args.set))
+    jax.config.update("jax_default_matmul_precision", MATMUL_PRECISION)
+    cfg = replace(protocol.default_config(), parse_sets(args.set))
     dev0 = jax.devices()[0]
     device = "cpu" if dev0.platform == "cpu" else dev0.device_kind
     batches = [int(b) for b in (args.batches or ("64" if dev0.platform == "cpu"
                                                   else "4096,16384")).split(",")]
-    ends = cfg.phase_ends
-    at = args.at if args.at is not None else (ends[1] + ends[2]) // 2
+    ph = cfg.phases
+    at = args.at if args.at is not None else (ph.settle + ph.grasp) // 2
     sim = build_model(args.scene, cfg)
     mx = put_model(sim)
     d0 = mjx.make_data(mx)
-    g_all = protocol.mixed_grasps(object_boxes(sim), max(batches), seed=args.seed)
-
-    def state_at(position, approach, rpy, delta, ega):
-        d = initial_data(sim, d0, position, approach, rpy, delta)
-
-        def body(d, t):
-            ctrl = protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)
-            return mjx.step(mx, d.replace(ctrl=ctrl)), None
-
-        d, _ = jax.lax.scan(body, d, jnp.arange(at))
-        return d
+    g_all = mixed_grasps(object_boxes(sim), max(batches), seed=args.seed)
+    state_at = make_state_at(sim, mx)
 
     fns = {"kinematics": mjx.kinematics, "collision": lambda m, d: mjx.collision(m, mjx.kinematics(m, d)),
            "fwd_position": mjx.fwd_position, "forward": mjx.forward, "step": mjx.step}
     rows = []
     for b in batches:
-        arrays = [jnp.asarray(a) for a in batch_mod.grasp_arrays(take(g_all, np.arange(b)))]
+        arrays = [jnp.asarray(a) for a in grasp_arrays(take(g_all, np.arange(b)))]
         t0 = time.perf_counter()
-        d = jax.block_until_ready(jax.jit(jax.vmap(state_at))(*arrays))
+        d = jax.block_until_ready(jax.jit(jax.vmap(state_at, in_axes=(None, 0, 0, 0, 0, 0)))(
+            at, *arrays))
         print(f"batch {b}: state at step {at} in {time.perf_counter() - t0:.1f} s", flush=True)
         ms = {}
         for name in STAGES:

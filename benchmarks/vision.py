@@ -27,8 +27,6 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 COLUMNS = ("scene", "width", "height", "stage", "ms", "n", "loadavg_1min")
 
@@ -49,9 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     import cv2
     import mujoco
 
-    from _meta import write_meta
+    from mjxgrasp.results import write_meta
     from mjxgrasp.sim.scenes import build_scene
-    from mjxgrasp.vision.pipeline import SCENE_STEREO, assemble
+    from mjxgrasp.vision.extract import SCENE_STEREO, assemble
     from mjxgrasp.vision.primitives import extract_primitives
     from mjxgrasp.vision.render import StereoRenderer
     from mjxgrasp.vision.stereo import match

@@ -7,17 +7,13 @@ engine and the active contacts (distance < 0 in MJX) counted by pair (object bod
 gripper geoms by name).
 
     python experiments/contact_compare.py --scene box_cup_bottle \\
-        --grasps results/erg/hypotheses/box_cup_bottle.gr.csv --rows 9 16 --object obj_cup
+        --grasps results/erg/hypotheses/box_cup_bottle.gr.csv --rows 9 16 --object cup
 """
 
 from __future__ import annotations
 
 import argparse
-import collections
 import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def main(argv=None) -> int:
@@ -25,65 +21,47 @@ def main(argv=None) -> int:
     ap.add_argument("--scene", required=True)
     ap.add_argument("--grasps", required=True, help="hypotheses CSV (mjxgrasp hypotheses)")
     ap.add_argument("--rows", type=int, nargs="+", required=True)
-    ap.add_argument("--object", default=None, help="body whose height is printed (default: first object)")
+    ap.add_argument("--object", default=None, help="object whose height is printed (default: the first)")
     ap.add_argument("--steps", type=int, nargs="*", default=None,
                     help="protocol steps to print (default: end of dwell, mid-lift, end of lift, end of hold)")
     args = ap.parse_args(argv)
 
     import jax
-    import jax.numpy as jnp
-    import mujoco
     import numpy as np
 
     from mjxgrasp import io
-    from mjxgrasp.sim import batch, import_mjx
-    from mjxgrasp.sim.backend_c import CRunner
+    from mjxgrasp.execute import replay
+    from mjxgrasp.sim.backend_mjx import MATMUL_PRECISION, grasp_arrays
+    from mjxgrasp.sim.contacts import pair_counts
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.sim.rollout import initial_data, put_model
-    from mjxgrasp.types import take
+    from mjxgrasp.sim.objects import body_name
+    from mjxgrasp.sim.rollout import make_state_at
 
-    mjx = import_mjx()
-    jax.config.update("jax_default_matmul_precision", batch.MATMUL_PRECISION)
+    jax.config.update("jax_default_matmul_precision", MATMUL_PRECISION)
     g = io.load_grasps_csv(args.grasps)
     sim = build_model(args.scene)
     cfg, m = sim.cfg, sim.mj_model
-    e = cfg.phase_ends
-    steps = set(args.steps) if args.steps else {e[3] - 1, (e[3] + e[4]) // 2, e[4] - 1, e[5] - 1}
-    obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, args.object or sim.object_names[0])
-    if obj < 0:
-        raise ValueError(f"no body {args.object!r}; objects: {sim.object_names}")
-
-    def label(geom: int) -> str:
-        b = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[geom]))
-        return b.removeprefix("obj_") if b.startswith("obj_") else mujoco.mj_id2name(
-            m, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
-
-    mx = put_model(sim)
-    d0 = mjx.make_data(mx)
-    runner_c = CRunner(sim, nthread=1)
-    step = jax.jit(lambda d, c: mjx.step(mx, d.replace(ctrl=c)))
-    arr = [np.asarray(a, float) for a in batch.grasp_arrays(g)]
+    ph = cfg.phases
+    steps = sorted(set(args.steps) if args.steps else
+                   {ph.dwell - 1, (ph.dwell + ph.lift) // 2, ph.lift - 1, ph.hold - 1})
+    name = args.object or sim.object_names[0]
+    if name not in sim.object_names:
+        raise ValueError(f"no object {name!r}; objects: {sim.object_names}")
+    obj = int(sim.object_body[sim.object_names.index(name)])
+    state_at = jax.jit(make_state_at(sim))
+    arrays = grasp_arrays(g)
     for row in args.rows:
-        one = take(g, [row])
-        state0, ctrl = runner_c.initial_states(one)[0], runner_c.controls(one)[0]
-        dc = mujoco.MjData(m)
-        mujoco.mj_setState(m, dc, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        dm = initial_data(sim, d0, *(a[row] for a in arr[:4]))
-        print(f"row {row}: EGA{int(arr[4][row])}")
-        for t in range(cfg.n_steps):
-            dc.ctrl[:] = ctrl[t]
-            mujoco.mj_step(m, dc)
-            dm = step(dm, jnp.asarray(ctrl[t], jnp.float32))
-            if t not in steps:
-                continue
-            cc = collections.Counter("-".join(sorted((label(x.geom1), label(x.geom2))))
-                                     for x in dc.contact[:dc.ncon])
+        rep = replay(sim, g, row, keep=steps)
+        print(f"row {row}: EGA{int(g.ega[row])} ({body_name(name)})")
+        for t in steps:
+            dc = rep.states[t]
+            dm = state_at(t + 1, *(a[row] for a in arrays))  # the state after step t
             dist, gg = np.asarray(dm._impl.contact.dist), np.asarray(dm._impl.contact.geom)
-            cm = collections.Counter("-".join(sorted((label(gg[i, 0]), label(gg[i, 1]))))
-                                     for i in np.nonzero(dist < 0)[0])
+            cc = pair_counts(m, [(x.geom1, x.geom2) for x in dc.contact[:dc.ncon]])
+            cm = pair_counts(m, [tuple(gg[i]) for i in np.nonzero(dist < 0)[0]])
             print(f"  step {t}: z C {dc.xpos[obj][2]:.3f} m, MJX {float(dm.xpos[obj][2]):.3f} m")
-            print(f"    C   {dict(sorted(cc.items()))}")
-            print(f"    MJX {dict(sorted(cm.items()))}")
+            print(f"    C   {cc}")
+            print(f"    MJX {cm}")
     return 0
 
 

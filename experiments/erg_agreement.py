@@ -23,11 +23,9 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from mjxgrasp.results import write_csv, write_meta
 
-from _meta import write_csv, write_meta  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv=None) -> int:
@@ -38,21 +36,23 @@ def main(argv=None) -> int:
     ap.add_argument("--save-grasps", metavar="DIR", help="write the hypotheses and stop")
     ap.add_argument("--grasps-dir", metavar="DIR", help="read the hypotheses (no vision stage)")
     ap.add_argument("--chunk", type=int, default=None,
-                    help="MJX grasps per chunk (default 128 on CPU, 4096 on an accelerator)")
+                    help="MJX grasps per chunk (default: mjxgrasp.execute's, 128 on a CPU, "
+                         "4096 on an accelerator)")
     args = ap.parse_args(argv)
 
     import jax
     import numpy as np
 
-    from mjxgrasp import hypotheses, io
-    from mjxgrasp.sim import backend_c, batch
+    from mjxgrasp import io
+    from mjxgrasp.erg import cues as hypotheses
+    from mjxgrasp.execute import evaluate, make_runner
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import CODE_NAMES
 
     def grasps_of(scene):
         if args.grasps_dir:
             return io.load_grasps_csv(Path(args.grasps_dir) / f"{scene}.{args.cues}.csv")
-        from mjxgrasp.vision.pipeline import scene_primitives
+        from mjxgrasp.vision.extract import scene_primitives
 
         return hypotheses.generate(scene_primitives(scene)[0], args.cues)
 
@@ -69,16 +69,15 @@ def main(argv=None) -> int:
 
     dev = jax.devices()[0]
     device = "cpu" if dev.platform == "cpu" else dev.device_kind
-    chunk = args.chunk or (128 if dev.platform == "cpu" else 4096)
     rows = []
     for scene in args.scenes:
         g = grasps_of(scene)
         sim = build_model(scene)
         t0 = time.perf_counter()
-        out_c = batch.evaluate(backend_c.CRunner(sim), g)
+        out_c = evaluate(make_runner(sim, "c"), g)
         t_c = time.perf_counter() - t0
         t0 = time.perf_counter()
-        out_m = batch.evaluate(batch.MJXRunner(sim, chunk=chunk), g)
+        out_m = evaluate(make_runner(sim, "mjx", chunk=args.chunk), g)
         t_m = time.perf_counter() - t0
         ex = np.asarray(out_c.executed, bool)
         same = out_c.code[ex] == out_m.code[ex]
@@ -94,7 +93,7 @@ def main(argv=None) -> int:
         rows.append(row)
         print(row, flush=True)
     out = write_csv(args.out, rows)
-    write_meta(out, {"scenes": args.scenes, "cues": args.cues, "chunk": chunk,
+    write_meta(out, {"scenes": args.scenes, "cues": args.cues, "chunk": args.chunk,
                      "grasps_from": args.grasps_dir or "vision front end"})
     print(f"wrote {out}")
     return 0

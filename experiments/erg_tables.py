@@ -25,13 +25,10 @@ import sys
 import time
 from pathlib import Path
 
+from mjxgrasp import config, execute, pipeline
+from mjxgrasp.results import write_csv, write_meta
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from _meta import write_csv, write_meta  # noqa: E402
-
-from mjxgrasp import config, pipeline  # noqa: E402
 
 SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 # The paper's Table II (hypotheses) and Table I (successful/tested pairs), for comparison.
@@ -63,14 +60,14 @@ def _done(path: Path, backend: str) -> set[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenes", nargs="+", default=list(SCENES))
-    ap.add_argument("--backend", default="auto", choices=pipeline.BACKENDS)
+    ap.add_argument("--backend", default="auto", choices=execute.BACKENDS)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
     args = ap.parse_args(argv)
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
-    backend = pipeline.resolve_backend(args.backend)
+    backend = execute.resolve_backend(args.backend)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t1p, t2p, op = out / "table1.csv", out / "table2.csv", out / "outcomes.csv"

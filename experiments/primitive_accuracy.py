@@ -11,7 +11,7 @@ percentile of the direction error (vs. the chord of the reference points of the 
 neighbours two samples away) and its median over edges at least 30 deg from the epipolar
 lines (`median_dir_deg_steep`; edges within 12 deg are rejected, between 12 and 30 deg the two
 viewing planes meet at a small angle and the direction is least certain), the share of primitives more than 1 cm off any surface, the share
-on objects, and the stereo rejections. `mjxgrasp.vision.pipeline` documents the references.
+on objects, and the stereo rejections. `mjxgrasp.vision.extract` documents the references.
 Also writes a Fig. 1 style PNG per scene (results/vision/fig1_<scene>.png) and the sidecar
 `accuracy.meta.json` (config, versions, commit).
 """
@@ -28,7 +28,6 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 PAPER_COUNTS = {"plate": 108, "cup": 208, "cup_knife": 260, "box_cup_bottle": 482}  # ERG Table II via SPEC s. 4
 
@@ -41,9 +40,9 @@ COLUMNS = ("scene", "seed", "n_2d_left", "n_2d_right", "n_3d", "paper_n", "media
 def main(argv: list[str] | None = None) -> int:
     import numpy as np
 
-    from benchmarks._meta import write_meta
+    from mjxgrasp.results import write_meta
     from mjxgrasp.sim.scenes import list_scenes
-    from mjxgrasp.vision import pipeline
+    from mjxgrasp.vision import extract as pipeline
     from mjxgrasp.vision.plot import figure_1
     from mjxgrasp.vision.primitives import PrimitiveParams
 

@@ -29,7 +29,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 # Published calibration of the 4x down-sampled Middlebury 2014 Motorcycle pair
 # (skimage.data.stereo_motorcycle docstring; Middlebury calib.txt / 4).
@@ -56,8 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np
     import skimage.data
 
-    from benchmarks._meta import write_meta
-    from mjxgrasp.vision.pipeline import _window, extract_3d
+    from mjxgrasp.results import write_meta
+    from mjxgrasp.vision.extract import _window, extract_3d
     from mjxgrasp.vision.plot import figure_1
     from mjxgrasp.vision.primitives import PrimitiveParams
     from mjxgrasp.vision.stereo import StereoParams

@@ -10,32 +10,20 @@ per-scene geom counts and masses).
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import pathlib
-import platform
-import subprocess
 import sys
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-
-def _git_commit() -> str:
-    try:
-        return subprocess.check_output(["git", "rev-parse", "HEAD"], text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def main(argv: list[str] | None = None) -> int:
     import matplotlib
     import mujoco
-    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.image
 
+    from mjxgrasp.results import write_meta
     from mjxgrasp.sim import scenes
+    from mjxgrasp.sim.objects import object_bodies
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="*", default=scenes.list_scenes())
@@ -47,15 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rig = scenes.STEREO
-    meta = {
-        "script": "experiments/render_scenes.py",
-        "argv": sys.argv[1:] if argv is None else argv,
-        "config": {"seed": args.seed, "cameras": args.cameras, "rig": rig.__dict__},
-        "versions": {"mujoco": mujoco.__version__, "numpy": np.__version__,
-                     "python": platform.python_version()},
-        "git_commit": _git_commit(),
-        "scenes": {},
-    }
+    meta = {"seed": args.seed, "cameras": args.cameras, "rig": rig.__dict__, "scenes": {}}
     for name in args.scenes:
         model = scenes.build_scene(name, seed=args.seed).compile()
         data = mujoco.MjData(model)
@@ -70,11 +50,11 @@ def main(argv: list[str] | None = None) -> int:
         meta["scenes"][name] = {
             "description": scenes.describe(name),
             "ngeom": int(model.ngeom),
-            "objects": {b: round(float(model.body_subtreemass[model.body(b).id]), 4)
-                        for b in scenes.object_bodies(model)},
+            "objects": {model.body(b).name: round(float(model.body_subtreemass[b]), 4)
+                        for b in object_bodies(model)[0]},
             "collision_pairs": dict(scenes.collision_pairs(model)),
         }
-    (out / "render_scenes.meta.json").write_text(json.dumps(meta, indent=1))
+    write_meta(out / "render_scenes", meta)
     return 0
 
 

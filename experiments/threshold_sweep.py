@@ -14,11 +14,9 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from mjxgrasp.results import write_csv, write_meta
 
-from _meta import write_csv, write_meta  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 SWEEPS = {"cop_min": (0.7, 0.8, 0.9, 0.95, 0.99), "coc_min": (0.6, 0.7, 0.8, 0.9, 0.95),
           "col_min": (0.7, 0.8, 0.9, 0.95)}
@@ -33,9 +31,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "results" / "erg" / "threshold_sweep.csv"))
     args = ap.parse_args(argv)
 
-    from mjxgrasp import config, hypotheses
-    from mjxgrasp.relations import relations, to_numpy
-    from mjxgrasp.vision.pipeline import scene_primitives
+    from mjxgrasp import config
+    from mjxgrasp.erg import cues as hypotheses
+    from mjxgrasp.erg.relations import relations, to_numpy
+    from mjxgrasp.vision.extract import scene_primitives
 
     params = args.param or sorted(SWEEPS)
     rows = []

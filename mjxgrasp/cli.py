@@ -43,14 +43,20 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "_run"):
         parser.print_help()
         return 2
+    from mjxgrasp.commands._common import Interrupted
+
     try:
         return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError, KeyError) as e:
+    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError) as e:
         # Bad input is reported as one clear line, not a traceback.
-        print(f"mjxgrasp {args.command}: error: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"mjxgrasp {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except Interrupted as e:
+        print(f"mjxgrasp {args.command}: {e}", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
-        print(f"mjxgrasp {args.command}: interrupted; finished rows are kept", file=sys.stderr)
+        print(f"mjxgrasp {args.command}: interrupted; nothing was written", file=sys.stderr)
         return 130
 
 

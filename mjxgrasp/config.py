@@ -1,9 +1,10 @@
 """Thresholds and constants of the geometric stages (relations, grouping, EGAs, hypotheses).
 
 One frozen dataclass, `GeometryConfig`, holds every number; `default_config()` returns the
-locked defaults and `replace(cfg, overrides)` applies a flat `{name: value}` dict (values may be
-strings, as given on the command line with `--set cop_min=0.9`). Unknown names and values that
-do not parse are a `ValueError` naming them.
+locked defaults. `parse_sets` and `replace` are the one override parser of the project: every
+`--set NAME=VALUE` of every command, for this class and for `mjxgrasp.sim.protocol.SimConfig`,
+goes through them (values typed from the field, validated by the class; unknown names and
+values that do not parse are a `ValueError` naming them).
 
 Choices where the paper is silent:
 - Relation thresholds: the paper gives none. 0.9 for co-planarity and collinearity keeps pairs
@@ -84,42 +85,61 @@ def default_config() -> GeometryConfig:
     return GeometryConfig()
 
 
-def field_names() -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(GeometryConfig))
-
-
-def replace(cfg: GeometryConfig, overrides: Mapping[str, Any]) -> GeometryConfig:
-    """Apply a flat dict of overrides; string values are parsed to the field's type.
+def replace(cfg, overrides: Mapping[str, Any]):
+    """`cfg` (any frozen config dataclass: `GeometryConfig`, `SimConfig`) with a flat
+    `{name: value}` dict applied; string values (from the command line) are parsed to the type
+    of the field's current value, and the result is validated by the class itself.
 
     Raises:
-      ValueError: unknown field (the message lists the valid ones) or unparsable value.
+      ValueError: unknown field (the message lists the valid ones), a value that does not parse,
+        or a value the class refuses.
     """
-    fields = {f.name: f for f in dataclasses.fields(GeometryConfig)}
-    unknown = sorted(set(overrides) - set(fields))
+    fields = {f.name for f in dataclasses.fields(cfg)}
+    unknown = sorted(set(overrides) - fields)
     if unknown:
-        raise ValueError(f"unknown config field(s) {unknown}; valid: {sorted(fields)}")
-    parsed = {}
-    for name, value in overrides.items():
-        typ = int if fields[name].type in ("int", int) else float
-        try:
-            if typ is int and isinstance(value, str):
-                f = float(value)
-                if f != int(f):
-                    raise ValueError
-                parsed[name] = int(f)
-            else:
-                parsed[name] = typ(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"config field {name} expects {typ.__name__}, got {value!r}") from None
+        raise ValueError(f"unknown setting(s) {unknown}; valid: {sorted(fields)}")
+    parsed = {name: _parse(name, value, type(getattr(cfg, name)))
+              for name, value in overrides.items()}
     return dataclasses.replace(cfg, **parsed)
 
 
+def _parse(name: str, value, typ):
+    try:
+        if typ is bool:
+            if isinstance(value, str):
+                low = value.strip().lower()
+                if low not in ("1", "0", "true", "false", "yes", "no"):
+                    raise ValueError
+                return low in ("1", "true", "yes")
+            return bool(value)
+        if typ is int:
+            f = float(value)
+            if f != int(f):
+                raise ValueError
+            return int(f)
+        if typ is float:
+            f = float(value)
+            if f != f:  # NaN
+                raise ValueError
+            return f
+        return typ(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"setting {name} expects {typ.__name__}, got {value!r}") from None
+
+
 def parse_sets(items: list[str] | None) -> dict[str, str]:
-    """`["cop_min=0.9", "chunk_size=256"]` -> dict; an item without `=` is a ValueError."""
-    out = {}
+    """`["cop_min=0.9", "chunk_size=256"]` (repeated `--set NAME=VALUE`) -> dict.
+
+    Raises:
+      ValueError: an item without `=`, an empty name, or the same name twice.
+    """
+    out: dict[str, str] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
-        if not sep or not key.strip():
+        key = key.strip()
+        if not sep or not key:
             raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
-        out[key.strip()] = value.strip()
+        if key in out:
+            raise ValueError(f"--set {key} given twice")
+        out[key] = value.strip()
     return out

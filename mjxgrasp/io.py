@@ -1,8 +1,8 @@
-"""Interchange formats: primitive sets (`.npz`) and grasp hypotheses (`.csv`), plus frame helpers.
+"""Interchange formats: primitive sets (`.npz`) and grasp hypotheses (`.csv`).
 
 NumPy only: no OpenCV or MuJoCo import (the physics worker and the GPU machine read these);
-JAX comes in only through `mjxgrasp.types` (pytree registration). The frame helpers take an
-array module `xp` (NumPy by default; `mjxgrasp.ega` passes `jax.numpy`).
+JAX comes in only through `mjxgrasp.types` (pytree registration). The geometry and the physics
+never import this module: it sits at the edge, where files are read and written.
 
 Primitive sets (`.npz`, one array per key; see `mjxgrasp.types.Primitives3D`):
   position (N, 3) m, direction (N, 3) unit, phase (N,) rad, color (N, 3, 3) RGB in [0, 1],
@@ -16,20 +16,18 @@ Grasp hypotheses (`.csv`, one row per hypothesis, header first), columns exactly
 with (x, y, z) the gripper centre p in metres, n the unit approach, a the unit normal of the
 plane between the fingers, delta the initial opening in metres and valid 0/1.
 
-Rotation convention (types.py): the gripper's z axis is the approach n, its y axis is a, and
-(roll, pitch, yaw) are extrinsic x-y-z angles, R = Rz(yaw) @ Ry(pitch) @ Rx(roll). The x axis is
-the closing axis. NOTE: types.py names the closing axis c = n x a; a matrix with columns
-(n x a, a, n) has determinant -1, so R's first column is x = a x n = -c (the same line, the
-fingers are symmetric), which makes R a proper rotation. `frame_matrix` builds that R.
-At pitch = +-90 deg (gimbal lock) roll is set to 0 and yaw carries the whole rotation.
+The gripper frame and its roll-pitch-yaw angles are defined in `mjxgrasp.frames`.
 """
 
 from __future__ import annotations
 
 import os
 import zipfile
+
 import numpy as np
 
+from mjxgrasp.frames import frame_matrix, make_grasps, rpy_to_matrix, to_numpy
+from mjxgrasp.results import atomic_output
 from mjxgrasp.types import Grasps, Primitives3D
 
 GRASP_COLUMNS = (
@@ -42,44 +40,6 @@ PRIMITIVE_OPTIONAL = ("neighbors", "object_id", "viewpoint")
 
 _UNIT_TOL = 1e-3  # allowed | |v| - 1 | and |n . a| for unit vectors read from files
 _RPY_TOL = 1e-3  # allowed max |R(rpy) - R(n, a)| entry
-
-
-# ---------------------------------------------------------------------------- frame helpers
-
-def frame_matrix(n, a, xp=np):
-    """Rotation matrix with columns (a x n, a, n). n, a: (..., 3) -> (..., 3, 3)."""
-    x = xp.cross(a, n)
-    return xp.stack([x, a, n], axis=-1)
-
-
-def matrix_to_rpy(R, xp=np):
-    """(..., 3, 3) rotation -> (..., 3) extrinsic x-y-z angles (roll, pitch, yaw), rad."""
-    r00, r10, r20 = R[..., 0, 0], R[..., 1, 0], R[..., 2, 0]
-    r21, r22 = R[..., 2, 1], R[..., 2, 2]
-    r01, r11 = R[..., 0, 1], R[..., 1, 1]
-    cp = xp.sqrt(r00 * r00 + r10 * r10)
-    pitch = xp.arctan2(-r20, cp)
-    lock = cp < 1e-6
-    roll = xp.where(lock, 0.0, xp.arctan2(r21, r22))
-    yaw = xp.where(lock, xp.arctan2(-r01, r11), xp.arctan2(r10, r00))
-    return xp.stack([roll, pitch, yaw], axis=-1)
-
-
-def frame_to_rpy(n, a, xp=np):
-    """Approach n and finger-plane normal a, (..., 3) unit and orthogonal -> (..., 3) rpy."""
-    return matrix_to_rpy(frame_matrix(n, a, xp), xp)
-
-
-def rpy_to_matrix(rpy, xp=np):
-    """(..., 3) (roll, pitch, yaw) -> (..., 3, 3) R = Rz(yaw) @ Ry(pitch) @ Rx(roll)."""
-    rpy = xp.asarray(rpy)
-    cr, sr = xp.cos(rpy[..., 0]), xp.sin(rpy[..., 0])
-    cp, sp = xp.cos(rpy[..., 1]), xp.sin(rpy[..., 1])
-    cy, sy = xp.cos(rpy[..., 2]), xp.sin(rpy[..., 2])
-    row0 = xp.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1)
-    row1 = xp.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1)
-    row2 = xp.stack([-sp, cp * sr, cp * cr], axis=-1)
-    return xp.stack([row0, row1, row2], axis=-2)
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -176,7 +136,7 @@ def save_primitives(path: str | os.PathLike, prims: Primitives3D) -> None:
     """Validate and write a primitive set as `.npz` (all keys, optional ones included)."""
     validate_primitives(prims)
     arrays = {k: np.asarray(getattr(prims, k)) for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
-    with open(path, "wb") as f:  # a file object: numpy must not append ".npz" to the name
+    with atomic_output(path) as tmp, open(tmp, "wb") as f:  # numpy must not append ".npz"
         np.savez(f, **arrays)
 
 
@@ -187,16 +147,27 @@ def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Pri
       FileNotFoundError: no such file.
       ValueError: not a readable `.npz`, a required key missing, or invalid contents.
     """
+    name = os.fspath(path)
     if not os.path.exists(path):
-        raise FileNotFoundError(f"no primitives file {os.fspath(path)!r}")
+        raise FileNotFoundError(f"no primitives file {name!r}")
+    if os.path.isdir(path):
+        raise ValueError(f"primitives file {name!r} is a directory")
+    with open(path, "rb") as f:
+        magic = f.read(6)
+    if magic.startswith(b"\x93NUMPY"):
+        raise ValueError(f"malformed .npz {name!r}: a single .npy array, not a primitive set "
+                         f"(one array per key: {', '.join(PRIMITIVE_REQUIRED)})")
+    if not magic.startswith((b"PK\x03\x04", b"PK\x05\x06")):
+        raise ValueError(f"malformed .npz {name!r}: not a zip archive of arrays")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
-        raise ValueError(f"malformed .npz {os.fspath(path)!r}: {e}") from None
+        raise ValueError(f"malformed .npz {name!r}: {e}".replace(
+            "allow_pickle=False", "object arrays are refused")) from None
     missing = [k for k in PRIMITIVE_REQUIRED if k not in data]
     if missing:
-        raise ValueError(f"malformed .npz {os.fspath(path)!r}: missing keys {missing}")
+        raise ValueError(f"malformed .npz {name!r}: missing keys {missing}")
     for k in ("neighbors", "object_id"):  # checked before the int cast would truncate them
         if k in data and data[k].size and data[k].dtype.kind not in "iu":
             raise ValueError(f"malformed .npz {os.fspath(path)!r}: {k} must be integer, "
@@ -206,32 +177,14 @@ def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Pri
                                    if k in data})
     except (TypeError, ValueError) as e:
         raise ValueError(f"malformed .npz {os.fspath(path)!r}: {e}") from None
-    validate_primitives(prims, unit_tol)
+    try:
+        validate_primitives(prims, unit_tol)
+    except ValueError as e:
+        raise ValueError(f"{name}: {e}") from None
     return prims
 
 
 # ---------------------------------------------------------------------------- grasps
-
-def make_grasps(pair_i, pair_j, ega, position, rpy, delta, approach, normal, valid) -> Grasps:
-    """Build a NumPy `Grasps` with canonical dtypes (int64, float64, bool)."""
-    return Grasps(
-        pair_i=np.asarray(pair_i, dtype=np.int64).reshape(-1),
-        pair_j=np.asarray(pair_j, dtype=np.int64).reshape(-1),
-        ega=np.asarray(ega, dtype=np.int64).reshape(-1),
-        position=np.asarray(position, dtype=np.float64).reshape(-1, 3),
-        rpy=np.asarray(rpy, dtype=np.float64).reshape(-1, 3),
-        delta=np.asarray(delta, dtype=np.float64).reshape(-1),
-        approach=np.asarray(approach, dtype=np.float64).reshape(-1, 3),
-        normal=np.asarray(normal, dtype=np.float64).reshape(-1, 3),
-        valid=np.asarray(valid).astype(bool).reshape(-1),
-    )
-
-
-def to_numpy_grasps(grasps: Grasps) -> Grasps:
-    return make_grasps(*(np.asarray(getattr(grasps, f)) for f in
-                         ("pair_i", "pair_j", "ega", "position", "rpy", "delta",
-                          "approach", "normal", "valid")))
-
 
 def validate_grasps(grasps: Grasps, tol: float = _UNIT_TOL) -> None:
     """Raise ValueError naming the first problem found in a set of grasps."""
@@ -272,11 +225,11 @@ def validate_grasps(grasps: Grasps, tol: float = _UNIT_TOL) -> None:
 
 def save_grasps_csv(path: str | os.PathLike, grasps: Grasps) -> None:
     """Validate and write grasps, one row per hypothesis, header `GRASP_COLUMNS`."""
-    g = to_numpy_grasps(grasps)
+    g = to_numpy(grasps)
     validate_grasps(g)
     ints = np.stack([g.pair_i, g.pair_j, g.ega], axis=1)
     floats = np.concatenate([g.position, g.rpy, g.delta[:, None], g.approach, g.normal], axis=1)
-    with open(path, "w", newline="") as f:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as f:
         f.write(",".join(GRASP_COLUMNS) + "\n")
         if g.m:
             table = np.concatenate([ints.astype(np.float64), floats,
@@ -294,45 +247,63 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
       FileNotFoundError: no such file.
       ValueError: missing columns, non-numeric cells, ragged rows, or invalid grasps.
     """
+    name = os.fspath(path)
     if not os.path.exists(path):
-        raise FileNotFoundError(f"no grasp CSV {os.fspath(path)!r}")
-    with open(path, newline="") as f:
-        header = f.readline().strip()
-        if not header:
-            raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: empty file, no header")
-        names = [h.strip() for h in header.split(",")]
-        missing = [c for c in GRASP_COLUMNS if c not in names]
-        if missing:
-            raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: missing columns {missing}")
-        body = f.read()
-    if body.strip():
+        raise FileNotFoundError(f"no grasp CSV {name!r}")
+    if os.path.isdir(path):
+        raise ValueError(f"grasp CSV {name!r} is a directory")
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            text = f.read()
+    except UnicodeDecodeError:
+        raise ValueError(f"malformed grasp CSV {name!r}: not a text file") from None
+    lines = text.splitlines()
+    header = lines[0].strip() if lines else ""
+    if not header:
+        raise ValueError(f"malformed grasp CSV {name!r}: empty file, no header")
+    names = [h.strip() for h in header.split(",")]
+    missing = [c for c in GRASP_COLUMNS if c not in names]
+    if missing:
+        raise ValueError(f"malformed grasp CSV {name!r}: missing columns {missing}")
+    body = [ln for ln in lines[1:] if ln.strip()]
+    try:  # the fast path; on any failure the loop below names the row
+        table = np.loadtxt(body, delimiter=",", ndmin=2, dtype=np.float64) if body else \
+            np.zeros((0, len(names)))
+        if table.shape[1] != len(names):
+            raise ValueError
+        body = []
+    except ValueError:
+        table = np.zeros((len(body), len(names)))
+    for r, line in enumerate(body):
+        cells = line.split(",")
+        if len(cells) != len(names):
+            raise ValueError(f"malformed grasp CSV {name!r}: row {r} has {len(cells)} values, "
+                             f"the header {len(names)} (torn or edited line?)")
         try:
-            table = np.loadtxt(body.splitlines(), delimiter=",", ndmin=2, dtype=np.float64)
-        except ValueError as e:
-            raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: {e}") from None
-    else:
-        table = np.zeros((0, len(names)))
-    if table.shape[1] != len(names):
-        raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: {table.shape[1]} values per "
-                         f"row, header has {len(names)}")
+            table[r] = [float(c) for c in cells]
+        except ValueError:
+            raise ValueError(f"malformed grasp CSV {name!r}: row {r} has a non-numeric "
+                             "value") from None
     col = {c: table[:, names.index(c)] for c in GRASP_COLUMNS}
     for c in ("pair_i", "pair_j", "ega", "valid"):
         v = col[c]
         bad = ~np.isfinite(v) | (v != np.round(v))
         if bad.any():
-            raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: column {c} is not "
+            raise ValueError(f"malformed grasp CSV {name!r}: column {c} is not "
                              f"integer at rows {_rows(bad)}")
     bad = (col["valid"] != 0) & (col["valid"] != 1)
     if bad.any():
-        raise ValueError(f"malformed grasp CSV {os.fspath(path)!r}: valid not 0/1 at rows {_rows(bad)}")
+        raise ValueError(f"malformed grasp CSV {name!r}: valid not 0/1 at rows {_rows(bad)}")
     grasps = make_grasps(
-        pair_i=col["pair_i"], pair_j=col["pair_j"], ega=col["ega"],
         position=np.stack([col["x"], col["y"], col["z"]], axis=1),
-        rpy=np.stack([col["roll"], col["pitch"], col["yaw"]], axis=1),
-        delta=col["delta"],
         approach=np.stack([col["nx"], col["ny"], col["nz"]], axis=1),
         normal=np.stack([col["ax"], col["ay"], col["az"]], axis=1),
-        valid=col["valid"] == 1,
+        ega=col["ega"], delta=col["delta"],
+        rpy=np.stack([col["roll"], col["pitch"], col["yaw"]], axis=1),
+        pair_i=col["pair_i"], pair_j=col["pair_j"], valid=col["valid"] == 1,
     )
-    validate_grasps(grasps)
+    try:
+        validate_grasps(grasps)
+    except ValueError as e:
+        raise ValueError(f"{name}: {e}") from None
     return grasps

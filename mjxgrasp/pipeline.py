@@ -22,10 +22,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.types import CODE_NAMES, R_G, Grasps, Outcomes, Primitives3D, take
+from mjxgrasp.types import CODE_NAMES, R_G, Grasps, Outcomes, Primitives3D
 
 TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
-BACKENDS = ("auto", "mjx", "c")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,73 +49,6 @@ class ErgRun:
     backend: str
 
 
-def resolve_backend(backend: str) -> str:
-    """'auto' -> 'mjx' when JAX has an accelerator, else 'c' (MJX on a CPU is ~15x slower)."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
-    if backend != "auto":
-        return backend
-    import jax
-
-    return "mjx" if jax.default_backend() != "cpu" else "c"
-
-
-def make_runner(scene: str, backend: str, *, seed: int = 0, sim_cfg=None, chunk: int | None = None):
-    """A batched grasp executor for `scene` on `backend` ('mjx' or 'c')."""
-    from mjxgrasp.sim.model import build_model
-
-    sim = build_model(scene, sim_cfg, seed=seed)
-    if backend == "mjx":
-        from mjxgrasp.sim.batch import MJXRunner
-
-        return MJXRunner(sim, chunk=chunk or 1024)
-    from mjxgrasp.sim.backend_c import CRunner
-
-    return CRunner(sim, chunk=chunk or 256)
-
-
-def _concat_grasps(parts: Sequence[Grasps]) -> Grasps:
-    return Grasps(**{f.name: np.concatenate([np.asarray(getattr(p, f.name)) for p in parts])
-                     for f in dataclasses.fields(Grasps)})
-
-
-def execute_unique(runner, grasp_sets: dict, progress: Callable | None = None) -> dict:
-    """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
-
-    Hypotheses are identified by (pair_i, pair_j, ega) and their pose: the grouped cue
-    combinations share most of their representative pairs.
-    """
-    from mjxgrasp.sim.batch import run_chunks
-
-    names = list(grasp_sets)
-    if not names:
-        return {}
-    allg = _concat_grasps([grasp_sets[k] for k in names])
-    if allg.m == 0:
-        empty = Outcomes(code=np.zeros(0, np.int64), held=np.zeros(0, bool), opening=np.zeros(0),
-                         lifted=np.zeros(0), object_index=np.zeros(0, np.int64),
-                         executed=np.zeros(0, bool))
-        return {k: empty for k in names}
-    key = np.concatenate([np.stack([allg.pair_i, allg.pair_j, allg.ega], 1).astype(np.float64),
-                          np.round(np.asarray(allg.position, np.float64), 7)], axis=1)
-    uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    todo = take(allg, first)
-    parts = []
-    for start, stop, out in run_chunks(runner, todo):
-        parts.append(out)
-        if progress:
-            progress(stop - start)
-    from mjxgrasp.sim.outcomes import concat
-
-    done = concat(parts)
-    result, offset = {}, 0
-    for k in names:
-        m = grasp_sets[k].m
-        result[k] = take(done, inverse.reshape(-1)[offset:offset + m])
-        offset += m
-    return result
-
-
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None) -> ErgRun:
@@ -130,20 +62,22 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       geometry: thresholds and EGA constants (`mjxgrasp.config`).
       sim_cfg: simulation protocol (`mjxgrasp.sim.protocol.SimConfig`).
       primitives: skip the vision stage and use these (world frame of the scene).
-      progress: called with the number of grasps finished, chunk by chunk.
+      progress: `progress(n, total)`, called chunk by chunk (`execute.execute_unique`).
     """
-    from mjxgrasp import hypotheses
+    from mjxgrasp import execute
+    from mjxgrasp.erg import cues as cue_filters
+    from mjxgrasp.sim.model import build_model
 
     cfg = geometry or default_config()
-    backend = resolve_backend(backend)
+    backend = execute.resolve_backend(backend)
     if primitives is None:
-        from mjxgrasp.vision.pipeline import scene_primitives
+        from mjxgrasp.vision.extract import scene_primitives
 
         primitives, _ = scene_primitives(scene, seed=seed)
-    counts = hypotheses.count_table(primitives, cfg)
-    grasps = {c: hypotheses.generate(primitives, c, cfg) for c in cues}
-    runner = make_runner(scene, backend, seed=seed, sim_cfg=sim_cfg)
-    outs = execute_unique(runner, grasps, progress)
+    counts = cue_filters.count_table(primitives, cfg)
+    grasps = {c: cue_filters.generate(primitives, c, cfg) for c in cues}
+    runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend)
+    outs = execute.execute_unique(runner, grasps, progress)
     return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
                   outcomes=outs, backend=backend)
 
@@ -198,6 +132,6 @@ def outcome_rows(run: ErgRun) -> list[dict]:
             rows.append(dict(scene=run.scene, cues=cues, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES.get(int(o.code[k]), "not_run"),
-                             held=bool(o.held[k]), opening=float(o.opening[k]),
+                             held=bool(o.held[k]), opening=round(float(o.opening[k]), 6),
                              object=int(o.object_index[k])))
     return rows

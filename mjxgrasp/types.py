@@ -66,6 +66,15 @@ def take(bundle, idx):
                            for f in dataclasses.fields(bundle)})
 
 
+def concat(parts):
+    """One bundle from a non-empty list of bundles of the same type, rows concatenated (numpy)."""
+    import numpy as np
+
+    first = parts[0]
+    return type(first)(**{f.name: np.concatenate([np.asarray(getattr(p, f.name)) for p in parts])
+                          for f in dataclasses.fields(first)})
+
+
 def static(default=dataclasses.MISSING):
     """A dataclass field that is pytree metadata (hashable, not traced)."""
     if default is dataclasses.MISSING:
@@ -222,3 +231,44 @@ class Outcomes:
     lifted: Array
     object_index: Array
     executed: Array
+
+
+@_pytree
+class RolloutSummary:
+    """What a rollout keeps of its trajectory: a few values per grasp (SPEC section 6).
+
+    Folded step by step by `mjxgrasp.sim.outcomes.update` (the MJX scan carries it; the C
+    backend folds its recorded sensordata) and turned into codes by `outcomes.finalize`.
+    Shapes: batch shape B first, K objects; step indices are protocol steps, NEVER (2**30)
+    when the event did not happen.
+
+    Fields:
+      touch_fe: B, max whole-gripper touch [N] before the target pose.
+      fe_first: B int, first step with whole-gripper touch > f_contact before the target pose.
+      overflow_first: B int, first step whose contacts may be incomplete.
+      unstable_first: B int, first step at which the simulation diverged.
+      side: B, max outer-side touch [N] over the dwell (after the fingers opened/closed).
+      opening_grasp: B, opening at the end of the dwell [m].
+      obj_z_pre: B + (K,), object heights at the end of the dwell [m].
+      rel_hold0: B + (K, 3), the gripper centre in each object's frame at the start of the
+        hold [m] (a grasp point that stays put in the object frame has not slipped, even if
+        the object swings about it).
+      obj_z_end: B + (K,), object heights at the last step [m].
+      rel_end: B + (K, 3), the gripper centre in each object's frame at the last step [m].
+      grip_hold: B, number of hold steps with both fingers touching (> f_contact).
+      opening_end: B, opening at the last step [m].
+    """
+
+    touch_fe: Array
+    fe_first: Array
+    overflow_first: Array
+    unstable_first: Array
+    side: Array
+    opening_grasp: Array
+    obj_z_pre: Array
+    rel_hold0: Array
+    obj_z_end: Array
+    rel_end: Array
+    grip_hold: Array
+    opening_end: Array
+

@@ -1,39 +1,31 @@
 """MJX against MuJoCo's C engine on the same grasps: same protocol, same outcome function.
 
-The grasp set is the fixed mixed set of `protocol.mixed_grasps` on the cup (rim pinches,
+The grasp set is the fixed mixed set of `mjxgrasp.sim.fixtures.mixed_grasps` on the cup (rim pinches,
 inverted and wide grasps, side grasps, grasps inside the object's box, each EGA in empty air),
-plus the hand-built cases of tests/test_rollout.py. The C engine is the oracle.
+plus the hand-built cases of tests/conftest.py. The C engine is the oracle.
 """
 
-import os
-import tempfile
-
-import jax
 import numpy as np
 import pytest
+from conftest import MJX_CHUNK, grasps_of, hand_cases
 
-jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
-from mjxgrasp.sim import backend_c, batch, protocol  # noqa: E402
-from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
-from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_G, take  # noqa: E402
+from mjxgrasp.execute import evaluate, make_runner
+from mjxgrasp.sim import backend_c
+from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_G, concat, take
 
-CHUNK = 16  # same compiled shape as tests/test_rollout.py
 N_MIXED = 48
 
 
 @pytest.fixture(scope="module")
 def results():
-    from test_rollout import grasps_of, hand_cases
-
     sim = build_model("cup")
-    mixed = protocol.mixed_grasps(object_boxes(sim), N_MIXED, seed=0)
-    hand = grasps_of(hand_cases(sim))
-    g = take(mixed, np.arange(mixed.m))
-    g = type(g)(**{f: np.concatenate([getattr(g, f), getattr(hand, f)]) for f in g.__dict__})
-    out_c = batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
-    out_m = batch.evaluate(batch.MJXRunner(sim, chunk=CHUNK), g)
+    mixed = mixed_grasps(object_boxes(sim), N_MIXED, seed=0)
+    g = concat([mixed, grasps_of(hand_cases(sim))])
+    out_c = evaluate(make_runner(sim, "c", nthread=2), g)
+    out_m = evaluate(make_runner(sim, "mjx", chunk=MJX_CHUNK), g)
     return sim, g, out_c, out_m
 
 
@@ -61,12 +53,20 @@ def test_physical_success_and_opening_agree(results):
 
 
 def test_same_controls_both_engines(results):
-    """The C backend's control array is `protocol.controls` evaluated step by step, as MJX does."""
+    """The C backend's control array equals the controls MJX applies inside its rollout: the
+    MJX state after step t (`rollout.make_state_at`) carries ctrl(t) of the traced float32
+    `protocol.controls`."""
+    import jax
+
+    from mjxgrasp.sim.backend_mjx import grasp_arrays
+    from mjxgrasp.sim.rollout import make_state_at
+
     sim, g, _, _ = results
     sub = take(g, np.arange(3))
-    u = backend_c.CRunner(sim, nthread=1).controls(sub)
-    for t in (0, 17, sim.cfg.n_steps - 1):
-        for i in range(3):
-            expect = protocol.controls(t, sub.position[i], sub.approach[i], sub.rpy[i],
-                                       sub.delta[i], sub.ega[i], sim.cfg)
-            np.testing.assert_array_equal(u[i, t], expect)
+    u = backend_c.controls(sim, sub)
+    state_at = jax.jit(make_state_at(sim))
+    arrays = grasp_arrays(sub)
+    for t in (0, 17, 40):
+        for i in range(2):
+            ctrl = np.asarray(state_at(t + 1, *(a[i] for a in arrays)).ctrl)
+            np.testing.assert_allclose(ctrl, u[i, t], atol=2e-6)

@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from mjxgrasp import ega, hypotheses as H, io, synthetic
+from mjxgrasp import io
+from mjxgrasp import synthetic
+from mjxgrasp.erg import cues as H, egas as ega
 from mjxgrasp.cli import main
 from mjxgrasp.config import default_config
 

@@ -7,7 +7,10 @@ propagates NaN. The oracle is MuJoCo C's own warning (C) and a NaN state (MJX).
 import numpy as np
 import pytest
 
-from mjxgrasp.sim import backend_c, batch, outcomes
+from conftest import grasps_of, hand_cases
+
+from mjxgrasp.execute import evaluate, make_runner
+from mjxgrasp.sim import backend_c, outcomes
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import R_G, R_UNSTABLE
 
@@ -18,25 +21,23 @@ def sim():
 
 
 def _pinches(sim, n=2):
-    from test_rollout import grasps_of, hand_cases
-
     return grasps_of(hand_cases(sim)[:n])
 
 
-def test_c_backend_reports_divergence(sim):
+def test_c_backend_reports_divergence(sim, monkeypatch):
     g = _pinches(sim)
-    runner = backend_c.CRunner(sim, nthread=2)
-    good = batch.evaluate(runner, g)
+    runner = make_runner(sim, "c", nthread=2)
+    good = evaluate(runner, g)
     assert good.code[0] != R_UNSTABLE
 
-    states = runner.initial_states(g)
+    states = backend_c.initial_states(sim, g)
     m = sim.mj_model
     # FULLPHYSICS state = time, qpos, qvel, ...: a cup velocity far beyond mjMAXVAL in grasp 1
     qvel0 = 1 + m.nq
     obj_dof = m.jnt_dofadr[m.body_jntadr[sim.object_body[0]]]
     states[1, qvel0 + obj_dof] = 1e12
-    runner.initial_states = lambda _g: states
-    out = batch.evaluate(runner, g)
+    monkeypatch.setattr(backend_c, "initial_states", lambda _sim, _g: states)
+    out = evaluate(runner, g)
     assert out.code[1] == R_UNSTABLE and not out.held[1]
     assert out.code[0] == good.code[0]  # the healthy grasp in the same call is untouched
 
@@ -62,9 +63,9 @@ def test_unstable_wins_over_every_code():
 
     cfg = default_config()
     s = outcomes.init((2,), 1)
-    s["opening_grasp"][:] = 0.01
-    s["side"][:] = 10.0
-    s["unstable_first"][1] = 40
+    s.opening_grasp[:] = 0.01
+    s.side[:] = 10.0
+    s.unstable_first[1] = 40
     out = outcomes.finalize(s, np.array([1, 1]), cfg)
     assert out.code[0] == R_G and out.code[1] == R_UNSTABLE
     assert not out.held[1]
@@ -78,9 +79,9 @@ def test_an_early_contact_before_the_divergence_stands():
 
     cfg = default_config()
     s = outcomes.init((3,), 1)
-    s["opening_grasp"][:] = 0.01
-    s["fe_first"][:] = 10
-    s["unstable_first"][:] = [40, 10, 5]
+    s.opening_grasp[:] = 0.01
+    s.fe_first[:] = 10
+    s.unstable_first[:] = [40, 10, 5]
     out = outcomes.finalize(s, np.array([1, 1, 1]), cfg)
     assert list(out.code) == [R_FE, R_UNSTABLE, R_UNSTABLE]
     assert not out.held.any()

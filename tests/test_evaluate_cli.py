@@ -2,31 +2,22 @@
 
 import csv
 import os
-import tempfile
 
-import jax
 import numpy as np
 import pytest
+from conftest import MJX_CHUNK, grasps_of, hand_cases
 
-jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-
-from mjxgrasp import cli, io  # noqa: E402
-from mjxgrasp.sim import protocol  # noqa: E402
-from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
-from mjxgrasp.types import CODE_NAMES  # noqa: E402
+from mjxgrasp import cli, io
+from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.types import CODE_NAMES, concat
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    from test_rollout import grasps_of, hand_cases
-
     sim = build_model("cup")
-    hand = grasps_of(hand_cases(sim))
-    mixed = protocol.mixed_grasps(object_boxes(sim), 10, seed=5)
-    g = {f: np.concatenate([getattr(hand, f), getattr(mixed, f)]) for f in hand.__dict__}
-    g["valid"][12] = False
-    g = type(hand)(**g)
+    g = concat([grasps_of(hand_cases(sim)), mixed_grasps(object_boxes(sim), 10, seed=5)])
+    g.valid[12] = False
     d = tmp_path_factory.mktemp("evaluate")
     path = d / "H.csv"
     io.save_grasps_csv(path, g)
@@ -91,7 +82,7 @@ def test_other_grasps_refused(files, capsys):
 def test_mjx_backend_matches_expected_codes(files):
     sim, d, h, g, cases = files
     out = d / "R_mjx.csv"
-    assert _evaluate("--grasps", h, "--out", out, "--backend", "mjx", "--chunk", 16,
+    assert _evaluate("--grasps", h, "--out", out, "--backend", "mjx", "--chunk", MJX_CHUNK,
                      "--limit", len(cases)) == 0
     rows = _rows(out)
     for r, (name, *_, code, held) in zip(rows, cases):
@@ -150,7 +141,7 @@ def test_show_writes_png(files, capsys):
     assert img.ndim == 3 and img.shape[1] >= 2 * 160 and img.shape[0] >= 120
     left, right = img[:, : img.shape[1] // 2], img[:, img.shape[1] // 2:]
     assert left.std() > 0.05 and right.std() > 0.05  # rendered, not blank
-    assert "R_g" in capsys.readouterr().out  # the rim pinch, executed in C
+    assert "R_g" in capsys.readouterr().err  # the rim pinch, executed in C
     assert cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "999",
                      "--out", str(out)]) == 2
     assert cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "12",

@@ -4,10 +4,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjxgrasp import io
+from mjxgrasp.frames import frame_matrix, frame_to_rpy
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim import protocol as P
-from mjxgrasp.sim.model import build_model, object_boxes
+from mjxgrasp.sim.fixtures import object_boxes
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.sim.objects import object_bodies
 
 
 @pytest.fixture(scope="module")
@@ -32,11 +34,11 @@ def test_base_pose_matches_grasp_frame(sim):
         a = np.cross(n, rng.normal(size=3))
         a /= np.linalg.norm(a)
         p = rng.uniform(-0.2, 0.2, 3) + [0, 0, 0.4]
-        rpy = io.frame_to_rpy(n, a)
+        rpy = frame_to_rpy(n, a)
         m, d = _place(sim, p, rpy, 0.04)
         body = m.body("gripper").id
         np.testing.assert_allclose(d.xpos[body], p, atol=1e-9)
-        np.testing.assert_allclose(d.xmat[body].reshape(3, 3), io.frame_matrix(n, a), atol=1e-9)
+        np.testing.assert_allclose(d.xmat[body].reshape(3, 3), frame_matrix(n, a), atol=1e-9)
         # the fingertips reach TIP_EXT past p along n; the pads are `opening` apart along c
         fl = d.geom_xpos[m.geom("finger_l_geom").id]
         fr = d.geom_xpos[m.geom("finger_r_geom").id]
@@ -49,7 +51,7 @@ def test_base_pose_matches_grasp_frame(sim):
 
 def test_ids_resolved(sim):
     m = sim.mj_model
-    assert sim.object_names == ("obj_cup",)
+    assert sim.object_names == ("cup",)
     assert m.nu == len(G.ACTUATORS)
     assert len(sim.sens.touch_all) == 3 and sim.sens.obj_pos.shape == (1, 3)
     assert m.opt.timestep == sim.cfg.dt
@@ -66,7 +68,7 @@ def test_touch_sites_see_their_contacts(sim):
     c = np.array([np.cos(ang), np.sin(ang), 0.0])
     n = np.array([0, 0, -1.0])
     a = np.cross(n, c)
-    rpy = io.frame_to_rpy(n, a)
+    rpy = frame_to_rpy(n, a)
     z = object_boxes(sim)[0, 1, 2] - 0.02
     wall_mid = 0.040 - 0.002
     _, d = _place(sim, np.array([0, 0, z]) + wall_mid * c, rpy, 0.002)  # 1 mm into each face
@@ -82,7 +84,7 @@ def test_touch_sites_see_their_contacts(sim):
 
 
 def test_gripper_collides_with_table(sim):
-    m, d = _place(sim, np.array([0.3, 0.3, 0.0]), io.frame_to_rpy(
+    m, d = _place(sim, np.array([0.3, 0.3, 0.0]), frame_to_rpy(
         np.array([0, 0, -1.0]), np.array([1.0, 0, 0])), 0.04)
     table = m.geom("table").id
     pairs = {(int(c.geom1), int(c.geom2)) for c in d.contact[: d.ncon]}
@@ -96,12 +98,26 @@ def test_unknown_scene():
 
 
 def test_config_overrides():
-    cfg = P.replace(P.default_config(), {"dt": "0.002", "table_contacts": "all"})
+    """The one override parser (`mjxgrasp.config`) serves SimConfig too, typed and validated."""
+    from mjxgrasp.config import parse_sets, replace
+
+    cfg = replace(P.default_config(), parse_sets(["dt=0.002", "table_contacts=all",
+                                                  "max_contact_points=32"]))
     assert cfg.dt == 0.002 and cfg.n_steps > P.default_config().n_steps
-    with pytest.raises(ValueError, match="unknown sim setting"):
-        P.replace(cfg, {"nope": 1})
-    with pytest.raises(ValueError, match="not a"):
-        P.replace(cfg, {"dt": "fast"})
+    assert cfg.table_contacts == "all" and cfg.max_contact_points == 32
+    assert isinstance(cfg.max_contact_points, int)
+    with pytest.raises(ValueError, match=r"unknown setting\(s\) \['nope'\]"):
+        replace(cfg, {"nope": 1})
+    with pytest.raises(ValueError, match="setting dt expects float, got 'fast'"):
+        replace(cfg, {"dt": "fast"})
+    with pytest.raises(ValueError, match="dt must be > 0"):
+        replace(cfg, {"dt": "0"})
+    with pytest.raises(ValueError, match="table_contacts must be 'all' or 'base'"):
+        replace(cfg, {"table_contacts": "some"})
+    with pytest.raises(ValueError, match="iterations must be >= 1"):
+        replace(cfg, {"iterations": "0"})
+    with pytest.raises(ValueError, match="given twice"):
+        parse_sets(["dt=0.002", "dt=0.003"])
 
 
 def test_every_scene_assembles_for_both_engines():
@@ -112,6 +128,6 @@ def test_every_scene_assembles_for_both_engines():
 
     for name in scenes.list_scenes():
         sim = build_model(name)
-        assert list(sim.object_names) == scenes.object_bodies(sim.mj_model)
+        assert list(sim.object_names) == object_bodies(sim.mj_model)[1]
         assert sim.sens.obj_pos.shape == (sim.n_objects, 3)
         put_model(sim)

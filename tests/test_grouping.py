@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from conftest import random_primitives
-from mjxgrasp import grouping
+from mjxgrasp.erg import grouping
 from mjxgrasp.config import default_config
 from mjxgrasp.io import make_primitives
-from mjxgrasp.relations import relations_numpy
+from mjxgrasp.erg.relations import relations_numpy
 
 CFG = default_config()
 

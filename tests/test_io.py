@@ -8,8 +8,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import random_primitives
+
 from mjxgrasp import io
-from mjxgrasp.io import make_grasps, make_primitives
+from mjxgrasp.frames import frame_to_rpy, make_grasps
+from mjxgrasp.io import make_primitives
 
 FIELDS = ("position", "direction", "phase", "color", "xy", "theta", "neighbors", "object_id", "viewpoint")
 
@@ -25,34 +27,34 @@ def _random_grasps(rng, m):
     n, a = rot[:, :, 2], rot[:, :, 1]
     return make_grasps(pair_i=rng.integers(0, 50, m), pair_j=rng.integers(0, 50, m),
                        ega=rng.integers(1, 6, m), position=rng.normal(size=(m, 3)),
-                       rpy=io.frame_to_rpy(n, a), delta=rng.uniform(0, 0.1, m), approach=n,
+                       rpy=frame_to_rpy(n, a), delta=rng.uniform(0, 0.1, m), approach=n,
                        normal=a, valid=rng.random(m) < 0.7)
 
 
-# ---------------------------------------------------------------- rpy helpers
+def _with(g, **changes):
+    """`g` with some fields replaced (no re-validation)."""
+    import dataclasses
 
-def test_rpy_to_matrix_matches_scipy_extrinsic_xyz():
-    rng = np.random.default_rng(0)
-    rpy = rng.uniform(-np.pi, np.pi, (50, 3)) * [1, 0.5, 1]
-    np.testing.assert_allclose(io.rpy_to_matrix(rpy), Rotation.from_euler("xyz", rpy).as_matrix(), atol=1e-12)
-
-
-def test_frame_to_rpy_roundtrip_including_gimbal_lock():
-    rot = Rotation.random(200, random_state=1).as_matrix()
-    extra = Rotation.from_euler("xyz", [[0.3, np.pi / 2, -1.0], [0.0, -np.pi / 2, 2.0]]).as_matrix()
-    rot = np.concatenate([rot, extra])
-    n, a = rot[:, :, 2], rot[:, :, 1]
-    rpy = io.frame_to_rpy(n, a)
-    np.testing.assert_allclose(io.rpy_to_matrix(rpy), rot, atol=1e-9)
-    np.testing.assert_allclose(io.frame_matrix(n, a), rot, atol=1e-12)  # x = a x n
-    assert (np.abs(rpy[-2:, 0]) < 1e-12).all()  # gimbal lock: roll set to 0
+    return dataclasses.replace(g, **changes)
 
 
-def test_io_and_geometry_do_not_import_opencv_or_mujoco():
-    code = ("import sys; import mjxgrasp.io, mjxgrasp.relations, mjxgrasp.ega, mjxgrasp.grouping, "
-            "mjxgrasp.hypotheses, mjxgrasp.synthetic, mjxgrasp.config; "
-            "bad = [m for m in ('cv2', 'mujoco') if m in sys.modules]; assert not bad, bad")
-    subprocess.run([sys.executable, "-c", code], check=True)
+def _imported(modules: str) -> set:
+    code = (f"import sys; import {modules}; "
+            "print(' '.join(m for m in ('cv2', 'mujoco', 'mjxgrasp.io') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return set(out.stdout.split())
+
+
+def test_layering_geometry_and_physics_need_no_file_formats_nor_opencv():
+    """The geometry imports neither the file formats, OpenCV nor MuJoCo; the simulator and the
+    execution stage import no OpenCV (the GPU machine has none) and no file formats."""
+    geometry = ("mjxgrasp.erg.relations, mjxgrasp.erg.egas, mjxgrasp.erg.grouping, "
+                "mjxgrasp.erg.cues, mjxgrasp.frames, mjxgrasp.config, mjxgrasp.results")
+    assert _imported(geometry) == set()
+    physics = ("mjxgrasp.execute, mjxgrasp.sim.backend_c, mjxgrasp.sim.backend_mjx, "
+               "mjxgrasp.sim.rollout, mjxgrasp.sim.fixtures, mjxgrasp.sim.contacts")
+    assert _imported(physics) == {"mujoco"}
+    assert _imported("mjxgrasp.io") == {"mjxgrasp.io"}  # numpy only
 
 
 # ---------------------------------------------------------------- primitives
@@ -176,7 +178,8 @@ def _set_cell(lines, row, col, value):
     (lambda ls: _set_cell(ls, 0, "nx", "2.0"), r"approach n is not unit length at rows \[0\]"),
     (lambda ls: _set_cell(ls, 2, "valid", "3"), "valid not 0/1"),
     (lambda ls: _set_cell(ls, 2, "pair_i", "1.5"), "column pair_i is not integer"),
-    (lambda ls: ls[:2] + [ls[2] + ",5"], "malformed grasp CSV .*column"),
+    (lambda ls: ls[:2] + [ls[2] + ",5"], r"malformed grasp CSV .*row 1 has 18 values"),
+    (lambda ls: ls[:3] + [ls[3][: len(ls[3]) // 2]], r"malformed grasp CSV .*row 2 has \d+ values"),
     (lambda ls: [], "empty file"),
 ])
 def test_malformed_grasp_csv(tmp_path, edit, match):
@@ -190,16 +193,12 @@ def test_validate_grasps_frame_errors():
     a = g.normal.copy()
     a[2] = g.approach[2]  # a = n: not orthogonal
     with pytest.raises(ValueError, match=r"not orthogonal at rows \[2\]"):
-        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position, g.rpy, g.delta,
-                                       g.approach, a, g.valid))
+        io.validate_grasps(_with(g, normal=a))
     rpy = g.rpy.copy()
     rpy[5, 2] += 0.1
     with pytest.raises(ValueError, match=r"rpy inconsistent .* at rows \[5\]"):
-        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position, rpy, g.delta,
-                                       g.approach, g.normal, g.valid))
+        io.validate_grasps(_with(g, rpy=rpy))
     # the (n x a, a, n) matrix of types.py would be a reflection: the rpy of the proper
     # rotation (a x n, a, n) is what validates
     with pytest.raises(ValueError, match="rpy inconsistent"):
-        io.validate_grasps(make_grasps(g.pair_i, g.pair_j, g.ega, g.position,
-                                       io.frame_to_rpy(g.approach, -g.normal), g.delta,
-                                       g.approach, g.normal, g.valid))
+        io.validate_grasps(_with(g, rpy=frame_to_rpy(g.approach, -g.normal)))

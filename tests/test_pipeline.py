@@ -11,14 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from mjxgrasp import cli, hypotheses, io, pipeline
-from mjxgrasp.sim import backend_c, batch
+from mjxgrasp import cli, execute, io, pipeline
+from mjxgrasp.erg import cues as hypotheses
+from mjxgrasp.frames import make_grasps
 from mjxgrasp.sim.model import build_model
 
 
 @pytest.fixture(scope="module")
 def cup_prims():
-    from mjxgrasp.vision.pipeline import scene_primitives
+    from mjxgrasp.vision.extract import scene_primitives
 
     prims, _ = scene_primitives("cup")
     return prims
@@ -27,19 +28,19 @@ def cup_prims():
 def test_dedup_execution_equals_direct_execution(cup_prims):
     cues = ("gr+pl", "gr+pl+col")
     sets = {c: hypotheses.generate(cup_prims, c) for c in cues}
-    runner = backend_c.CRunner(build_model("cup"), nthread=2)
-    shared = pipeline.execute_unique(runner, sets)
+    runner = execute.make_runner(build_model("cup"), "c", nthread=2)
+    shared = execute.execute_unique(runner, sets)
     for c in cues:
-        direct = batch.evaluate(runner, sets[c])
+        direct = execute.evaluate(runner, sets[c])
         np.testing.assert_array_equal(shared[c].code, direct.code)
         np.testing.assert_array_equal(shared[c].held, direct.held)
 
 
 def test_success_by_pair_brute_force():
-    g = io.make_grasps(pair_i=[0, 1, 0, 2, 3, 2], pair_j=[1, 0, 1, 3, 2, 3], ega=[1, 1, 2, 1, 1, 2],
-                       position=np.zeros((6, 3)), rpy=np.zeros((6, 3)), delta=np.zeros(6),
-                       approach=np.tile([0, 0, -1.0], (6, 1)), normal=np.tile([0, 1.0, 0], (6, 1)),
-                       valid=np.ones(6, bool))
+    g = make_grasps(pair_i=[0, 1, 0, 2, 3, 2], pair_j=[1, 0, 1, 3, 2, 3], ega=[1, 1, 2, 1, 1, 2],
+                    position=np.zeros((6, 3)), rpy=np.zeros((6, 3)), delta=np.zeros(6),
+                    approach=np.tile([0, 0, -1.0], (6, 1)), normal=np.tile([0, 1.0, 0], (6, 1)),
+                    valid=np.ones(6, bool))
     assert pipeline.success_by_pair(g, np.array([0, 1, 0, 0, 0, 0], bool)) == (1, 2)
     assert pipeline.success_by_pair(g, np.zeros(6, bool)) == (0, 2)
 

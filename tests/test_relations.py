@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
 from conftest import random_primitives
-from mjxgrasp import relations as R
+from mjxgrasp.erg import relations as R
 from mjxgrasp.config import default_config
 from mjxgrasp.io import make_primitives
 

@@ -2,61 +2,20 @@
 
 Expected codes are the physics of the case (a rim pinch must hold the cup, closing on air
 must end fully closed, ...), checked in MJX and in MuJoCo's C engine.
-One MJX compile for the module (chunk `CHUNK`, shared through JAX's persistent cache with
+One MJX compile for the module (chunk `conftest.MJX_CHUNK`, shared through JAX's persistent cache with
 tests/test_backends.py and tests/test_evaluate_cli.py).
 """
 
-import os
-import tempfile
-
-import jax
 import numpy as np
 import pytest
-
-jax.config.update("jax_compilation_cache_dir", os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-
-from mjxgrasp.sim import backend_c, batch, protocol  # noqa: E402
-from mjxgrasp.sim.model import build_model, object_boxes  # noqa: E402
-from mjxgrasp.types import (EGA1, EGA2, EGA3, EGA4, EGA5, R_FC, R_FE, R_FH, R_FL,  # noqa: E402
-                            R_FT, R_G, R_OVERFLOW, take)
-
-CHUNK = 16
-DOWN = (0.0, 0.0, -1.0)
+from conftest import DOWN, MJX_CHUNK, grasps_of, hand_cases
 
 
-def hand_cases(sim):
-    """(name, position, approach, normal, ega, delta, expected code, expected held)."""
-    (lo, hi), = object_boxes(sim)
-    top = hi[2]
-    ang = np.radians(150.0)  # away from the handle (cup yaw -30 deg, handle along +x)
-    u = np.array([np.cos(ang), np.sin(ang), 0.0])
-    tangent = np.array([-u[1], u[0], 0.0])
-    rim = 0.038 * u + [0, 0, top]
-    air = np.array([0.25, 0.25, 0.15])
-    side_air = np.array([-0.25, 0.2, 0.08])
-    return [
-        ("rim pinch EGA1", rim, DOWN, tangent, EGA1, 0.04, R_G, True),
-        ("inverted EGA2 in the cup", [0, 0, top - 0.005], DOWN, tangent, EGA2, 0.0, R_G, True),
-        # fingers along the tangent: clear of the handle
-        ("wide EGA5 around the cup", [0, 0, top - 0.02], DOWN, u, EGA5, 0.10, R_G, True),
-        ("EGA1 across the whole cup", [0, 0, top - 0.02], DOWN, u, EGA1, 0.10, R_FT, None),
-        ("EGA1 into the wall", 0.038 * u + [0, 0, top / 2], -u, [0, 0, 1.0], EGA3, 0.04, R_FE,
-         False),
-        ("EGA2 in empty air", air, DOWN, [1.0, 0, 0], EGA2, 0.0, R_FH, False),
-        ("EGA4 beside nothing", side_air, [1.0, 0, 0], [0, 1.0, 0], EGA4, 0.0, R_FC, False),
-        ("EGA5 closing on nothing", air, DOWN, [0, 1.0, 0], EGA5, 0.10, R_FL, False),
-        ("EGA1 on air", air, DOWN, [0, 1.0, 0], EGA1, 0.04, R_FL, False),
-        ("EGA3 pinch on the rim from the side", 0.038 * u + [0, 0, top - 0.008], -u,
-         [0, 0, 1.0], EGA3, 0.04, None, None),
-    ]
-
-
-def grasps_of(cases):
-    return protocol.make_grasps([c[1] for c in cases], [c[2] for c in cases],
-                                [c[3] for c in cases], [c[4] for c in cases],
-                                [c[5] for c in cases])
-
+from mjxgrasp.execute import evaluate, make_runner
+from mjxgrasp.frames import make_grasps
+from mjxgrasp.sim.fixtures import object_boxes
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.types import EGA1, EGA3, R_FE, R_OVERFLOW, take
 
 @pytest.fixture(scope="module")
 def sim():
@@ -65,20 +24,20 @@ def sim():
 
 @pytest.fixture(scope="module")
 def mjx_runner(sim):
-    return batch.MJXRunner(sim, chunk=CHUNK)
+    return make_runner(sim, "mjx", chunk=MJX_CHUNK)
 
 
 @pytest.fixture(scope="module")
 def hand(sim, mjx_runner):
     cases = hand_cases(sim)
     g = grasps_of(cases)
-    return cases, g, batch.evaluate(mjx_runner, g)
+    return cases, g, evaluate(mjx_runner, g)
 
 
 @pytest.mark.parametrize("engine", ["mjx", "c"])
 def test_hand_built_cases(sim, hand, engine):
     cases, g, out_mjx = hand
-    out = out_mjx if engine == "mjx" else batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
+    out = out_mjx if engine == "mjx" else evaluate(make_runner(sim, "c", nthread=2), g)
     for i, (name, *_, code, held) in enumerate(cases):
         if code is not None:
             assert out.code[i] == code, (engine, name, out.code[i])
@@ -97,18 +56,18 @@ def test_solid_box_is_early_failure():
     """A grasp centred inside the solid cereal box: contact long before the target (C engine;
     MJX agreement on such cases is tests/test_backends.py)."""
     sim = build_model("box_cup_bottle")
-    k = sim.object_names.index("obj_cereal_box")
+    k = sim.object_names.index("cereal_box")
     (lo, hi) = object_boxes(sim)[k]
     centre = (lo + hi) / 2
-    g = protocol.make_grasps([centre, centre], [DOWN, [1.0, 0, 0]], [[1.0, 0, 0], [0, 0, 1.0]],
-                             [EGA1, EGA3], [0.04, 0.04])
-    out = batch.evaluate(backend_c.CRunner(sim, nthread=2), g)
+    g = make_grasps([centre, centre], [DOWN, [1.0, 0, 0]], [[1.0, 0, 0], [0, 0, 1.0]],
+                    [EGA1, EGA3], [0.04, 0.04], orthonormalize=True)
+    out = evaluate(make_runner(sim, "c", nthread=2), g)
     assert (out.code == R_FE).all()
 
 
 def test_deterministic(mjx_runner, hand):
     _, g, out = hand
-    again = batch.evaluate(mjx_runner, g)
+    again = evaluate(mjx_runner, g)
     for f in ("code", "held", "opening", "lifted", "object_index"):
         np.testing.assert_array_equal(getattr(out, f), getattr(again, f))
 
@@ -119,7 +78,7 @@ def test_invalid_rows_not_run(sim, mjx_runner, hand):
     valid[[1, 4]] = False
     g2 = take(g, np.arange(g.m))
     g2 = type(g2)(**{**g2.__dict__, "valid": valid})
-    out2 = batch.evaluate(mjx_runner, g2)
+    out2 = evaluate(mjx_runner, g2)
     assert (out2.code[~valid] == -1).all() and not out2.executed[~valid].any()
     np.testing.assert_array_equal(out2.code[valid], out.code[valid])
     assert not out2.held[~valid].any()
@@ -134,7 +93,7 @@ def test_contact_overflow_is_reported_c(sim):
     g = grasps_of(hand_cases(sim)[:2])
     spec = scenes.build_scene("cup", table_contacts=sim.cfg.table_contacts)
     spec.memory = 8000
-    out = batch.evaluate(backend_c.CRunner(M.build_model(spec, sim.cfg), nthread=2), g)
+    out = evaluate(make_runner(M.build_model(spec, sim.cfg), "c", nthread=2), g)
     assert (out.code == R_OVERFLOW).all() and not out.held.any()
 
 
@@ -168,8 +127,8 @@ def test_overflow_after_early_contact_keeps_r_fe(sim):
     from mjxgrasp.sim import outcomes
 
     s = outcomes.init((4,), 1)
-    s["fe_first"][:] = [5, 10, 50, outcomes.NEVER]
-    s["overflow_first"][:] = [20, 10, 10, 10]
-    s["opening_grasp"][:] = 0.005
+    s.fe_first[:] = [5, 10, 50, outcomes.NEVER]
+    s.overflow_first[:] = [20, 10, 10, 10]
+    s.opening_grasp[:] = 0.005
     out = outcomes.finalize(s, np.array([EGA1] * 4), sim.cfg)
     assert list(out.code) == [R_FE, R_FE, R_OVERFLOW, R_OVERFLOW]

@@ -26,6 +26,13 @@ W, H = scenes.STEREO.width, scenes.STEREO.height
 _MODELS: dict = {}
 
 
+
+def _bodies(m):
+    """Body names of the movable objects."""
+    from mjxgrasp.sim.objects import object_bodies
+
+    return [m.body(i).name for i in object_bodies(m)[0]]
+
 def _model(name: str, seed: int = 0) -> mujoco.MjModel:
     key = (name, seed)
     if key not in _MODELS:
@@ -101,7 +108,7 @@ def test_model_conventions_and_mjx_accepts(name):
     table = m.geom("table")
     assert table.type[0] == mujoco.mjtGeom.mjGEOM_PLANE and np.allclose(table.pos, 0)
     assert not np.any(m.geom_type == mujoco.mjtGeom.mjGEOM_CYLINDER)
-    bodies = scenes.object_bodies(m)
+    bodies = _bodies(m)
     assert bodies and all(b.startswith("obj_") for b in bodies)
     # every non-world body is an object with exactly one freejoint
     assert len(bodies) == m.nbody - 1 and m.njnt == len(bodies)
@@ -143,7 +150,7 @@ def test_object_info_matches_geometry(kind):
 def test_colours_distinct_and_canister_textured():
     m = _model("magnifier_clutter")
     table = m.geom_rgba[m.geom("table").id, :3]
-    for b in scenes.object_bodies(m):
+    for b in _bodies(m):
         for g in _object_geoms(m, b):
             if m.geom_group[g] == objects.GROUP_COLLISION:
                 continue  # not rendered
@@ -165,7 +172,7 @@ def _settle_case(name, seed=0):
     m = _model(name, seed)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    start = {b: d.xpos[m.body(b).id].copy() for b in scenes.object_bodies(m)}
+    start = {b: d.xpos[m.body(b).id].copy() for b in _bodies(m)}
     for _ in range(500):
         mujoco.mj_step(m, d)
     assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
@@ -201,7 +208,7 @@ def test_base_contacts_are_the_resting_parts():
             mujoco.mj_step(m, d)
         table = m.geom("table").id
         touching, colliding = set(), set()
-        for b in scenes.object_bodies(m):
+        for b in _bodies(m):
             for g in _object_geoms(m, b, collide_only=True):
                 if _z_range(m, d, [g])[0] < 0.0005:
                     touching.add(g)
@@ -221,7 +228,7 @@ def test_object_contacts_off_leaves_only_table_pairs():
 
 def _tilted_drop(m, d):
     """Raise every object 1.5 cm and tilt it 3 deg about x: a non-trivial landing."""
-    for b in scenes.object_bodies(m):
+    for b in _bodies(m):
         a = m.jnt_qposadr[m.body_jntadr[m.body(b).id]]
         d.qpos[a + 2] += 0.015
         q = np.zeros(4)
@@ -256,7 +263,7 @@ def test_mjx_matches_c_engine(name):
     assert compile_s < 120.0, f"MJX compile of {name} took {compile_s:.0f} s"
     xpos, xquat = np.asarray(out.xpos), np.asarray(out.xquat)
     assert np.all(np.isfinite(xpos))
-    for b in scenes.object_bodies(m):
+    for b in _bodies(m):
         bid = m.body(b).id
         assert np.linalg.norm(xpos[bid] - d.xpos[bid]) < 1e-3, b
         dot = abs(float(np.dot(xquat[bid], d.xquat[bid])))
@@ -329,12 +336,12 @@ def test_stereo_rig_and_projection(name):
     assert 40 <= elev <= 60 and elev == pytest.approx(scenes.STEREO.elevation)
     assert abs(rl[2, 0]) < 1e-12  # image rows are horizontal
     pts = []
-    for b in scenes.object_bodies(m):
+    for b in _bodies(m):
         for g in _object_geoms(m, b):
             if m.geom_group[g] != objects.GROUP_COLLISION:
                 pts.append(_geom_points(m, d, g)[0])
     pts = np.concatenate(pts)
-    com = np.array([d.xipos[m.body(b).id] for b in scenes.object_bodies(m)])
+    com = np.array([d.xipos[m.body(b).id] for b in _bodies(m)])
     centre = (d.cam_xpos[left] + d.cam_xpos[right]) / 2
     dist = np.linalg.norm(com - centre, axis=1)
     assert np.all((dist > 0.5) & (dist < 0.95)), dist

@@ -21,15 +21,16 @@ SCRIPT = textwrap.dedent("""
                       os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     import numpy as np
-    from mjxgrasp.sim import batch, protocol
-    from mjxgrasp.sim.model import build_model, object_boxes
+    from mjxgrasp.execute import evaluate, make_runner
+    from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
+    from mjxgrasp.sim.model import build_model
 
     assert len(jax.devices()) == 8, jax.devices()
     sim = build_model("puncher")
-    g = protocol.mixed_grasps(object_boxes(sim), 20, seed=3)   # 20: padded to 24 = 8 x 3
-    sharded = batch.MJXRunner(sim, chunk=24)
-    single = batch.MJXRunner(sim, chunk=24, devices=jax.devices()[:1])
-    a, b = batch.evaluate(sharded, g), batch.evaluate(single, g)
+    g = mixed_grasps(object_boxes(sim), 20, seed=3)   # 20: padded to 24 = 8 x 3
+    sharded = make_runner(sim, "mjx", chunk=24)
+    single = make_runner(sim, "mjx", chunk=24, devices=jax.devices()[:1])
+    a, b = evaluate(sharded, g), evaluate(single, g)
     fields = ("code", "held", "opening", "lifted", "object_index")
     print(json.dumps({
         "chunk": [sharded.chunk, single.chunk],

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 
 from mjxgrasp.types import Primitives2D
-from mjxgrasp.vision.pipeline import assemble
+from mjxgrasp.vision.extract import assemble
 from mjxgrasp.vision.rig import StereoRig
 from mjxgrasp.vision.stereo import StereoParams, match, reconstruct, triangulate
 

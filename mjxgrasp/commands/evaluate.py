@@ -25,6 +25,7 @@ import os
 import sys
 
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
+BACKENDS = ("auto", "mjx", "c")
 
 RESULT_COLUMNS = ("code", "held", "opening", "lifted", "object")
 
@@ -34,10 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only)")
     parser.add_argument("--grasps", required=True, metavar="H.csv", help="grasp CSV (mjxgrasp.io)")
     parser.add_argument("--out", required=True, metavar="R.csv", help="result CSV")
-    parser.add_argument("--backend", choices=("mjx", "c"), default="mjx")
+    parser.add_argument("--backend", choices=BACKENDS, default="auto",
+                        help="mjx, c (MuJoCo C, threaded) or auto (mjx on an accelerator, else c)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     parser.add_argument("--chunk", type=int, default=None,
-                        help="grasps per chunk (MJX: compiled batch; default 1024 on GPU, 128 on CPU)")
+                        help="grasps per chunk (MJX: compiled batch; default 4096 on an "
+                             "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
@@ -88,20 +91,29 @@ def read_done(path: str, g, cols: list[str]) -> dict[int, str]:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from mjxgrasp import io
-    from mjxgrasp.sim import batch, protocol
+    from mjxgrasp import config, execute, io
+    from mjxgrasp.commands._common import (
+        Interrupted,
+        at_least,
+        input_file,
+        output_file,
+        say,
+    )
+    from mjxgrasp.sim import protocol
+    from mjxgrasp.sim.backend_c import WARNINGS
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.sim.outcomes import R_NOT_RUN
     from mjxgrasp.types import CODE_NAMES, take
 
-    if args.limit is not None and args.limit < 0:
-        raise ValueError(f"--limit must be >= 0, got {args.limit}")
-    if args.chunk is not None and args.chunk < 1:
-        raise ValueError(f"--chunk must be >= 1, got {args.chunk}")
-    overrides = dict(kv.split("=", 1) if "=" in kv else (kv, "") for kv in args.set)
-    cfg = protocol.replace(protocol.default_config(), overrides)
+    at_least("--limit", args.limit, 0)
+    at_least("--chunk", args.chunk, 1)
+    at_least("--nthread", args.nthread, 1)
+    input_file("--grasps", args.grasps)
+    output_file("--out", args.out, (".csv",))
+    cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     g = io.load_grasps_csv(args.grasps)  # ValueError on NaN, bad frames, bad columns
     sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
+    warn_other_scene(sim, g, args.grasps, args.scene)
     n_req = g.m if args.limit is None else min(args.limit, g.m)
 
     cols = header()
@@ -109,8 +121,10 @@ def run(args: argparse.Namespace) -> int:
     done = read_done(partial, g, cols) if os.path.exists(partial) else read_done(out, g, cols)
     todo = np.array([r for r in range(n_req) if r not in done], dtype=int)
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
-        print(f"{out}: all {n_req} rows already done", file=sys.stderr)
+        say(f"{out}: all {n_req} rows already done")
         return 0
+    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread)
+    backend = execute.backend_name(runner)
 
     # rewrite the finished rows in order (drops torn lines), then append chunk by chunk
     tmp = partial + ".tmp"
@@ -118,45 +132,70 @@ def run(args: argparse.Namespace) -> int:
         f.write(",".join(cols) + "\n")
         f.write("".join(done[r] + "\n" for r in sorted(done)))
     os.replace(tmp, partial)
-    if todo.size:
-        if args.backend == "mjx":
-            import jax
+    warnings0 = WARNINGS.count
+    bar = None
+    try:
+        if todo.size:
+            if not args.no_progress:
+                from tqdm import tqdm
 
-            cpu = jax.devices()[0].platform == "cpu"
-            runner = batch.MJXRunner(sim, chunk=args.chunk or (128 if cpu else 1024))
-        else:
-            from mjxgrasp.sim.backend_c import CRunner
-
-            runner = CRunner(sim, nthread=args.nthread, chunk=args.chunk or 256)
-        sub = take(g, todo)
-        bar = None
-        if not args.no_progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n_req, initial=n_req - todo.size, unit="grasp", file=sys.stderr)
-        names = [n[len("obj_"):] for n in sim.object_names]
-        with open(partial, "a", newline="") as f:
-            for start, stop, o in batch.run_chunks(runner, sub):
-                lines = []
-                for k in range(stop - start):
-                    row = int(todo[start + k])
-                    code = "not_run" if o.code[k] == R_NOT_RUN else CODE_NAMES[int(o.code[k])]
-                    obj = names[o.object_index[k]] if o.object_index[k] >= 0 else ""
-                    lines.append(",".join([str(row), *_input_cells(g, row), code,
-                                           str(int(bool(o.held[k]))), f"{float(o.opening[k]):.6f}",
-                                           f"{float(o.lifted[k]):.6f}", obj]))
-                f.write("\n".join(lines) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
-                if bar is not None:
-                    bar.update(stop - start)
+                bar = tqdm(total=n_req, initial=n_req - todo.size, unit="grasp", file=sys.stderr)
+            if backend == "mjx":
+                say(f"compiling the MJX rollout for chunks of {runner.chunk} grasps "
+                    "(a minute on a CPU) ...")
+            with open(partial, "a", newline="") as f:
+                for start, stop, o in execute.run_chunks(runner, take(g, todo)):
+                    lines = []
+                    for k in range(stop - start):
+                        row = int(todo[start + k])
+                        code = "not_run" if o.code[k] == R_NOT_RUN else CODE_NAMES[int(o.code[k])]
+                        obj = sim.object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
+                        lines.append(",".join([str(row), *_input_cells(g, row), code,
+                                               str(int(bool(o.held[k]))),
+                                               f"{float(o.opening[k]):.6f}",
+                                               f"{float(o.lifted[k]):.6f}", obj]))
+                    f.write("\n".join(lines) + "\n")
+                    f.flush()
+                    os.fsync(f.fileno())
+                    if bar is not None:
+                        bar.update(stop - start)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted; the finished rows are kept in {partial} (run the same "
+                          "command again to resume)") from None
+    finally:
         if bar is not None:
             bar.close()
     if done and todo.size and todo[0] < max(done):  # a gap was filled: keep rows in order
         _sort_rows(partial)
     os.replace(partial, out)
-    print(f"wrote {out}: {n_req} rows ({todo.size} simulated, {args.backend})", file=sys.stderr)
+    n_warn = WARNINGS.count - warnings0
+    if n_warn:
+        log = os.path.splitext(out)[0] + ".log"
+        with open(log, "w") as f:
+            f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
+        say(f"{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
+    say(f"wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
     return 0
+
+
+def warn_other_scene(sim, g, path: str, scene: str, margin: float = 0.15) -> None:
+    """Warn (stderr) when most valid grasps of `g` lie far from every object of `sim`: a grasp
+    file made for another scene."""
+    import numpy as np
+
+    from mjxgrasp.commands._common import say
+    from mjxgrasp.sim.fixtures import object_boxes
+
+    valid = np.asarray(g.valid, bool)
+    if not valid.any():
+        return
+    boxes = object_boxes(sim)  # (K, 2, 3)
+    p = np.asarray(g.position, float)[valid]
+    gap = np.maximum(boxes[None, :, 0] - p[:, None], 0) + np.maximum(p[:, None] - boxes[None, :, 1], 0)
+    far = np.linalg.norm(gap, axis=-1).min(axis=1) > margin
+    if far.mean() > 0.5:
+        say(f"warning: {int(far.sum())} of {int(valid.sum())} grasps in {path} are more than "
+            f"{margin * 100:.0f} cm from every object of scene {scene!r}: grasps of another scene?")
 
 
 def _sort_rows(path: str) -> None:

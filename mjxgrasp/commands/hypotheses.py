@@ -9,7 +9,6 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "grasp hypotheses (EGAs) from a primitive set, or the Table II counts of all cue filters"
 
@@ -31,24 +30,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp import hypotheses, io, synthetic
-    from mjxgrasp.config import default_config, parse_sets, replace
+    from mjxgrasp import config, io, synthetic
+    from mjxgrasp.commands._common import input_file, output_file, say
+    from mjxgrasp.erg import cues
 
-    cfg = replace(default_config(), parse_sets(args.set))
+    cfg = config.replace(config.default_config(), config.parse_sets(args.set))
+    chosen = cues.parse_cues(args.cues)
+    if not args.count_only:
+        if not args.out:
+            raise ValueError("--out H.csv is required unless --count-only is given")
+        output_file("--out", args.out, (".csv",))
     if args.primitives:
-        prims = io.load_primitives(args.primitives, unit_tol=cfg.unit_tol)
+        prims = io.load_primitives(input_file("--primitives", args.primitives),
+                                   unit_tol=cfg.unit_tol)
     else:
         prims = synthetic.scene(args.synthetic, seed=args.seed)
     if args.count_only:
         print("cues,pairs,hypotheses")
-        for cues, pairs, hyps in hypotheses.count_table(prims, cfg):
-            print(f"{cues},{pairs},{hyps}")
+        for name, pairs, hyps in cues.count_table(prims, cfg):
+            print(f"{name},{pairs},{hyps}")
         return 0
-    cues = hypotheses.parse_cues(args.cues)
-    if not args.out:
-        raise ValueError("--out H.csv is required unless --count-only is given")
-    grasps = hypotheses.generate(prims, cues, cfg)
+    grasps = cues.generate(prims, chosen, cfg)
     io.save_grasps_csv(args.out, grasps)
-    print(f"{grasps.m} hypotheses ({grasps.m // 8} pairs, {int(grasps.valid.sum())} valid) "
-          f"from {prims.n} primitives, cues {cues.name} -> {args.out}", file=sys.stderr)
+    say(f"{grasps.m} hypotheses ({grasps.m // 8} pairs, {int(grasps.valid.sum())} valid) "
+        f"from {prims.n} primitives, cues {chosen.name} -> {args.out}")
     return 0

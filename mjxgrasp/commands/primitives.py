@@ -14,7 +14,6 @@ image_width, image_height (see mjxgrasp.vision.rig).
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "3D spatial primitives from a rendered scene or a calibrated stereo pair (.npz, optional Fig. 1 plot)"
 
@@ -51,39 +50,62 @@ def read_rgb(path: str):
     return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
 
 
+MIN_IMAGE_PX = 64  # smaller renders hold too few contour pixels for a primitive
+
+
 def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.commands._common import IMAGE_SUFFIXES, input_file, output_file, say
+
+    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
+    if args.scene and own:
+        raise ValueError("give either --scene or --left/--right/--calib, not both")
+    if not args.scene:
+        if len(own) != 3:
+            missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
+            raise ValueError(f"own images need --left, --right and --calib (missing "
+                             f"{', '.join(missing)}), or use --scene")
+        for a in ("left", "right", "calib"):
+            input_file(f"--{a}", getattr(args, a))
+    for name in ("width", "height"):
+        if getattr(args, name) < MIN_IMAGE_PX:
+            raise ValueError(f"--{name} must be >= {MIN_IMAGE_PX} px, got {getattr(args, name)}")
+    for name in ("min_depth", "max_depth"):
+        v = getattr(args, name)
+        if v is not None and not v > 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0 m, got {v}")
+    output_file("--out", args.out, (".npz",))
+    if args.plot:
+        output_file("--plot", args.plot, IMAGE_SUFFIXES)
+
     from mjxgrasp import io
-    from mjxgrasp.vision import pipeline
+    from mjxgrasp.vision import extract
     from mjxgrasp.vision.rig import StereoRig
     from mjxgrasp.vision.stereo import StereoParams
 
-    base = pipeline.SCENE_STEREO if args.scene else StereoParams()
+    base = extract.SCENE_STEREO if args.scene else StereoParams()
     stereo = StereoParams(
         min_depth=base.min_depth if args.min_depth is None else args.min_depth,
         max_depth=base.max_depth if args.max_depth is None else args.max_depth,
     )
-    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
-    if args.scene and own:
-        raise ValueError("give either --scene or --left/--right/--calib, not both")
     if args.scene:
-        prims, ex = pipeline.scene_primitives(args.scene, seed=args.seed, width=args.width,
-                                              height=args.height, stereo=stereo)
+        prims, ex = extract.scene_primitives(args.scene, seed=args.seed, width=args.width,
+                                             height=args.height, stereo=stereo)
         left_img, right_img, camera_frame = ex["frame"].left, ex["frame"].right, False
     else:
-        if len(own) != 3:
-            missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
-            raise ValueError(f"own images need --left, --right and --calib (missing {', '.join(missing)}), or use --scene")
         rig = StereoRig.from_yaml(args.calib)
         left_img, right_img = read_rgb(args.left), read_rgb(args.right)
-        prims, ex = pipeline.extract_3d(left_img, right_img, rig, stereo=stereo, return_details=True)
+        prims, ex = extract.extract_3d(left_img, right_img, rig, stereo=stereo, return_details=True)
         camera_frame = True
-    io.save_primitives(args.out, prims)
     if args.plot:
+        from mjxgrasp.results import atomic_output
         from mjxgrasp.vision.plot import figure_1
 
-        figure_1(args.plot, left_img, prims, ex["left2d"], right_img, ex["right2d"], camera_frame=camera_frame,
-                 title=args.scene or args.left)
+        with atomic_output(args.plot) as tmp:
+            figure_1(tmp, left_img, prims, ex["left2d"], right_img, ex["right2d"],
+                     camera_frame=camera_frame, title=args.scene or args.left,
+                     fmt=args.plot.rsplit(".", 1)[-1].lower())
+    io.save_primitives(args.out, prims)
     rej = ex["matches"].rejected
-    print(f"{prims.n} 3D primitives from {len(ex['left2d'].xy)} left / {len(ex['right2d'].xy)} right 2D "
-          f"primitives (rejected: {rej}) -> {args.out}", file=sys.stderr)
+    say(f"{prims.n} 3D primitives from {len(ex['left2d'].xy)} left / {len(ex['right2d'].xy)} right "
+        f"2D primitives (rejected: {rej}) -> {args.out}")
     return 0

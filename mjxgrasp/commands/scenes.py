@@ -14,7 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.commands._common import output_file
     from mjxgrasp.sim import scenes
+    from mjxgrasp.sim.objects import object_bodies
 
     if args.name is None:
         for name in scenes.list_scenes():
@@ -22,16 +24,17 @@ def run(args: argparse.Namespace) -> int:
         if args.xml:
             raise ValueError("--xml needs a scene name")
         return 0
+    if args.xml:
+        output_file("--xml", args.xml, (".xml",))
     spec = scenes.build_scene(args.name, seed=args.seed)
     model = spec.compile()
     s = scenes.layout(args.name, seed=args.seed)
     print(f"{args.name}: {s.description}")
     print(f"  geoms {model.ngeom}, bodies {model.nbody}, meshes {model.nmesh}, "
           f"rig distance {scenes.rig_poses(s)['distance']:.3f} m")
-    for b in scenes.object_bodies(model):
-        bid = model.body(b).id
+    for bid in object_bodies(model)[0]:
         ng = int(model.body_geomnum[bid])
-        print(f"  {b:<20s} mass {model.body_subtreemass[bid]:.3f} kg, {ng} geoms")
+        print(f"  {model.body(bid).name:<20s} mass {model.body_subtreemass[bid]:.3f} kg, {ng} geoms")
     pairs = scenes.collision_pairs(model)
     print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     if args.xml:

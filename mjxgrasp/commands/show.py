@@ -14,6 +14,7 @@ slightly above; the red dot is the gripper centre p. Offscreen rendering uses
 from __future__ import annotations
 
 import argparse
+import os
 
 HELP = "render one grasp before and after execution (PNG)"
 
@@ -29,33 +30,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a SimConfig field (repeatable)")
 
 
-def execute_with_frames(sim, g, i: int, frame_steps):
-    """Run grasp `i` of `g` in C step by step; return (Outcomes of that grasp, {step: MjData copy})."""
-    import mujoco
-    import numpy as np
-
-    from mjxgrasp.sim import outcomes, protocol
-
-    m, cfg = sim.mj_model, sim.cfg
-    d = mujoco.MjData(m)
-    base, fingers = protocol.initial_base(g.position[i], g.approach[i], g.rpy[i], g.delta[i], cfg)
-    d.qpos[sim.base_qadr] = base
-    d.qpos[sim.finger_qadr] = fingers
-    acc = outcomes.init((), sim.n_objects)
-    frames = {}
-    for t in range(cfg.n_steps):
-        d.ctrl[:] = protocol.controls(t, g.position[i], g.approach[i], g.rpy[i], g.delta[i],
-                                      g.ega[i], cfg)
-        mujoco.mj_step(m, d)
-        acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
-        if t in frame_steps:
-            frames[t] = mujoco.MjData(m)
-            mujoco.mj_copyData(frames[t], m, d)
-    acc = {k: np.asarray(v)[None] for k, v in acc.items()}
-    return outcomes.finalize(acc, g.ega[i:i + 1], cfg), frames
-
-
 def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.commands._common import (
+        IMAGE_SUFFIXES,
+        image_size,
+        input_file,
+        output_file,
+        say,
+    )
+
+    w, h = image_size("--size", args.size)
+    input_file("--grasps", args.grasps)
+    output_file("--out", args.out, IMAGE_SUFFIXES)
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -63,29 +50,28 @@ def run(args: argparse.Namespace) -> int:
     import mujoco
     import numpy as np
 
-    from mjxgrasp import io
+    from mjxgrasp import config, io
+    from mjxgrasp.commands.evaluate import warn_other_scene
+    from mjxgrasp.execute import replay
+    from mjxgrasp.results import atomic_output
     from mjxgrasp.sim import protocol
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import CODE_NAMES, EGA_NAMES
 
-    try:
-        w, h = (int(v) for v in args.size.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"--size must be WxH, got {args.size!r}") from None
-    overrides = dict(kv.split("=", 1) if "=" in kv else (kv, "") for kv in args.set)
-    cfg = protocol.replace(protocol.default_config(), overrides)
+    cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     g = io.load_grasps_csv(args.grasps)
     if not 0 <= args.row < g.m:
         raise ValueError(f"--row {args.row} out of range: {args.grasps} has {g.m} grasps")
     if not g.valid[args.row]:
         raise ValueError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
     sim = build_model(args.scene, cfg, seed=args.seed)
+    warn_other_scene(sim, g, args.grasps, args.scene)
     m = sim.mj_model
     m.vis.global_.offwidth = max(m.vis.global_.offwidth, w)
     m.vis.global_.offheight = max(m.vis.global_.offheight, h)
-    e_set = cfg.phase_ends[1]
-    before, after = e_set - 1, cfg.n_steps - 1
-    out, frames = execute_with_frames(sim, g, args.row, {before, after})
+    before, after = cfg.phases.settle - 1, cfg.n_steps - 1
+    rep = replay(sim, g, args.row, keep=(before, after))
+    out = rep.outcome
 
     p, n, a = g.position[args.row], g.approach[args.row], g.normal[args.row]
     cam = mujoco.MjvCamera()
@@ -100,14 +86,17 @@ def run(args: argparse.Namespace) -> int:
     opt = mujoco.MjvOption()
     opt.sitegroup[4] = True  # the gripper centre marker (touch sites are transparent)
     images = []
-    with mujoco.Renderer(m, height=h, width=w) as r:
-        for step in (before, after):
-            cam.lookat[:] = p if step == before else frames[step].site("grip_center").xpos
-            r.update_scene(frames[step], camera=cam, scene_option=opt)
-            images.append(r.render())
+    try:
+        with mujoco.Renderer(m, height=h, width=w) as r:
+            for step in (before, after):
+                cam.lookat[:] = p if step == before else rep.states[step].site("grip_center").xpos
+                r.update_scene(rep.states[step], camera=cam, scene_option=opt)
+                images.append(r.render())
+    except mujoco.FatalError as e:
+        raise ValueError(f"--size {args.size}: offscreen rendering failed ({e})") from None
 
     code = CODE_NAMES[int(out.code[0])]
-    obj = sim.object_names[out.object_index[0]][4:] if out.object_index[0] >= 0 else "none"
+    obj = sim.object_names[out.object_index[0]] if out.object_index[0] >= 0 else "none"
     fig, axes = plt.subplots(1, 2, figsize=(2 * w / 100, h / 100 + 0.6), dpi=100)
     titles = (f"row {args.row}: {EGA_NAMES[int(g.ega[args.row])]} at target pose "
               f"(delta {g.delta[args.row] * 100:.1f} cm)",
@@ -118,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
         ax.set_title(title, fontsize=9)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(args.out)
+    fmt = os.path.splitext(args.out)[1].lower().lstrip(".")
+    with atomic_output(args.out) as tmp:
+        fig.savefig(tmp, format="jpeg" if fmt == "jpg" else fmt)
     plt.close(fig)
-    print(f"wrote {args.out}: {titles[1]}")
+    say(f"wrote {args.out}: {titles[1]}")
     return 0

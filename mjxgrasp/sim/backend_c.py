@@ -22,6 +22,7 @@ that fired them get R_UNSTABLE.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import mujoco
@@ -30,12 +31,67 @@ from mujoco import rollout as mj_rollout
 
 from mjxgrasp.sim import outcomes, protocol
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.types import Grasps, take
+from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
 _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
 _UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                       mujoco.mjtWarning.mjWARN_BADQVEL)
-_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
+    """(M, nstate) full physics states at the pre-grasp poses."""
+    m, d, cfg = sim.mj_model, mujoco.MjData(sim.mj_model), sim.cfg
+    base, fingers = protocol.initial_base(np.asarray(g.position, float),
+                                          np.asarray(g.approach, float),
+                                          np.asarray(g.rpy, float),
+                                          np.asarray(g.delta, float), cfg)
+    out = np.empty((g.m, mujoco.mj_stateSize(m, STATE)))
+    for i in range(g.m):
+        mujoco.mj_resetData(m, d)
+        d.qpos[sim.base_qadr] = base[i]
+        d.qpos[sim.finger_qadr] = fingers[i]
+        mujoco.mj_getState(m, d, out[i], STATE)
+    return out
+
+
+def controls(sim: SimModel, g: Grasps) -> np.ndarray:
+    """(M, T, nu) open-loop controls of every step."""
+    t = np.arange(sim.cfg.n_steps)[None, :]
+    col = lambda a: np.asarray(a, float)[:, None]  # noqa: E731
+    return protocol.controls(t, col(g.position), col(g.approach), col(g.rpy), col(g.delta),
+                             np.asarray(g.ega)[:, None], sim.cfg)
+
+
+class WarningLog:
+    """MuJoCo's warnings, collected instead of printed (and instead of `MUJOCO_LOG.TXT`).
+
+    MuJoCo C reports an unstable simulation (and a full contact arena) through its warning
+    handler, which by default prints to the terminal and appends to `MUJOCO_LOG.TXT` in the
+    current directory. The C backend installs this handler once: the messages are kept here
+    (the last `maxlen`), counted, and the affected grasps are already coded (R_UNSTABLE,
+    R_OVERFLOW) from the warning counters. Commands write them into their own log.
+    """
+
+    def __init__(self, maxlen: int = 1000):
+        import collections
+
+        self.messages = collections.deque(maxlen=maxlen)
+        self.count = 0
+
+    def __call__(self, message: str) -> None:
+        self.count += 1
+        self.messages.append(message)
+
+
+WARNINGS = WarningLog()
+
+
+def install_warning_log() -> WarningLog:
+    """Route MuJoCo's warnings into `WARNINGS` (idempotent)."""
+    if mujoco.get_mju_user_warning() is not WARNINGS:
+        mujoco.set_mju_user_warning(WARNINGS)
+    return WARNINGS
 
 
 class CRunner:
@@ -51,31 +107,11 @@ class CRunner:
         self.sim = sim
         self.nthread = int(nthread or os.cpu_count() or 1)
         self.chunk = int(chunk)
+        if self.nthread < 1 or self.chunk < 1:
+            raise ValueError(f"nthread and chunk must be >= 1, got {self.nthread}, {self.chunk}")
         m = sim.mj_model
         self.datas = [mujoco.MjData(m) for _ in range(self.nthread)]
-        self._nstate = mujoco.mj_stateSize(m, _STATE)
-
-    def initial_states(self, g: Grasps) -> np.ndarray:
-        """(M, nstate) full physics states at the pre-grasp poses."""
-        m, d, cfg = self.sim.mj_model, mujoco.MjData(self.sim.mj_model), self.sim.cfg
-        base, fingers = protocol.initial_base(np.asarray(g.position, float),
-                                              np.asarray(g.approach, float),
-                                              np.asarray(g.rpy, float),
-                                              np.asarray(g.delta, float), cfg)
-        out = np.empty((g.m, self._nstate))
-        for i in range(g.m):
-            mujoco.mj_resetData(m, d)
-            d.qpos[self.sim.base_qadr] = base[i]
-            d.qpos[self.sim.finger_qadr] = fingers[i]
-            mujoco.mj_getState(m, d, out[i], _STATE)
-        return out
-
-    def controls(self, g: Grasps) -> np.ndarray:
-        """(M, T, nu) open-loop controls."""
-        t = np.arange(self.sim.cfg.n_steps)[None, :]
-        col = lambda a: np.asarray(a, float)[:, None]  # noqa: E731
-        return protocol.controls(t, col(g.position), col(g.approach), col(g.rpy), col(g.delta),
-                                 np.asarray(g.ega)[:, None], self.sim.cfg)
+        install_warning_log()
 
     def _rollout(self, datas, state0, ctrl):
         for d in datas:
@@ -86,14 +122,18 @@ class CRunner:
         unstable = any(d.warning[w].number > 0 for d in datas for w in _UNSTABLE_WARNINGS)
         return sens, over, unstable
 
-    def summaries(self, g: Grasps) -> dict:
+    def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
+        parts = [s for _, _, s in self.stream(g)]
+        return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
+
+    def stream(self, g: Grasps):
+        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
         cfg, sim = self.sim.cfg, self.sim
-        parts = []
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
-            state0, ctrl = self.initial_states(sub), self.controls(sub)
+            state0, ctrl = initial_states(sim, sub), controls(sim, sub)
             sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
             over = np.zeros(idx.size, bool)
             unstable = np.zeros(idx.size, bool)
@@ -104,9 +144,8 @@ class CRunner:
             acc = outcomes.init((idx.size,), sim.n_objects)
             for t in range(cfg.n_steps):
                 acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
-            if over.any():  # C cannot tell at which step: the whole rollout is suspect
-                acc["overflow_first"] = np.where(over, 0, acc["overflow_first"])
-            if unstable.any():
-                acc["unstable_first"] = np.where(unstable, 0, acc["unstable_first"])
-            parts.append(acc)
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
+            # C cannot tell at which step: the whole rollout is suspect
+            acc = dataclasses.replace(
+                acc, overflow_first=np.where(over, 0, acc.overflow_first),
+                unstable_first=np.where(unstable, 0, acc.unstable_first))
+            yield int(idx[0]), int(idx[-1]) + 1, acc

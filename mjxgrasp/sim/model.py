@@ -24,9 +24,8 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import gripper as G
+from mjxgrasp.sim.objects import OBJECT_PREFIX, object_bodies, object_label
 from mjxgrasp.sim.protocol import SimConfig
-
-OBJECT_PREFIX = "obj_"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +58,7 @@ class SimModel:
       mj_model: the `mujoco.MjModel`.
       cfg: the `SimConfig` it was built with.
       scene: scene name ('' when built from a spec).
-      object_names: (K,) body names of the objects, `obj_<name>`.
+      object_names: (K,) object names (bodies `obj_<name>`, the prefix stripped).
       object_body: (K,) body ids.
       base_qadr: (6,) qpos addresses of the base joints (x, y, z, yaw, pitch, roll).
       finger_qadr: (2,) qpos addresses of the finger joints.
@@ -126,8 +125,7 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
         spec = scenes.build_scene(scene, seed=seed, table_contacts=cfg.table_contacts)
     else:
         spec = scene
-    objects = [b.name for b in spec.bodies
-               if b.name.startswith(OBJECT_PREFIX) and len(b.joints) == 1]
+    objects = [b.name for b in spec.bodies if object_label(b.name)]
     if not objects:
         raise ValueError(f"scene {name or '<spec>'} has no bodies named {OBJECT_PREFIX}*")
     G.add_gripper(spec)
@@ -138,10 +136,13 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
                         objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=obj)
     configure(spec, cfg)
     m = spec.compile()
-    if isinstance(scene, str):
-        from mjxgrasp.sim import scenes
-
-        assert scenes.object_bodies(m) == objects, (scenes.object_bodies(m), objects)
+    ids, names = object_bodies(m)
+    free = mujoco.mjtJoint.mjJNT_FREE
+    fixed = [n for i, n in zip(ids, names)
+             if m.body_jntnum[i] != 1 or m.jnt_type[m.body_jntadr[i]] != free]
+    if fixed:
+        raise ValueError(f"scene {name or '<spec>'}: every {OBJECT_PREFIX}* body needs one "
+                         f"freejoint, {fixed} have none")
 
     def jid(j):
         return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)
@@ -163,28 +164,9 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
         mj_model=m,
         cfg=cfg,
         scene=name,
-        object_names=tuple(objects),
-        object_body=np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, o)
-                              for o in objects]),
+        object_names=tuple(names),
+        object_body=np.array(ids),
         base_qadr=np.array([m.jnt_qposadr[jid(j)] for j in G.BASE_JOINTS]),
         finger_qadr=np.array([m.jnt_qposadr[jid(j)] for j in G.FINGER_JOINTS]),
         sens=sens,
     )
-
-
-def object_boxes(sim: SimModel) -> np.ndarray:
-    """(K, 2, 3) world AABB (min, max) of each object's geoms at the model's initial state."""
-    m = sim.mj_model
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    out = []
-    for b in sim.object_body:
-        pts = []
-        for g in np.nonzero(m.geom_bodyid == b)[0]:
-            c, h = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
-            local = c + signs * h
-            pts.append(d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T)
-        pts = np.concatenate(pts)
-        out.append([pts.min(0), pts.max(0)])
-    return np.array(out)

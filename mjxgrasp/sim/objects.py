@@ -57,6 +57,29 @@ GROUP_COLLISION = 3  # collision-only helpers under a visual-only mesh (not rend
 
 _MAX_MESH_VERTS = 32  # MJX convex colliders cost grows with vertex count
 
+OBJECT_PREFIX = "obj_"  # every object body is named OBJECT_PREFIX + its name
+
+
+def body_name(name: str) -> str:
+    """The body name of object `name` ('cup' -> 'obj_cup')."""
+    return OBJECT_PREFIX + name
+
+
+def object_label(body: str) -> str | None:
+    """The object name of a body name ('obj_cup' -> 'cup'), None for a body that is no object."""
+    return body[len(OBJECT_PREFIX):] if body.startswith(OBJECT_PREFIX) else None
+
+
+def object_bodies(model: mujoco.MjModel) -> tuple[list[int], list[str]]:
+    """Body ids and object names of the objects (bodies `obj_<name>`), in body order."""
+    ids, names = [], []
+    for i in range(model.nbody):
+        label = object_label(model.body(i).name)
+        if label:
+            ids.append(i)
+            names.append(label)
+    return ids, names
+
 
 @dataclasses.dataclass(frozen=True)
 class ObjectInfo:
@@ -177,11 +200,6 @@ def _quat_zy(yaw: float, pitch: float) -> np.ndarray:
     out = np.zeros(4)
     mujoco.mju_mulQuat(out, qz, qy)
     return out
-
-
-def _polygon_area(p: np.ndarray) -> float:
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
 def ngon(apothem: float, n: int = 16, phase: float = 0.5) -> np.ndarray:
@@ -466,11 +484,11 @@ def add_object(
     if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not math.isfinite(yaw):
         raise ValueError(f"object {name}: xy must be 2 finite numbers and yaw finite, got {xy}, {yaw}")
     body = spec.worldbody.add_body()
-    body.name = f"obj_{name}"
+    body.name = body_name(name)
     body.pos = [xy[0], xy[1], drop]
     body.quat = _quat_zy(yaw, 0.0)
     fj = body.add_freejoint()
-    fj.name = f"obj_{name}/free"
+    fj.name = f"{body.name}/free"
     b = _Builder(spec, body, body.name, inf.friction, table_contacts, object_contacts)
     CATALOG[kind].build(b)
     b.finish(inf.mass)

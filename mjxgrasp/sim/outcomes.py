@@ -1,7 +1,7 @@
 """Reinforcement codes from the few signals a rollout records (both engines, SPEC section 6).
 
 A rollout never stores its trajectory. Each step it folds the step's `sensordata` into a
-small `Summary` (per grasp: a handful of scalars and K-object vectors) with `update`; the MJX
+small `RolloutSummary` (types.py) (per grasp: a handful of scalars and K-object vectors) with `update`; the MJX
 scan calls it on traced arrays, the C backend on the recorded sensordata step by step, so
 both engines run the same reduction. `finalize` (numpy, host) turns summaries into codes.
 
@@ -37,54 +37,59 @@ Thresholds sit between the values physical cases produce (closed on nothing ~0 m
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from mjxgrasp.sim.protocol import SimConfig, closes
-from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, R_FC, R_FE, R_FH, R_FL, R_FT, R_G, \
-    R_OVERFLOW, R_UNSTABLE, Outcomes
+from mjxgrasp.types import (
+    EGA1,
+    EGA2,
+    EGA3,
+    EGA4,
+    R_FC,
+    R_FE,
+    R_FH,
+    R_FL,
+    R_FT,
+    R_G,
+    R_OVERFLOW,
+    R_UNSTABLE,
+    Outcomes,
+    RolloutSummary,
+)
 
 R_NOT_RUN = -1  # code of grasps with valid == False (never executed)
 NEVER = 2**30  # step index meaning "did not happen"
 
-SUMMARY_FIELDS = ("touch_fe", "fe_first", "overflow_first", "unstable_first", "side",
-                  "opening_grasp",
-                  "obj_z_pre", "rel_hold0", "obj_z_end", "rel_end", "grip_hold", "opening_end")
-
-
-def init(batch: tuple, n_objects: int, xp=np) -> dict:
-    """Empty summary for `batch` grasps (a shape tuple) and K objects.
-
-    Fields (batch shape B first):
-      touch_fe: B, max whole-gripper touch [N] before the target pose.
-      side: B, max outer-side touch [N] over the dwell (after the fingers opened/closed).
-      opening_grasp: B, opening at the end of the dwell [m].
-      obj_z_pre: B + (K,), object heights at the end of the dwell [m].
-      rel_hold0: B + (K, 3), the gripper centre in each object's frame at the start of the
-        hold [m] (a grasp point that stays put in the object frame has not slipped, even
-        if the object swings about it).
-      obj_z_end: B + (K,), rel_end: B + (K, 3), the same at the last step.
-      grip_hold: B, number of hold steps with both fingers touching (> f_contact).
-      opening_end: B, opening at the last step [m].
-      fe_first: B int, first step with whole-gripper touch > f_contact before the target
-        pose (NEVER if none).
-      overflow_first: B int, first step whose contacts may be incomplete (NEVER if none).
-      unstable_first: B int, first step at which the simulation diverged (NEVER if none).
-    """
+def init(batch: tuple, n_objects: int, xp=np) -> RolloutSummary:
+    """Empty summary for `batch` grasps (a shape tuple) and K objects (fields: `RolloutSummary`)."""
     z = lambda *s: xp.zeros(batch + s, dtype=xp.float32 if xp is not np else float)  # noqa
     big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
-    return dict(touch_fe=z(), fe_first=big(), overflow_first=big(), unstable_first=big(),
-                side=z(), opening_grasp=z(),
-                obj_z_pre=z(n_objects),
-                rel_hold0=z(n_objects, 3), obj_z_end=z(n_objects), rel_end=z(n_objects, 3),
-                grip_hold=z(), opening_end=z())
+    return RolloutSummary(touch_fe=z(), fe_first=big(), overflow_first=big(),
+                          unstable_first=big(), side=z(), opening_grasp=z(),
+                          obj_z_pre=z(n_objects), rel_hold0=z(n_objects, 3),
+                          obj_z_end=z(n_objects), rel_end=z(n_objects, 3), grip_hold=z(),
+                          opening_end=z())
 
 
-def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, unstable=False, xp=np) -> dict:
+def scatter(full: RolloutSummary, mask, part: RolloutSummary) -> RolloutSummary:
+    """`full` (numpy) with the rows where `mask` is True replaced by `part`, in order."""
+    out = {}
+    for f in dataclasses.fields(full):
+        a = np.array(getattr(full, f.name))
+        a[mask] = getattr(part, f.name)
+        out[f.name] = a
+    return RolloutSummary(**out)
+
+
+def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, unstable=False,
+           xp=np) -> RolloutSummary:
     """Fold the sensordata `sd` (B + (nsensordata,)) of step `t` (scalar) into `acc`.
 
     `overflow` / `unstable`: whether contacts may have been lost / the state diverged at `t`.
     """
-    e_app, e_set, e_grasp, e_dwell, e_lift, e_hold = cfg.phase_ends
+    ph = cfg.phases
     touch_all = sd[..., sens.touch_all].sum(-1)
     side = sd[..., sens.touch_side].sum(-1)
     opening = sd[..., sens.finger_q].sum(-1)
@@ -96,23 +101,23 @@ def update(acc: dict, sd, t, sens, cfg: SimConfig, overflow=False, unstable=Fals
         flag = t == step
         return xp.where(flag, new, old)
 
-    return dict(
-        touch_fe=xp.where(t < e_set, xp.maximum(acc["touch_fe"], touch_all), acc["touch_fe"]),
-        side=xp.where((t >= e_grasp) & (t < e_dwell), xp.maximum(acc["side"], side),
-                      acc["side"]),
-        opening_grasp=at(e_dwell - 1, opening, acc["opening_grasp"]),
-        obj_z_pre=at(e_dwell - 1, obj[..., 2], acc["obj_z_pre"]),
-        rel_hold0=at(e_lift - 1, rel, acc["rel_hold0"]),
-        obj_z_end=at(e_hold - 1, obj[..., 2], acc["obj_z_end"]),
-        rel_end=at(e_hold - 1, rel, acc["rel_end"]),
-        grip_hold=acc["grip_hold"] + ((t >= e_lift) & (fingers > cfg.f_contact).all(-1)),
-        opening_end=at(e_hold - 1, opening, acc["opening_end"]),
-        fe_first=xp.where((t < e_set) & (touch_all > cfg.f_contact),
-                          xp.minimum(acc["fe_first"], t), acc["fe_first"]),
-        overflow_first=xp.where(overflow, xp.minimum(acc["overflow_first"], t),
-                                acc["overflow_first"]),
-        unstable_first=xp.where(unstable, xp.minimum(acc["unstable_first"], t),
-                                acc["unstable_first"]),
+    return RolloutSummary(
+        touch_fe=xp.where(t < ph.settle, xp.maximum(acc.touch_fe, touch_all), acc.touch_fe),
+        side=xp.where((t >= ph.grasp) & (t < ph.dwell), xp.maximum(acc.side, side),
+                      acc.side),
+        opening_grasp=at(ph.dwell - 1, opening, acc.opening_grasp),
+        obj_z_pre=at(ph.dwell - 1, obj[..., 2], acc.obj_z_pre),
+        rel_hold0=at(ph.lift - 1, rel, acc.rel_hold0),
+        obj_z_end=at(ph.hold - 1, obj[..., 2], acc.obj_z_end),
+        rel_end=at(ph.hold - 1, rel, acc.rel_end),
+        grip_hold=acc.grip_hold + ((t >= ph.lift) & (fingers > cfg.f_contact).all(-1)),
+        opening_end=at(ph.hold - 1, opening, acc.opening_end),
+        fe_first=xp.where((t < ph.settle) & (touch_all > cfg.f_contact),
+                          xp.minimum(acc.fe_first, t), acc.fe_first),
+        overflow_first=xp.where(overflow, xp.minimum(acc.overflow_first, t),
+                                acc.overflow_first),
+        unstable_first=xp.where(unstable, xp.minimum(acc.unstable_first, t),
+                                acc.unstable_first),
     )
 
 
@@ -123,46 +128,38 @@ def _rotate_inv(q, v, xp):
     return v + w * t + xp.cross(r, t)
 
 
-def finalize(summary: dict, ega, cfg: SimConfig, valid=None) -> Outcomes:
+def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcomes:
     """Codes and physical success (numpy) from summaries; grasps with valid False -> R_NOT_RUN."""
-    s = {k: np.asarray(v) for k, v in summary.items()}
+    s = RolloutSummary(**{f.name: np.asarray(getattr(summary, f.name))
+                          for f in dataclasses.fields(summary)})
     ega = np.asarray(ega)
-    og = s["opening_grasp"]
-    fe = s["fe_first"] < NEVER
+    og = s.opening_grasp
+    fe = s.fe_first < NEVER
     # an early contact seen no later than the first possible loss is a trustworthy R_fe (the
     # kept contacts are the most penetrating ones, so the touching ones are real); else an
     # overflow makes everything after it untrustworthy
-    overflow = (s["overflow_first"] < NEVER) & ~(s["fe_first"] <= s["overflow_first"])
+    overflow = (s.overflow_first < NEVER) & ~(s.fe_first <= s.overflow_first)
     fl = closes(ega) & (og < cfg.closed_max)
     ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
     fh = (ega == EGA2) & (og > cfg.open_min)
-    fc = (ega == EGA4) & (s["side"] < cfg.f_contact)
-    unstable_any = s["unstable_first"] < NEVER
-    unstable = unstable_any & ~(s["fe_first"] < s["unstable_first"])
+    fc = (ega == EGA4) & (s.side < cfg.f_contact)
+    unstable_any = s.unstable_first < NEVER
+    unstable = unstable_any & ~(s.fe_first < s.unstable_first)
     code = np.select([unstable, overflow, fe, fl, ft, fh, fc],
                      [R_UNSTABLE, R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
-    lift = s["obj_z_end"] - s["obj_z_pre"]  # (M, K)
-    slip = np.linalg.norm(s["rel_end"] - s["rel_hold0"], axis=-1)
+    lift = s.obj_z_end - s.obj_z_pre  # (M, K)
+    slip = np.linalg.norm(s.rel_end - s.rel_hold0, axis=-1)
     moved = (lift > cfg.lift_frac * cfg.lift_height) & (slip < cfg.slip_max)
     # the object that rose with the gripper (the highest if several), else none
     obj = np.where(moved.any(-1), np.where(moved, lift, -np.inf).argmax(-1), -1)
     lifted = np.where(obj >= 0, np.take_along_axis(lift, np.maximum(obj, 0)[:, None], 1)[:, 0],
                       0.0)
-    touching = s["grip_hold"] >= 0.5 * (cfg.phase_ends[5] - cfg.phase_ends[4])
+    touching = s.grip_hold >= 0.5 * (cfg.phases.hold - cfg.phases.lift)
     held_k = moved & touching[:, None]
-    held = held_k.any(-1) & (s["overflow_first"] >= NEVER) & ~unstable_any
+    held = held_k.any(-1) & (s.overflow_first >= NEVER) & ~unstable_any
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
     code = np.where(executed, code, R_NOT_RUN)
     return Outcomes(code=code, held=held & executed,
-                    opening=np.where(executed, s["opening_end"], 0.0),
+                    opening=np.where(executed, s.opening_end, 0.0),
                     lifted=np.where(executed, lifted, 0.0),
                     object_index=np.where(executed, obj, -1), executed=executed)
-
-
-def concat(parts: list[Outcomes]) -> Outcomes:
-    """Concatenate outcome chunks (numpy)."""
-    import dataclasses
-
-    names = [f.name for f in dataclasses.fields(Outcomes)]
-    return Outcomes(**{n: np.concatenate([np.asarray(getattr(p, n)) for p in parts])
-                       for n in names})

@@ -34,12 +34,11 @@ Choices where the paper is silent (the robot of the paper is not modelled):
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Mapping
 
 import numpy as np
 
 from mjxgrasp.sim import gripper as G
-from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, EGA5, Grasps
+from mjxgrasp.types import EGA1, EGA3, EGA5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,49 +90,62 @@ class SimConfig:
     lift_frac: float = 0.5
     slip_max: float = 0.020
 
+    def __post_init__(self):
+        if self.table_contacts not in ("all", "base"):
+            raise ValueError(f"table_contacts must be 'all' or 'base', got {self.table_contacts!r}")
+        for name in ("dt", "t_approach", "t_settle", "t_grasp", "t_dwell", "t_lift", "t_hold"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0 s, got {getattr(self, name)}")
+        for name in ("iterations", "ls_iterations"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("max_geom_pairs", "max_contact_points"):
+            if getattr(self, name) < -1:
+                raise ValueError(f"{name} must be -1 (no limit) or >= 0, got {getattr(self, name)}")
+        for name in ("impratio", "approach_dist", "lift_height", "f_contact", "closed_max",
+                     "delta_min", "open_min", "lift_frac", "slip_max"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
     def steps(self, seconds: float) -> int:
         return max(1, int(round(seconds / self.dt)))
 
     @property
-    def phase_ends(self) -> tuple[int, int, int, int, int, int]:
-        """Cumulative end step (exclusive) of approach, settle, grasp, dwell, lift, hold."""
+    def phases(self) -> "Phases":
+        """End step (exclusive) of each protocol phase."""
         ends, t = [], 0
         for s in (self.t_approach, self.t_settle, self.t_grasp, self.t_dwell, self.t_lift,
                   self.t_hold):
             t += self.steps(s)
             ends.append(t)
-        return tuple(ends)
+        return Phases(*ends)
 
     @property
     def n_steps(self) -> int:
-        return self.phase_ends[-1]
+        return self.phases.hold
+
+
+@dataclasses.dataclass(frozen=True)
+class Phases:
+    """Cumulative end step (exclusive) of each phase: the phase `grasp` runs from step
+    `settle` to step `grasp - 1`. `settle` is "reaching the target pose" (R_fe before it)."""
+
+    approach: int
+    settle: int
+    grasp: int
+    dwell: int
+    lift: int
+    hold: int
 
 
 def default_config() -> SimConfig:
     return SimConfig()
 
 
-def replace(cfg: SimConfig, overrides: Mapping[str, Any]) -> SimConfig:
-    """Apply a flat `{name: value}` dict (values may be strings from the command line)."""
-    fields = {f.name: f for f in dataclasses.fields(cfg)}
-    out = {}
-    for k, v in overrides.items():
-        if k not in fields:
-            raise ValueError(f"unknown sim setting {k!r}; known: {sorted(fields)}")
-        typ = type(getattr(cfg, k))
-        try:
-            out[k] = typ(v)
-            if k == "table_contacts" and out[k] not in ("all", "base"):
-                raise ValueError
-        except (TypeError, ValueError):
-            raise ValueError(f"sim setting {k}={v!r} is not a {typ.__name__}") from None
-    return dataclasses.replace(cfg, **out)
-
-
 # -- controls ---------------------------------------------------------------------------------
 
 
-def closes(ega, xp=np):
+def closes(ega):
     """True where the EGA closes the fingers (EGA1/3/5), False where it opens (EGA2/4)."""
     return (ega == EGA1) | (ega == EGA3) | (ega == EGA5)
 
@@ -154,16 +166,16 @@ def controls(t, position, approach, rpy, delta, ega, cfg: SimConfig, xp=np):
     Returns:
       broadcast(B, t.shape) + (8,) controls: base (x, y, z, yaw, pitch, roll), fingers (l, r).
     """
-    e_app, e_set, e_grasp, e_dwell, e_lift, _ = cfg.phase_ends
+    ph = cfg.phases
     t = xp.asarray(t)
-    s_app = _ramp(t, 0, e_app, xp)[..., None]
-    s_grasp = _ramp(t, e_set, e_grasp, xp)
-    s_lift = _ramp(t, e_dwell, e_lift, xp)
+    s_app = _ramp(t, 0, ph.approach, xp)[..., None]
+    s_grasp = _ramp(t, ph.settle, ph.grasp, xp)
+    s_lift = _ramp(t, ph.dwell, ph.lift, xp)
     pre = position - cfg.approach_dist * approach
     pos = pre + s_app * (position - pre)
     pos = pos + xp.stack([0.0 * s_lift, 0.0 * s_lift, cfg.lift_height * s_lift], axis=-1)
     half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2.0
-    goal = xp.where(closes(ega, xp), -G.FINGER_OVERDRIVE, G.MAX_OPENING / 2 + G.FINGER_OVERDRIVE)
+    goal = xp.where(closes(ega), -G.FINGER_OVERDRIVE, G.MAX_OPENING / 2 + G.FINGER_OVERDRIVE)
     q = half0 + s_grasp * (goal - half0)
     ang = xp.broadcast_to(rpy[..., ::-1], pos.shape)  # (yaw, pitch, roll) joint order
     return xp.concatenate([pos, ang, q[..., None], q[..., None]], axis=-1)
@@ -175,82 +187,3 @@ def initial_base(position, approach, rpy, delta, cfg: SimConfig, xp=np):
     half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2.0
     return (xp.concatenate([pre, rpy[..., ::-1]], axis=-1),
             xp.stack([half0, half0], axis=-1))
-
-
-# -- a mixed grasp set from scene geometry (benchmarks and tests; no vision) -------------------
-
-
-def make_grasps(position, approach, normal, ega, delta, valid=None) -> Grasps:
-    """Build numpy `Grasps` from frames (a is re-orthogonalised against n; rpy from
-    `mjxgrasp.io.frame_to_rpy`); pair indices are the row numbers."""
-    from mjxgrasp import io
-
-    position = np.asarray(position, float).reshape(-1, 3)
-    approach = np.asarray(approach, float).reshape(-1, 3)
-    normal = np.asarray(normal, float).reshape(-1, 3)
-    m = position.shape[0]
-    approach = approach / np.linalg.norm(approach, axis=-1, keepdims=True)
-    normal = normal - np.sum(normal * approach, -1, keepdims=True) * approach
-    normal = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
-    return io.make_grasps(
-        pair_i=np.arange(m), pair_j=np.arange(m), ega=np.broadcast_to(ega, (m,)),
-        position=position, rpy=io.frame_to_rpy(approach, normal), delta=np.broadcast_to(delta, (m,)),
-        approach=approach, normal=normal, valid=np.ones(m, bool) if valid is None else valid)
-
-
-def mixed_grasps(object_boxes: np.ndarray, n: int, seed: int = 0) -> Grasps:
-    """A mixed grasp set around axis-aligned object boxes, for benchmarks and agreement tests.
-
-    Args:
-      object_boxes: (K, 2, 3) world AABB (min, max corners) of each object [m].
-      n: number of grasps.
-      seed: numpy Generator seed.
-    Returns:
-      `Grasps` cycling over kinds: top-down rim pinches (EGA1), inverted grasps at the top
-      centre (EGA2), wide grasps around the object (EGA5), side pinches at the top edge
-      (EGA3), side EGA4 just below the top edge, grasps inside the object's box (EGA1/3),
-      and each EGA in empty air beside the objects; positions jittered by a few mm.
-    """
-    rng = np.random.default_rng(seed)
-    boxes = np.asarray(object_boxes, float)
-    k = rng.integers(0, boxes.shape[0], n)
-    lo, hi = boxes[k, 0], boxes[k, 1]
-    centre = 0.5 * (lo + hi)
-    half = 0.5 * (hi - lo)
-    radius = np.min(half[:, :2], axis=1)
-    phi = rng.uniform(0, 2 * np.pi, n)
-    radial = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], -1)
-    tangent = np.stack([-np.sin(phi), np.cos(phi), np.zeros(n)], -1)
-    down = np.tile([0.0, 0.0, -1.0], (n, 1))
-    top = centre.copy()
-    top[:, 2] = hi[:, 2]
-    jit = rng.normal(0, 0.002, (n, 3))
-    kind = np.arange(n) % 9
-    pos = np.zeros((n, 3))
-    app = down.copy()
-    nrm = tangent.copy()
-    ega = np.full(n, EGA1)
-    delta = np.full(n, 0.04)
-    # 0: rim pinch from above, 1: EGA2 at the top centre, 2: EGA5 around the object
-    wall = 0.004  # rim points sit half a typical wall thickness inside the outline
-    pos[kind == 0] = (top + (radius - wall / 2)[:, None] * radial)[kind == 0]
-    pos[kind == 1] = (top - [0, 0, 0.005])[kind == 1]
-    ega[kind == 1], delta[kind == 1] = EGA2, 0.0
-    pos[kind == 2] = (top - [0, 0, 0.02])[kind == 2]
-    ega[kind == 2], delta[kind == 2] = EGA5, G.MAX_OPENING
-    # 3: side pinch at the top edge (approach radially inward), 4: EGA4 below the edge
-    side = kind == 3
-    pos[side] = (top + (radius - wall / 2)[:, None] * radial)[side]
-    app[side], nrm[side], ega[side] = -radial[side], np.tile([0, 0, 1.0], (side.sum(), 1)), EGA3
-    e4 = kind == 4
-    pos[e4] = (top + (radius - wall / 2)[:, None] * radial - [0, 0, 0.015])[e4]
-    app[e4], nrm[e4], ega[e4], delta[e4] = -radial[e4], tangent[e4], EGA4, 0.0
-    # 5: inside the object's box (solid objects: collision), 6-8: empty air beside it
-    pos[kind == 5] = centre[kind == 5]
-    ega[kind == 5] = np.where(rng.random((kind == 5).sum()) < 0.5, EGA1, EGA3)
-    air = kind >= 6
-    off = (radius + 0.15)[:, None] * radial
-    pos[air] = (centre + off + [0, 0, 0.05])[air]
-    ega[air] = rng.choice([EGA1, EGA2, EGA3, EGA4, EGA5], air.sum())
-    delta[air] = np.where(closes(ega[air]), np.where(ega[air] == EGA5, G.MAX_OPENING, 0.04), 0.0)
-    return make_grasps(pos + jit, app, nrm, ega, delta)

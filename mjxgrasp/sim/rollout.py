@@ -1,7 +1,7 @@
 """One grasp in MJX: `jax.lax.scan` over the protocol's steps, folding signals into a summary.
 
 `make_rollout(sim)` returns `rollout(position, approach, rpy, delta, ega) -> summary` for ONE
-grasp (shapes (3,), (3,), (3,), (), ()), pure and jittable; `mjxgrasp.sim.batch` vmaps it.
+grasp (shapes (3,), (3,), (3,), (), ()), pure and jittable; `mjxgrasp.sim.backend_mjx` vmaps it.
 Nothing per step is stored: the scan carries the MJX `Data` and the `outcomes` summary
 (a few floats per grasp), so memory per grasp is one `Data` whatever the step count.
 
@@ -93,34 +93,43 @@ def initial_data(sim: SimModel, d0, position, approach, rpy, delta):
     return d0.replace(qpos=qpos.at[jnp.asarray(sim.finger_qadr)].set(fingers))
 
 
+def _advance_fn(sim: SimModel, mx, mjx):
+    """(d, t, grasp arrays) -> MJX Data after protocol step t (controls of step t applied)."""
+    cfg = sim.cfg
+
+    def advance(d, t, position, approach, rpy, delta, ega):
+        ctrl = protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)
+        return mjx.step(mx, d.replace(ctrl=ctrl))
+
+    return advance
+
+
 def make_rollout(sim: SimModel, mx=None):
     """Pure single-grasp rollout for `sim` (see module docstring).
 
     Returns:
-      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> summary dict of
-      `outcomes.init` fields (float32 / bool), to be finalised with `outcomes.finalize`.
+      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> `RolloutSummary`
+      (float32 / int32 leaves), to be finalised with `outcomes.finalize`.
     """
     from mjxgrasp.sim import import_mjx
 
     mjx = import_mjx()
-
     cfg = sim.cfg
     mx = put_model(sim) if mx is None else mx
     d0 = mjx.make_data(mx)
-    sens = sim.sens
+    advance = _advance_fn(sim, mx, mjx)
     overflow = _overflow_fn(sim)
-    n_obj = sim.n_objects
     steps = jnp.arange(cfg.n_steps)
 
     def rollout(position, approach, rpy, delta, ega):
-        ctrl = lambda t: protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)  # noqa
-        d = initial_data(sim, d0, position, approach, rpy, delta).replace(ctrl=ctrl(0))
-        acc = outcomes.init((), n_obj, xp=jnp)
+        grasp = (position, approach, rpy, delta, ega)
+        d = initial_data(sim, d0, position, approach, rpy, delta)
+        acc = outcomes.init((), sim.n_objects, xp=jnp)
 
         def body(carry, t):
             d, acc = carry
-            d = mjx.step(mx, d.replace(ctrl=ctrl(t)))
-            acc = outcomes.update(acc, d.sensordata, t, sens, cfg, overflow(d), diverged(d),
+            d = advance(d, t, *grasp)
+            acc = outcomes.update(acc, d.sensordata, t, sim.sens, cfg, overflow(d), diverged(d),
                                   xp=jnp)
             return (d, acc), None
 
@@ -128,3 +137,26 @@ def make_rollout(sim: SimModel, mx=None):
         return acc
 
     return rollout
+
+
+def make_state_at(sim: SimModel, mx=None):
+    """Pure single-grasp function: the MJX `Data` after the first `steps` protocol steps.
+
+    Returns:
+      state_at(steps () int, position (3,), approach (3,), rpy (3,), delta (), ega ()) -> Data.
+      `steps` may be traced (one compile serves every step count): the same steps as the
+      rollout's scan, through `jax.lax.fori_loop`.
+    """
+    from mjxgrasp.sim import import_mjx
+
+    mjx = import_mjx()
+    mx = put_model(sim) if mx is None else mx
+    d0 = mjx.make_data(mx)
+    advance = _advance_fn(sim, mx, mjx)
+
+    def state_at(steps, position, approach, rpy, delta, ega):
+        d = initial_data(sim, d0, position, approach, rpy, delta)
+        body = lambda t, d: advance(d, t, position, approach, rpy, delta, ega)  # noqa: E731
+        return jax.lax.fori_loop(0, steps, body, d)
+
+    return state_at

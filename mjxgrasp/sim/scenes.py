@@ -82,8 +82,9 @@ _CLUTTER_RESTARTS = 100
 
 
 @dataclasses.dataclass(frozen=True)
-class StereoRig:
-    """A calibrated, rectified stereo pair.
+class RigDesign:
+    """The design of the scenes' stereo pair (the calibrated result is
+    `mjxgrasp.vision.rig.StereoRig`, read off the compiled cameras).
 
     Fields:
       baseline: m, right camera centre = left centre + baseline * left camera x axis.
@@ -108,7 +109,7 @@ class StereoRig:
         return 0.5 * self.height / math.tan(math.radians(self.fovy) / 2)
 
 
-STEREO = StereoRig()
+STEREO = RigDesign()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -274,7 +275,7 @@ def _bounding_points(scene: Scene) -> np.ndarray:
     return np.array(pts)
 
 
-def rig_poses(scene: Scene, rig: StereoRig = STEREO) -> dict:
+def rig_poses(scene: Scene, rig: RigDesign = STEREO) -> dict:
     """{'left': (pos (3,), quat (4,)), 'right': (pos, quat), 'target': (3,), 'distance': m}
     of the two cameras for `scene`.
 
@@ -387,17 +388,6 @@ def build_scene(
         cam.quat = quat
         cam.fovy = STEREO.fovy
     return spec
-
-
-def object_bodies(model: mujoco.MjModel) -> list[str]:
-    """Names of the movable object bodies (`obj_*` with a freejoint), in body order."""
-    out = []
-    for i in range(model.nbody):
-        b = model.body(i)
-        if b.name.startswith("obj_") and model.body_jntnum[i] == 1:
-            if model.jnt_type[model.body_jntadr[i]] == mujoco.mjtJoint.mjJNT_FREE:
-                out.append(b.name)
-    return out
 
 
 def save_xml(spec: mujoco.MjSpec, path) -> list[str]:

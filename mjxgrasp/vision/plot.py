@@ -80,7 +80,8 @@ def draw_primitives_3d(ax, prims: Primitives3D, length: float = 0.006, title: st
 
 
 def figure_1(path, left_image, prims3d: Primitives3D, prims2d: Primitives2D | None = None, right_image=None,
-             prims2d_right: Primitives2D | None = None, camera_frame: bool = False, title: str = ""):
+             prims2d_right: Primitives2D | None = None, camera_frame: bool = False, title: str = "",
+             fmt: str | None = None):
     """Write a Fig. 1 style PNG: 2D primitives over the image(s) and the 3D primitives.
 
     Args:
@@ -114,5 +115,5 @@ def figure_1(path, left_image, prims3d: Primitives3D, prims2d: Primitives2D | No
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format={"jpg": "jpeg"}.get(fmt, fmt))
     plt.close(fig)

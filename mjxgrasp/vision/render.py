@@ -20,9 +20,8 @@ import dataclasses
 
 import numpy as np
 
+from mjxgrasp.sim.objects import object_bodies
 from mjxgrasp.vision.rig import StereoRig
-
-OBJECT_PREFIX = "obj_"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -43,19 +42,6 @@ class StereoFrame:
     seg_left: np.ndarray
     seg_right: np.ndarray
     object_names: tuple[str, ...]
-
-
-def object_bodies(model) -> tuple[list[int], list[str]]:
-    """Body ids and names (prefix stripped) of the `obj_*` bodies, in body order."""
-    import mujoco
-
-    ids, names = [], []
-    for b in range(model.nbody):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
-        if name.startswith(OBJECT_PREFIX):
-            ids.append(b)
-            names.append(name[len(OBJECT_PREFIX):])
-    return ids, names
 
 
 def geom_object_index(model) -> np.ndarray:

@@ -121,11 +121,6 @@ class StereoRig:
         return self.K2 @ np.hstack([self.R, self.T[:, None]])
 
     @property
-    def right_centre(self) -> np.ndarray:
-        """(3,) centre of the right camera in the left camera frame, metres."""
-        return -self.R.T @ self.T
-
-    @property
     def left_centre_world(self) -> np.ndarray:
         """(3,) centre of the left camera in the world frame (the primitives' viewpoint)."""
         return self.T_world_left[:3, 3].copy()
@@ -265,9 +260,15 @@ class StereoRig:
 
         if not os.path.exists(path):
             raise FileNotFoundError(f"calibration file not found: {path}")
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+        if os.path.isdir(path):
+            raise ValueError(f"calibration {path} is a directory, not a file")
+        bad = f"cannot parse calibration file {path} (OpenCV FileStorage YAML expected)"
+        try:
+            fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+        except (cv2.error, SystemError):  # OpenCV raises these for text it cannot parse
+            raise ValueError(bad) from None
         if not fs.isOpened():
-            raise ValueError(f"cannot parse calibration file {path} (OpenCV FileStorage YAML expected)")
+            raise ValueError(bad)
         try:
             def mat(*names, required=True):
                 for n in names:
@@ -298,5 +299,7 @@ class StereoRig:
                 R=mat("R"), T=mat("T"), image_size=(w, h),
                 T_world_left=np.eye(4) if twl is None else twl,
             )
+        except (cv2.error, SystemError, TypeError):
+            raise ValueError(bad) from None
         finally:
             fs.release()

@@ -69,6 +69,11 @@ class StereoParams:
     support: bool = True  # figural continuity: drop matches no contour neighbour agrees with
     support_px: float = 2.0  # px, disparity agreement of a supporting neighbour
 
+    def __post_init__(self):
+        if not 0 < self.min_depth < self.max_depth:
+            raise ValueError(f"need 0 < min_depth < max_depth, got min_depth {self.min_depth} m, "
+                             f"max_depth {self.max_depth} m")
+
 
 @dataclasses.dataclass(frozen=True)
 class StereoMatches:

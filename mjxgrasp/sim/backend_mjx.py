@@ -1,9 +1,10 @@
-"""Many grasps in MJX: vmap over grasps, fixed-size chunks, all local devices.
+"""The MJX backend: many grasps at once, vmap over grasps, fixed-size chunks, all local devices.
 
 `MJXRunner(sim, chunk)` compiles one function for a chunk of `chunk` grasps (a multiple of
 `n_devices * sub_batch`; every chunk is padded to it, so there is exactly one compile) and
-`run(grasps)` streams `(start, stop, Outcomes)` chunk by chunk: host memory and device memory
-are bounded by the chunk, whatever the number of grasps (1M grasps = a host loop).
+`summaries(grasps)` runs them chunk by chunk: host memory and device memory are bounded by the
+chunk, whatever the number of grasps (1M grasps = a host loop). It implements the `Runner`
+protocol of `mjxgrasp.execute`, which owns the chunk loop, de-duplication and outcomes.
 
 - Devices: the chunk is split over a 1-D mesh of `jax.local_devices()` with `jax.shard_map`
   (inputs placed with a `NamedSharding`); each device runs its own shard.
@@ -16,14 +17,11 @@ are bounded by the chunk, whatever the number of grasps (1M grasps = a host loop
 - The next chunk is dispatched before the current one is fetched (JAX dispatch is async), so
   the host's outcome code overlaps the device's physics.
 - Matmuls are traced at "highest" precision (no TF32 on GPUs): see `MATMUL_PRECISION`.
-- Grasps with `valid == False` are not simulated: valid rows are packed, padded, run, and
-  the outcomes scattered back (invalid rows get code -1, `executed == False`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Iterator
 
 import jax
 import numpy as np
@@ -31,7 +29,7 @@ import numpy as np
 from mjxgrasp.sim import outcomes
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.sim.rollout import make_rollout
-from mjxgrasp.types import Grasps, Outcomes, take
+from mjxgrasp.types import Grasps, RolloutSummary, concat
 
 CPU_SUB_BATCH = 32
 # Float32 matmuls run as TF32 on recent GPUs by default; the constraint solver's small dense
@@ -94,50 +92,25 @@ class MJXRunner:
         with jax.default_matmul_precision(MATMUL_PRECISION):
             return self._fn(*placed)
 
-    def summaries(self, g: Grasps) -> dict:
-        """Raw summaries (numpy) of all grasps of `g` (assumed valid), chunk by chunk."""
-        parts = [s for _, _, s in self._stream(grasp_arrays(g), g.m)]
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
+    def summaries(self, g: Grasps) -> RolloutSummary:
+        """Summaries (numpy) of all grasps of `g` (assumed valid)."""
+        parts = [s for _, _, s in self.stream(g)]
+        return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
 
-    def _stream(self, arrays, m):
+    def stream(self, g: Grasps):
+        """Yield `(start, stop, RolloutSummary)` chunk by chunk over the rows of `g` (assumed
+        valid); chunk k + 1 is dispatched before chunk k is fetched."""
+        arrays, m = grasp_arrays(g), g.m
         pending = None
         for start in range(0, m, self.chunk):
             stop = min(m, start + self.chunk)
             out = self._dispatch([a[start:stop] for a in arrays])
             if pending is not None:
-                yield pending[0], pending[1], jax.tree.map(lambda x, n=pending[1] - pending[0]:
-                                                           np.asarray(x)[:n], pending[2])
+                yield self._fetch(*pending)
             pending = (start, stop, out)
         if pending is not None:
-            yield pending[0], pending[1], jax.tree.map(lambda x, n=pending[1] - pending[0]:
-                                                       np.asarray(x)[:n], pending[2])
+            yield self._fetch(*pending)
 
-    def run(self, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]:
-        """Stream `(start, stop, Outcomes)` over `g` in chunks of `self.chunk` input rows."""
-        return run_chunks(self, g)
-
-
-def run_chunks(runner, g: Grasps, chunk: int | None = None) -> Iterator[tuple[int, int, Outcomes]]:
-    """Shared chunk loop for both engines: `runner.summaries(valid grasps) -> dict`.
-
-    Yields `(start, stop, Outcomes)` for consecutive input rows; invalid rows are not run.
-    """
-    chunk = chunk or runner.chunk
-    cfg = runner.sim.cfg
-    valid = np.asarray(g.valid, bool)
-    for start in range(0, g.m, chunk):
-        stop = min(g.m, start + chunk)
-        idx = np.arange(start, stop)
-        run_idx = idx[valid[start:stop]]
-        summ = outcomes.init((stop - start,), runner.sim.n_objects)
-        if run_idx.size:
-            s = runner.summaries(take(g, run_idx))
-            for k in summ:
-                summ[k][valid[start:stop]] = s[k]
-        yield start, stop, outcomes.finalize(summ, np.asarray(g.ega)[start:stop], cfg,
-                                             valid[start:stop])
-
-
-def evaluate(runner, g: Grasps) -> Outcomes:
-    """All outcomes of `g` at once (tests, benchmarks)."""
-    return outcomes.concat([o for _, _, o in run_chunks(runner, g)])
+    @staticmethod
+    def _fetch(start, stop, out):
+        return start, stop, jax.tree.map(lambda x: np.asarray(x)[:stop - start], out)

@@ -6,9 +6,10 @@ from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
 from conftest import random_primitives
-from mjxgrasp import ega
+from mjxgrasp.erg import egas as ega
 from mjxgrasp.config import default_config
-from mjxgrasp.io import frame_matrix, make_primitives, rpy_to_matrix, to_numpy_grasps, validate_grasps
+from mjxgrasp.frames import frame_matrix, rpy_to_matrix, to_numpy
+from mjxgrasp.io import make_primitives, validate_grasps
 
 CFG = default_config()
 
@@ -85,7 +86,7 @@ def test_egas_match_loop_reference():
     p = random_primitives(rng, 20, viewpoint=(0.1, -0.3, 0.8))
     pi, pj = ega.all_pairs(20)
     ref = loop_reference(p, zip(pi, pj))
-    _check_against_reference(to_numpy_grasps(ega.egas(p, pi, pj, CFG)), ref, atol=5e-5)
+    _check_against_reference(to_numpy(ega.egas(p, pi, pj, CFG)), ref, atol=5e-5)
     _check_against_reference(ega.egas_numpy(p, pi, pj, CFG), ref, atol=1e-9)
 
 
@@ -93,7 +94,7 @@ def test_frames_orthonormal_right_handed_and_rpy_consistent():
     rng = np.random.default_rng(5)
     p = random_primitives(rng, 30)
     pi, pj = ega.all_pairs(30)
-    g = to_numpy_grasps(ega.egas(p, pi, pj, CFG))
+    g = to_numpy(ega.egas(p, pi, pj, CFG))
     validate_grasps(g)
     Rm = frame_matrix(g.approach, g.normal)
     np.testing.assert_allclose(np.einsum("mji,mjk->mik", Rm, Rm), np.broadcast_to(np.eye(3), Rm.shape), atol=1e-5)
@@ -118,8 +119,8 @@ def test_egas_equivariant_under_rigid_motion(seed, rseed, t):
                         phase=p.phase, color=p.color, xy=p.xy, theta=p.theta,
                         viewpoint=rot @ p.viewpoint + t)
     pi, pj = ega.all_pairs(N_PROP)
-    a = to_numpy_grasps(ega.egas(p, pi, pj, CFG))
-    b = to_numpy_grasps(ega.egas(q, pi, pj, CFG))
+    a = to_numpy(ega.egas(p, pi, pj, CFG))
+    b = to_numpy(ega.egas(q, pi, pj, CFG))
     np.testing.assert_array_equal(a.valid, b.valid)
     v = a.valid
     np.testing.assert_allclose(a.position[v] @ rot.T + t, b.position[v], atol=1e-5)
@@ -138,7 +139,7 @@ def _two(pos, dirs, viewpoint=(0, 0, 1)):
 def test_known_geometry_on_a_table_plane(impl):
     # two edges in the plane z = 0, viewer above: plane normal +z, top-down approach -z
     p = _two([[0, 0, 0], [0.1, 0.05, 0]], [[1, 0, 0], [0, 1, 0]])
-    g = to_numpy_grasps(impl(p, [0], [1], CFG))
+    g = to_numpy(impl(p, [0], [1], CFG))
     assert g.valid.all()
     np.testing.assert_allclose(g.approach[[0, 1, 2, 7]], np.tile([0, 0, -1.0], (4, 1)), atol=1e-6)
     np.testing.assert_allclose(np.abs(g.normal[0]), [1, 0, 0], atol=1e-6)  # EGA1 a = edge
@@ -153,7 +154,7 @@ def test_known_geometry_on_a_table_plane(impl):
     assert (g.pair_i[[1, 4, 6]] == 1).all() and (g.pair_i[[0, 2, 3, 5, 7]] == 0).all()
     np.testing.assert_allclose(g.delta, [0.04, 0.04, 0.0, 0.04, 0.04, 0.0, 0.0, 0.10])
     # viewer below the plane: every normal-based quantity flips
-    g2 = to_numpy_grasps(impl(_two([[0, 0, 0], [0.1, 0.05, 0]], [[1, 0, 0], [0, 1, 0]],
+    g2 = to_numpy(impl(_two([[0, 0, 0], [0.1, 0.05, 0]], [[1, 0, 0], [0, 1, 0]],
                                    viewpoint=(0, 0, -1)), [0], [1], CFG))
     np.testing.assert_allclose(g2.approach[0], [0, 0, 1.0], atol=1e-6)
     np.testing.assert_allclose(g2.position[5], [0, 0, CFG.ega4_eps], atol=1e-7)
@@ -167,12 +168,12 @@ def test_degenerate_pairs_are_invalid_and_finite(impl):
         ([[0, 0, 0], [0.1, 0, 0]], [[1, 0, 0], [0, 1, 0]], True),  # one on the line: plane of the other
     ]
     for pos, dirs, expect in cases:
-        g = to_numpy_grasps(impl(_two(pos, dirs), [0], [1], CFG))
+        g = to_numpy(impl(_two(pos, dirs), [0], [1], CFG))
         assert (g.valid == expect).all(), (pos, dirs)
         for f in ("position", "rpy", "approach", "normal", "delta"):
             assert np.isfinite(getattr(g, f)).all()
         validate_grasps(g)  # placeholders are proper frames too
-    g = to_numpy_grasps(impl(_two(*cases[2][:2]), [0], [1], CFG))
+    g = to_numpy(impl(_two(*cases[2][:2]), [0], [1], CFG))
     np.testing.assert_allclose(np.abs(g.approach[0]), [0, 0, 1], atol=1e-6)  # plane z = 0
 
 

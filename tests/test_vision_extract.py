@@ -8,7 +8,7 @@ import pytest
 
 from mjxgrasp import io
 from mjxgrasp.cli import main
-from mjxgrasp.vision.pipeline import SCENE_STEREO, extract_3d, ground_truth_errors, scene_primitives
+from mjxgrasp.vision.extract import SCENE_STEREO, extract_3d, ground_truth_errors, scene_primitives
 from mjxgrasp.vision.rig import StereoRig
 
 

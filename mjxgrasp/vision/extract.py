@@ -37,7 +37,6 @@ from mjxgrasp.vision.primitives import PrimitiveParams, as_rgb_float, extract_pr
 from mjxgrasp.vision.rig import StereoRig
 from mjxgrasp.vision.stereo import StereoMatches, StereoParams, match, reconstruct
 
-
 # The scenes' rig looks at the table from 0.6-0.8 m: every visible surface is within 0.2-2 m.
 # Searching that range instead of the generic 0.1-5 m removes mismatches of edges whose partner
 # is occluded (on the cup: inner rim edges matched ~3 m away, 1 m below the table).

@@ -28,7 +28,7 @@ primitive (away from the viewer). For the "j" variants (k = 1, 4, 6) the reporte
 (pair_i, pair_j) = (j, i): the gripper always sits at primitive `pair_i` (types.py).
 
 The rotation is the matrix with columns (a x n, a, n) and rpy its extrinsic x-y-z angles (see
-`mjxgrasp.io`), a proper right-handed orthonormal frame by construction.
+`mjxgrasp.frames`), a proper right-handed orthonormal frame by construction.
 
 Undefined frames -> valid = False with finite placeholder values (never NaN): coincident
 primitives, both primitives on the joining line (no plane), and for EGA1 an edge parallel to
@@ -46,7 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.io import frame_to_rpy
+from mjxgrasp.frames import frame_to_rpy
 from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, EGA5, Grasps, Primitives3D
 
 # EGA type of hypothesis k of a pair, and whether the gripper sits at j (pair reported swapped).

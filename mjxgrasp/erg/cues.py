@@ -4,7 +4,7 @@ Cue combinations (paper notation: "pl" co-planarity, "col" CO-COLORITY, "gr" col
 grouping): none, pl, col, pl+col, gr, gr+pl, gr+col, gr+pl+col. `parse_cues` accepts any order
 of the parts ("col+pl" = "pl+col").
 
-Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.ega`):
+Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.erg.egas`):
 - Without grouping, the pairs are the unordered primitive pairs i < j that pass the active
   relations: "pl" = cop >= cop_min AND plane_ok (a pair without a plane can give no grasp
   plane, so it is not co-planar evidence); "col" = coc >= coc_min. `none` takes every pair,
@@ -27,11 +27,11 @@ import dataclasses
 
 import numpy as np
 
-from mjxgrasp import ega as ega_mod
-from mjxgrasp import grouping
+from mjxgrasp import frames
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.io import to_numpy_grasps
-from mjxgrasp.relations import relations, to_numpy
+from mjxgrasp.erg import egas as ega_mod
+from mjxgrasp.erg import grouping
+from mjxgrasp.erg.relations import relations, to_numpy
 from mjxgrasp.types import Grasps, Groups, Primitives3D, Relations
 
 CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
@@ -53,7 +53,9 @@ class Cues:
 def parse_cues(text: str) -> Cues:
     """'gr+pl+col' -> Cues(gr=True, pl=True, col=True). Unknown -> ValueError listing CUES."""
     raw = str(text).strip().lower()
-    parts = [p.strip() for p in raw.split("+")] if raw not in ("", "none") else []
+    if not raw:
+        raise ValueError(f"empty cues; valid: {', '.join(CUES)}")
+    parts = [p.strip() for p in raw.split("+")] if raw != "none" else []
     if any(p not in _PARTS for p in parts) or len(set(parts)) != len(parts):
         raise ValueError(f"unknown cues {text!r}; valid: {', '.join(CUES)}")
     return Cues(gr="gr" in parts, pl="pl" in parts, col="col" in parts)
@@ -161,4 +163,4 @@ def generate(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None =
     """The hypotheses of one cue combination: 8 per qualifying pair, pair-major (NumPy)."""
     cfg = cfg or default_config()
     sel = select(prims, cues, cfg, rel)
-    return to_numpy_grasps(ega_mod.egas(prims, sel.pair_i, sel.pair_j, cfg))
+    return frames.to_numpy(ega_mod.egas(prims, sel.pair_i, sel.pair_j, cfg))

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from conftest import random_primitives
-from mjxgrasp import ega, grouping, hypotheses as H, synthetic
+from mjxgrasp import synthetic
+from mjxgrasp.erg import cues as H, egas as ega, grouping
 from mjxgrasp.config import default_config, parse_sets, replace
-from mjxgrasp.relations import relations, to_numpy
+from mjxgrasp.erg.relations import relations, to_numpy
 
 CFG = default_config()
 
@@ -118,9 +119,9 @@ def test_config_overrides_from_flat_strings():
     assert isinstance(cfg.chunk_size, int)
     assert default_config().replace(coc_min=0.5).coc_min == 0.5
     assert default_config().cop_min == 0.9  # defaults are not mutated
-    with pytest.raises(ValueError, match=r"unknown config field\(s\) \['cop'\]; valid: .*cop_min"):
+    with pytest.raises(ValueError, match=r"unknown setting\(s\) \['cop'\]; valid: .*cop_min"):
         replace(default_config(), {"cop": 1})
-    with pytest.raises(ValueError, match="chunk_size expects int, got '2.5'"):
+    with pytest.raises(ValueError, match="setting chunk_size expects int, got '2.5'"):
         replace(default_config(), {"chunk_size": "2.5"})
     with pytest.raises(ValueError, match="cop_min expects float"):
         replace(default_config(), {"cop_min": "high"})

@@ -1,0 +1,78 @@
+"""Argument checks shared by the commands: every check runs before any work is done.
+
+Each raises `ValueError` (or `FileNotFoundError`) with one line naming the argument, the file
+and the problem; `mjxgrasp.cli` prints it and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
+
+
+def say(message: str) -> None:
+    """A status line ("wrote ...", progress notes): always on stderr, so stdout carries data."""
+    print(message, file=sys.stderr, flush=True)
+
+
+def input_file(flag: str, path: str) -> str:
+    """`path` must be an existing regular file."""
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{flag} {path!r}: no such file")
+    if os.path.isdir(path):
+        raise ValueError(f"{flag} {path!r} is a directory, not a file")
+    return path
+
+
+def output_file(flag: str, path: str, suffixes: tuple[str, ...] | None = None) -> str:
+    """`path` must be writable as a file: not a directory, its folder existing, and (when
+    `suffixes` is given) one of those file types."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{flag} {path!r} is a directory, not a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} is not writable")
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise ValueError(f"{flag} {path!r}: the file type must be one of {', '.join(suffixes)}")
+    return path
+
+
+def output_dir(flag: str, path: str) -> Path:
+    """`path` must be a directory or creatable as one (not an existing file)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{flag} {path!r} is an existing file, not a directory")
+    for parent in p.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"{flag} {path!r}: {str(parent)!r} is a file, not a directory")
+            break
+    return p
+
+
+def at_least(flag: str, value, minimum):
+    """`value` (may be None: the default) must be >= `minimum`."""
+    if value is not None and value < minimum:
+        raise ValueError(f"{flag} must be >= {minimum}, got {value}")
+    return value
+
+
+def image_size(flag: str, text: str, largest: int = 4096) -> tuple[int, int]:
+    """'WxH' -> (w, h), each in [16, largest] (the offscreen framebuffer's practical range)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"{flag} must be WxH, e.g. 640x480, got {text!r}") from None
+    if not (16 <= w <= largest and 16 <= h <= largest):
+        raise ValueError(f"{flag} {text!r}: width and height must be in 16..{largest} px")
+    return w, h
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with the command's own word on what was kept (`mjxgrasp.cli` prints it)."""

@@ -1,0 +1,221 @@
+"""The execution stage: grasps -> outcomes, in MJX or in MuJoCo's C engine.
+
+Everything that executes grasps goes through this module: commands, the pipeline, experiments
+and benchmarks.
+
+- `Runner` is the protocol both engines implement (`mjxgrasp.sim.backend_mjx.MJXRunner`,
+  `mjxgrasp.sim.backend_c.CRunner`): a `sim`, a `chunk` size and
+  `stream(grasps) -> (start, stop, RolloutSummary)` over grasps that are all valid.
+- `make_runner(sim, backend)` picks the engine and its device-aware defaults (below).
+- `run_chunks(runner, grasps)` streams `(start, stop, Outcomes)` over consecutive input rows:
+  invalid rows (`valid == False`) are never simulated (code -1, `executed == False`), valid
+  rows are packed into full chunks, and MJX dispatches the next chunk before fetching the
+  current one. `evaluate` collects everything; `execute_unique` runs each distinct grasp of
+  several hypothesis sets once.
+- `replay(sim, grasps, row)` runs one grasp in the C engine step by step, with the states at
+  chosen steps and the first touch before the target pose: what `mjxgrasp show`, the
+  failure-cause and contact-comparison experiments look at.
+
+Backend defaults (`make_runner`):
+  auto  MJX where JAX has an accelerator, else MuJoCo C on all cores (MJX on a CPU is ~50x
+        slower than C threads; it is for tests).
+  mjx   chunk 4096 grasps on an accelerator, 128 on a CPU (run in vmaps of 32: larger vmaps
+        can hang XLA:CPU, see `backend_mjx`).
+  c     chunk 256 grasps per `mujoco.rollout` call, threads = all cores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Callable, Iterator, Protocol
+
+import numpy as np
+
+from mjxgrasp.sim import outcomes
+from mjxgrasp.sim.model import SimModel
+from mjxgrasp.types import Grasps, Outcomes, RolloutSummary, concat, take
+
+BACKENDS = ("auto", "mjx", "c")
+MJX_CHUNK_ACCELERATOR = 4096
+MJX_CHUNK_CPU = 128
+C_CHUNK = 256
+
+
+class Runner(Protocol):
+    """A grasp executor for one `SimModel`."""
+
+    sim: SimModel
+    chunk: int
+
+    def stream(self, g: Grasps) -> Iterator[tuple[int, int, RolloutSummary]]:
+        """Summaries of consecutive row ranges of `g` (every row valid)."""
+
+
+def accelerator() -> bool:
+    """Whether JAX's default backend is an accelerator (imports JAX)."""
+    import jax
+
+    return jax.default_backend() != "cpu"
+
+
+def resolve_backend(backend: str) -> str:
+    """'auto' -> 'mjx' when JAX has an accelerator, else 'c'; 'mjx' and 'c' unchanged."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if backend != "auto":
+        return backend
+    return "mjx" if accelerator() else "c"
+
+
+def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
+                nthread: int | None = None, devices=None) -> Runner:
+    """The executor of `sim` on `backend` ('auto', 'mjx' or 'c'), with the defaults above.
+
+    Args:
+      sim: the compiled scene (`mjxgrasp.sim.model.build_model`).
+      backend: 'auto', 'mjx' or 'c'.
+      chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
+      nthread: C threads (default: all cores).
+      devices: MJX devices to shard over (default: all local devices).
+    Raises:
+      ValueError: unknown backend, chunk < 1 or nthread < 1.
+    """
+    backend = resolve_backend(backend)
+    if chunk is not None and chunk < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk}")
+    if nthread is not None and nthread < 1:
+        raise ValueError(f"nthread must be >= 1, got {nthread}")
+    if backend == "mjx":
+        from mjxgrasp.sim.backend_mjx import MJXRunner
+
+        default = MJX_CHUNK_ACCELERATOR if accelerator() else MJX_CHUNK_CPU
+        return MJXRunner(sim, chunk=chunk or default, devices=devices)
+    from mjxgrasp.sim.backend_c import CRunner
+
+    return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK)
+
+
+def backend_name(runner: Runner) -> str:
+    """'mjx' or 'c'."""
+    from mjxgrasp.sim.backend_c import CRunner
+
+    return "c" if isinstance(runner, CRunner) else "mjx"
+
+
+def run_chunks(runner: Runner, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]:
+    """Yield `(start, stop, Outcomes)` for consecutive input rows of `g` (module docstring)."""
+    sim = runner.sim
+    valid = np.asarray(g.valid, bool)
+    ega = np.asarray(g.ega)
+    rows = np.flatnonzero(valid)
+    prev = 0
+    stream = runner.stream(take(g, rows)) if rows.size else iter(())
+    for _, end, part in stream:
+        stop = g.m if end == rows.size else int(rows[end - 1]) + 1
+        mask = valid[prev:stop]
+        full = outcomes.scatter(outcomes.init((stop - prev,), sim.n_objects), mask, part)
+        yield prev, stop, outcomes.finalize(full, ega[prev:stop], sim.cfg, mask)
+        prev = stop
+    if prev < g.m:  # only rows that are not run are left
+        mask = valid[prev:]
+        yield prev, g.m, outcomes.finalize(outcomes.init((g.m - prev,), sim.n_objects),
+                                           ega[prev:], sim.cfg, mask)
+
+
+def evaluate(runner: Runner, g: Grasps) -> Outcomes:
+    """All outcomes of `g` at once."""
+    return concat([o for _, _, o in run_chunks(runner, g)])
+
+
+def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None = None) -> dict:
+    """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
+
+    Hypotheses are identified by (pair_i, pair_j, ega) and their pose: the grouped cue
+    combinations share most of their representative pairs. `progress(n, total)` is called
+    chunk by chunk with the number of distinct grasps just finished and their total.
+    """
+    names = list(grasp_sets)
+    if not names:
+        return {}
+    allg = concat([grasp_sets[k] for k in names])
+    if allg.m == 0:
+        empty = outcomes.finalize(outcomes.init((0,), runner.sim.n_objects), np.zeros(0, int),
+                                  runner.sim.cfg, np.zeros(0, bool))
+        return {k: empty for k in names}
+    key = np.concatenate([np.stack([allg.pair_i, allg.pair_j, allg.ega], 1).astype(np.float64),
+                          np.round(np.asarray(allg.position, np.float64), 7)], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    parts = []
+    for start, stop, out in run_chunks(runner, take(allg, first)):
+        parts.append(out)
+        if progress:
+            progress(stop - start, first.size)
+    done = concat(parts)
+    result, offset = {}, 0
+    for k in names:
+        m = grasp_sets[k].m
+        result[k] = take(done, inverse.reshape(-1)[offset:offset + m])
+        offset += m
+    return result
+
+
+# -- one grasp, step by step, in the C engine ---------------------------------------------------
+
+
+@dataclasses.dataclass
+class Replay:
+    """One grasp replayed in MuJoCo C (`replay`).
+
+    Fields:
+      outcome: Outcomes of the grasp (one row), None when the replay stopped early (`until`).
+      states: {step: MjData copy after that step} for the requested steps.
+      first_touch: the first gripper contact above `f_contact` before the target pose
+        (`mjxgrasp.sim.contacts.Touch`: step, part, touched, force), None if there was none.
+    """
+
+    outcome: Outcomes | None
+    states: dict
+    first_touch: object
+
+
+def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None) -> Replay:
+    """Replay grasp `row` of `g` in the C engine from the C backend's initial state, with its
+    controls, one `mj_step` at a time (the same physics as `mujoco.rollout`).
+
+    Args:
+      keep: steps whose state (after the step) is copied into `Replay.states`.
+      until: stop after this many steps (default: the whole protocol).
+    """
+    import mujoco
+
+    from mjxgrasp.sim import backend_c
+    from mjxgrasp.sim.contacts import gripper_bodies, gripper_touches
+
+    m, cfg = sim.mj_model, sim.cfg
+    one = take(g, [row])
+    n = cfg.n_steps if until is None else min(int(until), cfg.n_steps)
+    state0 = backend_c.initial_states(sim, one)[0]
+    ctrl = backend_c.controls(sim, one)[0]
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, state0, backend_c.STATE)
+    keep = set(int(k) for k in keep)
+    gripper = gripper_bodies(m)
+    acc = outcomes.init((), sim.n_objects)
+    states, first = {}, None
+    for t in range(n):
+        d.ctrl[:] = ctrl[t]
+        mujoco.mj_step(m, d)
+        acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
+        if first is None and t < cfg.phases.settle:
+            touches = gripper_touches(m, d, t, cfg.f_contact, gripper)
+            first = touches[0] if touches else None
+        if t in keep:
+            states[t] = mujoco.MjData(m)
+            mujoco.mj_copyData(states[t], m, d)
+    out = None
+    if n == cfg.n_steps:
+        acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
+                                for f in dataclasses.fields(acc)})
+        out = outcomes.finalize(acc, one.ega, cfg)
+    return Replay(outcome=out, states=states, first_touch=first)

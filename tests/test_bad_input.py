@@ -1,0 +1,262 @@
+"""Bad input through the command line, as a new user would give it: every case exits with
+status 2 and one line naming the argument or file and the problem, with no traceback, and
+leaves no output file behind (or the complete previous one untouched)."""
+
+import os
+
+import numpy as np
+import pytest
+from conftest import grasps_of, hand_cases
+
+from mjxgrasp import cli, io
+from mjxgrasp.sim.model import build_model
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bad")
+    g = grasps_of(hand_cases(build_model("cup")))
+    io.save_grasps_csv(d / "H.csv", g)
+    prims = _prims()
+    io.save_primitives(d / "P.npz", prims)
+    return d, g
+
+
+def _prims():
+    from conftest import random_primitives
+
+    return random_primitives(np.random.default_rng(0), 12)
+
+
+def _fails(capsys, argv, *fragments):
+    rc = cli.main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for f in fragments:
+        assert f.lower() in err.lower(), err
+    return err
+
+
+def _evaluate(d, *extra):
+    return ["evaluate", "--scene", "cup", "--no-progress", "--backend", "c", *extra]
+
+
+# ---------------------------------------------------------------- files that are not what they say
+
+def test_npy_saved_as_npz(files, capsys):
+    d, _ = files
+    np.save(d / "arr.npy", np.zeros((4, 3)))
+    os.replace(d / "arr.npy", d / "arr.npz")
+    _fails(capsys, ["hypotheses", "--primitives", d / "arr.npz", "--count-only"],
+           "arr.npz", "single .npy array")
+
+
+def test_garbage_npz_never_suggests_unsafe_loading(files, capsys):
+    d, _ = files
+    (d / "junk.npz").write_bytes(os.urandom(200))
+    err = _fails(capsys, ["hypotheses", "--primitives", d / "junk.npz", "--count-only"],
+                 "junk.npz", "not a zip archive")
+    assert "allow_pickle" not in err and "pickle" not in err
+
+
+def test_calibration_that_is_not_yaml(files, capsys):
+    d, _ = files
+    (d / "c.yaml").write_text("this: [is, {not opencv\n")
+    (d / "L.png").write_bytes(b"")
+    _fails(capsys, ["primitives", "--left", d / "L.png", "--right", d / "L.png",
+                    "--calib", d / "c.yaml", "--out", d / "P2.npz"], "cannot parse calibration")
+    assert not (d / "P2.npz").exists()
+
+
+def test_binary_grasp_csv(files, capsys):
+    d, _ = files
+    (d / "bin.csv").write_bytes(bytes(range(256)) * 4)
+    _fails(capsys, _evaluate(d, "--grasps", d / "bin.csv", "--out", d / "R_bin.csv"),
+           "bin.csv", "not a text file")
+    assert not (d / "R_bin.csv").exists()
+
+
+def test_torn_grasp_row(files, capsys):
+    d, _ = files
+    lines = (d / "H.csv").read_text().split("\n")
+    (d / "torn.csv").write_text("\n".join(lines[:3] + [lines[3][:20]]) + "\n")
+    err = _fails(capsys, _evaluate(d, "--grasps", d / "torn.csv", "--out", d / "R_torn.csv"),
+                 "torn.csv", "row 2 has")
+    assert "usecols" not in err
+    assert not (d / "R_torn.csv").exists()
+
+
+def test_nan_row_names_the_file(files, capsys):
+    d, _ = files
+    lines = (d / "H.csv").read_text().split("\n")
+    cells = lines[2].split(",")
+    cells[3] = "nan"
+    (d / "nan.csv").write_text("\n".join(lines[:2] + [",".join(cells)] + lines[3:]))
+    _fails(capsys, _evaluate(d, "--grasps", d / "nan.csv", "--out", d / "R_nan.csv"),
+           "nan.csv", "NaN at rows [1]")
+
+
+def test_directories_given_as_files(files, capsys):
+    d, _ = files
+    _fails(capsys, _evaluate(d, "--grasps", d, "--out", d / "R_dir.csv"), "--grasps", "directory")
+    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d), "--out", "directory")
+    _fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--out", d], "--out", "directory")
+
+
+# ---------------------------------------------------------------- arguments out of range
+
+@pytest.mark.parametrize("n", [-3, 0])
+def test_nthread_must_be_positive(files, capsys, n):
+    d, _ = files
+    out = d / f"R_n{n}.csv"
+    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", out, "--nthread", n),
+           "--nthread must be >= 1")
+    assert not out.exists() and not os.path.exists(f"{out}.partial")
+
+
+def test_output_folder_missing_is_named(files, capsys):
+    d, _ = files
+    err = _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", "/nodir/R.csv"),
+                 "/nodir/R.csv", "folder '/nodir' does not exist")
+    assert ".partial" not in err and ".tmp" not in err
+
+
+@pytest.mark.parametrize("size,fragment", [("10000x10000", "16..4096"), ("0x0", "16..4096"),
+                                           ("big", "must be WxH")])
+def test_show_size(files, capsys, size, fragment):
+    d, _ = files
+    _fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
+                    "--out", d / "s.png", "--size", size], "--size", fragment)
+    assert not (d / "s.png").exists()
+
+
+def test_show_output_without_image_type(files, capsys):
+    d, _ = files
+    _fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
+                    "--out", d / "noext"], "file type must be one of")
+    assert not (d / "noext").exists()
+
+
+@pytest.mark.parametrize("extra,fragment", [
+    (["--width", 20, "--height", 20], "--width must be >= 64"),
+    (["--min-depth", 3, "--max-depth", 1], "min_depth < max_depth"),
+    (["--min-depth", 0], "--min-depth must be > 0"),
+])
+def test_primitives_render_arguments(files, capsys, extra, fragment):
+    d, _ = files
+    _fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P3.npz", *extra], fragment)
+    assert not (d / "P3.npz").exists()
+
+
+def test_primitives_bad_plot_path_before_any_work(files, capsys):
+    d, _ = files
+    _fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P4.npz",
+                    "--plot", "/nodir/fig.png"], "--plot", "does not exist")
+    assert not (d / "P4.npz").exists()
+
+
+@pytest.mark.parametrize("cues,fragment", [("", "comma-separated"), ("gr,,pl", "comma-separated"),
+                                           ("gr+xx", "unknown cues")])
+def test_run_cues(files, capsys, cues, fragment):
+    d, _ = files
+    _fails(capsys, ["run", "--scene", "cup", "--cues", cues, "--out-dir", d / "run_c"], fragment)
+    assert not (d / "run_c").exists()
+
+
+def test_hypotheses_empty_cues(files, capsys):
+    d, _ = files
+    _fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--cues", "", "--out",
+                    d / "Hc.csv"], "empty cues")
+
+
+def test_run_out_dir_is_a_file(files, capsys):
+    d, _ = files
+    _fails(capsys, ["run", "--scene", "cup", "--out-dir", d / "H.csv"], "existing file")
+
+
+def test_unknown_set_name(files, capsys):
+    d, _ = files
+    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
+                             "--set", "dtt=1"), "unknown setting", "dtt")
+    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
+                             "--set", "dt"), "NAME=VALUE")
+
+
+# ---------------------------------------------------------------- nothing half-written
+
+def test_interrupted_hypotheses_leave_the_previous_file(files, capsys, monkeypatch):
+    d, _ = files
+    out = d / "Hint.csv"
+    assert cli.main(["hypotheses", "--primitives", str(d / "P.npz"), "--cues", "none",
+                     "--out", str(out)]) == 0
+    before = out.read_bytes()
+
+    def torn(f, table, **kw):  # write half, then Ctrl-C
+        f.write("1,2,3")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savetxt", torn)
+    rc = cli.main(["hypotheses", "--primitives", str(d / "P.npz"), "--cues", "none",
+                   "--out", str(out)])
+    assert rc == 130 and "nothing was written" in capsys.readouterr().err
+    assert out.read_bytes() == before
+    assert [p.name for p in d.iterdir() if p.name.startswith(".Hint")] == []
+
+
+def test_interrupted_run_keeps_previous_outputs(files, capsys, monkeypatch):
+    from mjxgrasp import pipeline
+
+    d, _ = files
+    out = d / "run_prev"
+    out.mkdir()
+    (out / "primitives.npz").write_bytes(b"previous")
+    (out / "table1.csv").write_text("previous\n")
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pipeline, "erg_scene", interrupted)
+    import mjxgrasp.vision.extract as extract
+
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (_prims(), {}))
+    rc = cli.main(["run", "--scene", "cup", "--backend", "c", "--out-dir", str(out)])
+    assert rc == 130 and "nothing was written" in capsys.readouterr().err
+    assert (out / "primitives.npz").read_bytes() == b"previous"
+    assert (out / "table1.csv").read_text() == "previous\n"
+
+
+def test_interrupted_evaluate_says_where_the_rows_are(files, capsys, monkeypatch):
+    from mjxgrasp import execute
+
+    d, g = files
+    out = d / "R_int.csv"
+    real = execute.run_chunks
+
+    def one_chunk_then_stop(runner, grasps):
+        it = real(runner, grasps)
+        yield next(it)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(execute, "run_chunks", one_chunk_then_stop)
+    rc = cli.main(_evaluate(d, "--grasps", str(d / "H.csv"), "--out", str(out), "--chunk", "4"))
+    err = capsys.readouterr().err
+    assert rc == 130 and f"{out}.partial" in err and "resume" in err
+    rows = open(f"{out}.partial").read().strip().split("\n")
+    assert len(rows) == 1 + 4 and not out.exists()
+    monkeypatch.undo()
+    assert cli.main(_evaluate(d, "--grasps", str(d / "H.csv"), "--out", str(out))) == 0
+    assert len(open(out).read().strip().split("\n")) == 1 + g.m
+
+
+def test_grasps_of_another_scene_are_flagged(files, capsys):
+    from mjxgrasp.frames import make_grasps
+
+    d, _ = files
+    far = make_grasps([[1.5, 1.5, 0.3], [1.6, 1.5, 0.3]], [[0, 0, -1.0]] * 2, [[0, 1.0, 0]] * 2,
+                      1, 0.04)
+    io.save_grasps_csv(d / "far.csv", far)
+    assert cli.main(_evaluate(d, "--grasps", str(d / "far.csv"), "--out",
+                              str(d / "R_far.csv"))) == 0
+    err = capsys.readouterr().err
+    assert "2 of 2 grasps" in err and "another scene" in err
