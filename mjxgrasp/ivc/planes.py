@@ -1,0 +1,603 @@
+"""Plane hypotheses on a stereo wireframe, ranked by their grasp-point support (IVC sec. 6, eq. 1).
+
+Input (the contract of the wireframe and grasp-point stages):
+  points (P, 3) m, world frame (z up, table at z = 0); contour (P,) int, the points of one
+  contour consecutive and ordered along it; prob (P,) in [0, 1], the grasp-point probability
+  P(p_j); is_local_max (P,) bool, the point lies in a patch that is a local maximum of the
+  probability map. The wireframe's left-image pixels are not needed by this stage.
+
+The search (`search_planes`, one routine for every seeding strategy, which only supplies the
+order in which p1 is tried):
+  1. p1: the next point of the seed order that is not yet an inlier of an accepted plane.
+  2. p2: on p1's contour, the point farthest from p1 with `p2_min <= |p2 - p1| <= p2_max`
+     (nearby but not so close that the line p1 p2 is ill-defined); no such point: next seed.
+  3. p3: every point of the other contours whose distance from the line p1 p2 is at least
+     `min_tri_height` (a point on that line defines no plane). All candidates are scored at
+     once: the plane through (p1, p2, p3) and the fraction of each of the three contour regions
+     (below) within `screen_factor * tau` of it; the score is the smallest of the three
+     fractions, and candidates scoring at least `accept_frac` go on.
+  4. Several planes per p1 (p1 on an edge lies on two faces): from the best-scored candidate
+     down, a candidate is picked and every candidate whose p3 lies on the picked plane (within
+     the screening tolerance) is dropped, up to `max_planes_per_seed` picks.
+  5. RANSAC over the contour regions of p1, p2, p3, all picks at once: `ransac_iters` planes,
+     each through one random point of each region (three points of the region union would
+     mostly fall on the straight stretch through p1 and p2), scored by the number of region
+     points within `tau`; the best is refitted to its region inliers (least squares).
+  6. Accepted when at least `accept_frac` of each of the three regions lies within `tau` of
+     the optimised plane (the paper's "enough contour points neighbouring p1, p2 and p3").
+  7. Least-squares regression on all points within `tau` of it, repeated `refit_iters` times
+     (each fit on the inliers of the previous plane). An inlier is a point within `tau` on a
+     contour of which at least `min_contour_inliers` points are within `tau`: the paper fits
+     "contour points", and a lone point where a contour crosses the plane (or a scattered
+     false match) would otherwise tilt the PCA axes, the wrist and the extent of the plane;
+     whole false-match contours near the plane still count, as the paper intends. Regression is orthogonal (total
+     least squares = PCA: the normal is the smallest eigenvector of the inliers' covariance),
+     since the planes have any orientation and `z = ax + by + c` fails on vertical faces.
+  8. PCA of the inliers: eigenvalues lambda1 >= lambda2 >= lambda3 of the (1/n) covariance, in
+     m^2. Degenerate planes are dropped before they can claim points: fewer than `min_inliers`
+     inliers, or lambda2 / lambda1 < `min_ratio` (a single straight edge, extent in one
+     direction only). Otherwise the plane is kept and its inliers become unavailable as p1
+     (they may still serve as p2 or p3, as the paper restricts only p1).
+  9. After the last seed: normals are oriented away from the mean of all wireframe points
+     (all P of them, outliers included, as written), the support of eq. (1) is computed,
+     planes are sorted by support (best first, stable) and near-duplicates removed.
+
+Seeding strategies (`seed_order`), the comparison of IVC sec. 7:
+  proposed: the points with `is_local_max`, highest probability first (ties: lower index);
+    all of them are considered, as in the paper.
+  random: a permutation of all points from the given Generator.
+  longest_first: the points of the longest contour (most points: points are sampled evenly in
+    the image, so this is the image length) in order along it, then the next longest, ...
+  Budget: the search stops after `budget` seeds have been tried (available seeds; skipped
+  ones do not count). For proposed it is the number of local maxima; random and longest_first
+  get the same number (the paper compares the strategies for speed and reliability, so each
+  gets as many tries as the proposed one), or all P points when there are no local maxima.
+  `seed_budget > 0` caps all three.
+
+Support, eq. (1): support = sum_j w(p_j) P(p_j) / (lambda1 + lambda2), the sum over ALL P
+points (as written, not the inliers), d the orthogonal point-plane distance.
+  The printed weight w = 1 - 2 / (1 + exp(-d)) is 0 at d = 0 and falls to -1 as d grows: it
+  would make every point, the close ones most weakly, count against the plane, and the text
+  says the opposite ("support from points that are close"). With d in metres it is also nearly
+  constant (d ~ 1e-3 gives w ~ -5e-4). The reading taken: the logistic decay
+  w(d) = 2 - 2 / (1 + exp(-d / s)) = 1 - tanh(d / 2s), i.e. the printed expression plus one
+  with the distance measured in units of a scale s: w(0) = 1, w(s) = 0.54, w(3 s) = 0.09,
+  w -> 0 far away; in (0, 1] for d >= 0. s = `weight_scale`, 5 mm by default (the inlier
+  distance tau: a point at tau still counts half).
+  lambda1 + lambda2 in m^2 (the (1/n) covariance), so support is in m^-2. It is not divided by
+  P: supports compare planes of one wireframe.
+
+Near-duplicates: planes q and r (q of higher support) are duplicates when their normals are
+within `dup_angle_deg` (|n_q . n_r| >= cos, sign-free) and their inlier sets overlap by at
+least `dup_overlap` of the smaller set (|I_q & I_r| / min(|I_q|, |I_r|)); r is removed.
+`dup_angle_deg = 0` disables the removal. Removing assigned points already avoids most
+duplicates; what is left is typically a face found again from a seed on its other edge.
+
+Everything is NumPy (float64): the per-seed candidate scoring (all p3 at once, (C, K) region
+distances), the RANSAC (picks x iterations x region points) and the refits ((P,) distances)
+are vectorised; only the loop over seeds is Python. The number of planes is data-dependent,
+so the bundle is not padded (it is not meant to cross jit).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import numpy as np
+
+Array = Any
+
+STRATEGIES = ("proposed", "random", "longest_first")
+
+
+def _pytree(cls):
+    """Frozen dataclass registered as a pytree; fields with metadata static=True are metadata."""
+    cls = dataclasses.dataclass(frozen=True)(cls)
+    data, meta = [], []
+    for f in dataclasses.fields(cls):
+        (meta if f.metadata.get("static", False) else data).append(f.name)
+    return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
+
+
+@_pytree
+class Planes:
+    """Plane hypotheses pi_i = (n_i, mu_i) of one wireframe, sorted by support, best first.
+
+    Fields (Q planes, P wireframe points):
+      normal: (Q, 3) float, unit normal, oriented away from the mean of all wireframe points.
+      centre: (Q, 3) float, mu_i, mean of the inliers (on the plane), metres.
+      support: (Q,) float, eq. (1), m^-2 (see module docstring).
+      eigenvalues: (Q, 3) float, lambda1 >= lambda2 >= lambda3 of the inliers' covariance, m^2.
+      eigenvectors: (Q, 3, 3) float, columns e1, e2, e3 for lambda1..3; e3 == normal and
+        e1 x e2 = e3 (right-handed). e1 is the major in-plane axis, e2 the minor one.
+      extent: (Q, 2) float, range of the inliers along e1 and e2, metres.
+      n_inliers: (Q,) int, number of inliers.
+      inlier: (Q, P) bool, points to which the final plane was fitted (within tau of the
+        previous refit iterate).
+      seed: (Q,) int, index of the p1 that produced the plane.
+      seeds_tried: int (static), number of seeds tried by the search (skipped ones excluded).
+    """
+
+    normal: Array
+    centre: Array
+    support: Array
+    eigenvalues: Array
+    eigenvectors: Array
+    extent: Array
+    n_inliers: Array
+    inlier: Array
+    seed: Array
+    seeds_tried: int = dataclasses.field(default=0, metadata={"static": True})
+
+    @property
+    def q(self) -> int:
+        return int(self.support.shape[0])
+
+
+@dataclasses.dataclass(frozen=True)
+class PlaneConfig:
+    """Every threshold of the plane search (units in brackets).
+
+    Fields:
+      tau: [m] inlier distance (RANSAC, acceptance, regression, assignment).
+      screen_factor: [1] the (p1, p2, p3) plane screens candidates at `screen_factor * tau`
+        (the three-point plane is tilted by the depth noise of its points; RANSAC fixes it).
+      p2_min, p2_max: [m] distance of p2 from p1 on p1's contour.
+      region_half: [points] a contour region is up to this many points each side of its centre
+        along the contour ...
+      region_radius: [m] ... and within this distance of it (cuts false-match jumps).
+      min_tri_height: [m] smallest distance of p3 from the line p1 p2.
+      max_planes_per_seed: [planes] picks per p1 (step 4).
+      ransac_iters: [1] RANSAC samples per pick.
+      accept_frac: [1] fraction of each region within tau for acceptance (and screening).
+      refit_iters: [1] least-squares refits on all points within tau (>= 1).
+      min_inliers: [points] fewer inliers -> degenerate, dropped.
+      min_ratio: [1] lambda2 / lambda1 below this -> degenerate (one straight edge), dropped.
+      weight_scale: [m] s of the support weight w(d) = 1 - tanh(d / 2s).
+      dup_angle_deg: [deg] normals within this angle may be duplicates (0 disables).
+      dup_overlap: [1] inlier overlap (of the smaller set) for duplicates.
+      p3_stride: [points] p3 candidates are every `p3_stride`-th point of the other contours
+        (neighbouring p3 give nearly the same plane, and RANSAC over the region refines it).
+      seed_budget: [seeds] if > 0, at most this many seeds are tried (every strategy).
+      min_contour_inliers: [points] a point within tau is an inlier only if at least this many
+        points of its contour are within tau (see module docstring, step 7).
+    """
+
+    tau: float = 0.005
+    screen_factor: float = 2.0
+    p2_min: float = 0.01
+    p2_max: float = 0.03
+    region_half: int = 8
+    region_radius: float = 0.04
+    min_tri_height: float = 0.01
+    max_planes_per_seed: int = 4
+    ransac_iters: int = 64
+    accept_frac: float = 0.6
+    refit_iters: int = 2
+    min_inliers: int = 15
+    min_ratio: float = 0.02
+    weight_scale: float = 0.005
+    dup_angle_deg: float = 10.0
+    dup_overlap: float = 0.5
+    p3_stride: int = 2
+    seed_budget: int = 0
+    min_contour_inliers: int = 5
+
+    def __post_init__(self):
+        for name in ("tau", "p2_max", "region_radius", "weight_scale"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"PlaneConfig.{name} must be a finite number > 0 [m], got {v}")
+        for name in ("p2_min", "min_tri_height", "min_ratio"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"PlaneConfig.{name} must be finite and >= 0, got {v}")
+        if self.p2_min > self.p2_max:
+            raise ValueError(f"PlaneConfig.p2_min ({self.p2_min}) exceeds p2_max ({self.p2_max})")
+        if not (math.isfinite(self.screen_factor) and self.screen_factor >= 1):
+            raise ValueError(f"PlaneConfig.screen_factor must be >= 1, got {self.screen_factor}")
+        for name in ("accept_frac", "dup_overlap"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"PlaneConfig.{name} must be in [0, 1], got {v}")
+        if not 0.0 <= self.dup_angle_deg < 90.0:
+            raise ValueError(f"PlaneConfig.dup_angle_deg must be in [0, 90), got {self.dup_angle_deg}")
+        for name, lo in (("region_half", 1), ("max_planes_per_seed", 1), ("ransac_iters", 1),
+                         ("refit_iters", 1), ("min_inliers", 3), ("seed_budget", 0), ("p3_stride", 1),
+                         ("min_contour_inliers", 1)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= lo):
+                raise ValueError(f"PlaneConfig.{name} must be an int >= {lo}, got {v!r}")
+
+    def replace(self, **overrides: Any) -> "PlaneConfig":
+        """A validated copy with some fields changed; unknown names are a ValueError."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ValueError(f"unknown PlaneConfig field(s) {unknown}; valid: {sorted(names)}")
+        return dataclasses.replace(self, **overrides)
+
+
+def default_config() -> PlaneConfig:
+    """The locked defaults."""
+    return PlaneConfig()
+
+
+# ---------------------------------------------------------------------------- small pieces
+
+def _cross(a, b):
+    """np.cross for (..., 3) arrays, without its axis bookkeeping (hot in the search loop)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+def support_weight(d, scale: float):
+    """w(d) = 2 - 2 / (1 + exp(-|d| / scale)) = 1 - tanh(|d| / (2 scale)): 1 at 0, -> 0 far.
+
+    Args:
+      d: (...) point-plane distances, metres (the sign is ignored).
+      scale: s, metres.
+    Returns:
+      (...) weights in (0, 1].
+    """
+    return 1.0 - np.tanh(np.abs(np.asarray(d, dtype=np.float64)) / (2.0 * scale))
+
+
+def plane_support(points, prob, normal, centre, eigenvalues, scale: float) -> np.ndarray:
+    """Eq. (1) for Q planes: sum over all P points of w(d) P(p) / (lambda1 + lambda2).
+
+    Args:
+      points: (P, 3) m. prob: (P,) grasp-point probabilities.
+      normal: (Q, 3) unit. centre: (Q, 3) m, a point of each plane.
+      eigenvalues: (Q, 3) m^2, descending. scale: weight scale s, m.
+    Returns:
+      (Q,) support, m^-2.
+    """
+    points = np.asarray(points, np.float64)
+    normal = np.asarray(normal, np.float64).reshape(-1, 3)
+    centre = np.asarray(centre, np.float64).reshape(-1, 3)
+    eigenvalues = np.asarray(eigenvalues, np.float64).reshape(-1, 3)
+    d = points @ normal.T - np.sum(normal * centre, axis=1)  # (P, Q)
+    num = np.asarray(prob, np.float64) @ support_weight(d, scale)
+    return num / np.maximum(eigenvalues[:, 0] + eigenvalues[:, 1], 1e-300)
+
+
+def _pca_moments(n, s1, s2):
+    """Batched PCA planes from moments: n (k,) counts, s1 (k, 3) sums, s2 (k, 9) sums of x x^T.
+
+    Returns normal (k, 3), centre (k, 3), eigenvalues (k, 3) descending, eigenvectors
+    (k, 3, 3) columns e1, e2, e3 (right-handed, e3 = normal). Rows with n < 3 come back NaN.
+    """
+    n = np.asarray(n, np.float64)
+    bad = n < 3
+    nn = np.where(bad, 1.0, n)[:, None]
+    c = s1 / nn
+    cov = (s2 / nn).reshape(-1, 3, 3) - c[:, :, None] * c[:, None, :]
+    cov = np.where(bad[:, None, None], np.eye(3), 0.5 * (cov + cov.transpose(0, 2, 1)))
+    lam, vec = np.linalg.eigh(cov)
+    lam, vec = lam[:, ::-1], vec[:, :, ::-1].copy()
+    vec[:, :, 1] = _cross(vec[:, :, 2], vec[:, :, 0])
+    out = [vec[:, :, 2].copy(), c, np.maximum(lam, 0.0), vec]
+    for a in out:
+        a[bad] = np.nan
+    return tuple(out)
+
+
+def fit_plane(points) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Orthogonal least-squares plane (PCA) of (M >= 3, 3) points.
+
+    Returns:
+      normal (3,) unit (= e3), centre (3,) the mean, eigenvalues (3,) descending of the (1/M)
+      covariance in m^2, eigenvectors (3, 3) columns e1, e2, e3, right-handed.
+    """
+    x = np.asarray(points, np.float64)
+    if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 3:
+        raise ValueError(f"fit_plane needs (M >= 3, 3) points, got shape {x.shape}")
+    c = x.mean(axis=0)
+    lam, vec = np.linalg.eigh((x - c).T @ (x - c) / x.shape[0])
+    lam, vec = lam[::-1], vec[:, ::-1].copy()
+    vec[:, 1] = _cross(vec[:, 2], vec[:, 0])
+    return vec[:, 2].copy(), c, np.maximum(lam, 0.0), vec
+
+
+def _validate(points, contour, prob, is_local_max):
+    points = np.asarray(points)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must have shape (P, 3), got {points.shape}")
+    p = points.shape[0]
+    if p == 0:
+        raise ValueError("empty wireframe: points has no rows (P = 0)")
+    points = points.astype(np.float64)
+    bad = ~np.isfinite(points).all(axis=1)
+    if bad.any():
+        raise ValueError(f"points contain NaN or inf at rows {np.flatnonzero(bad)[:10].tolist()}")
+    arrays = {"contour": np.asarray(contour), "prob": np.asarray(prob),
+              "is_local_max": np.asarray(is_local_max)}
+    for name, a in arrays.items():
+        if a.shape != (p,):
+            raise ValueError(f"{name} must have shape (P,) = ({p},) like points, got {a.shape}")
+    contour = arrays["contour"]
+    if not np.issubdtype(contour.dtype, np.integer):
+        raise ValueError(f"contour must be integer ids, got dtype {contour.dtype}")
+    prob = arrays["prob"].astype(np.float64)
+    bad = ~(np.isfinite(prob) & (prob >= 0) & (prob <= 1))
+    if bad.any():
+        raise ValueError(f"prob must be in [0, 1]; bad at rows {np.flatnonzero(bad)[:10].tolist()}")
+    if arrays["is_local_max"].dtype != bool:
+        raise ValueError(f"is_local_max must be bool, got dtype {arrays['is_local_max'].dtype}")
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(contour) != 0) + 1))
+    ids = contour[starts]
+    if np.unique(ids).size != ids.size:
+        uniq, counts = np.unique(ids, return_counts=True)
+        dup = uniq[counts > 1].tolist()
+        raise ValueError(f"points of one contour must be consecutive; contour ids {dup[:10]} "
+                         "occur in several runs")
+    return points, contour.astype(np.int64), prob, arrays["is_local_max"]
+
+
+def seed_order(strategy: str, contour, prob, is_local_max, rng: np.random.Generator,
+               cfg: PlaneConfig | None = None) -> tuple[np.ndarray, int]:
+    """The order in which p1 is tried and the number of seeds the search may try.
+
+    Args:
+      strategy: one of `STRATEGIES` (see module docstring).
+      contour: (P,) int. prob: (P,) float. is_local_max: (P,) bool.
+      rng: numpy Generator (used by "random" only).
+      cfg: PlaneConfig (its `seed_budget`).
+    Returns:
+      (order (S,) int point indices, budget int).
+    """
+    cfg = cfg or default_config()
+    contour, prob, is_local_max = np.asarray(contour), np.asarray(prob), np.asarray(is_local_max)
+    p = contour.shape[0]
+    n_max = int(is_local_max.sum())
+    budget = n_max if n_max > 0 else p
+    if strategy == "proposed":
+        idx = np.flatnonzero(is_local_max)
+        order = idx[np.lexsort((idx, -prob[idx]))]
+        budget = order.size
+    elif strategy == "random":
+        order = rng.permutation(p)
+    elif strategy == "longest_first":
+        starts = np.concatenate(([0], np.flatnonzero(np.diff(contour) != 0) + 1))
+        lengths = np.diff(np.concatenate((starts, [p])))
+        runs = np.lexsort((starts, -lengths))  # longest first, ties: earlier contour
+        order = np.concatenate([np.arange(starts[r], starts[r] + lengths[r]) for r in runs])
+    else:
+        raise ValueError(f"unknown seeding strategy {strategy!r}; expected one of {STRATEGIES}")
+    if cfg.seed_budget > 0:
+        budget = min(budget, cfg.seed_budget)
+    return order.astype(np.int64), int(budget)
+
+
+def _regions(points, block, cfg):
+    """(P, K) neighbourhood table along each contour: indices (self-filled) and validity mask."""
+    p = points.shape[0]
+    off = np.arange(-cfg.region_half, cfg.region_half + 1)
+    idx = np.arange(p)[:, None] + off[None, :]
+    inside = (idx >= 0) & (idx < p)
+    idx = np.where(inside, idx, np.arange(p)[:, None])
+    ok = inside & (block[idx] == block[:, None])
+    ok &= np.linalg.norm(points[idx] - points[:, None, :], axis=2) <= cfg.region_radius
+    idx = np.where(ok, idx, np.arange(p)[:, None])
+    return idx, ok
+
+
+def _empty(p: int, tried: int) -> Planes:
+    return Planes(normal=np.zeros((0, 3)), centre=np.zeros((0, 3)), support=np.zeros(0),
+                  eigenvalues=np.zeros((0, 3)), eigenvectors=np.zeros((0, 3, 3)),
+                  extent=np.zeros((0, 2)), n_inliers=np.zeros(0, np.int64),
+                  inlier=np.zeros((0, p), bool), seed=np.zeros(0, np.int64), seeds_tried=tried)
+
+
+def _ransac(points, r1, r2, g3, m3, rng, cfg):
+    """RANSAC over the regions of (p1, p2, p3_k) for k picks at once.
+
+    r1, r2: (n1,), (n2,) indices; g3, m3: (k, K) region indices and mask of each p3.
+    Returns (k, 3) unit normals and (k,) offsets of the refined planes (NaN where none).
+    """
+    k, it = g3.shape[0], cfg.ransac_iters
+    n3 = m3.sum(axis=1)
+    g3c = np.take_along_axis(g3, np.argsort(~m3, axis=1, kind="stable"), axis=1)
+    ia = r1[rng.integers(r1.size, size=(k, it))]
+    ib = r2[rng.integers(r2.size, size=(k, it))]
+    ic = np.take_along_axis(g3c, (rng.random((k, it)) * n3[:, None]).astype(np.int64), axis=1)
+    pa = points[ia]
+    nrm = _cross(points[ib] - pa, points[ic] - pa)
+    ln = np.linalg.norm(nrm, axis=2)
+    nrm = nrm / np.maximum(ln, 1e-300)[..., None]
+    off = np.sum(nrm * pa, axis=2)
+    r12 = np.unique(np.concatenate((r1, r2)))
+    s_idx = np.concatenate((np.broadcast_to(r12, (k, r12.size)), g3), axis=1)  # (k, S)
+    s_ok = np.concatenate((np.ones((k, r12.size), bool), m3), axis=1)
+    xs = points[s_idx]  # (k, S, 3)
+    d = np.abs(np.einsum("ksx,kix->kis", xs, nrm) - off[..., None])  # (k, it, S)
+    count = np.sum((d <= cfg.tau) & s_ok[:, None, :], axis=2)
+    count = np.where(ln > 1e-12, count, -1)
+    best = np.argmax(count, axis=1)
+    inl = (d[np.arange(k), best] <= cfg.tau) & s_ok & (count[np.arange(k), best] >= 0)[:, None]
+    w = inl.astype(np.float64)
+    s2 = np.einsum("ks,ksi,ksj->kij", w, xs, xs).reshape(k, 9)
+    normals, centres, _, _ = _pca_moments(w.sum(axis=1), np.einsum("ks,ksi->ki", w, xs), s2)
+    return normals, np.sum(normals * centres, axis=1)
+
+
+def search_planes(points, contour, prob, order, budget: int, rng: np.random.Generator,
+                  cfg: PlaneConfig | None = None) -> Planes:
+    """The plane search of IVC sec. 6 for a given seed order (steps 1-9 of the module docstring).
+
+    Args:
+      points: (P, 3) m. contour: (P,) int, consecutive per contour. prob: (P,) in [0, 1].
+      order: (S,) int, the seed points in the order they are tried.
+      budget: the search stops after this many seeds have been tried.
+      rng: numpy Generator for RANSAC.
+      cfg: PlaneConfig.
+    Returns:
+      Planes, sorted by support, near-duplicates removed. Inputs are assumed valid (see
+      `find_planes`, which validates them).
+    """
+    cfg = cfg or default_config()
+    points = np.asarray(points, np.float64)
+    contour = np.asarray(contour)
+    p = points.shape[0]
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(contour) != 0) + 1))
+    ends = np.concatenate((starts[1:], [p]))
+    block = np.repeat(np.arange(starts.size), ends - starts)
+    origin = points.mean(axis=0)
+    pts = points - origin  # centred: the moment sums of the refits stay well conditioned
+    outer = (pts[:, :, None] * pts[:, None, :]).reshape(p, 9)
+    nbr, nbr_ok = _regions(pts, block, cfg)
+    n_region = nbr_ok.sum(axis=1)
+    px, py, pz = (np.ascontiguousarray(pts[:, k]) for k in range(3))
+    tol = cfg.screen_factor * cfg.tau
+    assigned = np.zeros(p, bool)
+    found = []  # (normal, centre, eigenvalues, eigenvectors, inlier mask, seed)
+    tried = 0
+    for i in np.asarray(order, np.int64):
+        if tried >= budget:
+            break
+        if assigned[i]:
+            continue
+        tried += 1
+        b = block[i]
+        s, e = starts[b], ends[b]
+        d12 = np.linalg.norm(pts[s:e] - pts[i], axis=1)
+        ok = (d12 >= cfg.p2_min) & (d12 <= cfg.p2_max)
+        if not ok.any():
+            continue
+        j = s + int(np.argmax(np.where(ok, d12, -np.inf)))
+        r1, r2 = nbr[i][nbr_ok[i]], nbr[j][nbr_ok[j]]
+        u = (pts[j] - pts[i]) / d12[j - s]
+        cand = np.concatenate((np.arange(0, s), np.arange(e, p)))[::cfg.p3_stride]
+        nrm = _cross(u, pts[cand] - pts[i])
+        h = np.linalg.norm(nrm, axis=1)
+        keep = h >= max(cfg.min_tri_height, 1e-12)
+        cand, nrm = cand[keep], nrm[keep] / h[keep, None]
+        if cand.size == 0:
+            continue
+        off = nrm @ pts[i]
+        f1 = np.mean(np.abs(pts[r1] @ nrm.T - off) <= tol, axis=0)
+        f2 = np.mean(np.abs(pts[r2] @ nrm.T - off) <= tol, axis=0)
+        g3, m3 = nbr[cand], nbr_ok[cand]
+        d3 = np.abs(px[g3] * nrm[:, 0:1] + py[g3] * nrm[:, 1:2] + pz[g3] * nrm[:, 2:3]
+                    - off[:, None])
+        f3 = np.sum((d3 <= tol) & m3, axis=1) / n_region[cand]
+        score = np.minimum(np.minimum(f1, f2), f3)
+        passing = np.flatnonzero(score >= cfg.accept_frac)
+        if passing.size == 0:
+            continue
+        passing = passing[np.argsort(-score[passing], kind="stable")]
+        p3 = pts[cand[passing]]
+        alive = np.ones(passing.size, bool)
+        picks = []
+        while alive.any() and len(picks) < cfg.max_planes_per_seed:
+            t = int(np.argmax(alive))
+            c = passing[t]
+            picks.append(c)
+            alive &= np.abs(p3 @ nrm[c] - off[c]) > tol
+        picks = np.asarray(picks)
+        normals, offsets = _ransac(pts, r1, r2, g3[picks], m3[picks], rng, cfg)
+        ok = np.isfinite(offsets)
+        normals, offsets, picks = normals[ok], offsets[ok], picks[ok]
+        regions = [np.broadcast_to(r1, (picks.size, r1.size)), np.broadcast_to(r2, (picks.size, r2.size))]
+        frac = [np.mean(np.abs(np.sum(pts[r] * normals[:, None, :], axis=2) - offsets[:, None])
+                        <= cfg.tau, axis=1) for r in regions]
+        d3 = np.abs(np.sum(pts[g3[picks]] * normals[:, None, :], axis=2) - offsets[:, None])
+        frac.append(np.sum((d3 <= cfg.tau) & m3[picks], axis=1) / n_region[cand[picks]])
+        ok = np.min(frac, axis=0) >= cfg.accept_frac
+        if not ok.any():
+            continue
+        n, o = normals[ok], offsets[ok]
+        for _ in range(cfg.refit_iters):
+            inl = np.abs(pts @ n.T - o).T <= cfg.tau  # (k, P)
+            on_contour = np.add.reduceat(inl.astype(np.int64), starts, axis=1)  # (k, runs)
+            inl &= on_contour[:, block] >= cfg.min_contour_inliers
+            w = inl.astype(np.float64)
+            n, c, lam, vec = _pca_moments(w.sum(axis=1), w @ pts, w @ outer)
+            o = np.sum(n * c, axis=1)
+            if not np.isfinite(o).all():  # a refit left fewer than 3 inliers
+                good = np.isfinite(o)
+                n, o, c, lam, vec, inl = n[good], o[good], c[good], lam[good], vec[good], inl[good]
+        count = inl.sum(axis=1)
+        ok = (count >= cfg.min_inliers) & (lam[:, 1] >= cfg.min_ratio * lam[:, 0])
+        for q in np.flatnonzero(ok):
+            found.append((n[q], c[q] + origin, lam[q], vec[q], inl[q], int(i)))
+            assigned |= inl[q]
+    if not found:
+        return _empty(p, tried)
+    normal = np.stack([f[0] for f in found])
+    centre = np.stack([f[1] for f in found])
+    lam = np.stack([f[2] for f in found])
+    vec = np.stack([f[3] for f in found])
+    inlier = np.stack([f[4] for f in found])
+    seed = np.asarray([f[5] for f in found], np.int64)
+    sign = np.where(np.sum(normal * (centre - points.mean(axis=0)), axis=1) < 0, -1.0, 1.0)
+    normal = normal * sign[:, None]
+    vec[:, :, 2] = normal
+    vec[:, :, 1] = _cross(vec[:, :, 2], vec[:, :, 0])
+    support = plane_support(points, prob, normal, centre, lam, cfg.weight_scale)
+    rank = np.argsort(-support, kind="stable")
+    keep = _dedupe(normal[rank], inlier[rank], cfg)
+    sel = rank[keep]
+    proj = np.matmul(points[None] - centre[sel][:, None], vec[sel][:, :, :2])  # (Q, P, 2)
+    inl = inlier[sel]
+    hi = np.where(inl[..., None], proj, -np.inf).max(axis=1)
+    lo = np.where(inl[..., None], proj, np.inf).min(axis=1)
+    return Planes(normal=normal[sel], centre=centre[sel], support=support[sel],
+                  eigenvalues=lam[sel], eigenvectors=vec[sel], extent=hi - lo,
+                  n_inliers=inl.sum(axis=1).astype(np.int64), inlier=inl, seed=seed[sel],
+                  seeds_tried=tried)
+
+
+def _dedupe(normal, inlier, cfg) -> np.ndarray:
+    """Indices (into the support-sorted planes) kept after removing near-duplicates."""
+    if cfg.dup_angle_deg <= 0:
+        return np.arange(normal.shape[0])
+    cos = math.cos(math.radians(cfg.dup_angle_deg))
+    counts = inlier.sum(axis=1)
+    f = inlier.astype(np.float32)  # exact: counts < 2^24
+    inter = f @ f.T
+    overlap = inter / np.maximum(np.minimum(counts[:, None], counts[None, :]), 1)
+    dup = (np.abs(normal @ normal.T) >= cos) & (overlap >= cfg.dup_overlap)
+    kept = []
+    for q in range(normal.shape[0]):
+        if not any(dup[q, r] for r in kept):
+            kept.append(q)
+    return np.asarray(kept, np.int64)
+
+
+def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | int,
+                strategy: str = "proposed", cfg: PlaneConfig | None = None) -> Planes:
+    """Plane hypotheses of a wireframe, ranked by eq. (1) (IVC sec. 6).
+
+    Args:
+      points: (P, 3) wireframe points, metres, world frame.
+      contour: (P,) int contour ids; the points of one contour consecutive, in order.
+      prob: (P,) grasp-point probability in [0, 1].
+      is_local_max: (P,) bool, the point lies in a local maximum of the probability map.
+      rng: numpy Generator (or an int seed for one) for the random order and RANSAC.
+      strategy: "proposed", "random" or "longest_first" (see module docstring).
+      cfg: PlaneConfig; `default_config()` if None.
+    Returns:
+      Planes, best first.
+    Raises:
+      ValueError: empty wireframe, wrong shapes, NaN/inf points, prob outside [0, 1], a contour
+        split into several runs, or an unknown strategy.
+
+    Example:
+      >>> planes = find_planes(pts, contour, prob, is_max, rng=np.random.default_rng(0))
+      >>> planes.normal[0], planes.support[0]
+    """
+    cfg = cfg or default_config()
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown seeding strategy {strategy!r}; expected one of {STRATEGIES}")
+    points, contour, prob, is_local_max = _validate(points, contour, prob, is_local_max)
+    if not isinstance(rng, np.random.Generator):
+        rng = np.random.default_rng(rng)
+    rng_order, rng_ransac = rng.spawn(2)
+    order, budget = seed_order(strategy, contour, prob, is_local_max, rng_order, cfg)
+    return search_planes(points, contour, prob, order, budget, rng_ransac, cfg)
