@@ -11,14 +11,24 @@ order in which p1 is tried):
   1. p1: the next point of the seed order that is not yet an inlier of an accepted plane.
   2. p2: on p1's contour, the point farthest from p1 with `p2_min <= |p2 - p1| <= p2_max`
      (nearby but not so close that the line p1 p2 is ill-defined); no such point: next seed.
-  3. p3: every point of the other contours whose distance from the line p1 p2 is at least
-     `min_tri_height` (a point on that line defines no plane). All candidates are scored at
+  3. The line through p1 along the least-squares direction of the contour stretch around p1
+     and p2 (their regions, below). For noise-free points it is the line p1 p2; with depth
+     noise the exact line p1 p2 is tilted by noise / |p2 - p1| (~3 deg at 1 mm and 2 cm),
+     which twists the three-point planes of one face apart by more than their separation in
+     step 4 and would hand every pick of p1 to the same face. The candidate plane of (p1, p2,
+     p3) is the plane through this line and p3.
+  3b. p3: every `p3_stride`-th point of the other contours whose distance from the line p1 p2
+     is at least `min_tri_height` (a point on that line defines no plane) and whose contour
+     region has at least `min_region` points (as p1 must: a lone point is no contour region). All candidates are scored at
      once: the plane through (p1, p2, p3) and the fraction of each of the three contour regions
      (below) within `screen_factor * tau` of it; the score is the smallest of the three
      fractions, and candidates scoring at least `accept_frac` go on.
   4. Several planes per p1 (p1 on an edge lies on two faces): from the best-scored candidate
-     down, a candidate is picked and every candidate whose p3 lies on the picked plane (within
-     the screening tolerance) is dropped, up to `max_planes_per_seed` picks.
+     down (ties: lower index), a candidate is picked and every candidate whose p3 lies on the
+     picked plane (within the screening tolerance) or whose normal is within `pick_sep_deg` of
+     it is dropped, up to `max_planes_per_seed` picks. All candidate planes contain the line
+     p1 p2, so they differ only by their rotation about it: the angle separates them, where
+     the three-point planes, tilted by noise, would not all pass the distance test.
   5. RANSAC over the contour regions of p1, p2, p3, all picks at once: `ransac_iters` planes,
      each through one random point of each region (three points of the region union would
      mostly fall on the straight stretch through p1 and p2), scored by the number of region
@@ -150,7 +160,10 @@ class PlaneConfig:
         along the contour ...
       region_radius: [m] ... and within this distance of it (cuts false-match jumps).
       min_tri_height: [m] smallest distance of p3 from the line p1 p2.
+      min_region: [points] p1 and p3 need at least this many points in their contour region
+        (an isolated point, e.g. a scattered false match, is no contour region).
       max_planes_per_seed: [planes] picks per p1 (step 4).
+      pick_sep_deg: [deg] picks of one p1 differ by at least this angle (step 4).
       ransac_iters: [1] RANSAC samples per pick.
       accept_frac: [1] fraction of each region within tau for acceptance (and screening).
       refit_iters: [1] least-squares refits on all points within tau (>= 1).
@@ -173,7 +186,9 @@ class PlaneConfig:
     region_half: int = 8
     region_radius: float = 0.04
     min_tri_height: float = 0.01
+    min_region: int = 5
     max_planes_per_seed: int = 4
+    pick_sep_deg: float = 10.0
     ransac_iters: int = 64
     accept_frac: float = 0.6
     refit_iters: int = 2
@@ -203,10 +218,12 @@ class PlaneConfig:
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"PlaneConfig.{name} must be in [0, 1], got {v}")
+        if not 0.0 < self.pick_sep_deg < 90.0:
+            raise ValueError(f"PlaneConfig.pick_sep_deg must be in (0, 90), got {self.pick_sep_deg}")
         if not 0.0 <= self.dup_angle_deg < 90.0:
             raise ValueError(f"PlaneConfig.dup_angle_deg must be in [0, 90), got {self.dup_angle_deg}")
         for name, lo in (("region_half", 1), ("max_planes_per_seed", 1), ("ransac_iters", 1),
-                         ("refit_iters", 1), ("min_inliers", 3), ("seed_budget", 0), ("p3_stride", 1),
+                         ("refit_iters", 1), ("min_inliers", 3), ("min_region", 1), ("seed_budget", 0), ("p3_stride", 1),
                          ("min_contour_inliers", 1)):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= lo):
@@ -454,6 +471,7 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
     n_region = nbr_ok.sum(axis=1)
     px, py, pz = (np.ascontiguousarray(pts[:, k]) for k in range(3))
     tol = cfg.screen_factor * cfg.tau
+    cos_sep = math.cos(math.radians(cfg.pick_sep_deg))
     assigned = np.zeros(p, bool)
     found = []  # (normal, centre, eigenvalues, eigenvectors, inlier mask, seed)
     tried = 0
@@ -463,6 +481,8 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
         if assigned[i]:
             continue
         tried += 1
+        if n_region[i] < cfg.min_region:
+            continue
         b = block[i]
         s, e = starts[b], ends[b]
         d12 = np.linalg.norm(pts[s:e] - pts[i], axis=1)
@@ -471,11 +491,13 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
             continue
         j = s + int(np.argmax(np.where(ok, d12, -np.inf)))
         r1, r2 = nbr[i][nbr_ok[i]], nbr[j][nbr_ok[j]]
-        u = (pts[j] - pts[i]) / d12[j - s]
+        r12 = np.unique(np.concatenate((r1, r2)))
+        x12 = pts[r12] - pts[r12].mean(axis=0)
+        u = np.linalg.eigh(x12.T @ x12)[1][:, 2]  # least-squares direction of the p1-p2 stretch
         cand = np.concatenate((np.arange(0, s), np.arange(e, p)))[::cfg.p3_stride]
         nrm = _cross(u, pts[cand] - pts[i])
         h = np.linalg.norm(nrm, axis=1)
-        keep = h >= max(cfg.min_tri_height, 1e-12)
+        keep = (h >= max(cfg.min_tri_height, 1e-12)) & (n_region[cand] >= cfg.min_region)
         cand, nrm = cand[keep], nrm[keep] / h[keep, None]
         if cand.size == 0:
             continue
@@ -491,14 +513,14 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
         if passing.size == 0:
             continue
         passing = passing[np.argsort(-score[passing], kind="stable")]
-        p3 = pts[cand[passing]]
+        p3, n3 = pts[cand[passing]], nrm[passing]
         alive = np.ones(passing.size, bool)
         picks = []
         while alive.any() and len(picks) < cfg.max_planes_per_seed:
             t = int(np.argmax(alive))
             c = passing[t]
             picks.append(c)
-            alive &= np.abs(p3 @ nrm[c] - off[c]) > tol
+            alive &= (np.abs(p3 @ nrm[c] - off[c]) > tol) & (np.abs(n3 @ nrm[c]) < cos_sep)
         picks = np.asarray(picks)
         normals, offsets = _ransac(pts, r1, r2, g3[picks], m3[picks], rng, cfg)
         ok = np.isfinite(offsets)
