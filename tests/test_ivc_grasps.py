@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from test_ivc_planes import BOX, box_edges, box_faces, cues, matches, wireframe
 
 from mjxgrasp.io import rpy_to_matrix, validate_grasps
 from mjxgrasp.ivc import grasps as gr
 from mjxgrasp.ivc import planes as pl
 from mjxgrasp.types import EGA5
-from test_ivc_planes import BOX, box_edges, box_faces, cues, matches, wireframe
 
 CFG = gr.default_config()
 
@@ -40,7 +40,6 @@ def test_frames_orthonormal_and_validated(box_planes):
         np.testing.assert_allclose(R[k][:, 1], g.normal[k], atol=1e-9)
     # the same angles from SciPy (extrinsic x-y-z = scipy's lowercase "xyz")
     frames = np.stack([np.cross(g.normal, g.approach), g.normal, g.approach], axis=-1)
-    np.testing.assert_allclose(Rotation.from_matrix(frames).as_matrix(), rpy_to_matrix(g.rpy), atol=1e-9)
     np.testing.assert_allclose(Rotation.from_euler("xyz", g.rpy).as_matrix(), frames, atol=1e-9)
 
 

@@ -1,4 +1,4 @@
-"""ivc.planes: the plane search of IVC sec. 6 against independent fits (Open3D, scikit-learn, SciPy).
+"""ivc.planes: the plane search of IVC sec. 6 against independent fits (Open3D, sklearn, SciPy).
 
 Synthetic wireframes are sampled along the edges of boxes and tilted rectangles (one contour per
 edge, 5 mm apart, Gaussian noise), with false matches (edges pushed 10-40 cm along the viewing
@@ -30,7 +30,7 @@ def box_edges(size=BOX, centre=(0.0, 0.0)):
     corners = np.array([[x, y, z] for x in (centre[0] - sx / 2, centre[0] + sx / 2)
                         for y in (centre[1] - sy / 2, centre[1] + sy / 2) for z in (0.0, sz)])
     return [(corners[a], corners[b]) for a in range(8) for b in range(a + 1, 8)
-            if bin(a ^ b).count("1") == 1]
+            if (a ^ b).bit_count() == 1]
 
 
 def box_faces(size=BOX, centre=(0.0, 0.0)):
@@ -59,7 +59,7 @@ def wireframe(edges, rng, spacing=0.005, noise=0.001, n_false=0, n_scatter=0,
     pts, cid = [], []
 
     def sample(a, b):
-        n = max(int(round(np.linalg.norm(b - a) / spacing)), 2)
+        n = max(round(np.linalg.norm(b - a) / spacing), 2)
         return a + ((np.arange(n) + 0.5) / n)[:, None] * (b - a)
 
     for a, b in edges:
@@ -85,7 +85,7 @@ def cues(rng, real, every=7):
     p = real.size
     prob = np.clip(0.5 + rng.normal(0.0, 0.1, p), 0.0, 1.0)
     n = max(p // every, 1)
-    n_real = min(int(round(0.9 * n)), int(real.sum()))
+    n_real = min(round(0.9 * n), int(real.sum()))
     is_max = np.zeros(p, bool)
     is_max[rng.permutation(np.flatnonzero(real))[:n_real]] = True
     is_max[rng.permutation(np.flatnonzero(~real))[: n - n_real]] = True
@@ -167,8 +167,8 @@ def _tilted_scene(rng, outlier_frac):
     rot = Rotation.from_euler("xyz", [30, 0, 25], degrees=True).as_matrix()
     centre = np.array([0.02, -0.01, 0.12])
     edges = rect_edges(centre, rot)
-    n_real = sum(max(int(round(np.linalg.norm(b - a) / 0.005)), 2) for a, b in edges)
-    n_out = int(round(n_real * outlier_frac / (1 - outlier_frac)))
+    n_real = sum(max(round(np.linalg.norm(b - a) / 0.005), 2) for a, b in edges)
+    n_out = round(n_real * outlier_frac / (1 - outlier_frac))
     # about half of the outliers as false-match contours (copies of the edges pushed along the
     # viewing ray), the rest scattered
     n_false = max(n_out // 2 // 20, 1)
@@ -207,7 +207,7 @@ def test_recovers_tilted_plane_and_agrees_with_sklearn_ransac(outlier_frac):
 def test_agrees_with_open3d_segment_plane(outlier_frac):
     o3d = pytest.importorskip("open3d")
     rng = np.random.default_rng(int(outlier_frac * 10))
-    pts, cid, real, n_true, o_true = _tilted_scene(rng, outlier_frac)
+    pts, cid, real, _n_true, _o_true = _tilted_scene(rng, outlier_frac)
     prob, is_max = cues(rng, real)
     planes = pl.find_planes(pts, cid, prob, is_max, rng=0)
     o3d.utility.random.seed(0)
@@ -216,10 +216,11 @@ def test_agrees_with_open3d_segment_plane(outlier_frac):
                                              num_iterations=2000)
     m = np.array([a, b, cc]) / np.linalg.norm([a, b, cc])
     assert angle_deg(planes.normal[0], m) < 1.0
-    assert abs(abs(float(planes.normal[0] @ planes.centre[0])) - abs(d / np.linalg.norm([a, b, cc]))) < 0.0015
+    offset = abs(d) / np.linalg.norm([a, b, cc])
+    assert abs(abs(float(planes.normal[0] @ planes.centre[0])) - offset) < 0.0015
     # the same points, mostly: Open3D has no contour rule, so it may take stray points
     ours = set(np.flatnonzero(planes.inlier[0]))
-    theirs = set(int(i) for i in inl)
+    theirs = {int(i) for i in inl}
     assert len(ours & theirs) >= 0.9 * len(ours)
 
 
@@ -255,7 +256,7 @@ def test_duplicates_exist_before_removal_and_not_after():
     """The same search without the duplicate rule (dup_angle_deg = 0) finds a face twice."""
     seen = 0
     for seed in range(3):
-        pts, cid, real, prob, is_max = _box(seed)
+        pts, cid, _real, prob, is_max = _box(seed)
         raw = pl.find_planes(pts, cid, prob, is_max, rng=seed, cfg=CFG.replace(dup_angle_deg=0.0))
         final = pl.find_planes(pts, cid, prob, is_max, rng=seed)
         for f in box_faces():
@@ -294,7 +295,7 @@ def test_degenerate_single_edge_plane_is_dropped():
 # ---------------------------------------------------------------------------- bundle invariants
 
 def test_planes_bundle_invariants_and_support_recomputed():
-    pts, cid, real, prob, is_max = _box(0)
+    pts, cid, _real, prob, is_max = _box(0)
     planes = pl.find_planes(pts, cid, prob, is_max, rng=0)
     q, p = planes.q, pts.shape[0]
     assert planes.normal.shape == (q, 3) and planes.centre.shape == (q, 3)
@@ -307,7 +308,8 @@ def test_planes_bundle_invariants_and_support_recomputed():
     mean = pts.mean(axis=0)
     for k in range(q):
         x = pts[planes.inlier[k]]
-        n, c, lam, e = planes.normal[k], planes.centre[k], planes.eigenvalues[k], planes.eigenvectors[k]
+        n, c = planes.normal[k], planes.centre[k]
+        lam, e = planes.eigenvalues[k], planes.eigenvectors[k]
         assert abs(np.linalg.norm(n) - 1) < 1e-12
         assert n @ (c - mean) >= 0
         np.testing.assert_allclose(c, x.mean(axis=0), atol=1e-12)
@@ -323,7 +325,8 @@ def test_planes_bundle_invariants_and_support_recomputed():
         # eq. (1) from scratch: every point, literal weight
         d = np.abs((pts - c) @ n)
         w = 2 - 2 / (1 + np.exp(-d / CFG.weight_scale))
-        assert abs(planes.support[k] - np.sum(w * prob) / (lam[0] + lam[1])) < 1e-9 * planes.support[k]
+        want = np.sum(w * prob) / (lam[0] + lam[1])
+        assert abs(planes.support[k] - want) < 1e-9 * want
     leaves = jax.tree_util.tree_leaves(planes)
     assert len(leaves) == 9  # seeds_tried is static metadata
 
@@ -331,7 +334,8 @@ def test_planes_bundle_invariants_and_support_recomputed():
 def test_box_face_extents_ignore_scattered_points():
     """Scattered false matches touching a face plane do not widen it (min_contour_inliers)."""
     rng = np.random.default_rng(6)
-    pts, cid, real = wireframe(box_edges(), rng, n_scatter=400, scatter_box=((-0.3, -0.3, 0.0), (0.3, 0.3, 0.3)))
+    pts, cid, real = wireframe(box_edges(), rng, n_scatter=400,
+                               scatter_box=((-0.3, -0.3, 0.0), (0.3, 0.3, 0.3)))
     prob, is_max = cues(rng, real)
     planes = pl.find_planes(pts, cid, prob, is_max, rng=0)
     sx, sy, sz = BOX
@@ -353,7 +357,7 @@ def test_box_face_extents_ignore_scattered_points():
 
 @pytest.mark.parametrize("strategy", pl.STRATEGIES)
 def test_same_seed_same_result(strategy):
-    pts, cid, real, prob, is_max = _box(1)
+    pts, cid, _real, prob, is_max = _box(1)
     a = pl.find_planes(pts, cid, prob, is_max, rng=5, strategy=strategy)
     b = pl.find_planes(pts, cid, prob, is_max, rng=np.random.default_rng(5), strategy=strategy)
     assert a.q >= 2 and a.seeds_tried == b.seeds_tried
@@ -386,7 +390,7 @@ def test_seed_orders():
 
 
 def test_strategies_differ_in_seeds():
-    pts, cid, real, prob, is_max = _box(2)
+    pts, cid, _real, prob, is_max = _box(2)
     res = {s: pl.find_planes(pts, cid, prob, is_max, rng=0, strategy=s) for s in pl.STRATEGIES}
     assert all(r.q >= 1 for r in res.values())
     assert np.all(is_max[res["proposed"].seed])
@@ -396,7 +400,7 @@ def test_strategies_differ_in_seeds():
 
 
 def test_no_local_maxima_gives_no_proposed_planes():
-    pts, cid, real, prob, is_max = _box(0)
+    pts, cid, _real, prob, is_max = _box(0)
     none = pl.find_planes(pts, cid, prob, np.zeros_like(is_max), rng=0)
     assert none.q == 0 and none.inlier.shape == (0, pts.shape[0]) and none.seeds_tried == 0
 
@@ -404,7 +408,7 @@ def test_no_local_maxima_gives_no_proposed_planes():
 # ---------------------------------------------------------------------------- bad input
 
 def test_bad_input_raises_clear_errors():
-    pts, cid, real, prob, is_max = _box(0)
+    pts, cid, _real, prob, is_max = _box(0)
     with pytest.raises(ValueError, match="empty wireframe"):
         pl.find_planes(np.zeros((0, 3)), np.zeros(0, int), np.zeros(0), np.zeros(0, bool), rng=0)
     bad = pts.copy()

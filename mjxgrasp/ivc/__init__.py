@@ -1,1 +1,1 @@
-"""The second paper (IVC): wireframe plane hypotheses ranked by 2D grasping cues, and their grasps."""
+"""The second paper (IVC): wireframe plane hypotheses ranked by 2D grasp cues, and their grasps."""

@@ -64,7 +64,7 @@ class GraspConfig:
         if not (isinstance(self.max_grasps, (int, np.integer)) and self.max_grasps >= 0):
             raise ValueError(f"GraspConfig.max_grasps must be an int >= 0, got {self.max_grasps!r}")
 
-    def replace(self, **overrides: Any) -> "GraspConfig":
+    def replace(self, **overrides: Any) -> GraspConfig:
         """A validated copy with some fields changed; unknown names are a ValueError."""
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(overrides) - names)
@@ -111,7 +111,8 @@ def plane_grasps(planes: Planes, cfg: GraspConfig | None = None) -> Grasps:
     for name, arr in (("normal", normal), ("centre", centre), ("eigenvectors", vec)):
         bad = ~np.isfinite(arr).all(axis=tuple(range(1, arr.ndim)))
         if bad.any():
-            raise ValueError(f"Planes.{name} is not finite at planes {np.flatnonzero(bad).tolist()}")
+            rows = np.flatnonzero(bad).tolist()
+            raise ValueError(f"Planes.{name} is not finite at planes {rows}")
     n = -normal
     e2 = vec[:, :, 1]
     e2 = e2 - np.sum(e2 * n, axis=1, keepdims=True) * n  # exactly in-plane (PCA is already)

@@ -6,49 +6,50 @@ Input (the contract of the wireframe and grasp-point stages):
   P(p_j); is_local_max (P,) bool, the point lies in a patch that is a local maximum of the
   probability map. The wireframe's left-image pixels are not needed by this stage.
 
+Contour region of a point: the points of its own contour up to `region_half` places before
+and after it along the contour and within `region_radius` of it (the radius cuts the jumps
+that false matches make along a contour). Only p1 and p3 with at least `min_region` points in
+their region are used: a lone point (e.g. a scattered false match) is no contour region.
+
 The search (`search_planes`, one routine for every seeding strategy, which only supplies the
 order in which p1 is tried):
   1. p1: the next point of the seed order that is not yet an inlier of an accepted plane.
   2. p2: on p1's contour, the point farthest from p1 with `p2_min <= |p2 - p1| <= p2_max`
-     (nearby but not so close that the line p1 p2 is ill-defined); no such point: next seed.
-  3. The line through p1 along the least-squares direction of the contour stretch around p1
-     and p2 (their regions, below). For noise-free points it is the line p1 p2; with depth
-     noise the exact line p1 p2 is tilted by noise / |p2 - p1| (~3 deg at 1 mm and 2 cm),
-     which twists the three-point planes of one face apart by more than their separation in
-     step 4 and would hand every pick of p1 to the same face. The candidate plane of (p1, p2,
-     p3) is the plane through this line and p3.
-  3b. p3: every `p3_stride`-th point of the other contours whose distance from the line p1 p2
-     is at least `min_tri_height` (a point on that line defines no plane) and whose contour
-     region has at least `min_region` points (as p1 must: a lone point is no contour region). All candidates are scored at
-     once: the plane through (p1, p2, p3) and the fraction of each of the three contour regions
-     (below) within `screen_factor * tau` of it; the score is the smallest of the three
-     fractions, and candidates scoring at least `accept_frac` go on.
-  4. Several planes per p1 (p1 on an edge lies on two faces): from the best-scored candidate
-     down (ties: lower index), a candidate is picked and every candidate whose p3 lies on the
-     picked plane (within the screening tolerance) or whose normal is within `pick_sep_deg` of
-     it is dropped, up to `max_planes_per_seed` picks. All candidate planes contain the line
-     p1 p2, so they differ only by their rotation about it: the angle separates them, where
-     the three-point planes, tilted by noise, would not all pass the distance test.
-  5. RANSAC over the contour regions of p1, p2, p3, all picks at once: `ransac_iters` planes,
-     each through one random point of each region (three points of the region union would
-     mostly fall on the straight stretch through p1 and p2), scored by the number of region
-     points within `tau`; the best is refitted to its region inliers (least squares).
-  6. Accepted when at least `accept_frac` of each of the three regions lies within `tau` of
+     (nearby, but not so close that the line p1 p2 is ill-defined); none: next seed.
+  3. The line through p1 along the least-squares direction of the regions of p1 and p2. For
+     noise-free points this is the line p1 p2; with depth noise the exact line p1 p2 tilts by
+     noise / |p2 - p1| (~3 deg at 1 mm and 2 cm), which twists the three-point planes of one
+     face apart by more than the pick separation of step 5 and hands all picks of a p1 to the
+     same face. The candidate plane of (p1, p2, p3) is the plane through this line and p3.
+  4. p3: every `p3_stride`-th point of the other contours at least `min_tri_height` from the
+     line (a point on it defines no plane). All candidates are scored at once: the fraction of
+     each of the three regions within `screen_factor * tau` of the candidate plane; the score
+     is the smallest of the three fractions, and candidates scoring >= `accept_frac` go on.
+  5. Several planes per p1 (p1 on an edge lies on two faces): from the best score down (ties:
+     lower index) a candidate is picked and every candidate whose p3 lies on the picked plane
+     (within the screening tolerance) or whose normal is within `pick_sep_deg` of it is
+     dropped, up to `max_planes_per_seed` picks. All candidate planes contain the line, so
+     they differ only by their rotation about it, which the angle measures.
+  6. RANSAC over the regions of p1, p2 and p3, all picks at once: `ransac_iters` planes, each
+     through one random point of each region (three points of the union would mostly fall on
+     the straight stretch through p1 and p2), scored by the number of region points within
+     `tau`; the best is refitted (least squares) to its region inliers.
+  7. Accepted when at least `accept_frac` of each of the three regions lies within `tau` of
      the optimised plane (the paper's "enough contour points neighbouring p1, p2 and p3").
-  7. Least-squares regression on all points within `tau` of it, repeated `refit_iters` times
-     (each fit on the inliers of the previous plane). An inlier is a point within `tau` on a
-     contour of which at least `min_contour_inliers` points are within `tau`: the paper fits
-     "contour points", and a lone point where a contour crosses the plane (or a scattered
-     false match) would otherwise tilt the PCA axes, the wrist and the extent of the plane;
-     whole false-match contours near the plane still count, as the paper intends. Regression is orthogonal (total
-     least squares = PCA: the normal is the smallest eigenvector of the inliers' covariance),
-     since the planes have any orientation and `z = ax + by + c` fails on vertical faces.
-  8. PCA of the inliers: eigenvalues lambda1 >= lambda2 >= lambda3 of the (1/n) covariance, in
+  8. Least-squares regression on all points within `tau` of it, `refit_iters` times (each fit
+     on the inliers of the previous plane). Regression is orthogonal (total least squares =
+     PCA: the normal is the smallest eigenvector of the inliers' covariance), as the planes
+     have any orientation and `z = ax + by + c` fails on vertical faces. An inlier is a point
+     within `tau` on a contour of which at least `min_contour_inliers` points are within
+     `tau`: the paper fits "contour points", and a lone point where a contour crosses the
+     plane (or a scattered false match) would tilt the PCA axes, the wrist and the extent;
+     whole false-match contours near the plane still count, as the paper intends.
+  9. PCA of the inliers: eigenvalues lambda1 >= lambda2 >= lambda3 of the (1/n) covariance, in
      m^2. Degenerate planes are dropped before they can claim points: fewer than `min_inliers`
      inliers, or lambda2 / lambda1 < `min_ratio` (a single straight edge, extent in one
      direction only). Otherwise the plane is kept and its inliers become unavailable as p1
-     (they may still serve as p2 or p3, as the paper restricts only p1).
-  9. After the last seed: normals are oriented away from the mean of all wireframe points
+     (they may still serve as p2 or p3: the paper restricts only p1).
+  10. After the last seed: normals are oriented away from the mean of all wireframe points
      (all P of them, outliers included, as written), the support of eq. (1) is computed,
      planes are sorted by support (best first, stable) and near-duplicates removed.
 
@@ -71,7 +72,7 @@ points (as written, not the inliers), d the orthogonal point-plane distance.
   says the opposite ("support from points that are close"). With d in metres it is also nearly
   constant (d ~ 1e-3 gives w ~ -5e-4). The reading taken: the logistic decay
   w(d) = 2 - 2 / (1 + exp(-d / s)) = 1 - tanh(d / 2s), i.e. the printed expression plus one
-  with the distance measured in units of a scale s: w(0) = 1, w(s) = 0.54, w(3 s) = 0.09,
+  with the distance measured in units of a scale s: w(0) = 1, w(s) = 0.54, w(3 s) = 0.095,
   w -> 0 far away; in (0, 1] for d >= 0. s = `weight_scale`, 5 mm by default (the inlier
   distance tau: a point at tau still counts half).
   lambda1 + lambda2 in m^2 (the (1/n) covariance), so support is in m^-2. It is not divided by
@@ -162,8 +163,8 @@ class PlaneConfig:
       min_tri_height: [m] smallest distance of p3 from the line p1 p2.
       min_region: [points] p1 and p3 need at least this many points in their contour region
         (an isolated point, e.g. a scattered false match, is no contour region).
-      max_planes_per_seed: [planes] picks per p1 (step 4).
-      pick_sep_deg: [deg] picks of one p1 differ by at least this angle (step 4).
+      max_planes_per_seed: [planes] picks per p1 (step 5).
+      pick_sep_deg: [deg] picks of one p1 differ by at least this angle (step 5).
       ransac_iters: [1] RANSAC samples per pick.
       accept_frac: [1] fraction of each region within tau for acceptance (and screening).
       refit_iters: [1] least-squares refits on all points within tau (>= 1).
@@ -176,7 +177,7 @@ class PlaneConfig:
         (neighbouring p3 give nearly the same plane, and RANSAC over the region refines it).
       seed_budget: [seeds] if > 0, at most this many seeds are tried (every strategy).
       min_contour_inliers: [points] a point within tau is an inlier only if at least this many
-        points of its contour are within tau (see module docstring, step 7).
+        points of its contour are within tau (see module docstring, step 8).
     """
 
     tau: float = 0.005
@@ -219,17 +220,20 @@ class PlaneConfig:
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"PlaneConfig.{name} must be in [0, 1], got {v}")
         if not 0.0 < self.pick_sep_deg < 90.0:
-            raise ValueError(f"PlaneConfig.pick_sep_deg must be in (0, 90), got {self.pick_sep_deg}")
+            raise ValueError(f"PlaneConfig.pick_sep_deg must be in (0, 90), got "
+                             f"{self.pick_sep_deg}")
         if not 0.0 <= self.dup_angle_deg < 90.0:
-            raise ValueError(f"PlaneConfig.dup_angle_deg must be in [0, 90), got {self.dup_angle_deg}")
+            raise ValueError(f"PlaneConfig.dup_angle_deg must be in [0, 90), got "
+                             f"{self.dup_angle_deg}")
         for name, lo in (("region_half", 1), ("max_planes_per_seed", 1), ("ransac_iters", 1),
-                         ("refit_iters", 1), ("min_inliers", 3), ("min_region", 1), ("seed_budget", 0), ("p3_stride", 1),
+                         ("refit_iters", 1), ("min_inliers", 3), ("min_region", 1),
+                         ("seed_budget", 0), ("p3_stride", 1),
                          ("min_contour_inliers", 1)):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= lo):
                 raise ValueError(f"PlaneConfig.{name} must be an int >= {lo}, got {v!r}")
 
-    def replace(self, **overrides: Any) -> "PlaneConfig":
+    def replace(self, **overrides: Any) -> PlaneConfig:
         """A validated copy with some fields changed; unknown names are a ValueError."""
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(overrides) - names)
@@ -445,7 +449,7 @@ def _ransac(points, r1, r2, g3, m3, rng, cfg):
 
 def search_planes(points, contour, prob, order, budget: int, rng: np.random.Generator,
                   cfg: PlaneConfig | None = None) -> Planes:
-    """The plane search of IVC sec. 6 for a given seed order (steps 1-9 of the module docstring).
+    """The plane search of IVC sec. 6 for a given seed order (steps 1-10, module docstring).
 
     Args:
       points: (P, 3) m. contour: (P,) int, consecutive per contour. prob: (P,) in [0, 1].
@@ -525,9 +529,7 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
         normals, offsets = _ransac(pts, r1, r2, g3[picks], m3[picks], rng, cfg)
         ok = np.isfinite(offsets)
         normals, offsets, picks = normals[ok], offsets[ok], picks[ok]
-        regions = [np.broadcast_to(r1, (picks.size, r1.size)), np.broadcast_to(r2, (picks.size, r2.size))]
-        frac = [np.mean(np.abs(np.sum(pts[r] * normals[:, None, :], axis=2) - offsets[:, None])
-                        <= cfg.tau, axis=1) for r in regions]
+        frac = [np.mean(np.abs(pts[r] @ normals.T - offsets) <= cfg.tau, axis=0) for r in (r1, r2)]
         d3 = np.abs(np.sum(pts[g3[picks]] * normals[:, None, :], axis=2) - offsets[:, None])
         frac.append(np.sum((d3 <= cfg.tau) & m3[picks], axis=1) / n_region[cand[picks]])
         ok = np.min(frac, axis=0) >= cfg.accept_frac
