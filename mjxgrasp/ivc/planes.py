@@ -126,8 +126,8 @@ class Planes:
         e1 x e2 = e3 (right-handed). e1 is the major in-plane axis, e2 the minor one.
       extent: (Q, 2) float, range of the inliers along e1 and e2, metres.
       n_inliers: (Q,) int, number of inliers.
-      inlier: (Q, P) bool, points to which the final plane was fitted (within tau of the
-        previous refit iterate).
+      inlier: (Q, P) bool, the points the final plane was fitted to: within tau of the
+        previous refit iterate, on contours with >= `min_contour_inliers` such points.
       seed: (Q,) int, index of the p1 that produced the plane.
       seeds_tried: int (static), number of seeds tried by the search (skipped ones excluded).
     """
