@@ -88,6 +88,8 @@ def main(argv=None) -> int:
                    held_agreement=round(float((out_c.held[ex] == out_m.held[ex]).mean()), 4),
                    rg_c=int((out_c.code[ex] == 0).sum()), rg_mjx=int((out_m.code[ex] == 0).sum()),
                    held_c=int(out_c.held[ex].sum()), held_mjx=int(out_m.held[ex].sum()),
+                   lifted_agreement=round(float((out_c.lifted[ex] == out_m.lifted[ex]).mean()), 4),
+                   lifted_c=int(out_c.lifted[ex].sum()), lifted_mjx=int(out_m.lifted[ex].sum()),
                    differences=";".join(f"{k} x{v}" for k, v in sorted(diff.items())),
                    seconds_c=round(t_c, 2), seconds_mjx_incl_compile=round(t_m, 1))
         rows.append(row)

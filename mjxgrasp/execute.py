@@ -69,7 +69,7 @@ def resolve_backend(backend: str) -> str:
 
 
 def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
-                nthread: int | None = None, devices=None) -> Runner:
+                nthread: int | None = None, devices=None, early_exit: bool = False) -> Runner:
     """The executor of `sim` on `backend` ('auto', 'mjx' or 'c'), with the defaults above.
 
     Args:
@@ -78,6 +78,8 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
       chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
       nthread: C threads (default: all cores).
       devices: MJX devices to shard over (default: all local devices).
+      early_exit: C: stop grasps decided by an early contact at the target pose (their
+        `steps` is then short and they lift nothing; `backend_c`). MJX runs every step.
     Raises:
       ValueError: unknown backend, chunk < 1 or nthread < 1.
     """
@@ -93,7 +95,8 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         return MJXRunner(sim, chunk=chunk or default, devices=devices)
     from mjxgrasp.sim.backend_c import CRunner
 
-    return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK)
+    return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK,
+                   early_exit=early_exit)
 
 
 def backend_name(runner: Runner) -> str:

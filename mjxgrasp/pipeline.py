@@ -108,7 +108,8 @@ def table1_rows(run: ErgRun) -> list[dict]:
         row = dict(scene=run.scene, seed=run.seed, cues=cues, backend=run.backend, pairs=pairs,
                    hypotheses=g.m, executed=int(executed.sum()), success_rg=int(rg.sum()),
                    success_held=int(held.sum()), pairs_success_rg=pairs_rg,
-                   pairs_success_held=pairs_held)
+                   pairs_success_held=pairs_held,
+                   lifted=int((np.asarray(o.lifted, bool) & executed).sum()))
         for c, name in CODE_NAMES.items():
             row[f"n_{name}"] = int(((code == c) & executed).sum())
         rows.append(row)
@@ -132,6 +133,7 @@ def outcome_rows(run: ErgRun) -> list[dict]:
             rows.append(dict(scene=run.scene, cues=cues, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES.get(int(o.code[k]), "not_run"),
-                             held=bool(o.held[k]), opening=round(float(o.opening[k]), 6),
+                             held=bool(o.held[k]), lifted=bool(o.lifted[k]),
+                             opening=round(float(o.opening[k]), 6),
                              object=int(o.object_index[k])))
     return rows

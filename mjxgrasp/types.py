@@ -218,19 +218,28 @@ class Outcomes:
       code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
         contact buffer overflowed, or R_UNSTABLE when the simulation diverged (NaN/huge
         accelerations; outcome not trusted either way), or -1 for a grasp not executed.
-      held: (M,) bool, object lifted and still between the fingers after the hold phase.
-      opening: (M,) float, final finger opening, metres.
-      lifted: (M,) float, height gained by the grasped object, metres.
+      held: (M,) bool, the stricter physical success, a subset of R_g: code R_g AND an object
+        was lifted and still held between the fingers after the hold phase.
+      lifted: (M,) bool, an object ended lifted and held between the fingers, whatever the
+        code (an open-loop approach may go on after an early contact and still lift the
+        object: such a grasp is R_fe and `lifted`, never `held`). False for a grasp whose
+        rollout was stopped early (`steps` < the protocol's steps).
+      rise: (M,) float, height gained by the lifted object [m] (0 if none).
+      opening: (M,) float, final finger opening [m] (the opening after the last simulated step).
       object_index: (M,) int, which scene object ended between the fingers, -1 if none.
       executed: (M,) bool, False for grasps not run (valid == False; code is then -1).
+      steps: (M,) int, protocol steps simulated: all of them, or fewer where the engine stopped
+        a grasp whose code was already decided (an early contact, `early_exit`).
     """
 
     code: Array
     held: Array
-    opening: Array
     lifted: Array
+    rise: Array
+    opening: Array
     object_index: Array
     executed: Array
+    steps: Array
 
 
 @_pytree
@@ -256,7 +265,8 @@ class RolloutSummary:
       obj_z_end: B + (K,), object heights at the last step [m].
       rel_end: B + (K, 3), the gripper centre in each object's frame at the last step [m].
       grip_hold: B, number of hold steps with both fingers touching (> f_contact).
-      opening_end: B, opening at the last step [m].
+      opening_end: B, opening after the latest step folded in [m].
+      steps: B int, protocol steps folded in (fewer than the protocol's after an early exit).
     """
 
     touch_fe: Array
@@ -271,4 +281,5 @@ class RolloutSummary:
     rel_end: Array
     grip_hold: Array
     opening_end: Array
+    steps: Array
 

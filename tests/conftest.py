@@ -42,7 +42,8 @@ def random_primitives(rng: np.random.Generator, n: int, extent: float = 0.2, k: 
 
 
 def hand_cases(sim):
-    """Cup grasps: (name, position, approach, normal, ega, delta, expected code, expected held).
+    """Cup grasps: (name, position, approach, normal, ega, delta, expected code, expected
+    `lifted`: the cup ends lifted in the gripper, whatever the code).
 
     The cup (8 cm, 4 mm wall, 9.5 cm high) stands at the origin, yaw -30 deg, handle along +x;
     `u` points away from the handle.

@@ -43,13 +43,28 @@ def test_physical_success_and_opening_agree(results):
     _, _, out_c, out_m = results
     same = out_c.code == out_m.code
     assert (out_c.held == out_m.held)[same].mean() >= 0.9
+    assert (out_c.lifted == out_m.lifted)[same].mean() >= 0.9
     assert out_c.held.sum() >= 4
     # where both hold the object, the final openings and lifts mostly match (an object that
     # tilts in the fingers may settle differently: chaotic, not a protocol difference)
     both = out_c.held & out_m.held
     assert both.sum() >= 4
     assert (np.abs(out_m.opening - out_c.opening)[both] < 3e-3).mean() >= 0.9
-    assert (np.abs(out_m.lifted - out_c.lifted)[both] < 5e-3).mean() >= 0.9
+    assert (np.abs(out_m.rise - out_c.rise)[both] < 5e-3).mean() >= 0.9
+
+
+def test_c_early_exit_changes_no_code(results):
+    """Stopping the grasps decided by an early contact at the target pose changes no code; the
+    stopped ones ran the approach and settle phases only and lift nothing; every other grasp is
+    bit-identical to the full run."""
+    sim, g, out_c, _ = results
+    fast = evaluate(make_runner(sim, "c", nthread=2, early_exit=True), g)
+    np.testing.assert_array_equal(fast.code, out_c.code)
+    stopped = fast.steps < sim.cfg.n_steps
+    assert stopped.sum() >= 5 and (fast.code[stopped] == R_FE).all()
+    assert (fast.steps[stopped] == sim.cfg.phases.settle).all() and not fast.lifted[stopped].any()
+    for f in ("held", "lifted", "opening", "rise", "object_index", "steps"):
+        np.testing.assert_array_equal(getattr(fast, f)[~stopped], getattr(out_c, f)[~stopped])
 
 
 def test_same_controls_both_engines(results):

@@ -89,7 +89,8 @@ def test_mjx_backend_matches_expected_codes(files):
         if code is not None:
             assert r["code"] == CODE_NAMES[code], name
         if held is not None:
-            assert r["held"] == str(int(held)), name
+            assert r["lifted"] == str(int(held)), name
+            assert r["held"] == str(int(held and r["code"] == "R_g")), name
     assert rows[0]["object"] == "cup"
 
 

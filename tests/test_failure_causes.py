@@ -57,7 +57,7 @@ def test_replay_equals_the_threaded_backend():
     out = evaluate(make_runner(sim, "c", nthread=2), g)
     for i in range(g.m):
         rep = replay(sim, g, i, keep=(10, sim.cfg.n_steps - 1))
-        assert rep.outcome.code[0] == out.code[i] and rep.outcome.held[0] == out.held[i]
+        assert rep.outcome.code[0] == out.code[i] and rep.outcome.lifted[0] == out.lifted[i]
         np.testing.assert_allclose(rep.outcome.opening[0], out.opening[i], atol=1e-9)
         assert set(rep.states) == {10, sim.cfg.n_steps - 1}
     assert np.isfinite(backend_c.initial_states(sim, g)).all()

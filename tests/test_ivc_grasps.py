@@ -5,7 +5,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 from test_ivc_planes import BOX, box_edges, box_faces, cues, matches, wireframe
 
-from mjxgrasp.io import rpy_to_matrix, validate_grasps
+from mjxgrasp.frames import rpy_to_matrix
+from mjxgrasp.io import validate_grasps
 from mjxgrasp.ivc import grasps as gr
 from mjxgrasp.ivc import planes as pl
 from mjxgrasp.types import EGA5

@@ -15,7 +15,7 @@ from mjxgrasp.execute import evaluate, make_runner
 from mjxgrasp.frames import make_grasps
 from mjxgrasp.sim.fixtures import object_boxes
 from mjxgrasp.sim.model import build_model
-from mjxgrasp.types import EGA1, EGA3, R_FE, R_OVERFLOW, take
+from mjxgrasp.types import EGA1, EGA3, R_FE, R_G, R_OVERFLOW, take
 
 @pytest.fixture(scope="module")
 def sim():
@@ -42,12 +42,14 @@ def test_hand_built_cases(sim, hand, engine):
         if code is not None:
             assert out.code[i] == code, (engine, name, out.code[i])
         if held is not None:
-            assert bool(out.held[i]) == held, (engine, name)
-    assert out.executed.all()
-    # held grasps lifted the cup by about the lift height and report it
-    held = out.held
-    assert (out.object_index[held] == 0).all()
-    assert np.all(np.abs(out.lifted[held] - sim.cfg.lift_height) < 0.02)
+            assert bool(out.lifted[i]) == held, (engine, name)
+            assert bool(out.held[i]) == (held and out.code[i] == R_G), (engine, name)
+    assert out.executed.all() and (out.steps == sim.cfg.n_steps).all()
+    assert not (out.held & (out.code != R_G)).any()  # held is a subset of R_g
+    # lifted grasps raised the cup by about the lift height and report it
+    lifted = out.lifted
+    assert (out.object_index[lifted] == 0).all()
+    assert np.all(np.abs(out.rise[lifted] - sim.cfg.lift_height) < 0.02)
     # a rim pinch ends with the pads about one wall (4 mm) apart
     assert 0.001 < out.opening[0] < 0.008
 
@@ -68,7 +70,7 @@ def test_solid_box_is_early_failure():
 def test_deterministic(mjx_runner, hand):
     _, g, out = hand
     again = evaluate(mjx_runner, g)
-    for f in ("code", "held", "opening", "lifted", "object_index"):
+    for f in ("code", "held", "lifted", "opening", "rise", "object_index"):
         np.testing.assert_array_equal(getattr(out, f), getattr(again, f))
 
 

@@ -7,8 +7,10 @@ Examples:
 
 Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the input row
 index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
-valid == 0), `held` (0/1, object lifted and still held after the hold), `opening` [m],
-`lifted` [m] and `object` (the object that rose with the gripper, empty if none).
+valid == 0), `held` (0/1: R_g and the object lifted and still held after the hold), `lifted` (0/1:
+an object ended lifted in the gripper, whatever the code), `opening` [m], `rise` [m, height the
+lifted object gained], `object` (the object that rose with the gripper, empty if none) and
+`steps` (protocol steps simulated; fewer with `--early-exit` for decided R_fe grasps).
 
 Resumable. Rows go to `R.csv.partial`, appended and flushed (fsync) one chunk at a time, whole
 rows in one write; when every requested row is there the file is renamed to `R.csv`. So a
@@ -27,7 +29,7 @@ import sys
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
 BACKENDS = ("auto", "mjx", "c")
 
-RESULT_COLUMNS = ("code", "held", "opening", "lifted", "object")
+RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="grasps per chunk (MJX: compiled batch; default 4096 on an "
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
+    parser.add_argument("--early-exit", action="store_true",
+                        help="C backend: stop grasps decided by an early contact at the target "
+                             "pose (about 2x faster on ungrouped hypotheses; they lift nothing)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -123,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
         say(f"{out}: all {n_req} rows already done")
         return 0
-    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread)
+    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
+                                 early_exit=args.early_exit)
     backend = execute.backend_name(runner)
 
     # rewrite the finished rows in order (drops torn lines), then append chunk by chunk
@@ -152,8 +158,10 @@ def run(args: argparse.Namespace) -> int:
                         obj = sim.object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
                         lines.append(",".join([str(row), *_input_cells(g, row), code,
                                                str(int(bool(o.held[k]))),
+                                               str(int(bool(o.lifted[k]))),
                                                f"{float(o.opening[k]):.6f}",
-                                               f"{float(o.lifted[k]):.6f}", obj]))
+                                               f"{float(o.rise[k]):.6f}", obj,
+                                               str(int(o.steps[k]))]))
                     f.write("\n".join(lines) + "\n")
                     f.flush()
                     os.fsync(f.fileno())

@@ -100,8 +100,9 @@ def run(args: argparse.Namespace) -> int:
     fig, axes = plt.subplots(1, 2, figsize=(2 * w / 100, h / 100 + 0.6), dpi=100)
     titles = (f"row {args.row}: {EGA_NAMES[int(g.ega[args.row])]} at target pose "
               f"(delta {g.delta[args.row] * 100:.1f} cm)",
-              f"after: {code}, held={bool(out.held[0])}, object={obj}, "
-              f"opening {out.opening[0] * 100:.1f} cm, lifted {out.lifted[0] * 100:.1f} cm")
+              f"after: {code}, held={bool(out.held[0])}, lifted={bool(out.lifted[0])}, "
+              f"object={obj}, opening {out.opening[0] * 100:.1f} cm, "
+              f"rise {out.rise[0] * 100:.1f} cm")
     for ax, img, title in zip(axes, images, titles):
         ax.imshow(img)
         ax.set_title(title, fontsize=9)

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from mjxgrasp.io import frame_to_rpy, make_grasps
+from mjxgrasp.frames import make_grasps
 from mjxgrasp.ivc.planes import Planes
 from mjxgrasp.types import EGA5, Grasps
 
@@ -119,7 +119,5 @@ def plane_grasps(planes: Planes, cfg: GraspConfig | None = None) -> Grasps:
     e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
     a = np.cross(n, e2)
     valid = np.asarray(planes.extent, np.float64)[:m, 1] + cfg.clearance <= cfg.delta_open
-    return make_grasps(
-        pair_i=np.arange(m), pair_j=np.asarray(planes.seed)[:m], ega=np.full(m, EGA5),
-        position=centre + cfg.depth * n, rpy=frame_to_rpy(n, a), delta=np.full(m, cfg.delta_open),
-        approach=n, normal=a, valid=valid)
+    return make_grasps(centre + cfg.depth * n, n, a, EGA5, cfg.delta_open,
+                       pair_i=np.arange(m), pair_j=np.asarray(planes.seed)[:m], valid=valid)

@@ -96,21 +96,13 @@ import dataclasses
 import math
 from typing import Any
 
-import jax
 import numpy as np
+
+from mjxgrasp.types import _pytree
 
 Array = Any
 
 STRATEGIES = ("proposed", "random", "longest_first")
-
-
-def _pytree(cls):
-    """Frozen dataclass registered as a pytree; fields with metadata static=True are metadata."""
-    cls = dataclasses.dataclass(frozen=True)(cls)
-    data, meta = [], []
-    for f in dataclasses.fields(cls):
-        (meta if f.metadata.get("static", False) else data).append(f.name)
-    return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
 
 
 @_pytree

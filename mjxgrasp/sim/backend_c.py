@@ -14,6 +14,14 @@ thread's `MjData` are checked after every `rollout` call; if any fired, that cal
 re-run one at a time to find which ones overflowed, and those get R_OVERFLOW (from step 0: the
 C engine does not say at which step).
 
+Early exit (`early_exit=True`). Most hypotheses of a scene end in an early contact (R_fe),
+decided before the target pose. Every grasp is first rolled out to the end of the settle phase;
+the ones whose code is then R_fe stop there (their `steps` is the settle phase's end, they lift
+nothing), the others are rolled out again from step 0 over the whole protocol (so their states
+are bit-identical to a run without early exit: `mujoco.rollout` returns no warm-start to resume
+from). An early contact that the full protocol would have turned into a divergence later stays
+R_fe, as in MJX (`outcomes`: an early contact before a divergence stands).
+
 Divergence. When a step's accelerations are not finite or exceed mjMAXVAL, MuJoCo warns
 (mjWARN_BADQACC, or BADQPOS / BADQVEL) and silently resets the state, which would make any
 code computed after it meaningless. Those warnings are checked the same way, and the grasps
@@ -101,12 +109,15 @@ class CRunner:
       sim: the model.
       nthread: threads (default: all cores, `os.cpu_count()`).
       chunk: grasps per `rollout` call (memory: chunk * steps * (nstate + nsensordata) doubles).
+      early_exit: stop grasps whose code is decided by an early contact (module docstring).
     """
 
-    def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256):
+    def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256,
+                 early_exit: bool = False):
         self.sim = sim
         self.nthread = int(nthread or os.cpu_count() or 1)
         self.chunk = int(chunk)
+        self.early_exit = bool(early_exit)
         if self.nthread < 1 or self.chunk < 1:
             raise ValueError(f"nthread and chunk must be >= 1, got {self.nthread}, {self.chunk}")
         m = sim.mj_model
@@ -122,6 +133,24 @@ class CRunner:
         unstable = any(d.warning[w].number > 0 for d in datas for w in _UNSTABLE_WARNINGS)
         return sens, over, unstable
 
+    def _summaries(self, state0, ctrl) -> RolloutSummary:
+        """Roll out `ctrl` (M, T, nu) from `state0` (M, nstate) and fold the T steps."""
+        sim, m = self.sim, state0.shape[0]
+        sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
+        over = np.zeros(m, bool)
+        unstable = np.zeros(m, bool)
+        if any_over or any_unstable:  # find the culprits one grasp at a time
+            for i in range(m):
+                _, over[i], unstable[i] = self._rollout(self.datas[:1], state0[i:i + 1],
+                                                        ctrl[i:i + 1])
+        acc = outcomes.init((m,), sim.n_objects)
+        for t in range(ctrl.shape[1]):
+            acc = outcomes.update(acc, sens[:, t], t, sim.sens, sim.cfg)
+        # C cannot tell at which step: the whole rollout is suspect
+        return dataclasses.replace(
+            acc, overflow_first=np.where(over, 0, acc.overflow_first),
+            unstable_first=np.where(unstable, 0, acc.unstable_first))
+
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
         parts = [s for _, _, s in self.stream(g)]
@@ -129,23 +158,18 @@ class CRunner:
 
     def stream(self, g: Grasps):
         """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
-        cfg, sim = self.sim.cfg, self.sim
+        settle = self.sim.cfg.phases.settle
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
-            state0, ctrl = initial_states(sim, sub), controls(sim, sub)
-            sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
-            over = np.zeros(idx.size, bool)
-            unstable = np.zeros(idx.size, bool)
-            if any_over or any_unstable:  # find the culprits one grasp at a time
-                for i in range(idx.size):
-                    _, over[i], unstable[i] = self._rollout(self.datas[:1], state0[i:i + 1],
-                                                            ctrl[i:i + 1])
-            acc = outcomes.init((idx.size,), sim.n_objects)
-            for t in range(cfg.n_steps):
-                acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
-            # C cannot tell at which step: the whole rollout is suspect
-            acc = dataclasses.replace(
-                acc, overflow_first=np.where(over, 0, acc.overflow_first),
-                unstable_first=np.where(unstable, 0, acc.unstable_first))
+            state0, ctrl = initial_states(self.sim, sub), controls(self.sim, sub)
+            if not self.early_exit:
+                yield int(idx[0]), int(idx[-1]) + 1, self._summaries(state0, ctrl)
+                continue
+            first = self._summaries(state0, ctrl[:, :settle])
+            left = np.flatnonzero(first.fe_first >= outcomes.NEVER)
+            acc = first
+            if left.size:  # not decided by the target pose: the whole protocol, from step 0
+                acc = outcomes.scatter(first, np.isin(np.arange(idx.size), left),
+                                       self._summaries(state0[left], ctrl[left]))
             yield int(idx[0]), int(idx[-1]) + 1, acc

@@ -25,12 +25,14 @@ Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_fh        EGA2: opening after opening above `open_min` (fully opened);
   R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
   R_g         otherwise.
-`held` is the stricter physical success: both fingers touch something (> `f_contact`) during
-at least half of the hold steps, and some object rose at least `lift_frac * lift_height`
-between the end of the dwell and the end of the hold while the grasp point (the gripper centre
-in the object's frame) moved less than `slip_max` during the hold. That object is
-`object_index` (-1 if none rose with the gripper). MJX's JAX backend has no body-level contact
-sensors, so the object is identified by its motion, not by contacts.
+`lifted`: both fingers touch something (> `f_contact`) during at least half of the hold steps,
+and some object rose at least `lift_frac * lift_height` between the end of the dwell and the end
+of the hold while the grasp point (the gripper centre in the object's frame) moved less than
+`slip_max` during the hold, whatever the code. That object is `object_index` (-1 if none rose
+with the gripper). MJX's JAX backend has no body-level contact sensors, so the object is
+identified by its motion, not by contacts. `held` is the stricter physical success of SPEC
+section 6, a subset of R_g: `lifted` and code R_g. A rollout stopped early (`steps` below the
+protocol's) lifted nothing.
 Thresholds sit between the values physical cases produce (closed on nothing ~0 m vs a
 3 mm wall; fully open 0.100 m vs 0.095 m), so small engine differences do not flip codes.
 """
@@ -70,7 +72,8 @@ def init(batch: tuple, n_objects: int, xp=np) -> RolloutSummary:
                           unstable_first=big(), side=z(), opening_grasp=z(),
                           obj_z_pre=z(n_objects), rel_hold0=z(n_objects, 3),
                           obj_z_end=z(n_objects), rel_end=z(n_objects, 3), grip_hold=z(),
-                          opening_end=z())
+                          opening_end=z(), steps=xp.zeros(batch, dtype=xp.int32 if xp is not np
+                                                          else int))
 
 
 def scatter(full: RolloutSummary, mask, part: RolloutSummary) -> RolloutSummary:
@@ -111,13 +114,14 @@ def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, uns
         obj_z_end=at(ph.hold - 1, obj[..., 2], acc.obj_z_end),
         rel_end=at(ph.hold - 1, rel, acc.rel_end),
         grip_hold=acc.grip_hold + ((t >= ph.lift) & (fingers > cfg.f_contact).all(-1)),
-        opening_end=at(ph.hold - 1, opening, acc.opening_end),
+        opening_end=opening,  # the latest step's
         fe_first=xp.where((t < ph.settle) & (touch_all > cfg.f_contact),
                           xp.minimum(acc.fe_first, t), acc.fe_first),
         overflow_first=xp.where(overflow, xp.minimum(acc.overflow_first, t),
                                 acc.overflow_first),
         unstable_first=xp.where(unstable, xp.minimum(acc.unstable_first, t),
                                 acc.unstable_first),
+        steps=xp.maximum(acc.steps, t + 1),
     )
 
 
@@ -147,19 +151,21 @@ def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcom
     unstable = unstable_any & ~(s.fe_first < s.unstable_first)
     code = np.select([unstable, overflow, fe, fl, ft, fh, fc],
                      [R_UNSTABLE, R_OVERFLOW, R_FE, R_FL, R_FT, R_FH, R_FC], R_G)
+    complete = s.steps >= cfg.n_steps
     lift = s.obj_z_end - s.obj_z_pre  # (M, K)
     slip = np.linalg.norm(s.rel_end - s.rel_hold0, axis=-1)
-    moved = (lift > cfg.lift_frac * cfg.lift_height) & (slip < cfg.slip_max)
+    moved = (lift > cfg.lift_frac * cfg.lift_height) & (slip < cfg.slip_max) & complete[:, None]
     # the object that rose with the gripper (the highest if several), else none
     obj = np.where(moved.any(-1), np.where(moved, lift, -np.inf).argmax(-1), -1)
-    lifted = np.where(obj >= 0, np.take_along_axis(lift, np.maximum(obj, 0)[:, None], 1)[:, 0],
-                      0.0)
+    rise = np.where(obj >= 0, np.take_along_axis(lift, np.maximum(obj, 0)[:, None], 1)[:, 0],
+                    0.0)
     touching = s.grip_hold >= 0.5 * (cfg.phases.hold - cfg.phases.lift)
-    held_k = moved & touching[:, None]
-    held = held_k.any(-1) & (s.overflow_first >= NEVER) & ~unstable_any
+    lifted = (moved & touching[:, None]).any(-1) & (s.overflow_first >= NEVER) & ~unstable_any
     executed = np.ones(code.shape, bool) if valid is None else np.asarray(valid, bool)
     code = np.where(executed, code, R_NOT_RUN)
-    return Outcomes(code=code, held=held & executed,
+    lifted &= executed
+    return Outcomes(code=code, held=lifted & (code == R_G), lifted=lifted,
+                    rise=np.where(executed, rise, 0.0),
                     opening=np.where(executed, s.opening_end, 0.0),
-                    lifted=np.where(executed, lifted, 0.0),
-                    object_index=np.where(executed, obj, -1), executed=executed)
+                    object_index=np.where(executed, obj, -1), executed=executed,
+                    steps=np.where(executed, s.steps, 0))
