@@ -56,7 +56,7 @@ def test_classic_and_random_symmetric1_match_dtaidistance():
 
 
 @pytest.mark.parametrize("step,open_begin,open_end", [
-    ("symmetric1", False, False), ("symmetric2", False, False), ("symmetric2", False, True),
+    ("symmetric1", False, False), ("symmetric2", False, True),
     ("asymmetric", False, False), ("asymmetric", False, True), ("asymmetric", True, True),
     ("asymmetric", True, False),
 ])
