@@ -95,7 +95,7 @@ def test_fixation_picks_the_object_in_clutter(frames):
 
 
 def test_errors(frames):
-    frame, rig, fix = frames["puncher"]
+    frame, rig, _ = frames["puncher"]
     blank = np.full_like(frame.left, 120)
     with pytest.raises(ValueError, match="no object above the table plane"):
         segment(blank, blank, rig)

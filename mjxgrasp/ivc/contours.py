@@ -286,7 +286,7 @@ def resample(xy: np.ndarray, closed: bool, step: float, smooth: float):
     s = np.r_[0.0, np.cumsum(seg)]
     total = float(s[-1])
     if closed:
-        m = max(int(round(total / step)), 3)
+        m = max(round(total / step), 3)
         t = np.arange(m) * (total / m)
     else:
         m = max(int(np.floor(total / step)) + 1, 1)

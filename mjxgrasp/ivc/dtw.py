@@ -148,9 +148,11 @@ def _asymmetric(cost, n1, n2, open_begin, open_end):
     def fwd(carry, xs):
         prev, last = carry
         c_row, i = xs
-        cand = jnp.stack([prev, _shift(prev, 1, inf), _shift(prev, 2, inf)])  # up, diagonal, skip
-        k = jnp.argmin(cand, axis=0)
-        row = c_row + jnp.min(cand, axis=0)
+        up, diag, skip = prev, _shift(prev, 1, inf), _shift(prev, 2, inf)
+        ds = jnp.minimum(diag, skip)
+        # first minimum wins (up, diagonal, skip); comparisons are cheaper than argmin on CPU
+        k = jnp.where(up <= ds, 0, jnp.where(diag <= skip, 1, 2))
+        row = c_row + jnp.minimum(up, ds)
         last = jnp.where(i == n1 - 1, row, last)
         return (row, last), k.astype(jnp.int8)
 
@@ -194,13 +196,12 @@ def _symmetric(cost, n1, n2, sym2: bool, open_end: bool):
     def fwd(carry, xs):
         dk1, dk2, last = carry
         c, ins, k = xs
-        cand = jnp.stack([
-            _shift(dk2, 1, inf) + w_diag * c,  # diagonal: (i-1, j-1)
-            dk1 + c,  # left: (i, j-1)
-            _shift(dk1, 1, inf) + c,  # up: (i-1, j)
-        ])
-        arg = jnp.argmin(cand, axis=0)
-        dk = jnp.where(ins, jnp.min(cand, axis=0), inf)
+        dg = _shift(dk2, 1, inf) + w_diag * c  # diagonal: (i-1, j-1)
+        lf = dk1 + c  # left: (i, j-1)
+        up = _shift(dk1, 1, inf) + c  # up: (i-1, j)
+        lu = jnp.minimum(lf, up)
+        arg = jnp.where(dg <= lu, 0, jnp.where(lf <= up, 1, 2))
+        dk = jnp.where(ins, jnp.minimum(dg, lu), inf)
         jl = k - (n1 - 1)  # the query's last row crosses this diagonal at column jl
         ok = (jl >= 0) & (jl < L2)
         last = last.at[jnp.clip(jl, 0, L2 - 1)].set(jnp.where(ok, dk[n1 - 1], last[jnp.clip(jl, 0, L2 - 1)]))
@@ -239,22 +240,31 @@ def _symmetric(cost, n1, n2, sym2: bool, open_end: bool):
                      start=jnp.array(0, jnp.int32), end=j_end.astype(jnp.int32))
 
 
-def cyclic_cost(cost, mask2, cyclic=True):
-    """The doubled reference of a closed contour (module docstring).
+def cyclic_index(mask2, cyclic=True):
+    """Columns of the doubled reference of a closed contour (module docstring).
 
     Args:
-      cost: (L1, L2) local costs; mask2: (L2,) prefix mask of the reference.
-      cyclic: bool (may be traced): False leaves the reference as it is (second copy masked).
+      mask2: (L2,) prefix mask of the reference.
+      cyclic: bool (may be traced): False keeps the reference as it is (second copy masked).
     Returns:
-      (cost2 (L1, 2 L2), mask2b (2 L2,)): column c holds reference sample c mod n2.
+      (src (2 L2,) int32: the reference sample of each doubled column, valid (2 L2,) bool).
+      Gathering the reference's features with `src` and computing the cost on them is cheaper
+      than gathering a cost matrix (`cyclic_cost`).
     """
-    cost = jnp.asarray(cost)
-    L2 = cost.shape[1]
-    n2 = jnp.sum(jnp.asarray(mask2, bool)).astype(jnp.int32)
-    c = jnp.arange(2 * L2)
+    m2 = jnp.asarray(mask2, bool)
+    L2 = m2.shape[0]
+    n2 = jnp.sum(m2).astype(jnp.int32)
+    c = jnp.arange(2 * L2, dtype=jnp.int32)
     src = jnp.where(cyclic, c % jnp.maximum(n2, 1), jnp.minimum(c, L2 - 1))
-    valid = c < jnp.where(cyclic, 2 * n2, n2)
-    return cost[:, src], valid
+    return src, c < jnp.where(cyclic, 2 * n2, n2)
+
+
+def cyclic_cost(cost, mask2, cyclic=True):
+    """The doubled reference of a closed contour: (cost2 (L1, 2 L2), mask2b (2 L2,)).
+
+    Column c of cost2 holds reference sample c mod n2 (`cyclic_index`)."""
+    src, valid = cyclic_index(mask2, cyclic)
+    return jnp.asarray(cost)[:, src], valid
 
 
 def dtw_cyclic(cost, mask1=None, mask2=None, cyclic=True) -> DTWResult:
@@ -277,7 +287,7 @@ def _dtw_cyclic(cost, mask1, m2, cyclic) -> DTWResult:
     n2 = jnp.maximum(jnp.sum(m2), 1).astype(jnp.int32)
     c2, m2b = cyclic_cost(cost, m2, cyclic)
     r = dtw(c2, mask1, m2b, step="asymmetric", open_begin=True, open_end=True)
-    wrap = lambda j: jnp.where(j >= 0, j % n2, j)  # noqa: E731
+    wrap = lambda j: jnp.where(j >= 0, j % n2, j)
     return DTWResult(distance=r.distance, normalized=r.normalized,
                      path=jnp.stack([r.path[:, 0], wrap(r.path[:, 1])], 1), path_length=r.path_length,
                      partner=wrap(r.partner), start=r.start, end=r.end)

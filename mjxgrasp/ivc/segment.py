@@ -396,7 +396,7 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     if not big:
         raise ValueError("segmentation found no object above the table plane "
                          f"(no foreground component of >= {p.min_area_px} px)")
-    fx, fy = int(round(fix[0])), int(round(fix[1]))
+    fx, fy = round(float(fix[0])), round(float(fix[1]))
     k_fix = lab[fy, fx]
     if k_fix == 0 or k_fix not in big:
         d2 = (xx - fix[0]) ** 2 + (yy - fix[1]) ** 2

@@ -41,10 +41,14 @@ formulas or numbers are given; the choices here:
   camera frame and to the world with `rig.left_to_world`. False matches are kept.
 - Batching: pairs whose right contour is open and those whose right contour is closed (doubled
   reference, twice the work) go in two batches, each padded to 8 pairs times one of 1, 2, 3, 4,
-  6, 8, 12, ... and
-  run as `lax.map` over vmapped chunks of 8 pairs (a chunk's cost matrices stay in cache: 4x
-  faster than one vmap over all pairs). The contours keep their padded L from `contours.py`.
-  Each new shape compiles once (2-5 s on 2 busy CPU cores).
+  6, 8, 12, ... and run as `lax.map` over vmapped chunks of 8 pairs (a chunk's cost matrices
+  stay in cache: 4x faster than one vmap over all pairs). The contours keep their padded L from
+  `contours.py`. Each new shape compiles once: 2-5 s a program on 2 busy CPU cores, a scene's
+  first call (2-4 programs) 6-15 s; later frames of the same shapes ~20-180 ms.
+- Ground truth (measured on the IVC scenes, not used here): at the silhouette of a curved
+  object the two views see different rims, so a correct match triangulates up to ~1 cm in
+  front of the surface point that the left pixel's depth gives (canister: 7.8 % of the points
+  > 1 cm along the left ray, none > 1 cm from the surface seen by both cameras).
 """
 
 from __future__ import annotations
@@ -203,7 +207,7 @@ def contour_features(contours: Contours, rig: StereoRig, camera: str) -> Contour
         tang[c, :n] = _tangents(rect[c], n, bool(contours.closed[c]))
     turn = np.where(valid, tang - np.asarray(contours.tangent, np.float64), 0.0)
     grad = np.where(valid, np.asarray(contours.gradient, np.float64) + turn, 0.0)
-    f32 = lambda a: np.asarray(a, np.float32)  # noqa: E731
+    f32 = lambda a: np.asarray(a, np.float32)
     return ContourFeatures(u=f32(rect[..., 0]), v=f32(rect[..., 1]), tangent=f32(tang),
                            gradient=f32(np.angle(np.exp(1j * grad))),
                            curvature=f32(np.where(valid, contours.curvature, 0.0)),
