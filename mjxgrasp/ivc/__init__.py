@@ -1,1 +1,3 @@
-"""The second paper (IVC): wireframe plane hypotheses ranked by 2D grasp cues, and their grasps."""
+"""The second paper (Bohg et al., IVC): figure-ground segmentation, Canny contours, DTW stereo
+contour matching into a 3D wireframe, shape-context grasp-point probabilities (SVM), and plane
+hypotheses by seeded RANSAC ranked by their support, turned into grasps."""
