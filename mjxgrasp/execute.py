@@ -131,12 +131,19 @@ def evaluate(runner: Runner, g: Grasps) -> Outcomes:
     return concat([o for _, _, o in run_chunks(runner, g)])
 
 
-def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None = None) -> dict:
+def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None = None,
+                   checkpoint: str | os.PathLike | None = None) -> dict:
     """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
 
     Hypotheses are identified by (pair_i, pair_j, ega) and their pose: the grouped cue
-    combinations share most of their representative pairs. `progress(n, total)` is called
-    chunk by chunk with the number of distinct grasps just finished and their total.
+    combinations share most of their representative pairs, and the ungrouped set of a scene
+    holds every other set's hypotheses. `progress(n, total)` is called chunk by chunk with the
+    number of distinct grasps just finished (or resumed) and their total.
+
+    `checkpoint`: a file to which each finished chunk is appended (and flushed) as it ends; a
+    call with the same grasps and checkpoint resumes after the last complete chunk (a torn
+    last record is dropped), so an interrupted run loses no finished chunk. The file is
+    refused (ValueError) if it was written for other grasps.
     """
     names = list(grasp_sets)
     if not names:
@@ -149,11 +156,32 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
     key = np.concatenate([np.stack([allg.pair_i, allg.pair_j, allg.ega], 1).astype(np.float64),
                           np.round(np.asarray(allg.position, np.float64), 7)], axis=1)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    parts = []
-    for start, stop, out in run_chunks(runner, take(allg, first)):
-        parts.append(out)
-        if progress:
-            progress(stop - start, first.size)
+    todo = take(allg, first)
+    parts, start = [], 0
+    log = None
+    if checkpoint is not None:
+        digest = _digest(todo)
+        parts = _read_checkpoint(checkpoint, digest)
+        start = sum(p.code.shape[0] for p in parts)
+        log = open(checkpoint, "ab")
+        if start == 0:
+            log.truncate(0)
+            np.save(log, np.frombuffer(digest.encode(), np.uint8))
+    try:
+        if progress and start:
+            progress(start, todo.m)
+        rest = take(todo, np.arange(start, todo.m))
+        for s0, s1, out in run_chunks(runner, rest):
+            parts.append(out)
+            if log is not None:
+                np.save(log, _record(out))
+                log.flush()
+                os.fsync(log.fileno())
+            if progress:
+                progress(s1 - s0, todo.m)
+    finally:
+        if log is not None:
+            log.close()
     done = concat(parts)
     result, offset = {}, 0
     for k in names:
@@ -161,6 +189,54 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
         result[k] = take(done, inverse.reshape(-1)[offset:offset + m])
         offset += m
     return result
+
+
+_RECORD = [(f.name, t) for f, t in zip(dataclasses.fields(Outcomes),
+                                        ("i4", "?", "?", "f8", "f8", "i4", "?", "i4"))]
+
+
+def _record(o: Outcomes) -> np.ndarray:
+    rec = np.empty(o.code.shape[0], dtype=_RECORD)
+    for name, _ in _RECORD:
+        rec[name] = np.asarray(getattr(o, name))
+    return rec
+
+
+def _digest(g: Grasps) -> str:
+    import hashlib
+
+    h = hashlib.sha1()
+    for f in ("pair_i", "pair_j", "ega", "position", "approach", "normal", "delta", "valid"):
+        h.update(np.ascontiguousarray(getattr(g, f)).tobytes())
+    return h.hexdigest()
+
+
+def _read_checkpoint(path, digest: str) -> list:
+    """The complete chunk records of a checkpoint file, [] if it does not exist."""
+    if not os.path.exists(path):
+        return []
+    parts = []
+    with open(path, "rb") as f:
+        try:
+            head = np.load(f, allow_pickle=False)
+        except (ValueError, EOFError, OSError):
+            return []  # torn before the first chunk: start over
+        if bytes(head).decode(errors="replace") != digest:
+            raise ValueError(f"checkpoint {os.fspath(path)!r} was written for other grasps; "
+                             "remove it to start over")
+        while True:
+            try:
+                rec = np.load(f, allow_pickle=False)
+            except (ValueError, EOFError, OSError):
+                break  # end of file, or a torn last record
+            parts.append(Outcomes(**{name: rec[name] for name, _ in _RECORD}))
+    with open(path, "r+b") as f:  # drop a torn tail so appends start on a record boundary
+        f.seek(0)
+        np.load(f, allow_pickle=False)
+        for _ in parts:
+            np.load(f, allow_pickle=False)
+        f.truncate(f.tell())
+    return parts
 
 
 # -- one grasp, step by step, in the C engine ---------------------------------------------------

@@ -2,13 +2,25 @@
 
 `erg_scene(scene)` renders the scene's stereo pair, extracts the 3D primitives (vision), counts
 the hypotheses of all eight cue combinations (Table II), generates the hypotheses of the cue
-combinations to test (Table I: gr, gr+pl, gr+col, gr+pl+col by default), executes each distinct
-grasp once in simulation and returns everything. `table1_rows` and `table2_rows` turn the result
-into the rows of the paper's tables, in both units of SPEC section 4: per hypothesis and per
-primitive pair (a pair succeeds if one of its 8 grasps does).
+combinations to test, executes each distinct grasp once in simulation and returns everything.
+By default the four grouped combinations of the paper's Table I are executed; `cues=ALL_CUES`
+executes every hypothesis of all eight (the ungrouped set of a scene holds every other set's
+hypotheses, so de-duplicated that is one pass over it: about 1.2 M grasps over the four scenes).
 
-Two success measures are reported (SPEC section 6): `R_g`, the paper's reinforcement (no failure
-code fired), and `held`, the stricter physical one (object lifted and still held after the hold).
+`table1_rows` and `table2_rows` turn the result into the rows of the paper's tables, in both
+units of SPEC section 4, each rate with its Wilson 95 % interval and the paper's rate beside it:
+  per hypothesis  R_g (or held) over executed grasps;
+  per pair        a primitive pair succeeds if one of its 8 grasps does (the paper's Table I
+                  counts pairs: its "tested" is its Table II count / 8);
+  best EGA        per pair, if only one EGA type were tried: the type with the most successful
+                  pairs (`best_ega`) and its rate.
+
+Two success measures (SPEC section 6): `R_g`, the paper's reinforcement (no failure code fired),
+and `held`, the stricter physical one and a subset of R_g (R_g and the object lifted and still
+held after the hold). `lifted` counts grasps that ended with an object in the gripper whatever
+the code (e.g. an R_fe whose open-loop approach went on and still lifted it).
+
+The paper's Tables I and II are read from `mjxgrasp/data/erg_paper.csv` (`paper_reference`).
 
 Stages are imported lazily so that the geometry and the simulator stay usable without the vision
 front end (and without OpenCV) where only they are needed.
@@ -16,15 +28,21 @@ front end (and without OpenCV) where only they are needed.
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import functools
+import math
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.types import CODE_NAMES, R_G, Grasps, Outcomes, Primitives3D
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, Grasps, Outcomes, Primitives3D
 
 TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
+ALL_CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
+PAPER_CSV = Path(__file__).resolve().parent / "data" / "erg_paper.csv"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +56,8 @@ class ErgRun:
       grasps: cue combination -> its hypotheses (Grasps, numpy).
       outcomes: cue combination -> the outcome of each of its hypotheses (Outcomes, numpy).
       backend: the engine that executed the grasps ('mjx' or 'c').
+      seconds: wall time of the execution stage [s].
+      executed: number of distinct grasps simulated.
     """
 
     scene: str
@@ -47,23 +67,33 @@ class ErgRun:
     grasps: dict
     outcomes: dict
     backend: str
+    seconds: float = 0.0
+    executed: int = 0
 
 
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
-              primitives: Primitives3D | None = None, progress: Callable | None = None) -> ErgRun:
+              primitives: Primitives3D | None = None, progress: Callable | None = None,
+              early_exit: bool = False, checkpoint=None, vision_noise: float | None = None
+              ) -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
       scene: a scene name (`mjxgrasp scenes`).
-      seed: scene seed.
+      seed: scene seed (clutter layout; small pose jitter and image noise of the fixed scenes
+        for seed > 0, see `mjxgrasp.sim.scenes` and `mjxgrasp.vision.extract`).
       cues: the cue combinations whose hypotheses are executed.
       backend: 'auto', 'mjx' or 'c'.
       geometry: thresholds and EGA constants (`mjxgrasp.config`).
       sim_cfg: simulation protocol (`mjxgrasp.sim.protocol.SimConfig`).
       primitives: skip the vision stage and use these (world frame of the scene).
       progress: `progress(n, total)`, called chunk by chunk (`execute.execute_unique`).
+      early_exit: C backend: stop grasps decided by an early contact (`execute.make_runner`).
+      checkpoint: file that makes the execution resumable (`execute.execute_unique`).
+      vision_noise: image noise sigma of the vision stage (default: its own, 0 at seed 0).
     """
+    import time
+
     from mjxgrasp import execute
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.sim.model import build_model
@@ -73,43 +103,118 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     if primitives is None:
         from mjxgrasp.vision.extract import scene_primitives
 
-        primitives, _ = scene_primitives(scene, seed=seed)
+        kw = {} if vision_noise is None else {"noise": vision_noise}
+        primitives, _ = scene_primitives(scene, seed=seed, **kw)
     counts = cue_filters.count_table(primitives, cfg)
     grasps = {c: cue_filters.generate(primitives, c, cfg) for c in cues}
-    runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend)
-    outs = execute.execute_unique(runner, grasps, progress)
+    runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
+                                 early_exit=early_exit)
+    done = [0]
+
+    def counted(n, total):
+        done[0] = total
+        if progress:
+            progress(n, total)
+
+    t0 = time.perf_counter()
+    outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint)
     return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
-                  outcomes=outs, backend=backend)
+                  outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
+                  executed=done[0])
+
+
+# -- tables ----------------------------------------------------------------------------------
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95 % by default) of a proportion k / n; (nan, nan) for n = 0."""
+    if n <= 0:
+        return float("nan"), float("nan")
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_reference() -> dict:
+    """{(scene, cues): {'hypotheses': int, 'success': int | None, 'tested': int | None}} from
+    the paper's Tables I and II (`mjxgrasp/data/erg_paper.csv`)."""
+    out = {}
+    with open(PAPER_CSV, newline="") as f:
+        for r in csv.DictReader(f):
+            out[(r["scene"], r["cues"])] = {
+                "hypotheses": int(r["hypotheses"]),
+                "success": int(r["success"]) if r["success"] else None,
+                "tested": int(r["tested"]) if r["tested"] else None}
+    return out
+
+
+def _pair_keys(g: Grasps) -> tuple[np.ndarray, int]:
+    """(M,) index of each grasp's unordered primitive pair, number of pairs."""
+    a, b = np.asarray(g.pair_i), np.asarray(g.pair_j)
+    key = np.stack([np.minimum(a, b), np.maximum(a, b)], 1)
+    if key.shape[0] == 0:
+        return np.zeros(0, int), 0
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    return inv.reshape(-1), len(uniq)
 
 
 def success_by_pair(g: Grasps, ok: np.ndarray) -> tuple[int, int]:
     """(pairs with at least one success, pairs) over unordered primitive pairs of `g`."""
-    if g.m == 0:
-        return 0, 0
-    a, b = np.asarray(g.pair_i), np.asarray(g.pair_j)
-    key = np.stack([np.minimum(a, b), np.maximum(a, b)], 1)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    hit = np.zeros(len(uniq), bool)
-    np.logical_or.at(hit, inv.reshape(-1), np.asarray(ok, bool))
-    return int(hit.sum()), int(len(uniq))
+    inv, n = _pair_keys(g)
+    hit = np.zeros(n, bool)
+    np.logical_or.at(hit, inv, np.asarray(ok, bool))
+    return int(hit.sum()), n
+
+
+def best_ega(g: Grasps, ok: np.ndarray) -> tuple[str, int]:
+    """The EGA type that alone makes the most pairs succeed: (name, pairs with a success)."""
+    inv, n = _pair_keys(g)
+    ega = np.asarray(g.ega)
+    best, hits = "", -1
+    for e, name in EGA_NAMES.items():
+        hit = np.zeros(n, bool)
+        sel = ega == e
+        np.logical_or.at(hit, inv[sel], np.asarray(ok, bool)[sel])
+        if hit.sum() > hits:
+            best, hits = name, int(hit.sum())
+    return best, max(hits, 0)
 
 
 def table1_rows(run: ErgRun) -> list[dict]:
-    """Table I rows: success per hypothesis and per pair, R_g and held, plus the code histogram."""
+    """Table I rows of every executed cue combination (module docstring): counts, rates with
+    Wilson intervals in both units, the best single EGA, the paper's cell, the code histogram."""
+    paper = paper_reference()
     rows = []
     for cues, g in run.grasps.items():
         o: Outcomes = run.outcomes[cues]
         code = np.asarray(o.code)
         executed = np.asarray(o.executed, bool)
+        n_ex = int(executed.sum())
         rg = (code == R_G) & executed
         held = np.asarray(o.held, bool) & executed
         pairs_rg, pairs = success_by_pair(g, rg)
         pairs_held, _ = success_by_pair(g, held)
+        ega_name, ega_pairs = best_ega(g, rg)
+        ref = paper.get((run.scene, cues), {})
         row = dict(scene=run.scene, seed=run.seed, cues=cues, backend=run.backend, pairs=pairs,
-                   hypotheses=g.m, executed=int(executed.sum()), success_rg=int(rg.sum()),
-                   success_held=int(held.sum()), pairs_success_rg=pairs_rg,
-                   pairs_success_held=pairs_held,
-                   lifted=int((np.asarray(o.lifted, bool) & executed).sum()))
+                   hypotheses=g.m, executed=n_ex, success_rg=int(rg.sum()),
+                   success_held=int(held.sum()), lifted=int((np.asarray(o.lifted) & executed).sum()),
+                   pairs_success_rg=pairs_rg, pairs_success_held=pairs_held)
+        for name, k, n in (("rg", int(rg.sum()), n_ex), ("held", int(held.sum()), n_ex),
+                           ("pairs_rg", pairs_rg, pairs), ("pairs_held", pairs_held, pairs)):
+            lo, hi = wilson(k, n)
+            row[f"rate_{name}"] = round(k / n, 4) if n else ""
+            row[f"rate_{name}_lo"] = round(lo, 4) if n else ""
+            row[f"rate_{name}_hi"] = round(hi, 4) if n else ""
+        row["best_ega"] = ega_name
+        row["best_ega_pairs_rg"] = ega_pairs
+        row["paper_success"] = "" if ref.get("success") is None else ref["success"]
+        row["paper_tested"] = "" if ref.get("tested") is None else ref["tested"]
+        row["paper_rate"] = (round(ref["success"] / ref["tested"], 4)
+                             if ref.get("tested") else "")
         for c, name in CODE_NAMES.items():
             row[f"n_{name}"] = int(((code == c) & executed).sum())
         rows.append(row)
@@ -117,23 +222,67 @@ def table1_rows(run: ErgRun) -> list[dict]:
 
 
 def table2_rows(run: ErgRun) -> list[dict]:
-    """Table II rows: number of generated hypotheses (and pairs) per cue combination."""
+    """Table II rows: generated hypotheses (and pairs) per cue combination, the paper's beside."""
+    paper = paper_reference()
     return [dict(scene=run.scene, seed=run.seed, n_primitives=run.primitives.n, cues=c, pairs=p,
-                 hypotheses=h) for c, p, h in run.counts]
+                 hypotheses=h,
+                 paper_hypotheses=paper.get((run.scene, c), {}).get("hypotheses", ""))
+            for c, p, h in run.counts]
 
 
-def outcome_rows(run: ErgRun) -> list[dict]:
-    """One row per executed hypothesis of every tested cue combination."""
-    from mjxgrasp.types import EGA_NAMES
-
+def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
+    """One row per executed hypothesis of the tested cue combinations among `cues`."""
     rows = []
-    for cues, g in run.grasps.items():
-        o = run.outcomes[cues]
+    for name in cues:
+        if name not in run.grasps:
+            continue
+        g, o = run.grasps[name], run.outcomes[name]
         for k in range(g.m):
-            rows.append(dict(scene=run.scene, cues=cues, pair_i=int(g.pair_i[k]),
+            rows.append(dict(scene=run.scene, cues=name, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES.get(int(o.code[k]), "not_run"),
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
                              opening=round(float(o.opening[k]), 6),
                              object=int(o.object_index[k])))
     return rows
+
+
+# -- the full run's archive: every hypothesis of a scene, the input of the threshold sweep -----
+
+
+def save_full(path, run: ErgRun) -> None:
+    """Write the outcome of every hypothesis of the ungrouped set ('none': all pairs x 8, in
+    the order of `erg.cues.generate`) with the primitives that produced them, compressed.
+
+    Every other cue combination's hypotheses are among these (the filters select pairs; the
+    grouped ones pick representative pairs), so any threshold's tables can be recomputed from
+    this file without physics (`experiments/threshold_sweep.py`).
+    """
+    from mjxgrasp.io import PRIMITIVE_OPTIONAL, PRIMITIVE_REQUIRED
+    from mjxgrasp.results import atomic_output
+
+    if "none" not in run.grasps:
+        raise ValueError("save_full needs the ungrouped set: run with cues=ALL_CUES")
+    g, o = run.grasps["none"], run.outcomes["none"]
+    arrays = {f"prim_{k}": np.asarray(getattr(run.primitives, k))
+              for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
+    arrays.update(pair_i=np.asarray(g.pair_i, np.int16), pair_j=np.asarray(g.pair_j, np.int16),
+                  ega=np.asarray(g.ega, np.int8), valid=np.asarray(g.valid, bool),
+                  code=np.asarray(o.code, np.int8), held=np.asarray(o.held, bool),
+                  lifted=np.asarray(o.lifted, bool), steps=np.asarray(o.steps, np.int16),
+                  object_index=np.asarray(o.object_index, np.int8),
+                  scene=np.str_(run.scene), seed=np.int64(run.seed), backend=np.str_(run.backend))
+    with atomic_output(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def load_full(path) -> dict:
+    """The arrays of a `save_full` file, with `primitives` rebuilt as a `Primitives3D`."""
+    from mjxgrasp.io import make_primitives
+
+    with np.load(path, allow_pickle=False) as z:
+        d = {k: z[k] for k in z.files}
+    prims = make_primitives(**{k[5:]: d.pop(k) for k in list(d) if k.startswith("prim_")})
+    d["primitives"] = prims
+    d["scene"], d["backend"], d["seed"] = str(d["scene"]), str(d["backend"]), int(d["seed"])
+    return d

@@ -36,7 +36,7 @@ def test_erg_tables_rows_match_their_outcomes(tables):
         assert int(r["hypotheses"]) == len(mine) == 8 * int(r["pairs"])
         assert int(r["success_rg"]) == sum(o["code"] == "R_g" for o in mine)
         assert int(r["success_held"]) == sum(o["held"] == "True" for o in mine)
-        assert r["paper_success_tested"]  # the paper's cell sits beside ours
+        assert int(r["paper_tested"]) > 0 and float(r["rate_pairs_rg_lo"]) <= float(r["rate_pairs_rg"]) <= float(r["rate_pairs_rg_hi"])
     meta = json.loads((tables / "table1.meta.json").read_text())
     assert meta["runs"][-1]["config"]["backend"] == "c"
     assert meta["runs"][-1]["versions"]["mujoco"]

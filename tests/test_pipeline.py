@@ -76,3 +76,22 @@ def test_run_rejects_unknown_scene_and_cues(tmp_path, capsys):
     assert "unknown scene" in capsys.readouterr().err
     assert cli.main(["run", "--scene", "cup", "--cues", "gr+xx", "--out-dir", str(tmp_path)]) == 2
     assert "unknown cues" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("k,n", [(0, 10), (7, 10), (10, 10), (33, 434), (1, 1)])
+def test_wilson_interval_matches_scipy(k, n):
+    from scipy.stats import binomtest
+
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    np.testing.assert_allclose(pipeline.wilson(k, n), (ci.low, ci.high), atol=1e-6)
+
+
+def test_paper_reference_follows_spec_counting():
+    """The paper's Table I 'tested' is its Table II grouped count / 8 (SPEC section 4) and its
+    'no gr' count is 8 C(N, 2) of its primitive counts (plate 108, cup 208, ...)."""
+    ref = pipeline.paper_reference()
+    for (scene, cues), r in ref.items():
+        if cues.startswith("gr"):
+            assert r["tested"] * 8 == r["hypotheses"] and r["success"] <= r["tested"]
+    for scene, n in (("plate", 108), ("cup", 208), ("cup_knife", 260), ("box_cup_bottle", 482)):
+        assert ref[(scene, "none")]["hypotheses"] == 8 * math.comb(n, 2)

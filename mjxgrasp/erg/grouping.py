@@ -3,9 +3,12 @@
 NumPy + scipy on the host (the group structure is ragged; it is small next to N x N).
 
 - Small groups. g_i = {i} + the collinear neighbours of i. When the primitive set carries
-  `neighbors` (K > 0) they are used as given (the 2D extraction knows the contours). Otherwise
-  the radius rule: j != i is a neighbour of i when |x_i - x_j| <= group_radius_px in the left
-  image and col(i, j) >= col_min. Neighbour lists need not be symmetric.
+  `neighbors` (K > 0) they are the candidates (the 2D extraction knows the contours: its
+  neighbours are the adjacent samples of the same contour), kept where col(i, j) >= col_min, so
+  that the collinearity threshold means the same with and without contour knowledge (SPEC
+  section 3). Otherwise the radius rule: j != i is a neighbour of i when |x_i - x_j| <=
+  group_radius_px in the left image and col(i, j) >= col_min. Neighbour lists need not be
+  symmetric.
 - Large groups. Small groups overlapping (sharing a primitive) are merged transitively: the
   connected components of the undirected graph with an edge i - k for every k in g_i
   (scipy.sparse.csgraph.connected_components). Every primitive is in exactly one component.
@@ -33,6 +36,11 @@ def small_groups(prims: Primitives3D, rel: Relations | None, cfg: GeometryConfig
     n = int(np.shape(prims.position)[0])
     if nb.ndim == 2 and nb.shape[1] > 0:
         nb = np.where(nb == np.arange(n)[:, None], -1, nb)  # a self entry is not a neighbour
+        if rel is not None:
+            col = np.asarray(rel.col)
+            ok = nb >= 0
+            nb = np.where(ok & (col[np.arange(n)[:, None], np.maximum(nb, 0)] >= cfg.col_min),
+                          nb, -1)
     else:
         if rel is None:
             raise ValueError("the radius rule needs the relations (col) when neighbors is empty")

@@ -178,12 +178,26 @@ def ground_truth_errors(prims: Primitives3D, rig: StereoRig, depth_left: np.ndar
     }
 
 
+SEED_NOISE = 2.0  # image noise std [grey levels of 255] of a scene rendered with seed > 0
+
+
+def add_image_noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """uint8 image + N(0, sigma^2) per pixel and channel, rounded and clipped (sensor noise)."""
+    if sigma <= 0:
+        return image
+    noisy = image.astype(np.float32) + rng.normal(0.0, sigma, image.shape).astype(np.float32)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
 def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height: int = 480,
                      params: PrimitiveParams | None = None, stereo: StereoParams | None = None,
-                     multisamples: int = 4):
+                     multisamples: int = 4, noise: float | None = None):
     """Render a scene (no gripper) and extract its 3D primitives in the world frame.
 
-    `stereo` defaults to SCENE_STEREO (depths 0.2-2 m, the scenes' working range).
+    `stereo` defaults to SCENE_STEREO (depths 0.2-2 m, the scenes' working range). `noise`:
+    std of Gaussian image noise in grey levels, drawn from a Generator seeded by `seed`
+    (default: none at seed 0, the canonical scene; `SEED_NOISE` for seed > 0, which with the
+    scenes' pose jitter makes the variation between vision seeds).
 
     Returns:
       (Primitives3D with object_id from segmentation, extras) where extras holds `frame`
@@ -200,6 +214,13 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
     with StereoRenderer(model, width, height, multisamples=multisamples) as r:
         frame = r.render(data)
         rig = r.rig(data)
+    sigma = (SEED_NOISE if seed > 0 else 0.0) if noise is None else float(noise)
+    if sigma > 0:
+        import dataclasses
+
+        rng = np.random.default_rng([seed, 7])
+        frame = dataclasses.replace(frame, left=add_image_noise(frame.left, sigma, rng),
+                                    right=add_image_noise(frame.right, sigma, rng))
     if stereo is None:
         stereo = SCENE_STEREO
     p3, det = extract_3d(frame.left, frame.right, rig, params=params, stereo=stereo, return_details=True)
