@@ -50,13 +50,43 @@ def test_erg_tables_rerun_skips_finished_scenes(tables, capsys):
     assert (tables / "table1.csv").read_text() == before
 
 
-def test_threshold_sweep_counts_follow_the_threshold(tmp_path):
-    out = tmp_path / "sweep.csv"
-    assert _main("threshold_sweep.py")(["--scenes", "cup", "--param", "cop_min",
-                                        "--values", "0.5", "0.9", "--out", str(out)]) == 0
-    rows = _rows(out)
+def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
+    """The sweep's lookup into a full-run archive equals generating each cue combination's
+    hypotheses directly and finding them in the archive by (pair_i, pair_j, ega, position)."""
+    import numpy as np
+
+    from mjxgrasp import synthetic
+    from mjxgrasp.erg import cues
+    from mjxgrasp.pipeline import ALL_CUES, ErgRun, load_full, save_full
+    from mjxgrasp.types import Outcomes
+
+    prims = synthetic.scene("cup", seed=1)
+    none = cues.generate(prims, "none")
+    rng = np.random.default_rng(0)
+    code = rng.choice([0, 1, 2], none.m, p=[0.3, 0.6, 0.1])
+    held = (code == 0) & (rng.random(none.m) < 0.7)
+    out = Outcomes(code=code, held=held, lifted=held, rise=np.zeros(none.m),
+                   opening=np.zeros(none.m), object_index=np.full(none.m, -1),
+                   executed=np.ones(none.m, bool), steps=np.full(none.m, 150))
+    run = ErgRun(scene="cup", seed=0, primitives=prims, counts=[], grasps={"none": none},
+                 outcomes={"none": out}, backend="c")
+    save_full(tmp_path / "cup.s0.npz", run)
+    assert load_full(tmp_path / "cup.s0.npz")["primitives"].n == prims.n
+    csv_out = tmp_path / "sweep.csv"
+    sweep = _main("threshold_sweep.py")
+    assert sweep(["--scenes", "cup", "--param", "cop_min", "--values", "0.5", "0.95",
+                  "--full-dir", str(tmp_path), "--out", str(csv_out)]) == 0
+    rows = _rows(csv_out)
+    assert len(rows) == 2 * len(ALL_CUES) and (tmp_path / "sweep.png").exists()
+    key = {(int(a), int(b), int(e), tuple(np.round(p, 7))): k for k, (a, b, e, p) in
+           enumerate(zip(none.pair_i, none.pair_j, none.ega, none.position))}
+    for r in rows:
+        cfg = cues.default_config().replace(cop_min=float(r["value"]))
+        g = cues.generate(prims, r["cues"], cfg)
+        idx = [key[(int(a), int(b), int(e), tuple(np.round(p, 7)))]
+               for a, b, e, p in zip(g.pair_i, g.pair_j, g.ega, g.position)]
+        assert int(r["hypotheses"]) == g.m
+        assert int(r["success_rg"]) == int((code[idx] == 0).sum())
+        assert int(r["held"]) == int(held[idx].sum())
     pl = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "pl"}
-    none = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "none"}
-    assert pl[0.5] >= pl[0.9] > 0  # a stricter co-planarity threshold keeps fewer pairs
-    assert none[0.5] == none[0.9]  # "none" does not depend on it
-    assert (tmp_path / "sweep.meta.json").exists()
+    assert pl[0.5] >= pl[0.95]  # a stricter co-planarity threshold keeps fewer pairs

@@ -80,7 +80,7 @@ class Selection:
         return int(self.pair_i.shape[0])
 
 
-class _Context:
+class Context:
     """Relations and groups of one primitive set, computed once and shared by all cues."""
 
     def __init__(self, prims: Primitives3D, cfg: GeometryConfig, rel: Relations | None = None):
@@ -144,13 +144,13 @@ def select(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None = N
            rel: Relations | None = None) -> Selection:
     """The qualifying primitive pairs of one cue combination."""
     cues = parse_cues(cues) if isinstance(cues, str) else cues
-    return _Context(prims, cfg or default_config(), rel).select(cues)
+    return Context(prims, cfg or default_config(), rel).select(cues)
 
 
 def count_table(prims: Primitives3D, cfg: GeometryConfig | None = None,
                 rel: Relations | None = None) -> list[tuple[str, int, int]]:
     """Table II for one primitive set: [(cues, pairs, hypotheses)] for the 8 combinations."""
-    ctx = _Context(prims, cfg or default_config(), rel)
+    ctx = Context(prims, cfg or default_config(), rel)
     rows = []
     for name in CUES:
         p = ctx.select(parse_cues(name)).pairs
