@@ -79,7 +79,8 @@ def main(argv=None) -> int:
             if (scene, seed) in done:
                 print(f"{scene} seed {seed}: already in {t1p}, skipped")
                 continue
-            stem = out / "full" / f"{scene}.s{seed}"
+            archive = out / "full" / f"{scene}.s{seed}.npz"
+            partial = out / "full" / f"{scene}.s{seed}.partial"
             bar = tqdm(unit="grasp", desc=f"{scene} s{seed}", file=sys.stderr, smoothing=0.1)
 
             def progress(n, total, bar=bar):
@@ -88,17 +89,16 @@ def main(argv=None) -> int:
 
             run = pipeline.erg_scene(scene, seed=seed, cues=cues, backend=backend, geometry=cfg,
                                      progress=progress, early_exit=args.full and backend == "c",
-                                     checkpoint=stem.with_suffix(".partial") if args.full
-                                     else None)
+                                     checkpoint=partial if args.full else None)
             bar.close()
             t1, t2 = pipeline.table1_rows(run), pipeline.table2_rows(run)
             if args.full:
-                pipeline.save_full(stem.with_suffix(".npz"), run)
+                pipeline.save_full(archive, run)
             # outcomes first, table1 last: table1 marks the scene as finished
             write_csv(op, pipeline.outcome_rows(run), append=True)
             write_csv(t2p, t2, append=True)
             write_csv(t1p, t1, append=True)
-            stem.with_suffix(".partial").unlink(missing_ok=True)
+            partial.unlink(missing_ok=True)
             rate = run.executed / run.seconds if run.seconds else 0.0
             write_meta(t1p, {"scene": scene, "seed": seed, "backend": backend,
                              "full": args.full, "cues": list(cues),

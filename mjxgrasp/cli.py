@@ -12,7 +12,7 @@ import importlib
 import sys
 
 # Order is the order of the pipeline, and the order shown by --help.
-COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show")
+COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "ivc", "ivc-train")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,9 +26,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
-            mod = importlib.import_module(f"mjxgrasp.commands.{name}")
+            module = f"mjxgrasp.commands.{name.replace('-', '_')}"
+            mod = importlib.import_module(module)
         except ModuleNotFoundError as e:  # a stage not built yet must not break the others
-            if e.name != f"mjxgrasp.commands.{name}":
+            if e.name != module:
                 raise
             continue
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)

@@ -1,0 +1,108 @@
+"""`mjxgrasp ivc`: the second paper on one stereo frame: ranked planes, their grasps, executed.
+
+Examples:
+  mjxgrasp ivc --scene canister --out results/ivc/canister
+  mjxgrasp ivc --left L.png --right R.png --calib C.yaml --out out/ivc   # your own pair
+
+Writes under --out (a folder): `planes.csv` (rank, support, normal, centre, eigenvalues, inliers),
+`grasps.csv` (the grasp CSV of `mjxgrasp.io`, one per plane, best first), `outcomes.csv` (for a
+scene: each grasp executed in simulation, code / held / lifted) and `fig4.png`, a figure like the
+paper's Fig. 4 (matched contours with the points more than 1 cm off the rendered depth marked
+as false matches, the patch probabilities, the five best planes in red, green, blue, cyan,
+magenta). For your own pair there is no simulator: no outcomes, and no false-match marks.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "the second paper: contours -> DTW stereo -> grasp points -> ranked planes -> grasps (executed for a scene)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", help="render this scene (see `mjxgrasp scenes`), e.g. canister")
+    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    p.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
+    p.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
+    p.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")
+    p.add_argument("--fixation", type=float, nargs=2, metavar=("X", "Y"),
+                   help="left-image pixel of the object to grasp (own pair; default: centre)")
+    p.add_argument("--model", metavar="M.npz", help="grasp-point model (default: the shipped one)")
+    p.add_argument("--strategy", default="proposed", choices=("proposed", "random", "longest_first"),
+                   help="seeding of the plane search (default: proposed, the paper's)")
+    p.add_argument("--run-seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument("--backend", default="auto", choices=("auto", "mjx", "c"))
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.commands._common import input_file, output_dir, say
+
+    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
+    if args.scene and own:
+        raise ValueError("give either --scene or --left/--right/--calib, not both")
+    if not args.scene:
+        if len(own) != 3:
+            raise ValueError("own images need --left, --right and --calib, or use --scene")
+        for a in ("left", "right", "calib"):
+            input_file(f"--{a}", getattr(args, a))
+    if args.model:
+        input_file("--model", args.model)
+    out = output_dir("--out", args.out)
+
+    from mjxgrasp import execute, io
+    from mjxgrasp.ivc import pipeline, svm
+    from mjxgrasp.ivc.figure import figure_4, false_matches
+    from mjxgrasp.results import write_csv
+
+    if args.scene:
+        from mjxgrasp.sim.scenes import list_scenes
+
+        if args.scene not in list_scenes():
+            raise ValueError(f"unknown scene {args.scene!r}; known: {', '.join(list_scenes())}")
+    model = svm.load_grasp_model(args.model) if args.model else svm.load_default_model()
+    params = pipeline.IvcParams(strategy=args.strategy)
+    if args.scene:
+        say(f"rendering {args.scene} and running the second paper's stages ...")
+        res, ex = pipeline.ivc_scene(args.scene, seed=args.seed, model=model, params=params,
+                                     run_seed=args.run_seed)
+        left = ex["frame"].left
+        false = false_matches(res.wireframe, ex["rig"], ex["frame"].depth_left)
+    else:
+        from mjxgrasp.commands.primitives import read_rgb
+        from mjxgrasp.vision.rig import StereoRig
+
+        rig = StereoRig.from_yaml(args.calib)
+        left, right = read_rgb(args.left), read_rgb(args.right)
+        res = pipeline.ivc_frame(left, right, rig, model=model, fixation=args.fixation,
+                                 params=params, seed=args.run_seed)
+        false = None
+    out.mkdir(parents=True, exist_ok=True)
+    pl = res.planes
+    write_csv(out / "planes.csv", [
+        dict(rank=k, support=round(float(pl.support[k]), 4), n_inliers=int(pl.n_inliers[k]),
+             **{f"n{a}": round(float(pl.normal[k, i]), 5) for i, a in enumerate("xyz")},
+             **{f"c{a}": round(float(pl.centre[k, i]), 5) for i, a in enumerate("xyz")},
+             **{f"lambda{i + 1}": float(pl.eigenvalues[k, i]) for i in range(3)})
+        for k in range(pl.normal.shape[0])])
+    io.save_grasps_csv(out / "grasps.csv", res.grasps)
+    if args.scene and res.grasps.m:
+        from mjxgrasp.sim.model import build_model
+        from mjxgrasp.types import CODE_NAMES
+
+        runner = execute.make_runner(build_model(args.scene, seed=args.seed), args.backend)
+        o = execute.evaluate(runner, res.grasps)
+        write_csv(out / "outcomes.csv", [
+            dict(rank=k, support=round(float(pl.support[k]), 4), valid=bool(res.grasps.valid[k]),
+                 code=CODE_NAMES.get(int(o.code[k]), "not_run"), held=bool(o.held[k]),
+                 lifted=bool(o.lifted[k]), object=int(o.object_index[k]))
+            for k in range(res.grasps.m)])
+        say("grasps: " + ", ".join(f"#{k} {CODE_NAMES.get(int(c), 'not_run')}"
+                                   for k, c in enumerate(o.code)))
+    figure_4(out / "fig4.png", left, res, false_match=false,
+             title=args.scene or args.left)
+    ms = ", ".join(f"{s} {1e3 * v:.0f} ms" for s, v in res.seconds.items())
+    say(f"{res.wireframe.n} wireframe points, {pl.normal.shape[0]} planes ({ms})")
+    say(f"wrote {out / 'planes.csv'}, {out / 'grasps.csv'}, {out / 'fig4.png'}"
+        + (f", {out / 'outcomes.csv'}" if args.scene else ""))
+    return 0

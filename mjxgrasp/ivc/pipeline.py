@@ -1,0 +1,196 @@
+"""The second paper end to end on one stereo frame: images -> ranked planes -> grasps.
+
+`ivc_frame(left, right, rig)` runs the stages of IVC Fig. 1 (d-h) in order, each from its own
+module, and returns every intermediate result with the time each stage took:
+
+  segment      figure-ground segmentation of the fixated object (`ivc.segment`)
+  contours     Canny contours inside the object mask, left and right (`ivc.contours`)
+  wireframe    DTW stereo contour matching -> sparse 3D wireframe (`ivc.wireframe`)
+  grasp_points shape context of the matched contours -> SVM grasp-point probability per
+               10 x 10 px patch, read at every wireframe point (`ivc.shape_context`, `ivc.svm`)
+  planes       seeded RANSAC plane search ranked by the support of eq. (1) (`ivc.planes`)
+  grasps       the best planes as EGA-type grasps (`ivc.grasps`)
+
+`ivc_scene(scene)` renders a scene of `mjxgrasp.sim.scenes` and runs `ivc_frame` on it. The
+paper's head fixates the object (its saliency-driven attention is not modelled): the fixation
+pixel is the projection of the scene's target object (its first object) into the left image;
+for a user's own pair it is the image centre unless given. Executing the grasps is the
+execution stage's job (`mjxgrasp.execute`), done by the command and the experiments.
+
+Input to the grasp-point model: "the projection of this wireframe in one of the images" (IVC
+sec. 3): the left-image samples of the matched contours, each contour in its sample order
+(only samples that gave a 3D point), so texture contours without a stereo partner do not vote.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from mjxgrasp.ivc import contours as contours_mod
+from mjxgrasp.ivc import grasps as grasps_mod
+from mjxgrasp.ivc import planes as planes_mod
+from mjxgrasp.ivc import segment as segment_mod
+from mjxgrasp.ivc import wireframe as wireframe_mod
+from mjxgrasp.vision.rig import StereoRig
+
+STAGES = ("segment", "contours", "wireframe", "grasp_points", "planes", "grasps")
+
+
+@dataclasses.dataclass(frozen=True)
+class IvcParams:
+    """Settings of every stage (each stage's own frozen config) and of the frame.
+
+    Fields:
+      segment, contours, wireframe, planes, grasps: the stage configs.
+      strategy: seeding of the plane search ('proposed', 'random', 'longest_first').
+      min_prob: a probability-map patch is a seed candidate (local maximum) at or above this.
+      min_points: fewest wireframe points the plane search is run on.
+    """
+
+    segment: segment_mod.SegmentParams = dataclasses.field(
+        default_factory=segment_mod.SegmentParams)
+    contours: contours_mod.ContourParams = dataclasses.field(
+        default_factory=contours_mod.ContourParams)
+    wireframe: wireframe_mod.WireframeParams = dataclasses.field(
+        default_factory=wireframe_mod.WireframeParams)
+    planes: planes_mod.PlaneConfig = dataclasses.field(default_factory=planes_mod.PlaneConfig)
+    grasps: grasps_mod.GraspConfig = dataclasses.field(default_factory=grasps_mod.GraspConfig)
+    strategy: str = "proposed"
+    min_prob: float = 0.5
+    min_points: int = 20
+
+    def __post_init__(self):
+        if self.strategy not in planes_mod.STRATEGIES:
+            raise ValueError(f"unknown seeding strategy {self.strategy!r}; "
+                             f"valid: {', '.join(planes_mod.STRATEGIES)}")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class IvcResult:
+    """One frame through the second paper's pipeline (fields: the stages' outputs).
+
+    Fields:
+      segmentation: `ivc.segment.Segmentation`.
+      left_contours, right_contours: `ivc.contours.Contours`.
+      wireframe: `ivc.wireframe.Wireframe` (P points).
+      prob_map: (Hp, Wp) grasp-point probability per patch.
+      point_prob: (P,) P(p_j) of every wireframe point.
+      is_local_max: (P,) bool, the point lies in a local-maximum patch (proposed seeds).
+      planes: `ivc.planes.Planes`, best first.
+      grasps: `mjxgrasp.types.Grasps`, one per plane (the first `grasps.max_grasps`).
+      seconds: {stage: seconds} (module docstring's stages).
+    """
+
+    segmentation: object
+    left_contours: object
+    right_contours: object
+    wireframe: object
+    prob_map: np.ndarray
+    point_prob: np.ndarray
+    is_local_max: np.ndarray
+    planes: object
+    grasps: object
+    seconds: dict
+
+
+def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
+              params: IvcParams | None = None, seed: int = 0) -> IvcResult:
+    """Run the second paper on one calibrated stereo pair (module docstring).
+
+    Args:
+      left, right: (H, W, 3) uint8 RGB images of `rig`.
+      rig: the calibrated stereo rig (`mjxgrasp.vision.rig.StereoRig`).
+      model: grasp-point model (`ivc.svm.GraspPointModel`; default: the shipped one).
+      fixation: (2,) left-image pixel of the fixated object (default: the image centre).
+      params: `IvcParams`.
+      seed: seed of the plane search's RANSAC (and of the random seeding strategy).
+    Raises:
+      ValueError: no object, no contours, no contour matches, or too few wireframe points.
+    """
+    from mjxgrasp.ivc import svm
+
+    p = params or IvcParams()
+    model = model or svm.load_default_model()
+    t = {}
+
+    def timed(stage, fn, *a, **k):
+        t0 = time.perf_counter()
+        out = fn(*a, **k)
+        t[stage] = t.get(stage, 0.0) + time.perf_counter() - t0
+        return out
+
+    seg = timed("segment", segment_mod.segment, left, right, rig, fixation=fixation,
+                params=p.segment)
+    lc = timed("contours", contours_mod.extract_contours, left, seg.mask, p.contours)
+    rc = timed("contours", contours_mod.extract_contours, right, seg.right_mask, p.contours)
+    wf = timed("wireframe", wireframe_mod.match_contours, lc, rc, rig, p.wireframe,
+               disparity_range=seg.disparity_range)
+    if wf.n < p.min_points:
+        raise ValueError(f"the stereo wireframe has {wf.n} points, fewer than the {p.min_points} "
+                         "a plane search needs (no contour matches?)")
+
+    def grasp_points():
+        h, w = left.shape[:2]
+        polys = [wf.xy[wf.contour == c] for c in np.unique(wf.contour)]
+        polys = [q for q in polys if len(q) >= 2]
+        prob_map = np.asarray(svm.grasp_probability(model, polys, (h, w)))
+        patch = model.features.patch_px
+        point_prob = svm.probability_at(prob_map, wf.xy, patch)
+        rcs, _ = svm.local_maxima(prob_map, min_prob=p.min_prob, patch_px=patch)
+        cell = np.floor(wf.xy / patch).astype(np.int64)
+        peaks = {(int(r), int(c)) for r, c in rcs}
+        is_max = np.array([(int(y), int(x)) in peaks for x, y in cell], bool)
+        return prob_map, point_prob, is_max
+
+    prob_map, point_prob, is_max = timed("grasp_points", grasp_points)
+    planes = timed("planes", planes_mod.find_planes, wf.points, wf.contour, point_prob, is_max,
+                   np.random.default_rng(seed), strategy=p.strategy, cfg=p.planes)
+    grasps = timed("grasps", grasps_mod.plane_grasps, planes, p.grasps)
+    return IvcResult(segmentation=seg, left_contours=lc, right_contours=rc, wireframe=wf,
+                     prob_map=prob_map, point_prob=point_prob, is_local_max=is_max,
+                     planes=planes, grasps=grasps, seconds=t)
+
+
+def render_scene(scene: str, seed: int = 0, width: int = 640, height: int = 480,
+                 multisamples: int = 4):
+    """Render a scene's stereo pair (no gripper): (StereoFrame, StereoRig, model, data)."""
+    import mujoco
+
+    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.vision.render import StereoRenderer
+
+    model = build_scene(scene, seed=seed).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with StereoRenderer(model, width, height, multisamples=multisamples) as r:
+        frame = r.render(data)
+        rig = r.rig(data)
+    return frame, rig, model, data
+
+
+def fixation_of(rig: StereoRig, model, data, body: int) -> np.ndarray:
+    """(2,) left-image pixel of a body's origin (the simulated fixation)."""
+    x_left = rig.world_to_left(np.asarray(data.xpos[body], float)[None])
+    return rig.project(x_left, "left")[0]
+
+
+def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None = None,
+              run_seed: int = 0):
+    """Render `scene` and run `ivc_frame` on it, fixating its target (first) object.
+
+    Returns:
+      (IvcResult, extras) with extras `frame` (StereoFrame), `rig`, `model`, `data`,
+      `target` (object name).
+    """
+    from mjxgrasp.sim.objects import object_bodies
+
+    frame, rig, mj_model, data = render_scene(scene, seed)
+    ids, names = object_bodies(mj_model)
+    fix = fixation_of(rig, mj_model, data, ids[0])
+    res = ivc_frame(frame.left, frame.right, rig, model=model, fixation=fix, params=params,
+                    seed=run_seed)
+    return res, {"frame": frame, "rig": rig, "model": mj_model, "data": data,
+                 "target": names[0]}
