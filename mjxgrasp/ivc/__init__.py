@@ -1,0 +1,1 @@
+"""The second paper (IVC): contours, stereo matching, shape context, grasp-point SVM, planes."""
