@@ -276,3 +276,17 @@ def test_bad_arguments():
     sc = scm.shape_contexts(good, config=CFG)
     with pytest.raises(ValueError, match="bins"):
         scm.patch_features(sc, (20, 20), config=ShapeContextConfig(n_angle=8))
+
+
+def test_closed_flag_and_empty_padding_rows():
+    square = np.array([[10.0, 10.0], [40.0, 10.0], [40.0, 40.0], [10.0, 40.0]])
+    a = scm.shape_contexts([square], closed=np.array([True]), config=CFG)
+    b = scm.shape_contexts([np.vstack([square, square[:1]])], config=CFG)
+    np.testing.assert_array_equal(np.asarray(a.hist), np.asarray(b.hist))
+    padded = np.zeros((3, 6, 2))
+    padded[1, :4] = square
+    c = scm.shape_contexts(padded, lengths=np.array([0, 4, 0]), closed=np.array([False, True, False]),
+                           config=CFG)
+    np.testing.assert_array_equal(np.asarray(a.hist), np.asarray(c.hist))
+    with pytest.raises(ValueError, match="closed must be"):
+        scm.shape_contexts([square], closed=np.array([True, False]))

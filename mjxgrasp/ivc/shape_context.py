@@ -8,8 +8,8 @@ each of N samples (`ShapeContexts`) and a grid of patch features (`PatchFeatures
 Pipeline (both stages jitted; the host only validates and flattens the polylines):
 1. Sampling. The contours are one set: N samples are spaced uniformly in arc length over
    all of them together, at arc positions (k + 1/2) L / N, k = 0..N-1, L the total length
-   (deterministic: no random sampling, so the same contours give the same features). Every
-   polyline is open; a closed contour repeats its first point at the end.
+   (deterministic: no random sampling, so the same contours give the same features). A
+   polyline is open unless `closed` marks it (or it repeats its first point at the end).
 2. Tangent at each sample: the chord between the contour points `tangent_px` arc-length
    pixels before and after it (clamped to the contour's ends), which smooths the 45-degree
    steps of pixel chains. An edge has no direction, so the sign is fixed by the shape itself:
@@ -177,14 +177,16 @@ class PatchFeatures:
 # ---------------------------------------------------------------- host-side input handling
 
 
-def flatten_contours(contours, lengths=None) -> tuple[np.ndarray, np.ndarray]:
+def flatten_contours(contours, lengths=None, closed=None) -> tuple[np.ndarray, np.ndarray]:
     """Validate contour polylines and flatten them into one padded point buffer.
 
     Args:
       contours: a sequence of (n_i, 2) arrays of px positions (n_i >= 2), or a padded
-        (C, L, 2) array together with `lengths`.
+        (C, L, 2) array together with `lengths` (rows of length 0 are skipped).
       lengths: (C,) int, valid points of each row of a padded array (None for a sequence, or
         for a (C, L, 2) array whose rows are all full).
+      closed: (C,) bool, contours whose last point connects to their first (the closing
+        segment is added); None: all open.
 
     Returns:
       points: (P, 2) float64, all contour points one after the other, padded by repeating the
@@ -208,7 +210,7 @@ def flatten_contours(contours, lengths=None) -> tuple[np.ndarray, np.ndarray]:
                              f"{lengths.dtype}")
         if np.any((lengths < 0) | (lengths > arr.shape[1])):
             raise ValueError(f"lengths must be in [0, {arr.shape[1]}], got {lengths}")
-        polys = [arr[i, : int(n)] for i, n in enumerate(lengths)]
+        polys = [arr[i, : int(n)] for i, n in enumerate(lengths)]  # rows of length 0: padding
     else:
         if lengths is not None:
             raise ValueError("lengths is only for a padded (C, L, 2) array")
@@ -220,6 +222,13 @@ def flatten_contours(contours, lengths=None) -> tuple[np.ndarray, np.ndarray]:
             if c.ndim != 2 or c.shape[1] != 2:
                 raise ValueError(f"contour {i}: expected (n, 2) points, got shape {c.shape}")
             polys.append(c)
+    if closed is not None:
+        closed = np.asarray(closed)
+        if closed.shape != (len(polys),):
+            raise ValueError(f"closed must be ({len(polys)},) bools, got shape {closed.shape}")
+        polys = [np.vstack([c, c[:1]]) if cl and len(c) else c for c, cl in zip(polys, closed)]
+    if lengths is not None:
+        polys = [c for c in polys if len(c)]
     if not polys:
         raise ValueError("no contours given")
     for i, c in enumerate(polys):
@@ -310,9 +319,22 @@ def _describe(points, seg_valid, config: ShapeContextConfig) -> ShapeContexts:
                      0, config.n_angle - 1)
     counted = off_diag & (rn < config.r_outer)
     w = counted.astype(dtype) / (n - 1)
-    hist = jnp.einsum("ija,ijr,ij->iar", jax.nn.one_hot(a_bin, config.n_angle, dtype=dtype),
-                      jax.nn.one_hot(r_bin, config.n_radius, dtype=dtype), w)
+    # one flat bin per (sample, angle, radius): a segment sum is ~7x faster on CPU than a
+    # one-hot contraction
+    flat = (jnp.arange(n)[:, None] * config.n_angle + a_bin) * config.n_radius + r_bin
+    hist = jax.ops.segment_sum(w.reshape(-1), flat.reshape(-1), num_segments=n * config.n_bins)
+    hist = hist.reshape(n, config.n_angle, config.n_radius)
     return ShapeContexts(xy=xy, tangent=tangent, hist=hist, mean_dist=mean_dist)
+
+
+def _box_sum(x, s: int):
+    """Sum over the s x s window centred at each cell of (Hp, Wp, K) `x`, zeros outside
+    (separable shifted sums: several times faster on CPU than lax.reduce_window here)."""
+    hp, wp = x.shape[:2]
+    k = s // 2
+    xp = jnp.pad(x, ((k, k), (k, k), (0, 0)))
+    rows = sum(xp[i:i + hp] for i in range(s))
+    return sum(rows[:, j:j + wp] for j in range(s))
 
 
 @functools.partial(jax.jit, static_argnames=("grid", "config"))
@@ -326,12 +348,11 @@ def _patches(xy, hist, grid: tuple[int, int], config: ShapeContextConfig) -> Pat
     sums = jax.ops.segment_sum(h, flat, num_segments=hp * wp + 1)[:-1].reshape(hp, wp, -1)
     counts = jax.ops.segment_sum(jnp.ones(flat.shape, hist.dtype), flat,
                                  num_segments=hp * wp + 1)[:-1].reshape(hp, wp)
+    both = jnp.concatenate([sums, counts[..., None]], -1)
     blocks, cnts = [], []
     for s in config.scales:
-        win = (s, s)
-        pad = ((s // 2, s // 2), (s // 2, s // 2))
-        hs = jax.lax.reduce_window(sums, 0.0, jax.lax.add, win + (1,), (1, 1, 1), pad + ((0, 0),))
-        cs = jax.lax.reduce_window(counts, 0.0, jax.lax.add, win, (1, 1), pad)
+        win = _box_sum(both, s)
+        hs, cs = win[..., :-1], win[..., -1]
         blocks.append(hs / jnp.maximum(cs, 1.0)[..., None])
         cnts.append(cs)
     count = jnp.rint(jnp.stack(cnts, -1)).astype(jnp.int32)
@@ -342,13 +363,14 @@ def _patches(xy, hist, grid: tuple[int, int], config: ShapeContextConfig) -> Pat
 # ---------------------------------------------------------------- public API
 
 
-def shape_contexts(contours, *, lengths=None, config: ShapeContextConfig = DEFAULT_CONFIG
-                   ) -> ShapeContexts:
+def shape_contexts(contours, *, lengths=None, closed=None,
+                   config: ShapeContextConfig = DEFAULT_CONFIG) -> ShapeContexts:
     """Shape contexts of `config.n_samples` uniform samples of the contours.
 
     Args:
       contours: polylines in px, see `flatten_contours`.
       lengths: (C,) valid points per row when `contours` is a padded (C, L, 2) array.
+      closed: (C,) bool, closed contours (e.g. `Contours.closed` of the contour stage).
       config: descriptor constants.
 
     Returns:
@@ -359,7 +381,7 @@ def shape_contexts(contours, *, lengths=None, config: ShapeContextConfig = DEFAU
       >>> sc.hist.shape
       (400, 12, 5)
     """
-    points, seg_valid = flatten_contours(contours, lengths)
+    points, seg_valid = flatten_contours(contours, lengths, closed)
     dtype = jnp.float64 if jax.config.jax_enable_x64 else jnp.float32
     return _describe(jnp.asarray(points, dtype), jnp.asarray(seg_valid), config)
 
@@ -384,12 +406,16 @@ def patch_features(sc: ShapeContexts, image_size, *, config: ShapeContextConfig 
     return _patches(sc.xy, sc.hist, grid, config)
 
 
-def contour_features(contours, image_size, *, lengths=None,
+def contour_features(contours, image_size, *, lengths=None, closed=None,
                      config: ShapeContextConfig = DEFAULT_CONFIG
                      ) -> tuple[ShapeContexts, PatchFeatures]:
-    """`shape_contexts` then `patch_features`: contours in px -> (samples, patch grid)."""
+    """`shape_contexts` then `patch_features`: contours in px -> (samples, patch grid).
+
+    A padded contour bundle of the contour stage goes in as
+    `contour_features(c.xy, size, lengths=c.length, closed=c.closed)`.
+    """
     grid_shape(image_size, config.patch_px)  # validate before the work
-    sc = shape_contexts(contours, lengths=lengths, config=config)
+    sc = shape_contexts(contours, lengths=lengths, closed=closed, config=config)
     return sc, patch_features(sc, image_size, config=config)
 
 
