@@ -101,7 +101,7 @@ def ref_hist(xy, tan, cfg):
             rb = 0
             while rb < cfg.n_radius - 1 and r >= edges[rb + 1]:
                 rb += 1
-            ang = (math.atan2(dy, dx) - t_ang) % (2 * math.pi)
+            ang = (math.atan2(dy, dx) - t_ang + math.pi / cfg.n_angle) % (2 * math.pi)
             ab = min(int(ang / (2 * math.pi / cfg.n_angle)), cfg.n_angle - 1)
             hist[i, ab, rb] += 1.0 / (n - 1)
     return hist, mean
@@ -240,7 +240,7 @@ def test_no_recompilation_within_a_point_bucket():
     rng = np.random.default_rng(8)
     scm.shape_contexts(random_contours(rng, 2), config=CFG)
     before = scm._describe._cache_size()
-    scm.shape_contexts(random_contours(rng, 3), config=CFG)  # fewer than 64 points: same buffer
+    scm.shape_contexts(random_contours(rng, 3), config=CFG)  # fewer than 4096 points: same buffer
     assert scm._describe._cache_size() == before
 
 
@@ -290,3 +290,17 @@ def test_closed_flag_and_empty_padding_rows():
     np.testing.assert_array_equal(np.asarray(a.hist), np.asarray(c.hist))
     with pytest.raises(ValueError, match="closed must be"):
         scm.shape_contexts([square], closed=np.array([True, False]))
+
+
+@pytest.mark.parametrize("angle", [0.0, math.pi / 4, math.pi / 2, 1.0])
+def test_straight_edges_do_not_sit_on_angle_bin_edges(angle):
+    """Samples along one straight edge lie exactly along the tangent: mid-bin, so a rotated
+    rectangle keeps its histograms in float32 but for a few symmetric pairs (exactly 45 deg
+    apart, on a bin edge); with bin edges on the tangent 5-12 % of the pairs moved."""
+    rect = np.array([[0.0, 0.0], [80.0, 0.0], [80.0, 30.0], [0.0, 30.0], [0.0, 0.0]])
+    c, s = math.cos(angle), math.sin(angle)
+    moved = (rect - [40.0, 15.0]) @ np.array([[c, -s], [s, c]]).T + [100.0, 100.0]
+    a = np.asarray(scm.shape_contexts([rect], config=CFG).hist)
+    b = np.asarray(scm.shape_contexts([moved], config=CFG).hist)
+    n = CFG.n_samples
+    assert np.abs(a - b).sum() * (n - 1) / 2 <= 0.005 * n * (n - 1)

@@ -410,18 +410,17 @@ class _Scene:
 
     def __init__(self, obj: TrainingObject):
         self.obj = obj
-        self.model = objects_model = object_spec(obj).compile()
-        self.data = mujoco.MjData(objects_model)
+        self.model = m = object_spec(obj).compile()
+        self.data = mujoco.MjData(m)
         h, w = IMAGE_SIZE
-        objects_model.vis.quality.offsamples = 0  # no multisampling (as vision.render): fast
-        self.renderer = mujoco.Renderer(objects_model, h, w)
+        m.vis.quality.offsamples = 0  # no multisampling (as vision.render): fast
+        self.renderer = mujoco.Renderer(m, h, w)
         flags = self.renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         self.opt = mujoco.MjvOption()
         self.opt.geomgroup[:] = np.asarray(_GROUP_VISIBLE, np.uint8)
-        m = objects_model
         self.body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"obj_{obj.name}")
         self.cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "view")
         prefix = f"obj_{obj.name}/"

@@ -19,7 +19,9 @@ Pipeline (both stages jitted; the host only validates and flattens the polylines
 3. Histogram of sample i (Belongie et al. 2002): the vectors to the other N - 1 samples in
    log-polar bins. Angles are measured from the tangent of sample i (the paper calls the
    descriptor rotation invariant and draws the tangents in Fig. 3a), 12 bins of 30 degrees
-   counter-clockwise in image coordinates starting at the tangent, [0, 2 pi). Radii are
+   counter-clockwise in image coordinates (x right, y down), bin k centred on k x 30 degrees
+   from the tangent (bin 0 covers [-15, 15) degrees): samples on the same straight edge lie
+   exactly along the tangent, and would flip between bins if a bin edge were there. Radii are
    divided by the mean distance over all sample pairs (scale invariance), 5 bins with
    log-spaced edges from `r_inner` = 1/8 to `r_outer` = 2 (Belongie's values); samples
    nearer than 1/8 fall in the first bin, samples at `r_outer` or beyond are not counted.
@@ -38,8 +40,9 @@ Pipeline (both stages jitted; the host only validates and flattens the polylines
    in pixels, so patch features are invariant to translations by whole patches.
 
 Shapes are static: N is `ShapeContextConfig.n_samples`; the flattened polyline points are
-padded to a power of two (at least 64) with `seg_valid` False, so frames with different
-contour counts and lengths reuse a few compiled programs. Computation is float32 by default,
+padded to a power of two (at least 4096, more than the contours of one object's view have)
+with `seg_valid` False, so frames with different contour counts and lengths reuse one
+compiled program. Computation is float32 by default,
 float64 under `jax.enable_x64`.
 """
 
@@ -56,7 +59,7 @@ import numpy as np
 
 from mjxgrasp.types import Array, _pytree, static
 
-_MIN_POINTS = 64  # smallest padded polyline buffer (points)
+_MIN_POINTS = 4096  # smallest padded polyline buffer (points): one program for most frames
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +68,7 @@ class ShapeContextConfig:
 
     Fields (units in brackets):
       n_samples: [samples] N, samples taken over all contours together.
-      n_angle: [bins] angle bins over [0, 2 pi), measured from the sample's tangent.
+      n_angle: [bins] angle bins over the circle, bin 0 centred on the sample's tangent.
       n_radius: [bins] log-radius bins.
       r_inner: [mean pair distance] upper edge of the first radius bin is the first log-spaced
         edge above r_inner; nearer samples also go to the first bin.
@@ -190,7 +193,7 @@ def flatten_contours(contours, lengths=None, closed=None) -> tuple[np.ndarray, n
 
     Returns:
       points: (P, 2) float64, all contour points one after the other, padded by repeating the
-        last point up to P = the next power of two >= max(64, total points).
+        last point up to P = the next power of two >= max(4096, total points).
       seg_valid: (P,) bool, True where the segment from point k to point k + 1 belongs to a
         contour (False at each contour's last point and in the padding).
 
@@ -314,7 +317,9 @@ def _describe(points, seg_valid, config: ShapeContextConfig) -> ShapeContexts:
     edges = jnp.asarray(config.radius_edges(), dtype)
     r_bin = jnp.sum(rn[..., None] >= edges[1:-1], axis=-1)
     ang = jnp.arctan2(d[..., 1], d[..., 0]) - jnp.arctan2(tangent[:, 1], tangent[:, 0])[:, None]
-    ang = jnp.mod(ang, 2 * math.pi)
+    # half a bin of offset: bin 0 is centred on the tangent, so neighbours on the same
+    # straight edge (exactly at 0 or pi) sit mid-bin instead of on a bin edge
+    ang = jnp.mod(ang + math.pi / config.n_angle, 2 * math.pi)
     a_bin = jnp.clip(jnp.floor(ang * (config.n_angle / (2 * math.pi))).astype(jnp.int32),
                      0, config.n_angle - 1)
     counted = off_diag & (rn < config.r_outer)

@@ -22,10 +22,11 @@ Choices where the paper is silent (it trains "an SVM" on the database of Saxena 
   feature gets scale 1).
 - Class weights: 'balanced' (default) gives class k the weight n / (2 n_k), as scikit-learn;
   'none' gives 1; or an explicit (w_negative, w_positive).
-- Probabilities: Platt scaling, p = sigmoid(a f + b) on the SVM margin f, fitted (L-BFGS on
-  Newton's method on the log loss with Platt's smoothed targets, Lin et al. 2007) on held-out rows: a `calibration_fraction` of
-  the training data set aside before the SVM is fitted, chosen by group (e.g. by object)
-  when `groups` is given, else by row; with fraction 0 it is fitted on the training margins.
+- Probabilities: Platt scaling, p = sigmoid(a f + b) on the SVM margin f, fitted (Newton's
+  method on the log loss with Platt's smoothed targets, Lin et al. 2007; float64 on the host)
+  on held-out rows: a `calibration_fraction` of the training data set aside before the SVM
+  is fitted, chosen by group (e.g. by object) when `groups` is given, else by row (the SVM
+  then trains on the rest only); with fraction 0 it is fitted on the training margins.
   The SVM is trained with balanced weights while Platt scaling sees the real class ratio,
   so p reflects the base rate of the calibration rows; `predict` uses the margin sign
   (f >= 0), not p >= 0.5.
@@ -57,6 +58,7 @@ _PLATT_STEPS = 50  # Newton iterations (converges in < 10)
 _BACKTRACK_STEPS = 20
 _MIN_ROWS = 1024  # smallest padded training buffer (rows)
 _MIN_COLS = 64  # smallest padded feature buffer (columns)
+_MIN_PREDICT_ROWS = 256  # smallest padded buffer of patches to classify
 _MIN_SCALE = 1e-6  # feature standard deviations below this count as constant
 
 
@@ -163,12 +165,6 @@ def _map(kernel: str, z, proj, phase):
     return jnp.sqrt(2.0 / proj.shape[1]) * jnp.cos(z @ proj + phase)
 
 
-def _loss_fn(loss: str):
-    if loss == "squared_hinge":
-        return lambda m: jnp.square(jnp.maximum(0.0, 1.0 - m))
-    return lambda m: jnp.maximum(0.0, 1.0 - m)
-
-
 def _minimise(fun, params, steps: int):
     """`steps` L-BFGS iterations of `fun(params)` (inside jit). A backtracking line search
     compiles in about half the time of optax's default zoom search, to the same optimum."""
@@ -186,15 +182,15 @@ def _minimise(fun, params, steps: int):
     return params, values
 
 
-@functools.partial(jax.jit, static_argnames=("loss", "steps"))
-def _fit_svm(phi, y_pm, c, n, C, loss: str, steps: int):
-    """Rows with c = 0 are padding; n is the number of real rows."""
-    lfn = _loss_fn(loss)
+@functools.partial(jax.jit, static_argnames=("steps",))
+def _fit_svm(phi, y_pm, c, n, C, squared, steps: int):
+    """Rows with c = 0 are padding; n is the number of real rows; `squared` (traced bool)
+    picks the squared hinge, so both losses share one compiled program."""
 
     def objective(p):
         w, b = p
-        m = y_pm * (phi @ w + b)
-        return 0.5 / (C * n) * jnp.dot(w, w) + jnp.sum(c * lfn(m)) / n
+        h = jnp.maximum(0.0, 1.0 - y_pm * (phi @ w + b))
+        return 0.5 / (C * n) * jnp.dot(w, w) + jnp.sum(c * jnp.where(squared, h * h, h)) / n
 
     p0 = (jnp.zeros(phi.shape[1], phi.dtype), jnp.zeros((), phi.dtype))
     return _minimise(objective, p0, steps)
@@ -316,7 +312,7 @@ def _fit(config: SVMConfig, key, x, y, groups=None) -> SVMModel:
     dim = phi.shape[1]
     phi = jnp.pad(phi, ((0, 0), (0, _bucket(dim, _MIN_COLS) - dim)))
     (w, b), _ = _fit_svm(phi, jnp.asarray(y_pm), jnp.asarray(c), float(n), float(config.C),
-                         config.loss, config.steps)
+                         config.loss == "squared_hinge", config.steps)
     w = w[:dim]
     model = SVMModel(mean=jnp.asarray(mean), scale=jnp.asarray(scale), proj=proj, phase=phase,
                      w=w, b=b, platt_a=jnp.ones(()), platt_b=jnp.zeros(()), config=config)
@@ -445,10 +441,7 @@ def load_model(path) -> tuple[SVMModel, dict]:
     if missing:
         raise ValueError(f"{path}: missing arrays {', '.join(missing)}")
     try:
-        config = SVMConfig(**{**header["config"], "class_weight": (
-            tuple(header["config"]["class_weight"])
-            if isinstance(header["config"].get("class_weight"), list)
-            else header["config"].get("class_weight", "balanced"))})
+        config = SVMConfig(**header["config"])  # a class-weight list becomes a tuple there
     except (TypeError, ValueError, KeyError) as e:
         raise ValueError(f"{path}: bad SVM config in header ({e})") from None
     a = {k: files[k] for k in _ARRAYS}
@@ -514,10 +507,19 @@ def load_default_model() -> GraspPointModel:
 
 
 def patch_probability(model: GraspPointModel, patches: scm.PatchFeatures) -> jax.Array:
-    """(Hp, Wp) P(graspable) of each patch that holds samples, 0 elsewhere."""
+    """(Hp, Wp) P(graspable) of each patch that holds samples, 0 elsewhere.
+
+    Only the patches with samples (a few hundred of 48 x 64) are classified, gathered into a
+    buffer padded to a power of two (at least 256 rows) so that the jitted prediction sees
+    few distinct shapes."""
     hp, wp, f = patches.features.shape
-    p = predict_proba(model.svm, patches.features.reshape(hp * wp, f)).reshape(hp, wp)
-    return jnp.where(patches.has_samples, p, 0.0)
+    idx = np.flatnonzero(np.asarray(patches.has_samples).ravel())
+    rows = max(_MIN_PREDICT_ROWS, 1 << max(len(idx) - 1, 0).bit_length())
+    take = np.zeros(rows, np.int64)
+    take[: len(idx)] = idx
+    x = jnp.asarray(patches.features).reshape(hp * wp, f)[take]
+    p = predict_proba(model.svm, x)[: len(idx)]
+    return jnp.zeros(hp * wp, p.dtype).at[idx].set(p).reshape(hp, wp)
 
 
 def grasp_probability(model: GraspPointModel, contours, image_size, *, lengths=None,

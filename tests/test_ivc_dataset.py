@@ -1,0 +1,155 @@
+"""The rendered grasp-point database: objects, tags, labels, reproducibility, the shipped model."""
+
+import dataclasses
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+
+from mjxgrasp.ivc import dataset
+from mjxgrasp.ivc import shape_context as scm
+from mjxgrasp.ivc import svm
+from mjxgrasp.sim import objects
+
+
+def _objs(*names):
+    by_name = {o.name: o for o in dataset.training_objects(0, 8)}
+    return [by_name[n] for n in names]
+
+
+@pytest.fixture(scope="module")
+def small():
+    """Two training objects and one held-out one, 2 views each."""
+    return dataset.build_dataset(5, views_per_object=2, objects_list=_objs("cup", "mug_000", "tape"))
+
+
+def test_object_set_is_seeded_and_split_by_object():
+    a, b = dataset.training_objects(3, 16), dataset.training_objects(3, 16)
+    assert a == b and a != dataset.training_objects(4, 16)
+    names = [o.name for o in a]
+    assert len(set(names)) == len(names) == 9 + 16
+    held = {o.name for o in a if o.held_out}
+    assert set(dataset.HELD_OUT_KINDS) <= held
+    proc = [o for o in a if o.family not in objects.CATALOG]
+    assert [o.held_out for o in proc] == [i % 5 == 4 for i in range(16)]
+    with pytest.raises(ValueError, match="n_procedural"):
+        dataset.training_objects(0, -1)
+
+
+def test_every_tag_names_parts_of_its_object():
+    for obj in dataset.training_objects(1, len(dataset._FAMILIES)):
+        m = dataset.object_spec(obj).compile()
+        prefix = f"obj_{obj.name}/"
+        parts = [m.geom(g).name[len(prefix):] for g in range(m.ngeom)
+                 if m.geom(g).name.startswith(prefix)]
+        assert obj.tags, obj.name
+        for tag in obj.tags:
+            assert any(p.startswith(tag.part) for p in parts), (obj.name, tag)
+    with pytest.raises(ValueError, match="coord"):
+        dataset.PartTag("wall", "height")
+
+
+def test_box_faces_rule():
+    tags = dataset._box_tags("box", (0.06, 0.15, 0.21))  # the cereal box
+    assert {t.coord for t in tags} == {"face_y", "face_z"}  # its 6 cm sides and top
+    assert dataset._box_tags("box", (0.2, 0.2, 0.2)) == ()
+
+
+def test_tagged_pixels_of_a_cup():
+    obj, = _objs("cup")
+    scene = dataset._Scene(obj)
+    try:
+        rng = np.random.default_rng(0)
+        seen_rim = seen_lower = False
+        for _ in range(3):
+            scene.place(rng)
+            scene.aim(rng)
+            _, gid, depth = scene.render()
+            obj_mask, grasp = dataset.graspable_mask(scene, gid, depth)
+            assert obj_mask.sum() > 500 and not (grasp & ~obj_mask).any()
+            parts = np.array([p or "" for p in scene.part], dtype=object)[np.maximum(gid, 0)]
+            handle = obj_mask & np.char.startswith(parts.astype(str), "handle")
+            bottom = obj_mask & np.char.startswith(parts.astype(str), "bottom")
+            assert grasp[handle].all() and not grasp[bottom].any()
+            wall = obj_mask & np.char.startswith(parts.astype(str), "wall")
+            rows, cols = np.nonzero(wall)
+            pw = scene.world_points(depth, rows, cols)
+            z = (pw - scene.data.xpos[scene.body]) @ scene.data.xmat[scene.body].reshape(3, 3)
+            rim = z[:, 2] >= 0.095 - dataset._RIM_BAND
+            np.testing.assert_array_equal(grasp[rows, cols], rim)
+            seen_rim |= bool(rim.any())
+            seen_lower |= bool((~rim).any())
+        assert seen_rim and seen_lower
+    finally:
+        scene.close()
+
+
+def test_build_is_reproducible_and_consistent(small):
+    again = dataset.build_dataset(5, views_per_object=2, objects_list=_objs("cup", "mug_000", "tape"))
+    np.testing.assert_array_equal(small.features, again.features)
+    np.testing.assert_array_equal(small.graspable_fraction, again.graspable_fraction)
+    m = len(small.view)
+    assert small.features.shape == (m, 180) and small.rc.shape == (m, 2)
+    assert np.all((small.graspable_fraction >= 0) & (small.graspable_fraction <= 1))
+    assert small.objects == ("cup", "mug_000", "tape") and small.held_out == (False, False, True)
+    np.testing.assert_array_equal(np.bincount(small.view), small.views.n_patches)
+    assert small.held_out_rows.sum() == np.sum(small.object_of_row == 2) > 0
+    labels = dataset.tag_labels(small)
+    assert 0.05 < labels.mean() < 0.95
+    np.testing.assert_array_equal(
+        labels, (small.graspable_fraction >= 0.5) & (small.object_px >= dataset.MIN_OBJECT_PX))
+
+
+def test_train_takes_any_label_source(small):
+    recipe = svm.make_linear_svm(C=0.1, calibration_fraction=0.0)
+    model, report = dataset.train(small, svm=recipe, key=jax.random.key(0))
+    assert model.features == small.config and set(report["per_object"]) == {"tape"}
+    for part in ("train", "held_out"):
+        assert 0 <= report[part]["f1"] <= 1 and 0 <= report[part]["auc"] <= 1
+    flipped = ~dataset.tag_labels(small)
+    _, rep2 = dataset.train(small, svm=recipe, key=jax.random.key(0), labels=flipped)
+    assert rep2["held_out"]["positives"] == pytest.approx(1 - report["held_out"]["positives"])
+    with pytest.raises(ValueError, match="labels must be"):
+        dataset.train(small, svm=recipe, labels=np.ones(3, bool))
+
+
+def test_scores_and_auc():
+    s = dataset.scores([1, 1, 0, 0, 1], [1, 0, 0, 1, 1], prob=[0.9, 0.8, 0.1, 0.3, 0.7])
+    assert s["precision"] == pytest.approx(2 / 3) and s["recall"] == pytest.approx(2 / 3)
+    assert s["f1"] == pytest.approx(2 / 3) and s["accuracy"] == pytest.approx(0.6)
+    assert s["auc"] == pytest.approx(4 / 6)  # 4 of the 6 positive-negative pairs ranked right
+
+
+def test_dataset_file_roundtrip(tmp_path, small):
+    path = dataset.save_dataset(tmp_path / "ds.npz", small)
+    back = dataset.load_dataset(path)
+    for f in ("features", "graspable_fraction", "object_px", "view", "rc"):
+        np.testing.assert_array_equal(getattr(back, f), getattr(small, f))
+    assert back.objects == small.objects and back.config == small.config
+    np.testing.assert_array_equal(back.views.cam_quat, small.views.cam_quat)
+    (tmp_path / "x.npz").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="x.npz"):
+        dataset.load_dataset(tmp_path / "x.npz")
+
+
+def test_shipped_model_on_a_scene_frame():
+    model = svm.load_default_model()
+    assert model.svm.n_features == 180 and model.features == scm.DEFAULT_CONFIG
+    assert model.meta["report"]["held_out"]["n"] > 0
+    assert svm.DEFAULT_MODEL_PATH.stat().st_size < 1_000_000
+    from mjxgrasp.sim import scenes
+    from mjxgrasp.vision.render import StereoRenderer
+
+    m = scenes.build_scene("puncher").compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    with StereoRenderer(m) as r:
+        frame = r.render(d)
+    contours = dataset.image_contours(frame.left, frame.seg_left >= 0)
+    prob = np.asarray(svm.grasp_probability(model, contours, frame.left.shape[:2]))
+    assert prob.shape == (48, 64) and np.all((prob >= 0) & (prob <= 1)) and prob.max() > 0
+    rc, xy = svm.local_maxima(prob, min_prob=0.0)
+    np.testing.assert_allclose(svm.probability_at(prob, xy), prob[rc[:, 0], rc[:, 1]])
+    with pytest.raises(ValueError, match="180 features"):
+        dataclasses.replace(model, features=scm.ShapeContextConfig(n_radius=4))
