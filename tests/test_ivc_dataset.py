@@ -50,10 +50,11 @@ def test_every_tag_names_parts_of_its_object():
         dataset.PartTag("wall", "height")
 
 
-def test_box_faces_rule():
-    tags = dataset._box_tags("box", (0.06, 0.15, 0.21))  # the cereal box
-    assert {t.coord for t in tags} == {"face_y", "face_z"}  # its 6 cm sides and top
-    assert dataset._box_tags("box", (0.2, 0.2, 0.2)) == ()
+def test_narrow_box_faces():
+    cereal = dataset.narrow_faces([0.03, 0.075, 0.105])  # 6 x 15 x 21 cm
+    np.testing.assert_array_equal(cereal, [False, True, True])  # its 6 cm sides and its top
+    assert not dataset.narrow_faces([0.1, 0.1, 0.1]).any()
+    assert dataset.narrow_faces(np.full((4, 2, 3), 0.01)).shape == (4, 2, 3)
 
 
 def test_tagged_pixels_of_a_cup():

@@ -10,6 +10,7 @@ from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc.shape_context import ShapeContextConfig
 
 CFG = ShapeContextConfig(n_samples=48)
+SIZE = (200, 200)  # (height, width) px of the small tests: one compiled patch stage
 
 
 def random_contours(rng, n_contours=3, origin=(40.0, 30.0), extent=(60.0, 50.0)):
@@ -141,7 +142,7 @@ def ref_patches(xy, hist, image_size, cfg):
 def test_matches_python_reference_float64(seed):
     rng = np.random.default_rng(seed)
     contours = random_contours(rng)
-    size = (100, 130)
+    size = SIZE
     with jax.enable_x64(True):
         sc, pf = scm.contour_features(contours, size, config=CFG)
         sc, pf = jax.tree.map(np.asarray, (sc, pf))
@@ -152,7 +153,7 @@ def test_matches_python_reference_float64(seed):
     np.testing.assert_allclose(sc.mean_dist, mean, rtol=1e-12)
     np.testing.assert_allclose(sc.hist, hist, atol=1e-12)
     feats, cnt, has = ref_patches(xy, hist, size, CFG)
-    assert pf.features.shape == (10, 13, 180)
+    assert pf.features.shape == (20, 20, 180)
     np.testing.assert_allclose(pf.features, feats, atol=1e-12)
     np.testing.assert_array_equal(pf.count, cnt)
     np.testing.assert_array_equal(pf.has_samples, has)
@@ -186,8 +187,8 @@ def test_translation_by_whole_patches():
     contours = random_contours(np.random.default_rng(5))
     shift = np.array([20.0, 30.0])  # 2 patches right, 3 down
     with jax.enable_x64(True):
-        sc0, pf0 = scm.contour_features(contours, (200, 200), config=CFG)
-        sc1, pf1 = scm.contour_features([c + shift for c in contours], (200, 200), config=CFG)
+        sc0, pf0 = scm.contour_features(contours, SIZE, config=CFG)
+        sc1, pf1 = scm.contour_features([c + shift for c in contours], SIZE, config=CFG)
     np.testing.assert_allclose(sc1.hist, sc0.hist, atol=1e-12)
     np.testing.assert_allclose(sc1.xy, np.asarray(sc0.xy) + shift, atol=1e-9)
     np.testing.assert_allclose(pf1.features[3:, 2:], pf0.features[:-3, :-2], atol=1e-12)
@@ -224,11 +225,12 @@ def test_traversal_direction_does_not_matter():
 
 def test_shapes_sums_and_samples_outside_image():
     contours = [np.array([[-30.0, 5.0], [45.0, 5.0], [45.0, 38.0]])]  # starts left of the image
-    sc, pf = scm.contour_features(contours, (40, 50))
+    sc, pf = scm.contour_features(contours, (480, 640))  # the default config, as the model's
     n = scm.DEFAULT_CONFIG.n_samples
     assert sc.xy.shape == (n, 2) and sc.hist.shape == (n, 12, 5) and sc.mean_dist.shape == ()
-    assert pf.features.shape == (4, 5, 180) and pf.count.shape == (4, 5, 3)
-    assert pf.has_samples.shape == (4, 5) and pf.patch_px == 10
+    assert pf.features.shape == (48, 64, 180) and pf.count.shape == (48, 64, 3)
+    assert pf.has_samples.shape == (48, 64) and pf.patch_px == 10
+    assert scm.grid_shape((475, 631)) == (48, 64)
     sums = np.asarray(sc.hist).sum((1, 2))
     assert np.all(sums <= 1.0 + 1e-6) and np.all(sums > 0.3)
     inside = np.asarray(sc.xy)[:, 0] >= 0

@@ -14,7 +14,9 @@ Choices where the paper is silent:
   knife-like utensils; sizes are drawn from a seeded numpy Generator (see `_FAMILIES`).
   Each gets one random colour (a second one for handles and necks half of the time).
 - Split by object: the four IVC test objects (puncher, tape, canister, magnifier) and every
-  fifth procedural object are held out (never seen in training); `DatasetSplit` lists them.
+  fifth procedural object are held out (never seen in training): `TrainingObject.held_out`,
+  `PatchDataset.held_out_rows`. Platt scaling is calibrated on training objects held out
+  by object too (`svm`).
 - Poses: each view draws a resting pose allowed for the family (upright, on its side, upside
   down, on another face for boxes), a uniform yaw and a position in a 10 cm square. The
   object is placed kinematically on the table (lowest point of its geoms' bounding boxes at
@@ -24,17 +26,20 @@ Choices where the paper is silent:
   uniform azimuth, elevation 25-75 deg, distance 0.45-0.9 m (the scenes use 0.55-0.8 m),
   looking at the object's centre moved by up to 2 cm. Lights as in `sim.scenes`.
 - Contours (ground truth allowed for training data): Canny (L2 gradient, thresholds 20 / 50,
-  after a 1 px Gaussian blur: the edge settings of the contour stage) on the grey image, kept inside the object mask dilated by 3 px, traced by `cv2.findContours`
-  (RETR_LIST, no approximation) and closed; contours under 20 points are dropped. No
-  curvature-energy filter and no stereo matching: that is the job of the contour stage.
+  after a 1 px Gaussian blur: the edge settings of the contour stage) on the grey image,
+  kept inside the object mask dilated by 3 px, traced by `cv2.findContours` (RETR_LIST, no
+  approximation; a one-pixel edge is traced there and back, which doubles its samples but
+  not its shape) and closed; contours under 20 points are dropped. No curvature-energy
+  filter and no stereo matching: that is the job of the contour stage.
 - Graspable parts (`PartTag`), by geom part names of the object bodies, plus a region where
   a part is only partly graspable; body-frame heights and radii, box faces in the geom frame:
   rims: the top 12 mm of cup, mug, bowl, ring and tape walls; the outer 15 mm of a plate's
   rim; the canister's lid. Handles: cup and mug handles, knife and utensil handles.
   Thin elongated parts: rods (all of them), bottle necks and shoulders (above the body).
   Narrow box sides: a box face is graspable when one of its two sides is at most 8 cm (the
-  gripper opens 10 cm): the cereal box's 6 cm sides and top, every face of the magnifier
-  box, the puncher's lever, body and the rim faces of its base.
+  gripper opens 10 cm; computed from the geom's sizes): the cereal box's 6 cm sides and top,
+  every face of the magnifier box, the puncher's body and the rim faces of its base; the
+  puncher's lever (a 1 cm thin plate) all over.
 - Label per patch: `graspable_fraction` = tagged pixels / object pixels in the 10 x 10 px
   patch; `tag_labels` calls a patch positive when it is >= 0.5 with at least 10 object
   pixels. Only patches that hold contour samples are rows of the set. The label source is
@@ -94,8 +99,8 @@ class PartTag:
     Fields:
       part: prefix of the part name (`obj_<name>/<part>`), e.g. 'handle', 'wall'.
       coord: 'all' (the whole part), 'z' (body-frame height, m), 'r' (body-frame distance
-        from the z axis, m), or 'face_x' / 'face_y' / 'face_z' (pixels on the box geom's faces
-        normal to that geom axis; lo/hi unused).
+        from the z axis, m), or 'narrow_faces' (pixels on the faces of a box geom that have a
+        side of at most 8 cm, see `narrow_faces`; lo/hi unused).
       lo, hi: the region lo <= coord <= hi for 'z' and 'r'.
     """
 
@@ -105,18 +110,17 @@ class PartTag:
     hi: float = math.inf
 
     def __post_init__(self):
-        if self.coord not in ("all", "z", "r", "face_x", "face_y", "face_z"):
-            raise ValueError(f"PartTag coord {self.coord!r} is not all/z/r/face_x/face_y/face_z")
+        if self.coord not in ("all", "z", "r", "narrow_faces"):
+            raise ValueError(f"PartTag coord {self.coord!r} is not all/z/r/narrow_faces")
 
 
-def _box_tags(part: str, full: Sequence[float]) -> tuple[PartTag, ...]:
-    """Faces of a box of full sizes (x, y, z) with one side <= _SPAN."""
-    out = []
-    for k, axis in enumerate("xyz"):
-        sides = [full[j] for j in range(3) if j != k]
-        if min(sides) <= _SPAN:
-            out.append(PartTag(part, f"face_{axis}"))
-    return tuple(out)
+def narrow_faces(half_sizes) -> np.ndarray:
+    """(..., 3) bool: the box faces normal to geom axis k (sizes from the geom's half sizes
+    (..., 3)) whose smaller side is at most _SPAN, i.e. that the gripper can close across."""
+    full = 2.0 * np.asarray(half_sizes, np.float64)
+    other = np.stack([np.minimum(full[..., 1], full[..., 2]), np.minimum(full[..., 0], full[..., 2]),
+                      np.minimum(full[..., 0], full[..., 1])], -1)
+    return other <= _SPAN
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,17 +153,23 @@ def _rim(part: str, top: float) -> PartTag:
     return PartTag(part, "z", top - _RIM_BAND)
 
 
+_NARROW = "narrow_faces"
+_BOTTLE_BODY_TOP = 0.150  # m, where the catalog bottle's shoulder starts (objects._bottle)
+_PLATE_RIM_OUT = 0.125  # m, outer radius of the catalog plate's rim (objects._plate)
+
+# (tags, rests) of the catalog kinds; rests are repeated to weight them
 _CATALOG_TAGS: dict[str, tuple[tuple[PartTag, ...], tuple[str, ...]]] = {
-    "cup": ((PartTag("handle"), _rim("wall", 0.095)), ("up", "up", "up", "side", "flip")),
-    "plate": ((PartTag("rim", "r", 0.125 - _PLATE_RIM_BAND),), ("up",)),
+    "cup": ((PartTag("handle"), _rim("wall", objects.info("cup").height)),
+            ("up", "up", "up", "side", "flip")),
+    "plate": ((PartTag("rim", "r", _PLATE_RIM_OUT - _PLATE_RIM_BAND),), ("up",)),
     "knife": ((PartTag("handle"),), ("up",)),
-    "cereal_box": (_box_tags("box", (0.06, 0.15, 0.21)), ("up", "up", "side", "face_y")),
-    "bottle": ((PartTag("neck"), PartTag("body", "z", 0.150)), ("up", "up", "side")),
-    "puncher": (_box_tags("base", (0.14, 0.09, 0.008)) + _box_tags("body", (0.13, 0.044, 0.052))
-                + (PartTag("lever"),), ("up",)),
-    "tape": ((_rim("ring", 0.050),), ("up", "up", "side")),
+    "cereal_box": ((PartTag("box", _NARROW),), ("up", "up", "side", "face_y")),
+    "bottle": ((PartTag("neck"), PartTag("body", "z", _BOTTLE_BODY_TOP)), ("up", "up", "side")),
+    "puncher": ((PartTag("base", _NARROW), PartTag("body", _NARROW), PartTag("lever")),
+                ("up",)),
+    "tape": ((_rim("ring", objects.info("tape").height),), ("up", "up", "side")),
     "canister": ((PartTag("lid"),), ("up", "up", "side")),
-    "magnifier": (_box_tags("box", (0.12, 0.07, 0.03)), ("up", "up", "side", "face_y")),
+    "magnifier": ((PartTag("box", _NARROW),), ("up", "up", "side", "face_y")),
 }
 
 
@@ -185,7 +195,7 @@ def _draw_box(rng):
     full = sorted(_logu(rng, 0.02, 0.25) for _ in range(3))
     rng.shuffle(full)
     p = {"x": full[0], "y": full[1], "z": full[2]}
-    return p, _box_tags("box", full), ("up", "side", "face_y")
+    return p, (PartTag("box", _NARROW),), ("up", "side", "face_y")
 
 
 def _draw_bottle(rng):
@@ -512,11 +522,11 @@ def graspable_mask(scene: _Scene, gid: np.ndarray, depth: np.ndarray) -> tuple[n
         elif tag.coord == "r":
             r = np.hypot(pb[:, 0], pb[:, 1])
             ok = sel & (r >= tag.lo) & (r <= tag.hi)
-        else:
-            axis = "xyz".index(tag.coord[-1])
+        else:  # narrow faces of a box geom: which face from the geom-frame point
             size = m.geom_size[g]
             face = np.argmax(np.abs(pg) / np.maximum(size, 1e-9), axis=1)
-            ok = sel & (face == axis)
+            ok = sel & (m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX) & \
+                np.take_along_axis(narrow_faces(size), face[:, None], 1)[:, 0]
         hit |= ok
     grasp[rows, cols] = hit
     return obj_mask, grasp

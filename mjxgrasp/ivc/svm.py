@@ -253,13 +253,15 @@ def _calibration_split(key, y, groups, fraction):
     n = len(y)
     if fraction == 0.0:
         return np.zeros(n, bool)
+    # a numpy Generator seeded by the key: no XLA program per row count
+    rng = np.random.default_rng(np.asarray(jax.random.key_data(key)).ravel().tolist())
     if groups is None:
-        order = np.asarray(jax.random.permutation(key, n))
+        order = rng.permutation(n)
         cal = np.zeros(n, bool)
         cal[order[: max(1, int(round(fraction * n)))]] = True
     else:
         uniq = np.unique(groups)
-        order = uniq[np.asarray(jax.random.permutation(key, len(uniq)))]
+        order = uniq[rng.permutation(len(uniq))]
         sizes = np.array([np.sum(groups == g) for g in order])
         k = int(np.searchsorted(np.cumsum(sizes), fraction * n) + 1)
         cal = np.isin(groups, order[: min(k, len(uniq) - 1)])
@@ -381,11 +383,17 @@ def _check_x(model: SVMModel, x):
 
 
 def decision_function(model: SVMModel, x) -> jax.Array:
-    """(n,) SVM margin f of the rows of `x` (n, F)."""
+    """(n,) SVM margin f of the rows of `x` (n, F). Rows are padded to a power of two (at
+    least 256) for the jitted kernel, so varying n compiles few programs."""
     x = jnp.asarray(x, model.mean.dtype)
     _check_x(model, x)
-    return _decision(x, model.mean, model.scale, model.proj, model.phase, model.w, model.b,
-                     model.config.kernel)
+    n = x.shape[0]
+    rows = _bucket(max(n, 1), _MIN_PREDICT_ROWS)
+    if rows != n:
+        x = jnp.pad(x, ((0, rows - n), (0, 0)))
+    f = _decision(x, model.mean, model.scale, model.proj, model.phase, model.w, model.b,
+                  model.config.kernel)
+    return f[:n]
 
 
 def predict_proba(model: SVMModel, x) -> jax.Array:
@@ -510,12 +518,10 @@ def patch_probability(model: GraspPointModel, patches: scm.PatchFeatures) -> jax
     """(Hp, Wp) P(graspable) of each patch that holds samples, 0 elsewhere.
 
     Only the patches with samples (a few hundred of 48 x 64) are classified, gathered into a
-    buffer padded to a power of two (at least 256 rows) so that the jitted prediction sees
-    few distinct shapes."""
+    buffer padded to a power of two (at least 256 rows)."""
     hp, wp, f = patches.features.shape
     idx = np.flatnonzero(np.asarray(patches.has_samples).ravel())
-    rows = max(_MIN_PREDICT_ROWS, 1 << max(len(idx) - 1, 0).bit_length())
-    take = np.zeros(rows, np.int64)
+    take = np.zeros(_bucket(max(len(idx), 1), _MIN_PREDICT_ROWS), np.int64)
     take[: len(idx)] = idx
     x = jnp.asarray(patches.features).reshape(hp * wp, f)[take]
     p = predict_proba(model.svm, x)[: len(idx)]
