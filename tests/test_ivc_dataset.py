@@ -7,9 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjxgrasp.ivc import dataset
+from mjxgrasp.ivc import dataset, svm
 from mjxgrasp.ivc import shape_context as scm
-from mjxgrasp.ivc import svm
 from mjxgrasp.sim import objects
 
 

@@ -7,9 +7,8 @@ from sklearn.datasets import make_circles, make_classification
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC, LinearSVC
 
-from mjxgrasp.ivc import dataset
+from mjxgrasp.ivc import dataset, svm
 from mjxgrasp.ivc import shape_context as scm
-from mjxgrasp.ivc import svm
 
 KEY = jax.random.key(0)
 

@@ -58,7 +58,7 @@ import dataclasses
 import math
 import pathlib
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import cv2
 import jax
@@ -679,7 +679,7 @@ def scores(pred, labels, prob=None) -> dict:
     f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
     out = {"precision": precision, "recall": recall, "f1": f1,
            "accuracy": float(np.mean(pred == labels)) if len(labels) else 0.0,
-           "n": int(len(labels)), "positives": float(np.mean(labels)) if len(labels) else 0.0}
+           "n": len(labels), "positives": float(np.mean(labels)) if len(labels) else 0.0}
     if prob is not None:
         out["auc"] = roc_auc(prob, labels)
     return out
@@ -751,8 +751,8 @@ def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=Non
             per_object[name] = scores(pred[rows], labels[rows])["f1"]
     report = {"train": scores(pred[train_rows], labels[train_rows], prob[train_rows]),
               "held_out": scores(pred[held], labels[held], prob[held]), "per_object": per_object,
-              "train_seconds": seconds, "rows": m, "train_rows": int(len(train_rows)),
-              "views": int(len(ds.views.object_index)), "objects": len(ds.objects),
+              "train_seconds": seconds, "rows": m, "train_rows": len(train_rows),
+              "views": len(ds.views.object_index), "objects": len(ds.objects),
               "svm": fitted.config.to_dict()}
     model = dataclasses.replace(model, meta={"report": report})
     return model, report

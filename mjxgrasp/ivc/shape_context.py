@@ -26,7 +26,9 @@ Pipeline (both stages jitted; the host only validates and flattens the polylines
    log-spaced edges from `r_inner` = 1/8 to `r_outer` = 2 (Belongie's values); samples
    nearer than 1/8 fall in the first bin, samples at `r_outer` or beyond are not counted.
    Each bin holds the fraction of the N - 1 other samples that fall in it (a sample's
-   histogram sums to at most 1, so it does not depend on N).
+   histogram sums to at most 1, so it does not depend on N). The samples and the radius
+   unit are shared by all contours given together: pass one segmented object's contours,
+   as the paper does (contours of several objects would describe them as one shape).
 4. Patch features: the image is cut into `patch_px` = 10 px square patches (row p covers
    y in [10 p, 10 p + 10)); the last row/column of patches may stick out of the image. The
    histograms of the samples inside a patch are summed; then for each scale s in (1, 3, 5)
@@ -51,7 +53,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -125,7 +127,7 @@ class ShapeContextConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ShapeContextConfig":
+    def from_dict(cls, d: dict) -> ShapeContextConfig:
         """Inverse of `to_dict`; unknown keys are a ValueError naming them."""
         known = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(d) - known)

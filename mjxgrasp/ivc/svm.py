@@ -41,7 +41,8 @@ import dataclasses
 import functools
 import json
 import pathlib
-from typing import Callable, Mapping, NamedTuple
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -258,7 +259,7 @@ def _calibration_split(key, y, groups, fraction):
     if groups is None:
         order = rng.permutation(n)
         cal = np.zeros(n, bool)
-        cal[order[: max(1, int(round(fraction * n)))]] = True
+        cal[order[: max(1, round(fraction * n))]] = True
     else:
         uniq = np.unique(groups)
         order = uniq[rng.permutation(len(uniq))]
