@@ -12,6 +12,11 @@ an object ended lifted in the gripper, whatever the code), `opening` [m], `rise`
 lifted object gained], `object` (the object that rose with the gripper, empty if none) and
 `steps` (protocol steps simulated; fewer with `--early-exit` for decided R_fe grasps).
 
+Distributed (`--distributed`). Started once per process (host) with the same arguments,
+each process takes a contiguous block of the rows, runs it on its local devices into its own
+resumable `R.csv.part<k>of<n>`, and waits at a `jax.distributed` barrier; process 0 then merges
+the blocks, in order, into `R.csv`: the same file as one process writes.
+
 Resumable. Rows go to `R.csv.partial`, appended and flushed (fsync) one chunk at a time, whole
 rows in one write; when every requested row is there the file is renamed to `R.csv`. So a
 file named `R.csv` is always complete for the rows it holds, and `R.csv.partial` is work in
@@ -50,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--distributed", action="store_true",
+                        help="one of several processes (hosts) sharing the grasps through "
+                             "jax.distributed (environment: JAX_COORDINATOR_ADDRESS, "
+                             "JAX_NUM_PROCESSES, JAX_PROCESS_ID): each runs its block of rows "
+                             "on its own devices, process 0 merges one result file")
 
 
 def header() -> list[str]:
@@ -96,19 +106,10 @@ def read_done(path: str, g, cols: list[str]) -> dict[int, str]:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from mjxgrasp import config, execute, io
-    from mjxgrasp.commands._common import (
-        Interrupted,
-        at_least,
-        input_file,
-        output_file,
-        say,
-    )
+    from mjxgrasp import config, io
+    from mjxgrasp.commands._common import at_least, input_file, output_file
     from mjxgrasp.sim import protocol
-    from mjxgrasp.sim.backend_c import WARNINGS
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.sim.outcomes import R_NOT_RUN
-    from mjxgrasp.types import CODE_NAMES, take
 
     at_least("--limit", args.limit, 0)
     at_least("--chunk", args.chunk, 1)
@@ -120,13 +121,76 @@ def run(args: argparse.Namespace) -> int:
     sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
     warn_other_scene(sim, g, args.grasps, args.scene)
     n_req = g.m if args.limit is None else min(args.limit, g.m)
+    if not args.distributed:
+        return evaluate_rows(args, sim, g, np.arange(n_req), args.out)
+    rank, size, client = init_distributed()
+    lo, hi = rank * n_req // size, (rank + 1) * n_req // size
+    part = f"{args.out}.part{rank}of{size}"
+    evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
+    client.wait_at_barrier("mjxgrasp-evaluate-parts", 24 * 3600 * 1000)
+    if rank == 0:
+        merge_parts(args.out, [f"{args.out}.part{k}of{size}" for k in range(size)])
+    client.wait_at_barrier("mjxgrasp-evaluate-merged", 600 * 1000)
+    return 0
 
+
+def init_distributed():
+    """`jax.distributed.initialize` from the environment: JAX_COORDINATOR_ADDRESS (host:port of
+    process 0), JAX_NUM_PROCESSES and JAX_PROCESS_ID where set, else JAX's own cluster
+    detection (SLURM, Open MPI, ...). Returns (process id, process count, the runtime client)."""
+    import jax
+    from jax._src import distributed
+
+    kw = {}
+    for key, name in (("JAX_NUM_PROCESSES", "num_processes"), ("JAX_PROCESS_ID", "process_id")):
+        if key in os.environ:
+            try:
+                kw[name] = int(os.environ[key])
+            except ValueError:
+                raise ValueError(f"{key} must be an integer, got {os.environ[key]!r}") from None
+    try:
+        jax.distributed.initialize(**kw)
+    except (RuntimeError, ValueError) as e:
+        raise ValueError(f"--distributed: cannot initialise jax.distributed ({e}); set "
+                         "JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID") from None
+    return jax.process_index(), jax.process_count(), distributed.global_state.client
+
+
+def merge_parts(out: str, parts: list[str]) -> None:
+    """Concatenate the complete part files (each in row order, blocks in order) into `out`."""
+    from mjxgrasp.commands._common import say
+    from mjxgrasp.results import atomic_output
+
+    with atomic_output(out) as tmp, open(tmp, "w", newline="") as f:
+        for k, part in enumerate(parts):
+            with open(part, newline="") as p:
+                head, *rows = p.read().rstrip("\n").split("\n")
+            if k == 0:
+                f.write(head + "\n")
+            f.write("".join(r + "\n" for r in rows if r))
+    for part in parts:
+        os.remove(part)
+    say(f"merged {len(parts)} parts -> {out}")
+
+
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
+    """Execute rows `rows` of `g` into the result file `out` (resumable through
+    `out.partial`), the work of one process."""
+    import numpy as np
+
+    from mjxgrasp import execute
+    from mjxgrasp.commands._common import Interrupted, say
+    from mjxgrasp.sim.backend_c import WARNINGS
+    from mjxgrasp.sim.outcomes import R_NOT_RUN
+    from mjxgrasp.types import CODE_NAMES, take
+
+    n_req = len(rows)
     cols = header()
-    out, partial = args.out, args.out + ".partial"
+    partial = out + ".partial"
     done = read_done(partial, g, cols) if os.path.exists(partial) else read_done(out, g, cols)
-    todo = np.array([r for r in range(n_req) if r not in done], dtype=int)
+    todo = np.array([r for r in rows if r not in done], dtype=int)
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
-        say(f"{out}: all {n_req} rows already done")
+        say(f"{label}{out}: all {n_req} rows already done")
         return 0
     runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
                                  early_exit=args.early_exit)
@@ -145,7 +209,8 @@ def run(args: argparse.Namespace) -> int:
             if not args.no_progress:
                 from tqdm import tqdm
 
-                bar = tqdm(total=n_req, initial=n_req - todo.size, unit="grasp", file=sys.stderr)
+                bar = tqdm(total=n_req, initial=n_req - todo.size, unit="grasp", file=sys.stderr,
+                           desc=label.rstrip(": ") or None)
             if backend == "mjx":
                 say(f"compiling the MJX rollout for chunks of {runner.chunk} grasps "
                     "(a minute on a CPU) ...")
@@ -178,11 +243,11 @@ def run(args: argparse.Namespace) -> int:
     os.replace(partial, out)
     n_warn = WARNINGS.count - warnings0
     if n_warn:
-        log = os.path.splitext(out)[0] + ".log"
+        log = (out[:-4] if out.endswith(".csv") else out) + ".log"
         with open(log, "w") as f:
             f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
-        say(f"{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
-    say(f"wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
+        say(f"{label}{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
+    say(f"{label}wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
     return 0
 
 
