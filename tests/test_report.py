@@ -1,0 +1,190 @@
+"""`mjxgrasp report`: a tiny results folder -> report.html, opened in headless Chromium.
+
+The folder is written here with the columns of `pipeline.table1_rows`, `table2_rows` and
+`outcome_rows`: the cup scene, two seeds, two cue combinations. Its pictured run (seed 0, gr)
+holds two hand-made cup grasps of known outcome (a rim pinch, R_g; an EGA3 into the wall,
+R_fe), given through --grasps-dir, so two small images are rendered and no vision is run.
+Chromium is required (Debian's `chromium`, installed by .ci/run): without it the test fails.
+"""
+
+import csv
+import shutil
+import subprocess
+from html.parser import HTMLParser
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from conftest import hand_cases
+
+from mjxgrasp import cli, io, report
+from mjxgrasp.frames import make_grasps
+from mjxgrasp.pipeline import ALL_CUES, paper_reference, wilson
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+
+CASES = ("rim pinch EGA1", "EGA3 into the wall")  # R_g (held), R_fe
+
+
+def _table1_row(seed, cues, outcomes, pairs):
+    codes = [o["code"] for o in outcomes]
+    ex = [c for c in codes if c != "not_run"]
+    rg = sum(c == "R_g" for c in codes)
+    held = sum(o["held"] for o in outcomes)
+    ref = paper_reference().get(("cup", cues), {})
+    row = dict(scene="cup", seed=seed, cues=cues, backend="c", pairs=pairs,
+               hypotheses=len(outcomes), executed=len(ex), success_rg=rg, success_held=held,
+               lifted=sum(o["lifted"] for o in outcomes), pairs_success_rg=min(rg, pairs),
+               pairs_success_held=min(held, pairs))
+    for name, k, n in (("rg", rg, len(ex)), ("held", held, len(ex)),
+                       ("pairs_rg", row["pairs_success_rg"], pairs),
+                       ("pairs_held", row["pairs_success_held"], pairs)):
+        lo, hi = wilson(k, n)
+        row.update({f"rate_{name}": k / n, f"rate_{name}_lo": lo, f"rate_{name}_hi": hi})
+    row.update(best_ega="EGA1", best_ega_pairs_rg=row["pairs_success_rg"],
+               paper_success=ref.get("success", ""), paper_tested=ref.get("tested", ""),
+               paper_rate=ref["success"] / ref["tested"] if ref.get("tested") else "")
+    for c in CODE_NAMES.values():
+        row[f"n_{c}"] = codes.count(c)
+    return row
+
+
+def _outcome(cues, i, j, ega, code, held):
+    return dict(scene="cup", cues=cues, pair_i=i, pair_j=j, ega=ega, code=code, held=held,
+                lifted=held, opening=0.01, object=0 if held else -1)
+
+
+def _write(path, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    d = tmp_path_factory.mktemp("erg")
+    gd = tmp_path_factory.mktemp("hyp")
+    sim = build_model("cup")
+    cases = [c for c in hand_cases(sim) if c[0] in CASES]
+    g = make_grasps([c[1] for c in cases], [c[2] for c in cases], [c[3] for c in cases],
+                    [c[4] for c in cases], [c[5] for c in cases], pair_i=[3, 3], pair_j=[9, 9],
+                    orthonormalize=True)
+    io.save_grasps_csv(gd / "cup.s0.gr.csv", g)
+    names = [EGA_NAMES[int(e)] for e in g.ega]
+    # runs in the order erg_tables.py appends them: seed 0 (gr, gr+pl), then seed 1 (gr)
+    runs = [(0, "gr", [_outcome("gr", 3, 9, names[0], "R_g", True),
+                       _outcome("gr", 3, 9, names[1], "R_fe", False)], 1),
+            (0, "gr+pl", [_outcome("gr+pl", 3, 9, "EGA1", "R_g", True)], 1),
+            (1, "gr", [_outcome("gr", 2, 5, "EGA2", "R_fh", False),
+                       _outcome("gr", 2, 5, "EGA5", "R_g", False),
+                       _outcome("gr", 4, 6, "EGA4", "R_fc", False)], 2)]
+    _write(d / "outcomes.csv", [o for _, _, outs, _ in runs for o in outs])
+    _write(d / "table1.csv", [_table1_row(s, c, outs, p) for s, c, outs, p in runs])
+    _write(d / "table2.csv", [dict(scene="cup", seed=s, n_primitives=174 + s, cues=c,
+                                   pairs=100 // (k + 1), hypotheses=800 // (k + 1),
+                                   paper_hypotheses=paper_reference()[("cup", c)]["hypotheses"])
+                              for s in (0, 1) for k, c in enumerate(ALL_CUES)])
+    return d, gd
+
+
+def _chromium() -> str:
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        pytest.fail("chromium not found: the report test needs it; install it with "
+                    "`apt-get install -y chromium` (.ci/run does)")
+    return exe
+
+
+def _chrome(exe, profile, *args):
+    r = subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu",
+                        f"--user-data-dir={profile}", *args], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return r.stdout
+
+
+class _Dom(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tables, self.images, self.text = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self.tables.append(a.get("id"))
+        elif tag == "img":
+            self.images.append(a.get("src"))
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def test_report_in_chromium(results, capsys, tmp_path):
+    exe = _chromium()
+    d, gd = results
+    rc = cli.main(["report", str(d), "--grasps-dir", str(gd), "--size", "160x120"])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert f"wrote {d / 'report.html'}" in err
+    url = (d / "report.html").as_uri()
+
+    dom = _Dom()
+    dom.feed(_chrome(exe, tmp_path / "profile", "--dump-dom", url))
+    text = " ".join(dom.text)
+    assert {"table1", "codes", "table2", "ega", "seeds"} <= set(dom.tables)
+    assert "17/66" in text and "14/37" in text  # the paper's Table I cells for the cup
+    assert "172,224" in text  # the paper's Table II, cup, no grouping
+    assert "2/3 = 67%" in text  # cup gr per pair R_g pooled over the two seeds (1 + 1 of 3)
+    grasp_imgs = [s for s in dom.images if "/grasp_" in s]
+    assert len(grasp_imgs) == 2  # seed 0, gr: one R_g, one R_fe
+    assert "EGA1 R_g" in text and "EGA3 R_fe" in text and "recorded" not in text
+    assert {"report/rates.png", "report/counts.png", "report/ega.png",
+            "report/seeds.png"} <= set(dom.images)
+    for src in dom.images:
+        assert not src.startswith(("/", "http", "file:")), src  # relative links only
+        img = mpimg.imread(d / src)
+        assert img.ndim == 3 and img.shape[0] > 16 and img.std() > 0.02, src
+    assert mpimg.imread(d / grasp_imgs[0]).shape[:2] == (120, 2 * 160 + 4)
+
+    shot = tmp_path / "shot.png"
+    _chrome(exe, tmp_path / "profile", f"--screenshot={shot}", "--window-size=1000,1600", url)
+    img = mpimg.imread(shot)[..., :3]
+    assert img.shape[:2] == (1600, 1000)
+    assert img.std() > 0.05 and (img.min(axis=-1) < 0.9).mean() > 0.05  # not a blank page
+
+
+def test_missing_and_old_tables(results, tmp_path, capsys):
+    d, _ = results
+    assert cli.main(["report", str(tmp_path), "--no-images"]) == 2
+    err = capsys.readouterr().err
+    assert "table1.csv" in err and "table2.csv" in err and "outcomes.csv" in err
+    for name in ("table2.csv", "outcomes.csv"):
+        shutil.copy(d / name, tmp_path / name)
+    _write(tmp_path / "table1.csv", [dict(scene="cup", seed=0, cues="gr", pairs=1)])
+    assert cli.main(["report", str(tmp_path), "--no-images"]) == 2
+    err = capsys.readouterr().err
+    assert "lacks columns" in err and "rate_pairs_rg" in err
+    assert not (tmp_path / "report.html").exists()
+    assert cli.main(["report", str(d), "--size", "12x12"]) == 2
+    assert cli.main(["report", str(d), "--grasps-dir", str(tmp_path / "nope")]) == 2
+
+
+def test_blocks_and_choice(results):
+    d, _ = results
+    res = report.load_results(d)
+    blocks, unresolved = report.outcome_blocks(res.outcomes, res.table1)
+    assert not unresolved
+    assert blocks[("cup", 0, "gr")] == [0, 1] and blocks[("cup", 1, "gr")] == [3, 4, 5]
+    assert blocks[("cup", 0, "gr+pl")] == [2]
+    assert report.choose_run("cup", blocks, res.outcomes) == (0, "gr")
+    # a torn or doubled run: the rows no longer add up to table1's counts
+    _, unresolved = report.outcome_blocks(res.outcomes + res.outcomes[:1], res.table1)
+    assert "cup" in unresolved
+    codes = ["R_fe", "R_g", "R_fl", "R_g", "R_fe"]
+    assert report.choose_examples(codes, [False, False, False, True, False]) == [3, 0, 2]
+    assert report.choose_examples(codes, [False] * 5) == [1, 0, 2]
+    s = {(r["scene"], r["cues"]): r for r in report.table1_summary(res.table1)}
+    gr = s[("cup", "gr")]
+    assert gr["pairs"] == 3 and gr["pairs_success_rg"] == 2 and gr["seeds"] == [0, 1]
+    np.testing.assert_allclose(gr["rate_pairs_rg_mean"], 0.75)  # seeds 1/1 and 1/2
