@@ -12,7 +12,7 @@ import importlib
 import sys
 
 # Order is the order of the pipeline, and the order shown by --help.
-COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show")
+COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "report", "export")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,54 @@
+"""`mjxgrasp export`: grasp hypotheses (and their outcomes) as an ACRONYM/GraspGen-style `.npz`.
+
+Examples:
+  mjxgrasp export --grasps H.csv --results R.csv --scene cup --out G.npz
+  mjxgrasp export --grasps H.csv --scene cup --out G.npz          # poses only, no labels
+
+Writes `grasps/transforms` (M, 4, 4 world poses of the gripper base frame: z approach,
+x closing, origin `gripper/depth` behind the grasp centre), `grasps/object_in_gripper`
+(held), the reinforcement codes, widths, EGA types, scores and the scene's objects; the keys,
+units and the frame mapping are in `mjxgrasp.export`. `mjxgrasp.export.load_grasps_npz`
+reads it back. R.csv is the output of `mjxgrasp evaluate` for the same H.csv (rows missing
+from it, e.g. after --limit, are exported without a result).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style .npz grasp dataset"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--grasps", required=True, metavar="H.csv", help="grasp CSV (mjxgrasp.io)")
+    parser.add_argument("--results", metavar="R.csv", default=None,
+                        help="result CSV of `mjxgrasp evaluate` for these grasps")
+    parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only)")
+    parser.add_argument("--out", required=True, metavar="G.npz")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjxgrasp.commands._common import input_file, output_file, say
+
+    input_file("--grasps", args.grasps)
+    if args.results is not None:
+        input_file("--results", args.results)
+    output_file("--out", args.out, (".npz",))
+    import numpy as np
+
+    from mjxgrasp import export, io
+    from mjxgrasp.commands.evaluate import warn_other_scene
+    from mjxgrasp.sim.model import build_model
+
+    g = io.load_grasps_csv(args.grasps)
+    sim = build_model(args.scene, seed=args.seed)  # ValueError on an unknown scene
+    warn_other_scene(sim, g, args.grasps, args.scene)
+    o = None
+    if args.results is not None:
+        o = export.read_results_csv(args.results, g, sim.object_names)
+    export.export_grasps(args.out, g, sim, o, seed=args.seed)
+    n_ex = 0 if o is None else int(np.sum(o.executed))
+    n_held = 0 if o is None else int(np.sum(o.held & o.executed))
+    say(f"wrote {args.out}: {g.m} grasps, {n_ex} with a result, {n_held} held")
+    return 0
