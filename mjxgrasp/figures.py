@@ -58,15 +58,36 @@ def camera_azimuth(approach: np.ndarray, normal: np.ndarray) -> float:
     return float(np.degrees(np.arctan2(view[1], view[0])))
 
 
-def grasp_images(sim, grasps: Grasps, row: int, size: tuple[int, int] = (640, 480)
-                 ) -> GraspImages:
+def open_renderer(sim, size: tuple[int, int] = (640, 480)):
+    """A `mujoco.Renderer` of `size` = (width, height) [px] for `sim`'s model (the offscreen
+    buffer enlarged to fit), to pass to several `grasp_images` calls: an OpenGL context costs
+    about as much as a replay, so a picture series shares one. Use it as a context manager.
+
+    Raises:
+      ValueError: offscreen rendering could not start.
+    """
+    import mujoco
+
+    w, h = (int(v) for v in size)
+    m = sim.mj_model
+    m.vis.global_.offwidth = max(m.vis.global_.offwidth, w)
+    m.vis.global_.offheight = max(m.vis.global_.offheight, h)
+    try:
+        return mujoco.Renderer(m, height=h, width=w)
+    except mujoco.FatalError as e:
+        raise ValueError(f"size {w}x{h}: offscreen rendering failed ({e})") from None
+
+
+def grasp_images(sim, grasps: Grasps, row: int, size: tuple[int, int] = (640, 480),
+                 renderer=None) -> GraspImages:
     """Replay grasp `row` of `grasps` in MuJoCo C and render it before and after (module
     docstring).
 
     Args:
       sim: `mjxgrasp.sim.model.SimModel` of the scene the grasps were made for.
       grasps: NumPy `Grasps` (M,); row: 0 <= row < M, a valid grasp.
-      size: (width, height) of each view [px].
+      size: (width, height) of each view [px] (ignored when `renderer` is given).
+      renderer: an `open_renderer(sim, size)` to draw with (default: one made and closed here).
 
     Returns:
       `GraspImages` (before, after: (height, width, 3) uint8; the outcome).
@@ -78,14 +99,14 @@ def grasp_images(sim, grasps: Grasps, row: int, size: tuple[int, int] = (640, 48
 
     from mjxgrasp.execute import replay
 
-    w, h = (int(v) for v in size)
     if not 0 <= row < grasps.m:
         raise ValueError(f"row {row} out of range: {grasps.m} grasps")
     if not bool(np.asarray(grasps.valid)[row]):
         raise ValueError(f"row {row} has valid == 0: its frame is undefined, nothing to show")
-    m, cfg = sim.mj_model, sim.cfg
-    m.vis.global_.offwidth = max(m.vis.global_.offwidth, w)
-    m.vis.global_.offheight = max(m.vis.global_.offheight, h)
+    if renderer is None:
+        with open_renderer(sim, size) as r:
+            return grasp_images(sim, grasps, row, renderer=r)
+    cfg = sim.cfg
     before, after = cfg.phases.settle - 1, cfg.n_steps - 1
     rep = replay(sim, grasps, row, keep=(before, after))
 
@@ -100,11 +121,10 @@ def grasp_images(sim, grasps: Grasps, row: int, size: tuple[int, int] = (640, 48
     opt.sitegroup[4] = True  # the gripper centre marker (touch sites are transparent)
     images = []
     try:
-        with mujoco.Renderer(m, height=h, width=w) as r:
-            for step in (before, after):
-                cam.lookat[:] = p if step == before else rep.states[step].site("grip_center").xpos
-                r.update_scene(rep.states[step], camera=cam, scene_option=opt)
-                images.append(r.render().copy())
+        for step in (before, after):
+            cam.lookat[:] = p if step == before else rep.states[step].site("grip_center").xpos
+            renderer.update_scene(rep.states[step], camera=cam, scene_option=opt)
+            images.append(renderer.render().copy())
     except mujoco.FatalError as e:
-        raise ValueError(f"size {w}x{h}: offscreen rendering failed ({e})") from None
+        raise ValueError(f"offscreen rendering failed ({e})") from None
     return GraspImages(before=images[0], after=images[1], outcome=rep.outcome)

@@ -156,14 +156,35 @@ class Results:
     meta: dict | None
 
 
-def load_results(d: str | os.PathLike) -> Results:
-    """Read and check a results folder (module docstring). Raises as `check_dir`/`read_table`."""
+def load_results(d: str | os.PathLike, backend: str | None = None) -> Results:
+    """Read and check a results folder (module docstring); `backend`: keep only table1.csv
+    rows of that backend (a folder where both engines ran the same scenes).
+
+    Raises:
+      as `check_dir` and `read_table`; ValueError: no rows, or a (scene, seed, cues) twice.
+    """
     d = check_dir(d)
     t1 = read_table(d / "table1.csv", TABLE1_COLUMNS)
     t2 = read_table(d / "table2.csv", TABLE2_COLUMNS)
     out = read_table(d / "outcomes.csv", OUTCOME_COLUMNS)
+    if backend is not None:
+        t1 = [r for r in t1 if r["backend"] == backend]
     if not t1:
-        raise ValueError(f"{d / 'table1.csv'} has no rows")
+        raise ValueError(f"{d / 'table1.csv'} has no rows"
+                         + (f" of backend {backend!r}" if backend else ""))
+    runs: dict = {}
+    for r in t1:
+        runs.setdefault((r["scene"], r["seed"], r["cues"]), []).append(str(r["backend"]))
+    twice = {k: v for k, v in runs.items() if len(v) > 1}
+    if twice:
+        (scene, seed, cues), b = next(iter(twice.items()))
+        hint = "pass --backend" if len(set(b)) > 1 else "a run appended twice?"
+        raise ValueError(f"{d / 'table1.csv'} has ({scene}, seed {seed}, {cues}) {len(b)} "
+                         f"times (backends {', '.join(b)}; {len(twice)} such cells): {hint}")
+    first: dict = {}  # table2.csv gets a row per run of either backend: the same counts
+    for r in t2:
+        first.setdefault((r["scene"], r["seed"], r["cues"]), r)
+    t2 = list(first.values())
     sweep = read_table(d / "threshold_sweep.csv", ()) if (d / "threshold_sweep.csv").is_file() \
         else None
     png = d / "threshold_sweep.png"
@@ -439,8 +460,8 @@ def plot_rates(summary: Sequence[dict], path: Path) -> Path:
     plt = _plt()
     scenes = _order(s["scene"] for s in summary)
     cues = _order((s["cues"] for s in summary), ALL_CUES)
-    fig, axes = plt.subplots(1, 2, figsize=(max(7.0, 1.1 * len(scenes) * len(cues) / 2), 3.8),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, 2, figsize=(max(8.0, 1.1 * len(scenes) * len(cues) / 2), 3.8),
+                             squeeze=False, layout="constrained")
     width = 0.8 / len(cues)
     cmap = plt.get_cmap("tab10")
     for ax, unit, title in ((axes[0, 0], "pairs_rg", ("per pair (a pair succeeds if one of its "
@@ -463,9 +484,8 @@ def plot_rates(summary: Sequence[dict], path: Path) -> Path:
         ax.set_title(title, fontsize=9)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     order = sorted(range(len(labels)), key=lambda k: labels[k] == "paper")
-    axes[0, 0].legend([handles[k] for k in order], [labels[k] for k in order], fontsize=7,
-                      ncol=2)
-    fig.tight_layout()
+    fig.legend([handles[k] for k in order], [labels[k] for k in order], fontsize=7,
+               loc="outside right upper")
     return _save(fig, path)
 
 
@@ -474,7 +494,8 @@ def plot_counts(summary2: Sequence[dict], path: Path) -> Path:
     the paper's Table II, one panel per scene."""
     plt = _plt()
     scenes = _order(s["scene"] for s in summary2)
-    fig, axes = plt.subplots(1, len(scenes), figsize=(3.4 * len(scenes), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(scenes), figsize=(3.4 * len(scenes) + 1, 3.4),
+                             squeeze=False, layout="constrained")
     for ax, scene in zip(axes[0], scenes):
         rows = [s for s in summary2 if s["scene"] == scene]
         x = np.arange(len(rows))
@@ -487,20 +508,19 @@ def plot_counts(summary2: Sequence[dict], path: Path) -> Path:
         ax.set_xticks(x, [s["cues"] for s in rows], rotation=60, fontsize=7)
         ax.set_title(scene, fontsize=9)
     axes[0, 0].set_ylabel("hypotheses")
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), fontsize=7, loc="outside right upper")
     return _save(fig, path)
 
 
 def plot_ega(ega: Sequence[dict], path: Path) -> Path:
     """R_g success per EGA type (per hypothesis, Wilson error bars), one panel per cue
-    combination, bars per scene; black ticks: held."""
+    combination, bars per scene; hatched: held."""
     plt = _plt()
     cues = _order((e["cues"] for e in ega), ALL_CUES)
     scenes = _order(e["scene"] for e in ega)
     names = list(EGA_NAMES.values())
-    fig, axes = plt.subplots(1, max(1, len(cues)), figsize=(3.6 * max(1, len(cues)), 3.4),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, max(1, len(cues)), figsize=(3.6 * max(1, len(cues)) + 1, 3.4),
+                             squeeze=False, layout="constrained")
     width = 0.8 / max(1, len(scenes))
     for ax, c in zip(axes[0], cues):
         for j, scene in enumerate(scenes):
@@ -509,16 +529,17 @@ def plot_ega(ega: Sequence[dict], path: Path) -> Path:
             x = np.arange(len(names)) + (j - (len(scenes) - 1) / 2) * width
             r = [e["rate_rg"] if e else math.nan for e in rows]
             ax.bar(x, np.nan_to_num(r), width, label=scene, capsize=2, error_kw={"lw": 0.8},
+                   color=f"C{j % 10}",
                    yerr=_yerr(r, [e["rate_rg_lo"] if e else math.nan for e in rows],
                               [e["rate_rg_hi"] if e else math.nan for e in rows]))
-            ax.plot(x, [e["success_held"] / e["executed"] if e else math.nan for e in rows],
-                    "k_", ms=6)
+            ax.bar(x, [e["success_held"] / e["executed"] if e else 0.0 for e in rows], width,
+                   fill=False, hatch="///", edgecolor="0.2", lw=0,
+                   label="held" if j == len(scenes) - 1 else None)
         ax.set_xticks(np.arange(len(names)), names, fontsize=7)
         ax.set_ylim(0, 1.05)
         ax.set_title(f"{c}: R_g per hypothesis", fontsize=9)
     axes[0, 0].set_ylabel("success rate")
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), fontsize=7, loc="outside right upper")
     return _save(fig, path)
 
 
@@ -717,7 +738,7 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
       figures: [GraspFigure], scene by scene.
       notes: [str], one per scene pictured or not (where from, how long, or why not).
     """
-    from mjxgrasp.figures import grasp_images
+    from mjxgrasp.figures import grasp_images, open_renderer
     from mjxgrasp.sim.model import build_model
 
     blocks, unresolved = outcome_blocks(res.outcomes, res.table1)
@@ -742,9 +763,10 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
         t_gen = time.perf_counter() - t0
         sim = build_model(scene, seed=int(seed))
         t1 = time.perf_counter()
-        for k in picks:
+        with open_renderer(sim, size) as renderer:
+            shots = [grasp_images(sim, g, k, renderer=renderer) for k in picks]
+        for k, shot in zip(picks, shots):
             r = rows[k]
-            shot = grasp_images(sim, g, k, size)
             code = CODE_NAMES[int(shot.outcome.code[0])]
             rel = f"{FIGURE_DIR}/grasp_{scene}_s{seed}_{cues.replace('+', '-')}_{k}.png"
             save_grasp_image(shot, res.root / rel)
@@ -767,7 +789,8 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
 
 def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None = None,
                  size: tuple[int, int] = IMAGE_SIZE, images: bool = True,
-                 log: Callable[[str], None] = lambda s: None) -> Path:
+                 backend: str | None = None, log: Callable[[str], None] = lambda s: None
+                 ) -> Path:
     """Write `d/report.html` and its figures in `d/report/` (module docstring).
 
     Args:
@@ -775,6 +798,7 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
       grasps_dir: folder of hypothesis CSVs for the tested-grasp pictures (fastest source).
       size: (width, height) of each view of a pictured grasp [px].
       images: False: no grasp pictures (tables and plots only, a few seconds).
+      backend: only the table1.csv rows of this backend ('c' or 'mjx').
       log: status lines (the command passes `say`).
 
     Returns:
@@ -784,7 +808,7 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
       FileNotFoundError: `d` or one of its three tables missing (all missing ones named).
       ValueError: a table lacks columns (named).
     """
-    res = load_results(d)
+    res = load_results(d, backend)
     fig_dir = res.root / FIGURE_DIR
     t1 = table1_summary(res.table1)
     t2 = table2_summary(res.table2)
@@ -833,7 +857,7 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
         parts.append("<h2>Success per EGA type</h2>\n" + _ega_html(ega))
         parts.append(_img(rel("ega.png"), "success per EGA type",
                           "R_g success per EGA type and cue combination (bars, Wilson error "
-                          "bars); black ticks: held"))
+                          "bars); hatched: held"))
     if several:
         detail = [[_e(r["scene"]), _e(r["cues"]), _e(r["seed"]),
                    f"{r['pairs_success_rg']}/{r['pairs']} = {_pct(_num(r['rate_pairs_rg']))}",
@@ -861,6 +885,10 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
         parts.append("<p>Per scene: a successful grasp and one grasp of each failure code "
                      "present, replayed in MuJoCo C; left: at the target pose, right: after "
                      "the hold (the red dot is the gripper centre).</p>\n")
+        keep = {Path(f.rel).name for f in figs}
+        for old in fig_dir.glob("grasp_*.png"):  # pictures of an earlier report
+            if old.name not in keep:
+                old.unlink()
         for scene in _order(f.scene for f in figs):
             parts.append(f"<h3>{_e(scene)}</h3>\n<div>" + "".join(
                 _img(f.rel, f"{scene} grasp", f.caption, "grasp") for f in figs

@@ -188,3 +188,15 @@ def test_blocks_and_choice(results):
     gr = s[("cup", "gr")]
     assert gr["pairs"] == 3 and gr["pairs_success_rg"] == 2 and gr["seeds"] == [0, 1]
     np.testing.assert_allclose(gr["rate_pairs_rg_mean"], 0.75)  # seeds 1/1 and 1/2
+
+
+def test_two_backends_need_a_choice(results, tmp_path, capsys):
+    d, _ = results
+    rows = report.read_table(d / "table1.csv", ())
+    for name in ("table2.csv", "outcomes.csv"):
+        shutil.copy(d / name, tmp_path / name)
+    _write(tmp_path / "table1.csv", rows + [dict(r, backend="mjx") for r in rows])
+    assert cli.main(["report", str(tmp_path), "--no-images"]) == 2
+    assert "--backend" in capsys.readouterr().err
+    assert cli.main(["report", str(tmp_path), "--no-images", "--backend", "mjx"]) == 0
+    assert (tmp_path / "report.html").is_file()

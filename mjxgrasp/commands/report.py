@@ -27,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "for the grasp pictures (skips regenerating them)")
     parser.add_argument("--size", default="320x240",
                         help="size of each view of a pictured grasp, WxH (default 320x240)")
+    parser.add_argument("--backend", choices=("c", "mjx"), default=None,
+                        help="only the table1.csv rows of this backend (where both ran)")
     parser.add_argument("--no-images", action="store_true",
                         help="no grasp pictures (no physics, no rendering)")
 
@@ -43,6 +45,6 @@ def run(args: argparse.Namespace) -> int:
 
     report.check_dir(args.dir)  # names every missing table before any work
     out = report.write_report(args.dir, grasps_dir=args.grasps_dir, size=size,
-                              images=not args.no_images, log=say)
+                              images=not args.no_images, backend=args.backend, log=say)
     say(f"wrote {out}")
     return 0
