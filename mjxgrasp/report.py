@@ -33,11 +33,11 @@ rows one for one (count, pair and EGA of every row), fastest first:
   3. the primitives of the full-run archive `d/full/<scene>.s<seed>.npz` (`--full` runs),
      through `erg.cues.generate` for that one cue combination;
   4. the vision front end again: `vision.extract.scene_primitives` + `erg.cues.generate`
-     (about 20 s per scene on a laptop CPU, most of it the relations' first compilation).
+     (5-15 s per scene on a 2-core CPU: rendering, stereo, the relations' first compile).
 
 Generation uses the geometry recorded for that run in `table1.meta.json` (defaults if none).
 Sources 3 and 4 are written to source 2 for the next report. Each chosen grasp is then
-replayed in MuJoCo C and rendered (`mjxgrasp.figures`, about 0.5 s a grasp at 320 x 240); the
+replayed in MuJoCo C and rendered (`mjxgrasp.figures`, 0.2-0.5 s a grasp at 320 x 240); the
 caption gives the replayed code and, where it differs, the recorded one (an MJX run can differ
 from the C replay on a few grasps in a hundred, see results/erg/agreement.csv).
 

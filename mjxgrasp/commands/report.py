@@ -9,7 +9,7 @@ Reads DIR/table1.csv, table2.csv and outcomes.csv (`experiments/erg_tables.py --
 threshold_sweep.png/.csv and table1.meta.json if present) and writes DIR/report.html with its
 figures in DIR/report/ (see `mjxgrasp.report` for what is on the page and how the pictured
 grasps are chosen and found again). Without --grasps-dir the hypotheses of each pictured run
-are regenerated once (about 20 s a scene) and kept in DIR/report/hypotheses/ for the next run.
+are regenerated once (5-15 s a scene) and kept in DIR/report/hypotheses/ for the next run.
 """
 
 from __future__ import annotations
