@@ -12,7 +12,8 @@ import importlib
 import sys
 
 # Order is the order of the pipeline, and the order shown by --help.
-COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "ivc", "ivc-train")
+COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "report", "export",
+            "ivc", "ivc-train")
 
 
 def build_parser() -> argparse.ArgumentParser:
