@@ -231,14 +231,16 @@ def table2_rows(run: ErgRun) -> list[dict]:
 
 
 def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
-    """One row per executed hypothesis of the tested cue combinations among `cues`."""
+    """One row per hypothesis of the tested cue combinations among `cues` (`row`: its index in
+    the combination's hypotheses, the order of `erg.cues.generate`)."""
     rows = []
     for name in cues:
         if name not in run.grasps:
             continue
         g, o = run.grasps[name], run.outcomes[name]
         for k in range(g.m):
-            rows.append(dict(scene=run.scene, cues=name, pair_i=int(g.pair_i[k]),
+            rows.append(dict(scene=run.scene, seed=run.seed, backend=run.backend, cues=name,
+                             row=k, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES.get(int(o.code[k]), "not_run"),
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
