@@ -34,12 +34,13 @@ def main(argv=None) -> int:
 
     from mjxgrasp.ivc import pipeline, svm
     from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.vision.render import render_scene
 
     model = svm.load_default_model()
     rows = []
     print(f"{'scene':>18} {'stage':>13} {'ms':>8}")
     for scene in args.scenes:
-        frame, rig, mj_model, data = pipeline.render_scene(scene)
+        frame, rig, mj_model, data = render_scene(scene)
         fix = pipeline.fixation_of(rig, mj_model, data, object_bodies(mj_model)[0][0])
         t0 = time.perf_counter()
         pipeline.ivc_frame(frame.left, frame.right, rig, model=model, fixation=fix)

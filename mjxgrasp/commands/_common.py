@@ -56,6 +56,29 @@ def output_dir(flag: str, path: str) -> Path:
     return p
 
 
+def add_source_arguments(parser, what: str = "") -> None:
+    """--scene/--seed or --left/--right/--calib: a rendered scene or a user's calibrated pair."""
+    parser.add_argument("--scene", help=f"render this scene (see `mjxgrasp scenes`){what}")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    parser.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
+    parser.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
+    parser.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")
+
+
+def check_source(args) -> None:
+    """Exactly one source: --scene, or all of --left, --right, --calib (existing files)."""
+    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
+    if args.scene and own:
+        raise ValueError("give either --scene or --left/--right/--calib, not both")
+    if not args.scene:
+        if len(own) != 3:
+            missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
+            raise ValueError(f"own images need --left, --right and --calib (missing "
+                             f"{', '.join(missing)}), or use --scene")
+        for a in ("left", "right", "calib"):
+            input_file(f"--{a}", getattr(args, a))
+
+
 def at_least(flag: str, value, minimum):
     """`value` (may be None: the default) must be >= `minimum`."""
     if value is not None and value < minimum:

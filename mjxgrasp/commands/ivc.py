@@ -20,11 +20,9 @@ HELP = "the second paper: contours -> DTW stereo -> grasp points -> ranked plane
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", help="render this scene (see `mjxgrasp scenes`), e.g. canister")
-    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
-    p.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
-    p.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
-    p.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")
+    from mjxgrasp.commands._common import add_source_arguments
+
+    add_source_arguments(p, ", e.g. canister")
     p.add_argument("--fixation", type=float, nargs=2, metavar=("X", "Y"),
                    help="left-image pixel of the object to grasp (own pair; default: centre)")
     p.add_argument("--model", metavar="M.npz", help="grasp-point model (default: the shipped one)")
@@ -36,16 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import input_file, output_dir, say
+    from mjxgrasp.commands._common import check_source, input_file, output_dir, say
 
-    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
-    if args.scene and own:
-        raise ValueError("give either --scene or --left/--right/--calib, not both")
-    if not args.scene:
-        if len(own) != 3:
-            raise ValueError("own images need --left, --right and --calib, or use --scene")
-        for a in ("left", "right", "calib"):
-            input_file(f"--{a}", getattr(args, a))
+    check_source(args)
     if args.model:
         input_file("--model", args.model)
     out = output_dir("--out", args.out)

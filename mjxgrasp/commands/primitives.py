@@ -19,11 +19,9 @@ HELP = "3D spatial primitives from a rendered scene or a calibrated stereo pair 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", help="render this scene (see `mjxgrasp scenes`)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only; default 0)")
-    parser.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
-    parser.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
-    parser.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")
+    from mjxgrasp.commands._common import add_source_arguments
+
+    add_source_arguments(parser)
     parser.add_argument("--out", metavar="P.npz", required=True, help="write the primitives here")
     parser.add_argument("--plot", metavar="F.png", help="also draw a Fig. 1 style figure")
     parser.add_argument("--width", type=int, default=640, help="render width for --scene (default 640)")
@@ -54,18 +52,9 @@ MIN_IMAGE_PX = 64  # smaller renders hold too few contour pixels for a primitive
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import IMAGE_SUFFIXES, input_file, output_file, say
+    from mjxgrasp.commands._common import IMAGE_SUFFIXES, check_source, output_file, say
 
-    own = [a for a in ("left", "right", "calib") if getattr(args, a)]
-    if args.scene and own:
-        raise ValueError("give either --scene or --left/--right/--calib, not both")
-    if not args.scene:
-        if len(own) != 3:
-            missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
-            raise ValueError(f"own images need --left, --right and --calib (missing "
-                             f"{', '.join(missing)}), or use --scene")
-        for a in ("left", "right", "calib"):
-            input_file(f"--{a}", getattr(args, a))
+    check_source(args)
     for name in ("width", "height"):
         if getattr(args, name) < MIN_IMAGE_PX:
             raise ValueError(f"--{name} must be >= {MIN_IMAGE_PX} px, got {getattr(args, name)}")

@@ -154,23 +154,6 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
                      planes=planes, grasps=grasps, seconds=t)
 
 
-def render_scene(scene: str, seed: int = 0, width: int = 640, height: int = 480,
-                 multisamples: int = 4):
-    """Render a scene's stereo pair (no gripper): (StereoFrame, StereoRig, model, data)."""
-    import mujoco
-
-    from mjxgrasp.sim.scenes import build_scene
-    from mjxgrasp.vision.render import StereoRenderer
-
-    model = build_scene(scene, seed=seed).compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    with StereoRenderer(model, width, height, multisamples=multisamples) as r:
-        frame = r.render(data)
-        rig = r.rig(data)
-    return frame, rig, model, data
-
-
 def fixation_of(rig: StereoRig, model, data, body: int) -> np.ndarray:
     """(2,) left-image pixel of a body's origin (the simulated fixation)."""
     x_left = rig.world_to_left(np.asarray(data.xpos[body], float)[None])
@@ -186,6 +169,7 @@ def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None
       `target` (object name).
     """
     from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.vision.render import render_scene
 
     frame, rig, mj_model, data = render_scene(scene, seed)
     ids, names = object_bodies(mj_model)

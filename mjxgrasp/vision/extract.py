@@ -203,17 +203,9 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
       (Primitives3D with object_id from segmentation, extras) where extras holds `frame`
       (render.StereoFrame), `rig`, `left2d`, `right2d`, `matches` and `model`.
     """
-    import mujoco
+    from mjxgrasp.vision.render import render_scene
 
-    from mjxgrasp.sim.scenes import build_scene
-    from mjxgrasp.vision.render import StereoRenderer
-
-    model = build_scene(scene_name, seed=seed).compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    with StereoRenderer(model, width, height, multisamples=multisamples) as r:
-        frame = r.render(data)
-        rig = r.rig(data)
+    frame, rig, model, _ = render_scene(scene_name, seed, width, height, multisamples)
     sigma = (SEED_NOISE if seed > 0 else 0.0) if noise is None else float(noise)
     if sigma > 0:
         import dataclasses

@@ -138,3 +138,24 @@ class StereoRenderer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def render_scene(scene: str, seed: int = 0, width: int = 640, height: int = 480,
+                 multisamples: int = 4):
+    """Render a scene of `mjxgrasp.sim.scenes` (no gripper) at rest from its stereo rig.
+
+    Returns:
+      (StereoFrame, StereoRig, MjModel, MjData) of the compiled scene.
+    """
+    import mujoco
+
+    from mjxgrasp.sim.scenes import build_scene
+
+    model = build_scene(scene, seed=seed).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with StereoRenderer(model, width, height, multisamples=multisamples) as r:
+        frame = r.render(data)
+        rig = r.rig(data)
+    return frame, rig, model, data
+
