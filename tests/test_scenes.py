@@ -19,8 +19,9 @@ import pytest
 from mjxgrasp import cli
 from mjxgrasp.sim import objects, scenes
 
-EXPECTED_SCENES = ["plate", "cup", "cup_knife", "box_cup_bottle", "puncher", "tape", "canister",
-                   "magnifier_clutter", "clutter"]
+EXPECTED_SCENES = ["plate", "cup", "cup_knife", "box_cup_bottle", "dinner_plate", "puncher", "tape",
+                   "canister", "magnifier_clutter", "clutter"]
+FIXED_SCENES = [n for n in EXPECTED_SCENES if n != "clutter"]
 W, H = scenes.STEREO.width, scenes.STEREO.height
 
 _MODELS: dict = {}
@@ -147,6 +148,29 @@ def test_object_info_matches_geometry(kind):
     assert m.body_subtreemass[1] == pytest.approx(inf.mass)
 
 
+def test_plate_designs():
+    """A plate design outside the catalog builds through `build_layout` like a catalog kind;
+    the catalog's plate is that design, and its mass is porcelain's density times its volume."""
+    import dataclasses
+
+    kind = objects.plate_kind("plate", objects.saucer(0.08))
+    base = scenes.layout("plate")
+    scene = dataclasses.replace(base, placements=(scenes.Placement(kind, "plate", (0.0, 0.0), 0.0),))
+    a, b = scenes.build_layout(scene).compile(), _model("plate")
+    for f in ("geom_size", "geom_pos", "geom_quat", "body_mass", "cam_pos", "cam_quat"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert objects.info(kind) == dataclasses.replace(objects.info("plate"), description=kind.info.description)
+    plate, dinner = objects.info("plate"), objects.info("dinner_plate")
+    assert 2 * plate.footprint < 0.1 < 2 * dinner.footprint  # the gripper opens 10 cm
+    assert 0.05 < plate.mass < 0.15 and 0.01 < plate.height < 0.03
+    m = mujoco.MjSpec()
+    objects.add_object(m, objects.plate_kind("p7", objects.saucer(0.07)))
+    m = m.compile()
+    assert m.body_subtreemass[1] == pytest.approx(2400.0 * objects.saucer(0.07).volume())
+    with pytest.raises(ValueError, match="rim_width"):
+        objects.PlateDesign(diameter=0.08, rim_width=0.05, height=0.02)
+
+
 def test_colours_distinct_and_canister_textured():
     m = _model("magnifier_clutter")
     table = m.geom_rgba[m.geom("table").id, :3]
@@ -201,7 +225,7 @@ def test_clutter_other_seeds_settle():
 
 def test_base_contacts_are_the_resting_parts():
     """With table_contacts='base' exactly the geoms touching the table at rest collide with it."""
-    for name in ("cup", "plate", "puncher", "box_cup_bottle"):
+    for name in ("cup", "plate", "dinner_plate", "puncher", "box_cup_bottle"):
         m = scenes.build_scene(name, table_contacts="base").compile()
         d = mujoco.MjData(m)
         for _ in range(300):
@@ -372,7 +396,7 @@ def test_stereo_rig_and_projection(name):
 
 
 def test_docstring_pair_table_matches_mjx_pairs():
-    rows = re.findall(r"^\| (\w+)\s+\| ([^|]+)\| ([^|]+)\|$", scenes.__doc__, re.M)
+    rows = re.findall(r"^\| (\w+)\s+\| ([^|]+)\| ([^|]+)\|$", scenes.__doc__, re.MULTILINE)
     table = {r[0]: r for r in rows if r[0] in EXPECTED_SCENES and r[0] != "clutter"}
     assert set(table) == set(EXPECTED_SCENES) - {"clutter"}
     for name, (_, obj_table, obj_obj) in table.items():

@@ -12,6 +12,11 @@ Choices made where the papers are silent (they give no object models):
 - The cup is hollow: a 16-tile wall 4 mm thick on a 16-gon floor 6 mm thick, so that a pinch
   on the rim (EGA1/3) and an opening inside the cup (EGA2) can both work. The wall starts
   1 mm above the table: the bottom alone carries the cup at rest (fewer live contacts).
+- Plates (`PlateDesign`) are a flat 16-gon floor that alone rests on the table and a rim of
+  16 flat tiles sloping up and out from it, with air under the rim. ERG's plate is `plate`,
+  an 8 cm saucer (`PLATE`, the reason is written there); the 25 cm `dinner_plate` is kept to
+  show the gripper's limit. A design outside the catalog (a candidate plate) is an
+  `ObjectKind` (`plate_kind`), accepted wherever a kind name is.
 - Masses are set exactly: each part gets `mass = M * rho_i V_i / sum(rho_j V_j)` with the
   volumes computed here analytically and `rho_i` a relative material density (steel blade vs
   plastic handle, liquid-filled bottle body vs empty neck); MuJoCo then computes the inertia
@@ -40,7 +45,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -299,22 +304,91 @@ def _floor(b: _Builder, part: str, apothem: float, z1: float, rgba):
         g.group = GROUP_COLLISION
 
 
-def _plate(b: _Builder):
-    # Flat base (16-gon, apothem 8.6 cm, 6 mm) and a rim of 16 tiles sloping up to 12.5 cm
-    # radius, 2.2 cm high: the rim has air under it, as on a real plate.
-    n, r_in, r_out, h, t = 16, 0.083, 0.125, 0.022, 0.004
-    _floor(b, "base", 0.086, 0.006, _WHITE_CERAMIC)
-    z_in, z_out = 0.0045, h - t / 2  # tile mid-plane heights at its two ends
-    pitch = math.atan2(z_out - z_in, r_out - r_in)
-    length = math.hypot(r_out - r_in, z_out - z_in)
-    r_c, z_c = (r_in + r_out) / 2, (z_in + z_out) / 2
-    half_w = r_out * math.tan(math.pi / n)
-    for k in range(n):
-        a = 2 * math.pi * k / n
-        # pitch about the tile's local y: -pitch raises the outer (+x) end
-        b.box(f"rim{k:02d}", [length / 2, half_w, t / 2],
-              [r_c * math.cos(a), r_c * math.sin(a), z_c], yaw=a, pitch=-pitch,
-              rgba=_WHITE_CERAMIC)
+def _ceil_mm(x: float) -> float:
+    return math.ceil(x * 1000.0 - 1e-9) / 1000.0
+
+
+_CERAMIC_DENSITY = 2400.0  # kg/m^3, glazed porcelain / stoneware (2.3-2.5 g/cm^3)
+_RIM_SINK = 0.0015  # m, the rim's inner end sits this far into the floor (no gap, no ledge)
+_FLOOR_REACH = 0.003  # m, the floor reaches this far under the rim's inner end
+_PLATE_SIDES = 16  # rim tiles, sides of the floor (the floor is `_floor`'s 16-gon)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlateDesign:
+    """A plate or saucer: a flat 16-gon floor on the table and a rim of 16 flat tiles sloping
+    up and out from the floor's edge, with air under the rim, as on a real plate.
+
+    Fields (m, kg):
+      diameter: outer diameter of the rim (across the flats of its 16-gon).
+      rim_width: radial extent of the rim; the floor's flat part ends at diameter/2 - rim_width.
+      height: top of the rim above the table.
+      floor: thickness of the flat floor (it alone rests on the table).
+      wall: ceramic thickness of the rim tiles.
+      mass: total mass; None = ceramic density (2.4 g/cm^3) times the volume.
+    """
+
+    diameter: float
+    rim_width: float
+    height: float
+    floor: float = 0.005
+    wall: float = 0.004
+    mass: float | None = None
+
+    def __post_init__(self):
+        if not 0 < self.rim_width < self.diameter / 2:
+            raise ValueError(f"plate: rim_width {self.rim_width} must be in (0, diameter/2)")
+        if not self.floor < self.height - self.wall:
+            raise ValueError(f"plate: height {self.height} leaves no rim above the floor")
+
+    def _tile(self):
+        """(pitch rad, length m, centre radius m, centre height m, half width m) of a rim tile."""
+        r_out = self.diameter / 2
+        r_in = r_out - self.rim_width
+        z_in, z_out = self.floor - _RIM_SINK, self.height - self.wall / 2  # tile mid-plane ends
+        pitch = math.atan2(z_out - z_in, r_out - r_in)
+        length = math.hypot(r_out - r_in, z_out - z_in)
+        return (pitch, length, (r_in + r_out) / 2, (z_in + z_out) / 2,
+                r_out * math.tan(math.pi / _PLATE_SIDES))
+
+    @property
+    def slope(self) -> float:
+        """deg, the rim's slope above the table plane."""
+        return math.degrees(self._tile()[0])
+
+    def _floor_apothem(self) -> float:
+        return self.diameter / 2 - self.rim_width + _FLOOR_REACH
+
+    def volume(self) -> float:
+        """m^3 of ceramic (floor prism plus rim tiles; the tiles' small overlaps counted twice)."""
+        _, length, _, _, half_w = self._tile()
+        a = self._floor_apothem()
+        floor = _PLATE_SIDES * a * a * math.tan(math.pi / _PLATE_SIDES) * self.floor
+        return floor + _PLATE_SIDES * length * 2 * half_w * self.wall
+
+    def total_mass(self) -> float:
+        return self.mass if self.mass is not None else _CERAMIC_DENSITY * self.volume()
+
+    def extent(self) -> tuple[float, float]:
+        """(footprint radius, top height) in m, rounded up to the mm, from a tile's corners."""
+        pitch, length, r_c, z_c, half_w = self._tile()
+        c, s = math.cos(pitch), math.sin(pitch)
+        # a tile point (x along its length, z across its thickness) after Ry(-pitch)
+        corners = [(r_c + x * c - z * s, z_c + x * s + z * c)
+                   for x in (-length / 2, length / 2) for z in (-self.wall / 2, self.wall / 2)]
+        radius = max(math.hypot(r, half_w) for r, _ in corners)
+        top = max(z for _, z in corners)
+        return _ceil_mm(radius), _ceil_mm(top)
+
+    def build(self, b: _Builder) -> None:
+        _floor(b, "base", self._floor_apothem(), self.floor, _WHITE_CERAMIC)
+        pitch, length, r_c, z_c, half_w = self._tile()
+        for k in range(_PLATE_SIDES):
+            a = 2 * math.pi * k / _PLATE_SIDES
+            # pitch about the tile's local y: -pitch raises the outer (+x) end
+            b.box(f"rim{k:02d}", [length / 2, half_w, self.wall / 2],
+                  [r_c * math.cos(a), r_c * math.sin(a), z_c], yaw=a, pitch=-pitch,
+                  rgba=_WHITE_CERAMIC)
 
 
 def _cup(b: _Builder):
@@ -384,7 +458,12 @@ def _magnifier(b: _Builder):
 
 
 @dataclasses.dataclass(frozen=True)
-class _Kind:
+class ObjectKind:
+    """An object design: its ObjectInfo and the function that adds its parts to a body.
+
+    The catalog holds the designs of the scenes; a design outside it (a candidate plate, see
+    `plate_kind`) can be placed by passing the ObjectKind itself wherever a kind name goes."""
+
     info: ObjectInfo
     build: Callable[[_Builder], None]
 
@@ -395,27 +474,79 @@ _FRICTION_METAL = (0.45, 0.005, 0.0001)
 _FRICTION_CARDBOARD = (0.7, 0.005, 0.0001)
 _FRICTION_TAPE = (0.8, 0.005, 0.0001)
 
-CATALOG: dict[str, _Kind] = {
+
+def saucer(diameter: float, rim_width: float = 0.016) -> PlateDesign:
+    """A small ceramic plate or saucer of outer `diameter` (m): 1.8 cm high, a rim `rim_width`
+    wide rising from a flat floor 5 mm thick, 4 mm porcelain, mass from its volume. The
+    default rim (fixed before any grasp was measured) rises 38 deg, between a saucer's
+    shallow rim (~20 deg) and a sauce dish's steep wall (~45 deg), whatever the diameter; an
+    8 cm one has a 4.8 cm floor and weighs 78 g."""
+    return PlateDesign(diameter=diameter, rim_width=rim_width, height=0.018)
+
+
+def plate_kind(kind: str, design: PlateDesign, description: str = "") -> ObjectKind:
+    """The ObjectKind of a plate `design` (ceramic friction, info from the geometry)."""
+    radius, top = design.extent()
+    desc = description or (f"ceramic plate, {100 * design.diameter:.0f} cm diameter, "
+                           f"{100 * design.height:.1f} cm high, sloping rim")
+    return ObjectKind(ObjectInfo(kind, design.total_mass(), top, radius,
+                                 _FRICTION_CERAMIC, desc), design.build)
+
+
+DINNER_PLATE = PlateDesign(diameter=0.25, rim_width=0.042, height=0.022, floor=0.006,
+                           wall=0.004, mass=0.40)
+"""The 25 cm dinner plate (the `plate` of the first version, kept identical as `dinner_plate`):
+this gripper's 10 cm opening cannot span it, and no `gr` hypothesis on it succeeds."""
+
+PLATE = saucer(0.08)
+"""ERG's plate ('Plane'): an 8 cm saucer, 1.8 cm high with a 38 deg rim, 78 g of porcelain (a
+small saucer or sauce dish). The paper's plate fitted its gripper: its Fig. 9 shows a
+successful EGA5, the fully open gripper closing on two edges of the outer contour. Chosen
+from `experiments/plate_design.py` (`results/erg/plate_design.csv`: the `plate` scene with
+each candidate, seeds 0-2 = three placements by hand, `gr` hypotheses, C backend; primitives
+per placement, the rest summed over the three):
+
+    candidate      prims  gr pairs  R_g pairs   held pairs  R_g/hyp  held/hyp  EGA5 R_g/held
+    7 cm, 38 deg     122       222  57 (26 %)   44 (20 %)    7.8 %     5.5 %     55 / 23
+    8 cm, 38 deg     139       247  75 (30 %)   52 (21 %)    9.0 %     5.6 %     74 / 22
+    9 cm, 38 deg     161       288  59 (20 %)   42 (15 %)    5.9 %     3.6 %     57 / 18
+    10 cm, 38 deg    176       303  62 (20 %)   52 (17 %)    6.5 %     4.1 %      32 / 0
+    8 cm, 46 deg     138       260  81 (31 %)   70 (27 %)    9.9 %     6.9 %     75 / 42
+    8 cm, 28 deg     117       117  26 (22 %)   4 (3 %)      3.5 %     0.4 %      26 / 4
+    25 cm (dinner)   273       136  0           0                0         0       0 / 0
+
+The diameter: 8 cm gives the most R_g and EGA5 successes and, with 7 cm, the largest held
+share; its rim, 8.25-8.4 cm across (flats to corners), leaves 8-9 mm a side inside the 10 cm
+open pads for the stereo error and a hand's placement; 10 cm leaves none (no EGA5 holds)
+and 9 cm loses a quarter of the held grasps. Primitives grow with the diameter; the paper's
+108 was not a target. Seed to seed a candidate's R_g pairs vary by up to 9 (7 cm: 22, 22, 13).
+The rim: the slope decides more than the diameter. A shallow 28 deg saucer rim squeezes out
+of the parallel jaws (3 % of pairs held), a 46 deg dish wall holds best (27 %); 38 deg was
+fixed before any grasp was run and is kept, not tuned to the gripper."""
+
+CATALOG: dict[str, ObjectKind] = {
     k.info.kind: k
     for k in [
-        _Kind(ObjectInfo("plate", 0.40, 0.022, 0.129, _FRICTION_CERAMIC,
-                         "ceramic plate, 25 cm diameter, 2.2 cm high, sloping rim"), _plate),
-        _Kind(ObjectInfo("cup", 0.25, 0.095, 0.068, _FRICTION_CERAMIC,
-                         "hollow cup, 8 cm diameter, 9.5 cm high, 4 mm wall, handle"), _cup),
-        _Kind(ObjectInfo("knife", 0.07, 0.014, 0.122, _FRICTION_METAL,
-                         "table knife, 22 cm, lying flat"), _knife),
-        _Kind(ObjectInfo("cereal_box", 0.30, 0.210, 0.084, _FRICTION_CARDBOARD,
-                         "cereal box, 6 x 15 x 21 cm"), _cereal_box),
-        _Kind(ObjectInfo("bottle", 0.50, 0.225, 0.037, _FRICTION_PLASTIC,
-                         "plastic bottle, 7 cm diameter, 22.5 cm high"), _bottle),
-        _Kind(ObjectInfo("puncher", 0.40, 0.074, 0.084, _FRICTION_METAL,
-                         "two-hole puncher, 14 x 9 x 7.4 cm"), _puncher),
-        _Kind(ObjectInfo("tape", 0.15, 0.050, 0.051, _FRICTION_TAPE,
-                         "tape roll lying flat, 10 cm outer diameter, 5 cm wide"), _tape),
-        _Kind(ObjectInfo("canister", 0.25, 0.145, 0.043, _FRICTION_METAL,
-                         "textured tea canister with lid, 8 cm diameter, 14.5 cm high"), _canister),
-        _Kind(ObjectInfo("magnifier", 0.10, 0.030, 0.070, _FRICTION_CARDBOARD,
-                         "magnifier box, 12 x 7 x 3 cm"), _magnifier),
+        plate_kind("plate", PLATE),
+        plate_kind("dinner_plate", DINNER_PLATE,
+                   "ceramic dinner plate, 25 cm diameter, 2.2 cm high, sloping rim"),
+        ObjectKind(ObjectInfo("cup", 0.25, 0.095, 0.068, _FRICTION_CERAMIC,
+                              "hollow cup, 8 cm diameter, 9.5 cm high, 4 mm wall, handle"), _cup),
+        ObjectKind(ObjectInfo("knife", 0.07, 0.014, 0.122, _FRICTION_METAL,
+                              "table knife, 22 cm, lying flat"), _knife),
+        ObjectKind(ObjectInfo("cereal_box", 0.30, 0.210, 0.084, _FRICTION_CARDBOARD,
+                              "cereal box, 6 x 15 x 21 cm"), _cereal_box),
+        ObjectKind(ObjectInfo("bottle", 0.50, 0.225, 0.037, _FRICTION_PLASTIC,
+                              "plastic bottle, 7 cm diameter, 22.5 cm high"), _bottle),
+        ObjectKind(ObjectInfo("puncher", 0.40, 0.074, 0.084, _FRICTION_METAL,
+                              "two-hole puncher, 14 x 9 x 7.4 cm"), _puncher),
+        ObjectKind(ObjectInfo("tape", 0.15, 0.050, 0.051, _FRICTION_TAPE,
+                              "tape roll lying flat, 10 cm outer diameter, 5 cm wide"), _tape),
+        ObjectKind(ObjectInfo("canister", 0.25, 0.145, 0.043, _FRICTION_METAL,
+                              "textured tea canister with lid, 8 cm diameter, 14.5 cm high"),
+                   _canister),
+        ObjectKind(ObjectInfo("magnifier", 0.10, 0.030, 0.070, _FRICTION_CARDBOARD,
+                              "magnifier box, 12 x 7 x 3 cm"), _magnifier),
     ]
 }
 
@@ -425,15 +556,22 @@ def kinds() -> list[str]:
     return list(CATALOG)
 
 
-def info(kind: str) -> ObjectInfo:
-    """The ObjectInfo of `kind`; ValueError naming the known kinds otherwise."""
+def resolve(kind: str | ObjectKind) -> ObjectKind:
+    """The ObjectKind of a catalog key (or `kind` itself); ValueError naming the known kinds."""
+    if isinstance(kind, ObjectKind):
+        return kind
     if kind not in CATALOG:
         raise ValueError(f"unknown object kind {kind!r}; known: {', '.join(CATALOG)}")
-    return CATALOG[kind].info
+    return CATALOG[kind]
 
 
-@functools.lru_cache(maxsize=None)
-def footprint_rect(kind: str) -> tuple[float, float, float, float]:
+def info(kind: str | ObjectKind) -> ObjectInfo:
+    """The ObjectInfo of `kind` (a catalog key or an ObjectKind)."""
+    return resolve(kind).info
+
+
+@functools.cache
+def footprint_rect(kind: str | ObjectKind) -> tuple[float, float, float, float]:
     """(xmin, xmax, ymin, ymax) in m: the object's extent on the table in its body frame
     (yaw 0), from the compiled geometry (every geom's bounding box), for dense placement."""
     spec = mujoco.MjSpec()
@@ -453,7 +591,7 @@ def footprint_rect(kind: str) -> tuple[float, float, float, float]:
 
 def add_object(
     spec: mujoco.MjSpec,
-    kind: str,
+    kind: str | ObjectKind,
     *,
     xy: tuple[float, float] = (0.0, 0.0),
     yaw: float = 0.0,
@@ -466,7 +604,7 @@ def add_object(
 
     Args:
       spec: the scene being built.
-      kind: a catalog key (see `kinds()`).
+      kind: a catalog key (see `kinds()`) or an ObjectKind (a design outside the catalog).
       xy: (2,) m, position of the footprint centre on the table.
       yaw: rad, rotation about the world z axis.
       name: body name suffix (default: `kind`); must be unique in the scene.
@@ -478,8 +616,9 @@ def add_object(
     Returns:
       The kind's ObjectInfo.
     """
-    inf = info(kind)
-    name = name or kind
+    obj = resolve(kind)
+    inf = obj.info
+    name = name or inf.kind
     xy = np.asarray(xy, float)
     if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not math.isfinite(yaw):
         raise ValueError(f"object {name}: xy must be 2 finite numbers and yaw finite, got {xy}, {yaw}")
@@ -490,6 +629,6 @@ def add_object(
     fj = body.add_freejoint()
     fj.name = f"{body.name}/free"
     b = _Builder(spec, body, body.name, inf.friction, table_contacts, object_contacts)
-    CATALOG[kind].build(b)
+    obj.build(b)
     b.finish(inf.mass)
     return inf

@@ -17,6 +17,10 @@ Choices where the papers are silent:
   0.55-0.8 m per scene (so the objects fill a good part of the image), moved back where
   needed to keep every object inside both images (random clutter: up to 1 m). The target point is the
   centre of the objects' footprints, at half the tallest object's height.
+- ERG's 'Plane' is `plate`, a small 8 cm saucer that the open gripper spans (the paper's
+  Fig. 9 shows a successful EGA5 on its plate; the design and its measurements are in
+  `objects.PLATE`), seen from 0.55 m like the 10 cm tape, so that it fills a similar part of
+  the image. `dinner_plate` (25 cm) is an extra scene: this gripper cannot grasp it.
 - `clutter` draws 3 to 5 distinct kinds (no plate) from a seeded numpy Generator, with
   uniform yaw and positions in a 0.40 x 0.30 m table region (footprint circles inside it),
   rejection-sampled (largest first, 100 candidates an object) so that the oriented footprint
@@ -38,6 +42,7 @@ up to 4 contacts for P-B, P-M, B-B, B-M, M-M, 2 for P-C and C-B/C-M, 1 for C-C.
 | cup               | P-B 18, P-C 3          | -                                           |
 | cup_knife         | P-B 20, P-C 3          | B-B 36, C-B 6                               |
 | box_cup_bottle    | P-B 19, P-C 4, P-M 1   | B-B 18, C-B 22, B-M 19, C-M 3, C-C 3        |
+| dinner_plate      | P-B 18                 | -                                           |
 | puncher           | P-B 3                  | -                                           |
 | tape              | P-B 16                 | -                                           |
 | canister          | P-M 1                  | -                                           |
@@ -114,9 +119,10 @@ STEREO = RigDesign()
 
 @dataclasses.dataclass(frozen=True)
 class Placement:
-    """One object of a scene: kind, body-name suffix, footprint centre (x, y) in m, yaw in rad."""
+    """One object of a scene: kind (a catalog key, or an `objects.ObjectKind` for a design
+    outside the catalog), body-name suffix, footprint centre (x, y) in m, yaw in rad."""
 
-    kind: str
+    kind: str | objects.ObjectKind
     name: str
     xy: tuple[float, float]
     yaw: float
@@ -139,7 +145,8 @@ def _p(kind, x, y, yaw_deg=0.0, name=None):
 _FIXED: dict[str, Scene] = {
     s.name: s
     for s in [
-        Scene("plate", (_p("plate", 0.0, 0.0),), 0.70, "ERG 'Plane': a ceramic plate on the table"),
+        Scene("plate", (_p("plate", 0.0, 0.0),), 0.55,
+              "ERG 'Plane': a small ceramic plate (saucer) that the open gripper spans"),
         Scene("cup", (_p("cup", 0.0, 0.0, -30.0),), 0.60, "ERG 'Cup': a hollow cup with a handle"),
         Scene("cup_knife", (_p("cup", -0.07, 0.04, -40.0), _p("knife", 0.06, -0.06, 20.0)), 0.65,
               "ERG 'Cup + knife': a cup and a table knife"),
@@ -147,6 +154,8 @@ _FIXED: dict[str, Scene] = {
               (_p("cereal_box", -0.13, 0.05, 15.0), _p("cup", 0.0, -0.05, -30.0),
                _p("bottle", 0.12, 0.05)), 0.75,
               "ERG 'Box + cup + bottle': a cereal box, a cup and a bottle"),
+        Scene("dinner_plate", (_p("dinner_plate", 0.0, 0.0),), 0.70,
+              "a 25 cm dinner plate: wider than the gripper opens (this gripper's limit)"),
         Scene("puncher", (_p("puncher", 0.0, 0.0, 15.0),), 0.60, "IVC: a two-hole puncher"),
         Scene("tape", (_p("tape", 0.0, 0.0),), 0.55, "IVC: a tape roll lying flat"),
         Scene("canister", (_p("canister", 0.0, 0.0),), 0.60,
@@ -173,7 +182,7 @@ def _check_name(name: str) -> None:
 def clutter_layout(seed: int) -> Scene:
     """The seeded random clutter: same seed, same scene (numpy Generator PCG64)."""
     rng = np.random.default_rng(seed)
-    pool = [k for k in objects.kinds() if k != "plate"]
+    pool = [k for k in objects.kinds() if k not in ("plate", "dinner_plate")]
     k = int(rng.integers(3, 6))
     chosen = [str(c) for c in rng.choice(pool, size=k, replace=False)]
     chosen.sort(key=lambda c: -objects.info(c).footprint)  # big ones first: fewer dropped
@@ -370,9 +379,17 @@ def build_scene(
     Returns:
       An uncompiled MjSpec; `spec.compile()` gives the MjModel.
     """
-    scene = layout(name, seed=seed)
+    return build_layout(layout(name, seed=seed), table_contacts=table_contacts,
+                        object_contacts=object_contacts)
+
+
+def build_layout(
+    scene: Scene, *, table_contacts: str = "all", object_contacts: bool = True
+) -> mujoco.MjSpec:
+    """The MjSpec of any Scene layout (`build_scene` for the registered ones; a layout of
+    one's own, e.g. with a candidate object design, otherwise). Arguments as `build_scene`."""
     spec = mujoco.MjSpec()
-    spec.modelname = f"mjxgrasp_{name}"
+    spec.modelname = f"mjxgrasp_{scene.name}"
     spec.option.timestep = TIMESTEP
     _add_table(spec)
     _add_lights_and_visual(spec)
