@@ -331,6 +331,63 @@ def test_clutter_objects_do_not_overlap():
                 assert r > 0.0, (seed, p.kind, q.kind)
 
 
+# ------------------------------------------------------------------------------ re-placement
+
+
+def test_seed_zero_is_the_designed_scene():
+    """Seed 0 of a fixed scene is the layout the committed results were made with."""
+    deg = math.radians
+    want = {"cup": [("cup", 0.0, 0.0, deg(-30))],
+            "cup_knife": [("cup", -0.07, 0.04, deg(-40)), ("knife", 0.06, -0.06, deg(20))],
+            "box_cup_bottle": [("cereal_box", -0.13, 0.05, deg(15)), ("cup", 0.0, -0.05, deg(-30)),
+                               ("bottle", 0.12, 0.05, 0.0)],
+            "plate": [("plate", 0.0, 0.0, 0.0)], "dinner_plate": [("dinner_plate", 0.0, 0.0, 0.0)]}
+    for name in FIXED_SCENES:
+        s = scenes.layout(name, seed=0)
+        assert s == scenes.layout(name) and s.aim == (), name
+        if name in want:
+            assert [(p.kind, *p.xy, p.yaw) for p in s.placements] == want[name], name
+        m = _model(name)
+        for p in s.placements:
+            assert np.array_equal(m.body(f"obj_{p.name}").pos[:2], p.xy), name
+
+
+@pytest.mark.parametrize("name", FIXED_SCENES)
+def test_jitter_small_seeded_distinct(name):
+    """Seeds 1, 2 move every object by at most JITTER_XY in x, y and JITTER_YAW in yaw, differently
+    for each seed, the same for the same seed; the cameras stay where seed 0 has them."""
+    base = scenes.layout(name, seed=0).placements
+    moved = {}
+    for seed in (1, 2):
+        s = scenes.layout(name, seed=seed)
+        assert s == scenes.layout(name, seed=seed)
+        assert [p.kind for p in s.placements] == [p.kind for p in base]
+        d = np.array([(*np.subtract(p.xy, q.xy), p.yaw - q.yaw) for p, q in zip(s.placements, base)])
+        assert np.all(np.abs(d[:, :2]) <= scenes.JITTER_XY) and np.all(np.abs(d[:, 2]) <= scenes.JITTER_YAW)
+        assert np.all(np.abs(d) > 0), (name, seed, d)  # every object moved
+        moved[seed] = d
+        m, m0 = _model(name, seed), _model(name)
+        assert np.array_equal(m.cam_pos, m0.cam_pos) and np.array_equal(m.cam_quat, m0.cam_quat)
+        for p in s.placements:
+            assert np.allclose(m.body(f"obj_{p.name}").pos[:2], p.xy, atol=1e-12)
+    assert not np.allclose(moved[1], moved[2])
+    assert 0.0 < scenes.JITTER_XY <= 0.01 and 0.0 < scenes.JITTER_YAW <= math.radians(5)
+    with pytest.raises(ValueError, match="seed"):
+        scenes.layout(name, seed=-1)
+
+
+@pytest.mark.parametrize("name", FIXED_SCENES)
+def test_jittered_scenes_settle_and_do_not_overlap(name):
+    for seed in (1, 2):
+        m = _model(name, seed)
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)  # MuJoCo's collision detection is the oracle
+        for c in d.contact[: d.ncon]:
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            assert c.dist >= 0 or b1 == 0 or b2 == 0, (seed, m.geom(c.geom1).name, m.geom(c.geom2).name)
+        _settle_case(name, seed)
+
+
 # ------------------------------------------------------------------------------ cameras
 
 

@@ -21,6 +21,13 @@ Choices where the papers are silent:
   Fig. 9 shows a successful EGA5 on its plate; the design and its measurements are in
   `objects.PLATE`), seen from 0.55 m like the 10 cm tape, so that it fills a similar part of
   the image. `dinner_plate` (25 cm) is an extra scene: this gripper cannot grasp it.
+- Seeds of the fixed scenes: seed 0 is the scene as designed (every committed result uses
+  it); seed > 0 re-places every object as a person putting it back on its spot would, a
+  uniform jitter of up to +-5 mm in x and y and +-3 deg in yaw (`jitter`, drawn from
+  (seed, scene name)), with the cameras left where they are (`Scene.aim`). A hand puts an
+  object back on a marked spot within a few mm, and by eye to a few degrees: 5 mm and 3 deg
+  move the primitives by a few px, the size of their own stereo errors, and keep the fixed
+  scenes. objects apart (their gaps are >= 3.4 cm).
 - `clutter` draws 3 to 5 distinct kinds (no plate) from a seeded numpy Generator, with
   uniform yaw and positions in a 0.40 x 0.30 m table region (footprint circles inside it),
   rejection-sampled (largest first, 100 candidates an object) so that the oriented footprint
@@ -62,6 +69,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+import zlib
 
 import mujoco
 import numpy as np
@@ -84,6 +92,8 @@ _CLUTTER_REGION = (0.20, 0.15)  # m, half extents of the clutter placement regio
 _CLUTTER_GAP = 0.01  # m, minimum gap between footprint circles
 _CLUTTER_TRIES = 100
 _CLUTTER_RESTARTS = 100
+JITTER_XY = 0.005  # m, half range of the uniform x and y jitter of a re-placed object
+JITTER_YAW = math.radians(3.0)  # rad, half range of its uniform yaw jitter
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,12 +140,23 @@ class Placement:
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
-    """A scene layout: objects, rig distance in m, description."""
+    """A scene layout.
+
+    Fields:
+      name: scene name.
+      placements: the objects.
+      distance: m, rig distance (see `rig_poses`).
+      description: one line.
+      aim: the placements the stereo rig is aimed at; empty = `placements`. A jittered scene
+        keeps its unjittered placements here: the cameras stay where they were when the
+        objects are put back by hand.
+    """
 
     name: str
     placements: tuple[Placement, ...]
     distance: float
     description: str
+    aim: tuple[Placement, ...] = ()
 
 
 def _p(kind, x, y, yaw_deg=0.0, name=None):
@@ -244,10 +265,31 @@ def _place(rng: np.random.Generator, chosen: list[str]) -> list[Placement]:
     return [p for p, _ in placed]
 
 
+def jitter(scene: Scene, seed: int) -> Scene:
+    """`scene` with every object re-placed as by hand: uniform offsets of up to `JITTER_XY`
+    in x and y and `JITTER_YAW` in yaw, drawn from a Generator seeded by (seed, scene name).
+    The rig stays aimed at the original placements (`Scene.aim`). seed 0: `scene` itself."""
+    if seed == 0:
+        return scene
+    rng = np.random.default_rng([seed, zlib.crc32(scene.name.encode())])
+    u = rng.uniform(-1.0, 1.0, size=(len(scene.placements), 3))
+    moved = tuple(
+        dataclasses.replace(p, xy=(p.xy[0] + JITTER_XY * du[0], p.xy[1] + JITTER_XY * du[1]),
+                            yaw=p.yaw + JITTER_YAW * du[2])
+        for p, du in zip(scene.placements, u))
+    return dataclasses.replace(scene, placements=moved, aim=scene.aim or scene.placements,
+                               description=f"{scene.description} (re-placed, seed {seed})")
+
+
 def layout(name: str, *, seed: int = 0) -> Scene:
-    """The Scene (object placements, rig distance) of `name`; `seed` matters for 'clutter'."""
+    """The Scene (object placements, rig distance) of `name`.
+
+    `seed` (an int >= 0): for 'clutter', which objects and where; for the fixed scenes, seed 0
+    is the scene as designed and seed > 0 the same objects re-placed by hand (`jitter`)."""
     _check_name(name)
-    return clutter_layout(seed) if name == "clutter" else _FIXED[name]
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"scene seed must be an int >= 0, got {seed!r}")
+    return clutter_layout(seed) if name == "clutter" else jitter(_FIXED[name], int(seed))
 
 
 def describe(name: str) -> str:
@@ -290,11 +332,13 @@ def rig_poses(scene: Scene, rig: RigDesign = STEREO) -> dict:
 
     The rig looks at the centre of the objects' footprints (at half the tallest height) from
     `scene.distance`, moved back in 2.5 cm steps (up to 1 m) until the objects' footprint
-    boxes project inside both images with a 16 px margin (matters for random clutter)."""
-    xy = np.array([p.xy for p in scene.placements])
-    rad = np.array([objects.info(p.kind).footprint for p in scene.placements])
+    boxes project inside both images with a 16 px margin (matters for random clutter). The
+    objects are those of `scene.aim` where it is set (a jittered scene: the rig does not move)."""
+    aim = scene.aim or scene.placements
+    xy = np.array([p.xy for p in aim])
+    rad = np.array([objects.info(p.kind).footprint for p in aim])
     lo, hi = (xy - rad[:, None]).min(0), (xy + rad[:, None]).max(0)
-    top = max(objects.info(p.kind).height for p in scene.placements)
+    top = max(objects.info(p.kind).height for p in aim)
     target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top / 2])
     el, az = math.radians(rig.elevation), math.radians(rig.azimuth)
     fwd = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), -math.sin(el)])
@@ -303,7 +347,7 @@ def rig_poses(scene: Scene, rig: RigDesign = STEREO) -> dict:
     mujoco.mju_quat2Mat(mat, quat)
     mat = mat.reshape(3, 3)
     half = 0.5 * rig.baseline * x
-    pts, f, margin = _bounding_points(scene), rig.focal_px(), 16.0
+    pts, f, margin = _bounding_points(dataclasses.replace(scene, placements=aim)), rig.focal_px(), 16.0
     dist = scene.distance
     while dist < 1.0:
         centre = target - dist * fwd
@@ -371,7 +415,8 @@ def build_scene(
 
     Args:
       name: one of `list_scenes()`.
-      seed: for 'clutter' only: which objects and where.
+      seed: 'clutter': which objects and where; the fixed scenes: 0 as designed, > 0 the
+        objects re-placed by a small seeded jitter (see `layout`, `jitter`).
       table_contacts: 'all' (every object geom collides with the table) or 'base' (only the
         parts touching it at rest; cheaper in MJX, see `objects`).
       object_contacts: whether objects collide with each other (False: cheaper in clutter).
