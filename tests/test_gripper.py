@@ -131,3 +131,80 @@ def test_every_scene_assembles_for_both_engines():
         assert list(sim.object_names) == object_bodies(sim.mj_model)[1]
         assert sim.sens.obj_pos.shape == (sim.n_objects, 3)
         put_model(sim)
+
+
+def _finger_boxes(m, d):
+    """Per finger geom: (centre (3,), axes (3, 3) columns = box x, y, z, half sizes (3,))."""
+    out = []
+    for name in ("finger_l_geom", "finger_r_geom"):
+        g = m.geom(name).id
+        assert m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+        out.append((d.geom_xpos[g].copy(), d.geom_xmat[g].reshape(3, 3).copy(), m.geom_size[g].copy()))
+    return out
+
+
+def test_grasp_point_in_the_middle_between_the_pads(sim):
+    """ERG sec. V: 'the gripper centre is placed in the middle of the gripper'. Measured on the
+    compiled model (geom boxes and the grip_center site, no gripper constants): p lies on the
+    centre plane between the two pads, at the middle of their width, and on the pads along n
+    in their fingertip half, so that an edge at p is pinched by the last part of the pads."""
+    rng = np.random.default_rng(1)
+    for opening in (0.0, 0.03, G.MAX_OPENING):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        a = np.cross(n, rng.normal(size=3))
+        a /= np.linalg.norm(a)
+        c = np.cross(a, n)
+        p = rng.uniform(-0.2, 0.2, 3) + [0, 0, 0.4]
+        m, d = _place(sim, p, frame_to_rpy(n, a), opening)
+        site = d.site_xpos[m.site("grip_center").id]
+        np.testing.assert_allclose(site, p, atol=1e-9)
+        inner, tips, bases = [], [], []
+        for centre, axes, half in _finger_boxes(m, d):
+            # the box axis along c is the pad normal; its face nearer p is the pad
+            k = int(np.argmax(np.abs(axes.T @ c)))
+            normal = axes[:, k] * np.sign(np.dot(p - centre, axes[:, k]))
+            inner.append(np.dot(centre + half[k] * normal - p, c))
+            # p is at the middle of the pad's width (along a)
+            assert np.dot(centre - p, a) == pytest.approx(0.0, abs=1e-9)
+            kn = int(np.argmax(np.abs(axes.T @ n)))
+            tips.append(np.dot(centre - p, n) + half[kn])
+            bases.append(np.dot(centre - p, n) - half[kn])
+        # the pads face each other `opening` apart, p midway
+        assert min(inner) == pytest.approx(-opening / 2, abs=1e-9)
+        assert max(inner) == pytest.approx(opening / 2, abs=1e-9)
+        ext, length = tips[0], tips[0] - bases[0]
+        assert tips[1] == pytest.approx(ext, abs=1e-9) and bases[1] == pytest.approx(bases[0], abs=1e-9)
+        assert 0.0 < ext < length / 2, (ext, length)  # p on the pads, in their fingertip half
+
+
+@pytest.mark.parametrize("kind, spans", [("plate", True), ("dinner_plate", False)])
+def test_open_gripper_spans_the_plate_from_above(kind, spans):
+    """The reading of the gripper centre that ERG's Fig. 9 needs (a successful EGA5 on the
+    plate): the fully open gripper with p at the top of the plate's rim, approaching from
+    above, straddles the plate (nothing touches), its fingertips below the rim's top and above
+    the table, so that closing grips the rim. The 25 cm dinner plate is wider than it opens."""
+    sim = build_model(kind)
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    body = m.body(f"obj_{kind}").id
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    pts = np.concatenate([d.geom_xpos[g] + (corners * m.geom_size[g]) @ d.geom_xmat[g].reshape(3, 3).T
+                          for g in range(m.ngeom) if m.geom_bodyid[g] == body
+                          and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX])
+    top, centre = pts[:, 2].max(), d.xpos[body]
+    n, a = np.array([0, 0, -1.0]), np.array([0, 1.0, 0])  # closing axis c = a x n = world -x
+    m, d = _place(sim, np.array([centre[0], centre[1], top]), frame_to_rpy(n, a), G.MAX_OPENING)
+    boxes = _finger_boxes(m, d)
+    pads = sorted(float(c[0] - np.abs(ax[0]) @ h) if c[0] > centre[0] else float(c[0] + np.abs(ax[0]) @ h)
+                  for c, ax, h in boxes)  # inner faces along world x
+    width = pts[:, 0].max() - pts[:, 0].min()
+    assert (pads[0] < pts[:, 0].min() and pts[:, 0].max() < pads[1]) == spans, (pads, width)
+    lowest = min(float(c[2] - np.abs(ax[2]) @ h) for c, ax, h in boxes)
+    assert 0.0 < lowest < top - 0.005, (lowest, top)  # tips between table and rim top
+    if spans:
+        grip = {m.body(b).id for b in G.GRIPPER_BODIES}
+        touching = [(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[: d.ncon]
+                    if {m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]} & grip]
+        assert not touching, touching

@@ -20,6 +20,22 @@ it; the origin is the gripper centre p):
 - Geometry is boxes only (MJX has no cylinder-box collision, SPEC section 9): a palm and two
   fingers. The fingertips reach `TIP_EXT` past p along +n, so a pinch at an edge point grips
   the edge with the last centimetre of the pads.
+- Where p is. ERG: "the gripper 'center' is placed in the 'middle' of the gripper" (Fig. 6).
+  Read here as the middle between the two fingers: p is on the centre plane between the
+  pads (equally far from both at every opening) and at the middle of their width, and along
+  n it lies on the pads 1 cm from the fingertips, not at the middle of the 5 cm pads. The
+  paper's own evidence decides along n: its Fig. 9 shows a successful EGA5 on its plate, and
+  an EGA from above puts p on the plate's edges, ~2 cm over the table; pads reaching 2.5 cm
+  past p meet the table first. Measured (C backend, seed 0, `gr` hypotheses, tips past p):
+      tips past p    cup (728): R_g  held  R_fe  R_fl    plate, 8 cm (728): R_g  held  R_fe
+      0 (at p)                   49    24   553    84                        56    17   573
+      1 cm (chosen)             112    96   598     4                        63    41   665
+      2.5 cm (mid-pad)           86    79   633     2                         0     0   728
+  At 0 the pads barely reach an edge at p (84 closed fully on the cup, R_fl); at mid-pad
+  every plate grasp is an early failure on the table and the cup loses a quarter of its
+  R_g (its side pinches EGA3 46 -> 28). `tests/test_gripper.py` checks this geometry on the
+  compiled model (p between the pads, in their fingertip half; the open gripper straddles
+  the plate with the tips between table and rim).
 - All gripper bodies have gravity compensation, so the controllers only fight contacts.
 - Sensors (all read by `mjxgrasp.sim.outcomes`): touch sites covering the palm and each whole
   finger (any contact, for R_fe), touch sites on the inner pads and on the outer finger sides
