@@ -19,8 +19,9 @@ import pytest
 from mjxgrasp import cli
 from mjxgrasp.sim import objects, scenes
 
-EXPECTED_SCENES = ["plate", "cup", "cup_knife", "box_cup_bottle", "puncher", "tape", "canister",
-                   "magnifier_clutter", "clutter"]
+EXPECTED_SCENES = ["plate", "cup", "cup_knife", "box_cup_bottle", "dinner_plate", "puncher", "tape",
+                   "canister", "magnifier_clutter", "clutter"]
+FIXED_SCENES = [n for n in EXPECTED_SCENES if n != "clutter"]
 W, H = scenes.STEREO.width, scenes.STEREO.height
 
 _MODELS: dict = {}
@@ -147,6 +148,29 @@ def test_object_info_matches_geometry(kind):
     assert m.body_subtreemass[1] == pytest.approx(inf.mass)
 
 
+def test_plate_designs():
+    """A plate design outside the catalog builds through `build_layout` like a catalog kind;
+    the catalog's plate is that design, and its mass is porcelain's density times its volume."""
+    import dataclasses
+
+    kind = objects.plate_kind("plate", objects.saucer(0.08))
+    base = scenes.layout("plate")
+    scene = dataclasses.replace(base, placements=(scenes.Placement(kind, "plate", (0.0, 0.0), 0.0),))
+    a, b = scenes.build_layout(scene).compile(), _model("plate")
+    for f in ("geom_size", "geom_pos", "geom_quat", "body_mass", "cam_pos", "cam_quat"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert objects.info(kind) == dataclasses.replace(objects.info("plate"), description=kind.info.description)
+    plate, dinner = objects.info("plate"), objects.info("dinner_plate")
+    assert 2 * plate.footprint < 0.1 < 2 * dinner.footprint  # the gripper opens 10 cm
+    assert 0.05 < plate.mass < 0.15 and 0.01 < plate.height < 0.03
+    m = mujoco.MjSpec()
+    objects.add_object(m, objects.plate_kind("p7", objects.saucer(0.07)))
+    m = m.compile()
+    assert m.body_subtreemass[1] == pytest.approx(2400.0 * objects.saucer(0.07).volume())
+    with pytest.raises(ValueError, match="rim_width"):
+        objects.PlateDesign(diameter=0.08, rim_width=0.05, height=0.02)
+
+
 def test_colours_distinct_and_canister_textured():
     m = _model("magnifier_clutter")
     table = m.geom_rgba[m.geom("table").id, :3]
@@ -201,7 +225,7 @@ def test_clutter_other_seeds_settle():
 
 def test_base_contacts_are_the_resting_parts():
     """With table_contacts='base' exactly the geoms touching the table at rest collide with it."""
-    for name in ("cup", "plate", "puncher", "box_cup_bottle"):
+    for name in ("cup", "plate", "dinner_plate", "puncher", "box_cup_bottle"):
         m = scenes.build_scene(name, table_contacts="base").compile()
         d = mujoco.MjData(m)
         for _ in range(300):
@@ -307,6 +331,63 @@ def test_clutter_objects_do_not_overlap():
                 assert r > 0.0, (seed, p.kind, q.kind)
 
 
+# ------------------------------------------------------------------------------ re-placement
+
+
+def test_seed_zero_is_the_designed_scene():
+    """Seed 0 of a fixed scene is the layout the committed results were made with."""
+    deg = math.radians
+    want = {"cup": [("cup", 0.0, 0.0, deg(-30))],
+            "cup_knife": [("cup", -0.07, 0.04, deg(-40)), ("knife", 0.06, -0.06, deg(20))],
+            "box_cup_bottle": [("cereal_box", -0.13, 0.05, deg(15)), ("cup", 0.0, -0.05, deg(-30)),
+                               ("bottle", 0.12, 0.05, 0.0)],
+            "plate": [("plate", 0.0, 0.0, 0.0)], "dinner_plate": [("dinner_plate", 0.0, 0.0, 0.0)]}
+    for name in FIXED_SCENES:
+        s = scenes.layout(name, seed=0)
+        assert s == scenes.layout(name) and s.aim == (), name
+        if name in want:
+            assert [(p.kind, *p.xy, p.yaw) for p in s.placements] == want[name], name
+        m = _model(name)
+        for p in s.placements:
+            assert np.array_equal(m.body(f"obj_{p.name}").pos[:2], p.xy), name
+
+
+@pytest.mark.parametrize("name", FIXED_SCENES)
+def test_jitter_small_seeded_distinct(name):
+    """Seeds 1, 2 move every object by at most JITTER_XY in x, y and JITTER_YAW in yaw, differently
+    for each seed, the same for the same seed; the cameras stay where seed 0 has them."""
+    base = scenes.layout(name, seed=0).placements
+    moved = {}
+    for seed in (1, 2):
+        s = scenes.layout(name, seed=seed)
+        assert s == scenes.layout(name, seed=seed)
+        assert [p.kind for p in s.placements] == [p.kind for p in base]
+        d = np.array([(*np.subtract(p.xy, q.xy), p.yaw - q.yaw) for p, q in zip(s.placements, base)])
+        assert np.all(np.abs(d[:, :2]) <= scenes.JITTER_XY) and np.all(np.abs(d[:, 2]) <= scenes.JITTER_YAW)
+        assert np.all(np.abs(d) > 0), (name, seed, d)  # every object moved
+        moved[seed] = d
+        m, m0 = _model(name, seed), _model(name)
+        assert np.array_equal(m.cam_pos, m0.cam_pos) and np.array_equal(m.cam_quat, m0.cam_quat)
+        for p in s.placements:
+            assert np.allclose(m.body(f"obj_{p.name}").pos[:2], p.xy, atol=1e-12)
+    assert not np.allclose(moved[1], moved[2])
+    assert 0.0 < scenes.JITTER_XY <= 0.01 and 0.0 < scenes.JITTER_YAW <= math.radians(5)
+    with pytest.raises(ValueError, match="seed"):
+        scenes.layout(name, seed=-1)
+
+
+@pytest.mark.parametrize("name", FIXED_SCENES)
+def test_jittered_scenes_settle_and_do_not_overlap(name):
+    for seed in (1, 2):
+        m = _model(name, seed)
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)  # MuJoCo's collision detection is the oracle
+        for c in d.contact[: d.ncon]:
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            assert c.dist >= 0 or b1 == 0 or b2 == 0, (seed, m.geom(c.geom1).name, m.geom(c.geom2).name)
+        _settle_case(name, seed)
+
+
 # ------------------------------------------------------------------------------ cameras
 
 
@@ -372,7 +453,7 @@ def test_stereo_rig_and_projection(name):
 
 
 def test_docstring_pair_table_matches_mjx_pairs():
-    rows = re.findall(r"^\| (\w+)\s+\| ([^|]+)\| ([^|]+)\|$", scenes.__doc__, re.M)
+    rows = re.findall(r"^\| (\w+)\s+\| ([^|]+)\| ([^|]+)\|$", scenes.__doc__, re.MULTILINE)
     table = {r[0]: r for r in rows if r[0] in EXPECTED_SCENES and r[0] != "clutter"}
     assert set(table) == set(EXPECTED_SCENES) - {"clutter"}
     for name, (_, obj_table, obj_obj) in table.items():
