@@ -39,7 +39,7 @@ RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--grasps", required=True, metavar="H.csv", help="grasp CSV (mjxgrasp.io)")
     parser.add_argument("--out", required=True, metavar="R.csv", help="result CSV")
     parser.add_argument("--backend", choices=BACKENDS, default="auto",

@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--results", metavar="R.csv", default=None,
                         help="result CSV of `mjxgrasp evaluate` for these grasps")
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--out", required=True, metavar="G.npz")
 
 

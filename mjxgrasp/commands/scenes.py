@@ -9,7 +9,7 @@ HELP = "list the scenes, or show one scene's objects, masses and collision pairs
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", nargs="?", help="a scene to show (default: list all scenes)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the 'clutter' scene")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--xml", metavar="PATH", help="write the scene's MJCF to PATH")
 
 

@@ -22,7 +22,7 @@ HELP = "render one grasp before and after execution (PNG)"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True)
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter only)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--grasps", required=True, metavar="H.csv")
     parser.add_argument("--row", type=int, required=True, help="row index (0-based) in H.csv")
     parser.add_argument("--out", required=True, metavar="grasp.png")
