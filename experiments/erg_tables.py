@@ -61,7 +61,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
+    ap.add_argument("--from-full", action="store_true",
+                    help="no physics: rewrite the tables from the full-run archives in "
+                         "OUT/full/ under the current thresholds (--set)")
     args = ap.parse_args(argv)
+    if args.from_full:
+        return from_full(args)
     from tqdm import tqdm
 
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
@@ -113,6 +118,30 @@ def main(argv=None) -> int:
                       f"held {r['pairs_success_held']}/{r['pairs']}  | hypotheses R_g "
                       f"{r['success_rg']}/{r['executed']}  held {r['success_held']}/"
                       f"{r['executed']}  | paper {r['paper_success']}/{r['paper_tested']}")
+    return 0
+
+
+def from_full(args) -> int:
+    """Tables I and II of every (scene, seed) archive in OUT/full, under the given thresholds."""
+    cfg = config.replace(config.default_config(), config.parse_sets(args.set))
+    out = Path(args.out_dir)
+    t1, t2, oc = [], [], []
+    for scene in args.scenes:
+        for seed in args.seeds:
+            path = out / "full" / f"{scene}.s{seed}.npz"
+            if not path.exists():
+                raise SystemExit(f"{path}: run with --full first")
+            run = pipeline.run_from_full(path, cfg)
+            t1 += pipeline.table1_rows(run)
+            t2 += pipeline.table2_rows(run)
+            oc += pipeline.outcome_rows(run)
+            print(f"{scene} seed {seed}: tables from {path}")
+    write_csv(out / "outcomes.csv", oc)
+    write_csv(out / "table2.csv", t2)
+    write_csv(out / "table1.csv", t1)
+    write_meta(out / "table1.csv", {"from_full": [str(out / "full")], "scenes": args.scenes,
+                                    "seeds": args.seeds, "geometry": dataclasses.asdict(cfg)},
+               append=True)
     return 0
 
 

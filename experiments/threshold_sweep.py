@@ -40,19 +40,11 @@ COLUMNS = ["scene", "param", "value", "cues", "pairs", "hypotheses", "share_of_b
            "pairs_success_rg", "pair_rate_rg"]
 
 
-def rows_of(n: int, pi: np.ndarray, pj: np.ndarray) -> np.ndarray:
-    """Row indices in the ungrouped set ('none': pairs i < j row-major, 8 grasps each) of the
-    8 hypotheses of each pair (pi < pj), pair-major."""
-    pi, pj = np.asarray(pi, np.int64), np.asarray(pj, np.int64)
-    idx = pi * (2 * n - pi - 1) // 2 + (pj - pi - 1)
-    return (8 * idx[:, None] + np.arange(8)[None, :]).reshape(-1)
-
-
 def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
     from mjxgrasp import config
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.erg.relations import relations, to_numpy
-    from mjxgrasp.pipeline import ALL_CUES
+    from mjxgrasp.pipeline import ALL_CUES, none_rows
 
     prims = full["primitives"]
     n = prims.n
@@ -69,7 +61,7 @@ def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
             sel = {c: ctx.select(cue_filters.parse_cues(c)) for c in ALL_CUES}
             for c in ALL_CUES:
                 s = sel[c]
-                r = rows_of(n, s.pair_i, s.pair_j)
+                r = none_rows(n, s.pair_i, s.pair_j)
                 ok = code[r] == 0
                 pair_ok = ok.reshape(-1, 8).any(axis=1) if s.pairs else np.zeros(0, bool)
                 b = BASE.get(c)

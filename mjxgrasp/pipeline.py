@@ -244,7 +244,8 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES.get(int(o.code[k]), "not_run"),
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
-                             opening=round(float(o.opening[k]), 6),
+                             opening=(round(float(o.opening[k]), 6)
+                                      if np.isfinite(o.opening[k]) else ""),
                              object=int(o.object_index[k])))
     return rows
 
@@ -272,6 +273,7 @@ def save_full(path, run: ErgRun) -> None:
                   ega=np.asarray(g.ega, np.int8), valid=np.asarray(g.valid, bool),
                   code=np.asarray(o.code, np.int8), held=np.asarray(o.held, bool),
                   lifted=np.asarray(o.lifted, bool), steps=np.asarray(o.steps, np.int16),
+                  opening=np.asarray(o.opening, np.float32),
                   object_index=np.asarray(o.object_index, np.int8),
                   scene=np.str_(run.scene), seed=np.int64(run.seed), backend=np.str_(run.backend))
     with atomic_output(path) as tmp, open(tmp, "wb") as f:
@@ -288,3 +290,49 @@ def load_full(path) -> dict:
     d["primitives"] = prims
     d["scene"], d["backend"], d["seed"] = str(d["scene"]), str(d["backend"]), int(d["seed"])
     return d
+
+
+def none_rows(n: int, pi, pj) -> np.ndarray:
+    """Row indices in the ungrouped set ('none': pairs i < j row-major, 8 hypotheses each,
+    `erg.cues.generate` order) of the 8 hypotheses of each pair (pi < pj), pair-major."""
+    pi, pj = np.asarray(pi, np.int64), np.asarray(pj, np.int64)
+    idx = pi * (2 * n - pi - 1) // 2 + (pj - pi - 1)
+    return (8 * idx[:, None] + np.arange(8)[None, :]).reshape(-1)
+
+
+def run_from_full(full, geometry: GeometryConfig | None = None,
+                  cues: Sequence[str] = ALL_CUES) -> ErgRun:
+    """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds, without
+    physics: each cue combination's pairs are selected again on the archive's primitives and
+    their hypotheses' outcomes looked up (a grasp's pose does not depend on the thresholds).
+
+    Args:
+      full: a `load_full` dict or the path of an archive.
+    Raises:
+      ValueError: the archive's hypotheses are not those the primitives generate.
+    """
+    from mjxgrasp.erg import cues as cue_filters
+    from mjxgrasp.types import take
+
+    d = load_full(full) if not isinstance(full, dict) else full
+    cfg = geometry or default_config()
+    prims = d["primitives"]
+    none = cue_filters.generate(prims, "none", cfg)
+    if not (np.array_equal(none.pair_i, d["pair_i"]) and np.array_equal(none.pair_j, d["pair_j"])
+            and np.array_equal(none.ega, d["ega"])):
+        raise ValueError(f"{d['scene']}: the archive's hypotheses are not those of its primitives")
+    m = none.m
+    out = Outcomes(code=d["code"].astype(np.int64), held=d["held"], lifted=d["lifted"],
+                   rise=np.zeros(m), opening=d.get("opening", np.full(m, np.nan)).astype(float),
+                   object_index=d["object_index"].astype(np.int64), executed=d["code"] >= 0,
+                   steps=d["steps"].astype(np.int64))
+    ctx = cue_filters.Context(prims, cfg)
+    grasps, outs = {}, {}
+    for c in cues:
+        sel = ctx.select(cue_filters.parse_cues(c))
+        rows = none_rows(prims.n, sel.pair_i, sel.pair_j)
+        grasps[c], outs[c] = take(none, rows), take(out, rows)
+    counts = cue_filters.count_table(prims, cfg, ctx.rel)
+    return ErgRun(scene=d["scene"], seed=d["seed"], primitives=prims, counts=counts,
+                  grasps=grasps, outcomes=outs, backend=d["backend"], executed=0)
+

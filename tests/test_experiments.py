@@ -90,3 +90,12 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
         assert int(r["held"]) == int(held[idx].sum())
     pl = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "pl"}
     assert pl[0.5] >= pl[0.95]  # a stricter co-planarity threshold keeps fewer pairs
+    # the tables of the archive under other thresholds (erg_tables --from-full) count the same
+    from mjxgrasp.pipeline import run_from_full, table1_rows
+
+    cfg = cues.default_config().replace(cop_min=0.95)
+    t1 = {r["cues"]: r for r in table1_rows(run_from_full(tmp_path / "cup.s0.npz", cfg))}
+    for r in rows:
+        if float(r["value"]) == 0.95:
+            assert t1[r["cues"]]["hypotheses"] == int(r["hypotheses"])
+            assert t1[r["cues"]]["success_rg"] == int(r["success_rg"])
