@@ -58,6 +58,9 @@ def main(argv=None) -> int:
     ap.add_argument("--backend", default="auto", choices=execute.BACKENDS)
     ap.add_argument("--full", action="store_true",
                     help="execute every hypothesis of all eight cue combinations")
+    ap.add_argument("--sample-pairs", type=int, default=None, metavar="N",
+                    help="all eight combinations, the ungrouped ones on a seeded sample of N "
+                         "pairs each (the variation across seeds at a fraction of the cost)")
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
@@ -71,7 +74,9 @@ def main(argv=None) -> int:
 
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     backend = execute.resolve_backend(args.backend)
-    cues = pipeline.ALL_CUES if args.full else pipeline.TABLE1_CUES
+    cues = pipeline.ALL_CUES if (args.full or args.sample_pairs) else pipeline.TABLE1_CUES
+    if args.full and args.sample_pairs:
+        raise SystemExit("--full executes every hypothesis: drop --sample-pairs")
     out = Path(args.out_dir)
     (out / "full").mkdir(parents=True, exist_ok=True)
     t1p, t2p, op = out / "table1.csv", out / "table2.csv", out / "outcomes.csv"
@@ -93,7 +98,9 @@ def main(argv=None) -> int:
                 bar.update(n)
 
             run = pipeline.erg_scene(scene, seed=seed, cues=cues, backend=backend, geometry=cfg,
-                                     progress=progress, early_exit=args.full and backend == "c",
+                                     progress=progress, sample_pairs=args.sample_pairs,
+                                     early_exit=(args.full or bool(args.sample_pairs))
+                                     and backend == "c",
                                      checkpoint=partial if args.full else None)
             bar.close()
             t1, t2 = pipeline.table1_rows(run), pipeline.table2_rows(run)

@@ -74,8 +74,8 @@ class ErgRun:
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None,
-              early_exit: bool = False, checkpoint=None, vision_noise: float | None = None
-              ) -> ErgRun:
+              early_exit: bool = False, checkpoint=None, vision_noise: float | None = None,
+              sample_pairs: int | None = None) -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
@@ -91,6 +91,9 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       early_exit: C backend: stop grasps decided by an early contact (`execute.make_runner`).
       checkpoint: file that makes the execution resumable (`execute.execute_unique`).
       vision_noise: image noise sigma of the vision stage (default: its own, 0 at seed 0).
+      sample_pairs: execute, of each ungrouped combination with more qualifying pairs, a random
+        sample of this many pairs (all 8 hypotheses each; seeded by `seed`): an estimate of its
+        rates at a fraction of the cost (Table I's `pairs` / `executed` then count the sample).
     """
     import time
 
@@ -107,6 +110,15 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
         primitives, _ = scene_primitives(scene, seed=seed, **kw)
     counts = cue_filters.count_table(primitives, cfg)
     grasps = {c: cue_filters.generate(primitives, c, cfg) for c in cues}
+    if sample_pairs is not None:
+        from mjxgrasp.types import take
+
+        rng = np.random.default_rng([seed, 11])
+        for c, g in grasps.items():
+            n_pairs = g.m // 8
+            if not c.startswith("gr") and n_pairs > sample_pairs:
+                pick = np.sort(rng.choice(n_pairs, sample_pairs, replace=False))
+                grasps[c] = take(g, (8 * pick[:, None] + np.arange(8)).reshape(-1))
     runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
                                  early_exit=early_exit)
     done = [0]
@@ -185,8 +197,12 @@ def best_ega(g: Grasps, ok: np.ndarray) -> tuple[str, int]:
 
 def table1_rows(run: ErgRun) -> list[dict]:
     """Table I rows of every executed cue combination (module docstring): counts, rates with
-    Wilson intervals in both units, the best single EGA, the paper's cell, the code histogram."""
+    Wilson intervals in both units, the best single EGA, the paper's cell, the code histogram.
+
+    `hypotheses` and `pairs_total` are the combination's Table II counts; `executed` and
+    `pairs` what was tested (the same, unless a random sample of pairs was executed)."""
     paper = paper_reference()
+    total = {c: (p, h) for c, p, h in run.counts}
     rows = []
     for cues, g in run.grasps.items():
         o: Outcomes = run.outcomes[cues]
@@ -199,8 +215,10 @@ def table1_rows(run: ErgRun) -> list[dict]:
         pairs_held, _ = success_by_pair(g, held)
         ega_name, ega_pairs = best_ega(g, rg)
         ref = paper.get((run.scene, cues), {})
+        p_total, h_total = total.get(cues, (pairs, g.m))
         row = dict(scene=run.scene, seed=run.seed, cues=cues, backend=run.backend, pairs=pairs,
-                   hypotheses=g.m, executed=n_ex, success_rg=int(rg.sum()),
+                   pairs_total=p_total, hypotheses=h_total, executed=n_ex,
+                   success_rg=int(rg.sum()),
                    success_held=int(held.sum()), lifted=int((np.asarray(o.lifted) & executed).sum()),
                    pairs_success_rg=pairs_rg, pairs_success_held=pairs_held)
         for name, k, n in (("rg", int(rg.sum()), n_ex), ("held", int(held.sum()), n_ex),
