@@ -124,8 +124,14 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
 
     seg = timed("segment", segment_mod.segment, left, right, rig, fixation=fixation,
                 params=p.segment)
-    lc = timed("contours", contours_mod.extract_contours, left, seg.mask, p.contours)
-    rc = timed("contours", contours_mod.extract_contours, right, seg.right_mask, p.contours)
+    def contours(image, mask, side):
+        try:
+            return contours_mod.extract_contours(image, mask, p.contours)
+        except ValueError as e:
+            raise ValueError(f"{side} image, inside the object's {side} mask: {e}") from None
+
+    lc = timed("contours", contours, left, seg.mask, "left")
+    rc = timed("contours", contours, right, seg.right_mask, "right")
     wf = timed("wireframe", wireframe_mod.match_contours, lc, rc, rig, p.wireframe,
                disparity_range=seg.disparity_range)
     if wf.n < p.min_points:

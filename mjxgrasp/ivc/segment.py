@@ -413,6 +413,8 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     else:
         lo, hi = float(searched[0]), float(searched[1])
     lo, hi = max(lo, fb / p.max_depth), min(hi, fb / p.min_depth)
+    if lo > hi:  # the measured disparities lie outside the depth range: search all of it
+        lo, hi = fb / p.max_depth, fb / p.min_depth
     rmask = _sweep(mask_rect, lo, hi)
     rmask = cv2.dilate(rmask.astype(np.uint8), _disk(2)).astype(bool)
     if not identity:

@@ -1,0 +1,120 @@
+"""`mjxgrasp ivc`: the second paper end to end through the command line, and its bad input.
+
+The end-to-end run executes the best planes' grasps in MuJoCo C on a rendered scene; the bad
+input cases are a user's own pair (synthetic images with a known calibration) that has no
+object, no stereo match, or a grasp-point model file that does not load: each a clear one-line
+error with exit status 2 and no output left behind.
+"""
+
+import csv
+
+import numpy as np
+import pytest
+
+from mjxgrasp import cli
+from mjxgrasp.vision.rig import StereoRig
+
+W, H = 320, 240
+
+
+def _rig(tmp_path):
+    K = np.array([[300.0, 0, (W - 1) / 2], [0, 300.0, (H - 1) / 2], [0, 0, 1]])
+    rig = StereoRig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-0.1, 0, 0], (W, H))
+    path = tmp_path / "calib.yaml"
+    rig.to_yaml(path)
+    return path
+
+
+def _pair(tmp_path, name, left, right):
+    import cv2
+
+    paths = []
+    for side, img in (("L", left), ("R", right)):
+        p = tmp_path / f"{name}_{side}.png"
+        cv2.imwrite(str(p), img[..., ::-1])
+        paths.append(p)
+    return paths
+
+
+def _table():
+    return np.full((H, W, 3), (150, 110, 80), np.uint8)
+
+
+def _fails(capsys, argv, *fragments):
+    rc = cli.main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for f in fragments:
+        assert f.lower() in err.lower(), err
+
+
+def test_own_pair_with_no_object(tmp_path, capsys):
+    calib = _rig(tmp_path)
+    left, right = _pair(tmp_path, "empty", _table(), _table())
+    out = tmp_path / "out_empty"
+    _fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--out", out],
+           "segmentation found no object")
+    assert not out.exists()
+
+
+def test_own_pair_with_no_contour_where_the_object_can_be(tmp_path, capsys):
+    calib = _rig(tmp_path)
+    left, right = _table(), _table()
+    left[90:150, 120:200] = (30, 60, 200)  # a box in the left image ...
+    right[10:50, 40:90] = (200, 200, 40)  # ... nothing on its rows in the right one
+    lp, rp = _pair(tmp_path, "norows", left, right)
+    out = tmp_path / "out_norows"
+    _fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
+           "right image", "no contours")
+    assert not out.exists()
+
+
+def test_own_pair_with_no_stereo_match(tmp_path, capsys):
+    import cv2
+
+    calib = _rig(tmp_path)
+    left, right = _table(), _table()
+    left[90:150, 120:200] = (30, 60, 200)  # a box in the left image, a disc in the right one
+    cv2.circle(right, (150, 120), 28, (30, 60, 200), -1)
+    lp, rp = _pair(tmp_path, "nomatch", left, right)
+    out = tmp_path / "out_nomatch"
+    _fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
+           "no contour matches")
+    assert not out.exists()
+
+
+def test_a_model_file_that_does_not_load(tmp_path, capsys):
+    calib = _rig(tmp_path)
+    left, right = _pair(tmp_path, "m", _table(), _table())
+    bad = tmp_path / "model.npz"
+    bad.write_bytes(b"not a model")
+    _fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--model", bad,
+                    "--out", tmp_path / "out_model"], "model.npz")
+
+
+def test_source_arguments(tmp_path, capsys):
+    _fails(capsys, ["ivc", "--out", tmp_path / "o"], "--scene")
+    _fails(capsys, ["ivc", "--scene", "nope", "--out", tmp_path / "o"], "unknown scene")
+    _fails(capsys, ["ivc", "--scene", "tape", "--left", "x.png", "--out", tmp_path / "o"],
+           "not both")
+
+
+@pytest.mark.slow
+def test_scene_end_to_end_executes_the_best_planes(tmp_path, capsys):
+    out = tmp_path / "magnifier"
+    assert cli.main(["ivc", "--scene", "magnifier_clutter", "--backend", "c",
+                     "--out", str(out)]) == 0, capsys.readouterr().err
+    planes = list(csv.DictReader(open(out / "planes.csv")))
+    outcomes = list(csv.DictReader(open(out / "outcomes.csv")))
+    support = [float(r["support"]) for r in planes]
+    assert len(planes) >= 2 and support == sorted(support, reverse=True)
+    assert 1 <= len(outcomes) <= 5 and [int(r["rank"]) for r in outcomes] == list(range(len(outcomes)))
+    assert all(r["code"] in ("R_g", "R_fe", "R_fl", "R_ft", "R_fh", "R_fc", "not_run", "unstable")
+               for r in outcomes)
+    from mjxgrasp import io
+
+    assert io.load_grasps_csv(out / "grasps.csv").m == len(outcomes)
+    import matplotlib.image as mpimg
+
+    assert mpimg.imread(out / "fig4.png").shape[1] > 1000
