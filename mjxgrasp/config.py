@@ -7,9 +7,16 @@ goes through them (values typed from the field, validated by the class; unknown 
 values that do not parse are a `ValueError` naming them).
 
 Choices where the paper is silent:
-- Relation thresholds: the paper gives none. 0.9 for co-planarity and collinearity keeps pairs
-  whose planes (or orientations) differ by less than ~6 deg; 0.8 for co-colority keeps facing
-  colours within an RGB distance of 0.35. They are swept in the ablations.
+- Relation thresholds and group size: the paper gives none; its Table II is the only
+  measurement of them, and the defaults are the values that reproduce its counts on this
+  system's primitives of the four ERG scenes (`experiments/threshold_fit.py`,
+  `results/erg/threshold_fit.csv`): cop_min 0.38 and coc_min 0.79 make co-planarity and
+  co-colority keep the paper's share of pairs (pl / none, col / none; the median over the scenes
+  of the per-scene fits 0.21-0.60 and 0.68-0.86); col_min 0.875 with groups of at least 6
+  primitives bring the grouped pair counts closest to the paper's (55 vs 66 on the cup, 45 vs 10
+  on the plate, 36 vs 45 cup/knife, 91 vs 434 three objects). cop 0.38 admits planes up to ~38
+  deg apart: the paper's co-planarity was that permissive. Success against every threshold is
+  in `results/erg/threshold_sweep.csv` (executed, not assumed).
 - Grouping radius: 2D primitives are ~5 px apart (SPEC section 1); 7.5 px reaches the next
   primitive along a contour but not the one after it.
 - Openings: EGA1/EGA3 (pinch) start at 4 cm, EGA2/EGA4 start closed and open, EGA5 starts at
@@ -45,11 +52,11 @@ class GeometryConfig:
       chunk_size: [rows] row block of the N x N relation computation (memory ~ chunk * N).
     """
 
-    cop_min: float = 0.9
-    col_min: float = 0.9
-    coc_min: float = 0.8
+    cop_min: float = 0.38
+    col_min: float = 0.875
+    coc_min: float = 0.79
     group_radius_px: float = 7.5
-    min_group_size: int = 4
+    min_group_size: int = 6
     ega4_eps: float = 0.015
     delta_pinch: float = 0.04
     delta_closed: float = 0.0

@@ -114,11 +114,12 @@ def test_thresholds_change_counts_monotonically():
 
 
 def test_config_overrides_from_flat_strings():
+    before = default_config().cop_min
     cfg = replace(default_config(), parse_sets(["cop_min=0.95", "chunk_size=256", "ega4_eps=0.02"]))
     assert (cfg.cop_min, cfg.chunk_size, cfg.ega4_eps) == (0.95, 256, 0.02)
     assert isinstance(cfg.chunk_size, int)
     assert default_config().replace(coc_min=0.5).coc_min == 0.5
-    assert default_config().cop_min == 0.9  # defaults are not mutated
+    assert default_config().cop_min == before != 0.95  # defaults are not mutated
     with pytest.raises(ValueError, match=r"unknown setting\(s\) \['cop'\]; valid: .*cop_min"):
         replace(default_config(), {"cop": 1})
     with pytest.raises(ValueError, match="setting chunk_size expects int, got '2.5'"):
