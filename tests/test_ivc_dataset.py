@@ -124,9 +124,10 @@ def test_scores_and_auc():
 def test_dataset_file_roundtrip(tmp_path, small):
     path = dataset.save_dataset(tmp_path / "ds.npz", small)
     back = dataset.load_dataset(path)
-    for f in ("features", "graspable_fraction", "object_px", "view", "rc"):
+    for f in dataset._ROW_ARRAYS:
         np.testing.assert_array_equal(getattr(back, f), getattr(small, f))
     assert back.objects == small.objects and back.config == small.config
+    assert back.contours == small.contours and back.source == small.source == ()
     np.testing.assert_array_equal(back.views.cam_quat, small.views.cam_quat)
     (tmp_path / "x.npz").write_bytes(b"junk")
     with pytest.raises(ValueError, match="x.npz"):
@@ -146,10 +147,69 @@ def test_shipped_model_on_a_scene_frame():
     mujoco.mj_forward(m, d)
     with StereoRenderer(m) as r:
         frame = r.render(d)
-    contours = dataset.image_contours(frame.left, frame.seg_left >= 0)
-    prob = np.asarray(svm.grasp_probability(model, contours, frame.left.shape[:2]))
+    c = dataset.image_contours(frame.left, frame.seg_left >= 0)
+    prob = np.asarray(svm.grasp_probability(model, c.xy, frame.left.shape[:2], lengths=c.length,
+                                            closed=c.closed))
     assert prob.shape == (48, 64) and np.all((prob >= 0) & (prob <= 1)) and prob.max() > 0
     rc, xy = svm.local_maxima(prob, min_prob=0.0)
     np.testing.assert_allclose(svm.probability_at(prob, xy), prob[rc[:, 0], rc[:, 1]])
     with pytest.raises(ValueError, match="180 features"):
         dataclasses.replace(model, features=scm.ShapeContextConfig(n_radius=4))
+
+
+def test_features_are_those_of_the_contour_stage(small):
+    """A view re-rendered from its record, through the pipeline's contour stage and shape
+    context, gives the dataset's rows of that view (training features = inference features)."""
+    from mjxgrasp.ivc import contours
+
+    obj, = _objs("mug_000")
+    v = int(np.flatnonzero(small.views.object_index == 1)[0])
+    scene = dataset._Scene(obj)
+    try:
+        m, d = scene.model, scene.data
+        adr = m.jnt_qposadr[m.body_jntadr[scene.body]]
+        d.qpos[adr:adr + 3] = small.views.obj_pos[v]
+        d.qpos[adr + 3:adr + 7] = small.views.obj_quat[v]
+        m.cam_pos[scene.cam] = small.views.cam_pos[v]
+        m.cam_quat[scene.cam] = small.views.cam_quat[v]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_camlight(m, d)
+        rgb, gid, depth = scene.render()
+        obj_mask, _ = dataset.graspable_mask(scene, gid, depth)
+    finally:
+        scene.close()
+    c = contours.extract_contours(rgb, obj_mask, contours.ContourParams())
+    assert c.energy.max() <= contours.ContourParams().max_energy  # the stage's filters
+    _, pf = scm.contour_features(c.xy, dataset.IMAGE_SIZE, lengths=c.length, closed=c.closed)
+    has = np.asarray(pf.has_samples)
+    rows = small.view == v
+    np.testing.assert_array_equal(np.argwhere(has), small.rc[rows])
+    np.testing.assert_allclose(np.asarray(pf.features)[has], small.features[rows], atol=1e-6)
+
+
+def test_anchors_and_surface_points(small):
+    """Each row's anchor lies in its patch, and its surface point projects back next to it
+    (pinhole of the stereo rig's intrinsics) from above the table."""
+    p = small.config.patch_px
+    np.testing.assert_array_equal(np.floor(small.anchor_xy[:, ::-1] / p).astype(int), small.rc)
+    h, w = dataset.IMAGE_SIZE
+    f = 0.5 * h / np.tan(np.radians(dataset._FOVY) / 2)
+    for v in range(len(small.views.object_index)):
+        rows = small.view == v
+        rot = dataset._quat_mat(small.views.cam_quat[v])
+        pc = (small.surface[rows] - small.views.cam_pos[v]) @ rot  # camera frame, looks -z
+        assert np.all(pc[:, 2] < 0)
+        xy = np.stack([f * pc[:, 0] / -pc[:, 2] + (w - 1) / 2,
+                       -f * pc[:, 1] / -pc[:, 2] + (h - 1) / 2], 1)
+        gap = np.linalg.norm(xy - small.anchor_xy[rows], axis=1)
+        assert gap.max() <= dataset._SURFACE_RADIUS_PX + 1.0
+    assert np.all(small.surface[:, 2] > -1e-3) and np.isfinite(small.surface).all()
+    # patch_anchors picks the sample nearest the centre of its patch
+    sc = scm.ShapeContexts(xy=np.array([[1.0, 1.0], [5.0, 4.0], [13.0, 2.0]]),
+                           tangent=np.array([[1.0, 0], [0, 1.0], [-1.0, 0]]),
+                           hist=np.zeros((3, 12, 5)), mean_dist=np.ones(()))
+    xy, tan = dataset.patch_anchors(sc, np.array([[0, 0], [0, 1]]), 10)
+    np.testing.assert_allclose(xy, [[5, 4], [13, 2]])
+    np.testing.assert_allclose(tan, [np.pi / 2, np.pi])
+    with pytest.raises(ValueError, match="holds no"):
+        dataset.patch_anchors(sc, np.array([[3, 3]]), 10)

@@ -3,9 +3,11 @@
 The paper trains on the synthetic database of Saxena et al., which is not public. This module
 makes one (SPEC section 8): one object at a time on the table, in many resting poses and
 camera views, rendered by MuJoCo; contours from the image; the shape-context patch features
-of `shape_context`; per patch the fraction of its object pixels that show a part tagged as
-graspable. `build_dataset(seed, ...)` makes the set, `train(dataset, ...)` the model,
-`make_default_model()` the shipped `mjxgrasp/ivc/data/grasp_svm.npz`.
+of `shape_context`; per patch two label sources: the fraction of its object pixels that show
+a part tagged as graspable, and the outcome of a pinch executed at it in MuJoCo C.
+`build_dataset(seed, ...)` makes the set, `outcome_labels(dataset, ...)` the grasp labels,
+`train(dataset, ...)` the model, `make_default_model()` the shipped
+`mjxgrasp/ivc/data/grasp_svm.npz` (`mjxgrasp ivc-train` wires them together).
 
 Choices where the paper is silent:
 - Objects: the nine catalog kinds of `mjxgrasp.sim.objects` and procedural ones built with
@@ -25,12 +27,13 @@ Choices where the paper is silent:
 - Cameras: one camera with the stereo rig's intrinsics (fovy 30 deg, 640 x 480) at a
   uniform azimuth, elevation 25-75 deg, distance 0.45-0.9 m (the scenes use 0.55-0.8 m),
   looking at the object's centre moved by up to 2 cm. Lights as in `sim.scenes`.
-- Contours (ground truth allowed for training data): Canny (L2 gradient, thresholds 20 / 50,
-  after a 1 px Gaussian blur: the edge settings of the contour stage) on the grey image,
-  kept inside the object mask dilated by 3 px, traced by `cv2.findContours` (RETR_LIST, no
-  approximation; a one-pixel edge is traced there and back, which doubles its samples but
-  not its shape) and closed; contours under 20 points are dropped. No curvature-energy
-  filter and no stereo matching: that is the job of the contour stage.
+- Contours: the pipeline's own contour stage, `ivc.contours.extract_contours` with its
+  default `ContourParams` (Canny, thinning, linking split at junctions, the length and
+  curvature-energy filters, 2 px resampling), inside the ground-truth object mask (dilated
+  by the stage), so that training and inference features come from one extraction. The
+  padded contours go to the shape context with their lengths and closed flags. What still
+  differs at inference: the pipeline's mask comes from its segmentation, and only the
+  samples of stereo-matched contours vote (`ivc.pipeline`); there is no stereo here.
 - Graspable parts (`PartTag`), by geom part names of the object bodies, plus a region where
   a part is only partly graspable; body-frame heights and radii, box faces in the geom frame:
   rims: the top 12 mm of cup, mug, bowl, ring and tape walls; the outer 15 mm of a plate's
@@ -40,11 +43,36 @@ Choices where the paper is silent:
   gripper opens 10 cm; computed from the geom's sizes): the cereal box's 6 cm sides and top,
   every face of the magnifier box, the puncher's body and the rim faces of its base; the
   puncher's lever (a 1 cm thin plate) all over.
-- Label per patch: `graspable_fraction` = tagged pixels / object pixels in the 10 x 10 px
+- Tag label per patch: `graspable_fraction` = tagged pixels / object pixels in the 10 x 10 px
   patch; `tag_labels` calls a patch positive when it is >= 0.5 with at least 10 object
   pixels. Only patches that hold contour samples are rows of the set. The label source is
-  pluggable: `train` takes any (M,) bool array (e.g. from executed grasps), and each row
-  keeps its view and patch so that other labels can be joined to it.
+  pluggable: `train` takes any (M,) bool array and a mask of the rows that have one.
+- Where a patch is (for other label sources): its anchor, the shape-context sample in the
+  patch nearest the patch centre, with its image tangent; and its surface point, of the
+  object pixels within 4 px of the anchor the one nearest the camera, back-projected
+  through the rendered depth (an edge sample sits on the boundary, so its own pixel may
+  show the table; the nearest pixel is the occluding, visible side of the edge).
+- Outcome label per patch (`outcome_labels`, ground truth allowed): "a simple pinch at the
+  point seen in this patch holds the object". Per row two grasps, ERG's EGA1 (pinch: start
+  4 cm open, close; its codes, so a pinch halted wider than 2 cm is R_ft), the gripper
+  centre at the surface point (the fingertips reach 1 cm beyond), the fingers closing
+  across the contour: the finger-plane normal is the tangent's world direction (camera
+  rotation applied to the image tangent) made orthogonal to the approach. Approaches: from
+  above (world -z, how a pinch of an object on a table is made, and ERG's EGA1 on a
+  horizontal face) and along the camera's viewing ray (reaches parts seen from the side,
+  e.g. the rim of a cup lying down). The row is positive when one of them is `held` (R_g,
+  lifted and still held after the hold; SPEC sec. 6). A pilot on ten objects: from above
+  alone 28 % positives, the ray alone 10 %, both 29 %; placing the centre 5 mm short of or
+  10 mm past the point changed little or lost grasps. Rows without a surface point have no
+  label; a pinch undefined at a row (tangent along the approach) counts as failed.
+- Executing them: one `sim.model.build_model` per object (`object_spec` + gripper, SimConfig
+  defaults), the C engine with early exit. The views place objects kinematically, so each
+  view's object is first simulated alone for 0.4 s from its rendered pose (gripper parked
+  1 m up); the view's grasps are carried along by that rigid motion and start from the
+  settled pose (`qpos0`); a view whose grasp points move more than 1 cm (the object rolled
+  or tipped: not what was rendered) gets no outcome labels. On the shipped set (912 views)
+  the largest motion was 1.5 mm, 99 % of the views moved less than 0.12 mm. `OutcomeConfig.per_view` draws a seeded subset of each view's
+  rows (numpy Generator of (seed, 2, view)), to keep it to minutes.
 - Metrics: precision / recall / F1 of the margin sign (and the ROC AUC of the probability)
   on the held-out objects' rows.
 - The shipped model (`make_default_model`): seed 0, 48 procedural objects, 16 views each,
@@ -60,15 +88,15 @@ import pathlib
 import time
 from collections.abc import Callable, Sequence
 
-import cv2
 import jax
 import mujoco
 import numpy as np
 
+from mjxgrasp.ivc import contours as contours_mod
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc import svm as svmm
 from mjxgrasp.sim import objects, scenes
-from mjxgrasp.types import Array, _pytree, static
+from mjxgrasp.types import Array, _pytree, concat, static
 
 IMAGE_SIZE = (480, 640)  # (height, width) px, the stereo rig's images
 _FOVY = scenes.STEREO.fovy  # deg
@@ -79,10 +107,7 @@ _DISTANCE = (0.45, 0.90)  # m, camera distance
 _ELEVATION = (25.0, 75.0)  # deg, camera elevation
 _TARGET_JITTER = 0.02  # m, camera target offset from the object centre (per axis)
 _PLACE_HALF = 0.05  # m, object footprint centre uniform in a square of this half side
-_BLUR_SIGMA = 1.0  # px, Gaussian blur before Canny
-_CANNY = (20, 50)  # hysteresis thresholds on the L2 gradient of the 8-bit grey image
-_MASK_DILATE_PX = 3
-_MIN_CONTOUR_POINTS = 20
+_SURFACE_RADIUS_PX = 4  # px, an edge sample's surface point is sought this close to it
 POSITIVE_FRACTION = 0.5  # share of a patch's object pixels that must be tagged graspable
 MIN_OBJECT_PX = 10  # a positive patch shows at least this many object pixels
 HELD_OUT_KINDS = ("puncher", "tape", "canister", "magnifier")
@@ -382,10 +407,17 @@ class PatchDataset:
       object_px: (M,) int32, object pixels in the 10 x 10 px patch.
       view: (M,) int32, index into `views`.
       rc: (M, 2) int32, patch (row, col) in its image.
+      anchor_xy: (M, 2) float32, px, the patch's shape-context sample nearest its centre.
+      anchor_tangent: (M,) float32, rad, image tangent angle of that sample (x right, y down).
+      surface: (M, 3) float32, m, world point seen at the anchor (`surface_points`; NaN if
+        no object pixel is near it): where a grasp of this patch goes.
       views: Views of the V rendered views.
       objects: static tuple of object names (index = `Views.object_index`).
       held_out: static tuple of bools, per object: never used for training.
       config: static ShapeContextConfig of the features.
+      contours: static ContourParams of the contour stage the features were made from.
+      source: static ((name, value), ...): build_dataset's seed, n_procedural and
+        views_per_object (empty when it was given its own objects).
     """
 
     features: Array
@@ -393,10 +425,15 @@ class PatchDataset:
     object_px: Array
     view: Array
     rc: Array
+    anchor_xy: Array
+    anchor_tangent: Array
+    surface: Array
     views: Views
     objects: tuple = static(())
     held_out: tuple = static(())
     config: scm.ShapeContextConfig = static(scm.DEFAULT_CONFIG)
+    contours: contours_mod.ContourParams = static(contours_mod.ContourParams())
+    source: tuple = static(())
 
     @property
     def object_of_row(self) -> np.ndarray:
@@ -532,19 +569,63 @@ def graspable_mask(scene: _Scene, gid: np.ndarray, depth: np.ndarray) -> tuple[n
     return obj_mask, grasp
 
 
-def image_contours(rgb: np.ndarray, obj_mask: np.ndarray) -> list[np.ndarray]:
-    """Closed (n, 2) px polylines of the Canny edges inside the dilated object mask."""
-    grey = cv2.GaussianBlur(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), (0, 0), _BLUR_SIGMA)
-    edges = cv2.Canny(grey, *_CANNY, L2gradient=True)
-    k = 2 * _MASK_DILATE_PX + 1
-    near = cv2.dilate(obj_mask.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
-    edges = np.where(near, edges, 0).astype(np.uint8)
-    found, _ = cv2.findContours(edges, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
-    out = []
-    for c in found:
-        if len(c) >= _MIN_CONTOUR_POINTS:
-            c = c[:, 0, :].astype(np.float64)
-            out.append(np.vstack([c, c[:1]]))
+def image_contours(rgb: np.ndarray, obj_mask: np.ndarray,
+                   params: contours_mod.ContourParams | None = None) -> contours_mod.Contours | None:
+    """The pipeline's contour stage (`ivc.contours.extract_contours`, its length and
+    curvature-energy filters included) inside the object mask; None when no contour passes."""
+    try:
+        return contours_mod.extract_contours(rgb, obj_mask, params)
+    except ValueError as e:
+        if str(e).startswith("no contours"):
+            return None
+        raise
+
+
+def patch_anchors(sc: scm.ShapeContexts, rc: np.ndarray, patch_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per patch (row, col) of `rc` (K, 2), the shape-context sample nearest its centre.
+
+    Returns:
+      xy: (K, 2) float px of that sample; tangent: (K,) float rad, its image tangent angle
+      (x right, y down; an edge's sign is arbitrary). Every patch of `rc` must hold a sample.
+    """
+    xy = np.asarray(sc.xy, np.float64)
+    tan = np.asarray(sc.tangent, np.float64)
+    cell = np.floor(xy / patch_px).astype(np.int64)  # (N, 2) (col, row)
+    centre = (cell + 0.5) * patch_px
+    d2 = np.sum((xy - centre) ** 2, axis=1)
+    order = np.lexsort((d2, cell[:, 0], cell[:, 1]))  # by row, col, then distance
+    first = np.ones(len(order), bool)
+    first[1:] = np.any(np.diff(cell[order], axis=0) != 0, axis=1)
+    best = order[first]
+    key = {(int(r), int(c)): i for (c, r), i in zip(cell[best], best)}
+    try:
+        pick = np.array([key[(int(r), int(c))] for r, c in rc], np.int64).reshape(-1)
+    except KeyError as e:
+        raise ValueError(f"patch {e.args[0]} holds no shape-context sample") from None
+    return xy[pick], np.arctan2(tan[pick, 1], tan[pick, 0])
+
+
+def surface_points(scene: _Scene, depth: np.ndarray, obj_mask: np.ndarray, xy: np.ndarray,
+                   radius_px: int = _SURFACE_RADIUS_PX) -> np.ndarray:
+    """(K, 3) world point seen at each image position `xy` (K, 2) px: of the object pixels
+    within `radius_px` of it, the one nearest the camera (an edge sample sits on the object's
+    boundary, so the pixel itself may show the background); NaN where there is none."""
+    h, w = obj_mask.shape
+    r = int(radius_px)
+    dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
+    disk = (dx * dx + dy * dy) <= r * r
+    dx, dy = dx[disk], dy[disk]  # (W,)
+    px = np.round(np.asarray(xy, np.float64)).astype(np.int64)
+    cols, rows = px[:, :1] + dx[None], px[:, 1:] + dy[None]  # (K, W)
+    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+    cc, rr = np.clip(cols, 0, w - 1), np.clip(rows, 0, h - 1)
+    z = np.where(inside & obj_mask[rr, cc], depth[rr, cc], np.inf)
+    k = np.argmin(z, axis=1)
+    idx = np.arange(len(px))
+    out = np.full((len(px), 3), np.nan)
+    ok = np.isfinite(z[idx, k])
+    if ok.any():
+        out[ok] = scene.world_points(depth, rr[idx, k][ok], cc[idx, k][ok])
     return out
 
 
@@ -558,6 +639,7 @@ def _patch_sums(mask: np.ndarray, p: int) -> np.ndarray:
 
 def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: int = 16,
                   config: scm.ShapeContextConfig = scm.DEFAULT_CONFIG,
+                  contour_params: contours_mod.ContourParams | None = None,
                   objects_list: Sequence[TrainingObject] | None = None,
                   log: Callable[[str], None] | None = None) -> PatchDataset:
     """Render the objects and make the labelled patch set.
@@ -567,6 +649,8 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
       n_procedural: procedural objects besides the 9 catalog kinds.
       views_per_object: rendered views of each object (views without contours are skipped).
       config: shape-context settings of the features.
+      contour_params: settings of the contour stage (default: the pipeline's,
+        `ivc.contours.ContourParams()`).
       objects_list: use these objects instead of `training_objects(seed, n_procedural)`.
       log: called with one progress line per object.
 
@@ -575,11 +659,13 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
     """
     if views_per_object < 1:
         raise ValueError(f"views_per_object must be >= 1, got {views_per_object}")
+    cparams = contour_params or contours_mod.ContourParams()
     objs = tuple(objects_list) if objects_list is not None else training_objects(seed, n_procedural)
     if not objs:
         raise ValueError("no objects to render")
     rng = np.random.default_rng([seed, 1])
-    feats, frac, opx, view_of, rcs = [], [], [], [], []
+    cols = {k: [] for k in ("features", "graspable_fraction", "object_px", "view", "rc",
+                            "anchor_xy", "anchor_tangent", "surface")}
     vrec = {k: [] for k in ("object_index", "obj_pos", "obj_quat", "cam_pos", "cam_quat", "n_patches")}
     p = config.patch_px
     for oi, obj in enumerate(objs):
@@ -591,20 +677,26 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
                 scene.aim(rng)
                 rgb, gid, depth = scene.render()
                 obj_mask, grasp = graspable_mask(scene, gid, depth)
-                contours = image_contours(rgb, obj_mask)
-                if not contours:
+                c = image_contours(rgb, obj_mask, cparams)
+                if c is None:
                     continue
-                _, pf = scm.contour_features(contours, IMAGE_SIZE, config=config)
+                sc, pf = scm.contour_features(c.xy, IMAGE_SIZE, lengths=c.length, closed=c.closed,
+                                              config=config)
                 has = np.asarray(pf.has_samples)
                 rc = np.argwhere(has)
                 n_obj = _patch_sums(obj_mask, p)[has]
                 n_gr = _patch_sums(grasp, p)[has]
+                axy, atan = patch_anchors(sc, rc, p)
                 v = len(vrec["object_index"])
-                feats.append(np.asarray(pf.features)[has].astype(np.float32))
-                frac.append(np.where(n_obj > 0, n_gr / np.maximum(n_obj, 1), 0.0).astype(np.float32))
-                opx.append(n_obj.astype(np.int32))
-                view_of.append(np.full(len(rc), v, np.int32))
-                rcs.append(rc.astype(np.int32))
+                cols["features"].append(np.asarray(pf.features)[has].astype(np.float32))
+                cols["graspable_fraction"].append(
+                    np.where(n_obj > 0, n_gr / np.maximum(n_obj, 1), 0.0).astype(np.float32))
+                cols["object_px"].append(n_obj.astype(np.int32))
+                cols["view"].append(np.full(len(rc), v, np.int32))
+                cols["rc"].append(rc.astype(np.int32))
+                cols["anchor_xy"].append(axy.astype(np.float32))
+                cols["anchor_tangent"].append(atan.astype(np.float32))
+                cols["surface"].append(surface_points(scene, depth, obj_mask, axy).astype(np.float32))
                 vrec["object_index"].append(oi)
                 vrec["obj_pos"].append(scene.data.xpos[scene.body].copy())
                 vrec["obj_quat"].append(scene.data.xquat[scene.body].copy())
@@ -615,18 +707,317 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
             scene.close()
         if log is not None:
             log(f"{obj.name}: {time.perf_counter() - t0:.1f} s")
-    if not feats:
+    if not cols["features"]:
         raise ValueError("no view produced contours")
     views = Views(**{k: np.asarray(v) for k, v in vrec.items()})
-    return PatchDataset(features=np.concatenate(feats), graspable_fraction=np.concatenate(frac),
-                        object_px=np.concatenate(opx), view=np.concatenate(view_of),
-                        rc=np.concatenate(rcs), views=views, objects=tuple(o.name for o in objs),
-                        held_out=tuple(bool(o.held_out) for o in objs), config=config)
+    return PatchDataset(**{k: np.concatenate(v) for k, v in cols.items()}, views=views,
+                        objects=tuple(o.name for o in objs),
+                        held_out=tuple(bool(o.held_out) for o in objs), config=config,
+                        contours=cparams, source=() if objects_list is not None else (
+                            ("seed", int(seed)), ("n_procedural", int(n_procedural)),
+                            ("views_per_object", int(views_per_object))))
+
+
+# ---------------------------------------------------------------- grasp-outcome labels
+
+
+APPROACHES = ("down", "ray")
+
+
+@dataclasses.dataclass(frozen=True)
+class OutcomeConfig:
+    """How each patch's grasp is made and executed (units in brackets; module docstring).
+
+    Fields:
+      opening: [m] initial opening of the EGA1 pinch (ERG's `delta_pinch`).
+      depth: [m] the gripper centre sits this far beyond the surface point along the
+        approach (0: at the point, as ERG's EGA1 sits at the edge point; the fingertips reach
+        `gripper.TIP_EXT` = 1 cm further; negative: it stops short of the point).
+      approaches: the pinches tried at each patch, each 'down' (vertically, world -z) or
+        'ray' (along the camera's viewing ray); the patch is positive if any is held.
+      per_view: [rows] at most this many rows of each view get a grasp (a subset seeded per
+        view); 0 = every row.
+      settle_s: [s] the object alone is simulated this long from its rendered pose first.
+      settle_tol: [m] a view whose grasp points move more than this while the object settles
+        gets no outcome labels (the object rolled or tipped: not the view that was rendered).
+    """
+
+    opening: float = 0.04
+    depth: float = 0.0
+    approaches: tuple[str, ...] = ("down", "ray")
+    per_view: int = 0
+    settle_s: float = 0.4
+    settle_tol: float = 0.01
+
+    def __post_init__(self):
+        from mjxgrasp.sim.gripper import MAX_OPENING
+
+        if not 0 < self.opening <= MAX_OPENING:
+            raise ValueError(f"opening must be in (0, {MAX_OPENING}] m, got {self.opening}")
+        for name in ("settle_s", "settle_tol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if not (math.isfinite(self.depth) and abs(self.depth) <= 0.05):
+            raise ValueError(f"depth must be in [-0.05, 0.05] m, got {self.depth}")
+        aps = tuple(self.approaches)
+        if not aps or any(a not in APPROACHES for a in aps) or len(set(aps)) != len(aps):
+            raise ValueError(f"approaches must be distinct names of {APPROACHES}, got {self.approaches!r}")
+        object.__setattr__(self, "approaches", aps)
+        if not (isinstance(self.per_view, (int, np.integer)) and self.per_view >= 0):
+            raise ValueError(f"per_view must be an int >= 0, got {self.per_view!r}")
+
+
+@_pytree
+class OutcomeLabels:
+    """Executed-grasp labels of the rows of a PatchDataset (M rows, V views).
+
+    Fields (A = len(OutcomeConfig.approaches)):
+      held: (M,) bool, one of the row's grasps was `held` (R_g, lifted and still held).
+      held_by: (M, A) bool, per approach.
+      labelled: (M,) bool, the row has an outcome label: it was sampled, its view settled
+        and it has a surface point (a pinch undefined there, tangent along the approach,
+        is not executed and counts as a failure); `held` is meaningful only there.
+      code: (M, A) int, reinforcement codes (`mjxgrasp.types.CODE_NAMES`), -1 if not run.
+      lifted: (M,) bool, one grasp ended with the object lifted between the fingers,
+        whatever its code.
+      settle_motion: (V,) float, m, largest displacement of a view's grasp points while its
+        object settled (NaN for a view without grasp points).
+    """
+
+    held: Array
+    held_by: Array
+    labelled: Array
+    code: Array
+    lifted: Array
+    settle_motion: Array
+
+
+def _quat_mat(q) -> np.ndarray:
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, np.asarray(q, np.float64))
+    return out.reshape(3, 3)
+
+
+def patch_grasps(surface, tangent, cam_pos, cam_quat, approach: str = "down",
+                 config: OutcomeConfig | None = None):
+    """One EGA1 pinch per patch, from what the camera saw (module docstring).
+
+    Args:
+      surface: (K, 3) world points to grasp [m] (NaN rows give invalid grasps).
+      tangent: (K,) image tangent angles of the contour there [rad] (x right, y down).
+      cam_pos: (3,) camera position [m]; cam_quat: (4,) MuJoCo camera orientation (looks
+        along its -z, image x along its +x, image y along its -y).
+      approach: 'down' (n = world -z) or 'ray' (n along the viewing ray, camera -> point).
+      config: OutcomeConfig (opening, depth).
+    Returns:
+      NumPy `Grasps` (K rows): approach n, fingers closing across the tangent (a = the tangent's world direction made orthogonal to n),
+      position = point + depth n, ega 1, delta = opening; valid False where the point is not
+      finite or the tangent is parallel to n.
+    """
+    from mjxgrasp.frames import make_grasps
+    from mjxgrasp.types import EGA1
+
+    cfg = config or OutcomeConfig()
+    p = np.asarray(surface, np.float64).reshape(-1, 3)
+    th = np.asarray(tangent, np.float64).reshape(-1)
+    if th.shape[0] != p.shape[0]:
+        raise ValueError(f"surface has {p.shape[0]} rows, tangent {th.shape[0]}")
+    ok = np.all(np.isfinite(p), axis=1) & np.isfinite(th)
+    p = np.where(ok[:, None], p, 0.0)
+    th = np.where(ok, th, 0.0)
+    ray = p - np.asarray(cam_pos, np.float64)
+    dist = np.linalg.norm(ray, axis=1, keepdims=True)
+    ok &= dist[:, 0] > 1e-6
+    if approach not in APPROACHES:
+        raise ValueError(f"approach must be one of {APPROACHES}, got {approach!r}")
+    if approach == "ray":
+        n = np.where(ok[:, None], ray / np.maximum(dist, 1e-12), [0.0, 0.0, -1.0])
+    else:
+        n = np.broadcast_to(np.array([0.0, 0.0, -1.0]), p.shape).copy()
+    rot = _quat_mat(cam_quat)
+    t_world = np.stack([np.cos(th), -np.sin(th), np.zeros_like(th)], axis=1) @ rot.T
+    a = t_world - np.sum(t_world * n, axis=1, keepdims=True) * n
+    na = np.linalg.norm(a, axis=1, keepdims=True)
+    ok &= na[:, 0] > 1e-6
+    a = np.where(ok[:, None], a / np.maximum(na, 1e-12), [0.0, 1.0, 0.0])
+    return make_grasps(p + cfg.depth * n, n, a, EGA1, cfg.opening, valid=ok)
+
+
+_PARK = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # gripper base joints while an object settles
+
+
+def settle(sim, pos, quat, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate the object of `sim` (a `SimModel` of one object) from pose (pos (3,), quat
+    (4,)) for `seconds`, the gripper parked 1 m up; returns its final (pos, quat)."""
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    adr = m.jnt_qposadr[m.body_jntadr[sim.object_body[0]]]
+    d.qpos[adr:adr + 3] = pos
+    d.qpos[adr + 3:adr + 7] = quat
+    d.qpos[sim.base_qadr] = _PARK
+    d.ctrl[:6] = _PARK
+    mujoco.mj_forward(m, d)
+    mujoco.mj_step(m, d, nstep=sim.cfg.steps(seconds))
+    q = d.qpos[adr + 3:adr + 7].copy()
+    return d.qpos[adr:adr + 3].copy(), q / np.linalg.norm(q)
+
+
+def outcome_sim(obj: TrainingObject, cfg=None):
+    """The `SimModel` (object + gripper, `mjxgrasp.sim.model.build_model`) of one object."""
+    from mjxgrasp.sim.model import build_model
+
+    return build_model(object_spec(obj), cfg)
+
+
+def outcome_labels(ds: PatchDataset, objects_list: Sequence[TrainingObject], *, seed: int = 0,
+                   config: OutcomeConfig | None = None, nthread: int | None = None,
+                   log: Callable[[str], None] | None = None) -> OutcomeLabels:
+    """Execute one grasp per (sampled) row in MuJoCo C and label it by its outcome.
+
+    Args:
+      ds: the patch dataset (its views say where the object and the camera were).
+      objects_list: the dataset's objects, in the order of `ds.objects` (e.g.
+        `training_objects(seed, n_procedural)`).
+      seed: seeds the per-view row subsets (with `config.per_view`).
+      config: OutcomeConfig.
+      nthread: C engine threads (default: all cores).
+      log: called with one progress line per object.
+    Returns:
+      OutcomeLabels (numpy).
+    """
+    from mjxgrasp import execute
+
+    cfg = config or OutcomeConfig()
+    objs = tuple(objects_list)
+    if tuple(o.name for o in objs) != tuple(ds.objects):
+        raise ValueError(f"objects_list names {[o.name for o in objs][:5]}... differ from the "
+                         f"dataset's objects {list(ds.objects)[:5]}...")
+    m = len(ds.view)
+    n_ap = len(cfg.approaches)
+    out = {"held_by": np.zeros((m, n_ap), bool), "labelled": np.zeros(m, bool),
+           "code": np.full((m, n_ap), -1, np.int64), "lifted": np.zeros(m, bool)}
+    n_views = len(ds.views.object_index)
+    motion = np.full(n_views, np.nan)
+    view_rows = np.split(np.argsort(ds.view, kind="stable"),
+                         np.cumsum(np.bincount(ds.view, minlength=n_views))[:-1])
+    for oi, obj in enumerate(objs):
+        views = np.flatnonzero(np.asarray(ds.views.object_index) == oi)
+        if not len(views):
+            continue
+        t0 = time.perf_counter()
+        sim = outcome_sim(obj)
+        runner = execute.make_runner(sim, "c", nthread=nthread, early_exit=True)
+        qpos0 = sim.mj_model.qpos0.copy()
+        n_done = 0
+        for v in views:
+            rows = view_rows[v]
+            if cfg.per_view and len(rows) > cfg.per_view:
+                pick = np.random.default_rng([seed, 2, int(v)]).choice(len(rows), cfg.per_view,
+                                                                       replace=False)
+                rows = np.sort(rows[pick])
+            gs, pose, motion[v] = view_grasps(sim, ds, int(v), rows, cfg)
+            if gs is None:
+                continue
+            set_object_pose(sim, *pose)
+            try:  # all approaches of the view in one call: fuller chunks
+                o = execute.evaluate(runner, concat(gs))
+            finally:
+                sim.mj_model.qpos0[:] = qpos0
+            k = len(rows)
+            ran = np.asarray(o.executed, bool).reshape(n_ap, k).T
+            # a row with a surface point is labelled; an undefined pinch there is a failure
+            out["labelled"][rows] = np.all(np.isfinite(np.asarray(ds.surface)[rows]), axis=1)
+            out["held_by"][rows] = np.asarray(o.held, bool).reshape(n_ap, k).T & ran
+            out["lifted"][rows] = np.any(np.asarray(o.lifted, bool).reshape(n_ap, k).T & ran, axis=1)
+            out["code"][rows] = np.asarray(o.code).reshape(n_ap, k).T
+            n_done += int(ran.sum())
+        if log is not None:
+            log(f"{obj.name}: {n_done} grasps, {time.perf_counter() - t0:.1f} s")
+    return OutcomeLabels(held=out["held_by"].any(axis=1), **out, settle_motion=motion)
+
+
+def view_grasps(sim, ds: PatchDataset, v: int, rows, config: OutcomeConfig | None = None):
+    """The grasps of rows `rows` of view `v`, after the view's object has settled in `sim`.
+
+    Returns:
+      (grasps, (pos (3,), quat (4,)) the settled object pose, motion m): a list, per
+      approach of `config.approaches`, of the rows' `patch_grasps`, carried along with the
+      object by its settling motion (the largest displacement of the rows' surface points);
+      grasps is None when no row has a surface point or the motion exceeds `settle_tol`
+      (motion NaN in the first case).
+    """
+    cfg = config or OutcomeConfig()
+    pts = np.asarray(ds.surface, np.float64)[rows]
+    fin = np.all(np.isfinite(pts), axis=1)
+    if not fin.any():
+        return None, None, float("nan")
+    x_r, q_r = ds.views.obj_pos[v], ds.views.obj_quat[v]
+    x_s, q_s = settle(sim, x_r, q_r, cfg.settle_s)
+    rel = _quat_mat(q_s) @ _quat_mat(q_r).T
+    moved = (pts - x_r) @ rel.T + x_s
+    motion = float(np.max(np.linalg.norm(moved[fin] - pts[fin], axis=1)))
+    if motion > cfg.settle_tol:
+        return None, (x_s, q_s), motion
+    # the view carried along by the few mm the object settled (points and camera)
+    cam_pos = (ds.views.cam_pos[v] - x_r) @ rel.T + x_s
+    cam_quat = _quat(rel @ _quat_mat(ds.views.cam_quat[v]))
+    gs = [patch_grasps(moved, ds.anchor_tangent[rows], cam_pos, cam_quat, a, cfg)
+          for a in cfg.approaches]
+    return gs, (x_s, q_s), motion
+
+
+def set_object_pose(sim, pos, quat) -> None:
+    """Make (pos, quat) the initial pose of the one object of `sim` (its `qpos0`, where the
+    engines' reset puts it)."""
+    m = sim.mj_model
+    adr = m.jnt_qposadr[m.body_jntadr[sim.object_body[0]]]
+    m.qpos0[adr:adr + 3] = pos
+    m.qpos0[adr + 3:adr + 7] = quat
+
+
+LABEL_SOURCES = ("tags", "outcomes", "both", "either")
+
+
+def combine_labels(source: str, tags, outcomes: OutcomeLabels | None) -> tuple[np.ndarray, np.ndarray]:
+    """(labels (M,) bool, rows (M,) bool: where the labels are known) of a label source:
+    'tags' (every row), 'outcomes' (held; rows with an executed grasp), 'both' (tag AND
+    held) or 'either' (tag OR held), these two on the rows with an executed grasp."""
+    if source not in LABEL_SOURCES:
+        raise ValueError(f"unknown label source {source!r}; valid: {', '.join(LABEL_SOURCES)}")
+    tags = np.asarray(tags, bool)
+    if source == "tags":
+        return tags, np.ones(len(tags), bool)
+    if outcomes is None:
+        raise ValueError(f"label source {source!r} needs outcome labels")
+    held, rows = np.asarray(outcomes.held, bool), np.asarray(outcomes.labelled, bool)
+    if held.shape != tags.shape:
+        raise ValueError(f"outcome labels have {held.shape[0]} rows, tags {tags.shape[0]}")
+    lab = {"outcomes": held, "both": tags & held, "either": tags | held}[source]
+    return lab & rows, rows
+
+
+def agreement(a, b) -> dict:
+    """Agreement of two bool label arrays: share equal, Cohen's kappa, and the 2 x 2 counts
+    (n_tt: both positive, n_tf: a only, n_ft: b only, n_ff: neither)."""
+    a, b = np.asarray(a, bool), np.asarray(b, bool)
+    n = len(a)
+    counts = {"n_tt": int(np.sum(a & b)), "n_tf": int(np.sum(a & ~b)),
+              "n_ft": int(np.sum(~a & b)), "n_ff": int(np.sum(~a & ~b))}
+    if n == 0:
+        return {"n": 0, "agree": float("nan"), "kappa": float("nan"), **counts}
+    po = float(np.mean(a == b))
+    pe = float(a.mean() * b.mean() + (1 - a.mean()) * (1 - b.mean()))
+    kappa = (po - pe) / (1 - pe) if pe < 1 else float("nan")
+    return {"n": n, "agree": po, "kappa": kappa, **counts}
 
 
 # ---------------------------------------------------------------- files
 
 _DS_FORMAT = "mjxgrasp.ivc.dataset"
+_DS_VERSION = 2  # 2: contours of the contour stage, per-row anchors and surface points
+_ROW_ARRAYS = ("features", "graspable_fraction", "object_px", "view", "rc", "anchor_xy",
+               "anchor_tangent", "surface")
 
 
 def save_dataset(path, ds: PatchDataset) -> pathlib.Path:
@@ -634,9 +1025,10 @@ def save_dataset(path, ds: PatchDataset) -> pathlib.Path:
     import json
 
     path = pathlib.Path(path)
-    header = {"format": _DS_FORMAT, "version": 1, "objects": list(ds.objects),
-              "held_out": list(ds.held_out), "shape_context": ds.config.to_dict()}
-    arrays = {k: np.asarray(getattr(ds, k)) for k in ("features", "graspable_fraction", "object_px", "view", "rc")}
+    header = {"format": _DS_FORMAT, "version": _DS_VERSION, "objects": list(ds.objects),
+              "held_out": list(ds.held_out), "shape_context": ds.config.to_dict(),
+              "contours": dataclasses.asdict(ds.contours), "source": [list(kv) for kv in ds.source]}
+    arrays = {k: np.asarray(getattr(ds, k)) for k in _ROW_ARRAYS}
     arrays.update({f"views_{f.name}": np.asarray(getattr(ds.views, f.name))
                    for f in dataclasses.fields(Views)})
     with open(path, "wb") as fh:
@@ -645,7 +1037,8 @@ def save_dataset(path, ds: PatchDataset) -> pathlib.Path:
 
 
 def load_dataset(path) -> PatchDataset:
-    """Read a file of `save_dataset`; ValueError naming the file if it is not one."""
+    """Read a file of `save_dataset`; ValueError naming the file if it is not one (files of
+    version 1, made from cv2 contours without anchors, are refused: rebuild them)."""
     import json
 
     path = pathlib.Path(path)
@@ -653,15 +1046,64 @@ def load_dataset(path) -> PatchDataset:
         with np.load(path, allow_pickle=False) as z:
             files = dict(z)
         header = json.loads(str(files["header"]))
-        if header.get("format") != _DS_FORMAT or header.get("version") != 1:
-            raise ValueError(f"format {header.get('format')!r} version {header.get('version')!r}")
+        if header.get("format") != _DS_FORMAT or header.get("version") != _DS_VERSION:
+            raise ValueError(f"format {header.get('format')!r} version {header.get('version')!r}, "
+                             f"this code reads version {_DS_VERSION}")
         views = Views(**{f.name: files[f"views_{f.name}"] for f in dataclasses.fields(Views)})
-        return PatchDataset(**{k: files[k] for k in ("features", "graspable_fraction", "object_px", "view", "rc")},
+        return PatchDataset(**{k: files[k] for k in _ROW_ARRAYS},
                             views=views, objects=tuple(header["objects"]),
                             held_out=tuple(header["held_out"]),
-                            config=scm.ShapeContextConfig.from_dict(header["shape_context"]))
+                            config=scm.ShapeContextConfig.from_dict(header["shape_context"]),
+                            contours=contours_mod.ContourParams(**header["contours"]),
+                            source=tuple(tuple(kv) for kv in header.get("source", ())))
     except (OSError, KeyError, ValueError, TypeError, EOFError) as e:
         raise ValueError(f"{path}: not a grasp-point dataset file ({e})") from None
+
+
+_OL_FORMAT = "mjxgrasp.ivc.outcome_labels"
+
+
+def _outcome_header(config: OutcomeConfig, seed: int, ds: PatchDataset) -> dict:
+    cfg = dataclasses.asdict(config)
+    cfg["approaches"] = list(config.approaches)
+    return {"format": _OL_FORMAT, "version": 1, "seed": int(seed), "config": cfg,
+            "rows": len(ds.view), "views": len(ds.views.object_index),
+            "objects": list(ds.objects)}
+
+
+def save_outcomes(path, labels: OutcomeLabels, ds: PatchDataset, config: OutcomeConfig,
+                  seed: int) -> pathlib.Path:
+    """Write outcome labels (and what they were made with: config, seed, the dataset's size
+    and objects) as one compressed `.npz`."""
+    import json
+
+    path = pathlib.Path(path)
+    arrays = {f.name: np.asarray(getattr(labels, f.name)) for f in dataclasses.fields(OutcomeLabels)}
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, header=np.array(json.dumps(_outcome_header(config, seed, ds))),
+                            **arrays)
+    return path
+
+
+def load_outcomes(path, ds: PatchDataset, config: OutcomeConfig, seed: int) -> OutcomeLabels:
+    """Read a file of `save_outcomes`; ValueError naming the file if it is not one, or was
+    made for another dataset, config or seed."""
+    import json
+
+    path = pathlib.Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = dict(z)
+        header = json.loads(str(files["header"]))
+        labels = OutcomeLabels(**{f.name: files[f.name] for f in dataclasses.fields(OutcomeLabels)})
+    except (OSError, KeyError, ValueError, TypeError, EOFError) as e:
+        raise ValueError(f"{path}: not an outcome-label file ({e})") from None
+    want = _outcome_header(config, seed, ds)
+    diff = sorted(k for k in want if header.get(k) != want[k])
+    if diff:
+        raise ValueError(f"{path}: outcome labels of another dataset or setting (differs in "
+                         f"{', '.join(diff)})")
+    return labels
 
 
 # ---------------------------------------------------------------- training and metrics
@@ -704,7 +1146,30 @@ def default_svm() -> svmm.SVM:
     return svmm.make_rff_svm(C=1.0, n_components=1024, gamma=0.5 / scm.DEFAULT_CONFIG.n_features)
 
 
-def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=None,
+def _check_rows(ds: PatchDataset, labels, rows) -> tuple[np.ndarray, np.ndarray]:
+    m = len(ds.view)
+    labels = tag_labels(ds) if labels is None else np.asarray(labels)
+    if labels.shape != (m,) or not np.all((labels == 0) | (labels == 1)):
+        raise ValueError(f"labels must be ({m},) bool, got shape {labels.shape}")
+    rows = np.ones(m, bool) if rows is None else np.asarray(rows)
+    if rows.shape != (m,) or rows.dtype != bool:
+        raise ValueError(f"rows must be a ({m},) bool mask, got {rows.dtype} {rows.shape}")
+    return labels.astype(bool), rows
+
+
+def held_out_scores(model: svmm.GraspPointModel, ds: PatchDataset, labels=None,
+                    rows=None) -> dict:
+    """`scores` (with AUC) of `model` on the held-out objects' rows (those of `rows`, default
+    all) against `labels` (default `tag_labels(ds)`): e.g. a model trained on one label
+    source scored against another."""
+    labels, rows = _check_rows(ds, labels, rows)
+    sel = ds.held_out_rows & rows
+    x = np.asarray(ds.features)[sel]
+    return scores(np.asarray(svmm.predict(model.svm, x)), labels[sel],
+                  np.asarray(svmm.predict_proba(model.svm, x)))
+
+
+def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=None, rows=None,
           max_train_rows: int = 60000) -> tuple[svmm.GraspPointModel, dict]:
     """Fit a grasp-point SVM on the training objects' rows and score it on the held-out ones.
 
@@ -714,6 +1179,8 @@ def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=Non
         `default_svm()`).
       key: jax.random key (default key 0): row subsampling, calibration split, RFF draws.
       labels: (M,) bool per-patch labels (default `tag_labels(ds)`): any label source.
+      rows: (M,) bool, the rows whose labels are known (default all, e.g.
+        `OutcomeLabels.labelled`): training and scores use only these.
       max_train_rows: training rows are subsampled to at most this many.
 
     Returns:
@@ -722,13 +1189,9 @@ def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=Non
     """
     svm = svm if svm is not None else svmm.make_linear_svm(C=0.1)
     key = key if key is not None else jax.random.key(0)
-    labels = tag_labels(ds) if labels is None else np.asarray(labels)
-    m = len(ds.view)
-    if labels.shape != (m,) or not np.all((labels == 0) | (labels == 1)):
-        raise ValueError(f"labels must be ({m},) bool, got shape {labels.shape}")
-    labels = labels.astype(bool)
-    held = ds.held_out_rows
-    train_rows = np.flatnonzero(~held)
+    labels, known = _check_rows(ds, labels, rows)
+    held = ds.held_out_rows & known
+    train_rows = np.flatnonzero(~ds.held_out_rows & known)
     if len(train_rows) == 0 or not held.any():
         raise ValueError("need rows of both training and held-out objects")
     key_sub, key_fit = jax.random.split(key)
@@ -747,15 +1210,62 @@ def train(ds: PatchDataset, *, svm: svmm.SVM | None = None, key=None, labels=Non
     per_object = {}
     for oi, name in enumerate(ds.objects):
         if ds.held_out[oi]:
-            rows = groups == oi
-            per_object[name] = scores(pred[rows], labels[rows])["f1"]
+            sel = (groups == oi) & known
+            per_object[name] = scores(pred[sel], labels[sel])["f1"]
     report = {"train": scores(pred[train_rows], labels[train_rows], prob[train_rows]),
               "held_out": scores(pred[held], labels[held], prob[held]), "per_object": per_object,
-              "train_seconds": seconds, "rows": m, "train_rows": len(train_rows),
+              "train_seconds": seconds, "rows": int(known.sum()), "train_rows": len(train_rows),
               "views": len(ds.views.object_index), "objects": len(ds.objects),
               "svm": fitted.config.to_dict()}
     model = dataclasses.replace(model, meta={"report": report})
     return model, report
+
+
+def training_set(seed: int = 0, *, n_procedural: int = 48, views_per_object: int = 16,
+                 outcomes: OutcomeConfig | None = None, dataset_path=None, outcomes_path=None,
+                 nthread: int | None = None, log: Callable[[str], None] | None = None
+                 ) -> tuple[PatchDataset, OutcomeLabels | None, dict]:
+    """The patch set of `build_dataset(seed, ...)` and, with `outcomes`, its outcome labels.
+
+    `dataset_path` / `outcomes_path`: files to reuse if they exist (checked against the
+    arguments: a file made with others is a ValueError) and to write otherwise.
+
+    Returns:
+      (dataset, outcome labels or None, seconds {'dataset', 'outcomes'}: 0 when reused).
+    """
+    say = log or (lambda _m: None)
+    want = (("seed", int(seed)), ("n_procedural", int(n_procedural)),
+            ("views_per_object", int(views_per_object)))
+    seconds = {"dataset": 0.0, "outcomes": 0.0}
+    if dataset_path is not None and pathlib.Path(dataset_path).exists():
+        ds = load_dataset(dataset_path)
+        if ds.source != want:
+            raise ValueError(f"{dataset_path}: a dataset of {dict(ds.source) or 'other objects'}, "
+                             f"not of {dict(want)}; remove it or choose another file")
+        say(f"read {dataset_path}: {len(ds.view)} rows")
+    else:
+        t0 = time.perf_counter()
+        ds = build_dataset(seed, n_procedural=n_procedural, views_per_object=views_per_object,
+                           log=log)
+        seconds["dataset"] = time.perf_counter() - t0
+        say(f"dataset: {len(ds.view)} rows of {len(ds.views.object_index)} views, "
+            f"{seconds['dataset']:.0f} s")
+        if dataset_path is not None:
+            save_dataset(dataset_path, ds)
+    if outcomes is None:
+        return ds, None, seconds
+    if outcomes_path is not None and pathlib.Path(outcomes_path).exists():
+        ol = load_outcomes(outcomes_path, ds, outcomes, seed)
+        say(f"read {outcomes_path}: {int(ol.labelled.sum())} labelled rows")
+    else:
+        t0 = time.perf_counter()
+        ol = outcome_labels(ds, training_objects(seed, n_procedural), seed=seed, config=outcomes,
+                            nthread=nthread, log=log)
+        seconds["outcomes"] = time.perf_counter() - t0
+        say(f"outcomes: {int(ol.labelled.sum())} labelled rows, {seconds['outcomes']:.0f} s")
+        if outcomes_path is not None:
+            save_outcomes(outcomes_path, ol, ds, outcomes, seed)
+    return ds, ol, seconds
 
 
 def make_default_model(path=svmm.DEFAULT_MODEL_PATH, *, seed: int = 0, n_procedural: int = 48,
