@@ -184,6 +184,13 @@ def test_command_trains_and_refuses_to_overwrite(built, capsys):
     assert model.meta["labels"] == "either" and model.svm.config.kernel == "linear"
     assert model.meta["report"]["held_out"]["f1"] == pytest.approx(float(rows[0]["f1"]), abs=1e-4)
     assert _cli(*args) == 2 and "--force" in capsys.readouterr().err
+    # the library's recipe of the shipped model, with the same settings, gives the same model
+    lib, _ = D.make_default_model(d / "lib.npz", n_procedural=8, views_per_object=1,
+                                  labels="either", outcomes=D.OutcomeConfig(per_view=12),
+                                  svm=svm.make_linear_svm(C=0.1), dataset_path=d / "ds.npz",
+                                  outcomes_path=d / "ol.npz")
+    np.testing.assert_array_equal(np.asarray(lib.svm.w), np.asarray(model.svm.w))
+    assert svm.load_grasp_model(d / "lib.npz").meta["labels"] == "either"
 
 
 def test_grasp_points_script(built, tmp_path):

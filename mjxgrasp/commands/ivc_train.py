@@ -38,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--views", type=int, default=16, help="views per object (default 16)")
     p.add_argument("--labels", choices=LABELS, default="tags",
                    help="label source: tags, outcomes (executed grasps), both (AND), either (OR)")
-    p.add_argument("--per-view", type=int, default=32,
+    p.add_argument("--per-view", type=int, default=32,  # dataset.SHIPPED_PER_VIEW
                    help="outcome labels: patches of each view that get a grasp (0 = all; default 32)")
     p.add_argument("--kernel", choices=KERNELS, default="rff",
                    help="linear, or rff (RBF by random Fourier features; default)")
@@ -115,8 +115,6 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     import sys
 
-    import jax
-
     from mjxgrasp.commands._common import say
     from mjxgrasp.ivc import dataset as D
     from mjxgrasp.results import atomic_output
@@ -129,26 +127,13 @@ def run(args: argparse.Namespace) -> int:
                                      views_per_object=args.views, outcomes=ocfg,
                                      dataset_path=args.dataset, outcomes_path=args.outcomes_file,
                                      nthread=args.nthread, log=say)
-    tags = D.tag_labels(ds)
-    labels, rows = D.combine_labels(args.labels, tags, ol)
-    svm_recipe = recipe(args.kernel, args.C, args.components, args.gamma, args.steps)
     say(f"training a {args.kernel} SVM on {args.labels} labels ...")
-    model, report = D.train(ds, svm=svm_recipe, key=jax.random.key(args.seed), labels=labels,
-                            rows=rows, max_train_rows=args.max_train_rows)
-    scored = {args.labels: report["held_out"]}
-    if ol is not None:  # the same model against the other sources, on the same rows
-        for other in ("tags", "outcomes"):
-            if other != args.labels:
-                lab, _ = D.combine_labels(other, tags, ol)
-                scored[other] = D.held_out_scores(model, ds, lab, rows)
-        report["agreement_tags_outcomes"] = D.agreement(tags[rows], ol.held[rows])
-    report["held_out_vs"] = scored
-    meta = {"report": report, "labels": args.labels,
-            "dataset": {"seed": args.seed, "n_procedural": args.objects,
-                        "views_per_object": args.views, "positives": float(labels[rows].mean()),
-                        "seconds": seconds},
-            "outcomes": dataclasses.asdict(ocfg) if ocfg else None}
-    model = dataclasses.replace(model, meta=meta)
+    model, report = D.fit_grasp_model(
+        ds, ol, args.labels, svm=recipe(args.kernel, args.C, args.components, args.gamma,
+                                        args.steps),
+        seed=args.seed, max_train_rows=args.max_train_rows, outcome_config=ocfg)
+    scored = report["held_out_vs"]
+    model = dataclasses.replace(model, meta={**model.meta, "build_seconds": seconds})
     with atomic_output(args.out) as tmp:
         svm.save_grasp_model(tmp, model)
     w = sys.stdout

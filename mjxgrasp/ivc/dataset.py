@@ -75,9 +75,16 @@ Choices where the paper is silent:
   rows (numpy Generator of (seed, 2, view)), to keep it to minutes.
 - Metrics: precision / recall / F1 of the margin sign (and the ROC AUC of the probability)
   on the held-out objects' rows.
-- The shipped model (`make_default_model`): seed 0, 48 procedural objects, 16 views each,
-  `default_svm()` on at most 60 000 training rows; its training report is in the file's
-  metadata (`load_default_model().meta`).
+- The shipped model (`make_default_model`, or `mjxgrasp ivc-train --force`): seed 0, 48
+  procedural objects, 16 views each, tag labels, `default_svm()` (RFF) on at most 60 000
+  training rows; its training report is in the file's metadata (`load_default_model().meta`).
+  Why tags and not outcomes (results/ivc/grasp_points*.csv): the outcome-trained RFF
+  predicts its own labels far better (held-out AUC 0.93 against 0.73 for the tag model on
+  tags) but those labels describe 4 cm pinches, while the pipeline executes EGA5 plane
+  grasps and seeds its plane search at probabilities >= 0.5: with the outcome models no
+  top-5 plane grasp of the four IVC scenes was held over 10 RANSAC seeds, and the
+  magnifier got no seed at all, where the tag model holds 52 % of the canister's and 20 %
+  of the tape's. Tag OR outcome ('either') sits between them on both counts.
 """
 
 from __future__ import annotations
@@ -977,6 +984,8 @@ def set_object_pose(sim, pos, quat) -> None:
 
 
 LABEL_SOURCES = ("tags", "outcomes", "both", "either")
+SHIPPED_LABELS = "tags"  # label source of the shipped model (module docstring: why)
+SHIPPED_PER_VIEW = 32  # outcome-labelled rows per view of the shipped set
 
 
 def combine_labels(source: str, tags, outcomes: OutcomeLabels | None) -> tuple[np.ndarray, np.ndarray]:
@@ -1268,24 +1277,57 @@ def training_set(seed: int = 0, *, n_procedural: int = 48, views_per_object: int
     return ds, ol, seconds
 
 
-def make_default_model(path=svmm.DEFAULT_MODEL_PATH, *, seed: int = 0, n_procedural: int = 48,
-                       views_per_object: int = 16, svm: svmm.SVM | None = None,
-                       dataset: PatchDataset | None = None, max_train_rows: int = 60000,
-                       log: Callable[[str], None] | None = None) -> tuple[svmm.GraspPointModel, dict]:
-    """Build the dataset (or take `dataset`, which must be `build_dataset(seed, n_procedural=...,
-    views_per_object=...)`), train `svm` (default `default_svm()`) with key `seed`, and write
-    the model to `path` (the shipped model by default).
+def fit_grasp_model(ds: PatchDataset, outcomes: OutcomeLabels | None = None,
+                    source: str = "tags", *, svm: svmm.SVM | None = None, seed: int = 0,
+                    max_train_rows: int = 60000, outcome_config: OutcomeConfig | None = None
+                    ) -> tuple[svmm.GraspPointModel, dict]:
+    """`train` on a label source (`combine_labels`) with key `seed`; with outcome labels the
+    model is also scored against the other source on the same rows, and the agreement of the
+    two sources is reported. The model's metadata records all of it.
 
     Returns:
-      (model, report) as `train`.
+      (model, report): `train`'s report plus 'held_out_vs' {source: held-out scores} (the
+      training source first) and, with outcomes, 'agreement_tags_outcomes'.
     """
-    ds = dataset if dataset is not None else build_dataset(
-        seed, n_procedural=n_procedural, views_per_object=views_per_object, log=log)
-    model, report = train(ds, svm=svm or default_svm(), key=jax.random.key(seed),
-                          max_train_rows=max_train_rows)
-    meta = {"report": report, "dataset": {"seed": seed, "n_procedural": n_procedural,
-                                          "views_per_object": views_per_object,
-                                          "positives": float(tag_labels(ds).mean())}}
-    model = dataclasses.replace(model, meta=meta)
+    tags = tag_labels(ds)
+    labels, rows = combine_labels(source, tags, outcomes)
+    model, report = train(ds, svm=svm or default_svm(), key=jax.random.key(seed), labels=labels,
+                          rows=rows, max_train_rows=max_train_rows)
+    scored = {source: report["held_out"]}
+    if outcomes is not None:
+        for other in ("tags", "outcomes"):
+            if other != source:
+                scored[other] = held_out_scores(model, ds, combine_labels(other, tags, outcomes)[0],
+                                                rows)
+        report["agreement_tags_outcomes"] = agreement(tags[rows], np.asarray(outcomes.held)[rows])
+    report["held_out_vs"] = scored
+    ocfg = None
+    if outcome_config is not None:
+        ocfg = {**dataclasses.asdict(outcome_config), "approaches": list(outcome_config.approaches)}
+    meta = {"report": report, "labels": source,
+            "dataset": {**dict(ds.source), "positives": float(labels[rows].mean())},
+            "outcomes": ocfg}
+    return dataclasses.replace(model, meta=meta), report
+
+
+def make_default_model(path=svmm.DEFAULT_MODEL_PATH, *, seed: int = 0, n_procedural: int = 48,
+                       views_per_object: int = 16, labels: str = SHIPPED_LABELS,
+                       outcomes: OutcomeConfig | None = None, svm: svmm.SVM | None = None,
+                       dataset_path=None, outcomes_path=None, max_train_rows: int = 60000,
+                       log: Callable[[str], None] | None = None) -> tuple[svmm.GraspPointModel, dict]:
+    """Build (or reuse, see `training_set`) the database, label it with `labels` (outcomes of
+    `outcomes`, default `OutcomeConfig(per_view=SHIPPED_PER_VIEW)`), train `svm` (default
+    `default_svm()`) with key `seed` (`fit_grasp_model`) and write the model to `path` (the
+    shipped model by default; `mjxgrasp ivc-train --force` does the same).
+
+    Returns:
+      (model, report) as `fit_grasp_model`.
+    """
+    ocfg = None if labels == "tags" else (outcomes or OutcomeConfig(per_view=SHIPPED_PER_VIEW))
+    ds, ol, _ = training_set(seed, n_procedural=n_procedural, views_per_object=views_per_object,
+                             outcomes=ocfg, dataset_path=dataset_path,
+                             outcomes_path=outcomes_path, log=log)
+    model, report = fit_grasp_model(ds, ol, labels, svm=svm, seed=seed,
+                                    max_train_rows=max_train_rows, outcome_config=ocfg)
     svmm.save_grasp_model(path, model)
     return model, report
