@@ -109,7 +109,8 @@ def test_scene_end_to_end_executes_the_best_planes(tmp_path, capsys):
     outcomes = list(csv.DictReader(open(out / "outcomes.csv")))
     support = [float(r["support"]) for r in planes]
     assert len(planes) >= 2 and support == sorted(support, reverse=True)
-    assert 1 <= len(outcomes) <= 5 and [int(r["rank"]) for r in outcomes] == list(range(len(outcomes)))
+    ranks = [int(r["rank"]) for r in outcomes]
+    assert 1 <= len(outcomes) <= 5 and ranks == sorted(set(ranks))  # best reachable planes first
     assert all(r["code"] in ("R_g", "R_fe", "R_fl", "R_ft", "R_fh", "R_fc", "not_run", "unstable")
                for r in outcomes)
     from mjxgrasp import io

@@ -103,3 +103,21 @@ def test_empty_and_bad_planes():
         gr.GraspConfig(depth=-0.01)
     with pytest.raises(ValueError, match="unknown GraspConfig field"):
         CFG.replace(opening=0.1)
+
+
+def test_planes_reachable_only_from_below_are_passed_over(box_planes):
+    """With the table's up direction known, a plane whose grasp would approach upwards (from
+    under the table: the box's bottom face, found from its lower edges) gets no grasp, and
+    the next reachable planes take its place in rank order."""
+    up = np.array([0.0, 0.0, 1.0])
+    every = gr.plane_grasps(box_planes, CFG.replace(max_grasps=0))
+    rising = every.approach @ up > CFG.max_rise
+    reachable = gr.plane_grasps(box_planes, CFG.replace(max_grasps=0), up=up)
+    np.testing.assert_array_equal(reachable.pair_i, np.flatnonzero(~rising))
+    assert (reachable.approach @ up <= CFG.max_rise + 1e-12).all()
+    top = gr.plane_grasps(box_planes, CFG.replace(max_grasps=3), up=up)
+    np.testing.assert_array_equal(top.pair_i, np.flatnonzero(~rising)[:3])
+    # a downward normal (the outward normal of a bottom face) is always ruled out
+    flipped = type(box_planes)(**{**box_planes.__dict__,
+                                  "normal": np.tile([0.0, 0.0, -1.0], (box_planes.q, 1))})
+    assert gr.plane_grasps(flipped, CFG, up=up).m == 0

@@ -49,18 +49,25 @@ class GraspConfig:
       depth: [m] the gripper centre sits this far beyond the plane along the approach.
       clearance: [m] required margin between the narrow extent and the opening for `valid`.
       max_grasps: [grasps] grasps for the best this-many planes; 0 = every plane.
+      max_rise: [1] with a known `up` direction, a plane is reachable when its approach
+        satisfies n . up <= max_rise (sin 10 deg: from above or the side, never from below the
+        table: the paper keeps "the best hypothesis with respect to plane support and kinematic
+        restrictions"); unreachable planes are passed over.
     """
 
     delta_open: float = 0.10
     depth: float = 0.015
     clearance: float = 0.0
     max_grasps: int = 5
+    max_rise: float = 0.17364817766693033
 
     def __post_init__(self):
         for name in ("delta_open", "depth", "clearance"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"GraspConfig.{name} must be finite and >= 0 [m], got {v}")
+        if not -1.0 <= self.max_rise <= 1.0:
+            raise ValueError(f"GraspConfig.max_rise must be in [-1, 1], got {self.max_rise}")
         if not (isinstance(self.max_grasps, (int, np.integer)) and self.max_grasps >= 0):
             raise ValueError(f"GraspConfig.max_grasps must be an int >= 0, got {self.max_grasps!r}")
 
@@ -78,16 +85,19 @@ def default_config() -> GraspConfig:
     return GraspConfig()
 
 
-def plane_grasps(planes: Planes, cfg: GraspConfig | None = None) -> Grasps:
+def plane_grasps(planes: Planes, cfg: GraspConfig | None = None, up=None) -> Grasps:
     """One EGA5-style grasp per plane, best supported first.
 
     Args:
       planes: Planes from `mjxgrasp.ivc.planes.find_planes` (sorted by support).
       cfg: GraspConfig; `default_config()` if None.
+      up: (3,) unit vector away from the table (world frame of the planes), or None when
+        unknown: then every plane counts as reachable.
     Returns:
-      NumPy Grasps with M = min(Q, max_grasps) rows (M = Q when max_grasps = 0): approach
-      n = -normal, closing axis e2 (minor in-plane eigenvector), a = n x e2, position
-      centre + depth n, delta = delta_open, ega = EGA5, pair_i = plane rank, pair_j = seed.
+      NumPy Grasps for the best min(reachable, max_grasps) reachable planes (all of them when
+      max_grasps = 0): approach n = -normal, closing axis e2 (minor in-plane eigenvector),
+      a = n x e2, position centre + depth n, delta = delta_open, ega = EGA5, pair_i = the
+      plane's rank in `planes`, pair_j = its seed.
     Raises:
       ValueError: planes with inconsistent shapes or non-finite normals/centres/eigenvectors.
 
@@ -104,10 +114,15 @@ def plane_grasps(planes: Planes, cfg: GraspConfig | None = None) -> Grasps:
         got = np.shape(getattr(planes, name))
         if q < 0 or got != shape:
             raise ValueError(f"Planes.{name} must have shape {shape} (Q planes), got {got}")
-    m = q if cfg.max_grasps == 0 else min(q, cfg.max_grasps)
-    normal = normal[:m]
-    centre = np.asarray(planes.centre, np.float64)[:m]
-    vec = np.asarray(planes.eigenvectors, np.float64)[:m]
+    rank = np.arange(q)
+    if up is not None and q:
+        u = np.asarray(up, np.float64).reshape(3)
+        rank = rank[(-normal @ (u / np.linalg.norm(u))) <= cfg.max_rise]
+    if cfg.max_grasps:
+        rank = rank[:cfg.max_grasps]
+    normal = normal[rank]
+    centre = np.asarray(planes.centre, np.float64)[rank]
+    vec = np.asarray(planes.eigenvectors, np.float64)[rank]
     for name, arr in (("normal", normal), ("centre", centre), ("eigenvectors", vec)):
         bad = ~np.isfinite(arr).all(axis=tuple(range(1, arr.ndim)))
         if bad.any():
@@ -118,6 +133,6 @@ def plane_grasps(planes: Planes, cfg: GraspConfig | None = None) -> Grasps:
     e2 = e2 - np.sum(e2 * n, axis=1, keepdims=True) * n  # exactly in-plane (PCA is already)
     e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
     a = np.cross(n, e2)
-    valid = np.asarray(planes.extent, np.float64)[:m, 1] + cfg.clearance <= cfg.delta_open
+    valid = np.asarray(planes.extent, np.float64)[rank, 1] + cfg.clearance <= cfg.delta_open
     return make_grasps(centre + cfg.depth * n, n, a, EGA5, cfg.delta_open,
-                       pair_i=np.arange(m), pair_j=np.asarray(planes.seed)[:m], valid=valid)
+                       pair_i=rank, pair_j=np.asarray(planes.seed)[rank], valid=valid)

@@ -96,8 +96,20 @@ class IvcResult:
     seconds: dict
 
 
+def up_of(seg, rig: StereoRig, up=None):
+    """The direction away from the table in the rig's world frame: `up` if given, else the
+    normal of the table plane the segmentation fitted (it points to the camera side), else
+    None (unknown: no plane is ruled out as unreachable)."""
+    if up is not None:
+        return np.asarray(up, float)
+    plane = np.asarray(seg.plane, float)
+    if np.all(np.isfinite(plane)):
+        return rig.rotate_to_world(plane[:3][None])[0]
+    return None
+
+
 def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
-              params: IvcParams | None = None, seed: int = 0) -> IvcResult:
+              params: IvcParams | None = None, seed: int = 0, up=None) -> IvcResult:
     """Run the second paper on one calibrated stereo pair (module docstring).
 
     Args:
@@ -107,6 +119,9 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
       fixation: (2,) left-image pixel of the fixated object (default: the image centre).
       params: `IvcParams`.
       seed: seed of the plane search's RANSAC (and of the random seeding strategy).
+      up: (3,) direction away from the table in the rig's world frame, which rules out
+        planes reachable only from below (`ivc.grasps`); default: the normal of the table
+        plane that segmentation fits, if it fits one.
     Raises:
       ValueError: no object, no contours, no contour matches, or too few wireframe points.
     """
@@ -154,7 +169,7 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
     prob_map, point_prob, is_max = timed("grasp_points", grasp_points)
     planes = timed("planes", planes_mod.find_planes, wf.points, wf.contour, point_prob, is_max,
                    np.random.default_rng(seed), strategy=p.strategy, cfg=p.planes)
-    grasps = timed("grasps", grasps_mod.plane_grasps, planes, p.grasps)
+    grasps = timed("grasps", grasps_mod.plane_grasps, planes, p.grasps, up=up_of(seg, rig, up))
     return IvcResult(segmentation=seg, left_contours=lc, right_contours=rc, wireframe=wf,
                      prob_map=prob_map, point_prob=point_prob, is_local_max=is_max,
                      planes=planes, grasps=grasps, seconds=t)
@@ -181,6 +196,6 @@ def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None
     ids, names = object_bodies(mj_model)
     fix = fixation_of(rig, mj_model, data, ids[0])
     res = ivc_frame(frame.left, frame.right, rig, model=model, fixation=fix, params=params,
-                    seed=run_seed)
+                    seed=run_seed, up=(0.0, 0.0, 1.0))  # the scenes' world: z up, table at 0
     return res, {"frame": frame, "rig": rig, "model": mj_model, "data": data,
                  "target": names[0]}
