@@ -95,3 +95,28 @@ def test_paper_reference_follows_spec_counting():
             assert r["tested"] * 8 == r["hypotheses"] and r["success"] <= r["tested"]
     for scene, n in (("plate", 108), ("cup", 208), ("cup_knife", 260), ("box_cup_bottle", 482)):
         assert ref[(scene, "none")]["hypotheses"] == 8 * math.comb(n, 2)
+
+
+def test_run_full_executes_every_hypothesis_of_all_eight(tmp_path, capsys, monkeypatch):
+    """`mjxgrasp run --full` on a small primitive set (the vision stage replaced): all 8 cue
+    combinations, executed == hypotheses == Table II in each, and the archive written."""
+    import mjxgrasp.vision.extract as extract
+    from conftest import random_primitives
+
+    prims = random_primitives(np.random.default_rng(3), 14, extent=0.06, k=2,
+                              viewpoint=(0.0, -0.5, 0.6))
+    prims = type(prims)(**{**prims.__dict__, "position": prims.position + [0, 0, 0.07]})
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (prims, {}))
+    assert cli.main(["run", "--scene", "cup", "--backend", "c", "--full",
+                     "--out-dir", str(tmp_path)]) == 0
+    t1 = {r["cues"]: r for r in csv.DictReader(open(tmp_path / "table1.csv"))}
+    assert set(t1) == set(hypotheses.CUES)
+    assert int(t1["none"]["executed"]) == int(t1["none"]["hypotheses"]) == 8 * math.comb(14, 2)
+    for r in t1.values():
+        assert int(r["executed"]) == int(r["hypotheses"])
+    full = pipeline.load_full(tmp_path / "cup.s0.npz")
+    assert full["code"].shape == (8 * math.comb(14, 2),) and not list(tmp_path.glob("*.partial"))
+    run = pipeline.run_from_full(tmp_path / "cup.s0.npz")
+    again = {r["cues"]: r for r in pipeline.table1_rows(run)}
+    for c, r in t1.items():
+        assert str(again[c]["success_rg"]) == r["success_rg"]

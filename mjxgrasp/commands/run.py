@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="physics engine: mjx, c (MuJoCo C, threaded) or auto (mjx on an accelerator, else c)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
+    p.add_argument("--full", action="store_true",
+                   help="execute every hypothesis of all eight cue combinations (the ungrouped "
+                        "ones too: ~120 000 grasps on the cup; resumable, early exit in C)")
     p.add_argument("--out-dir", default="out/run", help="where to write the CSVs (default out/run)")
 
 
@@ -52,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.scene not in list_scenes():
         raise ValueError(f"unknown scene {args.scene!r}; known: {', '.join(list_scenes())}")
-    cues = parse_cue_list(args.cues)
+    cues = pipeline.ALL_CUES if args.full else parse_cue_list(args.cues)
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     out = output_dir("--out-dir", args.out_dir)
     backend = execute.resolve_backend(args.backend)
@@ -71,16 +74,30 @@ def run(args: argparse.Namespace) -> int:
         bar.total = total
         bar.update(n)
 
-    result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
-                                geometry=cfg, primitives=prims, progress=progress)
+    out.mkdir(parents=True, exist_ok=True)
+    checkpoint = out / f"{args.scene}.s{args.seed}.partial" if args.full else None
+    try:
+        result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
+                                    geometry=cfg, primitives=prims, progress=progress,
+                                    early_exit=args.full and backend == "c",
+                                    checkpoint=checkpoint)
+    except KeyboardInterrupt:
+        if checkpoint is None:
+            raise
+        from mjxgrasp.commands._common import Interrupted
+
+        raise Interrupted(f"interrupted; the finished grasps are kept in {checkpoint} (run the "
+                          "same command again to resume)") from None
     bar.close()
     t2, t1 = pipeline.table2_rows(result), pipeline.table1_rows(result)
-    out.mkdir(parents=True, exist_ok=True)
     with atomic_output(out / "primitives.npz") as tmp:
         io.save_primitives(tmp, prims)
     write_csv(out / "table2.csv", t2)
     write_csv(out / "outcomes.csv", pipeline.outcome_rows(result))
     write_csv(out / "table1.csv", t1)
+    if args.full:
+        pipeline.save_full(out / f"{args.scene}.s{args.seed}.npz", result)
+        checkpoint.unlink(missing_ok=True)
     print("Table II: generated hypotheses")
     print_table(t2, ["cues", "pairs", "hypotheses"])
     print("\nTable I: executed (per hypothesis: successes/tested; per pair: pairs with a success/pairs)")
