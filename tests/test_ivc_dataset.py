@@ -27,7 +27,7 @@ def test_object_set_is_seeded_and_split_by_object():
     a, b = dataset.training_objects(3, 16), dataset.training_objects(3, 16)
     assert a == b and a != dataset.training_objects(4, 16)
     names = [o.name for o in a]
-    assert len(set(names)) == len(names) == 9 + 16
+    assert len(set(names)) == len(names) == len(objects.CATALOG) + 16
     held = {o.name for o in a if o.held_out}
     assert set(dataset.HELD_OUT_KINDS) <= held
     proc = [o for o in a if o.family not in objects.CATALOG]

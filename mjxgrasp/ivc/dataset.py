@@ -85,6 +85,11 @@ Choices where the paper is silent:
   top-5 plane grasp of the four IVC scenes was held over 10 RANSAC seeds, and the
   magnifier got no seed at all, where the tag model holds 52 % of the canister's and 20 %
   of the tape's. Tag OR outcome ('either') sits between them on both counts.
+  The shipped file was trained (commit 98c4702) when the catalog had 9 kinds and `plate`
+  was the 25 cm plate now called `dinner_plate`; the catalog now also has the 8 cm
+  saucer (`plate`, its outer rim band tagged). Both plates are training objects, not held
+  out, so the held-out scores in its metadata are those of the same held-out objects;
+  `ivc-train --force` now builds 10 catalog kinds (58 objects) and would give another file.
 """
 
 from __future__ import annotations
@@ -187,13 +192,19 @@ def _rim(part: str, top: float) -> PartTag:
 
 _NARROW = "narrow_faces"
 _BOTTLE_BODY_TOP = 0.150  # m, where the catalog bottle's shoulder starts (objects._bottle)
-_PLATE_RIM_OUT = 0.125  # m, outer radius of the catalog plate's rim (objects._plate)
+
+
+def _plate_rim(design: objects.PlateDesign) -> PartTag:
+    """The outer band of a plate's rim (`_PLATE_RIM_BAND`, at most half the rim's width)."""
+    return PartTag("rim", "r", design.diameter / 2 - min(_PLATE_RIM_BAND, design.rim_width / 2))
+
 
 # (tags, rests) of the catalog kinds; rests are repeated to weight them
 _CATALOG_TAGS: dict[str, tuple[tuple[PartTag, ...], tuple[str, ...]]] = {
     "cup": ((PartTag("handle"), _rim("wall", objects.info("cup").height)),
             ("up", "up", "up", "side", "flip")),
-    "plate": ((PartTag("rim", "r", _PLATE_RIM_OUT - _PLATE_RIM_BAND),), ("up",)),
+    "plate": ((_plate_rim(objects.PLATE),), ("up",)),
+    "dinner_plate": ((_plate_rim(objects.DINNER_PLATE),), ("up",)),
     "knife": ((PartTag("handle"),), ("up",)),
     "cereal_box": ((PartTag("box", _NARROW),), ("up", "up", "side", "face_y")),
     "bottle": ((PartTag("neck"), PartTag("body", "z", _BOTTLE_BODY_TOP)), ("up", "up", "side")),
@@ -276,6 +287,8 @@ def training_objects(seed: int = 0, n_procedural: int = 48) -> tuple[TrainingObj
     rng = np.random.default_rng(seed)
     out = []
     for kind in objects.kinds():
+        if kind not in _CATALOG_TAGS:
+            raise KeyError(f"catalog kind {kind!r} has no part tags (ivc.dataset._CATALOG_TAGS)")
         tags, rests = _CATALOG_TAGS[kind]
         out.append(TrainingObject(kind, kind, (), ((1, 1, 1, 1), (1, 1, 1, 1)), tags, rests,
                                   kind in HELD_OUT_KINDS))
