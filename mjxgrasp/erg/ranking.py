@@ -1,0 +1,602 @@
+"""Learning which feature relations predict success (ERG sec. III, Fig. 2; its future work).
+
+The paper's cognitive loop receives a reinforcement for every grasp it tries and should learn
+from it "which feature relations become associated to successful grasps". This module is that
+learner: per hypothesis, a vector of what the system knows BEFORE acting (`features`), a small
+MLP trained with optax on executed outcomes (`fit`), a score to rank the hypotheses of a new
+scene (`score`), and an online update from each new reinforcement (`update`). It also defines
+the two baselines the learned order is measured against (`heuristic_order`, `random_order`).
+
+The pool. A scene's hypotheses are the ungrouped set, 8 per unordered primitive pair, in the
+order of `erg.cues.generate(prims, "none")` (pair-major, pairs i < j row-major): every cue
+combination's hypotheses are among them (`Pool.level` says which cue filter would have picked
+each one). Hypotheses with `valid == False` are never ranked.
+
+Features (`FEATURES`, F = 23; all from the primitives, the relations, the groups and the grasp
+frame, nothing from physics):
+  cop, col, coc        the pair's relation values (primitive level, `erg.relations`);
+  cop_g, coc_g         the small-group minima the grouped cue filters threshold
+                       (`grouping.group_min`), clipped to [0, 1];
+  plane_ok             1 where the pair defines a plane;
+  group_i, group_j     log(1 + size) of the large groups of the gripper's primitive (`pair_i`)
+                       and of the other one (0 for a primitive outside every large group);
+  same_group           1 when both are in the same large group;
+  ega1 .. ega5         the EGA type, one-hot;
+  approach_z           n . z, the approach against the table normal (-1 = straight down);
+  normal_z             a . z, the finger-plane normal against the table normal;
+  height               p_z, the gripper centre above the table (z = 0) [m];
+  clearance            lowest point of the gripper's boxes (palm and both fingers at the
+                       initial opening) at the pre-grasp and at the target pose, above the
+                       table [m]: the embodiment's own shape (`mjxgrasp.sim.gripper`), the
+                       "knowledge about its embodiment" the paper assumes;
+  distance             |Lambda_i - Lambda_j| [m];
+  density_2cm, density_5cm   log(1 + primitives within a cube of half-size 2 / 5 cm around p);
+  corridor             log(1 + primitives within 1.5 cm cubes at 4 points of the approach
+                       path p - t L n, t in {1/4, 1/2, 3/4, 1}, L the pre-grasp distance);
+  top_gap              highest primitive within 3 cm of p horizontally, minus p_z [m] (0 when
+                       there is none): how far below the local top the grasp sits.
+Densities are counted on a 5 mm voxel grid (integral volume), the top on a 5 mm height map,
+so a scene of a million hypotheses is featurised in about a second.
+
+The model (`RankModel`): standardised features -> Dense(H) -> tanh -> Dense(H) -> tanh ->
+Dense(2), two logits: P(R_g) (the paper's reinforcement) and P(held) (R_g and the object
+lifted and still held: the strict success, which is what clears a table). The ranking score
+is P(held). Loss: the mean of the two heads' binary cross-entropies, each training row
+weighted so that every training scene weighs the same; AdamW (`optax.adamw`) on minibatches
+drawn by `jax.random` inside one jitted `lax.scan`: the same seed gives bit-identical
+parameters (`fit`). Defaults H = 32, 3000 steps of 1024 rows, learning rate 3e-3, weight decay
+1e-4: 2 k parameters, a 20 kB file (`save` / `load`; the shipped one is
+`mjxgrasp/data/ranking.npz`, `load_default`).
+
+Online update (`update`): a few plain SGD steps on the binary cross-entropy of the rows just
+observed (the reinforcements of the current episode), all parameters, the standardisation
+frozen. A failure lowers the score of the hypothesis tried and of those with similar
+features; a success raises them (`tests/test_ranking.py` checks the direction).
+
+Baselines (the paper gives no order within a cue selection):
+  heuristic  the paper's cue filters as a priority: hypotheses picked by gr+pl+col first, then
+             gr+pl, then gr+col, then gr, then the rest (the order of the paper's Table I
+             precision); within a level a seeded random permutation (`heuristic_order`);
+  random     a seeded permutation of all valid hypotheses (`random_order`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from mjxgrasp.config import GeometryConfig, default_config
+from mjxgrasp.erg import cues as cue_mod
+from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
+from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, EGA5, Grasps, Primitives3D
+
+FEATURES = ("cop", "col", "coc", "cop_g", "coc_g", "plane_ok", "group_i", "group_j",
+            "same_group", "ega1", "ega2", "ega3", "ega4", "ega5", "approach_z", "normal_z",
+            "height", "clearance", "distance", "density_2cm", "density_5cm", "corridor",
+            "top_gap")
+# Priority of the heuristic order: the cue combinations by the paper's Table I precision.
+HEURISTIC_LEVELS = ("gr+pl+col", "gr+pl", "gr+col", "gr")
+FORMAT = "mjxgrasp.erg.ranking"
+VERSION = 1
+DEFAULT_MODEL_PATH = pathlib.Path(__file__).resolve().parent.parent / "data" / "ranking.npz"
+
+_VOXEL = 0.005  # m, density grid and height map cell
+_NEAR, _FAR = 0.02, 0.05  # m, half-sizes of the density cubes
+_CORRIDOR = 0.015  # m, half-size of the corridor cubes
+_CORRIDOR_T = (0.25, 0.5, 0.75, 1.0)  # fractions of the pre-grasp distance
+_TOP_RADIUS = 0.03  # m, horizontal reach of top_gap
+_APPROACH_DIST = 0.10  # m, default pre-grasp distance (SimConfig.approach_dist)
+_SCORE_CHUNK = 1 << 18  # rows per jitted scoring call (smaller sets: padded to a power of 2)
+_PAD_PRIMITIVES = 64  # relations are computed on sets padded to a multiple of this
+_MIN_BUFFER = 16  # online update buffers are padded to a power of 2, at least this
+ONLINE_LR = 0.05
+ONLINE_STEPS = 5
+
+
+# -- the pool and its features ------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Pool:
+    """Every hypothesis of one primitive set, with its features (NumPy).
+
+    Fields:
+      grasps: `Grasps` (M = 8 C(N, 2)), the order of `cues.generate(prims, "none")`.
+      features: (M, F) float32, columns `FEATURES`.
+      level: (M,) int, heuristic priority: index into `HEURISTIC_LEVELS` of the first cue
+        combination that picks the hypothesis, len(HEURISTIC_LEVELS) for the rest.
+    """
+
+    grasps: Grasps
+    features: np.ndarray
+    level: np.ndarray
+
+    @property
+    def m(self) -> int:
+        return self.grasps.m
+
+
+def pair_index(i, j, n: int) -> np.ndarray:
+    """Row-major index of the unordered pair (i, j), i != j, among the C(n, 2) pairs i < j."""
+    i, j = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
+    return i * n - i * (i + 1) // 2 + (j - i - 1)
+
+
+def make_pool(prims: Primitives3D, cfg: GeometryConfig | None = None, *,
+              approach_dist: float = _APPROACH_DIST, with_features: bool = True) -> Pool:
+    """All hypotheses of `prims` with their features and heuristic levels (module docstring).
+
+    `approach_dist` [m]: the pre-grasp distance of the execution protocol (corridor and
+    clearance features). `with_features=False` leaves `features` empty, (M, 0): all the
+    heuristic and random orders need.
+    """
+    cfg = cfg or default_config()
+    ctx = cue_mod.Context(prims, cfg, padded_relations(prims, cfg))
+    grasps = cue_mod.generate(prims, "none", cfg, rel=ctx.rel)
+    feats = (features(prims, grasps, ctx, approach_dist=approach_dist) if with_features
+             else np.zeros((grasps.m, 0), np.float32))
+    n = prims.n
+    level = np.full(grasps.m, len(HEURISTIC_LEVELS), np.int64)
+    for k, name in reversed(list(enumerate(HEURISTIC_LEVELS))):
+        sel = ctx.select(cue_mod.parse_cues(name))
+        if sel.pairs:
+            rows = (HYPOTHESES_PER_PAIR * pair_index(sel.pair_i, sel.pair_j, n)[:, None]
+                    + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
+            level[rows] = k
+    return Pool(grasps=grasps, features=feats, level=level)
+
+
+def padded_relations(prims: Primitives3D, cfg: GeometryConfig | None = None):
+    """`erg.relations.relations` of `prims`, computed on the set padded to a multiple of
+    `_PAD_PRIMITIVES` primitives (copies of the last one) and cut back to N x N: the values of
+    the real pairs are the same, and a loop that sees a few more or fewer primitives each time
+    reuses one compiled program instead of compiling one per N."""
+    from mjxgrasp.erg.relations import relations, to_numpy
+    from mjxgrasp.types import Relations
+
+    n = prims.n
+    m = max(_PAD_PRIMITIVES, -(-n // _PAD_PRIMITIVES) * _PAD_PRIMITIVES)
+    if n == 0 or m == n:
+        return to_numpy(relations(prims, cfg))
+    pad = lambda a: np.concatenate([a, np.repeat(a[-1:], m - n, axis=0)])  # noqa: E731
+    big = dataclasses.replace(prims, **{k: pad(np.asarray(getattr(prims, k)))
+                                        for k in ("position", "direction", "xy", "theta",
+                                                  "color", "phase", "object_id")},
+                              neighbors=np.full((m, 0), -1, np.int64))
+    rel = to_numpy(relations(big, cfg))
+    return Relations(**{k: getattr(rel, k)[:n, :n] for k in ("cop", "col", "coc", "plane_ok")})
+
+
+def features(prims: Primitives3D, grasps: Grasps, ctx: "cue_mod.Context | None" = None, *,
+             approach_dist: float = _APPROACH_DIST) -> np.ndarray:
+    """(M, F) float32 features of `grasps` made from `prims` (module docstring; any subset of
+    the pool, e.g. a cue combination's hypotheses). `ctx`: the primitives' `cues.Context`
+    (relations and groups), made here if None."""
+    ctx = ctx or cue_mod.Context(prims, default_config())
+    rel, groups = ctx.rel, ctx.groups
+    cop_g, coc_g = ctx.group_min
+    gi = np.asarray(grasps.pair_i, np.int64)
+    gj = np.asarray(grasps.pair_j, np.int64)
+    ega = np.asarray(grasps.ega)
+    p = np.asarray(grasps.position, np.float64)
+    n = np.asarray(grasps.approach, np.float64)
+    a = np.asarray(grasps.normal, np.float64)
+    delta = np.asarray(grasps.delta, np.float64)
+    pos = np.asarray(prims.position, np.float64)
+    label = np.asarray(groups.large)
+    size = np.asarray(groups.size)
+    gsize = np.where(label >= 0, size[np.maximum(label, 0)] if size.size else 0, 0)
+    m = grasps.m
+    f = np.empty((m, len(FEATURES)), np.float32)
+    col = {name: k for k, name in enumerate(FEATURES)}
+    f[:, col["cop"]] = np.asarray(rel.cop)[gi, gj]
+    f[:, col["col"]] = np.asarray(rel.col)[gi, gj]
+    f[:, col["coc"]] = np.asarray(rel.coc)[gi, gj]
+    f[:, col["cop_g"]] = np.clip(cop_g[gi, gj], 0.0, 1.0)
+    f[:, col["coc_g"]] = np.clip(coc_g[gi, gj], 0.0, 1.0)
+    f[:, col["plane_ok"]] = np.asarray(rel.plane_ok)[gi, gj]
+    f[:, col["group_i"]] = np.log1p(gsize[gi])
+    f[:, col["group_j"]] = np.log1p(gsize[gj])
+    f[:, col["same_group"]] = (label[gi] >= 0) & (label[gi] == label[gj])
+    for e, name in zip((EGA1, EGA2, EGA3, EGA4, EGA5), ("ega1", "ega2", "ega3", "ega4", "ega5")):
+        f[:, col[name]] = ega == e
+    f[:, col["approach_z"]] = n[:, 2]
+    f[:, col["normal_z"]] = a[:, 2]
+    f[:, col["height"]] = p[:, 2]
+    f[:, col["clearance"]] = np.minimum(gripper_low_point(p, n, a, delta),
+                                        gripper_low_point(p - approach_dist * n, n, a, delta))
+    f[:, col["distance"]] = np.linalg.norm(pos[gi] - pos[gj], axis=1)
+    grid = _DensityGrid(pos, max(_FAR, _CORRIDOR))
+    f[:, col["density_2cm"]] = np.log1p(grid.count(p, _NEAR))
+    f[:, col["density_5cm"]] = np.log1p(grid.count(p, _FAR))
+    corridor = sum(grid.count(p - t * approach_dist * n, _CORRIDOR) for t in _CORRIDOR_T)
+    f[:, col["corridor"]] = np.log1p(corridor)
+    f[:, col["top_gap"]] = _top_gap(pos, p)
+    return f
+
+
+def gripper_low_point(p, n, a, delta) -> np.ndarray:
+    """(M,) lowest z [m] of the gripper's palm and finger boxes with the gripper centre at p
+    (M, 3), approach n, finger-plane normal a (M, 3) and opening delta (M,) (`sim.gripper`)."""
+    from mjxgrasp.sim import gripper as G
+
+    c = np.cross(a, n)  # the gripper's x axis (closing line)
+    cz, az, nz = np.abs(c[:, 2]), np.abs(a[:, 2]), np.abs(n[:, 2])
+    fx, fy, fz = G.FINGER_HALF
+    finger_z = G.TIP_EXT - fz
+    palm_z = G.TIP_EXT - 2 * fz - G.PALM_HALF[2]
+    low = np.full(p.shape[0], np.inf)
+    half0 = np.clip(delta, 0.0, G.MAX_OPENING) / 2
+    boxes = [(0.0 * half0, palm_z, G.PALM_HALF)] + [(s * (half0 + fx), finger_z, G.FINGER_HALF)
+                                                     for s in (-1.0, 1.0)]
+    for off_x, off_z, (hx, hy, hz) in boxes:
+        centre_z = p[:, 2] + c[:, 2] * off_x + n[:, 2] * off_z
+        low = np.minimum(low, centre_z - (cz * hx + az * hy + nz * hz))
+    return low
+
+
+class _DensityGrid:
+    """Primitive counts in axis-aligned cubes, from an integral volume of 5 mm voxels."""
+
+    def __init__(self, points: np.ndarray, reach: float):
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        if pts.shape[0] == 0:
+            pts = np.zeros((1, 3)) + 1e6  # nothing anywhere near
+        self.origin = (pts.min(0) - reach - 2 * _VOXEL).astype(np.float32)
+        shape = np.ceil((pts.max(0) + reach + 2 * _VOXEL - self.origin) / _VOXEL).astype(int) + 1
+        idx = np.floor((pts - self.origin) / _VOXEL).astype(int)
+        vol = np.zeros(shape, np.int32)
+        np.add.at(vol, tuple(idx.T), 1)
+        integral = np.zeros(shape + 1, np.int32)
+        integral[1:, 1:, 1:] = vol.cumsum(0).cumsum(1).cumsum(2)
+        self.flat = integral.ravel()
+        self.shape = shape
+        self.stride = np.array([(shape[1] + 1) * (shape[2] + 1), shape[2] + 1, 1], np.int64)
+
+    def count(self, q: np.ndarray, half: float) -> np.ndarray:
+        """(M,) number of points in the cube [q - half, q + half] (to a voxel)."""
+        u = (np.asarray(q, np.float32) - self.origin) * np.float32(1.0 / _VOXEL)
+        h = np.float32(half / _VOXEL)
+        hi_lim = self.shape.astype(np.float32)
+        lo = np.clip(np.floor(u - h), 0, hi_lim).astype(np.int64) * self.stride
+        hi = np.clip(np.floor(u + h) + 1, 0, hi_lim).astype(np.int64) * self.stride
+        (x0, y0, z0), (x1, y1, z1) = lo.T, hi.T
+        s = self.flat
+        return (s[x1 + y1 + z1] - s[x0 + y1 + z1] - s[x1 + y0 + z1] - s[x1 + y1 + z0]
+                + s[x0 + y0 + z1] + s[x0 + y1 + z0] + s[x1 + y0 + z0] - s[x0 + y0 + z0])
+
+
+def _top_gap(pos: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(M,) highest primitive within `_TOP_RADIUS` of p in x-y (a square) minus p_z, 0 if none."""
+    from scipy.ndimage import maximum_filter
+
+    if pos.shape[0] == 0:
+        return np.zeros(p.shape[0], np.float32)
+    r = int(round(_TOP_RADIUS / _VOXEL))
+    origin = pos[:, :2].min(0) - (r + 1) * _VOXEL
+    shape = np.ceil((pos[:, :2].max(0) + (r + 1) * _VOXEL - origin) / _VOXEL).astype(int) + 1
+    hmap = np.full(shape, -np.inf)
+    idx = np.floor((pos[:, :2] - origin) / _VOXEL).astype(int)
+    np.maximum.at(hmap, tuple(idx.T), pos[:, 2])
+    hmap = maximum_filter(hmap, size=2 * r + 1, mode="constant", cval=-np.inf)
+    q = np.floor((p[:, :2] - origin) / _VOXEL).astype(int)
+    inside = np.all((q >= 0) & (q < shape), axis=1)
+    top = np.full(p.shape[0], -np.inf)
+    top[inside] = hmap[q[inside, 0], q[inside, 1]]
+    return np.where(np.isfinite(top), top - p[:, 2], 0.0).astype(np.float32)
+
+
+# -- baselines -------------------------------------------------------------------------------
+
+
+def random_order(valid: np.ndarray, seed: int) -> np.ndarray:
+    """Indices of the valid hypotheses in a seeded random order (numpy PCG64)."""
+    rows = np.flatnonzero(np.asarray(valid, bool))
+    return rows[np.random.default_rng(seed).permutation(rows.size)]
+
+
+def heuristic_order(level: np.ndarray, valid: np.ndarray, seed: int) -> np.ndarray:
+    """Indices of the valid hypotheses by cue level (`Pool.level`, lowest first), ties in a
+    seeded random order (the paper gives none within a selection)."""
+    rows = random_order(valid, seed)
+    return rows[np.argsort(np.asarray(level)[rows], kind="stable")]
+
+
+def learned_order(model: "RankModel", feats: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Indices of the valid hypotheses by decreasing P(held); ties by index."""
+    rows = np.flatnonzero(np.asarray(valid, bool))
+    s = score(model, feats[rows])
+    return rows[np.argsort(-s, kind="stable")]
+
+
+def baseline_candidates(prims: Primitives3D, method: str, seed, k: int = 4096,
+                        cfg: GeometryConfig | None = None) -> tuple[np.ndarray, Grasps]:
+    """The first valid hypotheses (up to k) of the pool in the order of 'heuristic' or
+    'random', without generating the whole pool: what the reflex loop needs of a baseline.
+
+    The same orders as `heuristic_order` / `random_order` in distribution (not draw for draw):
+    the cue-level hypotheses by level, ties in a seeded order, then uniformly drawn rows of the
+    rest; invalid ones dropped. Returns (rows: indices into the pool order, their Grasps).
+    """
+    from mjxgrasp import frames
+    from mjxgrasp.erg.egas import egas
+
+    if method not in ("heuristic", "random"):
+        raise ValueError(f"method must be 'heuristic' or 'random', got {method!r}")
+    cfg = cfg or default_config()
+    n = prims.n
+    total = HYPOTHESES_PER_PAIR * (n * (n - 1) // 2)
+    empty = np.zeros(0, np.int64)
+    if total == 0:
+        return empty, frames.to_numpy(egas(prims, empty, empty, cfg))
+    rng = np.random.default_rng(seed)
+    grouped = empty
+    if method == "heuristic":
+        ctx = cue_mod.Context(prims, cfg, padded_relations(prims, cfg))
+        rows, levels = [], []
+        for lvl, name in enumerate(HEURISTIC_LEVELS):
+            sel = ctx.select(cue_mod.parse_cues(name))
+            r = (HYPOTHESES_PER_PAIR * pair_index(sel.pair_i, sel.pair_j, n)[:, None]
+                 + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
+            rows.append(r)
+            levels.append(np.full(r.size, lvl))
+        rows, levels = np.concatenate(rows), np.concatenate(levels)
+        tie = rng.permutation(rows.size)
+        order = np.lexsort((tie, levels))
+        rows = rows[order]
+        _, first = np.unique(rows, return_index=True)  # each row at its best level
+        grouped = rows[np.sort(first)]
+    extra = min(total - grouped.size, k + grouped.size)
+    rest = rng.choice(total, size=min(total, extra + grouped.size), replace=False)
+    rest = rest[~np.isin(rest, grouped)][:extra]
+    rows = np.concatenate([grouped, rest]).astype(np.int64)
+    iu, ju = np.triu_indices(n, 1)
+    pair, kk = rows // HYPOTHESES_PER_PAIR, rows % HYPOTHESES_PER_PAIR
+    up, inv = np.unique(pair, return_inverse=True)
+    g = frames.to_numpy(egas(prims, iu[up], ju[up], cfg))
+    from mjxgrasp.types import take
+
+    cand = take(g, HYPOTHESES_PER_PAIR * inv.reshape(-1) + kk)
+    ok = np.flatnonzero(np.asarray(cand.valid, bool))[:k]
+    return rows[ok], take(cand, ok)
+
+
+# -- the model -------------------------------------------------------------------------------
+
+
+@functools.partial(jax.tree_util.register_dataclass,
+                   data_fields=["mean", "scale", "w1", "b1", "w2", "b2", "w3", "b3"],
+                   meta_fields=[])
+@dataclasses.dataclass(frozen=True)
+class RankModel:
+    """The success predictor: standardisation + a 2-hidden-layer tanh MLP with two logits.
+
+    Fields (F features, H hidden units):
+      mean, scale: (F,) feature standardisation (training rows; scale 1 for a constant one).
+      w1 (F, H), b1 (H,), w2 (H, H), b2 (H,), w3 (H, 2), b3 (2,): the layers; logit 0 is
+        R_g, logit 1 is held.
+    """
+
+    mean: jax.Array
+    scale: jax.Array
+    w1: jax.Array
+    b1: jax.Array
+    w2: jax.Array
+    b2: jax.Array
+    w3: jax.Array
+    b3: jax.Array
+
+    @property
+    def params(self) -> dict:
+        return {k: getattr(self, k) for k in ("w1", "b1", "w2", "b2", "w3", "b3")}
+
+    def with_params(self, params: dict) -> "RankModel":
+        return dataclasses.replace(self, **params)
+
+
+_ARRAYS = ("mean", "scale", "w1", "b1", "w2", "b2", "w3", "b3")
+
+
+def _logits(params: dict, mean, scale, x):
+    h = jnp.tanh(((x - mean) / scale) @ params["w1"] + params["b1"])
+    h = jnp.tanh(h @ params["w2"] + params["b2"])
+    return h @ params["w3"] + params["b3"]
+
+
+def _loss(params, mean, scale, x, y, w):
+    """Weighted mean over rows of the two heads' mean binary cross-entropy; y (B, 2) in {0, 1}."""
+    z = _logits(params, mean, scale, x)
+    bce = optax.sigmoid_binary_cross_entropy(z, y).mean(-1)
+    return jnp.sum(w * bce) / jnp.maximum(jnp.sum(w), 1e-12)
+
+
+def _init(key, n_features: int, hidden: int) -> dict:
+    k1, k2, k3 = jax.random.split(key, 3)
+    glorot = jax.nn.initializers.glorot_normal()
+    return {"w1": glorot(k1, (n_features, hidden)), "b1": jnp.zeros(hidden),
+            "w2": glorot(k2, (hidden, hidden)), "b2": jnp.zeros(hidden),
+            "w3": glorot(k3, (hidden, 2)) * 0.1, "b3": jnp.zeros(2)}
+
+
+@functools.partial(jax.jit, static_argnames=("hidden", "steps", "batch", "lr", "weight_decay"))
+def _train(key, x, y, w, mean, scale, *, hidden, steps, batch, lr, weight_decay):
+    key_init, key_batch = jax.random.split(key)
+    params = _init(key_init, x.shape[1], hidden)
+    opt = optax.adamw(optax.cosine_decay_schedule(lr, steps, alpha=0.1),
+                      weight_decay=weight_decay)
+    state = opt.init(params)
+    prob = w / jnp.sum(w)
+    grad = jax.grad(_loss)
+
+    def step(carry, k):
+        params, state = carry
+        rows = jax.random.choice(k, x.shape[0], (batch,), p=prob)
+        g = grad(params, mean, scale, x[rows], y[rows], jnp.ones(batch))
+        upd, state = opt.update(g, state, params)
+        return (optax.apply_updates(params, upd), state), None
+
+    (params, _), _ = jax.lax.scan(step, (params, state), jax.random.split(key_batch, steps))
+    return params
+
+
+def fit(x, y_rg, y_held, *, seed: int = 0, weights=None, hidden: int = 32, steps: int = 3000,
+        batch: int = 1024, lr: float = 3e-3, weight_decay: float = 1e-4) -> RankModel:
+    """Train a `RankModel` on executed hypotheses (module docstring).
+
+    Args:
+      x: (R, F) features (`features`); y_rg, y_held: (R,) bool outcomes (code == R_g, held).
+      seed: `jax.random` seed of the initialisation and of the minibatches: same seed, same
+        data, same parameters.
+      weights: (R,) row weights (minibatches are drawn in proportion), default uniform.
+      hidden, steps, batch, lr, weight_decay: the architecture and the AdamW schedule
+        (cosine decay to 0.1 lr).
+    Raises:
+      ValueError: shapes that do not match, or no rows.
+    """
+    x = np.asarray(x, np.float32)
+    r = x.shape[0]
+    if x.ndim != 2 or x.shape[1] != len(FEATURES) or r == 0:
+        raise ValueError(f"x must be (R > 0, {len(FEATURES)}), got {x.shape}")
+    y = np.stack([np.asarray(y_rg, bool), np.asarray(y_held, bool)], 1).astype(np.float32)
+    if y.shape[0] != r:
+        raise ValueError(f"{r} feature rows but {y.shape[0]} outcomes")
+    w = np.ones(r, np.float32) if weights is None else np.asarray(weights, np.float32)
+    if w.shape != (r,) or not np.all(w >= 0) or w.sum() <= 0:
+        raise ValueError("weights must be (R,), >= 0, not all 0")
+    mean = x.mean(0)
+    scale = x.std(0)
+    scale = np.where(scale > 1e-6, scale, 1.0).astype(np.float32)
+    params = _train(jax.random.PRNGKey(seed), jnp.asarray(x), jnp.asarray(y), jnp.asarray(w),
+                    jnp.asarray(mean), jnp.asarray(scale), hidden=int(hidden), steps=int(steps),
+                    batch=int(batch), lr=float(lr), weight_decay=float(weight_decay))
+    return RankModel(mean=jnp.asarray(mean), scale=jnp.asarray(scale), **params)
+
+
+@jax.jit
+def _logits_jit(model: RankModel, x):
+    return _logits(model.params, model.mean, model.scale, x)
+
+
+def logits(model: RankModel, x) -> np.ndarray:
+    """(M, 2) float32 logits (R_g, held) of feature rows x (M, F), in chunks."""
+    x = np.asarray(x, np.float32)
+    if x.ndim != 2 or x.shape[1] != model.mean.shape[0]:
+        raise ValueError(f"features must be (M, {model.mean.shape[0]}), got {x.shape}")
+    out = np.empty((x.shape[0], 2), np.float32)
+    for s in range(0, x.shape[0], _SCORE_CHUNK):
+        part = x[s:s + _SCORE_CHUNK]
+        size = min(_SCORE_CHUNK, max(1024, 1 << max(0, part.shape[0] - 1).bit_length()))
+        z = _logits_jit(model, jnp.asarray(np.pad(part, ((0, size - part.shape[0]), (0, 0)))))
+        out[s:s + part.shape[0]] = np.asarray(z)[:part.shape[0]]
+    return out
+
+
+def score(model: RankModel, x) -> np.ndarray:
+    """(M,) P(held) of feature rows x (M, F): the ranking score."""
+    return 1.0 / (1.0 + np.exp(-logits(model, x)[:, 1].astype(np.float64)))
+
+
+@functools.partial(jax.jit, static_argnames=("steps", "lr"))
+def _sgd(model: RankModel, x, y, w, *, steps, lr):
+    opt = optax.sgd(lr)
+    params = model.params
+    state = opt.init(params)
+    grad = jax.grad(_loss)
+    for _ in range(steps):
+        upd, state = opt.update(grad(params, model.mean, model.scale, x, y, w), state, params)
+        params = optax.apply_updates(params, upd)
+    return model.with_params(params)
+
+
+def update(model: RankModel, x, y_rg, y_held, *, lr: float = ONLINE_LR,
+           steps: int = ONLINE_STEPS) -> RankModel:
+    """The model after `steps` SGD steps of rate `lr` on the rows x (R, F) just observed with
+    outcomes y_rg, y_held (R,) bool: the online update from reinforcements (module docstring)."""
+    x = np.atleast_2d(np.asarray(x, np.float32))
+    y = np.stack([np.atleast_1d(np.asarray(y_rg, bool)),
+                  np.atleast_1d(np.asarray(y_held, bool))], 1).astype(np.float32)
+    if y.shape[0] != x.shape[0]:
+        raise ValueError(f"{x.shape[0]} feature rows but {y.shape[0]} outcomes")
+    r = x.shape[0]
+    if r == 0 or steps < 1:
+        return model
+    size = max(_MIN_BUFFER, 1 << max(0, r - 1).bit_length())  # padded rows weigh 0
+    w = np.zeros(size, np.float32)
+    w[:r] = 1.0
+    x = np.pad(x, ((0, size - r), (0, 0)))
+    y = np.pad(y, ((0, size - r), (0, 0)))
+    return _sgd(model, jnp.asarray(x), jnp.asarray(y), jnp.asarray(w), steps=int(steps),
+                lr=float(lr))
+
+
+# -- files -----------------------------------------------------------------------------------
+
+
+def save(path, model: RankModel, *, meta: dict | None = None) -> pathlib.Path:
+    """Write `model` (and JSON-able `meta`) to the `.npz` file `path`; returns the path."""
+    from mjxgrasp.results import atomic_output
+
+    path = pathlib.Path(path)
+    header = {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
+              "meta": dict(meta or {})}
+    arrays = {k: np.asarray(getattr(model, k), np.float32) for k in _ARRAYS}
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
+    return path
+
+
+def load(path) -> tuple[RankModel, dict]:
+    """Read a file written by `save`: (model, meta).
+
+    Raises:
+      ValueError: naming the file, when it cannot be read, is of another format or version,
+        was trained on other features, or holds arrays whose shapes do not fit.
+    """
+    path = pathlib.Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = dict(z)
+    except (OSError, ValueError, EOFError) as e:
+        raise ValueError(f"{path}: cannot read a ranking model ({e})") from None
+    try:
+        header = json.loads(str(files["header"]))
+    except (KeyError, json.JSONDecodeError, TypeError):
+        raise ValueError(f"{path}: no valid JSON header; not a {FORMAT} file") from None
+    if header.get("format") != FORMAT or header.get("version") != VERSION:
+        raise ValueError(f"{path}: format {header.get('format')!r} version "
+                         f"{header.get('version')!r}, expected {FORMAT!r} version {VERSION}")
+    if header.get("features") != list(FEATURES):
+        raise ValueError(f"{path}: trained on other features than this code computes")
+    missing = [k for k in _ARRAYS if k not in files]
+    if missing:
+        raise ValueError(f"{path}: missing arrays {', '.join(missing)}")
+    f, h = len(FEATURES), files["b1"].shape[0] if files["b1"].ndim == 1 else -1
+    want = {"mean": (f,), "scale": (f,), "w1": (f, h), "b1": (h,), "w2": (h, h), "b2": (h,),
+            "w3": (h, 2), "b3": (2,)}
+    bad = [f"{k} {files[k].shape} != {want[k]}" for k in _ARRAYS if files[k].shape != want[k]]
+    if h < 1 or bad:
+        raise ValueError(f"{path}: array shapes do not fit: {'; '.join(bad)}")
+    if not all(np.all(np.isfinite(files[k])) for k in _ARRAYS):
+        raise ValueError(f"{path}: non-finite model values")
+    return RankModel(**{k: jnp.asarray(files[k]) for k in _ARRAYS}), dict(header.get("meta", {}))
+
+
+@functools.lru_cache(maxsize=1)
+def _default():
+    return load(DEFAULT_MODEL_PATH)
+
+
+def load_default() -> RankModel:
+    """The shipped model (`mjxgrasp/data/ranking.npz`, trained by
+    `experiments/learned_ranking.py --ship`)."""
+    if not DEFAULT_MODEL_PATH.exists():
+        raise ValueError(f"no shipped ranking model at {DEFAULT_MODEL_PATH}; train one with "
+                         "experiments/learned_ranking.py --ship")
+    return _default()[0]

@@ -1,0 +1,184 @@
+"""`mjxgrasp.erg.ranking`: the pool and its features, the baselines, training, online update."""
+
+import numpy as np
+import pytest
+
+from mjxgrasp import synthetic
+from mjxgrasp.cli import main
+from mjxgrasp.erg import cues, ranking
+from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
+from mjxgrasp.sim import gripper as G
+from mjxgrasp.types import take
+
+
+@pytest.fixture(scope="module")
+def pool():
+    prims = synthetic.scene("cup+box", seed=1)
+    return prims, ranking.make_pool(prims)
+
+
+def _toy_data(seed=0, rows=1000):
+    """Features with a known rule: success when approach_z < -0.5 and clearance > 0."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(rows, len(ranking.FEATURES))).astype(np.float32)
+    az, cl = ranking.FEATURES.index("approach_z"), ranking.FEATURES.index("clearance")
+    held = (x[:, az] < -0.5) & (x[:, cl] > 0)
+    rg = held | (rng.random(rows) < 0.05)
+    return x, rg, held
+
+
+_FIT = dict(steps=300, batch=128)  # one compiled training program for the whole file
+
+
+@pytest.fixture(scope="module")
+def toy_model():
+    x, rg, held = _toy_data()
+    return ranking.fit(x, rg, held, seed=0, **_FIT), (x, rg, held)
+
+
+def test_pool_is_the_ungrouped_set_with_finite_features(pool):
+    prims, p = pool
+    ref = cues.generate(prims, "none")
+    assert p.m == ref.m == HYPOTHESES_PER_PAIR * prims.n * (prims.n - 1) // 2
+    np.testing.assert_array_equal(p.grasps.pair_i, ref.pair_i)
+    np.testing.assert_array_equal(p.grasps.ega, ref.ega)
+    assert p.features.shape == (p.m, len(ranking.FEATURES)) and p.features.dtype == np.float32
+    assert np.isfinite(p.features).all()
+    onehot = p.features[:, [ranking.FEATURES.index(f"ega{k}") for k in range(1, 6)]]
+    np.testing.assert_array_equal(onehot.sum(1), 1.0)
+    np.testing.assert_array_equal(onehot.argmax(1) + 1, p.grasps.ega)
+    for name in ("cop", "col", "coc", "cop_g", "coc_g"):
+        v = p.features[:, ranking.FEATURES.index(name)]
+        assert v.min() >= 0 and v.max() <= 1
+    # pool rows of a grouped cue set carry its level (or a better one)
+    sel = cues.select(prims, "gr+pl")
+    rows = HYPOTHESES_PER_PAIR * ranking.pair_index(sel.pair_i, sel.pair_j, prims.n)
+    assert (p.level[rows] <= ranking.HEURISTIC_LEVELS.index("gr+pl")).all()
+    np.testing.assert_array_equal(p.grasps.pair_i[rows], sel.pair_i)
+
+
+def test_pair_index_is_row_major():
+    i, j = np.triu_indices(9, 1)
+    np.testing.assert_array_equal(ranking.pair_index(i, j, 9), np.arange(i.size))
+    np.testing.assert_array_equal(ranking.pair_index(j, i, 9), np.arange(i.size))
+
+
+def test_gripper_low_point_top_down():
+    """Straight down, fingers vertical: the fingertips, TIP_EXT below the centre, are lowest."""
+    p = np.array([[0.0, 0.0, 0.05]])
+    low = ranking.gripper_low_point(p, np.array([[0.0, 0.0, -1.0]]), np.array([[0.0, 1.0, 0.0]]),
+                                    np.array([0.04]))
+    np.testing.assert_allclose(low, 0.05 - G.TIP_EXT)
+
+
+def test_density_counts_match_brute_force():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-0.1, 0.1, (300, 3))
+    q = rng.uniform(-0.1, 0.1, (50, 3))
+    got = ranking._DensityGrid(pts, 0.05).count(q, 0.02)
+    brute = (np.abs(pts[None] - q[:, None]).max(-1) <= 0.02).sum(1)
+    assert np.abs(got - brute).max() <= 0.15 * brute.max() + 2  # to a 5 mm voxel
+
+
+def test_baseline_orders(pool):
+    prims, p = pool
+    valid = np.asarray(p.grasps.valid, bool)
+    r = ranking.random_order(valid, 4)
+    np.testing.assert_array_equal(np.sort(r), np.flatnonzero(valid))
+    np.testing.assert_array_equal(r, ranking.random_order(valid, 4))
+    assert not np.array_equal(r, ranking.random_order(valid, 5))
+    h = ranking.heuristic_order(p.level, valid, 4)
+    assert (np.diff(p.level[h]) >= 0).all()
+    for method in ("heuristic", "random"):
+        rows, g = ranking.baseline_candidates(prims, method, [4, 0], k=300)
+        assert 0 < rows.size <= 300 and g.valid.all()
+        ref = take(p.grasps, rows)
+        np.testing.assert_array_equal(g.ega, ref.ega)
+        np.testing.assert_allclose(g.position, ref.position, atol=1e-6)
+        again, _ = ranking.baseline_candidates(prims, method, [4, 0], k=300)
+        np.testing.assert_array_equal(rows, again)
+    rows, _ = ranking.baseline_candidates(prims, "heuristic", [4, 0], k=300)
+    n_grouped = int((p.level < len(ranking.HEURISTIC_LEVELS)).sum())
+    lv = p.level[rows]
+    assert (np.diff(lv[:min(n_grouped, rows.size)]) >= 0).all()
+
+
+def test_training_is_reproducible_from_a_seed():
+    x, rg, held = _toy_data(1)
+    a = ranking.fit(x, rg, held, seed=7, **_FIT)
+    b = ranking.fit(x, rg, held, seed=7, **_FIT)
+    c = ranking.fit(x, rg, held, seed=8, **_FIT)
+    for k in ranking._ARRAYS:
+        np.testing.assert_array_equal(np.asarray(getattr(a, k)), np.asarray(getattr(b, k)))
+    assert not np.array_equal(np.asarray(a.w1), np.asarray(c.w1))
+
+
+def test_the_model_learns_the_rule(toy_model):
+    model, _ = toy_model
+    x, rg, held = _toy_data(2)
+    s = ranking.score(model, x)
+    assert s[held].mean() > s[~held].mean() + 0.5
+    top = np.argsort(-s)[:50]
+    assert held[top].mean() > 0.9
+
+
+def test_online_update_moves_the_ranking_toward_the_outcome(toy_model):
+    model, (x, _, held) = toy_model
+    valid = np.ones(x.shape[0], bool)
+    order = ranking.learned_order(model, x, valid)
+    row = int(order[10])  # a hypothesis the model likes
+    fail = ranking.update(model, x[row], False, False)
+    worse = ranking.learned_order(fail, x, valid)
+    assert ranking.score(fail, x[row:row + 1])[0] < ranking.score(model, x[row:row + 1])[0]
+    assert np.flatnonzero(worse == row)[0] > 10
+    row = int(order[-10])  # and one it does not
+    ok = ranking.update(model, x[row], True, True)
+    better = ranking.learned_order(ok, x, valid)
+    assert ranking.score(ok, x[row:row + 1])[0] > ranking.score(model, x[row:row + 1])[0]
+    assert np.flatnonzero(better == row)[0] < x.shape[0] - 10
+    # a buffer of several observations, padded to a fixed size, gives the same as unpadded rows
+    again = ranking.update(model, x[[row, row]], [True, True], [True, True])
+    assert ranking.score(again, x[row:row + 1])[0] > ranking.score(model, x[row:row + 1])[0]
+
+
+def test_save_load_roundtrip_and_bad_files(toy_model, tmp_path):
+    model, (x, _, _) = toy_model
+    path = ranking.save(tmp_path / "m.npz", model, meta={"note": "toy"})
+    back, meta = ranking.load(path)
+    assert meta == {"note": "toy"}
+    np.testing.assert_array_equal(ranking.score(back, x[:20]), ranking.score(model, x[:20]))
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="bad.npz"):
+        ranking.load(bad)
+    np.savez(tmp_path / "other.npz", header=np.array('{"format": "x", "version": 1}'))
+    with pytest.raises(ValueError, match="format"):
+        ranking.load(tmp_path / "other.npz")
+
+
+@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
+def test_shipped_model_is_small_and_ranks(pool):
+    assert ranking.DEFAULT_MODEL_PATH.stat().st_size < 100_000
+    model = ranking.load_default()
+    prims, p = pool
+    s = ranking.score(model, p.features[:1000])
+    assert np.isfinite(s).all() and (s >= 0).all() and (s <= 1).all()
+
+
+@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
+def test_cli_hypotheses_rank_learned(tmp_path, pool):
+    from mjxgrasp import io
+
+    prims, p = pool
+    npz, out = tmp_path / "p.npz", tmp_path / "h.csv"
+    io.save_primitives(npz, prims)
+    assert main(["hypotheses", "--primitives", str(npz), "--cues", "none", "--rank", "learned",
+                 "--top", "7", "--out", str(out)]) == 0
+    g = io.load_grasps_csv(out)
+    assert g.m == 7
+    header, *lines = out.read_text().splitlines()
+    scores = [float(line.split(",")[-1]) for line in lines]
+    assert header.endswith(",score") and scores == sorted(scores, reverse=True)
+    top = ranking.learned_order(ranking.load_default(), p.features, p.grasps.valid)[:7]
+    np.testing.assert_allclose(g.position, p.grasps.position[top], atol=1e-6)
+    assert main(["hypotheses", "--primitives", str(npz), "--top", "3", "--out", str(out)]) == 2
