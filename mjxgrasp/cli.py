@@ -13,7 +13,7 @@ import sys
 
 # Order is the order of the pipeline, and the order shown by --help.
 COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "report", "export",
-            "ivc", "ivc-train")
+            "ivc", "ivc-train", "reflex")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,105 @@
+"""`mjxgrasp.reflex`: the loop ends, acts on the current state, removes what it lifted."""
+
+import numpy as np
+import pytest
+
+from mjxgrasp import reflex
+from mjxgrasp.cli import main
+from mjxgrasp.erg import ranking
+from mjxgrasp.frames import make_grasps
+from mjxgrasp.types import R_FE, R_G
+
+from conftest import grasps_of, hand_cases
+
+
+@pytest.fixture(scope="module")
+def cup_world():
+    w = reflex.World("cup")
+    yield w
+    w.close()
+
+
+def _case(sim, name):
+    cases = [c for c in hand_cases(sim) if c[0] == name]
+    return grasps_of(cases)
+
+
+def test_hand_grasps_from_the_current_state(cup_world):
+    """A rim pinch lifts the cup out of the scene; a grasp into the wall stops at the contact."""
+    w = cup_world
+    start = w.state()
+    g = _case(w.sim, "EGA3 into the wall")
+    att = w.attempt(g)
+    assert int(att.outcome.code[0]) == R_FE and att.stopped < w.sim.cfg.phases.settle
+    w.finish(att, start, 0.2)
+    assert w.objects_left == 1
+    pushed = w.state()
+    att = w.attempt(_case(w.sim, "rim pinch EGA1"))
+    assert int(att.outcome.code[0]) == R_G and bool(att.outcome.held[0])
+    w.finish(att, pushed, 0.2)
+    assert w.objects_left == 0 and w.removed.all()
+    cup = w.sim.object_body[0]
+    assert w.data.xpos[cup][1] < -3.0  # in the store behind the cameras
+    prims, frame = w.perceive((0,), noise=0.0)
+    assert not (prims.object_id == 0).any() and not (frame.seg_left == 0).any()
+    w.set_state(start, np.zeros(1, bool))  # the fixture's world, as it was
+
+
+def test_removed_object_is_gone_from_the_next_perception():
+    w = reflex.World("cup_knife")
+    try:
+        prims, _ = w.perceive((1,))
+        ids = set(np.unique(prims.object_id).tolist())
+        assert {0, 1} <= ids
+        w.remove(0)
+        w.settle(0.1)
+        again, _ = w.perceive((2,))
+        assert 0 not in set(again.object_id.tolist()) and (again.object_id == 1).any()
+        assert again.n < prims.n and w.objects_left == 1
+    finally:
+        w.close()
+
+
+def test_the_loop_ends_within_its_budget_and_replays(cup_world, tmp_path):
+    start = cup_world.state()
+    steps = []
+    ep = reflex.run("cup", method="random", run_seed=3, world=cup_world,
+                    cfg=reflex.ReflexConfig(budget=2), on_step=steps.append)
+    assert 1 <= ep.attempts <= 2 and ep.end in reflex.END_REASONS
+    assert ep.end == "budget" or (ep.end == "clear" and ep.objects_cleared == 1)
+    assert len(steps) == ep.attempts and ep.states.shape[0] == ep.attempts + 1
+    assert [s.objects_left for s in ep.steps][-1] == 1 - ep.objects_cleared
+    path = reflex.save_episode(tmp_path / "ep.npz", ep)
+    back = reflex.load_episode(path)
+    assert [s.code for s in back.steps] == [s.code for s in ep.steps]
+    pics = reflex.replay_images(back, tmp_path / "frames", (160, 120), world=cup_world)
+    assert len(pics) == ep.attempts and all(p.stat().st_size > 0 for p in pics)
+    cup_world.set_state(start, np.zeros(1, bool))
+
+
+def test_repeats_are_skipped():
+    g = make_grasps([[0, 0, 0.1], [0.005, 0, 0.1], [0.05, 0, 0.1], [0, 0, 0.1]],
+                    [[0, 0, -1.0]] * 4, [[0, 1.0, 0]] * 4, [1, 1, 1, 2], [0.04] * 4)
+    tried = [(1, np.array([0, 0, 0.1]), np.array([0, 0, -1.0]))]
+    rep = reflex._repeats(g, np.arange(4), tried, 0.01, 20.0)
+    np.testing.assert_array_equal(rep, [True, True, False, False])
+
+
+@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
+def test_learned_online_loop_updates_its_model(cup_world):
+    start = cup_world.state()
+    ep = reflex.run("cup", method="learned", online=True, world=cup_world,
+                    cfg=reflex.ReflexConfig(budget=1))
+    assert ep.attempts == 1 and ep.online and 0 <= ep.steps[0].score <= 1
+    cup_world.set_state(start, np.zeros(1, bool))
+
+
+def test_cli_refuses_bad_input(tmp_path, capsys):
+    assert main(["reflex", "--scene", "nowhere"]) == 2
+    assert "unknown scene" in capsys.readouterr().err
+    assert main(["reflex", "--scene", "cup", "--budget", "0"]) == 2
+    assert main(["reflex", "--replay", str(tmp_path / "none.npz"), "--images", str(tmp_path)]) == 2
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"x")
+    assert main(["reflex", "--replay", str(bad), "--images", str(tmp_path / "f")]) == 2
+    assert "not a reflex episode" in capsys.readouterr().err
