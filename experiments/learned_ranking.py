@@ -62,6 +62,7 @@ ROOT = Path(__file__).resolve().parent.parent
 ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 HELD_OUT_KINDS = ("plate", "tape")
 TRAIN_SEED0 = 1000
+FEATURES_VERSION = 2  # bump when `ranking.features` changes: cached features are remade
 KS = (1, 5, 20)
 METHODS = ("learned", "heuristic", "random")
 COLUMNS = ["scene", "split", "method", "k", "seed", "success_rate", "held_rate", "successes",
@@ -164,23 +165,27 @@ class Executor:
 
 def collect(seed: int, args, model=None) -> dict:
     """The training rows of clutter scene `seed` (module docstring): round 1 always, round 2
-    (`args.active` rows) when `model` is given. Cached; returns features and outcomes."""
+    (`args.active` rows) when `model` is given. Cached in `--data-dir` (rows, outcomes and
+    features; the outcomes also in the executor's cache, so features of another
+    `FEATURES_VERSION` are remade without physics); returns the arrays."""
     from mjxgrasp.erg import ranking
+    from mjxgrasp.results import atomic_output
 
     path = Path(args.data_dir) / f"clutter.s{seed}.npz"
     have = {}
     if path.exists():
         with np.load(path) as z:
             have = {k: z[k] for k in z.files}
-    want_round = 2 if model is not None and args.active > 0 else 1
-    if have and int(have["rounds"]) >= want_round:
+    done = int(have.get("rounds", 0))
+    want = 2 if model is not None and args.active > 0 else 1
+    if done >= want and int(have.get("features_version", 0)) == FEATURES_VERSION:
         return have
     prims, _ = perceive("clutter", seed, Path(args.full_dir))
     pool = ranking.make_pool(prims)
     valid = np.asarray(pool.grasps.valid, bool)
     ex = Executor("clutter", seed, pool, Path(args.data_dir) / f"clutter.s{seed}.exec.npz",
                   digest(prims))
-    if not have:
+    if done == 0:
         rng = np.random.default_rng([seed, 1])
         ok = np.flatnonzero(valid)
         grouped = np.flatnonzero(valid & (pool.level < len(ranking.HEURISTIC_LEVELS)))
@@ -191,7 +196,7 @@ def collect(seed: int, args, model=None) -> dict:
         rounds = np.ones(rows.size, np.int8)
     else:
         rows, rounds = have["rows"], have["round"]
-    if want_round == 2:
+    if want == 2 and done < 2:
         order = ranking.learned_order(model, pool.features, valid)
         new = order[~np.isin(order, rows)][:args.active]
         rows = np.concatenate([rows, new])
@@ -199,13 +204,12 @@ def collect(seed: int, args, model=None) -> dict:
     t0 = time.perf_counter()
     code, held = ex.outcomes(rows)
     say(f"clutter.s{seed}: {prims.n} primitives, {pool.m} hypotheses, {rows.size} executed "
-        f"(round {want_round}, {time.perf_counter() - t0:.0f} s), R_g {int((code == 0).sum())}, "
-        f"held {int(held.sum())}")
+        f"(round {max(done, want)}, {time.perf_counter() - t0:.0f} s), R_g "
+        f"{int((code == 0).sum())}, held {int(held.sum())}")
     data = dict(rows=rows, round=rounds, code=code.astype(np.int8), held=held,
-                features=pool.features[rows], rounds=np.int64(want_round),
-                digest=np.str_(digest(prims)), n_primitives=np.int64(prims.n))
-    from mjxgrasp.results import atomic_output
-
+                features=pool.features[rows], rounds=np.int64(max(done, want)),
+                features_version=np.int64(FEATURES_VERSION), digest=np.str_(digest(prims)),
+                n_primitives=np.int64(prims.n))
     with atomic_output(path) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, **data)
     return data

@@ -456,7 +456,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
     steps, states, removed, tried = [], [], [], []
     buf_x, buf_rg, buf_held = [], [], []
     end = "budget"
-    approach_dist = world.sim.cfg.approach_dist
+    approach_dist = float(world.sim.cfg.approach_dist)
     try:
         for k in range(cfg.budget):
             if world.objects_left == 0:
@@ -468,15 +468,14 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
                 end = "not_triggered"
                 break
             n_pool = HYPOTHESES_PER_PAIR * (prims.n * (prims.n - 1) // 2)
+            # only the first candidates of each order leave the ranking (`_REPEAT_SCAN`)
             if method == "learned":
-                pool = ranking.make_pool(prims, geometry, approach_dist=approach_dist)
-                order = ranking.learned_order(model, pool.features,
-                                              np.asarray(pool.grasps.valid, bool))
-                cand = pool.grasps
-            else:  # the baselines need no features: only their first candidates are made
+                rows, cand, feats, scores = ranking.top_learned(
+                    model, prims, geometry, k=_REPEAT_SCAN, approach_dist=approach_dist)
+            else:
                 rows, cand = ranking.baseline_candidates(prims, method, [run_seed, k, 1],
                                                          _REPEAT_SCAN, geometry)
-                order = np.arange(rows.size)
+            order = np.arange(rows.size)
             rank = 0
             while rank < order.size:
                 chunk = order[rank:rank + _REPEAT_SCAN]
@@ -489,10 +488,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
                 end = "not_triggered"  # nothing valid and new to try
                 break
             g = take(cand, [int(order[rank])])
-            score = float("nan")
-            if method == "learned":
-                row = int(order[rank])
-                score = float(ranking.score(model, pool.features[row:row + 1])[0])
+            score = float(scores[rank]) if method == "learned" else float("nan")
             before = world.state()
             states.append(before)
             removed.append(world.removed.copy())
@@ -504,7 +500,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
             tried.append((int(g.ega[0]), np.asarray(g.position[0], float),
                           np.asarray(g.approach[0], float)))
             if method == "learned" and online:
-                buf_x.append(pool.features[row])
+                buf_x.append(feats[rank])
                 buf_rg.append(code == R_G)
                 buf_held.append(held)
                 model = ranking.update(model, np.stack(buf_x), buf_rg, buf_held,

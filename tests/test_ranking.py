@@ -72,12 +72,29 @@ def test_gripper_low_point_top_down():
 
 
 def test_density_counts_match_brute_force():
+    from conftest import random_primitives
+
     rng = np.random.default_rng(3)
-    pts = rng.uniform(-0.1, 0.1, (300, 3))
-    q = rng.uniform(-0.1, 0.1, (50, 3))
-    got = ranking._DensityGrid(pts, 0.05).count(q, 0.02)
-    brute = (np.abs(pts[None] - q[:, None]).max(-1) <= 0.02).sum(1)
-    assert np.abs(got - brute).max() <= 0.15 * brute.max() + 2  # to a 5 mm voxel
+    prims = random_primitives(rng, 300, extent=0.1)
+    t = ranking._tables(prims, cues.Context(prims, ranking.default_config()))
+    q = rng.uniform(-0.1, 0.1, (50, 3)).astype(np.float32)
+    got = ranking._count(np, t, q, 0.02)
+    brute = (np.abs(prims.position[None] - q[:, None]).max(-1) <= 0.02).sum(1)
+    err = np.abs(got - brute)  # voxels of 5 mm: points within 2.5 mm of a face may differ
+    assert err.max() <= 2 and err.mean() < 0.5 and got.sum() > 50
+
+
+def test_device_features_match_the_numpy_reference(pool, toy_model):
+    prims, p = pool
+    ref = ranking.features(prims, p.grasps)
+    np.testing.assert_allclose(p.features, ref, atol=1e-5)
+    model, _ = toy_model
+    rows, g, x, s = ranking.top_learned(model, prims, k=50)
+    order = ranking.learned_order(model, p.features, p.grasps.valid)
+    np.testing.assert_allclose(s, ranking.score(model, p.features[order[:50]]), atol=1e-5)
+    np.testing.assert_allclose(x, p.features[rows], atol=1e-5)
+    np.testing.assert_array_equal(g.ega, p.grasps.ega[rows])
+    assert len(set(rows) & set(order[:50])) >= 45  # equal scores may swap places
 
 
 def test_baseline_orders(pool):

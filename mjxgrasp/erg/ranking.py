@@ -135,22 +135,57 @@ def make_pool(prims: Primitives3D, cfg: GeometryConfig | None = None, *,
 
     `approach_dist` [m]: the pre-grasp distance of the execution protocol (corridor and
     clearance features). `with_features=False` leaves `features` empty, (M, 0): all the
-    heuristic and random orders need.
+    heuristic and random orders need. The hypotheses and their features are computed on the
+    device in one program (`_device_pool`), then copied to the host.
     """
+    from mjxgrasp import frames
+
     cfg = cfg or default_config()
     ctx = cue_mod.Context(prims, cfg, padded_relations(prims, cfg))
-    grasps = cue_mod.generate(prims, "none", cfg, rel=ctx.rel)
-    feats = (features(prims, grasps, ctx, approach_dist=approach_dist) if with_features
-             else np.zeros((grasps.m, 0), np.float32))
     n = prims.n
-    level = np.full(grasps.m, len(HEURISTIC_LEVELS), np.int64)
+    m = HYPOTHESES_PER_PAIR * (n * (n - 1) // 2)
+    g, tables = _device_pool(prims, ctx, cfg)
+    grasps = frames.to_numpy(jax.tree_util.tree_map(lambda x: x[:m], g))
+    feats = np.zeros((m, 0), np.float32)
+    if with_features:
+        feats = np.asarray(_features_jit(tables, g, approach_dist))[:m]
+    level = np.full(m, len(HEURISTIC_LEVELS), np.int64)
     for k, name in reversed(list(enumerate(HEURISTIC_LEVELS))):
         sel = ctx.select(cue_mod.parse_cues(name))
         if sel.pairs:
-            rows = (HYPOTHESES_PER_PAIR * pair_index(sel.pair_i, sel.pair_j, n)[:, None]
-                    + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
-            level[rows] = k
+            level[_rows_of(sel.pair_i, sel.pair_j, n)] = k
     return Pool(grasps=grasps, features=feats, level=level)
+
+
+def _rows_of(pi, pj, n: int) -> np.ndarray:
+    """Pool rows (8 per pair, pair-major) of the pairs (pi, pj)."""
+    return (HYPOTHESES_PER_PAIR * pair_index(pi, pj, n)[:, None]
+            + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
+
+
+def top_learned(model: "RankModel", prims: Primitives3D, cfg: GeometryConfig | None = None, *,
+                k: int = 4096, approach_dist: float = _APPROACH_DIST):
+    """The k valid hypotheses of the pool with the highest P(held), best first, without copying
+    the pool to the host (the reflex loop's ranking): (rows into the pool order (k',),
+    their Grasps, their features (k', F), their scores (k',))."""
+    from mjxgrasp import frames
+
+    cfg = cfg or default_config()
+    n = prims.n
+    m = HYPOTHESES_PER_PAIR * (n * (n - 1) // 2)
+    ctx = cue_mod.Context(prims, cfg, padded_relations(prims, cfg))
+    g, tables = _device_pool(prims, ctx, cfg)
+    kk = int(min(k, m))
+    if kk == 0:
+        e = np.zeros(0, np.int64)
+        return e, frames.to_numpy(jax.tree_util.tree_map(lambda x: x[:0], g)), \
+            np.zeros((0, len(FEATURES)), np.float32), np.zeros(0)
+    scores, rows, feats = _top_jit(model, tables, g, approach_dist, kk)
+    rows, scores = np.asarray(rows, np.int64), np.asarray(scores, np.float64)
+    keep = np.isfinite(scores)  # invalid hypotheses score -inf
+    rows, scores = rows[keep], scores[keep]
+    grasps = frames.to_numpy(jax.tree_util.tree_map(lambda x: x[rows], g))
+    return rows, grasps, np.asarray(feats)[keep], 1.0 / (1.0 + np.exp(-scores))
 
 
 def padded_relations(prims: Primitives3D, cfg: GeometryConfig | None = None):
@@ -162,7 +197,7 @@ def padded_relations(prims: Primitives3D, cfg: GeometryConfig | None = None):
     from mjxgrasp.types import Relations
 
     n = prims.n
-    m = max(_PAD_PRIMITIVES, -(-n // _PAD_PRIMITIVES) * _PAD_PRIMITIVES)
+    m = _padded(n, _PAD_PRIMITIVES)
     if n == 0 or m == n:
         return to_numpy(relations(prims, cfg))
     pad = lambda a: np.concatenate([a, np.repeat(a[-1:], m - n, axis=0)])  # noqa: E731
@@ -174,123 +209,217 @@ def padded_relations(prims: Primitives3D, cfg: GeometryConfig | None = None):
     return Relations(**{k: getattr(rel, k)[:n, :n] for k in ("cop", "col", "coc", "plane_ok")})
 
 
-def features(prims: Primitives3D, grasps: Grasps, ctx: "cue_mod.Context | None" = None, *,
-             approach_dist: float = _APPROACH_DIST) -> np.ndarray:
-    """(M, F) float32 features of `grasps` made from `prims` (module docstring; any subset of
-    the pool, e.g. a cue combination's hypotheses). `ctx`: the primitives' `cues.Context`
-    (relations and groups), made here if None."""
-    ctx = ctx or cue_mod.Context(prims, default_config())
+def _bucket(p: int) -> int:
+    """p rounded up to one of 8 sizes per octave (>= 64): at most 12.5 % of padding, and a
+    loop whose pair count drifts reuses a few compiled programs."""
+    if p <= 64:
+        return 64
+    step = 1 << max(0, (p - 1).bit_length() - 4)
+    return -(-p // step) * step
+
+
+def _padded(n: int, multiple: int) -> int:
+    return max(multiple, -(-int(n) // multiple) * multiple)
+
+
+# The per-scene tables the feature kernel reads (host-built, padded to few distinct shapes so
+# that a loop reuses its compiled programs).
+@functools.partial(jax.tree_util.register_dataclass,
+                   data_fields=["rel", "gsize", "label", "pos", "grid", "grid_origin",
+                                "grid_lim", "grid_stride", "hmap", "hmap_origin", "hmap_shape"],
+                   meta_fields=[])
+@dataclasses.dataclass(frozen=True)
+class _Tables:
+    """rel (6, Np, Np): cop, col, coc, cop_g, coc_g (clipped to [0, 1]), plane_ok; gsize (Np,)
+    log(1 + large-group size); label (Np,) large group, -1 none; pos (Np, 3) [m]; grid: the
+    flat integral volume of primitive counts (5 mm voxels) from grid_origin (3,) [m], grid_lim
+    (3,) voxels, grid_stride (3,); hmap: the flat height map (highest primitive within
+    `_TOP_RADIUS`, -1e9 where none) from hmap_origin (2,) [m], hmap_shape (2,) cells."""
+
+    rel: object
+    gsize: object
+    label: object
+    pos: object
+    grid: object
+    grid_origin: object
+    grid_lim: object
+    grid_stride: object
+    hmap: object
+    hmap_origin: object
+    hmap_shape: object
+
+
+_NO_TOP = -1e9  # height map value where no primitive is near
+
+
+def _tables(prims: Primitives3D, ctx: "cue_mod.Context", xp=np) -> _Tables:
+    from scipy.ndimage import maximum_filter
+
+    n = prims.n
+    npad = _padded(n, _PAD_PRIMITIVES)
     rel, groups = ctx.rel, ctx.groups
     cop_g, coc_g = ctx.group_min
-    gi = np.asarray(grasps.pair_i, np.int64)
-    gj = np.asarray(grasps.pair_j, np.int64)
-    ega = np.asarray(grasps.ega)
-    p = np.asarray(grasps.position, np.float64)
-    n = np.asarray(grasps.approach, np.float64)
-    a = np.asarray(grasps.normal, np.float64)
-    delta = np.asarray(grasps.delta, np.float64)
-    pos = np.asarray(prims.position, np.float64)
-    label = np.asarray(groups.large)
+    stack = np.zeros((6, npad, npad), np.float32)
+    for k, v in enumerate((rel.cop, rel.col, rel.coc, np.clip(cop_g, 0, 1),
+                           np.clip(coc_g, 0, 1), rel.plane_ok)):
+        stack[k, :n, :n] = v
+    label = np.full(npad, -1, np.int32)
+    label[:n] = groups.large
     size = np.asarray(groups.size)
-    gsize = np.where(label >= 0, size[np.maximum(label, 0)] if size.size else 0, 0)
-    m = grasps.m
-    f = np.empty((m, len(FEATURES)), np.float32)
-    col = {name: k for k, name in enumerate(FEATURES)}
-    f[:, col["cop"]] = np.asarray(rel.cop)[gi, gj]
-    f[:, col["col"]] = np.asarray(rel.col)[gi, gj]
-    f[:, col["coc"]] = np.asarray(rel.coc)[gi, gj]
-    f[:, col["cop_g"]] = np.clip(cop_g[gi, gj], 0.0, 1.0)
-    f[:, col["coc_g"]] = np.clip(coc_g[gi, gj], 0.0, 1.0)
-    f[:, col["plane_ok"]] = np.asarray(rel.plane_ok)[gi, gj]
-    f[:, col["group_i"]] = np.log1p(gsize[gi])
-    f[:, col["group_j"]] = np.log1p(gsize[gj])
-    f[:, col["same_group"]] = (label[gi] >= 0) & (label[gi] == label[gj])
-    for e, name in zip((EGA1, EGA2, EGA3, EGA4, EGA5), ("ega1", "ega2", "ega3", "ega4", "ega5")):
-        f[:, col[name]] = ega == e
-    f[:, col["approach_z"]] = n[:, 2]
-    f[:, col["normal_z"]] = a[:, 2]
-    f[:, col["height"]] = p[:, 2]
-    f[:, col["clearance"]] = np.minimum(gripper_low_point(p, n, a, delta),
-                                        gripper_low_point(p - approach_dist * n, n, a, delta))
-    f[:, col["distance"]] = np.linalg.norm(pos[gi] - pos[gj], axis=1)
-    grid = _DensityGrid(pos, max(_FAR, _CORRIDOR))
-    f[:, col["density_2cm"]] = np.log1p(grid.count(p, _NEAR))
-    f[:, col["density_5cm"]] = np.log1p(grid.count(p, _FAR))
-    corridor = sum(grid.count(p - t * approach_dist * n, _CORRIDOR) for t in _CORRIDOR_T)
-    f[:, col["corridor"]] = np.log1p(corridor)
-    f[:, col["top_gap"]] = _top_gap(pos, p)
-    return f
+    gsize = np.zeros(npad, np.float32)
+    gsize[:n] = np.log1p(np.where(groups.large >= 0, size[np.maximum(groups.large, 0)]
+                                  if size.size else 0, 0))
+    pos = np.asarray(prims.position, np.float64).reshape(-1, 3)
+    pts = pos if n else np.full((1, 3), 1e3)  # nothing anywhere near
+    reach = max(_FAR, _CORRIDOR) + 2 * _VOXEL
+    origin = pts.min(0) - reach
+    shape = np.ceil((pts.max(0) + reach - origin) / _VOXEL).astype(int) + 1
+    shape = np.array([_padded(d, 16) for d in shape])
+    vol = np.zeros(shape, np.int32)
+    np.add.at(vol, tuple(np.floor((pts[:n] - origin) / _VOXEL).astype(int).T), 1)
+    integral = np.zeros(shape + 1, np.int32)
+    integral[1:, 1:, 1:] = vol.cumsum(0).cumsum(1).cumsum(2)
+    stride = np.array([(shape[1] + 1) * (shape[2] + 1), shape[2] + 1, 1], np.int32)
+    r = int(round(_TOP_RADIUS / _VOXEL))
+    horigin = pts[:, :2].min(0) - (r + 1) * _VOXEL
+    hshape = np.ceil((pts[:, :2].max(0) + (r + 1) * _VOXEL - horigin) / _VOXEL).astype(int) + 1
+    hshape = np.array([_padded(d, 16) for d in hshape])
+    hmap = np.full(hshape, -np.inf)
+    if n:
+        np.maximum.at(hmap, tuple(np.floor((pos[:, :2] - horigin) / _VOXEL).astype(int).T),
+                      pos[:, 2])
+    hmap = maximum_filter(hmap, size=2 * r + 1, mode="constant", cval=-np.inf)
+    posp = np.zeros((npad, 3), np.float32)
+    posp[:n] = pos
+    t = _Tables(rel=stack, gsize=gsize, label=label, pos=posp, grid=integral.ravel(),
+                grid_origin=origin.astype(np.float32), grid_lim=shape.astype(np.float32),
+                grid_stride=stride, hmap=np.where(np.isfinite(hmap), hmap, _NO_TOP)
+                .astype(np.float32).ravel(), hmap_origin=horigin.astype(np.float32),
+                hmap_shape=hshape.astype(np.int32))
+    return t if xp is np else jax.tree_util.tree_map(jnp.asarray, t)
+
+
+def _device_pool(prims: Primitives3D, ctx, cfg: GeometryConfig):
+    """Every hypothesis of `prims` on the device (JAX Grasps, pairs padded to a `_bucket`
+    size: rows past 8 C(N, 2) are padding, valid False) and the feature tables."""
+    from mjxgrasp.erg.egas import egas_arrays
+
+    n = prims.n
+    iu, ju = np.triu_indices(n, 1)
+    pp = _bucket(iu.size)
+    pi = np.zeros(pp, np.int32)
+    pj = np.zeros(pp, np.int32)
+    pi[:iu.size], pj[:iu.size] = iu, ju
+    if n < 2:
+        pos, dirn = np.zeros((2, 3)), np.tile([1.0, 0, 0], (2, 1))
+    else:
+        pos, dirn = np.asarray(prims.position), np.asarray(prims.direction)
+    g = egas_arrays(jnp.asarray(pos, jnp.float32), jnp.asarray(dirn, jnp.float32),
+                    jnp.asarray(prims.viewpoint, jnp.float32), jnp.asarray(pi), jnp.asarray(pj),
+                    cfg)
+    real = jnp.arange(g.ega.shape[0]) < HYPOTHESES_PER_PAIR * iu.size
+    g = dataclasses.replace(g, valid=g.valid & real)
+    return g, _tables(prims, ctx, jnp)
+
+
+def _kernel(xp, t: _Tables, gi, gj, ega, p, n, a, delta, approach_dist):
+    """(M, F) float32 features (module docstring) of M hypotheses: pair (gi, gj) (M,) int,
+    EGA (M,), centre p, approach n, finger-plane normal a (M, 3), opening delta (M,); written
+    once for NumPy (the reference) and jax.numpy (the device pool)."""
+    f32 = np.float32
+    rel = [t.rel[k][gi, gj] for k in range(6)]
+    same = (t.label[gi] >= 0) & (t.label[gi] == t.label[gj])
+    onehot = [(ega == e).astype(f32) for e in (EGA1, EGA2, EGA3, EGA4, EGA5)]
+    low = xp.minimum(_low_point(xp, p, n, a, delta),
+                     _low_point(xp, p - approach_dist * n, n, a, delta))
+    dist = xp.sqrt(xp.sum((t.pos[gi] - t.pos[gj]) ** 2, axis=-1))
+    corridor = sum(_count(xp, t, p - f32(s * approach_dist) * n, _CORRIDOR) for s in _CORRIDOR_T)
+    cols = [*rel, t.gsize[gi], t.gsize[gj], same.astype(f32), *onehot, n[:, 2], a[:, 2],
+            p[:, 2], low, dist, xp.log1p(_count(xp, t, p, _NEAR).astype(f32)),
+            xp.log1p(_count(xp, t, p, _FAR).astype(f32)), xp.log1p(corridor.astype(f32)),
+            _top_gap(xp, t, p)]
+    return xp.stack([xp.asarray(c, dtype=f32) for c in cols], axis=1)
+
+
+def _low_point(xp, p, n, a, delta):
+    """(M,) lowest z [m] of the gripper's palm and finger boxes with its centre at p (M, 3),
+    approach n, finger-plane normal a (M, 3) and opening delta (M,) (`sim.gripper`)."""
+    from mjxgrasp.sim import gripper as G
+
+    cz = a[:, 0] * n[:, 1] - a[:, 1] * n[:, 0]  # z of the closing axis a x n
+    acz, az, nz = xp.abs(cz), xp.abs(a[:, 2]), xp.abs(n[:, 2])
+    fx, fy, fz = G.FINGER_HALF
+    finger_z = G.TIP_EXT - fz
+    palm_z = G.TIP_EXT - 2 * fz - G.PALM_HALF[2]
+    half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2
+    low = p[:, 2] + n[:, 2] * palm_z - (acz * G.PALM_HALF[0] + az * G.PALM_HALF[1]
+                                        + nz * G.PALM_HALF[2])
+    for s in (-1.0, 1.0):
+        centre = p[:, 2] + cz * s * (half0 + fx) + n[:, 2] * finger_z
+        low = xp.minimum(low, centre - (acz * fx + az * fy + nz * fz))
+    return low
 
 
 def gripper_low_point(p, n, a, delta) -> np.ndarray:
     """(M,) lowest z [m] of the gripper's palm and finger boxes with the gripper centre at p
     (M, 3), approach n, finger-plane normal a (M, 3) and opening delta (M,) (`sim.gripper`)."""
-    from mjxgrasp.sim import gripper as G
-
-    c = np.cross(a, n)  # the gripper's x axis (closing line)
-    cz, az, nz = np.abs(c[:, 2]), np.abs(a[:, 2]), np.abs(n[:, 2])
-    fx, fy, fz = G.FINGER_HALF
-    finger_z = G.TIP_EXT - fz
-    palm_z = G.TIP_EXT - 2 * fz - G.PALM_HALF[2]
-    low = np.full(p.shape[0], np.inf)
-    half0 = np.clip(delta, 0.0, G.MAX_OPENING) / 2
-    boxes = [(0.0 * half0, palm_z, G.PALM_HALF)] + [(s * (half0 + fx), finger_z, G.FINGER_HALF)
-                                                     for s in (-1.0, 1.0)]
-    for off_x, off_z, (hx, hy, hz) in boxes:
-        centre_z = p[:, 2] + c[:, 2] * off_x + n[:, 2] * off_z
-        low = np.minimum(low, centre_z - (cz * hx + az * hy + nz * hz))
-    return low
+    return _low_point(np, np.asarray(p, float), np.asarray(n, float), np.asarray(a, float),
+                      np.asarray(delta, float))
 
 
-class _DensityGrid:
-    """Primitive counts in axis-aligned cubes, from an integral volume of 5 mm voxels."""
-
-    def __init__(self, points: np.ndarray, reach: float):
-        pts = np.asarray(points, np.float64).reshape(-1, 3)
-        if pts.shape[0] == 0:
-            pts = np.zeros((1, 3)) + 1e6  # nothing anywhere near
-        self.origin = (pts.min(0) - reach - 2 * _VOXEL).astype(np.float32)
-        shape = np.ceil((pts.max(0) + reach + 2 * _VOXEL - self.origin) / _VOXEL).astype(int) + 1
-        idx = np.floor((pts - self.origin) / _VOXEL).astype(int)
-        vol = np.zeros(shape, np.int32)
-        np.add.at(vol, tuple(idx.T), 1)
-        integral = np.zeros(shape + 1, np.int32)
-        integral[1:, 1:, 1:] = vol.cumsum(0).cumsum(1).cumsum(2)
-        self.flat = integral.ravel()
-        self.shape = shape
-        self.stride = np.array([(shape[1] + 1) * (shape[2] + 1), shape[2] + 1, 1], np.int64)
-
-    def count(self, q: np.ndarray, half: float) -> np.ndarray:
-        """(M,) number of points in the cube [q - half, q + half] (to a voxel)."""
-        u = (np.asarray(q, np.float32) - self.origin) * np.float32(1.0 / _VOXEL)
-        h = np.float32(half / _VOXEL)
-        hi_lim = self.shape.astype(np.float32)
-        lo = np.clip(np.floor(u - h), 0, hi_lim).astype(np.int64) * self.stride
-        hi = np.clip(np.floor(u + h) + 1, 0, hi_lim).astype(np.int64) * self.stride
-        (x0, y0, z0), (x1, y1, z1) = lo.T, hi.T
-        s = self.flat
-        return (s[x1 + y1 + z1] - s[x0 + y1 + z1] - s[x1 + y0 + z1] - s[x1 + y1 + z0]
-                + s[x0 + y0 + z1] + s[x0 + y1 + z0] + s[x1 + y0 + z0] - s[x0 + y0 + z0])
+def _count(xp, t: _Tables, q, half: float):
+    """(M,) primitives in the cubes [q - half, q + half], from the integral: the voxels whose
+    centres lie in the cube (to half a voxel on each side)."""
+    u = (q - t.grid_origin) * np.float32(1.0 / _VOXEL)
+    h = np.float32(half / _VOXEL)
+    lo = (xp.clip(xp.floor(u - h + 0.5), 0, t.grid_lim).astype(np.int32) * t.grid_stride)
+    hi = (xp.clip(xp.floor(u + h + 0.5), 0, t.grid_lim).astype(np.int32) * t.grid_stride)
+    x0, y0, z0 = lo[:, 0], lo[:, 1], lo[:, 2]
+    x1, y1, z1 = hi[:, 0], hi[:, 1], hi[:, 2]
+    s = t.grid
+    return (s[x1 + y1 + z1] - s[x0 + y1 + z1] - s[x1 + y0 + z1] - s[x1 + y1 + z0]
+            + s[x0 + y0 + z1] + s[x0 + y1 + z0] + s[x1 + y0 + z0] - s[x0 + y0 + z0])
 
 
-def _top_gap(pos: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _top_gap(xp, t: _Tables, p):
     """(M,) highest primitive within `_TOP_RADIUS` of p in x-y (a square) minus p_z, 0 if none."""
-    from scipy.ndimage import maximum_filter
+    q = xp.floor((p[:, :2] - t.hmap_origin) * np.float32(1.0 / _VOXEL)).astype(np.int32)
+    inside = xp.all((q >= 0) & (q < t.hmap_shape), axis=1)
+    qc = xp.clip(q, 0, t.hmap_shape - 1)
+    top = t.hmap[qc[:, 0] * t.hmap_shape[1] + qc[:, 1]]
+    ok = inside & (top > _NO_TOP / 2)
+    return xp.where(ok, top - p[:, 2], 0.0)
 
-    if pos.shape[0] == 0:
-        return np.zeros(p.shape[0], np.float32)
-    r = int(round(_TOP_RADIUS / _VOXEL))
-    origin = pos[:, :2].min(0) - (r + 1) * _VOXEL
-    shape = np.ceil((pos[:, :2].max(0) + (r + 1) * _VOXEL - origin) / _VOXEL).astype(int) + 1
-    hmap = np.full(shape, -np.inf)
-    idx = np.floor((pos[:, :2] - origin) / _VOXEL).astype(int)
-    np.maximum.at(hmap, tuple(idx.T), pos[:, 2])
-    hmap = maximum_filter(hmap, size=2 * r + 1, mode="constant", cval=-np.inf)
-    q = np.floor((p[:, :2] - origin) / _VOXEL).astype(int)
-    inside = np.all((q >= 0) & (q < shape), axis=1)
-    top = np.full(p.shape[0], -np.inf)
-    top[inside] = hmap[q[inside, 0], q[inside, 1]]
-    return np.where(np.isfinite(top), top - p[:, 2], 0.0).astype(np.float32)
+
+def _grasp_args(g):
+    return (g.pair_i, g.pair_j, g.ega, g.position, g.approach, g.normal, g.delta)
+
+
+@functools.partial(jax.jit, static_argnames=("approach_dist",))
+def _features_jit(t: _Tables, g, approach_dist):
+    return _kernel(jnp, t, *_grasp_args(g), approach_dist)
+
+
+@functools.partial(jax.jit, static_argnames=("approach_dist", "k"))
+def _top_jit(model, t: _Tables, g, approach_dist, k):
+    x = _kernel(jnp, t, *_grasp_args(g), approach_dist)
+    z = _logits(model.params, model.mean, model.scale, x)[:, 1]
+    z = jnp.where(g.valid, z, -jnp.inf)
+    top, rows = jax.lax.top_k(z, k)
+    return top, rows, x[rows]
+
+
+def features(prims: Primitives3D, grasps: Grasps, ctx: "cue_mod.Context | None" = None, *,
+             approach_dist: float = _APPROACH_DIST) -> np.ndarray:
+    """(M, F) float32 features of any `grasps` made from `prims` (module docstring), in NumPy:
+    the reference of the device pool's. `ctx`: the primitives' `cues.Context`, made if None."""
+    ctx = ctx or cue_mod.Context(prims, default_config())
+    t = _tables(prims, ctx, np)
+    g = grasps
+    return _kernel(np, t, np.asarray(g.pair_i), np.asarray(g.pair_j), np.asarray(g.ega),
+                   np.asarray(g.position, np.float32), np.asarray(g.approach, np.float32),
+                   np.asarray(g.normal, np.float32), np.asarray(g.delta, np.float32),
+                   approach_dist)
 
 
 # -- baselines -------------------------------------------------------------------------------
@@ -343,8 +472,7 @@ def baseline_candidates(prims: Primitives3D, method: str, seed, k: int = 4096,
         rows, levels = [], []
         for lvl, name in enumerate(HEURISTIC_LEVELS):
             sel = ctx.select(cue_mod.parse_cues(name))
-            r = (HYPOTHESES_PER_PAIR * pair_index(sel.pair_i, sel.pair_j, n)[:, None]
-                 + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
+            r = _rows_of(sel.pair_i, sel.pair_j, n)
             rows.append(r)
             levels.append(np.full(r.size, lvl))
         rows, levels = np.concatenate(rows), np.concatenate(levels)
