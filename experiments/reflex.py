@@ -61,9 +61,23 @@ def scene_name(scene: str, seed: int) -> str:
     return scene if scene != "clutter" else f"clutter.s{seed}"
 
 
+def jax_cache() -> None:
+    """JAX's persistent compilation cache (the tests' folder): the ranking programs of each
+    pool size are compiled once, not once per worker process."""
+    import os
+    import tempfile
+
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir",
+                      os.path.join(tempfile.gettempdir(), "mjxgrasp_jax_cache"))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
 def episode(job):
     """Run one (scene, scene_seed, method, seed, budget, model_path) job: (row, step rows)."""
     scene, scene_seed, method, seed, budget, model_path = job
+    jax_cache()
     from mjxgrasp import reflex
     from mjxgrasp.erg import ranking
 

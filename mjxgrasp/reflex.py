@@ -10,17 +10,19 @@ update its representation of the world." `run` is that loop on one simulated sce
   1. perceive  render the stereo pair of the CURRENT state (`World.perceive`: objects where the
                previous grasps left them, lifted ones gone) and extract 3D primitives;
   2. trigger   stop ('not_triggered') when fewer than `min_primitives` are seen;
-  3. rank      every hypothesis of the ungrouped pool (`erg.ranking.make_pool`) in the order of
-               the method: 'learned' (P(held), `erg.ranking`), 'heuristic' (the paper's cue
-               filters as a priority, seeded ties) or 'random' (seeded); the first one that is
-               not a repeat of a grasp already tried (below) is chosen;
+  3. rank      every hypothesis of the ungrouped pool (8 per primitive pair) in the order of
+               the method: 'learned' (P(held), `erg.ranking.top_learned`), 'heuristic' (the
+               paper's cue filters as a priority, seeded ties) or 'random' (seeded; both
+               `erg.ranking.baseline_candidates`); the first valid one that is not a repeat of
+               a grasp already tried (below) is chosen ('not_triggered' if none is left);
   4. act       execute it from the current state (`World.attempt`, MuJoCo C, the protocol and
                outcome code of `mjxgrasp.execute`);
   5. reinforce its code (R_g, R_fe, ...) and `held`; with `online`, the learned model takes a
                few SGD steps on this episode's reinforcements so far (`ranking.update`);
   6. a held object is removed from the table; the gripper is parked, the scene settles, and
-               the loop goes on until the table is clear ('clear') or `budget` attempts are
-               spent ('budget').
+               the loop goes on until the table is clear ('clear': every object lifted, the
+               simulator's ground truth; an empty table shows too few primitives to trigger
+               the reflex anyway) or `budget` attempts are spent ('budget').
 
 Choices where the paper is silent (its robot and its cognitive system are not modelled):
 - Execution from the current state. The full physics state of the scene (objects as they lie,
@@ -33,7 +35,7 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   detects a collision ..., the grasping process is stopped"). The object it touched stays
   where the contact left it. (The batch engines go on to the target pose; the code is the same
   since R_fe is decided at the first contact.)
-- After an attempt the gripper is parked out of view (behind the cameras) and opens, so an
+- After an attempt the gripper is taken away (parked out of view, behind the cameras), so an
   object it was still holding after a failed grasp falls back; the scene then settles for
   `settle_s`. A `held` grasp's object (R_g, lifted, still held) is put in a store behind the
   cameras: gone from the table and from every later image.
@@ -45,8 +47,8 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   ever; the learned order with online updates learns to avoid it, and more: similar grasps).
 - Perception noise: each view gets Gaussian image noise (`noise` grey levels, the scenes'
   `SEED_NOISE`) from a generator seeded by (seed, attempt), so seeds differ in what is seen.
-- A clutter scene's seed picks its layout (`sim.scenes`); the episode's `seed` picks the image
-  noise and the heuristic's and random order's permutations.
+- A clutter scene's seed picks its layout (`sim.scenes`); the episode's `run_seed` picks the
+  image noise and the heuristic's and random order's permutations.
 
 The episode (`Episode`) keeps every step (chosen grasp, code, objects left) and, for replay,
 the full integration state before each attempt: `replay_images` re-runs an attempt from it

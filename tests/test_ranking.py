@@ -199,3 +199,31 @@ def test_cli_hypotheses_rank_learned(tmp_path, pool):
     top = ranking.learned_order(ranking.load_default(), p.features, p.grasps.valid)[:7]
     np.testing.assert_allclose(g.position, p.grasps.position[top], atol=1e-6)
     assert main(["hypotheses", "--primitives", str(npz), "--top", "3", "--out", str(out)]) == 2
+
+
+def test_learned_ranking_summary_and_plot(tmp_path):
+    """The experiment's summary: means over a split's scenes, intervals over seeds, paired
+    differences; the plot is written."""
+    import runpy
+    from pathlib import Path
+
+    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
+                             / "learned_ranking.py"))
+    rows = []
+    for scene, split in (("a", "scene"), ("b", "object")):
+        for seed in range(3):
+            for method, base in (("learned", 0.6), ("heuristic", 0.2), ("random", 0.1)):
+                for k in mod["KS"]:
+                    v = base + 0.1 * seed
+                    rows.append(dict(scene=scene, split=split, method=method, k=k, seed=seed,
+                                     success_rate=v, held_rate=v / 2))
+    summary = mod["summarise"](rows)
+    get = {(r["split"], r["method"], r["k"]): r for r in summary}
+    r = get[("all", "learned", 5)]
+    assert r["scenes"] == 2 and r["seeds"] == 3
+    assert r["success_mean"] == pytest.approx(0.7)
+    assert r["success_lo"] < r["success_mean"] < r["success_hi"]
+    d = get[("scene", "learned-heuristic", 5)]
+    assert d["success_mean"] == pytest.approx(0.4) and d["success_lo"] == pytest.approx(0.4)
+    mod["plot"](summary, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0

@@ -103,3 +103,28 @@ def test_cli_refuses_bad_input(tmp_path, capsys):
     bad.write_bytes(b"x")
     assert main(["reflex", "--replay", str(bad), "--images", str(tmp_path / "f")]) == 2
     assert "not a reflex episode" in capsys.readouterr().err
+
+
+def test_reflex_experiment_summary_and_plot(tmp_path):
+    import runpy
+    from pathlib import Path
+
+    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
+                             / "reflex.py"))
+    rows, steps = [], []
+    for scene, total in (("cup", 1), ("clutter.s0", 4)):
+        for seed in range(2):
+            for method, cleared in (("learned_online", total), ("random", 0)):
+                rows.append(dict(scene=scene, method=method, seed=seed, attempts=3 if cleared
+                                 else 5, objects_cleared=cleared, objects_total=total,
+                                 cleared=int(cleared == total)))
+                for k in range(rows[-1]["attempts"]):
+                    steps.append(dict(scene=scene, method=method, seed=seed, step=k,
+                                      objects_left=max(0, total - (k + 1) * cleared)))
+    summary = mod["summarise"]([{k: str(v) for k, v in r.items()} for r in rows])
+    get = {(r["group"], r["method"]): r for r in summary}
+    assert get[("all", "learned_online")]["objects_cleared_mean"] == 1.0
+    assert get[("all", "random")]["share_cleared_mean"] == 0.0
+    assert get[("clutter", "learned_online")]["attempts_to_clear_mean"] == 3.0
+    mod["plot"](rows, [{k: str(v) for k, v in s.items()} for s in steps], 5, tmp_path / "r.png")
+    assert (tmp_path / "r.png").stat().st_size > 0

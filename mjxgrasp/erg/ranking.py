@@ -35,8 +35,11 @@ frame, nothing from physics):
                        path p - t L n, t in {1/4, 1/2, 3/4, 1}, L the pre-grasp distance);
   top_gap              highest primitive within 3 cm of p horizontally, minus p_z [m] (0 when
                        there is none): how far below the local top the grasp sits.
-Densities are counted on a 5 mm voxel grid (integral volume), the top on a 5 mm height map,
-so a scene of a million hypotheses is featurised in about a second.
+Densities are counted on a 5 mm voxel grid (an integral volume: the voxels whose centres lie
+in the cube), the top on a 5 mm height map. One kernel (`_kernel`) computes the features for
+NumPy (`features`, the reference, any subset) and on the device for the whole pool
+(`make_pool`; `top_learned` also scores it and keeps the best k there, the reflex loop's
+ranking): a million hypotheses in a few seconds on two CPU cores.
 
 The model (`RankModel`): standardised features -> Dense(H) -> tanh -> Dense(H) -> tanh ->
 Dense(2), two logits: P(R_g) (the paper's reinforcement) and P(held) (R_g and the object
