@@ -30,6 +30,10 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   pre-grasp pose (fingers at the initial opening, at rest), then the open-loop controls of
   `sim.protocol` step by step (`mj_step`, the physics of `mujoco.rollout`), each step's
   sensordata folded by `sim.outcomes.update`, so the codes mean what they mean everywhere.
+- A pre-grasp pose where the gripper already overlaps an object or the table (by more than
+  1 mm) is an early failure before any motion (R_fe, the scene untouched): an arm could not
+  have got there, and starting a simulation inside an object throws it across the room. (The
+  batch engines give such a grasp R_fe at its first step.)
 - The reflex stops at an early contact: when the touch exceeds `f_contact` before the target
   pose, the attempt ends at that step with R_fe (the paper: "if the hand, during the approach,
   detects a collision ..., the grasping process is stopped"). The object it touched stays
@@ -74,6 +78,7 @@ PARK = (0.0, -3.0, 1.5)  # m, gripper parked here (behind the cameras, looking a
 STORE = (-2.0, -4.0)  # m, lifted objects go here, 0.5 m apart along x
 _STORE_STEP = 0.5
 _REPEAT_SCAN = 4096  # candidates examined per choice
+_PENETRATION = 0.001  # m, overlap of the gripper at its pre-grasp pose that stops an attempt
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,7 +123,7 @@ class Attempt:
     Fields:
       outcome: `Outcomes` of one row (code, held, lifted, object_index, ...).
       stopped: protocol step after which the attempt ended (the first early contact, or the
-        last step).
+        last step; -1 when the gripper overlapped something at its pre-grasp pose).
       states: {step: MjData copy} of the requested steps (`World.attempt(keep=...)`).
     """
 
@@ -160,6 +165,7 @@ class World:
         self._park_ctrl = np.zeros(m.nu)
         self._park_ctrl[:3] = PARK
         self._renderer = None
+        self._grip_bodies = None
         self._multisamples = int(multisamples)
         self.park()
         self.settle(1.0)  # objects start 1 mm above the table: let them come to rest
@@ -287,6 +293,11 @@ class World:
         d.qpos[sim.finger_qadr] = fingers[0]
         d.qvel[self._grip_dof] = 0.0
         mujoco.mj_forward(m, d)
+        if self._penetrates():  # the arm could not even get there: R_fe, nothing moved
+            acc = outcomes.init((1,), sim.n_objects)
+            acc = dataclasses.replace(acc, fe_first=np.zeros(1, int))
+            return Attempt(outcome=outcomes.finalize(acc, np.asarray(g.ega), cfg), stopped=-1,
+                           states={})
         ctrl = backend_c.controls(sim, g)[0]
         for w in (*backend_c._OVERFLOW_WARNINGS, *backend_c._UNSTABLE_WARNINGS):
             d.warning[w].number = 0
@@ -313,6 +324,22 @@ class World:
                                 for f in dataclasses.fields(acc)})
         out = outcomes.finalize(acc, np.asarray(g.ega), cfg)
         return Attempt(outcome=out, stopped=stopped, states=states)
+
+    def _penetrates(self) -> bool:
+        """Whether a gripper geom overlaps anything (contact distance < -1 mm) right now."""
+        m, d = self.sim.mj_model, self.data
+        if self._grip_bodies is None:
+            from mjxgrasp.sim.contacts import gripper_bodies
+
+            self._grip_bodies = gripper_bodies(m)
+        n = d.ncon
+        if n == 0:
+            return False
+        grip = np.array(sorted(self._grip_bodies))
+        deep = np.asarray(d.contact.dist)[:n] < -_PENETRATION
+        b1 = m.geom_bodyid[np.asarray(d.contact.geom1)[:n]]
+        b2 = m.geom_bodyid[np.asarray(d.contact.geom2)[:n]]
+        return bool((deep & (np.isin(b1, grip) | np.isin(b2, grip))).any())
 
     def finish(self, attempt: Attempt, before: np.ndarray, settle_s: float) -> None:
         """After an attempt: undo a divergence, remove a held object, park, settle."""

@@ -34,6 +34,13 @@ def test_hand_grasps_from_the_current_state(cup_world):
     w.finish(att, start, 0.2)
     assert w.objects_left == 1
     pushed = w.state()
+    # from under the table: the pre-grasp pose is inside it, nothing moves
+    cup_qpos = w.data.qpos[:7].copy()
+    under = make_grasps([[0.2, 0.2, 0.02]], [[0, 0, 1.0]], [[0, 1.0, 0]], 1, 0.04)
+    att = w.attempt(under)
+    assert int(att.outcome.code[0]) == R_FE and att.stopped == -1
+    w.finish(att, pushed, 0.0)
+    np.testing.assert_array_equal(w.data.qpos[:7], cup_qpos)
     att = w.attempt(_case(w.sim, "rim pinch EGA1"))
     assert int(att.outcome.code[0]) == R_G and bool(att.outcome.held[0])
     w.finish(att, pushed, 0.2)

@@ -467,7 +467,8 @@ def baseline_candidates(prims: Primitives3D, method: str, seed, k: int = 4096,
     total = HYPOTHESES_PER_PAIR * (n * (n - 1) // 2)
     empty = np.zeros(0, np.int64)
     if total == 0:
-        return empty, frames.to_numpy(egas(prims, empty, empty, cfg))
+        z = np.zeros((0, 3))
+        return empty, frames.make_grasps(z, z, z, empty, np.zeros(0))
     rng = np.random.default_rng(seed)
     grouped = empty
     if method == "heuristic":
