@@ -102,7 +102,7 @@ class ReflexConfig:
     noise: float = 2.0
     repeat_dist: float = 0.01
     repeat_angle: float = 20.0
-    online_lr: float = 0.05
+    online_lr: float = 0.1
     online_steps: int = 5
     multisamples: int = 4
 

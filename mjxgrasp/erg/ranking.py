@@ -52,9 +52,16 @@ parameters (`fit`). Defaults H = 32, 3000 steps of 1024 rows, learning rate 3e-3
 `mjxgrasp/data/ranking.npz`, `load_default`).
 
 Online update (`update`): a few plain SGD steps on the binary cross-entropy of the rows just
-observed (the reinforcements of the current episode), all parameters, the standardisation
-frozen. A failure lowers the score of the hypothesis tried and of those with similar
-features; a success raises them (`tests/test_ranking.py` checks the direction).
+observed (the reinforcements of the current episode), on the output layer only: a logistic
+regression on the frozen hidden features, so an outcome moves every hypothesis's logit by an
+amount proportional to (1 + h(x') . h(x)), its similarity to the tried one x in the model's
+own hidden space (the shared bias term shifts all and changes no order). A failure lowers the
+hypothesis tried and those like it; a success raises them (`tests/test_ranking.py` checks the
+direction). Updating every layer instead wrecked the model: one failure at the same rate sent
+the tried grasp's P(held) from 0.999 to 0.000 and raised the mean of all the others 2.5 times.
+The rate, 0.1 for 5 steps, was set from score shifts on a training scene (clutter seed 1001,
+an interim model): one failure of the top hypothesis takes its P(held) from 0.98 to 0.46 and
+changes 18 of the top 100, where 0.05 changed 12 and 0.2 raised the dissimilar ones 4 times.
 
 Baselines (the paper gives no order within a cue selection):
   heuristic  the paper's cue filters as a priority: hypotheses picked by gr+pl+col first, then
@@ -99,7 +106,7 @@ _APPROACH_DIST = 0.10  # m, default pre-grasp distance (SimConfig.approach_dist)
 _SCORE_CHUNK = 1 << 18  # rows per jitted scoring call (smaller sets: padded to a power of 2)
 _PAD_PRIMITIVES = 64  # relations are computed on sets padded to a multiple of this
 _MIN_BUFFER = 16  # online update buffers are padded to a power of 2, at least this
-ONLINE_LR = 0.05
+ONLINE_LR = 0.1
 ONLINE_STEPS = 5
 
 
@@ -638,13 +645,18 @@ def score(model: RankModel, x) -> np.ndarray:
 @functools.partial(jax.jit, static_argnames=("steps", "lr"))
 def _sgd(model: RankModel, x, y, w, *, steps, lr):
     opt = optax.sgd(lr)
-    params = model.params
-    state = opt.init(params)
-    grad = jax.grad(_loss)
+    head = {"w3": model.w3, "b3": model.b3}
+    frozen = {k: v for k, v in model.params.items() if k not in head}
+    state = opt.init(head)
+
+    def loss(head):
+        return _loss({**frozen, **head}, model.mean, model.scale, x, y, w)
+
+    grad = jax.grad(loss)
     for _ in range(steps):
-        upd, state = opt.update(grad(params, model.mean, model.scale, x, y, w), state, params)
-        params = optax.apply_updates(params, upd)
-    return model.with_params(params)
+        upd, state = opt.update(grad(head), state, head)
+        head = optax.apply_updates(head, upd)
+    return model.with_params(head)
 
 
 def update(model: RankModel, x, y_rg, y_held, *, lr: float = ONLINE_LR,
