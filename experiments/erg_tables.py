@@ -111,10 +111,12 @@ def main(argv=None) -> int:
             write_csv(t2p, t2, append=True)
             write_csv(t1p, t1, append=True)
             partial.unlink(missing_ok=True)
-            rate = run.executed / run.seconds if run.seconds else 0.0
+            # the rate of this process: grasps resumed from a checkpoint ran before it
+            rate = (run.executed - run.resumed) / run.seconds if run.seconds else 0.0
             write_meta(t1p, {"scene": scene, "seed": seed, "backend": backend,
                              "full": args.full, "cues": list(cues),
                              "distinct_grasps_executed": run.executed,
+                             "resumed_from_checkpoint": run.resumed,
                              "execution_seconds": round(run.seconds, 2),
                              "grasps_per_s": round(rate, 1), "device": devices() or ["cpu"],
                              "geometry": dataclasses.asdict(cfg)}, append=True)

@@ -132,7 +132,8 @@ def evaluate(runner: Runner, g: Grasps) -> Outcomes:
 
 
 def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None = None,
-                   checkpoint: str | os.PathLike | None = None) -> dict:
+                   checkpoint: str | os.PathLike | None = None,
+                   on_resume: Callable[[int], None] | None = None) -> dict:
     """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
 
     Hypotheses are identified by (pair_i, pair_j, ega) and their pose: the grouped cue
@@ -143,7 +144,8 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
     `checkpoint`: a file to which each finished chunk is appended (and flushed) as it ends; a
     call with the same grasps and checkpoint resumes after the last complete chunk (a torn
     last record is dropped), so an interrupted run loses no finished chunk. The file is
-    refused (ValueError) if it was written for other grasps.
+    refused (ValueError) if it was written for other grasps. `on_resume(n)` is called once
+    with the number of distinct grasps taken from the checkpoint (0 for a fresh run).
     """
     names = list(grasp_sets)
     if not names:
@@ -167,6 +169,8 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
         if start == 0:
             log.truncate(0)
             np.save(log, np.frombuffer(digest.encode(), np.uint8))
+    if on_resume is not None:
+        on_resume(start)
     try:
         if progress and start:
             progress(start, todo.m)

@@ -58,6 +58,7 @@ class ErgRun:
       backend: the engine that executed the grasps ('mjx' or 'c').
       seconds: wall time of the execution stage [s].
       executed: number of distinct grasps simulated.
+      resumed: how many of them came from a checkpoint (run before `seconds` started).
     """
 
     scene: str
@@ -69,6 +70,7 @@ class ErgRun:
     backend: str
     seconds: float = 0.0
     executed: int = 0
+    resumed: int = 0
 
 
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
@@ -121,7 +123,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
                 grasps[c] = take(g, (8 * pick[:, None] + np.arange(8)).reshape(-1))
     runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
                                  early_exit=early_exit)
-    done = [0]
+    done, resumed = [0], [0]
 
     def counted(n, total):
         done[0] = total
@@ -129,10 +131,11 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
             progress(n, total)
 
     t0 = time.perf_counter()
-    outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint)
+    outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint,
+                                  on_resume=lambda n: resumed.__setitem__(0, n))
     return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
                   outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
-                  executed=done[0])
+                  executed=done[0], resumed=resumed[0])
 
 
 # -- tables ----------------------------------------------------------------------------------

@@ -68,10 +68,10 @@ def test_checkpoint_resumes_after_an_interruption(setup, tmp_path):
     assert calls == [3]  # one chunk of 3 finished (and written) before the interruption
     with open(ck, "ab") as f:
         f.write(b"\x93NUMPY torn")  # a record torn half-way through its write
-    resumed = []
+    resumed, from_ck = [], []
     res = execute.execute_unique(runner, {"all": g}, lambda n, t: resumed.append(n),
-                                 checkpoint=ck)
-    assert resumed[0] == 3 and sum(resumed) == g.m
+                                 checkpoint=ck, on_resume=from_ck.append)
+    assert resumed[0] == 3 and sum(resumed) == g.m and from_ck == [3]
     for f in ("code", "lifted", "steps"):
         np.testing.assert_array_equal(getattr(res["all"], f), getattr(ref, f))
     other = concat([take(g, [1]), take(g, [0])])
