@@ -99,3 +99,38 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
         if float(r["value"]) == 0.95:
             assert t1[r["cues"]]["hypotheses"] == int(r["hypotheses"])
             assert t1[r["cues"]]["success_rg"] == int(r["success_rg"])
+
+
+def test_erg_variation_summary_and_paired_steps(tmp_path):
+    """Mean/sd per cell and the paired gr -> gr+pl+col step, against NumPy on made-up tables."""
+    import numpy as np
+
+    cols = ["scene", "seed", "cues", "rate_rg", "rate_held", "rate_pairs_rg"]
+    rates = {0: (0.10, 0.15), 1: (0.20, 0.22), 2: (0.12, 0.10)}  # seed: (gr, gr+pl+col)
+
+    def write(path, seeds):
+        with open(path, "w", newline="") as f:
+            w = csv.DictWriter(f, cols)
+            w.writeheader()
+            for s in seeds:
+                for cues, r in zip(("gr", "gr+pl+col"), rates[s]):
+                    w.writerow(dict(scene="cup", seed=s, cues=cues, rate_rg=r, rate_held=r / 2,
+                                    rate_pairs_rg=2 * r))
+                w.writerow(dict(scene="cup", seed=s, cues="none", rate_rg="", rate_held="",
+                                rate_pairs_rg=""))  # not executed: no cell
+
+    write(tmp_path / "t0.csv", [0])
+    write(tmp_path / "t1.csv", [1, 2])
+    assert _main("erg_variation.py")(["--seed0", str(tmp_path / "t0.csv"), "--seeds-table",
+                                      str(tmp_path / "t1.csv"), "--out-dir", str(tmp_path)]) == 0
+    summary = {r["cues"]: r for r in _rows(tmp_path / "summary.csv")}
+    assert set(summary) == {"gr", "gr+pl+col"}
+    gr = np.array([rates[s][0] for s in range(3)])
+    assert float(summary["gr"]["rate_rg_mean"]) == pytest.approx(gr.mean(), abs=1e-4)
+    assert float(summary["gr"]["rate_rg_sd"]) == pytest.approx(gr.std(ddof=1), abs=1e-4)
+    assert float(summary["gr"]["rate_pairs_rg_max"]) == pytest.approx(2 * gr.max(), abs=1e-4)
+    (step,) = [r for r in _rows(tmp_path / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
+    d = np.array([b - a for a, b in rates.values()])
+    assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
+    assert int(step["positive_seeds"]) == int((d > 0).sum()) == 2
+    assert _main("erg_variation.py")(["--seed0", str(tmp_path / "missing.csv")]) == 2
