@@ -30,8 +30,10 @@ import numpy as np
 from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEPS = {"cop_min": (0.5, 0.7, 0.8, 0.9, 0.95, 0.99), "coc_min": (0.5, 0.6, 0.7, 0.8, 0.9, 0.95),
-          "col_min": (0.85, 0.9, 0.95, 0.98), "min_group_size": (2, 3, 4, 6, 8)}
+# each preset brackets the default (`config.GeometryConfig`; drawn as a grey line in the plot)
+SWEEPS = {"cop_min": (0.2, 0.3, 0.38, 0.5, 0.7, 0.9, 0.99),
+          "coc_min": (0.5, 0.7, 0.79, 0.85, 0.9, 0.95),
+          "col_min": (0.8, 0.85, 0.875, 0.9, 0.95), "min_group_size": (2, 3, 4, 6, 8)}
 # cue combination -> the one without the swept relation (share = pairs / pairs of the base)
 BASE = {"pl": "none", "col": "none", "pl+col": "col", "gr+pl": "gr", "gr+col": "gr",
         "gr+pl+col": "gr+col"}
@@ -86,6 +88,8 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from mjxgrasp import config
+
     params = list(dict.fromkeys(r["param"] for r in rows))
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     shown = {"cop_min": ("pl", "gr+pl"), "coc_min": ("col", "gr+col"),
@@ -106,8 +110,12 @@ def plot(rows: list[dict], path: Path) -> None:
                     # the paper's share of pairs kept, drawn at the count it would give here
                     base_n = sub[0]["hypotheses"] / sub[0]["share_of_base"]
                     axes[0, k].axhline(ref[0] * base_n, color=line.get_color(), lw=0.8, ls=":")
+        default = getattr(config.default_config(), param)
+        for ax in axes[:, k]:
+            ax.axvline(default, color="0.6", lw=0.8, ls="--")
         axes[0, k].set_yscale("log")
-        axes[0, k].set_title(f"{param}: hypotheses (dotted: the paper's share)", fontsize=9)
+        axes[0, k].set_title(f"{param}: hypotheses (dotted: the paper's share; "
+                            f"grey: default {default})", fontsize=8)
         axes[1, k].set_title(f"{param}: per-pair R_g success", fontsize=9)
         axes[1, k].set_xlabel(param)
         axes[1, k].set_ylim(0, 1)
