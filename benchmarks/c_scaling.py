@@ -1,7 +1,9 @@
 """The CPU path: MuJoCo C backend throughput against threads, with and without early exit.
 
 On a grasp set like the first paper's ungrouped hypotheses (most end in an early contact):
-the cup's stereo primitives -> all 8 C(N, 2) hypotheses -> a seeded sample of `--grasps` of
+the cup's stereo primitives (those of the committed full-run archive
+`results/erg/full/<scene>.s0.npz` when there is one, so no OpenCV is needed) -> all 8 C(N, 2)
+hypotheses -> a seeded sample of `--grasps` of
 them. Each configuration (threads x early exit) runs the same grasps once after a warm-up;
 the codes must be identical across configurations (early exit changes no code).
 
@@ -53,9 +55,15 @@ def main(argv=None) -> int:
     from mjxgrasp.erg import cues
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import take
-    from mjxgrasp.vision.extract import scene_primitives
+    archive = ROOT / "results" / "erg" / "full" / f"{args.scene}.s0.npz"
+    if archive.is_file():  # the primitives of the committed full run: no vision, no OpenCV
+        from mjxgrasp.pipeline import load_full
 
-    prims, _ = scene_primitives(args.scene)
+        prims = load_full(archive)["primitives"]
+    else:
+        from mjxgrasp.vision.extract import scene_primitives
+
+        prims, _ = scene_primitives(args.scene)
     allg = cues.generate(prims, "none")
     rng = np.random.default_rng(args.seed)
     idx = np.sort(rng.choice(np.flatnonzero(allg.valid), min(args.grasps, int(allg.valid.sum())),

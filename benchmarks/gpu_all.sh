@@ -10,6 +10,8 @@
 #   profile    benchmarks/step_profile.py at PROFILE batches          -> step_profile.csv
 #   agree      experiments/erg_agreement.py on the committed ERG hypotheses (their vision stage
 #              ran on a CPU: erg_agreement.py --save-grasps)          -> agreement.csv
+#   cscale     benchmarks/c_scaling.py, MuJoCo C threads CTHREADS (default "1 4 16")
+#              with and without early exit                          -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
 #              the default C reference                                -> rollouts_tuned.csv
 set -u
@@ -42,6 +44,10 @@ if has agree; then
   timeout "${AGREE_TIMEOUT:-300}" python3 experiments/erg_agreement.py --cues gr \
     --scenes plate cup cup_knife box_cup_bottle --grasps-dir results/erg/hypotheses \
     --out "$OUT/agreement.csv" 2>&1 | quiet
+fi
+if has cscale; then
+  timeout "${CSCALE_TIMEOUT:-150}" python3 benchmarks/c_scaling.py --grasps "${CSCALE_GRASPS:-4096}" \
+    --threads ${CTHREADS:-1 4 16} --out "$OUT/c_scaling.csv" 2>&1 | quiet
 fi
 if has tuned; then
   sets=(); for kv in ${TUNED:-max_contact_points=32 iterations=4 ls_iterations=4}; do sets+=(--mjx-set "$kv"); done
