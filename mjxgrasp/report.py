@@ -377,7 +377,10 @@ def _geometry(meta: dict | None, scene: str, seed: int):
     runs = (meta or {}).get("runs", [])
     for run in reversed(runs):
         c = run.get("config", {})
-        if c.get("scene") == scene and int(c.get("seed", -1)) == int(seed) and "geometry" in c:
+        # a run of one (scene, seed), or one over several (`erg_tables.py --from-full`)
+        scenes = c.get("scenes", [c.get("scene")])
+        seeds = [int(x) for x in c.get("seeds", [c.get("seed", -1)])]
+        if scene in scenes and int(seed) in seeds and "geometry" in c:
             fields = {f.name for f in dataclasses.fields(config.GeometryConfig)}
             geo = {k: v for k, v in c["geometry"].items() if k in fields}
             return config.replace(config.default_config(), geo), "geometry of table1.meta.json"

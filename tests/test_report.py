@@ -200,3 +200,18 @@ def test_two_backends_need_a_choice(results, tmp_path, capsys):
     assert "--backend" in capsys.readouterr().err
     assert cli.main(["report", str(tmp_path), "--no-images", "--backend", "mjx"]) == 0
     assert (tmp_path / "report.html").is_file()
+
+
+def test_geometry_of_the_latest_run_that_covers_the_scene():
+    """A `--from-full` run (several scenes, new thresholds) after a per-scene run wins."""
+    meta = {"runs": [
+        {"config": {"scene": "cup", "seed": 0, "geometry": {"cop_min": 0.9}}},
+        {"config": {"scenes": ["plate", "cup"], "seeds": [0], "geometry": {"cop_min": 0.38}}},
+        {"config": {"scene": "plate", "seed": 1, "geometry": {"cop_min": 0.7}}},
+    ]}
+    assert report._geometry(meta, "cup", 0)[0].cop_min == 0.38
+    assert report._geometry(meta, "plate", 1)[0].cop_min == 0.7
+    from mjxgrasp.config import default_config
+
+    geo, note = report._geometry(meta, "cup", 2)
+    assert note.startswith("default") and geo == default_config()
