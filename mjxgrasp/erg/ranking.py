@@ -703,16 +703,10 @@ def load(path) -> tuple[RankModel, dict]:
       ValueError: naming the file, when it cannot be read, is of another format or version,
         was trained on other features, or holds arrays whose shapes do not fit.
     """
+    from mjxgrasp import npzfile
+
     path = pathlib.Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            files = dict(z)
-    except (OSError, ValueError, EOFError) as e:
-        raise ValueError(f"{path}: cannot read a ranking model ({e})") from None
-    try:
-        header = json.loads(str(files["header"]))
-    except (KeyError, json.JSONDecodeError, TypeError):
-        raise ValueError(f"{path}: no valid JSON header; not a {FORMAT} file") from None
+    files, header = npzfile.read(path, "a ranking model", f"a {FORMAT}")
     if header.get("format") != FORMAT or header.get("version") != VERSION:
         raise ValueError(f"{path}: format {header.get('format')!r} version "
                          f"{header.get('version')!r}, expected {FORMAT!r} version {VERSION}")

@@ -432,16 +432,10 @@ def load_model(path) -> tuple[SVMModel, dict]:
       ValueError: naming the file, when it is missing, not an `.npz`, of another format or
         version, lacks an array, or holds arrays whose shapes do not fit together.
     """
+    from mjxgrasp import npzfile
+
     path = pathlib.Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            files = dict(z)
-    except (OSError, ValueError, EOFError) as e:
-        raise ValueError(f"{path}: cannot read an SVM model file ({e})") from None
-    try:
-        header = json.loads(str(files["header"]))
-    except (KeyError, json.JSONDecodeError, TypeError):
-        raise ValueError(f"{path}: no valid JSON header; not an {FORMAT} file") from None
+    files, header = npzfile.read(path, "an SVM model file", f"an {FORMAT}")
     if header.get("format") != FORMAT:
         raise ValueError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
     if header.get("version") != VERSION:
