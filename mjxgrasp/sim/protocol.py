@@ -55,6 +55,13 @@ class SimConfig:
       max_contact_points: [contacts] MJX: at most this many contacts per condim (-1 = all);
         the most penetrating are kept, so if fewer penetrate none is lost; a step where all
         slots penetrate is reported (R_OVERFLOW). 48 covers ~97% of the mixed cup set in C.
+      mjx_contact_timeconst: [s] MJX only: the contact solref time constant of every geom in
+        the MJX model (0 = the C model's, 2 dt). MJX's box-box collider reports deeper
+        penetrations than C's for the same poses (benchmarks/NOTES_mjx_held.md); a softer
+        MJX contact is the MJX-side knob that leaves the C engine unchanged.
+      mjx_box_depth: 'mjx' (MJX's own box-box contact depth) or 'sat' (MJX only: no box-box
+        contact point deeper than the boxes' overlap along the contact normal, as MuJoCo C
+        reports it; `mjxgrasp.sim.mjx_box_depth`). The C engine is unchanged by either.
       table_contacts: 'base' (only object parts touching the table at rest collide with it,
         fewer MJX contacts) or 'all' (see `mjxgrasp.sim.objects`).
       approach_dist: [m] pre-grasp distance L back along n.
@@ -74,6 +81,8 @@ class SimConfig:
     impratio: float = 1.0
     max_geom_pairs: int = -1
     max_contact_points: int = 48
+    mjx_contact_timeconst: float = 0.0
+    mjx_box_depth: str = "mjx"
     table_contacts: str = "base"
     approach_dist: float = 0.10
     t_approach: float = 0.12
@@ -91,6 +100,8 @@ class SimConfig:
     slip_max: float = 0.020
 
     def __post_init__(self):
+        if self.mjx_box_depth not in ("mjx", "sat"):
+            raise ValueError(f"mjx_box_depth must be 'mjx' or 'sat', got {self.mjx_box_depth!r}")
         if self.table_contacts not in ("all", "base"):
             raise ValueError(f"table_contacts must be 'all' or 'base', got {self.table_contacts!r}")
         for name in ("dt", "t_approach", "t_settle", "t_grasp", "t_dwell", "t_lift", "t_hold"):
@@ -102,7 +113,7 @@ class SimConfig:
         for name in ("max_geom_pairs", "max_contact_points"):
             if getattr(self, name) < -1:
                 raise ValueError(f"{name} must be -1 (no limit) or >= 0, got {getattr(self, name)}")
-        for name in ("impratio", "approach_dist", "lift_height", "f_contact", "closed_max",
+        for name in ("impratio", "mjx_contact_timeconst", "approach_dist", "lift_height", "f_contact", "closed_max",
                      "delta_min", "open_min", "lift_frac", "slip_max"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")

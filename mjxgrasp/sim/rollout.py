@@ -37,7 +37,14 @@ def put_model(sim: SimModel):
 
     mjx = import_mjx()
 
-    return mjx.put_model(sim.mj_model, impl="jax")
+    mx = mjx.put_model(sim.mj_model, impl="jax")
+    tc = sim.cfg.mjx_contact_timeconst
+    if tc > 0:  # MJX only (the C engine keeps 2 dt): SimConfig.mjx_contact_timeconst
+        solref = np.array(mx.geom_solref)
+        solref[:, 0] = tc
+        mx = mx.replace(geom_solref=jnp.asarray(solref) if isinstance(mx.geom_solref, jax.Array)
+                        else solref)
+    return mx
 
 
 def _overflow_fn(sim: SimModel):
@@ -95,11 +102,14 @@ def initial_data(sim: SimModel, d0, position, approach, rpy, delta):
 
 def _advance_fn(sim: SimModel, mx, mjx):
     """(d, t, grasp arrays) -> MJX Data after protocol step t (controls of step t applied)."""
+    from mjxgrasp.sim.mjx_box_depth import sat_depth
+
     cfg = sim.cfg
 
     def advance(d, t, position, approach, rpy, delta, ega):
         ctrl = protocol.controls(t, position, approach, rpy, delta, ega, cfg, xp=jnp)
-        return mjx.step(mx, d.replace(ctrl=ctrl))
+        with sat_depth(cfg.mjx_box_depth == "sat"):  # applies while the step is traced
+            return mjx.step(mx, d.replace(ctrl=ctrl))
 
     return advance
 
