@@ -46,12 +46,17 @@ from mjxgrasp.results import write_csv, write_meta
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 
+X64 = "x64"  # in the MJX overrides: run MJX in float64 (MuJoCo C's precision)
 # name -> (C overrides, MJX overrides): NAME=VALUE strings for `mjxgrasp.config.replace`
 VARIANTS = {
     "base": ((), ()),
     "mjx_iter20": ((), ("iterations=20", "ls_iterations=20")),
     "mjx_contacts_all": ((), ("max_contact_points=-1",)),
     "mjx_sat": ((), ("mjx_box_depth=sat",)),
+    "mjx_sat_iter20": ((), ("mjx_box_depth=sat", "iterations=20", "ls_iterations=20")),
+    "mjx_sat_tc10": ((), ("mjx_box_depth=sat", "mjx_contact_timeconst=0.010")),
+    "mjx_sat_x64": ((), ("mjx_box_depth=sat", X64)),
+    "mjx_x64": ((), (X64,)),
     "mjx_tc10": ((), ("mjx_contact_timeconst=0.010",)),
     "mjx_tc12": ((), ("mjx_contact_timeconst=0.012",)),
 }
@@ -77,6 +82,8 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
     from mjxgrasp.types import take
 
     c_over, m_over = VARIANTS[variant]
+    x64 = X64 in m_over  # MJX in float64 (jax.enable_x64), not a SimConfig field
+    m_over = tuple(o for o in m_over if o != X64)
     cfg = lambda over: replace(SimConfig(), dict(o.split("=", 1) for o in over))  # noqa: E731
     keys = ("code", "held", "lifted", "object_index", "rise")
     state = dict(np.load(path)) if path.exists() else {}
@@ -94,6 +101,13 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
         np.savez(path, **state)
     todo = np.flatnonzero(~state["done"])
     if todo.size:
+        import contextlib
+
+        import jax
+
+        stack = contextlib.ExitStack()
+        if x64:
+            stack.enter_context(jax.enable_x64(True))
         sim_m = build_model(scene, cfg(m_over))
         runner = make_runner(sim_m, "mjx", chunk=chunk)
         sub = take(g, rows_idx[todo])
@@ -108,6 +122,7 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
             np.savez(path, **state)
             log(f"  {scene} {variant}: MJX {int(state['done'].sum())}/{len(rows_idx)} rows, "
                 f"{float(state['seconds']):.0f} s")
+        stack.close()
     return state
 
 

@@ -66,14 +66,14 @@ NEVER = 2**30  # step index meaning "did not happen"
 
 def init(batch: tuple, n_objects: int, xp=np) -> RolloutSummary:
     """Empty summary for `batch` grasps (a shape tuple) and K objects (fields: `RolloutSummary`)."""
-    z = lambda *s: xp.zeros(batch + s, dtype=xp.float32 if xp is not np else float)  # noqa
-    big = lambda: xp.full(batch, NEVER, dtype=xp.int32 if xp is not np else int)  # noqa
+    # JAX: its default float / int (float32 / int32, float64 / int64 under jax.enable_x64)
+    z = lambda *s: xp.zeros(batch + s, dtype=float)  # noqa
+    big = lambda: xp.full(batch, NEVER, dtype=int)  # noqa
     return RolloutSummary(touch_fe=z(), fe_first=big(), overflow_first=big(),
                           unstable_first=big(), side=z(), opening_grasp=z(),
                           obj_z_pre=z(n_objects), rel_hold0=z(n_objects, 3),
                           obj_z_end=z(n_objects), rel_end=z(n_objects, 3), grip_hold=z(),
-                          opening_end=z(), steps=xp.zeros(batch, dtype=xp.int32 if xp is not np
-                                                          else int))
+                          opening_end=z(), steps=xp.zeros(batch, dtype=int))
 
 
 def scatter(full: RolloutSummary, mask, part: RolloutSummary) -> RolloutSummary:

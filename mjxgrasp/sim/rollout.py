@@ -132,6 +132,9 @@ def make_rollout(sim: SimModel, mx=None):
     steps = jnp.arange(cfg.n_steps)
 
     def rollout(position, approach, rpy, delta, ega):
+        # JAX's default float (float64 under jax.enable_x64, as the model's arrays then are)
+        position, approach, rpy, delta = (jnp.asarray(a, float)
+                                          for a in (position, approach, rpy, delta))
         grasp = (position, approach, rpy, delta, ega)
         d = initial_data(sim, d0, position, approach, rpy, delta)
         acc = outcomes.init((), sim.n_objects, xp=jnp)
