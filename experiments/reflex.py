@@ -187,7 +187,10 @@ def plot(rows: list[dict], steps: list[dict], budget: int, path: Path) -> None:
         ax.set_ylabel("share of the objects cleared")
         ax.set_title(title, fontsize=10)
         ax.set_ylim(0, 1)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no episodes", ha="center", transform=ax.transAxes)
     ax = axes[2]
     for j, method in enumerate(METHODS):
         a = [int(r["attempts"]) for r in rows if r["method"] == method and int(r["cleared"])]
