@@ -80,3 +80,17 @@ def hand_cases(sim):
 def grasps_of(cases):
     return make_grasps([c[1] for c in cases], [c[2] for c in cases], [c[3] for c in cases],
                        [c[4] for c in cases], [c[5] for c in cases], orthonormalize=True)
+
+
+def cli_fails(capsys, argv, *fragments) -> str:
+    """Run `mjxgrasp argv`: exit status 2 and one line on stderr, no traceback, naming every
+    fragment (case-insensitive). Returns the message."""
+    from mjxgrasp import cli
+
+    rc = cli.main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for f in fragments:
+        assert f.lower() in err.lower(), err
+    return err

@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from conftest import cli_fails, grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.model import build_model
@@ -28,14 +28,6 @@ def _prims():
     return random_primitives(np.random.default_rng(0), 12)
 
 
-def _fails(capsys, argv, *fragments):
-    rc = cli.main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    for f in fragments:
-        assert f.lower() in err.lower(), err
-    return err
 
 
 def _evaluate(d, *extra):
@@ -48,14 +40,14 @@ def test_npy_saved_as_npz(files, capsys):
     d, _ = files
     np.save(d / "arr.npy", np.zeros((4, 3)))
     os.replace(d / "arr.npy", d / "arr.npz")
-    _fails(capsys, ["hypotheses", "--primitives", d / "arr.npz", "--count-only"],
+    cli_fails(capsys, ["hypotheses", "--primitives", d / "arr.npz", "--count-only"],
            "arr.npz", "single .npy array")
 
 
 def test_garbage_npz_never_suggests_unsafe_loading(files, capsys):
     d, _ = files
     (d / "junk.npz").write_bytes(os.urandom(200))
-    err = _fails(capsys, ["hypotheses", "--primitives", d / "junk.npz", "--count-only"],
+    err = cli_fails(capsys, ["hypotheses", "--primitives", d / "junk.npz", "--count-only"],
                  "junk.npz", "not a zip archive")
     assert "allow_pickle" not in err and "pickle" not in err
 
@@ -64,7 +56,7 @@ def test_calibration_that_is_not_yaml(files, capsys):
     d, _ = files
     (d / "c.yaml").write_text("this: [is, {not opencv\n")
     (d / "L.png").write_bytes(b"")
-    _fails(capsys, ["primitives", "--left", d / "L.png", "--right", d / "L.png",
+    cli_fails(capsys, ["primitives", "--left", d / "L.png", "--right", d / "L.png",
                     "--calib", d / "c.yaml", "--out", d / "P2.npz"], "cannot parse calibration")
     assert not (d / "P2.npz").exists()
 
@@ -72,7 +64,7 @@ def test_calibration_that_is_not_yaml(files, capsys):
 def test_binary_grasp_csv(files, capsys):
     d, _ = files
     (d / "bin.csv").write_bytes(bytes(range(256)) * 4)
-    _fails(capsys, _evaluate(d, "--grasps", d / "bin.csv", "--out", d / "R_bin.csv"),
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "bin.csv", "--out", d / "R_bin.csv"),
            "bin.csv", "not a text file")
     assert not (d / "R_bin.csv").exists()
 
@@ -81,7 +73,7 @@ def test_torn_grasp_row(files, capsys):
     d, _ = files
     lines = (d / "H.csv").read_text().split("\n")
     (d / "torn.csv").write_text("\n".join(lines[:3] + [lines[3][:20]]) + "\n")
-    err = _fails(capsys, _evaluate(d, "--grasps", d / "torn.csv", "--out", d / "R_torn.csv"),
+    err = cli_fails(capsys, _evaluate(d, "--grasps", d / "torn.csv", "--out", d / "R_torn.csv"),
                  "torn.csv", "row 2 has")
     assert "usecols" not in err
     assert not (d / "R_torn.csv").exists()
@@ -93,15 +85,15 @@ def test_nan_row_names_the_file(files, capsys):
     cells = lines[2].split(",")
     cells[3] = "nan"
     (d / "nan.csv").write_text("\n".join(lines[:2] + [",".join(cells)] + lines[3:]))
-    _fails(capsys, _evaluate(d, "--grasps", d / "nan.csv", "--out", d / "R_nan.csv"),
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "nan.csv", "--out", d / "R_nan.csv"),
            "nan.csv", "NaN at rows [1]")
 
 
 def test_directories_given_as_files(files, capsys):
     d, _ = files
-    _fails(capsys, _evaluate(d, "--grasps", d, "--out", d / "R_dir.csv"), "--grasps", "directory")
-    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d), "--out", "directory")
-    _fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--out", d], "--out", "directory")
+    cli_fails(capsys, _evaluate(d, "--grasps", d, "--out", d / "R_dir.csv"), "--grasps", "directory")
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d), "--out", "directory")
+    cli_fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--out", d], "--out", "directory")
 
 
 # ---------------------------------------------------------------- arguments out of range
@@ -110,14 +102,14 @@ def test_directories_given_as_files(files, capsys):
 def test_nthread_must_be_positive(files, capsys, n):
     d, _ = files
     out = d / f"R_n{n}.csv"
-    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", out, "--nthread", n),
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", out, "--nthread", n),
            "--nthread must be >= 1")
     assert not out.exists() and not os.path.exists(f"{out}.partial")
 
 
 def test_output_folder_missing_is_named(files, capsys):
     d, _ = files
-    err = _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", "/nodir/R.csv"),
+    err = cli_fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", "/nodir/R.csv"),
                  "/nodir/R.csv", "folder '/nodir' does not exist")
     assert ".partial" not in err and ".tmp" not in err
 
@@ -126,14 +118,14 @@ def test_output_folder_missing_is_named(files, capsys):
                                            ("big", "must be WxH")])
 def test_show_size(files, capsys, size, fragment):
     d, _ = files
-    _fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
+    cli_fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
                     "--out", d / "s.png", "--size", size], "--size", fragment)
     assert not (d / "s.png").exists()
 
 
 def test_show_output_without_image_type(files, capsys):
     d, _ = files
-    _fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
+    cli_fails(capsys, ["show", "--scene", "cup", "--grasps", d / "H.csv", "--row", 0,
                     "--out", d / "noext"], "file type must be one of")
     assert not (d / "noext").exists()
 
@@ -145,13 +137,13 @@ def test_show_output_without_image_type(files, capsys):
 ])
 def test_primitives_render_arguments(files, capsys, extra, fragment):
     d, _ = files
-    _fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P3.npz", *extra], fragment)
+    cli_fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P3.npz", *extra], fragment)
     assert not (d / "P3.npz").exists()
 
 
 def test_primitives_bad_plot_path_before_any_work(files, capsys):
     d, _ = files
-    _fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P4.npz",
+    cli_fails(capsys, ["primitives", "--scene", "cup", "--out", d / "P4.npz",
                     "--plot", "/nodir/fig.png"], "--plot", "does not exist")
     assert not (d / "P4.npz").exists()
 
@@ -160,26 +152,26 @@ def test_primitives_bad_plot_path_before_any_work(files, capsys):
                                            ("gr+xx", "unknown cues")])
 def test_run_cues(files, capsys, cues, fragment):
     d, _ = files
-    _fails(capsys, ["run", "--scene", "cup", "--cues", cues, "--out-dir", d / "run_c"], fragment)
+    cli_fails(capsys, ["run", "--scene", "cup", "--cues", cues, "--out-dir", d / "run_c"], fragment)
     assert not (d / "run_c").exists()
 
 
 def test_hypotheses_empty_cues(files, capsys):
     d, _ = files
-    _fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--cues", "", "--out",
+    cli_fails(capsys, ["hypotheses", "--primitives", d / "P.npz", "--cues", "", "--out",
                     d / "Hc.csv"], "empty cues")
 
 
 def test_run_out_dir_is_a_file(files, capsys):
     d, _ = files
-    _fails(capsys, ["run", "--scene", "cup", "--out-dir", d / "H.csv"], "existing file")
+    cli_fails(capsys, ["run", "--scene", "cup", "--out-dir", d / "H.csv"], "existing file")
 
 
 def test_unknown_set_name(files, capsys):
     d, _ = files
-    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
                              "--set", "dtt=1"), "unknown setting", "dtt")
-    _fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
+    cli_fails(capsys, _evaluate(d, "--grasps", d / "H.csv", "--out", d / "R_set.csv",
                              "--set", "dt"), "NAME=VALUE")
 
 

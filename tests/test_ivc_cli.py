@@ -10,6 +10,7 @@ import csv
 
 import numpy as np
 import pytest
+from conftest import cli_fails
 
 from mjxgrasp import cli
 from mjxgrasp.vision.rig import StereoRig
@@ -40,20 +41,13 @@ def _table():
     return np.full((H, W, 3), (150, 110, 80), np.uint8)
 
 
-def _fails(capsys, argv, *fragments):
-    rc = cli.main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    for f in fragments:
-        assert f.lower() in err.lower(), err
 
 
 def test_own_pair_with_no_object(tmp_path, capsys):
     calib = _rig(tmp_path)
     left, right = _pair(tmp_path, "empty", _table(), _table())
     out = tmp_path / "out_empty"
-    _fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--out", out],
+    cli_fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--out", out],
            "segmentation found no object")
     assert not out.exists()
 
@@ -65,7 +59,7 @@ def test_own_pair_with_no_contour_where_the_object_can_be(tmp_path, capsys):
     right[10:50, 40:90] = (200, 200, 40)  # ... nothing on its rows in the right one
     lp, rp = _pair(tmp_path, "norows", left, right)
     out = tmp_path / "out_norows"
-    _fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
+    cli_fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
            "right image", "no contours")
     assert not out.exists()
 
@@ -79,7 +73,7 @@ def test_own_pair_with_no_stereo_match(tmp_path, capsys):
     cv2.circle(right, (150, 120), 28, (30, 60, 200), -1)
     lp, rp = _pair(tmp_path, "nomatch", left, right)
     out = tmp_path / "out_nomatch"
-    _fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
+    cli_fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
            "no contour matches")
     assert not out.exists()
 
@@ -89,14 +83,14 @@ def test_a_model_file_that_does_not_load(tmp_path, capsys):
     left, right = _pair(tmp_path, "m", _table(), _table())
     bad = tmp_path / "model.npz"
     bad.write_bytes(b"not a model")
-    _fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--model", bad,
+    cli_fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib, "--model", bad,
                     "--out", tmp_path / "out_model"], "model.npz")
 
 
 def test_source_arguments(tmp_path, capsys):
-    _fails(capsys, ["ivc", "--out", tmp_path / "o"], "--scene")
-    _fails(capsys, ["ivc", "--scene", "nope", "--out", tmp_path / "o"], "unknown scene")
-    _fails(capsys, ["ivc", "--scene", "tape", "--left", "x.png", "--out", tmp_path / "o"],
+    cli_fails(capsys, ["ivc", "--out", tmp_path / "o"], "--scene")
+    cli_fails(capsys, ["ivc", "--scene", "nope", "--out", tmp_path / "o"], "unknown scene")
+    cli_fails(capsys, ["ivc", "--scene", "tape", "--left", "x.png", "--out", tmp_path / "o"],
            "not both")
 
 
