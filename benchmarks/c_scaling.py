@@ -55,15 +55,10 @@ def main(argv=None) -> int:
     from mjxgrasp.erg import cues
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import take
-    archive = ROOT / "results" / "erg" / "full" / f"{args.scene}.s0.npz"
-    if archive.is_file():  # the primitives of the committed full run: no vision, no OpenCV
-        from mjxgrasp.pipeline import load_full
+    from mjxgrasp.pipeline import primitives_for
 
-        prims = load_full(archive)["primitives"]
-    else:
-        from mjxgrasp.vision.extract import scene_primitives
-
-        prims, _ = scene_primitives(args.scene)
+    # the primitives of the committed full run where there is one: no vision, no OpenCV
+    prims, _ = primitives_for(args.scene, 0, ROOT / "results" / "erg" / "full")
     allg = cues.generate(prims, "none")
     rng = np.random.default_rng(args.seed)
     idx = np.sort(rng.choice(np.flatnonzero(allg.valid), min(args.grasps, int(allg.valid.sum())),

@@ -109,14 +109,9 @@ def digest(prims) -> str:
 
 def perceive(scene: str, seed: int, full_dir: Path):
     """(primitives, archive or None): the full archive's primitives where there is one."""
-    from mjxgrasp.pipeline import load_full
-    from mjxgrasp.vision.extract import scene_primitives
+    from mjxgrasp.pipeline import primitives_for
 
-    path = full_dir / f"{scene}.s{seed}.npz"
-    if path.exists():
-        full = load_full(path)
-        return full["primitives"], full
-    return scene_primitives(scene, seed)[0], None
+    return primitives_for(scene, seed, full_dir)
 
 
 class Executor:

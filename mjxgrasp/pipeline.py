@@ -313,6 +313,20 @@ def load_full(path) -> dict:
     return d
 
 
+def primitives_for(scene: str, seed: int = 0, full_dir=None):
+    """(primitives, archive or None) of (scene, seed): those of the full-run archive
+    `full_dir/<scene>.s<seed>.npz` (`load_full`) when there is one, so no vision stage and no
+    OpenCV is needed, else `vision.extract.scene_primitives`."""
+    if full_dir is not None:
+        path = Path(full_dir) / f"{scene}.s{seed}.npz"
+        if path.is_file():
+            full = load_full(path)
+            return full["primitives"], full
+    from mjxgrasp.vision.extract import scene_primitives as extract
+
+    return extract(scene, seed)[0], None
+
+
 def none_rows(n: int, pi, pj) -> np.ndarray:
     """Row indices in the ungrouped set ('none': pairs i < j row-major, 8 hypotheses each,
     `erg.cues.generate` order) of the 8 hypotheses of each pair (pi < pj), pair-major."""

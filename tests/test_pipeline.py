@@ -116,7 +116,13 @@ def test_run_full_executes_every_hypothesis_of_all_eight(tmp_path, capsys, monke
         assert int(r["executed"]) == int(r["hypotheses"])
     full = pipeline.load_full(tmp_path / "cup.s0.npz")
     assert full["code"].shape == (8 * math.comb(14, 2),) and not list(tmp_path.glob("*.partial"))
+    # primitives_for: the archive's primitives (no vision call), else the vision stage's
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (None, {}))
+    got, archive = pipeline.primitives_for("cup", 0, tmp_path)
+    np.testing.assert_allclose(np.asarray(got.position), np.asarray(prims.position), atol=1e-6)
+    assert archive is not None and pipeline.primitives_for("cup", 1, tmp_path) == (None, None)
     run = pipeline.run_from_full(tmp_path / "cup.s0.npz")
     again = {r["cues"]: r for r in pipeline.table1_rows(run)}
     for c, r in t1.items():
         assert str(again[c]["success_rg"]) == r["success_rg"]
+
