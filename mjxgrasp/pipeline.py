@@ -123,7 +123,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
                 grasps[c] = take(g, (8 * pick[:, None] + np.arange(8)).reshape(-1))
     runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
                                  early_exit=early_exit)
-    done, resumed = [0], [0]
+    done, resumed = [0], []
 
     def counted(n, total):
         done[0] = total
@@ -132,7 +132,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
 
     t0 = time.perf_counter()
     outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint,
-                                  on_resume=lambda n: resumed.__setitem__(0, n))
+                                  on_resume=resumed.append)
     return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
                   outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
                   executed=done[0], resumed=resumed[0])
