@@ -9,7 +9,11 @@
 #              (default "cup" and "4096 16384 65536")                    -> rollouts.csv
 #   profile    benchmarks/step_profile.py at PROFILE batches          -> step_profile.csv
 #   agree      experiments/erg_agreement.py on the committed ERG hypotheses (their vision stage
-#              ran on a CPU: erg_agreement.py --save-grasps)          -> agreement.csv
+#              ran on a CPU: erg_agreement.py --save-grasps), once per MJX setting in
+#              AGREE_OPTS (';'-separated; default "default;--mjx-set mjx_box_depth=sat;
+#              --mjx-set mjx_box_depth=sat --mjx-x64")                 -> agreement.csv
+#   options    benchmarks/rollouts.py on OPT_SCENE at OPT_BATCH with the MJX options of the held
+#              gap (box depth 'sat', float64) against the default C     -> rollouts_options.csv
 #   cscale     benchmarks/c_scaling.py, MuJoCo C threads CTHREADS (default "1 4 16")
 #              with and without early exit                          -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
@@ -41,9 +45,26 @@ if has profile; then
     --out "$OUT/step_profile.csv" 2>&1 | quiet
 fi
 if has agree; then
-  timeout "${AGREE_TIMEOUT:-300}" python3 experiments/erg_agreement.py --cues gr \
-    --scenes plate cup cup_knife box_cup_bottle --grasps-dir results/erg/hypotheses \
-    --out "$OUT/agreement.csv" 2>&1 | quiet
+  IFS=';' read -ra agree_opts <<< "${AGREE_OPTS:-;--mjx-set mjx_box_depth=sat;--mjx-set mjx_box_depth=sat --mjx-x64}"
+  n=0
+  for o in "${agree_opts[@]}"; do
+    # one CSV per setting (each file's meta names its setting; the rows carry mjx_settings)
+    # shellcheck disable=SC2086
+    timeout "${AGREE_TIMEOUT:-300}" python3 experiments/erg_agreement.py --cues gr \
+      --scenes ${AGREE_SCENES:-plate cup cup_knife box_cup_bottle} --grasps-dir results/erg/hypotheses \
+      $o --out "$OUT/agreement.$n.csv" 2>&1 | quiet
+    n=$((n + 1))
+  done
+fi
+if has options; then
+  first=1
+  for o in "" "--mjx-set mjx_box_depth=sat" "--mjx-set mjx_box_depth=sat --mjx-x64" "--mjx-x64"; do
+    extra=(); [ $first = 1 ] || extra=(--append); first=0
+    # shellcheck disable=SC2086
+    timeout "${OPT_TIMEOUT:-120}" python3 benchmarks/rollouts.py --scene "${OPT_SCENE:-cup}" \
+      --batches "${OPT_BATCH:-16384}" --c-grasps "${C_GRASPS:-2048}" $o \
+      --out "$OUT/rollouts_options.csv" "${extra[@]}" 2>&1 | quiet
+  done
 fi
 if has cscale; then
   timeout "${CSCALE_TIMEOUT:-150}" python3 benchmarks/c_scaling.py --grasps "${CSCALE_GRASPS:-4096}" \

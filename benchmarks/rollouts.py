@@ -10,7 +10,8 @@ of those grasps where MJX gives the same reinforcement code as C.
 Prints a table and writes `results/bench/rollouts.csv` (columns `device, scene, backend, batch,
 steps, grasps_per_s, steps_per_s, agreement_vs_c`) plus `rollouts.meta.json` (config,
 versions, commit, devices). `device` is the machine's accelerator name ('cpu' without one;
-the C row ran on that machine's CPU cores, `backend` = c<threads>). `steps` is the protocol's
+the C row ran on that machine's CPU cores, `backend` = c<threads>; MJX rows run with other
+settings than C, `--mjx-set` / `--mjx-x64`, say so: `mjx:mjx_box_depth=sat+x64`). `steps` is the protocol's
 step count per grasp; steps/s counts grasp-steps (batch * steps / wall time).
 
 What limits MJX speed (measured on the CPU, one vmapped step of 32 pinches): the constraint
@@ -52,13 +53,49 @@ def parse_args(argv=None):
     p.add_argument("--mjx-set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a SimConfig field for MJX only (repeatable): the agreement "
                         "column then compares cheaper MJX settings with the C reference")
+    p.add_argument("--mjx-x64", action="store_true",
+                   help="run MJX in float64 (jax.enable_x64), MuJoCo C's precision")
     p.add_argument("--out", default="results/bench/rollouts.csv")
     p.add_argument("--append", action="store_true", help="append rows to an existing CSV")
     return p.parse_args(argv)
 
 
+def _mjx_rows(args, sim_mjx, batches, first, out_c, n_c, device, steps):
+    """Time MJX at each batch size (compile excluded) against the C codes `out_c`."""
+    import numpy as np
+
+    from mjxgrasp.execute import evaluate, make_runner
+
+    # 'mjx', or e.g. 'mjx:mjx_box_depth=sat+x64' when MJX ran with other settings than C
+    opts = list(args.mjx_set) + (["x64"] if args.mjx_x64 else [])
+    label = "mjx" + (":" + "+".join(opts) if opts else "")
+    rows = []
+    for b in batches:
+        runner = make_runner(sim_mjx, "mjx", chunk=b)
+        g = first(b)
+        t0 = time.perf_counter()
+        out = evaluate(runner, g)
+        t_compile = time.perf_counter() - t0
+        best = float("inf")
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            out = evaluate(runner, g)
+            best = min(best, time.perf_counter() - t0)
+        k = min(b, n_c)
+        agree = float(np.mean(out.code[:k] == out_c.code[:k]))
+        rows.append(dict(device=device, scene=args.scene, backend=label, batch=b, steps=steps,
+                         grasps_per_s=b / best, steps_per_s=b * steps / best,
+                         agreement_vs_c=agree))
+        print(f"MJX batch {b} (chunk {runner.chunk}, {len(runner.devices)} device(s)): "
+              f"first call {t_compile:.1f} s, best {best:.3f} s, agreement {agree:.3f} on {k}",
+              flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    import contextlib
+
     import jax
     import numpy as np
 
@@ -80,7 +117,8 @@ def main(argv=None) -> int:
     sim = build_model(args.scene, cfg)
     mjx_overrides = parse_sets(args.mjx_set)
     cfg_mjx = replace(cfg, mjx_overrides)
-    sim_mjx = build_model(args.scene, cfg_mjx) if args.mjx_set else sim
+    # float64 MJX: the model is built and every MJX call traced inside jax.enable_x64
+    x64 = jax.enable_x64(True) if args.mjx_x64 else contextlib.nullcontext()
     steps = cfg.n_steps
     g_all = mixed_grasps(object_boxes(sim), max(max(batches), n_c), seed=args.seed)
     first = lambda n: take(g_all, np.arange(n))  # noqa: E731
@@ -97,25 +135,10 @@ def main(argv=None) -> int:
                      steps_per_s=n_c * steps / t_c, agreement_vs_c=1.0))
     print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
 
-    for b in batches:
-        runner = make_runner(sim_mjx, "mjx", chunk=b)
-        g = first(b)
-        t0 = time.perf_counter()
-        out = evaluate(runner, g)
-        t_compile = time.perf_counter() - t0
-        best = float("inf")
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            out = evaluate(runner, g)
-            best = min(best, time.perf_counter() - t0)
-        k = min(b, n_c)
-        agree = float(np.mean(out.code[:k] == out_c.code[:k]))
-        rows.append(dict(device=device, scene=args.scene, backend="mjx", batch=b, steps=steps,
-                         grasps_per_s=b / best, steps_per_s=b * steps / best,
-                         agreement_vs_c=agree))
-        print(f"MJX batch {b} (chunk {runner.chunk}, {len(runner.devices)} device(s)): "
-              f"first call {t_compile:.1f} s, best {best:.3f} s, agreement {agree:.3f} on {k}",
-              flush=True)
+    with x64:
+        sim_mjx = build_model(args.scene, cfg_mjx) if (args.mjx_set or args.mjx_x64) else sim
+        mjx_rows = _mjx_rows(args, sim_mjx, batches, first, out_c, n_c, device, steps)
+    rows += mjx_rows
 
     print()
     print(" | ".join(f"{c:>14}" for c in COLUMNS))
@@ -133,7 +156,7 @@ def main(argv=None) -> int:
     write_meta(out_path, {"scene": args.scene, "batches": batches, "c_grasps": n_c,
                           "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
                           "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
-                          "mjx_overrides": mjx_overrides,
+                          "mjx_overrides": mjx_overrides, "mjx_x64": args.mjx_x64,
                           "steps": steps}, append=not new)
     print(f"wrote {out_path}")
     return 0

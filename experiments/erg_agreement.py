@@ -38,15 +38,24 @@ def main(argv=None) -> int:
     ap.add_argument("--chunk", type=int, default=None,
                     help="MJX grasps per chunk (default: mjxgrasp.execute's, 128 on a CPU, "
                          "4096 on an accelerator)")
+    ap.add_argument("--mjx-set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a SimConfig field for MJX only (repeatable), e.g. "
+                         "mjx_box_depth=sat; C keeps the defaults")
+    ap.add_argument("--mjx-x64", action="store_true",
+                    help="run MJX in float64 (jax.enable_x64), MuJoCo C's precision")
     args = ap.parse_args(argv)
+
+    import contextlib
 
     import jax
     import numpy as np
 
     from mjxgrasp import io
+    from mjxgrasp.config import parse_sets, replace
     from mjxgrasp.erg import cues as hypotheses
     from mjxgrasp.execute import evaluate, make_runner
     from mjxgrasp.sim.model import build_model
+    from mjxgrasp.sim.protocol import SimConfig
     from mjxgrasp.types import CODE_NAMES
 
     def grasps_of(scene):
@@ -69,6 +78,8 @@ def main(argv=None) -> int:
 
     dev = jax.devices()[0]
     device = "cpu" if dev.platform == "cpu" else dev.device_kind
+    mjx_overrides = parse_sets(args.mjx_set)
+    settings = "+".join(list(args.mjx_set) + (["x64"] if args.mjx_x64 else [])) or "default"
     rows = []
     for scene in args.scenes:
         g = grasps_of(scene)
@@ -76,14 +87,19 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         out_c = evaluate(make_runner(sim, "c"), g)
         t_c = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        out_m = evaluate(make_runner(sim, "mjx", chunk=args.chunk), g)
-        t_m = time.perf_counter() - t0
+        # float64 MJX: the model is built and every MJX call traced inside jax.enable_x64
+        with jax.enable_x64(True) if args.mjx_x64 else contextlib.nullcontext():
+            sim_m = build_model(scene, replace(SimConfig(), mjx_overrides)) \
+                if (mjx_overrides or args.mjx_x64) else sim
+            t0 = time.perf_counter()
+            out_m = evaluate(make_runner(sim_m, "mjx", chunk=args.chunk), g)
+            t_m = time.perf_counter() - t0
         ex = np.asarray(out_c.executed, bool)
         same = out_c.code[ex] == out_m.code[ex]
         diff = collections.Counter(f"{CODE_NAMES[int(a)]}->{CODE_NAMES[int(b)]}"
                                    for a, b in zip(out_c.code[ex][~same], out_m.code[ex][~same]))
-        row = dict(scene=scene, cues=args.cues, device=device, grasps=int(ex.sum()),
+        row = dict(scene=scene, cues=args.cues, device=device, mjx_settings=settings,
+                   grasps=int(ex.sum()),
                    code_agreement=round(float(same.mean()), 4),
                    held_agreement=round(float((out_c.held[ex] == out_m.held[ex]).mean()), 4),
                    rg_c=int((out_c.code[ex] == 0).sum()), rg_mjx=int((out_m.code[ex] == 0).sum()),
@@ -96,6 +112,7 @@ def main(argv=None) -> int:
         print(row, flush=True)
     out = write_csv(args.out, rows)
     write_meta(out, {"scenes": args.scenes, "cues": args.cues, "chunk": args.chunk,
+                     "mjx_overrides": mjx_overrides, "mjx_x64": args.mjx_x64,
                      "grasps_from": args.grasps_dir or "vision front end"})
     print(f"wrote {out}")
     return 0
