@@ -8,7 +8,8 @@ them. Each configuration (threads x early exit) runs the same grasps once after 
 the codes must be identical across configurations (early exit changes no code).
 
 Writes results/bench/c_scaling.csv (device, scene, threads, early_exit, grasps, seconds,
-grasps_per_s, stopped_share, speedup_vs_1_thread) + .meta.json. The projected time of the full
+grasps_per_s, stopped_share, mean_steps: protocol steps simulated per grasp,
+speedup_vs_1_thread) + .meta.json. The projected time of the full
 first-paper experiment (all hypotheses of the four scenes) at that rate is printed.
 
     python benchmarks/c_scaling.py [--grasps 4096] [--threads 1 2]
@@ -28,7 +29,7 @@ from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
 COLUMNS = ["device", "scene", "threads", "early_exit", "grasps", "seconds", "grasps_per_s",
-           "stopped_share", "speedup_vs_1_thread"]
+           "stopped_share", "mean_steps", "speedup_vs_1_thread"]
 
 
 def full_grasps() -> int:
@@ -84,6 +85,7 @@ def main(argv=None) -> int:
                              threads=n, early_exit=early, grasps=g.m, seconds=round(dt, 2),
                              grasps_per_s=round(rate, 1),
                              stopped_share=round(float(np.mean(out.steps < sim.cfg.n_steps)), 4),
+                             mean_steps=round(float(np.mean(out.steps)), 1),
                              speedup_vs_1_thread=round(rate / base[early], 2)
                              if base.get(early) else ""))
             print(f"threads {n}, early exit {early}: {rate:7.1f} grasps/s; the full experiment "

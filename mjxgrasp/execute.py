@@ -78,8 +78,9 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
       chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
       nthread: C threads (default: all cores).
       devices: MJX devices to shard over (default: all local devices).
-      early_exit: C: stop grasps decided by an early contact at the target pose (their
-        `steps` is then short and they lift nothing; `backend_c`). MJX runs every step.
+      early_exit: C: stop each grasp at its first contact before the target pose (R_fe is
+        then decided; its `steps` is that step + 1 and it lifts nothing); the others resume
+        bit-identically after the settle phase (`backend_c`). MJX runs every step.
     Raises:
       ValueError: unknown backend, chunk < 1 or nthread < 1.
     """

@@ -54,15 +54,31 @@ def test_physical_success_and_opening_agree(results):
 
 
 def test_c_early_exit_changes_no_code(results):
-    """Stopping the grasps decided by an early contact at the target pose changes no code; the
-    stopped ones ran the approach and settle phases only and lift nothing; every other grasp is
-    bit-identical to the full run."""
+    """Stopping the grasps decided by an early contact changes no code; the stopped ones ran
+    up to their first contact only (the step where MuJoCo's own `rollout` of the whole protocol
+    first shows a touch above f_contact) and lift nothing; every other grasp, resumed after the
+    settle phase from its state and warm start, is bit-identical to the full run."""
+    import mujoco
+    from mujoco import rollout as mj_rollout
+
     sim, g, out_c, _ = results
     fast = evaluate(make_runner(sim, "c", nthread=2, early_exit=True), g)
     np.testing.assert_array_equal(fast.code, out_c.code)
     stopped = fast.steps < sim.cfg.n_steps
     assert stopped.sum() >= 5 and (fast.code[stopped] == R_FE).all()
-    assert (fast.steps[stopped] == sim.cfg.phases.settle).all() and not fast.lifted[stopped].any()
+    assert not fast.lifted[stopped].any()
+    # the oracle: the first touching step in the raw sensordata of an uninterrupted rollout
+    ok = np.asarray(g.valid, bool)
+    gv = take(g, np.flatnonzero(ok))
+    _, sens = mj_rollout.rollout(sim.mj_model, [mujoco.MjData(sim.mj_model)],
+                                 backend_c.initial_states(sim, gv), backend_c.controls(sim, gv))
+    settle = sim.cfg.phases.settle
+    touch = sens[:, :settle, sim.sens.touch_all].sum(-1) > sim.cfg.f_contact
+    first = np.where(touch.any(1), touch.argmax(1), -1)
+    st = stopped[ok]
+    assert (first[st] >= 0).all() and (first[~st] == -1).all()
+    np.testing.assert_array_equal(fast.steps[ok][st], first[st] + 1)
+    assert (first[st] < settle - 1).any()  # some stop before the target pose
     for f in ("held", "lifted", "opening", "rise", "object_index", "steps"):
         np.testing.assert_array_equal(getattr(fast, f)[~stopped], getattr(out_c, f)[~stopped])
 

@@ -15,12 +15,16 @@ re-run one at a time to find which ones overflowed, and those get R_OVERFLOW (fr
 C engine does not say at which step).
 
 Early exit (`early_exit=True`). Most hypotheses of a scene end in an early contact (R_fe),
-decided before the target pose. Every grasp is first rolled out to the end of the settle phase;
-the ones whose code is then R_fe stop there (their `steps` is the settle phase's end, they lift
-nothing), the others are rolled out again from step 0 over the whole protocol (so their states
-are bit-identical to a run without early exit: `mujoco.rollout` returns no warm-start to resume
-from). An early contact that the full protocol would have turned into a divergence later stays
-R_fe, as in MJX (`outcomes`: an early contact before a divergence stands).
+decided before the target pose, a quarter of the cup's already in the first step. Each grasp
+is first stepped alone (`mj_step` in `nthread` Python threads, each with its own `MjData`;
+MuJoCo releases the GIL) through the approach and settle phases and stops at the first step
+whose touch exceeds `f_contact` (`outcomes.touching`, the R_fe test): its `steps` is that step
++ 1 and it lifts nothing. The others are resumed at the end of the settle phase by one
+threaded `mujoco.rollout` from their full physics state and their solver warm start
+(`qacc_warmstart`, `initial_warmstart`), so their states are bit-identical to a run without
+early exit (tested). An early contact that the full protocol would have turned into a
+divergence later stays R_fe, as in MJX (`outcomes`: an early contact before a divergence
+stands).
 
 Divergence. When a step's accelerations are not finite or exceed mjMAXVAL, MuJoCo warns
 (mjWARN_BADQACC, or BADQPOS / BADQVEL) and silently resets the state, which would make any
@@ -102,6 +106,15 @@ def install_warning_log() -> WarningLog:
     return WARNINGS
 
 
+def _suspect(acc: RolloutSummary, over, unstable) -> RolloutSummary:
+    """`acc` with the grasps whose engine warned of lost contacts (`over`) or a divergence
+    (`unstable`) marked from step 0: C cannot tell at which step, the whole rollout is suspect
+    (a mark made in the settle phase stays through the resumed rest)."""
+    return dataclasses.replace(
+        acc, overflow_first=np.where(over, 0, acc.overflow_first),
+        unstable_first=np.where(unstable, 0, acc.unstable_first))
+
+
 class CRunner:
     """Threaded C rollouts for one `SimModel`.
 
@@ -122,34 +135,98 @@ class CRunner:
             raise ValueError(f"nthread and chunk must be >= 1, got {self.nthread}, {self.chunk}")
         m = sim.mj_model
         self.datas = [mujoco.MjData(m) for _ in range(self.nthread)]
+        self._pool = None  # the early exit's stepping threads, made on first use
         install_warning_log()
 
-    def _rollout(self, datas, state0, ctrl):
+    def _rollout(self, datas, state0, ctrl, warmstart=None):
         for d in datas:
             mujoco.mj_resetData(self.sim.mj_model, d)
         _, sens = mj_rollout.rollout(self.sim.mj_model, datas, state0, ctrl,
+                                     initial_warmstart=warmstart,
                                      persistent_pool=len(datas) > 1)
         over = any(d.warning[w].number > 0 for d in datas for w in _OVERFLOW_WARNINGS)
         unstable = any(d.warning[w].number > 0 for d in datas for w in _UNSTABLE_WARNINGS)
         return sens, over, unstable
 
-    def _summaries(self, state0, ctrl) -> RolloutSummary:
-        """Roll out `ctrl` (M, T, nu) from `state0` (M, nstate) and fold the T steps."""
+    def _summaries(self, state0, ctrl, warmstart=None, t0=0, acc=None) -> RolloutSummary:
+        """Roll out `ctrl` (M, T, nu) from `state0` (M, nstate) (and solver warm starts
+        `warmstart` (M, nv), else cold) and fold the T steps, protocol steps t0 .. t0 + T - 1,
+        into `acc` (default: empty)."""
         sim, m = self.sim, state0.shape[0]
-        sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl)
+        sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl, warmstart)
         over = np.zeros(m, bool)
         unstable = np.zeros(m, bool)
         if any_over or any_unstable:  # find the culprits one grasp at a time
             for i in range(m):
+                w = None if warmstart is None else warmstart[i:i + 1]
                 _, over[i], unstable[i] = self._rollout(self.datas[:1], state0[i:i + 1],
-                                                        ctrl[i:i + 1])
-        acc = outcomes.init((m,), sim.n_objects)
+                                                        ctrl[i:i + 1], w)
+        acc = outcomes.init((m,), sim.n_objects) if acc is None else acc
         for t in range(ctrl.shape[1]):
-            acc = outcomes.update(acc, sens[:, t], t, sim.sens, sim.cfg)
-        # C cannot tell at which step: the whole rollout is suspect
-        return dataclasses.replace(
-            acc, overflow_first=np.where(over, 0, acc.overflow_first),
-            unstable_first=np.where(unstable, 0, acc.unstable_first))
+            acc = outcomes.update(acc, sens[:, t], t0 + t, sim.sens, sim.cfg)
+        return _suspect(acc, over, unstable)
+
+    def _until_contact(self, state0, ctrl):
+        """Step each grasp alone through `ctrl` (M, T, nu) from `state0`, stopping at its first
+        contact (`outcomes.touching`). Returns (summary of the steps run, whether each grasp
+        ran all T steps without a contact, their full physics states and solver warm starts
+        after step T - 1)."""
+        import concurrent.futures
+
+        sim, m, T = self.sim, state0.shape[0], ctrl.shape[1]
+        model, cfg = sim.mj_model, sim.cfg
+        if T > cfg.phases.settle:
+            raise ValueError(f"stepping to the first contact covers the approach and settle "
+                             f"phases ({cfg.phases.settle} steps), got {T}")
+        sens = np.zeros((m, T, model.nsensordata))
+        length = np.zeros(m, int)
+        over, unstable = np.zeros(m, bool), np.zeros(m, bool)
+        state_end = np.zeros((m, state0.shape[1]))
+        warm_end = np.zeros((m, model.nv))
+
+        # the R_fe test of `outcomes.touching` on Python floats (the same sum in the same order,
+        # cheaper than numpy per step: the threads hold the GIL only between `mj_step`s)
+        cols, f_contact = [int(c) for c in sim.sens.touch_all], float(cfg.f_contact)
+
+        rows = iter(range(m))  # shared by the threads: each takes the next grasp when free
+
+        def work(k):
+            d = self.datas[k]
+            u, sd = d.ctrl, d.sensordata  # live views
+            for i in rows:
+                mujoco.mj_resetData(model, d)
+                mujoco.mj_setState(model, d, state0[i], STATE)
+                out, c = sens[i], ctrl[i]
+                for t in range(T):
+                    u[:] = c[t]
+                    mujoco.mj_step(model, d)
+                    out[t] = sd
+                    if sum(sd[j] for j in cols) > f_contact:
+                        break
+                out[t + 1:] = out[t]  # a stopped grasp's last step, repeated (the fold below)
+                length[i] = t + 1
+                over[i] = any(d.warning[w].number > 0 for w in _OVERFLOW_WARNINGS)
+                unstable[i] = any(d.warning[w].number > 0 for w in _UNSTABLE_WARNINGS)
+                mujoco.mj_getState(model, d, state_end[i], STATE)
+                warm_end[i] = d.qacc_warmstart
+
+        if self._pool is None:
+            self._pool = concurrent.futures.ThreadPoolExecutor(self.nthread)
+        for f in [self._pool.submit(work, k) for k in range(min(self.nthread, m))]:
+            f.result()  # re-raises a worker's exception
+        # Fold all T steps of every grasp, a stopped one's last step repeated: within the
+        # approach and settle phases that changes no field but `steps` (maxima, a first step
+        # and the latest opening see the same values again), which is then set to the steps run.
+        acc = outcomes.init((m,), sim.n_objects)
+        for t in range(T):
+            acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
+        acc = dataclasses.replace(acc, steps=length.copy())
+        # stopped at a contact, or ran to the end without one (the fold decides R_fe)
+        through = (length == T) & (acc.fe_first >= outcomes.NEVER)
+        if (bad := np.flatnonzero((length < T) & (acc.fe_first != length - 1))).size:
+            raise RuntimeError(f"C early exit: grasps {bad[:10].tolist()} stopped at a step "
+                               "that outcomes.update does not count as their first contact")
+        return _suspect(acc, over, unstable), through, state_end, warm_end
 
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
@@ -166,10 +243,10 @@ class CRunner:
             if not self.early_exit:
                 yield int(idx[0]), int(idx[-1]) + 1, self._summaries(state0, ctrl)
                 continue
-            first = self._summaries(state0, ctrl[:, :settle])
-            left = np.flatnonzero(first.fe_first >= outcomes.NEVER)
+            first, through, state1, warm1 = self._until_contact(state0, ctrl[:, :settle])
             acc = first
-            if left.size:  # not decided by the target pose: the whole protocol, from step 0
-                acc = outcomes.scatter(first, np.isin(np.arange(idx.size), left),
-                                       self._summaries(state0[left], ctrl[left]))
+            if through.any():  # not decided by the target pose: resume where they are
+                acc = outcomes.scatter(first, through, self._summaries(
+                    state1[through], ctrl[through, settle:], warm1[through], t0=settle,
+                    acc=take(first, through)))
             yield int(idx[0]), int(idx[-1]) + 1, acc

@@ -86,6 +86,13 @@ def scatter(full: RolloutSummary, mask, part: RolloutSummary) -> RolloutSummary:
     return RolloutSummary(**out)
 
 
+def touching(sd, sens, cfg: SimConfig):
+    """Whether the gripper touches anything with more than `f_contact` in the step of `sd`
+    (B + (nsensordata,)): the test of R_fe before the target pose, one definition for `update`
+    and the C backend's stop at the first contact."""
+    return sd[..., sens.touch_all].sum(-1) > cfg.f_contact
+
+
 def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, unstable=False,
            xp=np) -> RolloutSummary:
     """Fold the sensordata `sd` (B + (nsensordata,)) of step `t` (scalar) into `acc`.
@@ -115,7 +122,7 @@ def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, uns
         rel_end=at(ph.hold - 1, rel, acc.rel_end),
         grip_hold=acc.grip_hold + ((t >= ph.lift) & (fingers > cfg.f_contact).all(-1)),
         opening_end=opening,  # the latest step's
-        fe_first=xp.where((t < ph.settle) & (touch_all > cfg.f_contact),
+        fe_first=xp.where((t < ph.settle) & touching(sd, sens, cfg),
                           xp.minimum(acc.fe_first, t), acc.fe_first),
         overflow_first=xp.where(overflow, xp.minimum(acc.overflow_first, t),
                                 acc.overflow_first),
