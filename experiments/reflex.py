@@ -20,9 +20,14 @@ Writes (appending, so an interrupted run resumes: an existing (scene, method, se
                                 objects_total, cleared, end, seconds
   results/erg/reflex_steps.csv  one row per attempt (the `mjxgrasp reflex` step log)
   results/erg/reflex.png        objects cleared vs attempts, and attempts to clear
-  results/erg/reflex_summary.csv  per (scene group, method): mean objects cleared, share of
-                                episodes cleared, mean attempts of the cleared ones, with 95 %
-                                intervals over seeds
+  results/erg/reflex_summary.csv  per (scene group, method): share of the objects cleared,
+                                share of the tables cleared, mean attempts of the episodes that
+                                cleared their table (empty where none did)
+  results/erg/reflex_paired.csv   per (scene group, method pair a, b): the share of the objects
+                                cleared, a - b, on the same scenes and seeds, and how often
+                                a / b cleared more
+                                (intervals: 95 % percentile bootstrap over scenes, a scene's
+                                seeds kept together, 2000 resamples, seed 0)
 each with a .meta.json.
 
     python experiments/reflex.py [--clutter 20] [--seeds 3] [--budget 10] [--jobs 1]
@@ -47,10 +52,12 @@ METHODS = ("learned_online", "learned", "heuristic", "random")
 COLUMNS = ["scene", "method", "seed", "attempts", "objects_cleared", "objects_total", "cleared",
            "end", "scene_seed", "seconds"]
 STEP_COLUMNS = ["scene", "method", "seed"]
-SUMMARY_COLUMNS = ["group", "method", "episodes", "objects_cleared_mean", "objects_cleared_lo",
-                   "objects_cleared_hi", "share_cleared_mean", "share_cleared_lo",
-                   "share_cleared_hi", "cleared_episodes", "attempts_to_clear_mean",
+SUMMARY_COLUMNS = ["group", "method", "episodes", "scenes", "object_share_mean",
+                   "object_share_lo", "object_share_hi", "tables_cleared", "table_share_mean",
+                   "table_share_lo", "table_share_hi", "attempts_to_clear_mean",
                    "attempts_to_clear_lo", "attempts_to_clear_hi"]
+PAIRED_COLUMNS = ["group", "method_a", "method_b", "pairs", "object_share_diff_mean",
+                  "object_share_diff_lo", "object_share_diff_hi", "a_better", "b_better", "ties"]
 
 
 def say(msg: str) -> None:
@@ -110,47 +117,92 @@ def read(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def t_interval(values) -> tuple[float, float, float]:
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return float("nan"), float("nan"), float("nan")
-    m = float(v.mean())
-    if v.size < 2:
-        return m, m, m
-    from scipy.stats import t
-
-    half = float(t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
-    return m, m - half, m + half
+BOOT = 2000  # bootstrap resamples of the scenes (seeded: the same rows give the same intervals)
+PAIRS = (("learned", "heuristic"), ("learned", "random"), ("learned_online", "learned"),
+         ("heuristic", "random"))
+GROUPS = {"erg": lambda s: not s.startswith("clutter"),
+          "clutter": lambda s: s.startswith("clutter"), "all": lambda s: True}
 
 
-def summarise(rows: list[dict]) -> list[dict]:
-    """Per (group, method): statistics per seed (over the group's scenes), interval over seeds."""
-    groups = {"erg": lambda s: not s.startswith("clutter"), "clutter": lambda s: s.startswith("clutter"),
-              "all": lambda s: True}
-    seeds = sorted({int(r["seed"]) for r in rows})
+def scene_bootstrap(per_scene: dict, rng, boot: int = BOOT):
+    """Mean of the values of all scenes (`per_scene`: scene -> list of values, one per episode)
+    and a 95 % percentile interval from resampling whole scenes with replacement (a scene's
+    seeds stay together: they share its objects). (None, None, None) without values."""
+    scenes = [k for k, v in per_scene.items() if len(v)]
+    if not scenes:
+        return None, None, None
+    sums = np.array([np.sum(per_scene[k]) for k in scenes], float)
+    counts = np.array([len(per_scene[k]) for k in scenes], float)
+    mean = float(sums.sum() / counts.sum())
+    pick = rng.integers(0, len(scenes), size=(boot, len(scenes)))
+    means = sums[pick].sum(1) / counts[pick].sum(1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return mean, float(lo), float(hi)
+
+
+def _by_scene(rows, value) -> dict:
+    out: dict = {}
+    for r in rows:
+        v = value(r)
+        out.setdefault(r["scene"], [])
+        if v is not None:
+            out[r["scene"]].append(v)
+    return out
+
+
+def _share(r) -> float:
+    return int(r["objects_cleared"]) / int(r["objects_total"])
+
+
+def _put(row, name, stats, digits=4):
+    for suffix, v in zip(("mean", "lo", "hi"), stats):
+        row[f"{name}_{suffix}"] = None if v is None else round(v, digits)
+
+
+def summarise(rows: list[dict], seed: int = 0) -> list[dict]:
+    """Per (scene group, method): share of the objects cleared and of the tables cleared (mean
+    over episodes), mean attempts of the episodes that cleared their table (empty where none
+    did), each with a scene-bootstrap 95 % interval."""
+    rng = np.random.default_rng(seed)
     out = []
-    for g, keep in groups.items():
+    for g, keep in GROUPS.items():
         for method in METHODS:
             sel = [r for r in rows if r["method"] == method and keep(r["scene"])]
             if not sel:
                 continue
-            frac, share, att = [], [], []
-            for s in seeds:
-                rs = [r for r in sel if int(r["seed"]) == s]
-                if not rs:
-                    continue
-                frac.append(np.mean([int(r["objects_cleared"]) / int(r["objects_total"]) for r in rs]))
-                share.append(np.mean([int(r["cleared"]) for r in rs]))
-                a = [int(r["attempts"]) for r in rs if int(r["cleared"])]
-                att.append(np.mean(a) if a else np.nan)
             row = dict(group=g, method=method, episodes=len(sel),
-                       cleared_episodes=sum(int(r["cleared"]) for r in sel))
-            for name, v in (("objects_cleared", frac), ("share_cleared", share),
-                            ("attempts_to_clear", att)):
-                m, lo, hi = t_interval(v)
-                row.update({f"{name}_mean": round(m, 4), f"{name}_lo": round(lo, 4),
-                            f"{name}_hi": round(hi, 4)})
+                       scenes=len({r["scene"] for r in sel}),
+                       tables_cleared=sum(int(r["cleared"]) for r in sel))
+            _put(row, "object_share", scene_bootstrap(_by_scene(sel, _share), rng))
+            _put(row, "table_share", scene_bootstrap(_by_scene(sel, lambda r: int(r["cleared"])), rng))
+            _put(row, "attempts_to_clear", scene_bootstrap(_by_scene(
+                sel, lambda r: int(r["attempts"]) if int(r["cleared"]) else None), rng), 2)
+            out.append(row)
+    return out
+
+
+def paired(rows: list[dict], seed: int = 0) -> list[dict]:
+    """Per scene group and method pair (a, b): the share of the objects cleared, a - b, over
+    the episodes both ran (same scene and seed), with a scene-bootstrap 95 % interval, and in
+    how many of them a cleared more, b more, or both the same."""
+    rng = np.random.default_rng(seed)
+    by = {(r["scene"], int(r["seed"]), r["method"]): r for r in rows}
+    out = []
+    for g, keep in GROUPS.items():
+        for a, b in PAIRS:
+            keys = sorted({(sc, sd) for sc, sd, m in by if m == a and keep(sc)
+                           and (sc, sd, b) in by})
+            if not keys:
+                continue
+            d = {k: _share(by[(*k, a)]) - _share(by[(*k, b)]) for k in keys}
+            per_scene: dict = {}
+            for (sc, _), v in d.items():
+                per_scene.setdefault(sc, []).append(v)
+            row = dict(group=g, method_a=a, method_b=b, pairs=len(keys),
+                       a_better=sum(v > 0 for v in d.values()),
+                       b_better=sum(v < 0 for v in d.values()),
+                       ties=sum(v == 0 for v in d.values()))
+            _put(row, "object_share_diff", scene_bootstrap(per_scene, rng))
             out.append(row)
     return out
 
@@ -260,18 +312,27 @@ def main(argv=None) -> int:
     steps = read(steps_path) if steps_path.exists() else []
     summary = summarise(rows)
     write_csv(out / "reflex_summary.csv", summary, SUMMARY_COLUMNS)
+    pairs = paired(rows)
+    write_csv(out / "reflex_paired.csv", pairs, PAIRED_COLUMNS)
     plot(rows, steps, args.budget, out / "reflex.png")
     meta = {"scenes": [scene_name(s, d) for s, d in scenes], "seeds": args.seeds,
             "methods": args.methods, "budget": args.budget, "model": args.model or "shipped",
             "jobs": args.jobs, "seconds_this_run": round(time.perf_counter() - t0, 1),
             "reflex_config": reflex.ReflexConfig(budget=args.budget).__dict__}
-    for p in (csv_path, steps_path, out / "reflex_summary.csv"):
-        write_meta(p, meta, append=p != out / "reflex_summary.csv")
+    derived = (out / "reflex_summary.csv", out / "reflex_paired.csv")
+    for p in (csv_path, steps_path) + derived:
+        write_meta(p, meta, append=p not in derived)
     for r in summary:
-        say(f"{r['group']:>8} {r['method']:>14}: objects cleared {r['objects_cleared_mean']:.2f} "
-            f"[{r['objects_cleared_lo']:.2f}, {r['objects_cleared_hi']:.2f}], tables cleared "
-            f"{r['cleared_episodes']}/{r['episodes']}, attempts to clear "
-            f"{r['attempts_to_clear_mean']:.1f}")
+        att = r["attempts_to_clear_mean"]
+        say(f"{r['group']:>8} {r['method']:>14}: objects cleared {r['object_share_mean']:.2f} "
+            f"[{r['object_share_lo']:.2f}, {r['object_share_hi']:.2f}], tables cleared "
+            f"{r['tables_cleared']}/{r['episodes']}, attempts to clear "
+            + ("-" if att is None else f"{att:.1f}"))
+    for r in pairs:
+        say(f"{r['group']:>8} {r['method_a']:>14} - {r['method_b']:<10}: "
+            f"{r['object_share_diff_mean']:+.2f} [{r['object_share_diff_lo']:+.2f}, "
+            f"{r['object_share_diff_hi']:+.2f}] over {r['pairs']} ({r['a_better']} / "
+            f"{r['b_better']} / {r['ties']} better / worse / same)")
     return 0
 
 

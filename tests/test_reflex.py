@@ -128,10 +128,58 @@ def test_reflex_experiment_summary_and_plot(tmp_path):
                 for k in range(rows[-1]["attempts"]):
                     steps.append(dict(scene=scene, method=method, seed=seed, step=k,
                                       objects_left=max(0, total - (k + 1) * cleared)))
-    summary = mod["summarise"]([{k: str(v) for k, v in r.items()} for r in rows])
+    as_read = [{k: str(v) for k, v in r.items()} for r in rows]  # as csv.DictReader gives them
+    summary = mod["summarise"](as_read)
     get = {(r["group"], r["method"]): r for r in summary}
-    assert get[("all", "learned_online")]["objects_cleared_mean"] == 1.0
-    assert get[("all", "random")]["share_cleared_mean"] == 0.0
+    assert get[("all", "learned_online")]["object_share_mean"] == 1.0
+    assert get[("all", "random")]["table_share_mean"] == 0.0
     assert get[("clutter", "learned_online")]["attempts_to_clear_mean"] == 3.0
+    # no episode cleared its table: no attempts statistic (empty, not NaN)
+    assert get[("all", "random")]["attempts_to_clear_mean"] is None
+    pairs = {(r["group"], r["method_a"], r["method_b"]): r for r in mod["paired"](as_read)}
+    assert set(pairs) == set()  # no pair of PAIRS ran here (learned_online vs random is none)
     mod["plot"](rows, [{k: str(v) for k, v in s.items()} for s in steps], 5, tmp_path / "r.png")
     assert (tmp_path / "r.png").stat().st_size > 0
+
+
+def test_reflex_scene_bootstrap_against_numpy():
+    """The interval resamples whole scenes (all their seeds): checked against a direct NumPy
+    computation with the same generator, and the paired rows against per-episode differences."""
+    import runpy
+    from pathlib import Path
+
+    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
+                             / "reflex.py"))
+    rng = np.random.default_rng(5)
+    per_scene = {f"s{i}": list(rng.uniform(size=rng.integers(1, 4))) for i in range(6)}
+    mean, lo, hi = mod["scene_bootstrap"](per_scene, np.random.default_rng(1), boot=500)
+    flat = np.concatenate([per_scene[k] for k in per_scene])
+    assert mean == pytest.approx(flat.mean())
+    ref_rng = np.random.default_rng(1)
+    keys = list(per_scene)
+    pick = ref_rng.integers(0, len(keys), size=(500, len(keys)))
+    ref = [np.concatenate([per_scene[keys[j]] for j in row]).mean() for row in pick]
+    assert (lo, hi) == pytest.approx(tuple(np.percentile(ref, [2.5, 97.5])))
+    assert lo <= mean <= hi
+    assert mod["scene_bootstrap"]({"a": []}, np.random.default_rng(0)) == (None, None, None)
+
+    rows = []
+    for scene, total in (("cup", 1), ("clutter.s0", 4), ("clutter.s1", 5)):
+        for seed in range(3):
+            for method in ("learned", "heuristic"):
+                c = int(rng.integers(0, total + 1))
+                rows.append(dict(scene=scene, method=method, seed=str(seed), attempts="8",
+                                 objects_cleared=str(c), objects_total=str(total),
+                                 cleared=str(int(c == total))))
+    rows.append(dict(rows[0], seed="9"))  # learned only: not a pair
+    got = {(r["group"], r["method_a"], r["method_b"]): r for r in mod["paired"](rows)}
+    share = {(r["scene"], r["seed"], r["method"]):
+             int(r["objects_cleared"]) / int(r["objects_total"]) for r in rows}
+    diff = np.array([share[(sc, sd, "learned")] - share[(sc, sd, "heuristic")]
+                     for sc, sd, m in share if m == "learned" and (sc, sd, "heuristic") in share])
+    r = got[("all", "learned", "heuristic")]
+    assert r["pairs"] == 9 == diff.size
+    assert r["object_share_diff_mean"] == pytest.approx(diff.mean(), abs=1e-4)
+    assert (r["a_better"], r["b_better"], r["ties"]) == (
+        int((diff > 0).sum()), int((diff < 0).sum()), int((diff == 0).sum()))
+    assert got[("clutter", "learned", "heuristic")]["pairs"] == 6
