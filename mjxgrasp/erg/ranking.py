@@ -182,10 +182,11 @@ def top_learned(model: "RankModel", prims: Primitives3D, cfg: GeometryConfig | N
 
     cfg = cfg or default_config()
     n = prims.n
-    m = HYPOTHESES_PER_PAIR * (n * (n - 1) // 2)
     ctx = cue_mod.Context(prims, cfg, padded_relations(prims, cfg))
     g, tables = _device_pool(prims, ctx, cfg)
-    kk = int(min(k, m))
+    # k capped by the padded pool, not the real one: one compiled program per pool bucket
+    # (the padding rows score -inf and are dropped below)
+    kk = int(min(k, g.ega.shape[0])) if n >= 2 else 0
     if kk == 0:
         e = np.zeros(0, np.int64)
         return e, frames.to_numpy(jax.tree_util.tree_map(lambda x: x[:0], g)), \
@@ -301,10 +302,15 @@ def _tables(prims: Primitives3D, ctx: "cue_mod.Context", xp=np) -> _Tables:
     hmap = maximum_filter(hmap, size=2 * r + 1, mode="constant", cval=-np.inf)
     posp = np.zeros((npad, 3), np.float32)
     posp[:n] = pos
-    t = _Tables(rel=stack, gsize=gsize, label=label, pos=posp, grid=integral.ravel(),
+    # the flat grid and height map padded at the end to a `_bucket` length (never indexed:
+    # lookups stay inside grid_lim / hmap_shape), so scenes of other extents share a program
+    flat = lambda a, fill: np.pad(a.ravel(), (0, _bucket(a.size) - a.size),  # noqa: E731
+                                  constant_values=fill)
+    t = _Tables(rel=stack, gsize=gsize, label=label, pos=posp, grid=flat(integral, 0),
                 grid_origin=origin.astype(np.float32), grid_lim=shape.astype(np.float32),
-                grid_stride=stride, hmap=np.where(np.isfinite(hmap), hmap, _NO_TOP)
-                .astype(np.float32).ravel(), hmap_origin=horigin.astype(np.float32),
+                grid_stride=stride, hmap=flat(np.where(np.isfinite(hmap), hmap, _NO_TOP)
+                                              .astype(np.float32), _NO_TOP),
+                hmap_origin=horigin.astype(np.float32),
                 hmap_shape=hshape.astype(np.int32))
     return t if xp is np else jax.tree_util.tree_map(jnp.asarray, t)
 
@@ -322,8 +328,10 @@ def _device_pool(prims: Primitives3D, ctx, cfg: GeometryConfig):
     pi[:iu.size], pj[:iu.size] = iu, ju
     if n < 2:
         pos, dirn = np.zeros((2, 3)), np.tile([1.0, 0, 0], (2, 1))
-    else:
-        pos, dirn = np.asarray(prims.position), np.asarray(prims.direction)
+    else:  # padded with copies of the last primitive (no pair indexes them): fewer programs
+        npad = _padded(n, _PAD_PRIMITIVES)
+        pad = lambda a: np.concatenate([a, np.repeat(a[-1:], npad - n, axis=0)])  # noqa: E731
+        pos, dirn = pad(np.asarray(prims.position)), pad(np.asarray(prims.direction))
     g = egas_arrays(jnp.asarray(pos, jnp.float32), jnp.asarray(dirn, jnp.float32),
                     jnp.asarray(prims.viewpoint, jnp.float32), jnp.asarray(pi), jnp.asarray(pj),
                     cfg)
