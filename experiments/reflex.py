@@ -269,6 +269,11 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=int, default=10)
     ap.add_argument("--model", help="ranking model (default: the shipped one)")
     ap.add_argument("--jobs", type=int, default=1, help="episodes run in parallel processes")
+    ap.add_argument("--recycle", type=int, default=24,
+                    help="episodes per worker process before a fresh one takes over (0: run "
+                         "in this process); a long run in one process piles up compiled JAX "
+                         "programs until XLA:CPU fails ('LLVM compilation error: Cannot "
+                         "allocate memory', seen after ~150 episodes)")
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
     args = ap.parse_args(argv)
@@ -299,10 +304,11 @@ def main(argv=None) -> int:
             f"{row['objects_cleared']}/{row['objects_total']} in {row['attempts']} ({row['end']}, "
             f"{row['seconds']:.0f} s)")
 
-    if args.jobs > 1:
+    if args.jobs > 1 or args.recycle > 0:
         import multiprocessing as mp
 
-        with mp.get_context("spawn").Pool(args.jobs) as pool:
+        with mp.get_context("spawn").Pool(args.jobs,
+                                          maxtasksperchild=args.recycle or None) as pool:
             for result in pool.imap_unordered(episode, jobs):
                 keep(result)
     else:
