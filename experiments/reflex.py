@@ -9,6 +9,7 @@ loop tries hypotheses):
   learned         the same model, never updated;
   heuristic       the paper's cue filters as a priority, seeded ties;
   random          a seeded random order.
+  learned_online_lr10x  (only with --methods) learned_online at 10x the online rate.
 All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.reflex`).
 
 Scenes: the four ERG scenes (plate, cup, cup_knife, box_cup_bottle) and `--clutter` seeded
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import sys
 import time
@@ -48,7 +50,10 @@ from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
 ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
-METHODS = ("learned_online", "learned", "heuristic", "random")
+METHODS = ("learned_online", "learned", "heuristic", "random")  # the default set
+# an ablation, run only when asked for (--methods): online updates at 10x the rate
+ONLINE_LR_X10 = "learned_online_lr10x"
+ALL_METHODS = METHODS + (ONLINE_LR_X10,)
 COLUMNS = ["scene", "method", "seed", "attempts", "objects_cleared", "objects_total", "cleared",
            "end", "scene_seed", "seconds"]
 STEP_COLUMNS = ["scene", "method", "seed"]
@@ -92,10 +97,12 @@ def episode(job):
     base = "learned" if method.startswith("learned") else method
     if base == "learned" and model is None:
         model = ranking.load_default()
+    cfg = reflex.ReflexConfig(budget=budget)
+    if method == ONLINE_LR_X10:
+        cfg = dataclasses.replace(cfg, online_lr=10 * cfg.online_lr)
     t0 = time.perf_counter()
     ep = reflex.run(scene, scene_seed, method=base, model=model,
-                    online=method == "learned_online", run_seed=seed,
-                    cfg=reflex.ReflexConfig(budget=budget))
+                    online=method.startswith("learned_online"), run_seed=seed, cfg=cfg)
     name = scene_name(scene, scene_seed)
     row = dict(scene=name, method=method, seed=seed, attempts=ep.attempts,
                objects_cleared=ep.objects_cleared, objects_total=len(ep.objects),
@@ -119,7 +126,7 @@ def read(path: Path) -> list[dict]:
 
 BOOT = 2000  # bootstrap resamples of the scenes (seeded: the same rows give the same intervals)
 PAIRS = (("learned", "heuristic"), ("learned", "random"), ("learned_online", "learned"),
-         ("heuristic", "random"))
+         ("heuristic", "random"), (ONLINE_LR_X10, "learned"))
 GROUPS = {"erg": lambda s: not s.startswith("clutter"),
           "clutter": lambda s: s.startswith("clutter"), "all": lambda s: True}
 
@@ -166,7 +173,7 @@ def summarise(rows: list[dict], seed: int = 0) -> list[dict]:
     rng = np.random.default_rng(seed)
     out = []
     for g, keep in GROUPS.items():
-        for method in METHODS:
+        for method in ALL_METHODS:
             sel = [r for r in rows if r["method"] == method and keep(r["scene"])]
             if not sel:
                 continue
@@ -214,11 +221,11 @@ def plot(rows: list[dict], steps: list[dict], budget: int, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     colors = {"learned_online": "tab:blue", "learned": "tab:cyan", "heuristic": "tab:orange",
-              "random": "tab:gray"}
+              "random": "tab:gray", ONLINE_LR_X10: "tab:purple"}
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     for ax, (title, keep) in zip(axes[:2], (("ERG scenes", lambda s: not s.startswith("clutter")),
                                             ("clutter scenes", lambda s: s.startswith("clutter")))):
-        for method in METHODS:
+        for method in ALL_METHODS:
             eps = [r for r in rows if r["method"] == method and keep(r["scene"])]
             if not eps:
                 continue
@@ -244,13 +251,14 @@ def plot(rows: list[dict], steps: list[dict], budget: int, path: Path) -> None:
         else:
             ax.text(0.5, 0.5, "no episodes", ha="center", transform=ax.transAxes)
     ax = axes[2]
-    for j, method in enumerate(METHODS):
+    present = [m for m in ALL_METHODS if any(r["method"] == m for r in rows)]
+    for j, method in enumerate(present):
         a = [int(r["attempts"]) for r in rows if r["method"] == method and int(r["cleared"])]
         n = sum(1 for r in rows if r["method"] == method)
         if a:
             ax.boxplot([a], positions=[j], widths=0.5)
         ax.text(j, budget + 0.5, f"{len(a)}/{n}\ncleared", ha="center", fontsize=7)
-    ax.set_xticks(range(len(METHODS)), METHODS, fontsize=8)
+    ax.set_xticks(range(len(present)), present, fontsize=7)
     ax.set_ylim(0, budget + 2.5)
     ax.set_ylabel("attempts to clear (cleared episodes)")
     ax.set_title("attempts needed, all scenes", fontsize=10)
@@ -265,7 +273,9 @@ def main(argv=None) -> int:
     ap.add_argument("--clutter", type=int, default=20, help="clutter seeds 0..N-1")
     ap.add_argument("--clutter-start", type=int, default=0)
     ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=ALL_METHODS,
+                    help=f"default: {' '.join(METHODS)}; {ONLINE_LR_X10}: online updates at "
+                         "10x the rate (an ablation)")
     ap.add_argument("--budget", type=int, default=10)
     ap.add_argument("--model", help="ranking model (default: the shipped one)")
     ap.add_argument("--jobs", type=int, default=1, help="episodes run in parallel processes")

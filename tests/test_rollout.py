@@ -86,16 +86,19 @@ def test_invalid_rows_not_run(sim, mjx_runner, hand):
     assert not out2.held[~valid].any()
 
 
-def test_contact_overflow_is_reported_c(sim):
+@pytest.mark.parametrize("early_exit", [False, True])
+def test_contact_overflow_is_reported_c(sim, early_exit):
     """With an 8 kB arena the C engine cannot hold the constraints (it drops them and warns):
-    R_OVERFLOW, never a silent code. (MuJoCo 4 ignores `nconmax`; the arena is the limit.)"""
+    R_OVERFLOW, never a silent code, also when the early exit steps the grasps one by one.
+    (MuJoCo 4 ignores `nconmax`; the arena is the limit.)"""
     from mjxgrasp.sim import model as M
     from mjxgrasp.sim import scenes
 
     g = grasps_of(hand_cases(sim)[:2])
     spec = scenes.build_scene("cup", table_contacts=sim.cfg.table_contacts)
     spec.memory = 8000
-    out = evaluate(make_runner(M.build_model(spec, sim.cfg), "c", nthread=2), g)
+    out = evaluate(make_runner(M.build_model(spec, sim.cfg), "c", nthread=2,
+                               early_exit=early_exit), g)
     assert (out.code == R_OVERFLOW).all() and not out.held.any()
 
 
