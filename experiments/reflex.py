@@ -161,6 +161,14 @@ def _share(r) -> float:
     return int(r["objects_cleared"]) / int(r["objects_total"])
 
 
+def _rng(seed: int, *key: str):
+    """A generator of its own for each statistic (seed, names): adding a method or a group
+    leaves every other interval as it was."""
+    import zlib
+
+    return np.random.default_rng([seed, zlib.crc32("/".join(key).encode())])
+
+
 def _put(row, name, stats, digits=4):
     for suffix, v in zip(("mean", "lo", "hi"), stats):
         row[f"{name}_{suffix}"] = None if v is None else round(v, digits)
@@ -170,7 +178,6 @@ def summarise(rows: list[dict], seed: int = 0) -> list[dict]:
     """Per (scene group, method): share of the objects cleared and of the tables cleared (mean
     over episodes), mean attempts of the episodes that cleared their table (empty where none
     did), each with a scene-bootstrap 95 % interval."""
-    rng = np.random.default_rng(seed)
     out = []
     for g, keep in GROUPS.items():
         for method in ALL_METHODS:
@@ -180,10 +187,13 @@ def summarise(rows: list[dict], seed: int = 0) -> list[dict]:
             row = dict(group=g, method=method, episodes=len(sel),
                        scenes=len({r["scene"] for r in sel}),
                        tables_cleared=sum(int(r["cleared"]) for r in sel))
-            _put(row, "object_share", scene_bootstrap(_by_scene(sel, _share), rng))
-            _put(row, "table_share", scene_bootstrap(_by_scene(sel, lambda r: int(r["cleared"])), rng))
+            _put(row, "object_share", scene_bootstrap(_by_scene(sel, _share),
+                                                      _rng(seed, g, method, "objects")))
+            _put(row, "table_share", scene_bootstrap(_by_scene(sel, lambda r: int(r["cleared"])),
+                                                     _rng(seed, g, method, "tables")))
             _put(row, "attempts_to_clear", scene_bootstrap(_by_scene(
-                sel, lambda r: int(r["attempts"]) if int(r["cleared"]) else None), rng), 2)
+                sel, lambda r: int(r["attempts"]) if int(r["cleared"]) else None),
+                _rng(seed, g, method, "attempts")), 2)
             out.append(row)
     return out
 
@@ -192,7 +202,6 @@ def paired(rows: list[dict], seed: int = 0) -> list[dict]:
     """Per scene group and method pair (a, b): the share of the objects cleared, a - b, over
     the episodes both ran (same scene and seed), with a scene-bootstrap 95 % interval, and in
     how many of them a cleared more, b more, or both the same."""
-    rng = np.random.default_rng(seed)
     by = {(r["scene"], int(r["seed"]), r["method"]): r for r in rows}
     out = []
     for g, keep in GROUPS.items():
@@ -209,7 +218,7 @@ def paired(rows: list[dict], seed: int = 0) -> list[dict]:
                        a_better=sum(v > 0 for v in d.values()),
                        b_better=sum(v < 0 for v in d.values()),
                        ties=sum(v == 0 for v in d.values()))
-            _put(row, "object_share_diff", scene_bootstrap(per_scene, rng))
+            _put(row, "object_share_diff", scene_bootstrap(per_scene, _rng(seed, g, a, b)))
             out.append(row)
     return out
 

@@ -136,6 +136,11 @@ def test_reflex_experiment_summary_and_plot(tmp_path):
     assert get[("clutter", "learned_online")]["attempts_to_clear_mean"] == 3.0
     # no episode cleared its table: no attempts statistic (empty, not NaN)
     assert get[("all", "random")]["attempts_to_clear_mean"] is None
+    # another method in the rows leaves the others' intervals as they were
+    more = as_read + [dict(r, method=mod["ONLINE_LR_X10"]) for r in as_read
+                      if r["method"] == "random"]
+    again = {(r["group"], r["method"]): r for r in mod["summarise"](more)}
+    assert again[("all", "learned_online")] == get[("all", "learned_online")]
     pairs = {(r["group"], r["method_a"], r["method_b"]): r for r in mod["paired"](as_read)}
     assert set(pairs) == set()  # no pair of PAIRS ran here (learned_online vs random is none)
     mod["plot"](rows, [{k: str(v) for k, v in s.items()} for s in steps], 5, tmp_path / "r.png")
