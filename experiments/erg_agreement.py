@@ -8,7 +8,10 @@ the same reinforcement code and the same `held`, plus the codes where they diffe
     python experiments/erg_agreement.py [--scenes cup cup_knife] [--cues gr+pl+col]
 
 Writes results/erg/agreement.csv (+ .meta.json). MJX runs on whatever JAX device is present
-(on a CPU: sub-batches of <= 32, slow but exact to the same protocol).
+(on a CPU: sub-batches of <= 32, slow but exact to the same protocol). `--mjx-set
+mjx_box_depth=sat` and `--mjx-x64` run MJX with the held-gap options
+(benchmarks/NOTES_mjx_held.md) against the default C engine; the `mjx_settings` column says
+which.
 
 The GPU machine has no OpenCV, so the vision stage runs here: `--save-grasps DIR` writes each
 scene's hypotheses as `DIR/<scene>.<cues>.csv` (the `mjxgrasp hypotheses` format) and stops;
