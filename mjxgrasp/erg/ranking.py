@@ -211,8 +211,7 @@ def padded_relations(prims: Primitives3D, cfg: GeometryConfig | None = None):
     m = _padded(n, _PAD_PRIMITIVES)
     if n == 0 or m == n:
         return to_numpy(relations(prims, cfg))
-    pad = lambda a: np.concatenate([a, np.repeat(a[-1:], m - n, axis=0)])  # noqa: E731
-    big = dataclasses.replace(prims, **{k: pad(np.asarray(getattr(prims, k)))
+    big = dataclasses.replace(prims, **{k: _pad_rows(np.asarray(getattr(prims, k)), m)
                                         for k in ("position", "direction", "xy", "theta",
                                                   "color", "phase", "object_id")},
                               neighbors=np.full((m, 0), -1, np.int64))
@@ -227,6 +226,11 @@ def _bucket(p: int) -> int:
         return 64
     step = 1 << max(0, (p - 1).bit_length() - 4)
     return -(-p // step) * step
+
+
+def _pad_rows(a: np.ndarray, m: int) -> np.ndarray:
+    """`a` (n, ...) grown to m rows with copies of its last row."""
+    return np.concatenate([a, np.repeat(a[-1:], m - a.shape[0], axis=0)])
 
 
 def _padded(n: int, multiple: int) -> int:
@@ -330,8 +334,8 @@ def _device_pool(prims: Primitives3D, ctx, cfg: GeometryConfig):
         pos, dirn = np.zeros((2, 3)), np.tile([1.0, 0, 0], (2, 1))
     else:  # padded with copies of the last primitive (no pair indexes them): fewer programs
         npad = _padded(n, _PAD_PRIMITIVES)
-        pad = lambda a: np.concatenate([a, np.repeat(a[-1:], npad - n, axis=0)])  # noqa: E731
-        pos, dirn = pad(np.asarray(prims.position)), pad(np.asarray(prims.direction))
+        pos = _pad_rows(np.asarray(prims.position), npad)
+        dirn = _pad_rows(np.asarray(prims.direction), npad)
     g = egas_arrays(jnp.asarray(pos, jnp.float32), jnp.asarray(dirn, jnp.float32),
                     jnp.asarray(prims.viewpoint, jnp.float32), jnp.asarray(pi), jnp.asarray(pj),
                     cfg)
