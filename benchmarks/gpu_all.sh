@@ -13,7 +13,8 @@
 #              AGREE_OPTS (';'-separated; default "default;--mjx-set mjx_box_depth=sat;
 #              --mjx-set mjx_box_depth=sat --mjx-x64")                 -> agreement.csv
 #   options    benchmarks/rollouts.py on OPT_SCENE at OPT_BATCH with the MJX options of the held
-#              gap (box depth 'sat', float64) against the default C     -> rollouts_options.csv
+#              gap (box depth 'sat', float64) against the default C, and both engines with
+#              the early exit                                          -> rollouts_options.csv
 #   cscale     benchmarks/c_scaling.py, MuJoCo C threads CTHREADS (default "1 4 16")
 #              with and without early exit                          -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
@@ -58,7 +59,8 @@ if has agree; then
 fi
 if has options; then
   first=1
-  for o in "" "--mjx-set mjx_box_depth=sat" "--mjx-set mjx_box_depth=sat --mjx-x64" "--mjx-x64"; do
+  for o in "" "--mjx-set mjx_box_depth=sat" "--mjx-set mjx_box_depth=sat --mjx-x64" "--mjx-x64" \
+           "--early-exit"; do
     extra=(); [ $first = 1 ] || extra=(--append); first=0
     # shellcheck disable=SC2086
     timeout "${OPT_TIMEOUT:-120}" python3 benchmarks/rollouts.py --scene "${OPT_SCENE:-cup}" \

@@ -53,6 +53,9 @@ def parse_args(argv=None):
     p.add_argument("--mjx-set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a SimConfig field for MJX only (repeatable): the agreement "
                         "column then compares cheaper MJX settings with the C reference")
+    p.add_argument("--early-exit", action="store_true",
+                   help="both engines stop grasps decided by an early contact (R_fe): C at the "
+                        "first contact, MJX after the settle phase (`execute.make_runner`)")
     p.add_argument("--mjx-x64", action="store_true",
                    help="run MJX in float64 (jax.enable_x64), MuJoCo C's precision")
     p.add_argument("--out", default="results/bench/rollouts.csv")
@@ -67,11 +70,12 @@ def _mjx_rows(args, sim_mjx, batches, first, out_c, n_c, device, steps):
     from mjxgrasp.execute import evaluate, make_runner
 
     # 'mjx', or e.g. 'mjx:mjx_box_depth=sat+x64' when MJX ran with other settings than C
-    opts = list(args.mjx_set) + (["x64"] if args.mjx_x64 else [])
+    opts = list(args.mjx_set) + (["x64"] if args.mjx_x64 else []) + (
+        ["early_exit"] if args.early_exit else [])
     label = "mjx" + (":" + "+".join(opts) if opts else "")
     rows = []
     for b in batches:
-        runner = make_runner(sim_mjx, "mjx", chunk=b)
+        runner = make_runner(sim_mjx, "mjx", chunk=b, early_exit=args.early_exit)
         g = first(b)
         t0 = time.perf_counter()
         out = evaluate(runner, g)
@@ -125,12 +129,14 @@ def main(argv=None) -> int:
 
     rows = []
     g_c = first(n_c)
-    runner_c = make_runner(sim, "c", nthread=nthread, chunk=max(64, n_c // 4))
+    runner_c = make_runner(sim, "c", nthread=nthread, chunk=max(64, n_c // 4),
+                           early_exit=args.early_exit)
     evaluate(runner_c, first(min(n_c, nthread)))  # warm the thread pool
     t0 = time.perf_counter()
     out_c = evaluate(runner_c, g_c)
     t_c = time.perf_counter() - t0
-    rows.append(dict(device=device, scene=args.scene, backend=f"c{nthread}",
+    rows.append(dict(device=device, scene=args.scene,
+                     backend=f"c{nthread}" + (":early_exit" if args.early_exit else ""),
                      batch=n_c, steps=steps, grasps_per_s=n_c / t_c,
                      steps_per_s=n_c * steps / t_c, agreement_vs_c=1.0))
     print(f"C ({nthread} threads): {n_c} grasps in {t_c:.2f} s", flush=True)
@@ -157,6 +163,7 @@ def main(argv=None) -> int:
                           "nthread": nthread, "repeat": args.repeat, "seed": args.seed,
                           "sim_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
                           "mjx_overrides": mjx_overrides, "mjx_x64": args.mjx_x64,
+                          "early_exit": args.early_exit,
                           "steps": steps}, append=not new)
     print(f"wrote {out_path}")
     return 0

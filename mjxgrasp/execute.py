@@ -78,9 +78,11 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
       chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
       nthread: C threads (default: all cores).
       devices: MJX devices to shard over (default: all local devices).
-      early_exit: C: stop each grasp at its first contact before the target pose (R_fe is
-        then decided; its `steps` is that step + 1 and it lifts nothing); the others resume
-        bit-identically after the settle phase (`backend_c`). MJX runs every step.
+      early_exit: stop grasps decided by an early contact (R_fe; they lift nothing). C: each
+        grasp stops at its first contact (`steps` = that step + 1), the others resume
+        bit-identically after the settle phase (`backend_c`). MJX (one device): every grasp
+        runs to the end of the settle phase (`steps` = its end), then only the undecided ones
+        go on, gathered into smaller batches (`backend_mjx`).
     Raises:
       ValueError: unknown backend, chunk < 1 or nthread < 1.
     """
@@ -93,7 +95,7 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         from mjxgrasp.sim.backend_mjx import MJXRunner
 
         default = MJX_CHUNK_ACCELERATOR if accelerator() else MJX_CHUNK_CPU
-        return MJXRunner(sim, chunk=chunk or default, devices=devices)
+        return MJXRunner(sim, chunk=chunk or default, devices=devices, early_exit=early_exit)
     from mjxgrasp.sim.backend_c import CRunner
 
     return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK,

@@ -83,6 +83,23 @@ def test_c_early_exit_changes_no_code(results):
         np.testing.assert_array_equal(getattr(fast, f)[~stopped], getattr(out_c, f)[~stopped])
 
 
+def test_mjx_early_exit_matches_the_full_mjx_run(results):
+    """MJX with the early exit: the grasps decided by an early contact stop at the end of the
+    settle phase; the others, gathered into a smaller batch and resumed from their `Data`,
+    give what the uninterrupted MJX run gives."""
+    sim, g, _, out_m = results
+    runner = make_runner(sim, "mjx", chunk=MJX_CHUNK, early_exit=True)
+    fast = evaluate(runner, g)
+    np.testing.assert_array_equal(fast.code, out_m.code)
+    stopped = fast.steps < sim.cfg.n_steps
+    assert stopped.sum() >= 5 and (fast.code[stopped] == R_FE).all()
+    assert (fast.steps[stopped] == sim.cfg.phases.settle).all() and not fast.lifted[stopped].any()
+    assert (~stopped).sum() >= 5 and runner.bucket(int((~stopped).sum())) <= runner.chunk
+    for f in ("held", "lifted", "object_index", "steps"):
+        np.testing.assert_array_equal(getattr(fast, f)[~stopped], getattr(out_m, f)[~stopped])
+    np.testing.assert_allclose(fast.opening[~stopped], out_m.opening[~stopped], atol=1e-4)
+
+
 def test_same_controls_both_engines(results):
     """The C backend's control array equals the controls MJX applies inside its rollout: the
     MJX state after step t (`rollout.make_state_at`) carries ctrl(t) of the traced float32

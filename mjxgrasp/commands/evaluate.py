@@ -50,8 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
     parser.add_argument("--early-exit", action="store_true",
-                        help="C backend: stop grasps decided by an early contact at the target "
-                             "pose (about 2x faster on ungrouped hypotheses; they lift nothing)")
+                        help="stop grasps decided by an early contact (R_fe; they lift "
+                             "nothing): C at the first contact (about 2x faster on ungrouped "
+                             "hypotheses), MJX (one device) at the end of the settle phase")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -28,7 +28,7 @@ import numpy as np
 
 from mjxgrasp.sim import outcomes
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.sim.rollout import make_rollout
+from mjxgrasp.sim.rollout import make_phases, make_rollout
 from mjxgrasp.types import Grasps, RolloutSummary, concat
 
 CPU_SUB_BATCH = 32
@@ -52,9 +52,14 @@ class MJXRunner:
       chunk: grasps per chunk (rounded up to a multiple of n_devices * sub_batch).
       devices: devices to shard over (default: all local devices).
       sub_batch: vmap width per `lax.map` step (default 32 on CPU, whole shard on GPU).
+      early_exit: run each chunk over the approach and settle phases, then only the grasps
+        not decided by an early contact (R_fe) over the rest, gathered into a batch of one of
+        four bucket sizes (chunk / 8 .. chunk): exact, the MJX `Data` carries the whole state.
+        One device only.
     """
 
-    def __init__(self, sim: SimModel, chunk: int = 1024, devices=None, sub_batch=None):
+    def __init__(self, sim: SimModel, chunk: int = 1024, devices=None, sub_batch=None,
+                 early_exit: bool = False):
         self.sim = sim
         self.devices = list(devices or jax.local_devices())
         nd = len(self.devices)
@@ -83,14 +88,54 @@ class MJXRunner:
             fn = jax.shard_map(local, mesh=self.mesh, in_specs=spec, out_specs=spec,
                                check_vma=False)
         self._fn = jax.jit(fn)
+        self.early_exit = bool(early_exit)
+        if self.early_exit:
+            if nd > 1:
+                raise ValueError(f"the MJX early exit runs on one device, got {nd}")
+            start, finish = make_phases(sim)
+
+            def batched(f, *args):  # vmap, in sub-batches of <= sub_batch (XLA:CPU hang)
+                if jax.tree.leaves(args)[0].shape[0] <= sub_batch:
+                    return jax.vmap(f)(*args)
+                return jax.lax.map(lambda a: f(*a), args, batch_size=sub_batch)
+
+            self._start = jax.jit(lambda *g: batched(start, *g))
+            self._finish = jax.jit(lambda d, acc, *g: batched(finish, d, acc, *g))
+            self._gather = jax.jit(lambda tree, idx: jax.tree.map(lambda x: x[idx], tree))
+
+    def _pad(self, arrays):
+        pad = self.chunk - arrays[0].shape[0]
+        return [np.concatenate([a, np.repeat(a[-1:], pad, 0)]) if pad else a for a in arrays]
 
     def _dispatch(self, arrays):
-        n = arrays[0].shape[0]
-        pad = self.chunk - n
-        arrays = [np.concatenate([a, np.repeat(a[-1:], pad, 0)]) if pad else a for a in arrays]
-        placed = [jax.device_put(a, self.sharding) for a in arrays]
+        placed = [jax.device_put(a, self.sharding) for a in self._pad(arrays)]
         with jax.default_matmul_precision(MATMUL_PRECISION):
             return self._fn(*placed)
+
+    def bucket(self, n: int) -> int:
+        """The finish batch for n survivors: the smallest of chunk / 8, / 4, / 2, chunk that
+        holds them, a multiple of the sub-batch (few shapes, few compiles)."""
+        for div in (8, 4, 2, 1):
+            b = -(-max(1, self.chunk // div) // self.sub_batch) * self.sub_batch
+            if b >= n:
+                return b
+        return self.chunk
+
+    def _two_phase(self, arrays) -> RolloutSummary:
+        """One chunk with the early exit (class docstring): host summaries of its rows."""
+        n = arrays[0].shape[0]
+        padded = self._pad(arrays)
+        with jax.default_matmul_precision(MATMUL_PRECISION):
+            d, acc = self._start(*padded)
+            first = jax.tree.map(lambda x: np.asarray(x)[:n], acc)
+            left = np.flatnonzero(first.fe_first >= outcomes.NEVER)
+            if not left.size:
+                return first
+            idx = np.concatenate([left, np.repeat(left[-1:], self.bucket(left.size) - left.size)])
+            d_s, acc_s = self._gather((d, acc), idx)
+            rest = self._finish(d_s, acc_s, *(a[idx] for a in padded))
+        rest = jax.tree.map(lambda x: np.asarray(x)[:left.size], rest)
+        return outcomes.scatter(first, np.isin(np.arange(n), left), rest)
 
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy) of all grasps of `g` (assumed valid)."""
@@ -101,6 +146,11 @@ class MJXRunner:
         """Yield `(start, stop, RolloutSummary)` chunk by chunk over the rows of `g` (assumed
         valid); chunk k + 1 is dispatched before chunk k is fetched."""
         arrays, m = grasp_arrays(g), g.m
+        if self.early_exit:  # each chunk waits for its first phase: no overlap
+            for start in range(0, m, self.chunk):
+                stop = min(m, start + self.chunk)
+                yield start, stop, self._two_phase([a[start:stop] for a in arrays])
+            return
         pending = None
         for start in range(0, m, self.chunk):
             stop = min(m, start + self.chunk)

@@ -114,31 +114,18 @@ def _advance_fn(sim: SimModel, mx, mjx):
     return advance
 
 
-def make_rollout(sim: SimModel, mx=None):
-    """Pure single-grasp rollout for `sim` (see module docstring).
-
-    Returns:
-      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> `RolloutSummary`
-      (float32 / int32 leaves), to be finalised with `outcomes.finalize`.
-    """
+def _make_scan(sim: SimModel, mx=None):
+    """(d0, scan): the data template and scan(d, acc, t0, t1, grasp) -> (d, acc) after protocol
+    steps t0 .. t1 - 1 (static ints), the one loop of every rollout function below."""
     from mjxgrasp.sim import import_mjx
 
     mjx = import_mjx()
     cfg = sim.cfg
     mx = put_model(sim) if mx is None else mx
-    d0 = mjx.make_data(mx)
     advance = _advance_fn(sim, mx, mjx)
     overflow = _overflow_fn(sim)
-    steps = jnp.arange(cfg.n_steps)
 
-    def rollout(position, approach, rpy, delta, ega):
-        # JAX's default float (float64 under jax.enable_x64, as the model's arrays then are)
-        position, approach, rpy, delta = (jnp.asarray(a, float)
-                                          for a in (position, approach, rpy, delta))
-        grasp = (position, approach, rpy, delta, ega)
-        d = initial_data(sim, d0, position, approach, rpy, delta)
-        acc = outcomes.init((), sim.n_objects, xp=jnp)
-
+    def scan(d, acc, t0, t1, grasp):
         def body(carry, t):
             d, acc = carry
             d = advance(d, t, *grasp)
@@ -146,10 +133,53 @@ def make_rollout(sim: SimModel, mx=None):
                                   xp=jnp)
             return (d, acc), None
 
-        (_, acc), _ = jax.lax.scan(body, (d, acc), steps)
+        (d, acc), _ = jax.lax.scan(body, (d, acc), jnp.arange(t0, t1))
+        return d, acc
+
+    return mjx.make_data(mx), scan
+
+
+def _grasp(position, approach, rpy, delta, ega):
+    # JAX's default float (float64 under jax.enable_x64, as the model's arrays then are)
+    return tuple(jnp.asarray(a, float) for a in (position, approach, rpy, delta)) + (ega,)
+
+
+def make_rollout(sim: SimModel, mx=None):
+    """Pure single-grasp rollout for `sim` (see module docstring).
+
+    Returns:
+      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> `RolloutSummary`
+      (float32 / int32 leaves), to be finalised with `outcomes.finalize`.
+    """
+    d0, scan = _make_scan(sim, mx)
+
+    def rollout(*grasp):
+        grasp = _grasp(*grasp)
+        d = initial_data(sim, d0, *grasp[:4])
+        _, acc = scan(d, outcomes.init((), sim.n_objects, xp=jnp), 0, sim.cfg.n_steps, grasp)
         return acc
 
     return rollout
+
+
+def make_phases(sim: SimModel, mx=None):
+    """The rollout in two parts, for an early exit between them: `start(grasp)` -> (Data,
+    summary) after the approach and settle phases (where R_fe is decided), and
+    `finish(Data, summary, grasp)` -> summary after the remaining steps. `finish(*start(g), g)`
+    runs the same steps as `make_rollout`'s rollout(g) (the MJX `Data` carries everything,
+    the solver warm start included)."""
+    d0, scan = _make_scan(sim, mx)
+    settle, n = sim.cfg.phases.settle, sim.cfg.n_steps
+
+    def start(*grasp):
+        grasp = _grasp(*grasp)
+        d = initial_data(sim, d0, *grasp[:4])
+        return scan(d, outcomes.init((), sim.n_objects, xp=jnp), 0, settle, grasp)
+
+    def finish(d, acc, *grasp):
+        return scan(d, acc, settle, n, _grasp(*grasp))[1]
+
+    return start, finish
 
 
 def make_state_at(sim: SimModel, mx=None):
