@@ -7,7 +7,10 @@ hypotheses -> a seeded sample of `--grasps` of
 them. Each configuration (threads x early exit) runs the same grasps once after a warm-up;
 the codes must be identical across configurations (early exit changes no code).
 
-Writes results/bench/c_scaling.csv (device, scene, threads, early_exit, grasps, seconds,
+With `--mjx-grasps N` MJX also runs the first N grasps without and with its early exit (one
+chunk; on a CPU only the ratio means something, MJX is for the GPU).
+
+Writes results/bench/c_scaling.csv (device, scene, backend, threads, early_exit, grasps, seconds,
 grasps_per_s, stopped_share, mean_steps: protocol steps simulated per grasp,
 speedup_vs_1_thread) + .meta.json. The projected time of the full
 first-paper experiment (all hypotheses of the four scenes) at that rate is printed.
@@ -28,7 +31,7 @@ import numpy as np
 from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
-COLUMNS = ["device", "scene", "threads", "early_exit", "grasps", "seconds", "grasps_per_s",
+COLUMNS = ["device", "scene", "backend", "threads", "early_exit", "grasps", "seconds", "grasps_per_s",
            "stopped_share", "mean_steps", "speedup_vs_1_thread"]
 
 
@@ -43,12 +46,47 @@ def full_grasps() -> int:
                    if r["cues"] == "none" and r["seed"] == "0")
 
 
+def mjx_rows(sim, g, codes_c) -> list[dict]:
+    """MJX on `g` without and with its early exit, each timed on its second call (the first
+    compiles); the codes must agree between the two."""
+    import jax
+
+    from mjxgrasp import execute
+
+    dev = jax.devices()[0]
+    device = f"cpu ({os.cpu_count()} cores)" if dev.platform == "cpu" else dev.device_kind
+    rows, first, base = [], None, None
+    for early in (False, True):
+        runner = execute.make_runner(sim, "mjx", chunk=g.m, early_exit=early)
+        execute.evaluate(runner, g)  # compile
+        t0 = time.perf_counter()
+        out = execute.evaluate(runner, g)
+        dt = time.perf_counter() - t0
+        first = out.code if first is None else first
+        if not np.array_equal(first, out.code):
+            raise SystemExit("MJX codes differ with the early exit")
+        rate = g.m / dt
+        base = base or rate
+        rows.append(dict(device=device, scene=sim.scene, backend="mjx", threads="",
+                         early_exit=early, grasps=g.m, seconds=round(dt, 2),
+                         grasps_per_s=round(rate, 2),
+                         stopped_share=round(float(np.mean(out.steps < sim.cfg.n_steps)), 4),
+                         mean_steps=round(float(np.mean(out.steps)), 1),
+                         speedup_vs_1_thread=""))
+        print(f"MJX, early exit {early}: {rate:.2f} grasps/s ({rate / base:.2f}x); codes agree "
+              f"with C on {np.mean(out.code == codes_c[:g.m]):.3f}", flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scene", default="cup")
     ap.add_argument("--grasps", type=int, default=4096)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mjx-grasps", type=int, default=0,
+                    help="also MJX with and without its early exit on the first N of the "
+                         "grasps (one chunk; compile excluded): the ratio, not a speed")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "c_scaling.csv"))
     args = ap.parse_args(argv)
 
@@ -82,7 +120,7 @@ def main(argv=None) -> int:
             rate = g.m / dt
             base.setdefault(early, rate if n == 1 else None)
             rows.append(dict(device=f"cpu ({os.cpu_count()} cores)", scene=args.scene,
-                             threads=n, early_exit=early, grasps=g.m, seconds=round(dt, 2),
+                             backend="c", threads=n, early_exit=early, grasps=g.m, seconds=round(dt, 2),
                              grasps_per_s=round(rate, 1),
                              stopped_share=round(float(np.mean(out.steps < sim.cfg.n_steps)), 4),
                              mean_steps=round(float(np.mean(out.steps)), 1),
@@ -90,6 +128,8 @@ def main(argv=None) -> int:
                              if base.get(early) else ""))
             print(f"threads {n}, early exit {early}: {rate:7.1f} grasps/s; the full experiment "
                   f"({total} grasps) would take {total / rate / 60:.1f} min", flush=True)
+    if args.mjx_grasps:
+        rows += mjx_rows(sim, take(g, np.arange(min(args.mjx_grasps, g.m))), codes)
     out_path = write_csv(args.out, rows, COLUMNS)
     write_meta(out_path, {"scene": args.scene, "grasps": g.m, "threads": args.threads,
                           "seed": args.seed, "sim_config": vars(sim.cfg)})

@@ -87,8 +87,12 @@ def test_mjx_early_exit_matches_the_full_mjx_run(results):
     """MJX with the early exit: the grasps decided by an early contact stop at the end of the
     settle phase; the others, gathered into a smaller batch and resumed from their `Data`,
     give what the uninterrupted MJX run gives."""
+    from mjxgrasp.sim.backend_mjx import MJXRunner
+
     sim, g, _, out_m = results
-    runner = make_runner(sim, "mjx", chunk=MJX_CHUNK, early_exit=True)
+    # sub-batches of 8: both phases also run through the lax.map path (chunk 16 = 2 x 8)
+    runner = MJXRunner(sim, chunk=MJX_CHUNK, sub_batch=8, early_exit=True)
+    assert runner.chunk == MJX_CHUNK and runner.bucket(3) == 8 and runner.bucket(9) == 16
     fast = evaluate(runner, g)
     np.testing.assert_array_equal(fast.code, out_m.code)
     stopped = fast.steps < sim.cfg.n_steps

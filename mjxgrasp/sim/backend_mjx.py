@@ -94,10 +94,17 @@ class MJXRunner:
                 raise ValueError(f"the MJX early exit runs on one device, got {nd}")
             start, finish = make_phases(sim)
 
-            def batched(f, *args):  # vmap, in sub-batches of <= sub_batch (XLA:CPU hang)
-                if jax.tree.leaves(args)[0].shape[0] <= sub_batch:
+            def batched(f, *args):
+                """vmap, in sub-batches of sub_batch (the XLA:CPU hang). By hand, not
+                `lax.map(batch_size=)`: that one cannot reshape the zero-size leaves of a
+                returned MJX `Data` (ZeroDivisionError in jax 0.10.2)."""
+                n = jax.tree.leaves(args)[0].shape[0]
+                if n <= sub_batch:
                     return jax.vmap(f)(*args)
-                return jax.lax.map(lambda a: f(*a), args, batch_size=sub_batch)
+                k = n // sub_batch  # chunk and buckets are multiples of sub_batch
+                split = jax.tree.map(lambda x: x.reshape((k, sub_batch) + x.shape[1:]), args)
+                out = jax.lax.map(lambda a: jax.vmap(f)(*a), split)
+                return jax.tree.map(lambda x: x.reshape((n,) + x.shape[2:]), out)
 
             self._start = jax.jit(lambda *g: batched(start, *g))
             self._finish = jax.jit(lambda d, acc, *g: batched(finish, d, acc, *g))
