@@ -16,7 +16,8 @@
 #              gap (box depth 'sat', float64) against the default C, and both engines with
 #              the early exit                                          -> rollouts_options.csv
 #   cscale     benchmarks/c_scaling.py, MuJoCo C threads CTHREADS (default "1 4 16")
-#              with and without early exit                          -> c_scaling.csv
+#              with and without early exit, and MJX with and without its early exit on
+#              CSCALE_MJX of the same grasps (default 0: none)      -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
 #              the default C reference                                -> rollouts_tuned.csv
 set -u
@@ -70,7 +71,7 @@ if has options; then
 fi
 if has cscale; then
   timeout "${CSCALE_TIMEOUT:-150}" python3 benchmarks/c_scaling.py --grasps "${CSCALE_GRASPS:-4096}" \
-    --threads ${CTHREADS:-1 4 16} --out "$OUT/c_scaling.csv" 2>&1 | quiet
+    --threads ${CTHREADS:-1 4 16} --mjx-grasps "${CSCALE_MJX:-0}" --out "$OUT/c_scaling.csv" 2>&1 | quiet
 fi
 if has tuned; then
   sets=(); for kv in ${TUNED:-max_contact_points=32 iterations=4 ls_iterations=4}; do sets+=(--mjx-set "$kv"); done
