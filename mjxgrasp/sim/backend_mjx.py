@@ -12,7 +12,8 @@ protocol of `mjxgrasp.execute`, which owns the chunk loop, de-duplication and ou
   model-dependent batch: ~240 for the cup (SPEC section 9), 128 for cup_knife, and once 64
   for box_cup_bottle (seen 2026-12-14 with jax 0.10.2; `--xla_cpu_multi_thread_eigen=false`
   did not help). Each device processes its shard in sub-batches of <= 32 through
-  `jax.lax.map(..., batch_size=...)`: every run so far at <= 64 per lax.map step finished.
+  `jax.lax.map` over vmapped sub-batches (`_batched`): every run so far at <= 64 per step
+  finished.
   On GPU the whole shard is one vmap.
 - The next chunk is dispatched before the current one is fetched (JAX dispatch is async), so
   the host's outcome code overlaps the device's physics.
@@ -44,6 +45,20 @@ def grasp_arrays(g: Grasps) -> tuple[np.ndarray, ...]:
             np.asarray(g.ega, np.int32))
 
 
+def _batched(f, sub_batch: int, *args):
+    """vmap of f over the leading axis of args, in sub-batches of `sub_batch` (the XLA:CPU
+    hang; the row count is a multiple of it). By hand, not `lax.map(batch_size=)`: that one
+    cannot reshape the zero-size leaves of a returned MJX `Data` (ZeroDivisionError, jax
+    0.10.2)."""
+    n = jax.tree.leaves(args)[0].shape[0]
+    if n <= sub_batch:
+        return jax.vmap(f)(*args)
+    k = n // sub_batch
+    split = jax.tree.map(lambda x: x.reshape((k, sub_batch) + x.shape[1:]), args)
+    out = jax.lax.map(lambda a: jax.vmap(f)(*a), split)
+    return jax.tree.map(lambda x: x.reshape((n,) + x.shape[2:]), out)
+
+
 class MJXRunner:
     """Compiled batched MJX rollouts for one `SimModel` (see module docstring).
 
@@ -73,11 +88,8 @@ class MJXRunner:
         self.chunk = per_dev * nd
         rollout = make_rollout(sim)
 
-        def local(pos, app, rpy, delta, ega):
-            if pos.shape[0] == sub_batch:
-                return jax.vmap(rollout)(pos, app, rpy, delta, ega)
-            return jax.lax.map(lambda a: rollout(*a), (pos, app, rpy, delta, ega),
-                               batch_size=sub_batch)
+        def local(*grasp):
+            return _batched(rollout, sub_batch, *grasp)
 
         self.mesh = jax.sharding.Mesh(np.array(self.devices), ("grasps",))
         spec = jax.sharding.PartitionSpec("grasps")
@@ -94,20 +106,8 @@ class MJXRunner:
                 raise ValueError(f"the MJX early exit runs on one device, got {nd}")
             start, finish = make_phases(sim)
 
-            def batched(f, *args):
-                """vmap, in sub-batches of sub_batch (the XLA:CPU hang). By hand, not
-                `lax.map(batch_size=)`: that one cannot reshape the zero-size leaves of a
-                returned MJX `Data` (ZeroDivisionError in jax 0.10.2)."""
-                n = jax.tree.leaves(args)[0].shape[0]
-                if n <= sub_batch:
-                    return jax.vmap(f)(*args)
-                k = n // sub_batch  # chunk and buckets are multiples of sub_batch
-                split = jax.tree.map(lambda x: x.reshape((k, sub_batch) + x.shape[1:]), args)
-                out = jax.lax.map(lambda a: jax.vmap(f)(*a), split)
-                return jax.tree.map(lambda x: x.reshape((n,) + x.shape[2:]), out)
-
-            self._start = jax.jit(lambda *g: batched(start, *g))
-            self._finish = jax.jit(lambda d, acc, *g: batched(finish, d, acc, *g))
+            self._start = jax.jit(lambda *g: _batched(start, sub_batch, *g))
+            self._finish = jax.jit(lambda d, acc, *g: _batched(finish, sub_batch, d, acc, *g))
             self._gather = jax.jit(lambda tree, idx: jax.tree.map(lambda x: x[idx], tree))
 
     def _pad(self, arrays):
