@@ -16,13 +16,32 @@ Grasp hypotheses (`.csv`, one row per hypothesis, header first), columns exactly
 with (x, y, z) the gripper centre p in metres, n the unit approach, a the unit normal of the
 plane between the fingers, delta the initial opening in metres and valid 0/1.
 
+The scene a file was made for. Grasps are world poses of one simulated scene, so a grasp CSV
+made from a rendered scene says which, in a comment line right after the header:
+  pair_i,pair_j,...,valid
+  # scene=cup seed=0
+The comment sits after the header, not before it, so that the file stays readable as it is by
+`numpy.loadtxt(f, delimiter=",", skiprows=1)`, `numpy.genfromtxt(f, delimiter=",",
+names=True)` (which would take a first-line comment for the column names) and
+`pandas.read_csv(f, comment="#")`. Files without the line (older ones, grasps of the user's
+own images, synthetic primitive sets) carry no scene and are checked by nothing.
+A primitive set rendered from a scene records it in two more keys, `scene` () str and `seed`
+() int; the grasp datasets of `mjxgrasp.export` in `object/scene` and `object/seed`.
+`read_scene` reads any of the three; `check_scene` refuses grasps of another scene. Scenes
+are compared by name, or by file stem where a scene is given as a file (`--scene my.yaml` and
+`my` are the same scene); the seed must match too (it places the clutter and jitters the fixed
+scenes' poses).
+
 The gripper frame and its roll-pitch-yaw angles are defined in `mjxgrasp.frames`.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import zipfile
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,6 +56,8 @@ GRASP_COLUMNS = (
 
 PRIMITIVE_REQUIRED = ("position", "direction", "phase", "color", "xy", "theta")
 PRIMITIVE_OPTIONAL = ("neighbors", "object_id", "viewpoint")
+
+_SCENE_LINE = re.compile(r"^#\s*scene=(?P<scene>.+?)\s+seed=(?P<seed>-?\d+)\s*$")
 
 _UNIT_TOL = 1e-3  # allowed | |v| - 1 | and |n . a| for unit vectors read from files
 _RPY_TOL = 1e-3  # allowed max |R(rpy) - R(n, a)| entry
@@ -132,10 +153,14 @@ def make_primitives(position, direction, phase, color, xy, theta, neighbors=None
     )
 
 
-def save_primitives(path: str | os.PathLike, prims: Primitives3D) -> None:
-    """Validate and write a primitive set as `.npz` (all keys, optional ones included)."""
+def save_primitives(path: str | os.PathLike, prims: Primitives3D, scene: str | None = None,
+                    seed: int = 0) -> None:
+    """Validate and write a primitive set as `.npz` (all keys, optional ones included); with
+    `scene`, the scene and seed it was rendered from as keys `scene` and `seed`."""
     validate_primitives(prims)
     arrays = {k: np.asarray(getattr(prims, k)) for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
+    if scene is not None:
+        arrays.update(scene=np.str_(_scene_name(scene)), seed=np.int64(seed))
     with atomic_output(path) as tmp, open(tmp, "wb") as f:  # numpy must not append ".npz"
         np.savez(f, **arrays)
 
@@ -223,14 +248,18 @@ def validate_grasps(grasps: Grasps, tol: float = _UNIT_TOL) -> None:
         raise ValueError(f"rpy inconsistent with the (a x n, a, n) frame at rows {_rows(bad)}")
 
 
-def save_grasps_csv(path: str | os.PathLike, grasps: Grasps) -> None:
-    """Validate and write grasps, one row per hypothesis, header `GRASP_COLUMNS`."""
+def save_grasps_csv(path: str | os.PathLike, grasps: Grasps, scene: str | None = None,
+                    seed: int = 0) -> None:
+    """Validate and write grasps, one row per hypothesis, header `GRASP_COLUMNS`; with `scene`,
+    the comment line `# scene=<scene> seed=<seed>` after the header (module docstring)."""
     g = to_numpy(grasps)
     validate_grasps(g)
     ints = np.stack([g.pair_i, g.pair_j, g.ega], axis=1)
     floats = np.concatenate([g.position, g.rpy, g.delta[:, None], g.approach, g.normal], axis=1)
     with atomic_output(path) as tmp, open(tmp, "w", newline="") as f:
         f.write(",".join(GRASP_COLUMNS) + "\n")
+        if scene is not None:
+            f.write(scene_comment(scene, seed) + "\n")
         if g.m:
             table = np.concatenate([ints.astype(np.float64), floats,
                                     g.valid.astype(np.float64)[:, None]], axis=1)
@@ -241,7 +270,8 @@ def save_grasps_csv(path: str | os.PathLike, grasps: Grasps) -> None:
 def load_grasps_csv(path: str | os.PathLike) -> Grasps:
     """Read and validate a grasp CSV written by `save_grasps_csv` (or by anyone else).
 
-    Columns are found by name (order free, extra columns ignored).
+    Columns are found by name (order free, extra columns ignored); lines starting with '#'
+    are comments (the scene line: `read_scene`).
 
     Raises:
       FileNotFoundError: no such file.
@@ -257,7 +287,7 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
             text = f.read()
     except UnicodeDecodeError:
         raise ValueError(f"malformed grasp CSV {name!r}: not a text file") from None
-    lines = text.splitlines()
+    lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]  # scene line
     header = lines[0].strip() if lines else ""
     if not header:
         raise ValueError(f"malformed grasp CSV {name!r}: empty file, no header")
@@ -307,3 +337,89 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
     except ValueError as e:
         raise ValueError(f"{name}: {e}") from None
     return grasps
+
+
+# ---------------------------------------------------------------------------- scenes
+
+class GraspScene(NamedTuple):
+    """The scene (a name, or a scene file) and seed that grasps were made for."""
+
+    scene: str
+    seed: int
+
+    def __str__(self) -> str:
+        return f"scene {self.scene!r} seed {self.seed}"
+
+
+def _scene_name(scene) -> str:
+    name = os.fspath(scene)
+    if not name.strip() or "\n" in name or "\r" in name:
+        raise ValueError(f"scene name {name!r} cannot be recorded (empty or several lines)")
+    return name
+
+
+def scene_comment(scene: str, seed: int = 0) -> str:
+    """The grasp CSV's scene line, `# scene=<scene> seed=<seed>`."""
+    return f"# scene={_scene_name(scene)} seed={int(seed)}"
+
+
+def scene_key(scene: str) -> str:
+    """What two scene names are compared by: a scene file (`.yaml`/`.yml`, or any path) by its
+    stem, a built-in scene by its name."""
+    name = os.fspath(scene).strip()
+    if name.lower().endswith((".yaml", ".yml")) or "/" in name or os.sep in name:
+        return Path(name).stem
+    return name
+
+
+def read_scene(path: str | os.PathLike) -> GraspScene | None:
+    """The scene and seed recorded in a grasp CSV (its `# scene=... seed=...` line), a
+    primitive set (keys `scene`, `seed`) or a grasp dataset (`.npz` or `.h5`: `object/scene`
+    and `object/seed` of `mjxgrasp export`, else `grasps/qualities/mujoco/scene` and `seed` of
+    an `evaluate` output); None where the file records none. The file itself is checked by its
+    reader, not here: an unreadable file gives None."""
+    name = os.fspath(path)
+    suffix = Path(name).suffix.lower()
+    try:
+        if suffix == ".csv":
+            header = False
+            with open(path, encoding="utf-8", errors="replace") as f:
+                for line in f:
+                    text = line.strip()
+                    if text.startswith("#"):
+                        m = _SCENE_LINE.match(text)
+                        if m:
+                            return GraspScene(m["scene"], int(m["seed"]))
+                    elif text:
+                        if header:
+                            return None  # the first data row: the scene line is before it
+                        header = True
+            return None
+        if suffix in (".h5", ".hdf5"):
+            from mjxgrasp.export import read_arrays
+
+            keys = read_arrays(path)
+        else:
+            with np.load(path, allow_pickle=False) as z:
+                keys = {k: z[k] for k in z.files if k.endswith(("scene", "seed"))}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError):
+        return None
+    for sk, dk in (("scene", "seed"), ("object/scene", "object/seed"),
+                   ("grasps/qualities/mujoco/scene", "grasps/qualities/mujoco/seed")):
+        if sk in keys:
+            return GraspScene(str(keys[sk]), int(keys[dk]) if dk in keys else 0)
+    return None
+
+
+def check_scene(path: str | os.PathLike, made_for: GraspScene | None, scene: str,
+                seed: int, any_scene: bool = False) -> None:
+    """Refuse grasps made for another scene or seed than `--scene`/`--seed` (one line naming
+    both), unless `any_scene`; files that record no scene pass."""
+    if made_for is None or any_scene:
+        return
+    if scene_key(made_for.scene) == scene_key(scene) and made_for.seed == seed:
+        return
+    flag = "--scene" if scene_key(made_for.scene) != scene_key(scene) else "--seed"
+    raise ValueError(f"{flag}: {os.fspath(path)} was made for {made_for}, not for "
+                     f"{GraspScene(os.fspath(scene), seed)} (pass --any-scene to run it there "
+                     "anyway)")

@@ -428,7 +428,7 @@ def run_hypotheses(res: Results, scene: str, seed: int, cues: str, rows: Sequenc
     if not _matches(g, rows):
         return None, (f"the regenerated {cues} hypotheses ({where}, {geo_note}) do not match "
                       "outcomes.csv")
-    io.save_grasps_csv(cache, g)
+    io.save_grasps_csv(cache, g, scene=scene, seed=seed)
     return g, f"regenerated ({where}, {geo_note}) in {time.perf_counter() - t0:.0f} s"
 
 

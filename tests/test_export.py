@@ -164,3 +164,29 @@ def test_library_round_trip_exact(files, tmp_path):
     ds = export.load_grasps_npz(tmp_path / "G.npz")
     np.testing.assert_allclose(ds.poses, pose_matrix(g), rtol=0, atol=1e-12)
     assert ds.seed == 3 and not ds.executed.any()
+
+
+def test_scene_and_partial_results(files, tmp_path, capsys):
+    """The grasp CSV's scene must be --scene's; partial results are counted on stderr and
+    refused with --require-all (exit 2, nothing written)."""
+    from conftest import cli_fails
+
+    sim, d, g, h, r, out = files
+    stamped = tmp_path / "H.csv"
+    io.save_grasps_csv(stamped, g, scene="cup", seed=0)
+    dest = tmp_path / "G.npz"
+    cli_fails(capsys, ["export", "--scene", "plate", "--grasps", stamped, "--out", dest],
+              "--scene", "'cup' seed 0", "'plate' seed 0", "--any-scene")
+    cli_fails(capsys, ["export", "--scene", "cup", "--grasps", stamped, "--results", r,
+                       "--out", dest, "--require-all"],
+              "--require-all", f"{g.m - LIMIT} of {int(g.valid.sum())} valid grasps")
+    cli_fails(capsys, ["export", "--scene", "cup", "--grasps", stamped, "--out", dest,
+                       "--require-all"], "--require-all", "--results")
+    assert not dest.exists()
+    assert cli.main(["export", "--scene", "cup", "--grasps", str(stamped), "--results", str(r),
+                     "--out", str(dest)]) == 0
+    err = capsys.readouterr().err
+    assert f"{g.m - LIMIT} of {int(g.valid.sum())} valid grasps" in err and "no result" in err
+    assert export.load_grasps_npz(dest).scene == "cup"
+    assert cli.main(["export", "--scene", "plate", "--grasps", str(stamped), "--out",
+                     str(tmp_path / "P.npz"), "--any-scene"]) == 0

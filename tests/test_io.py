@@ -202,3 +202,105 @@ def test_validate_grasps_frame_errors():
     # rotation (a x n, a, n) is what validates
     with pytest.raises(ValueError, match="rpy inconsistent"):
         io.validate_grasps(_with(g, rpy=frame_to_rpy(g.approach, -g.normal)))
+
+
+# ---------------------------------------------------------------- the scene grasps were made for
+
+def test_grasp_csv_scene_line(tmp_path):
+    """The scene line sits after the header: io, numpy's loadtxt and genfromtxt all read the
+    same numbers as from a file without it; the csv module sees the header first."""
+    import csv
+
+    g = _random_grasps(np.random.default_rng(10), 12)
+    old, new = tmp_path / "old.csv", tmp_path / "new.csv"
+    io.save_grasps_csv(old, g)
+    io.save_grasps_csv(new, g, scene="cup_knife", seed=3)
+    lines = new.read_text().splitlines()
+    assert lines[1] == "# scene=cup_knife seed=3" and lines[0] == old.read_text().splitlines()[0]
+    assert io.read_scene(new) == ("cup_knife", 3) and io.read_scene(old) is None
+    a, b = io.load_grasps_csv(old), io.load_grasps_csv(new)
+    for f in ("position", "rpy", "delta", "approach", "normal", "ega", "valid"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_array_equal(np.loadtxt(new, delimiter=",", skiprows=1),
+                                  np.loadtxt(old, delimiter=",", skiprows=1))
+    rec = np.genfromtxt(new, delimiter=",", names=True)
+    assert rec.dtype.names == tuple(io.GRASP_COLUMNS)
+    np.testing.assert_allclose(rec["x"], g.position[:, 0], rtol=1e-8, atol=1e-9)
+    with open(new, newline="") as f:
+        assert csv.reader(f).__next__() == list(io.GRASP_COLUMNS)
+    # a scene given as a file keeps its path; a comment before the header is read as well
+    io.save_grasps_csv(new, g, scene="scenes/my table.yaml", seed=0)
+    assert io.read_scene(new) == ("scenes/my table.yaml", 0)
+    body = old.read_text()
+    (tmp_path / "first.csv").write_text("# scene=plate seed=1\n" + body)
+    assert io.read_scene(tmp_path / "first.csv") == ("plate", 1)
+    assert io.load_grasps_csv(tmp_path / "first.csv").m == g.m
+    # a comment further down the data is not a scene line of the file
+    rows = body.splitlines()
+    (tmp_path / "late.csv").write_text("\n".join([rows[0], rows[1], "# scene=plate seed=1",
+                                                  *rows[2:]]) + "\n")
+    assert io.read_scene(tmp_path / "late.csv") is None
+
+
+def test_primitives_scene_record(tmp_path):
+    p = random_primitives(np.random.default_rng(11), 5)
+    io.save_primitives(tmp_path / "a.npz", p, scene="cup", seed=2)
+    io.save_primitives(tmp_path / "b.npz", p)
+    assert io.read_scene(tmp_path / "a.npz") == ("cup", 2)
+    assert io.read_scene(tmp_path / "b.npz") is None
+    np.testing.assert_array_equal(io.load_primitives(tmp_path / "a.npz").position, p.position)
+
+
+def test_check_scene():
+    made = io.GraspScene("cup", 0)
+    io.check_scene("H.csv", made, "cup", 0)
+    io.check_scene("H.csv", made, "scenes/cup.yaml", 0)  # a scene file: by its stem
+    io.check_scene("H.csv", None, "plate", 4)  # records nothing: nothing to check
+    io.check_scene("H.csv", made, "plate", 0, any_scene=True)
+    with pytest.raises(ValueError, match=r"^--scene: H.csv was made for scene 'cup' seed 0, "
+                                         r"not for scene 'plate' seed 0 .*--any-scene"):
+        io.check_scene("H.csv", made, "plate", 0)
+    with pytest.raises(ValueError, match=r"^--seed: .*seed 0, not for scene 'cup' seed 1"):
+        io.check_scene("H.csv", made, "cup", 1)
+    assert io.scene_key("a/b/plate.yml") == "plate" and io.scene_key("cup_knife") == "cup_knife"
+
+
+def test_hypotheses_carry_the_scene(tmp_path):
+    """`hypotheses` stamps its CSV with the scene of the primitives, ranked (with the score
+    column added) or not; primitives without a scene give a CSV without the line."""
+    from mjxgrasp import cli
+
+    p = random_primitives(np.random.default_rng(12), 8)
+    io.save_primitives(tmp_path / "P.npz", p, scene="plate", seed=5)
+    io.save_primitives(tmp_path / "Q.npz", p)
+    for extra in ([], ["--rank", "learned", "--top", "5"]):
+        out = tmp_path / "H.csv"
+        assert cli.main(["hypotheses", "--primitives", str(tmp_path / "P.npz"), "--cues",
+                         "none", "--out", str(out), *extra]) == 0
+        assert io.read_scene(out) == ("plate", 5)
+        lines = out.read_text().splitlines()
+        assert lines[1] == "# scene=plate seed=5"
+        g = io.load_grasps_csv(out)
+        assert g.m == (5 if extra else 8 * 28) == len(lines) - 2
+        if extra:
+            assert lines[0].endswith(",score") and all(ln.count(",") == 17 for ln in lines[2:])
+    assert cli.main(["hypotheses", "--primitives", str(tmp_path / "Q.npz"), "--cues", "none",
+                     "--out", str(tmp_path / "H2.csv")]) == 0
+    assert io.read_scene(tmp_path / "H2.csv") is None
+
+
+def test_primitives_command_records_the_scene(tmp_path, monkeypatch):
+    """`primitives --scene` writes scene and seed into P.npz (the extraction is replaced by
+    a fixed primitive set: what is tested is the record, not the vision)."""
+    from types import SimpleNamespace
+
+    from mjxgrasp import cli
+    from mjxgrasp.vision import extract
+
+    p = random_primitives(np.random.default_rng(13), 6)
+    ex = {"frame": SimpleNamespace(left=None, right=None), "left2d": SimpleNamespace(xy=[0] * 6),
+          "right2d": SimpleNamespace(xy=[0] * 6), "matches": SimpleNamespace(rejected=0)}
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (p, ex))
+    assert cli.main(["primitives", "--scene", "cup", "--seed", "4", "--out",
+                     str(tmp_path / "P.npz")]) == 0
+    assert io.read_scene(tmp_path / "P.npz") == ("cup", 4)

@@ -9,7 +9,9 @@ x closing, origin `gripper/depth` behind the grasp centre), `grasps/object_in_gr
 (held), the reinforcement codes, widths, EGA types, scores and the scene's objects; the keys,
 units and the frame mapping are in `mjxgrasp.export`. `mjxgrasp.export.load_grasps_npz`
 reads it back. R.csv is the output of `mjxgrasp evaluate` for the same H.csv (rows missing
-from it, e.g. after --limit, are exported without a result).
+from it, e.g. after --limit, are exported without a result: their number is said on stderr,
+and `--require-all` refuses to export such partial results). A grasp CSV that records its
+scene (`# scene=... seed=...`) is refused for another `--scene`/`--seed` unless `--any-scene`.
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--out", required=True, metavar="G.npz")
+    parser.add_argument("--require-all", action="store_true",
+                        help="refuse (exit 2, nothing written) unless R.csv has a result for "
+                             "every valid grasp")
+    parser.add_argument("--any-scene", action="store_true",
+                        help="export grasps made for another scene or seed than --scene/--seed")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,12 +48,24 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands.evaluate import warn_other_scene
     from mjxgrasp.sim.model import build_model
 
+    if args.require_all and args.results is None:
+        raise ValueError("--require-all needs --results R.csv")
     g = io.load_grasps_csv(args.grasps)
+    made_for = io.read_scene(args.grasps)
+    io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     sim = build_model(args.scene, seed=args.seed)  # ValueError on an unknown scene
-    warn_other_scene(sim, g, args.grasps, args.scene)
+    if made_for is None:
+        warn_other_scene(sim, g, args.grasps, args.scene)
     o = None
     if args.results is not None:
         o = export.read_results_csv(args.results, g, sim.object_names)
+        missing = np.asarray(g.valid, bool) & ~np.asarray(o.executed, bool)
+        if missing.any():
+            what = (f"{int(missing.sum())} of {int(np.sum(g.valid))} valid grasps in "
+                    f"{args.grasps} have no result in {args.results}")
+            if args.require_all:
+                raise ValueError(f"--require-all: {what} (run `mjxgrasp evaluate` on all rows)")
+            say(f"note: {what}; they are exported without one (code -1, score nan)")
     export.export_grasps(args.out, g, sim, o, seed=args.seed)
     n_ex = 0 if o is None else int(np.sum(o.executed))
     n_held = 0 if o is None else int(np.sum(o.held & o.executed))

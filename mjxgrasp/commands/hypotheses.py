@@ -10,6 +10,10 @@ Examples:
 shipped model's P(held) (a `score` column is added), `heuristic` by the paper's cue filters as
 a priority (gr+pl+col, gr+pl, gr+col, gr, the rest; ties in the `--rank-seed` order), `random`
 in the `--rank-seed` permutation; `none` (default) keeps the generation order.
+
+The grasp CSV records the scene the primitives were rendered from (`# scene=... seed=...`
+after the header, `mjxgrasp.io`) when P.npz records one (`mjxgrasp primitives --scene`);
+primitives of one's own images and `--synthetic` sets carry none.
 """
 
 from __future__ import annotations
@@ -58,9 +62,11 @@ def run(args: argparse.Namespace) -> int:
         if not args.out:
             raise ValueError("--out H.csv is required unless --count-only is given")
         output_file("--out", args.out, (".csv",))
+    made_for = None
     if args.primitives:
         prims = io.load_primitives(input_file("--primitives", args.primitives),
                                    unit_tol=cfg.unit_tol)
+        made_for = io.read_scene(args.primitives)
     else:
         prims = synthetic.scene(args.synthetic, seed=args.seed)
     if args.count_only:
@@ -69,15 +75,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name},{pairs},{hyps}")
         return 0
     if args.rank != "none":
-        return _ranked(args, prims, chosen, cfg)
+        return _ranked(args, prims, chosen, cfg, made_for)
     grasps = cues.generate(prims, chosen, cfg)
-    io.save_grasps_csv(args.out, grasps)
+    _save(args.out, grasps, made_for)
     say(f"{grasps.m} hypotheses ({grasps.m // 8} pairs, {int(grasps.valid.sum())} valid) "
         f"from {prims.n} primitives, cues {chosen.name} -> {args.out}")
     return 0
 
 
-def _ranked(args, prims, chosen, cfg) -> int:
+def _ranked(args, prims, chosen, cfg, made_for) -> int:
     """Write the valid hypotheses of the cue filter in the order of `--rank`."""
     import numpy as np
 
@@ -104,15 +110,25 @@ def _ranked(args, prims, chosen, cfg) -> int:
             + np.arange(HYPOTHESES_PER_PAIR)[None, :]).ravel()
     order = order[np.isin(order, rows)][:args.top]
     grasps = take(pool.grasps, order)
-    io.save_grasps_csv(args.out, grasps)
+    _save(args.out, grasps, made_for)
     if model is not None:  # the score as a last column (the grasp CSV reader ignores extras)
         scores = ranking.score(model, pool.features[order])
         with open(args.out) as f:
             lines = f.read().splitlines()
+        comments = [ln for ln in lines[1:] if ln.startswith("#")]  # the scene line
+        body = [ln for ln in lines[1:] if not ln.startswith("#")]
         with atomic_output(args.out) as tmp, open(tmp, "w") as f:
-            f.write(lines[0] + ",score\n")
-            for line, sc in zip(lines[1:], scores):
+            f.write(lines[0] + ",score\n" + "".join(c + "\n" for c in comments))
+            for line, sc in zip(body, scores):
                 f.write(f"{line},{sc:.6g}\n")
     say(f"{grasps.m} of {rows.size} hypotheses (cues {chosen.name}, valid only) from "
         f"{prims.n} primitives, ranked {args.rank} -> {args.out}")
     return 0
+
+
+def _save(path, grasps, made_for) -> None:
+    """The grasp CSV, with the scene line where the primitives record their scene."""
+    from mjxgrasp import io
+
+    scene, seed = made_for if made_for is not None else (None, 0)
+    io.save_grasps_csv(path, grasps, scene=scene, seed=seed)

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
              **{f"c{a}": round(float(pl.centre[k, i]), 5) for i, a in enumerate("xyz")},
              **{f"lambda{i + 1}": float(pl.eigenvalues[k, i]) for i in range(3)})
         for k in range(pl.normal.shape[0])])
-    io.save_grasps_csv(out / "grasps.csv", res.grasps)
+    io.save_grasps_csv(out / "grasps.csv", res.grasps, scene=args.scene, seed=args.seed)
     if args.scene and res.grasps.m:
         from mjxgrasp.sim.model import build_model
         from mjxgrasp.types import CODE_NAMES

@@ -7,8 +7,10 @@ Examples:
 For a scene, positions are in the MuJoCo world frame and the viewpoint is the left camera
 centre; object_id comes from the rendered segmentation. For your own images, positions are in
 the left camera frame (OpenCV: x right, y down, z forward, metres), viewpoint zeros and
-object_id -1. The calibration is OpenCV FileStorage YAML with K1, D1, K2, D2, R, T,
-image_width, image_height (see mjxgrasp.vision.rig).
+object_id -1. A rendered scene's P.npz also records `scene` and `seed` (`mjxgrasp.io`), so
+that `mjxgrasp hypotheses` can stamp its grasp CSV with them. The calibration is OpenCV
+FileStorage YAML with K1, D1, K2, D2, R, T, image_width, image_height (see
+mjxgrasp.vision.rig).
 """
 
 from __future__ import annotations
@@ -93,7 +95,10 @@ def run(args: argparse.Namespace) -> int:
             figure_1(tmp, left_img, prims, ex["left2d"], right_img, ex["right2d"],
                      camera_frame=camera_frame, title=args.scene or args.left,
                      fmt=args.plot.rsplit(".", 1)[-1].lower())
-    io.save_primitives(args.out, prims)
+    if args.scene:  # the scene and seed, so that the grasps made from them can be checked
+        io.save_primitives(args.out, prims, scene=args.scene, seed=args.seed)
+    else:
+        io.save_primitives(args.out, prims)
     rej = ex["matches"].rejected
     say(f"{prims.n} 3D primitives from {len(ex['left2d'].xy)} left / {len(ex['right2d'].xy)} right "
         f"2D primitives (rejected: {rej}) -> {args.out}")

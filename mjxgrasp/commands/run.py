@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     t2, t1 = pipeline.table2_rows(result), pipeline.table1_rows(result)
     with atomic_output(out / "primitives.npz") as tmp:
-        io.save_primitives(tmp, prims)
+        io.save_primitives(tmp, prims, scene=args.scene, seed=args.seed)
     write_csv(out / "table2.csv", t2)
     write_csv(out / "outcomes.csv", pipeline.outcome_rows(result))
     write_csv(out / "table1.csv", t1)

@@ -9,7 +9,8 @@ The grasp is executed in MuJoCo's C engine with the protocol and outcome functio
 `mjxgrasp.figures.grasp_images`: the camera looks at the grasp point along the finger-plane
 normal `a` (both fingers side by side in the image), from slightly above; the red dot is the
 gripper centre p. Offscreen rendering uses `MUJOCO_GL=egl` unless MUJOCO_GL is already set
-(the package sets the default).
+(the package sets the default). A grasp CSV that records its scene is refused for another
+`--scene`/`--seed` unless `--any-scene` (`mjxgrasp.io.check_scene`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--size", default="640x480", help="size of each view, WxH (default 640x480)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field (repeatable)")
+    parser.add_argument("--any-scene", action="store_true",
+                        help="show a grasp made for another scene or seed than --scene/--seed")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -63,8 +66,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--row {args.row} out of range: {args.grasps} has {g.m} grasps")
     if not g.valid[args.row]:
         raise ValueError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
+    made_for = io.read_scene(args.grasps)
+    io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     sim = build_model(args.scene, cfg, seed=args.seed)
-    warn_other_scene(sim, g, args.grasps, args.scene)
+    if made_for is None:
+        warn_other_scene(sim, g, args.grasps, args.scene)
     shot = grasp_images(sim, g, args.row, (w, h))
     out, images = shot.outcome, (shot.before, shot.after)
 
