@@ -23,6 +23,10 @@ the '/' in the names mirrors the HDF5 paths) are:
   grasps/qualities/mujoco/lifted_object       (M,) int64 index into object/names, -1 none
   grasps/qualities/mujoco/final_width         (M,) float64 pad-to-pad opening at the end [m]
                                            (nan: no result)
+  grasps/qualities/mujoco/width_exceeds_max   (M,) bool  grasps/width > gripper/max_width:
+                                           executed from fully open (the protocol clips)
+  grasps/qualities/mujoco/object_names        (K,) str   the objects lifted_object indexes
+  grasps/qualities/mujoco/scene, seed         () str, () int64  the scene that executed them
   grasps/score                 (M,) float64  1.0 held, 0.5 R_g but not held, 0.0 any failure
                                            code, nan no result
   grasps/executed              (M,) bool   has an outcome (a results row, valid == 1)
@@ -63,6 +67,63 @@ T[sel], "object_in_gripper": held[sel]}}` with sel = grasps/object == k.
 
 `export_grasps` writes the file (atomically), `load_grasps_npz` reads and checks it, and
 `to_grasps` rebuilds the `Grasps` (the round trip is exact up to float64 rounding).
+
+Grasps of other planners (`import_grasps`, `mjxgrasp evaluate --grasps G.npz|G.h5`). Any file
+of this layout is read, `.npz` or HDF5 (`.h5`, `.hdf5`). HDF5 goes through h5py, an optional
+dependency (`pip install mjxgrasp[hdf5]`, or h5py): without it an HDF5 file is refused with
+that advice, and `.npz` needs nothing. Needed: `grasps/transforms` (M, 4, 4), world poses of
+the gripper base frame in the scene that executes them (ACRONYM's and GraspGen's grasps are
+per object, in its mesh frame: bring them into the scene first, `T_world_object @ T`; a set
+far from every object is warned about). Used where present: `grasps/width`, `grasps/ega`,
+`grasps/valid`, `grasps/pair`, `gripper/depth`, `object/scene` and `object/seed` (the scene
+check of `mjxgrasp.io.check_scene`). A pose with NaN or inf, or that is not rigid (rotation
+orthonormal to 1e-6 with det +1, last row 0 0 0 1), is refused with its row numbers; the
+rotations are then re-orthonormalised like the export's.
+
+Gripper frames (`--grasp-frame`). Both have z the approach and x the closing axis, y the
+finger-plane normal a, so the rotation maps as is (n = z column, a = y column); they differ
+in the origin, the base of the hand, p lying `depth` along +z:
+  mjxgrasp  this package's exported base frame: depth = the file's `gripper/depth`, else
+            0.06 m (the palm's wrist face).
+  acronym   ACRONYM's Franka Panda hand frame (`panda_hand`), depth 0.1034 m. In NVlabs/acronym,
+            acronym_tools/acronym.py `create_gripper_marker` draws the fingers at x = +-0.041
+            m from z = 0.066 to 0.1122 m (the fingertips), and
+            data/franka_gripper_collision_mesh.stl spans x +-0.10 m, y +-0.032 m (the hand body
+            is long along the fingers' travel); the point between the pads is the Franka TCP,
+            frankaemika/franka_description robots/common/franka_hand.xacro `tcp_xyz='0 0
+            0.1034'` (finger joints at z 0.0584 m, the rubber tip boxes centred 0.04525 m
+            further). The fingertips thus reach 8.8 mm past p, this gripper's 10 mm.
+            GraspGen's Franka config (config/grippers/franka_panda.yaml) gives depth 0.10527 m,
+            2 mm further; its Robotiq 2F-85 0.130 m is not offered.
+  auto      (default) mjxgrasp for this package's files (key `format`), acronym for a file whose
+            `gripper/type` is "panda" (ACRONYM's); any other file must name its frame, and a
+            frame that contradicts the file's own keys is refused.
+A check of the acronym frame on NVlabs/acronym's example data/examples/grasps/Mug_...h5 (2000
+grasps, 65 % successful): the mug's vertices lie between the pads (|y| < 1 cm, |x| < 4 cm, z
+0.09..0.115 m) in 99 % of 300 successful grasps, and in the band z 0.04..0.07 m, where a 0.06
+m depth would put p, in 8 %.
+
+Widths. `grasps/width` (M,) [m] where the file has it; else, for an ACRONYM file, twice its
+`gripper/configuration` (the Franka finger joint is one finger's travel: 0.04 = 8 cm open);
+else this gripper's maximum opening (fully open, as ACRONYM and GraspGen start a grasp). A
+width above this gripper's maximum opening (`gripper.MAX_OPENING`, 0.10 m) is not clipped in
+the data: the grasp starts fully open (the protocol clips the finger targets), `evaluate`
+counts such rows on stderr and `grasps/qualities/mujoco/width_exceeds_max` flags them.
+
+EGA type. Another planner's grasp is an external pinch of a parallel gripper that closes from
+its width. Of the paper's five EGAs, EGA1, EGA3 and EGA5 close (EGA2/EGA4 start closed and
+open: internal grasps). The protocol moves EGA1 and EGA3 alike (they differ only in how the
+ERG places them); their outcome adds the paper's pinch test, R_ft when the fingers halt wider
+than Delta_min (2 cm: a pinch holds a thin edge), where EGA5 has none (R_fl only: closed on
+nothing). ACRONYM's and GraspGen's grasps hold parts of any thickness up to the opening, and
+their label `object_in_gripper` means "closed on it, lifted, still held", which is EGA5's
+`held`: so EGA5 is the default. `--ega 1` (or 3, the same outcome) applies the pinch test. A
+file with `grasps/ega` (this package's exports) keeps its own unless `--ega` is given.
+
+Output (`write_evaluated`): the input file again, same type, every key kept, with the outcome
+keys above (`grasps/object_in_gripper`, `grasps/qualities/mujoco/...`, `grasps/score`,
+`grasps/executed`) added or replaced. From an exported file, that is the file `mjxgrasp
+export --results` writes for the same grasps.
 """
 
 from __future__ import annotations
@@ -249,6 +310,33 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
     return out
 
 
+def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> dict:
+    """The outcome keys of the layout (module docstring) for `grasps` (M,) and `outcomes`
+    (M,) executed in `sim` (scene `seed`): what `export_grasps` writes beside the poses and
+    `write_evaluated` adds to another planner's file."""
+    from mjxgrasp.sim import gripper as G
+
+    o = outcomes
+    executed = np.asarray(o.executed, bool)
+    code = np.where(executed, np.asarray(o.code), NO_RESULT)
+    held = np.asarray(o.held, bool) & executed
+    return {
+        "grasps/object_in_gripper": held,
+        _Q + "object_in_gripper": held,
+        _Q + "reinforcement": code.astype(np.int8),
+        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in sorted(CODE_NAMES)]),
+        _Q + "lifted": np.asarray(o.lifted, bool) & executed,
+        _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
+        _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),
+        _Q + "width_exceeds_max": np.asarray(grasps.delta, float) > G.MAX_OPENING,
+        _Q + "object_names": np.array(sim.object_names, dtype=str),
+        _Q + "scene": np.str_(sim.scene),
+        _Q + "seed": np.int64(seed),
+        "grasps/score": scores(code, held, executed),
+        "grasps/executed": executed,
+    }
+
+
 def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcomes | None = None,
                   seed: int = 0) -> None:
     """Write `grasps` (M,) and their `outcomes` (M,; None: no results) as a grasp dataset
@@ -268,20 +356,9 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
     # n normalised, a made orthogonal to it: rotations proper to float64 rounding, where a
     # 9-digit grasp CSV leaves them 1e-9 off (the poses move by no more than that)
     proper = make_grasps(g.position, g.approach, g.normal, g.ega, g.delta, orthonormalize=True)
-    executed = np.asarray(o.executed, bool)
-    code = np.where(executed, np.asarray(o.code), NO_RESULT)
-    held = np.asarray(o.held, bool) & executed
     arrays = {
         "grasps/transforms": pose_matrix(proper) @ _tz(-depth),
-        "grasps/object_in_gripper": held,
-        _Q + "object_in_gripper": held,
-        _Q + "reinforcement": code.astype(np.int8),
-        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in sorted(CODE_NAMES)]),
-        _Q + "lifted": np.asarray(o.lifted, bool) & executed,
-        _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
-        _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),
-        "grasps/score": scores(code, held, executed),
-        "grasps/executed": executed,
+        **outcome_arrays(g, o, sim, seed),
         "grasps/width": np.asarray(g.delta, np.float64),
         "grasps/ega": np.asarray(g.ega, np.int8),
         "grasps/pair": np.stack([g.pair_i, g.pair_j], 1).astype(np.int64),
@@ -369,3 +446,245 @@ def to_grasps(ds: GraspDataset) -> Grasps:
     r = ds.poses[:, :3, :3]
     return make_grasps(ds.poses[:, :3, 3], r[:, :, 2], r[:, :, 1], ds.ega, ds.width,
                        pair_i=ds.pair[:, 0], pair_j=ds.pair[:, 1], valid=ds.valid)
+
+
+# ---------------------------------------------------------------------------- other planners
+
+FRANKA_TCP_DEPTH = 0.1034  # [m] panda_hand -> panda_hand_tcp, the centre between the pads
+FRAMES = ("mjxgrasp", "acronym")
+DATASET_SUFFIXES = (".npz", ".h5", ".hdf5")
+
+
+@dataclasses.dataclass(frozen=True)
+class ImportedGrasps:
+    """A grasp file of this layout from any planner, read for execution (module docstring).
+
+    Fields:
+      path: the file; kind: 'npz' or 'h5'.
+      grasps: (M,) `Grasps` in this package's frame (p, n, a), EGA and opening delta.
+      arrays: every key of the file as read (strings as str), kept in the output.
+      frame: 'mjxgrasp' or 'acronym'; depth: base origin -> p along z [m].
+      width_from: where delta came from: 'grasps/width', 'gripper/configuration' or 'open'.
+      ega_from: 'grasps/ega', '--ega' or 'default'.
+      wide: (M,) bool, delta wider than this gripper's maximum opening.
+      made_for: the scene the file records (`mjxgrasp.io.GraspScene`), or None.
+    """
+
+    path: str
+    kind: str
+    grasps: Grasps
+    arrays: dict
+    frame: str
+    depth: float
+    width_from: str
+    ega_from: str
+    wide: np.ndarray
+    made_for: object
+
+
+def dataset_kind(path: str | os.PathLike) -> str | None:
+    """'npz' or 'h5' by the file name's suffix, None for anything else (a grasp CSV)."""
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    return {".npz": "npz", ".h5": "h5", ".hdf5": "h5"}.get(suffix)
+
+
+def _h5py(name: str):
+    try:
+        import h5py
+    except ImportError:
+        raise ValueError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
+                         "mjxgrasp[hdf5]); or give the grasps as .npz") from None
+    return h5py
+
+
+def _from_h5(v):
+    if isinstance(v, bytes):
+        return np.str_(v.decode("utf-8", "replace"))
+    v = np.asarray(v)
+    if v.dtype == object or v.dtype.kind == "S":
+        return np.array([x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x)
+                         for x in v.ravel()]).reshape(v.shape)
+    return v
+
+
+def read_arrays(path: str | os.PathLike) -> dict:
+    """Every dataset of an `.npz` or HDF5 file: {key ('/'-joined path): array}; strings as
+    str arrays.
+
+    Raises:
+      FileNotFoundError: no such file.
+      ValueError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
+    """
+    name = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no grasp dataset {name!r}")
+    kind = dataset_kind(path)
+    if kind == "npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
+            raise ValueError(f"{name}: not a readable .npz ({e})".replace(
+                "allow_pickle=False", "object arrays are refused")) from None
+    if kind != "h5":
+        raise ValueError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
+    h5py = _h5py(name)
+    out = {}
+    try:
+        with h5py.File(path, "r") as f:
+            f.visititems(lambda k, obj: out.__setitem__(k, _from_h5(obj[()]))
+                         if isinstance(obj, h5py.Dataset) else None)
+    except OSError as e:
+        raise ValueError(f"{name}: not a readable HDF5 file ({e})") from None
+    return out
+
+
+def _rows(mask) -> str:
+    from mjxgrasp.io import _rows as rows
+
+    return rows(np.asarray(mask, bool))
+
+
+def _frame_of(name: str, d: dict, frame: str) -> str:
+    """The gripper frame of a file: its own keys say it, or `frame` must (module docstring)."""
+    own = ("mjxgrasp" if str(d.get("format", "")) == FORMAT else
+           "acronym" if str(d.get("gripper/type", "")).lower() == "panda" else None)
+    if frame not in ("auto", *FRAMES):
+        raise ValueError(f"--grasp-frame {frame!r}: one of auto, {', '.join(FRAMES)}")
+    if frame == "auto":
+        if own is None:
+            raise ValueError(f"--grasp-frame: {name} does not say its gripper frame (no "
+                             f"'format' {FORMAT!r} nor gripper/type 'panda'); give "
+                             f"--grasp-frame {' or '.join(FRAMES)}")
+        return own
+    if own is not None and own != frame:
+        raise ValueError(f"--grasp-frame {frame}: {name} is in the {own} frame (its "
+                         f"{'format' if own == 'mjxgrasp' else 'gripper/type'} key)")
+    return frame
+
+
+def _column(name: str, d: dict, key: str, m: int) -> np.ndarray:
+    v = np.asarray(d[key])
+    if v.shape not in ((m,), ()) or not (np.issubdtype(v.dtype, np.number) or v.dtype == bool):
+        raise ValueError(f"{name}: {key} must be numeric of shape ({m},), got {v.dtype} "
+                         f"{v.shape}")
+    return np.broadcast_to(v, (m,))
+
+
+def import_grasps(path: str | os.PathLike, frame: str = "auto",
+                  ega: int | None = None) -> ImportedGrasps:
+    """Read the grasps of an `.npz`/`.h5` grasp dataset (ACRONYM, GraspGen, `mjxgrasp
+    export`) as this package's `Grasps` (frames, widths and EGA: module docstring).
+
+    Args:
+      frame: 'auto', 'mjxgrasp' or 'acronym' (`--grasp-frame`).
+      ega: EGA type for every grasp (1, 3 or 5), or None: the file's `grasps/ega`, else EGA5.
+
+    Raises:
+      FileNotFoundError: no such file.
+      ValueError: unreadable, grasps/transforms missing or of another shape, rows with NaN or
+        inf or not rigid (named), widths negative or not finite (named), a frame the file
+        does not have.
+    """
+    from mjxgrasp.io import GraspScene
+    from mjxgrasp.sim import gripper as G
+    from mjxgrasp.types import EGA1, EGA3, EGA5
+
+    name = os.fspath(path)
+    d = read_arrays(path)
+    key = "grasps/transforms"
+    if key not in d:
+        raise ValueError(f"{name}: no {key} key (an ACRONYM/GraspGen grasp file has (M, 4, 4) "
+                         "gripper poses there)")
+    t = np.asarray(d[key])
+    if t.ndim != 3 or t.shape[1:] != (4, 4) or not np.issubdtype(t.dtype, np.number):
+        raise ValueError(f"{name}: {key} must be numeric (M, 4, 4), got {t.dtype} {t.shape}")
+    t = t.astype(np.float64)
+    m = t.shape[0]
+    bad = ~np.isfinite(t).reshape(m, -1).all(axis=1)
+    if bad.any():
+        raise ValueError(f"{name}: {key} has NaN or inf at rows {_rows(bad)}")
+    r = t[:, :3, :3]
+    err = np.abs(np.swapaxes(r, 1, 2) @ r - np.eye(3)).max(axis=(1, 2)) if m else np.zeros(0)
+    det = np.linalg.det(r) if m else np.zeros(0)
+    bad = (err > _ROT_TOL) | (np.abs(det - 1) > _ROT_TOL) | \
+        (np.abs(t[:, 3] - [0, 0, 0, 1]).max(axis=1) > _ROT_TOL)
+    if bad.any():
+        raise ValueError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
+                         "(rotation orthonormal with det +1, last row 0 0 0 1)")
+    frame = _frame_of(name, d, frame)
+    depth = FRANKA_TCP_DEPTH if frame == "acronym" else float(
+        d.get("gripper/depth", gripper_depth()))
+
+    if "grasps/width" in d:
+        width, width_from = _column(name, d, "grasps/width", m).astype(np.float64), "grasps/width"
+    elif frame == "acronym" and np.asarray(d.get("gripper/configuration", [])).size == 1:
+        # the Franka's finger joint is the travel of one finger: the opening is twice it
+        q = float(np.asarray(d["gripper/configuration"]).ravel()[0])
+        width, width_from = np.full(m, 2.0 * q), "gripper/configuration"
+    else:
+        width, width_from = np.full(m, G.MAX_OPENING), "open"
+    bad = ~np.isfinite(width) | (width < 0)
+    if bad.any():
+        raise ValueError(f"{name}: {width_from} is negative or not finite at rows {_rows(bad)}")
+
+    if ega is not None:
+        if ega not in (EGA1, EGA3, EGA5):
+            raise ValueError(f"--ega {ega}: an external grasp closing from its width is EGA "
+                             f"{EGA1}, {EGA3} or {EGA5}")
+        egas, ega_from = np.full(m, ega, np.int64), "--ega"
+    elif "grasps/ega" in d:
+        egas, ega_from = _column(name, d, "grasps/ega", m), "grasps/ega"
+        bad = (egas != np.round(egas)) | (egas < 1) | (egas > 5)
+        if bad.any():
+            raise ValueError(f"{name}: grasps/ega outside 1..5 at rows {_rows(bad)}")
+        egas = egas.astype(np.int64)
+    else:
+        egas, ega_from = np.full(m, EGA5, np.int64), "default"
+
+    pair = np.asarray(d.get("grasps/pair", np.stack([np.arange(m)] * 2, 1)))
+    if pair.shape != (m, 2) or pair.dtype.kind not in "iu":
+        raise ValueError(f"{name}: grasps/pair must be integer ({m}, 2), got {pair.dtype} "
+                         f"{pair.shape}")
+    valid = (np.asarray(_column(name, d, "grasps/valid", m)) != 0) if "grasps/valid" in d \
+        else np.ones(m, bool)
+    p = (t @ _tz(depth))[:, :3, 3]
+    # frames re-orthonormalised: proper to float64 rounding (a file's 1e-10 rotations stay)
+    g = make_grasps(p, r[:, :, 2], r[:, :, 1], egas, width, pair_i=pair[:, 0],
+                    pair_j=pair[:, 1], valid=valid, orthonormalize=True)
+    made_for = None
+    for sk, dk in (("object/scene", "object/seed"), (_Q + "scene", _Q + "seed")):
+        if sk in d:
+            made_for = GraspScene(str(d[sk]), int(d[dk]) if dk in d else 0)
+            break
+    return ImportedGrasps(path=name, kind=dataset_kind(path), grasps=g, arrays=d, frame=frame,
+                          depth=depth, width_from=width_from, ega_from=ega_from,
+                          wide=width > G.MAX_OPENING, made_for=made_for)
+
+
+def write_evaluated(path: str | os.PathLike, imported: ImportedGrasps, outcomes: Outcomes,
+                    sim, seed: int = 0) -> None:
+    """Write `imported`'s file again at `path` (same type, every key kept) with the outcomes
+    of its grasps in this layout's outcome keys (`outcome_arrays`; replaced where the input
+    had them, e.g. an earlier evaluation)."""
+    new = outcome_arrays(imported.grasps, outcomes, sim, seed)
+    if imported.kind == "npz":
+        arrays = {**imported.arrays, **new}
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        return
+    h5py = _h5py(os.fspath(path))
+    with atomic_output(path) as tmp:
+        with h5py.File(imported.path, "r") as src, h5py.File(tmp, "w") as dst:
+            for k, v in src.attrs.items():
+                dst.attrs[k] = v
+            for k in src:
+                src.copy(src[k], dst, name=k)
+            for k, v in new.items():
+                if k in dst:
+                    del dst[k]
+                v = np.asarray(v)
+                if v.dtype.kind == "U":
+                    dst.create_dataset(k, data=v.astype(object), dtype=h5py.string_dtype())
+                else:
+                    dst.create_dataset(k, data=v)

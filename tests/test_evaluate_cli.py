@@ -147,3 +147,30 @@ def test_show_writes_png(files, capsys):
                      "--out", str(out)]) == 2
     assert cli.main(["show", "--scene", "cup", "--grasps", str(h), "--row", "12",
                      "--out", str(out)]) == 2  # valid == 0
+
+
+def test_grasps_of_another_scene_refused(files, capsys):
+    """A grasp CSV that records its scene runs only there (and at its seed), unless
+    --any-scene; the refusal is one line naming both scenes, and nothing is written."""
+    from conftest import cli_fails
+
+    sim, d, h, g, _ = files
+    stamped = d / "H_cup.csv"
+    io.save_grasps_csv(stamped, g, scene="cup", seed=0)
+    for scene, seed, flag in (("plate", 0, "--scene"), ("cup", 2, "--seed")):
+        out = d / f"R_{scene}{seed}.csv"
+        cli_fails(capsys, ["evaluate", "--scene", scene, "--seed", seed, "--grasps", stamped,
+                           "--out", out, "--backend", "c", "--no-progress"],
+                  flag, "'cup' seed 0", f"'{scene}' seed {seed}", "--any-scene")
+        assert not os.path.exists(out) and not os.path.exists(str(out) + ".partial")
+    cli_fails(capsys, ["show", "--scene", "plate", "--grasps", stamped, "--row", 0,
+                       "--out", d / "plate.png"], "--scene", "cup", "plate")
+    assert not os.path.exists(d / "plate.png")
+    out = d / "R_any.csv"
+    assert cli.main(["evaluate", "--scene", "plate", "--grasps", str(stamped), "--out", str(out),
+                     "--backend", "c", "--no-progress", "--limit", "2", "--any-scene"]) == 0
+    assert len(_rows(out)) == 2
+    # the scene line changes nothing else: the same rows as from the file without it
+    for path, name in ((stamped, "R_stamped.csv"), (h, "R_plain.csv")):
+        assert _evaluate("--grasps", path, "--out", d / name, "--backend", "c", "--limit", 3) == 0
+    assert _rows(d / "R_stamped.csv") == _rows(d / "R_plain.csv")

@@ -4,6 +4,22 @@ Examples:
   mjxgrasp evaluate --scene cup --grasps H.csv --out R.csv                 # MJX, all devices
   mjxgrasp evaluate --scene cup --grasps H.csv --backend c --out R.csv     # MuJoCo C, all cores
   mjxgrasp evaluate --scene cup --grasps H.csv --out R.csv --limit 1000 --chunk 256
+  mjxgrasp evaluate --scene cup --grasps G.h5 --grasp-frame acronym --out E.h5  # ACRONYM poses
+
+Grasp files. `--grasps` is this package's grasp CSV (`mjxgrasp.io`) or a grasp dataset in the
+ACRONYM/GraspGen layout, `.npz` or `.h5` (`mjxgrasp.export`: `grasps/transforms` gripper base
+poses, `grasps/width`; `--grasp-frame` says where the base sits, `--ega` which EGA executes
+them, EGA5 by default). A dataset's results are written back in its own layout and file type
+(`--out E.npz` / `E.h5`: the input's keys kept, the outcomes added as
+`grasps/qualities/mujoco/...` and `grasps/object_in_gripper`, as `mjxgrasp export` writes
+them); the rows go through `E.h5.rows.csv` (the result CSV below, resumable), removed once the
+dataset is written. Widths above the gripper's maximum opening are counted on stderr (they
+start fully open) and flagged in the dataset (`width_exceeds_max`).
+
+Scene check. A grasp file that records the scene it was made for (the CSV's `# scene=...
+seed=...` line, a dataset's `object/scene`) is refused on another `--scene` or `--seed`
+(`mjxgrasp.io.check_scene`), unless `--any-scene`; a file that records none is only warned
+about when most grasps are far from every object.
 
 Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the input row
 index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
@@ -35,13 +51,27 @@ HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, hel
 BACKENDS = ("auto", "mjx", "c")
 
 RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")
+GRASP_FRAMES = ("mjxgrasp", "acronym")  # = mjxgrasp.export.FRAMES (not imported at start-up)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
-    parser.add_argument("--grasps", required=True, metavar="H.csv", help="grasp CSV (mjxgrasp.io)")
-    parser.add_argument("--out", required=True, metavar="R.csv", help="result CSV")
+    parser.add_argument("--grasps", required=True, metavar="H.csv|G.npz|G.h5",
+                        help="grasp CSV (mjxgrasp.io) or an ACRONYM/GraspGen-layout grasp "
+                             "dataset (.npz, .h5; mjxgrasp.export)")
+    parser.add_argument("--out", required=True, metavar="R.csv|E.npz|E.h5",
+                        help="result CSV, or for a dataset the same file type with outcomes")
+    parser.add_argument("--grasp-frame", choices=("auto", *GRASP_FRAMES), default=None,
+                        help="gripper frame of a dataset's poses: mjxgrasp (this package's "
+                             "export, base 0.06 m behind the grasp centre) or acronym (Franka "
+                             "hand, centre 0.1034 m along z); default auto, from the file's keys")
+    parser.add_argument("--ega", type=int, choices=(1, 3, 5), default=None,
+                        help="EGA that executes a dataset's grasps: 5 (default: close from the "
+                             "width on anything) or 1/3 (the paper's pinch test, R_ft if halted "
+                             "wider than Delta_min); default: the file's grasps/ega, else 5")
+    parser.add_argument("--any-scene", action="store_true",
+                        help="run grasps made for another scene or seed than --scene/--seed")
     parser.add_argument("--backend", choices=BACKENDS, default="auto",
                         help="mjx, c (MuJoCo C, threaded) or auto (mjx on an accelerator, else c)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N grasps")
@@ -108,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mjxgrasp import config, io
-    from mjxgrasp.commands._common import at_least, input_file, output_file
+    from mjxgrasp.commands._common import at_least, input_file
     from mjxgrasp.sim import protocol
     from mjxgrasp.sim.model import build_model
 
@@ -116,23 +146,92 @@ def run(args: argparse.Namespace) -> int:
     at_least("--chunk", args.chunk, 1)
     at_least("--nthread", args.nthread, 1)
     input_file("--grasps", args.grasps)
-    output_file("--out", args.out, (".csv",))
+    kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
-    g = io.load_grasps_csv(args.grasps)  # ValueError on NaN, bad frames, bad columns
+    g, imported = load_grasps(args, kind)  # ValueError on NaN, bad frames, bad columns
+    made_for = io.read_scene(args.grasps) if imported is None else imported.made_for
+    io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
-    warn_other_scene(sim, g, args.grasps, args.scene)
+    if made_for is None:
+        warn_other_scene(sim, g, args.grasps, args.scene)
+    warn_wide(g, args.grasps)
+    rows_out = args.out if imported is None else args.out + ".rows.csv"
     n_req = g.m if args.limit is None else min(args.limit, g.m)
     if not args.distributed:
-        return evaluate_rows(args, sim, g, np.arange(n_req), args.out)
+        evaluate_rows(args, sim, g, np.arange(n_req), rows_out)
+        if imported is not None:
+            write_dataset(args, sim, imported, rows_out)
+        return 0
     rank, size, client = init_distributed()
     lo, hi = rank * n_req // size, (rank + 1) * n_req // size
-    part = f"{args.out}.part{rank}of{size}"
+    part = f"{rows_out}.part{rank}of{size}"
     evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
     client.wait_at_barrier("mjxgrasp-evaluate-parts", 24 * 3600 * 1000)
     if rank == 0:
-        merge_parts(args.out, [f"{args.out}.part{k}of{size}" for k in range(size)])
+        merge_parts(rows_out, [f"{rows_out}.part{k}of{size}" for k in range(size)])
+        if imported is not None:
+            write_dataset(args, sim, imported, rows_out)
     client.wait_at_barrier("mjxgrasp-evaluate-merged", 600 * 1000)
     return 0
+
+
+def _check_out(args) -> str | None:
+    """`--out` must be of the `--grasps` file type (a dataset's results go back in its
+    layout); the dataset-only flags need a dataset. Returns the dataset kind, None for CSV."""
+    from mjxgrasp.commands._common import output_file
+    from mjxgrasp.export import DATASET_SUFFIXES, dataset_kind
+
+    kind = dataset_kind(args.grasps)
+    if kind is None:
+        for flag, value in (("--grasp-frame", args.grasp_frame), ("--ega", args.ega)):
+            if value is not None:
+                raise ValueError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
+                                 f"CSV {args.grasps} has its frames and EGA per row")
+        output_file("--out", args.out, (".csv",))
+        return None
+    output_file("--out", args.out, DATASET_SUFFIXES)
+    if dataset_kind(args.out) != kind:
+        raise ValueError(f"--out {args.out!r}: the results of {args.grasps} are written in its "
+                         f"own file type, .{kind}")
+    return kind
+
+
+def load_grasps(args, kind):
+    """(Grasps, the `ImportedGrasps` of a dataset or None for a grasp CSV)."""
+    from mjxgrasp import export, io
+
+    if kind is None:
+        return io.load_grasps_csv(args.grasps), None
+    imported = export.import_grasps(args.grasps, frame=args.grasp_frame or "auto", ega=args.ega)
+    return imported.grasps, imported
+
+
+def warn_wide(g, path: str) -> None:
+    """Count on stderr the grasps wider than the gripper opens (they start fully open)."""
+    import numpy as np
+
+    from mjxgrasp.commands._common import say
+    from mjxgrasp.io import _rows
+    from mjxgrasp.sim.gripper import MAX_OPENING
+
+    wide = np.asarray(g.delta, float) > MAX_OPENING
+    if wide.any():
+        say(f"warning: {int(wide.sum())} of {g.m} grasps in {path} are wider than the "
+            f"gripper's maximum opening {MAX_OPENING:.3f} m (rows {_rows(wide)}): they start "
+            "fully open")
+
+
+def write_dataset(args, sim, imported, rows_out: str) -> None:
+    """The dataset `--out` from the finished result rows: the input's keys plus outcomes."""
+    from mjxgrasp import export
+    from mjxgrasp.commands._common import say
+
+    o = export.read_results_csv(rows_out, imported.grasps, sim.object_names)
+    export.write_evaluated(args.out, imported, o, sim, seed=args.seed)
+    os.remove(rows_out)
+    say(f"wrote {args.out}: {imported.grasps.m} grasps ({int(o.executed.sum())} executed, "
+        f"{int((o.held & o.executed).sum())} held; frame {imported.frame}, EGA from "
+        f"{imported.ega_from}, widths from {imported.width_from})")
 
 
 def init_distributed():
