@@ -93,8 +93,10 @@ in the origin, the base of the hand, p lying `depth` along +z:
             frankaemika/franka_description robots/common/franka_hand.xacro `tcp_xyz='0 0
             0.1034'` (finger joints at z 0.0584 m, the rubber tip boxes centred 0.04525 m
             further). The fingertips thus reach 8.8 mm past p, this gripper's 10 mm.
-            GraspGen's Franka config (config/grippers/franka_panda.yaml) gives depth 0.10527 m,
-            2 mm further; its Robotiq 2F-85 0.130 m is not offered.
+            GraspGen's gripper configs give `depth` (base to TCP): Franka 0.10527 m, 2 mm
+            further (config/grippers/franka_panda.yaml, as stored in the Sukhvansh2004/GraspGen
+            copy), Robotiq 2F-85 0.130 m (NVlabs/GraspGen config/grippers/robotiq_2f_85.yaml;
+            not offered here).
   auto      (default) mjxgrasp for this package's files (key `format`), acronym for a file whose
             `gripper/type` is "panda" (ACRONYM's); any other file must name its frame, and a
             frame that contradicts the file's own keys is refused.
