@@ -81,7 +81,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
-      scene: a scene name (`mjxgrasp scenes`).
+      scene: a scene name (`mjxgrasp scenes`) or scene file (its stem names the run).
       seed: scene seed (clutter layout; small pose jitter and image noise of the fixed scenes
         for seed > 0, see `mjxgrasp.sim.scenes` and `mjxgrasp.vision.extract`).
       cues: the cue combinations whose hypotheses are executed.
@@ -133,8 +133,10 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     t0 = time.perf_counter()
     outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint,
                                   on_resume=resumed.append)
-    return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
-                  outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
+    from mjxgrasp.sim.scenes import scene_label
+
+    return ErgRun(scene=scene_label(scene), seed=seed, primitives=primitives, counts=counts,
+                  grasps=grasps, outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
                   executed=done[0], resumed=resumed[0])
 
 

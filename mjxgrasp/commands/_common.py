@@ -58,7 +58,8 @@ def output_dir(flag: str, path: str) -> Path:
 
 def add_source_arguments(parser, what: str = "") -> None:
     """--scene/--seed or --left/--right/--calib: a rendered scene or a user's calibrated pair."""
-    parser.add_argument("--scene", help=f"render this scene (see `mjxgrasp scenes`){what}")
+    parser.add_argument("--scene", help=f"render this scene (see `mjxgrasp scenes`; or a scene "
+                        f"file FILE.yaml){what}")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     parser.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
     parser.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")

@@ -47,10 +47,9 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.results import write_csv
 
     if args.scene:
-        from mjxgrasp.sim.scenes import list_scenes
+        from mjxgrasp.sim.scenes import check_scene
 
-        if args.scene not in list_scenes():
-            raise ValueError(f"unknown scene {args.scene!r}; known: {', '.join(list_scenes())}")
+        check_scene(args.scene)
     model = svm.load_grasp_model(args.model) if args.model else svm.load_default_model()
     params = pipeline.IvcParams(strategy=args.strategy)
     if args.scene:

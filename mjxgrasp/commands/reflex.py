@@ -60,10 +60,9 @@ def run(args: argparse.Namespace) -> int:
         paths = reflex.replay_images(ep, args.images, size)
         say(f"wrote {len(paths)} pictures to {args.images}")
         return 0
-    from mjxgrasp.sim.scenes import list_scenes
+    from mjxgrasp.sim.scenes import check_scene
 
-    if args.scene not in list_scenes():
-        raise ValueError(f"--scene: unknown scene {args.scene!r}; known: {', '.join(list_scenes())}")
+    check_scene(args.scene)
     at_least("--budget", args.budget, 1)
     at_least("--min-primitives", args.min_primitives, 2)
     if args.log:

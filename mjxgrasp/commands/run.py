@@ -15,7 +15,8 @@ HELP = "the main job: scene -> stereo primitives -> hypotheses -> grasps execute
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="cup", help="scene name (see `mjxgrasp scenes`; default cup)")
+    p.add_argument("--scene", default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
+                   "file FILE.yaml (default cup)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     p.add_argument("--cues", default="gr,gr+pl,gr+col,gr+pl+col",
                    help="comma-separated cue combinations to execute (default: Table I's four)")
@@ -51,10 +52,10 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp import config, execute, io, pipeline
     from mjxgrasp.commands._common import output_dir, say
     from mjxgrasp.results import atomic_output, write_csv
-    from mjxgrasp.sim.scenes import list_scenes
+    from mjxgrasp.sim.scenes import check_scene, scene_label
 
-    if args.scene not in list_scenes():
-        raise ValueError(f"unknown scene {args.scene!r}; known: {', '.join(list_scenes())}")
+    check_scene(args.scene)
+    label = scene_label(args.scene)  # a scene file's stem names its outputs
     cues = pipeline.ALL_CUES if args.full else parse_cue_list(args.cues)
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     out = output_dir("--out-dir", args.out_dir)
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         bar.update(n)
 
     out.mkdir(parents=True, exist_ok=True)
-    checkpoint = out / f"{args.scene}.s{args.seed}.partial" if args.full else None
+    checkpoint = out / f"{label}.s{args.seed}.partial" if args.full else None
     try:
         result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
                                     geometry=cfg, primitives=prims, progress=progress,
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     write_csv(out / "outcomes.csv", pipeline.outcome_rows(result))
     write_csv(out / "table1.csv", t1)
     if args.full:
-        pipeline.save_full(out / f"{args.scene}.s{args.seed}.npz", result)
+        pipeline.save_full(out / f"{label}.s{args.seed}.npz", result)
         checkpoint.unlink(missing_ok=True)
     print("Table II: generated hypotheses")
     print_table(t2, ["cues", "pairs", "hypotheses"])

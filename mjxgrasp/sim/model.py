@@ -19,6 +19,7 @@ decided from the object motion, see `outcomes`.)
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import mujoco
 import numpy as np
@@ -57,7 +58,7 @@ class SimModel:
     Fields:
       mj_model: the `mujoco.MjModel`.
       cfg: the `SimConfig` it was built with.
-      scene: scene name ('' when built from a spec).
+      scene: scene name ('' when built from a spec; a scene file's stem).
       object_names: (K,) object names (bodies `obj_<name>`, the prefix stripped).
       object_body: (K,) body ids.
       base_qadr: (6,) qpos addresses of the base joints (x, y, z, yaw, pitch, roll).
@@ -110,7 +111,8 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     """Assemble scene + gripper + sensors + options and compile.
 
     Args:
-      scene: a scene name for `mjxgrasp.sim.scenes.build_scene`, or an `MjSpec` (consumed).
+      scene: a scene name or scene file for `mjxgrasp.sim.scenes.build_scene`, or an
+        `MjSpec` (consumed).
       cfg: `SimConfig` (defaults if None).
       seed: scene seed (only with a scene name).
     Raises:
@@ -118,10 +120,10 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     """
     cfg = cfg or SimConfig()
     name = ""
-    if isinstance(scene, str):
+    if isinstance(scene, (str, os.PathLike)):
         from mjxgrasp.sim import scenes
 
-        name = scene
+        name = scenes.scene_label(scene)
         spec = scenes.build_scene(scene, seed=seed, table_contacts=cfg.table_contacts)
     else:
         spec = scene

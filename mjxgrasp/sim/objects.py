@@ -185,6 +185,38 @@ class _Builder:
             g.contype = g.conaffinity = 0
         return g
 
+    def sphere(self, part, radius, pos, rgba=None, material=None, base=False, rho=1.0):
+        """A sphere of `radius` centred at `pos` (3,)."""
+        return self._geom(
+            part, mujoco.mjtGeom.mjGEOM_SPHERE, rgba, material, base, rho,
+            4.0 / 3.0 * math.pi * radius**3, size=[radius, 0, 0], pos=np.asarray(pos, float),
+        )
+
+    def hull(self, part, points, rgba=None, material=None, base=False, rho=1.0, volume=None):
+        """A convex mesh: the hull of `points` (n, 3), n <= `_MAX_MESH_VERTS` (a convex part
+        of a decomposed mesh object, `meshes.mesh_kind`)."""
+        pts = np.asarray(points, float)
+        if len(pts) > _MAX_MESH_VERTS:
+            raise ValueError(f"{self.name}/{part}: {len(pts)} mesh vertices > {_MAX_MESH_VERTS}")
+        mesh = self.spec.add_mesh()
+        mesh.name = f"{self.name}/{part}"
+        mesh.uservert = pts.ravel().tolist()
+        vol = float(scipy.spatial.ConvexHull(pts).volume) if volume is None else float(volume)
+        return self._geom(part, mujoco.mjtGeom.mjGEOM_MESH, rgba, material, base, rho, vol,
+                          meshname=mesh.name)
+
+    def surface(self, part, vertices, faces, rgba=None, material=None):
+        """A visual-only triangle mesh (any shape, any vertex count; no collision, no mass):
+        what the cameras see of a mesh object whose convex parts collide."""
+        mesh = self.spec.add_mesh()
+        mesh.name = f"{self.name}/{part}"
+        mesh.uservert = np.asarray(vertices, float).ravel().tolist()
+        mesh.userface = np.asarray(faces, np.int32).ravel().tolist()
+        g = self._geom(part, mujoco.mjtGeom.mjGEOM_MESH, rgba, material, False, 0.0, 0.0,
+                       meshname=mesh.name)
+        g.contype = g.conaffinity = 0
+        return g
+
     def prism(self, part, outline, z0, z1, scale_top=1.0, **kw):
         """A convex prism (or frustum) mesh: `outline` (n, 2) extruded from z0 to z1, the top
         outline scaled by `scale_top` about the origin."""
@@ -194,6 +226,8 @@ class _Builder:
     def finish(self, mass: float):
         """Distribute `mass` over the parts by rho * volume."""
         w = np.array([p.rho * p.volume for p in self.parts])
+        if not w.sum() > 0:
+            raise ValueError(f"{self.name}: no part with volume to carry the mass")
         for p, wi in zip(self.parts, w):
             p.geom.mass = float(mass * wi / w.sum())  # 0 for visual-only parts
 
@@ -599,6 +633,7 @@ def add_object(
     drop: float = 0.001,
     table_contacts: str = "all",
     object_contacts: bool = True,
+    pose=None,
 ) -> ObjectInfo:
     """Add object `kind` to the worldbody of `spec` as body `obj_<name>` with a freejoint.
 
@@ -612,6 +647,8 @@ def add_object(
       table_contacts: 'all' or 'base' (see the module docstring).
       object_contacts: whether this object collides with other objects (its conaffinity has
         `CT_OBJECT`); the gripper and the table are not affected.
+      pose: (7,) body pose (x, y, z, qw, qx, qy, qz), e.g. where the object came to rest after
+        a drop (`scenefile`); replaces xy, yaw and drop.
 
     Returns:
       The kind's ObjectInfo.
@@ -626,6 +663,11 @@ def add_object(
     body.name = body_name(name)
     body.pos = [xy[0], xy[1], drop]
     body.quat = _quat_zy(yaw, 0.0)
+    if pose is not None:
+        pose = np.asarray(pose, float)
+        if pose.shape != (7,) or not np.all(np.isfinite(pose)) or np.linalg.norm(pose[3:]) < 0.5:
+            raise ValueError(f"object {name}: pose must be (x, y, z, qw, qx, qy, qz), got {pose}")
+        body.pos, body.quat = pose[:3], pose[3:] / np.linalg.norm(pose[3:])
     fj = body.add_freejoint()
     fj.name = f"{body.name}/free"
     b = _Builder(spec, body, body.name, inf.friction, table_contacts, object_contacts)

@@ -2,7 +2,10 @@
 
 `build_scene(name)` returns a `mujoco.MjSpec` with no gripper; the execution stage attaches
 its gripper and sets solver, cone and contact softness itself. Only `timestep = 0.002` is set
-here.
+here. Wherever a scene name is taken (`layout`, `build_scene`, `describe`, and through them
+`model.build_model`, `vision.render.render_scene` and every `--scene`), a path to a scene
+file `FILE.yaml` (`mjxgrasp.sim.scenefile`: your own objects, meshes, table and rig) is
+accepted too; its scene name in results is the file's stem (`scene_label`).
 
 Conventions: world z up; the table top is the plane z = 0 (a `plane` geom named "table", with
 a visual-only box under it); objects rest on it, each a body `obj_<name>` with one freejoint.
@@ -69,6 +72,8 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+import os
+import pathlib
 import zlib
 
 import mujoco
@@ -130,12 +135,33 @@ STEREO = RigDesign()
 @dataclasses.dataclass(frozen=True)
 class Placement:
     """One object of a scene: kind (a catalog key, or an `objects.ObjectKind` for a design
-    outside the catalog), body-name suffix, footprint centre (x, y) in m, yaw in rad."""
+    outside the catalog), body-name suffix, footprint centre (x, y) in m, yaw in rad; `pose`
+    (x, y, z, qw, qx, qy, qz), where set, is the exact body pose (an object that came to rest
+    after a drop, `scenefile`), and xy, yaw are then its projection on the table."""
 
     kind: str | objects.ObjectKind
     name: str
     xy: tuple[float, float]
     yaw: float
+    pose: tuple | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class TableStyle:
+    """The table of a scene (a scene file may set it; the built-in scenes use the default).
+
+    Fields:
+      half: m, half extents (x, y) of the drawn table top (it collides as an infinite plane).
+      rgba: colour.
+      texture: an image file drawn on the table top ('' = the plain colour).
+      height: m, height of the table top in the world of a calibrated rig (`scenefile`); the
+        simulator keeps the table top at z = 0, so the calibrated cameras are moved down by it.
+    """
+
+    half: tuple[float, float] = TABLE_HALF
+    rgba: tuple = objects.TABLE_RGBA
+    texture: str = ""
+    height: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,6 +176,11 @@ class Scene:
       aim: the placements the stereo rig is aimed at; empty = `placements`. A jittered scene
         keeps its unjittered placements here: the cameras stay where they were when the
         objects are put back by hand.
+      table: the table's look (`TableStyle`).
+      rig: the stereo design aimed by `rig_poses`.
+      cameras: fixed camera poses instead, {'left': (pos (3,), quat (4,), fovy deg),
+        'right': ...} (a scene file's calibrated rig); None = aimed by `rig_poses`.
+      source: the scene file ('' for a built-in scene); digest: SHA-256 of its text.
     """
 
     name: str
@@ -157,6 +188,11 @@ class Scene:
     distance: float
     description: str
     aim: tuple[Placement, ...] = ()
+    table: TableStyle = TableStyle()
+    rig: RigDesign = STEREO
+    cameras: dict | None = None
+    source: str = ""
+    digest: str = ""
 
 
 def _p(kind, x, y, yaw_deg=0.0, name=None):
@@ -190,14 +226,43 @@ _FIXED: dict[str, Scene] = {
 _SCENE_NAMES = (*_FIXED, "clutter")
 
 
+SCENE_FILE_SUFFIXES = (".yaml", ".yml")
+
+
 def list_scenes() -> list[str]:
-    """Names of all scenes, in a fixed order."""
+    """Names of all built-in scenes, in a fixed order."""
     return list(_SCENE_NAMES)
+
+
+def is_scene_file(name) -> bool:
+    """True for a path to a scene file (a PathLike, or a str ending in .yaml or .yml)."""
+    if isinstance(name, os.PathLike):
+        return True
+    return isinstance(name, str) and name.lower().endswith(SCENE_FILE_SUFFIXES)
+
+
+def scene_label(name) -> str:
+    """The scene's name in results: a built-in name itself, a scene file's stem."""
+    return pathlib.Path(name).stem if is_scene_file(name) else str(name)
+
+
+def check_scene(name) -> None:
+    """ValueError / FileNotFoundError unless `name` is a built-in scene or an existing scene
+    file (only the file's existence is checked here; `layout` validates its content)."""
+    if is_scene_file(name):
+        p = pathlib.Path(name)
+        if not p.exists():
+            raise FileNotFoundError(f"scene file {os.fspath(name)!r}: no such file")
+        if p.is_dir():
+            raise ValueError(f"scene file {os.fspath(name)!r} is a directory")
+        return
+    _check_name(name)
 
 
 def _check_name(name: str) -> None:
     if name not in _SCENE_NAMES:
-        raise ValueError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)}")
+        raise ValueError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)} "
+                         "(or a scene file FILE.yaml)")
 
 
 def clutter_layout(seed: int) -> Scene:
@@ -268,12 +333,14 @@ def _place(rng: np.random.Generator, chosen: list[str]) -> list[Placement]:
 def jitter(scene: Scene, seed: int) -> Scene:
     """`scene` with every object re-placed as by hand: uniform offsets of up to `JITTER_XY`
     in x and y and `JITTER_YAW` in yaw, drawn from a Generator seeded by (seed, scene name).
-    The rig stays aimed at the original placements (`Scene.aim`). seed 0: `scene` itself."""
+    The rig stays aimed at the original placements (`Scene.aim`). seed 0: `scene` itself.
+    A placement with an exact `pose` (a dropped object) is not moved."""
     if seed == 0:
         return scene
     rng = np.random.default_rng([seed, zlib.crc32(scene.name.encode())])
     u = rng.uniform(-1.0, 1.0, size=(len(scene.placements), 3))
     moved = tuple(
+        p if p.pose is not None else
         dataclasses.replace(p, xy=(p.xy[0] + JITTER_XY * du[0], p.xy[1] + JITTER_XY * du[1]),
                             yaw=p.yaw + JITTER_YAW * du[2])
         for p, du in zip(scene.placements, u))
@@ -281,20 +348,29 @@ def jitter(scene: Scene, seed: int) -> Scene:
                                description=f"{scene.description} (re-placed, seed {seed})")
 
 
-def layout(name: str, *, seed: int = 0) -> Scene:
-    """The Scene (object placements, rig distance) of `name`.
+def layout(name, *, seed: int = 0) -> Scene:
+    """The Scene (object placements, rig distance) of `name` (a built-in name, or a path to a
+    scene file: `scenefile.layout`).
 
     `seed` (an int >= 0): for 'clutter', which objects and where; for the fixed scenes, seed 0
-    is the scene as designed and seed > 0 the same objects re-placed by hand (`jitter`)."""
-    _check_name(name)
+    is the scene as designed and seed > 0 the same objects re-placed by hand (`jitter`); for a
+    scene file, where its dropped objects fall (and the jitter of its placed ones)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"scene seed must be an int >= 0, got {seed!r}")
+    if is_scene_file(name):
+        from mjxgrasp.sim import scenefile
+
+        return scenefile.layout(name, seed=int(seed))
+    _check_name(name)
     return clutter_layout(seed) if name == "clutter" else jitter(_FIXED[name], int(seed))
 
 
-def describe(name: str) -> str:
+def describe(name) -> str:
     """One line for `mjxgrasp scenes`."""
     s = layout(name)
+    if is_scene_file(name):
+        objs = ", ".join(p.name for p in s.placements)
+        return f"{s.name}: {s.description} [{objs}] ({os.fspath(name)})"
     if name == "clutter":
         return "clutter: seeded random clutter of 3-5 objects (--seed picks which and where)"
     objs = ", ".join(p.kind for p in s.placements)
@@ -326,15 +402,20 @@ def _bounding_points(scene: Scene) -> np.ndarray:
     return np.array(pts)
 
 
-def rig_poses(scene: Scene, rig: RigDesign = STEREO) -> dict:
+def rig_poses(scene: Scene, rig: RigDesign | None = None) -> dict:
     """{'left': (pos (3,), quat (4,)), 'right': (pos, quat), 'target': (3,), 'distance': m}
-    of the two cameras for `scene`.
+    of the two cameras for `scene` (rig: default `scene.rig`).
 
     The rig looks at the centre of the objects' footprints (at half the tallest height) from
     `scene.distance`, moved back in 2.5 cm steps (up to 1 m) until the objects' footprint
     boxes project inside both images with a 16 px margin (matters for random clutter). The
-    objects are those of `scene.aim` where it is set (a jittered scene: the rig does not move)."""
+    objects are those of `scene.aim` where it is set (a jittered scene: the rig does not move).
+    A scene with fixed `cameras` (a calibrated rig) gets those; 'target' is then the point of
+    the left optical axis nearest the objects' centre, 'distance' its distance."""
+    rig = rig or scene.rig
     aim = scene.aim or scene.placements
+    if scene.cameras is not None:
+        return _fixed_camera_poses(scene, aim)
     xy = np.array([p.xy for p in aim])
     rad = np.array([objects.info(p.kind).footprint for p in aim])
     lo, hi = (xy - rad[:, None]).min(0), (xy + rad[:, None]).max(0)
@@ -366,12 +447,37 @@ def rig_poses(scene: Scene, rig: RigDesign = STEREO) -> dict:
             "distance": dist}
 
 
-def _add_table(spec: mujoco.MjSpec) -> None:
+def _fixed_camera_poses(scene: Scene, aim) -> dict:
+    (pl, ql, _), (pr, qr, _) = scene.cameras["left"], scene.cameras["right"]
+    centre = np.array([[*p.xy, objects.info(p.kind).height / 2] for p in aim]).mean(0)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(ql, float))
+    fwd = -mat.reshape(3, 3)[:, 2]  # MuJoCo cameras look along their -z axis
+    dist = float(max(np.dot(centre - np.asarray(pl, float), fwd), 0.0))
+    return {"left": (np.asarray(pl, float), np.asarray(ql, float)),
+            "right": (np.asarray(pr, float), np.asarray(qr, float)),
+            "target": np.asarray(pl, float) + dist * fwd, "distance": dist}
+
+
+def _add_table(spec: mujoco.MjSpec, style: TableStyle | None = None) -> None:
+    style = style or TableStyle()
+    hx, hy = style.half
     g = spec.worldbody.add_geom()
     g.name = "table"
     g.type = mujoco.mjtGeom.mjGEOM_PLANE
-    g.size = [TABLE_HALF[0], TABLE_HALF[1], 0.01]
-    g.rgba = objects.TABLE_RGBA
+    g.size = [hx, hy, 0.01]
+    g.rgba = style.rgba
+    if style.texture:
+        tex = spec.add_texture()
+        tex.name = "table_texture"
+        tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+        tex.file = os.fspath(pathlib.Path(style.texture).resolve())
+        mat = spec.add_material()
+        mat.name = "table_texture"
+        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "table_texture"
+        mat.texrepeat = [1.0, 1.0]  # the image once over the whole table top
+        g.material = "table_texture"
+        g.rgba = (1.0, 1.0, 1.0, 1.0)
     g.friction = _TABLE_FRICTION
     g.condim = 3
     g.margin = 0.0
@@ -380,9 +486,9 @@ def _add_table(spec: mujoco.MjSpec) -> None:
     v = spec.worldbody.add_geom()
     v.name = "table_visual"
     v.type = mujoco.mjtGeom.mjGEOM_BOX
-    v.size = [TABLE_HALF[0], TABLE_HALF[1], 0.02]
+    v.size = [hx, hy, 0.02]
     v.pos = [0, 0, -0.023]  # top 3 mm under the plane: no z-fighting, edges visible
-    v.rgba = [c * 0.8 for c in objects.TABLE_RGBA[:3]] + [1.0]
+    v.rgba = [c * 0.8 for c in style.rgba[:3]] + [1.0]
     v.contype = v.conaffinity = 0
     v.group = GROUP_VISUAL
 
@@ -409,12 +515,12 @@ def _add_lights_and_visual(spec: mujoco.MjSpec) -> None:
 
 
 def build_scene(
-    name: str, *, seed: int = 0, table_contacts: str = "all", object_contacts: bool = True
+    name, *, seed: int = 0, table_contacts: str = "all", object_contacts: bool = True
 ) -> mujoco.MjSpec:
     """Table + objects + lights + stereo cameras (no gripper).
 
     Args:
-      name: one of `list_scenes()`.
+      name: one of `list_scenes()`, or a path to a scene file (`scenefile`).
       seed: 'clutter': which objects and where; the fixed scenes: 0 as designed, > 0 the
         objects re-placed by a small seeded jitter (see `layout`, `jitter`).
       table_contacts: 'all' (every object geom collides with the table) or 'base' (only the
@@ -436,10 +542,10 @@ def build_layout(
     spec = mujoco.MjSpec()
     spec.modelname = f"mjxgrasp_{scene.name}"
     spec.option.timestep = TIMESTEP
-    _add_table(spec)
+    _add_table(spec, scene.table)
     _add_lights_and_visual(spec)
     for p in scene.placements:
-        objects.add_object(spec, p.kind, xy=p.xy, yaw=p.yaw, name=p.name,
+        objects.add_object(spec, p.kind, xy=p.xy, yaw=p.yaw, name=p.name, pose=p.pose,
                            table_contacts=table_contacts, object_contacts=object_contacts)
     poses = rig_poses(scene)
     for cam_name in ("left", "right"):
@@ -448,7 +554,7 @@ def build_layout(
         cam.name = cam_name
         cam.pos = pos
         cam.quat = quat
-        cam.fovy = STEREO.fovy
+        cam.fovy = scene.cameras[cam_name][2] if scene.cameras else scene.rig.fovy
     return spec
 
 
