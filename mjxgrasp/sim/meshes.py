@@ -11,7 +11,8 @@ Choices (none of them is given by the papers, which use no meshes):
   defined; an inside-out mesh (negative volume) is turned outward. Anything else is refused
   with what is wrong: CoACD and MuJoCo's inertia both need a closed surface.
 - Convex already: a mesh whose volume is at least `CONVEX_RATIO` (99 %) of its hull's is one
-  part, its hull (no CoACD call).
+  part, its hull (no CoACD call). `max_parts` 1 is the hull of any mesh (how MuJoCo would
+  collide the mesh undecomposed: the comparison the tests make).
 - CoACD parameters (`Decomposition`): concavity threshold 0.05 (CoACD's default), at most
   `max_parts` hulls (default `MAX_PARTS` = 16; the YAML key `parts`, or an argument),
   `preprocess_mode='off'` (the mesh is already checked manifold; CoACD's own remeshing
@@ -249,7 +250,9 @@ def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = 
         except (OSError, KeyError, ValueError):
             pass  # a damaged file: decompose again and overwrite it
     convex = is_convex(mesh)
-    raw = [np.asarray(mesh.vertices, float)] if convex else _run_coacd(mesh, params)
+    # max_parts 1 is the mesh's hull, as MuJoCo would collide it undecomposed
+    raw = ([np.asarray(mesh.vertices, float)] if convex or params.max_parts == 1
+           else _run_coacd(mesh, params))
     parts = tuple(reduce_hull(p, params.max_vertices) for p in raw)
     kept = sum(_volume(p) for p in parts) / sum(_volume(p) for p in raw)
     if cache:

@@ -259,8 +259,16 @@ def _model_file_shapes(path: Path, where: _Where):
     import trimesh
 
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        spec.compiler.discardvisual = False
+        if path.suffix.lower() == ".urdf":
+            # MuJoCo's URDF defaults drop the visual geoms and fuse a jointless root link
+            # into the world: keep both, and find meshes beside the file
+            folder = str(path.parent.resolve()).replace('"', "&quot;")
+            text = re.sub(r"(<robot\b[^>]*>)", r'\1<mujoco><compiler discardvisual="false" '
+                          rf'fusestatic="false" meshdir="{folder}"/></mujoco>',
+                          path.read_text(), count=1)
+            spec = mujoco.MjSpec.from_string(text)
+        else:
+            spec = mujoco.MjSpec.from_file(str(path))
         model = spec.compile()
     except Exception as e:  # MuJoCo's own parse and compile errors
         raise where.error(f"{path.name}: MuJoCo cannot load it: {str(e).splitlines()[0]}") from None
@@ -283,8 +291,9 @@ def _model_file_shapes(path: Path, where: _Where):
         mat = root_mat.T @ data.geom_xmat[g].reshape(3, 3)
         t = int(model.geom_type[g])
         size = model.geom_size[g]
-        kind = "collide" if collide[g] else "visual"
         gw = where(f"geom {model.geom(g).name or g}")
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = mat, pos
         if t == mujoco.mjtGeom.mjGEOM_MESH:
             mid = model.geom_dataid[g]
             v0, nv = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
@@ -292,20 +301,33 @@ def _model_file_shapes(path: Path, where: _Where):
             v = model.mesh_vert[v0:v0 + nv] @ mat.T + pos
             m = trimesh.Trimesh(v, model.mesh_face[f0:f0 + nf], process=True)
             items.append(("mesh" if collide[g] else "visual", m))
+        elif not collide[g]:  # a drawn primitive: its surface
+            make = {mujoco.mjtGeom.mjGEOM_BOX: lambda: trimesh.creation.box(2 * size),
+                    mujoco.mjtGeom.mjGEOM_SPHERE: lambda: trimesh.creation.icosphere(
+                        2, radius=size[0]),
+                    mujoco.mjtGeom.mjGEOM_CAPSULE: lambda: trimesh.creation.capsule(
+                        2 * size[1], size[0]),
+                    mujoco.mjtGeom.mjGEOM_CYLINDER: lambda: trimesh.creation.cylinder(
+                        size[0], 2 * size[1])}.get(t)
+            if make is None:
+                raise gw.error(f"{path.name}: geom type {mujoco.mjtGeom(t).name} is not "
+                               "supported (mesh, box, sphere, capsule, cylinder)")
+            m = make()
+            m.apply_transform(T)
+            items.append(("visual", m))
         elif t == mujoco.mjtGeom.mjGEOM_BOX:
             q = np.zeros(4)
             mujoco.mju_mat2Quat(q, mat.ravel())
-            part = ("box", size.copy(), pos, q)
-            items.append((kind, part))
+            items.append(("collide", ("box", size.copy(), pos, q)))
         elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
-            items.append((kind, ("sphere", float(size[0]), pos)))
+            items.append(("collide", ("sphere", float(size[0]), pos)))
         elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
             ax = mat[:, 2] * size[1]
-            items.append((kind, ("capsule", float(size[0]), pos - ax, pos + ax)))
+            items.append(("collide", ("capsule", float(size[0]), pos - ax, pos + ax)))
         elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
             pts = meshes.cylinder_points(float(size[0]), 2 * float(size[1]), _CYLINDER_SIDES)
             pts[:, 2] -= size[1]
-            items.append((kind, ("mesh", pts @ mat.T + pos)))
+            items.append(("collide", ("mesh", pts @ mat.T + pos)))
         else:
             raise gw.error(f"{path.name}: geom type {mujoco.mjtGeom(t).name} is not supported "
                            "(mesh, box, sphere, capsule, cylinder)")
@@ -396,10 +418,8 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         path = _file(d[shape_key], sw, base, suffixes)
         items, file_mass = _model_file_shapes(path, sw)
         R = _rpy_matrix(rpy)
-        visuals, shape_list, volume = [], [], 0.0
-        for kind, item in items:
-            if kind == "visual" and not isinstance(item, tuple):
-                visuals.append(item)
+        shape_list, volume = [], 0.0
+        visuals = [item for kind, item in items if kind == "visual"]
         prim_parts = []
         for kind, item in items:
             if kind == "mesh":
@@ -482,7 +502,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         pose = (pose[0], pose[1], math.radians(pose[2]))
     report = ObjectReport(name, str(source), tuple(float(x) for x in hi - lo), float(mass),
                           float(volume), n_parts, all(dec.convex for dec in decs),
-                          all(dec.from_cache for dec in decs), float(kept), ptxt)
+                          bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt)
     return _Object(kind, pose, report)
 
 
@@ -611,7 +631,7 @@ def _rig(d, where: _Where, base: Path, table_height: float):
 # ---------------------------------------------------------------- the file
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class SceneFile:
     """A validated scene file.
 

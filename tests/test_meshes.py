@@ -1,0 +1,233 @@
+"""Mesh objects (`mjxgrasp.sim.meshes`): checks, hull reduction, CoACD parts and their cache,
+and that a decomposed mug collides as itself (MuJoCo C's distance between a finger and the
+mug's parts) and can be grasped with one finger inside it (the execution stage)."""
+
+import os
+import tempfile
+
+import mujoco
+import numpy as np
+import pytest
+import scipy.spatial
+import trimesh
+
+from mjxgrasp import execute
+from mjxgrasp.frames import make_grasps
+from mjxgrasp.sim import meshes, objects, scenefile
+from mjxgrasp.sim.model import build_model
+from mjxgrasp.types import EGA3, R_FE, R_G
+
+# Shared by the test files: CoACD on the mug costs a few seconds once, not once per test.
+SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
+
+
+@pytest.fixture(autouse=True)
+def shared_cache(monkeypatch):
+    monkeypatch.setenv("MJXGRASP_CACHE", SHARED_CACHE)
+
+
+@pytest.fixture(scope="module")
+def mug():
+    """The mug in its object frame and its convex parts."""
+    m = meshes.frame_mesh(meshes.check_mesh(meshes.mug(), "mug"))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MJXGRASP_CACHE", SHARED_CACHE)
+        parts = meshes.decompose(m).parts
+    return m, parts
+
+
+def test_the_mug_is_one_closed_surface_with_a_handle_hole():
+    m = meshes.mug()
+    assert m.is_watertight and m.is_winding_consistent and m.volume > 0
+    assert m.euler_number == 0  # genus 1: the handle's hole
+    # volume against the analytic cup (the handle adds its bar's volume)
+    r, t, h, f = 0.04, 0.004, 0.095, 0.006
+    n = 32
+    area = lambda a: n * a * a * np.sin(2 * np.pi / n) / 2  # noqa: E731 (a polygon of n sides)
+    cup = area(r) * h - area(r - t) * (h - f)
+    assert cup < m.volume < cup * 1.15
+    b = meshes.bowl()
+    assert b.is_watertight and b.is_winding_consistent and b.euler_number == 2
+
+
+def test_check_mesh_says_what_is_wrong():
+    box = trimesh.creation.box((0.1, 0.1, 0.1))
+    with pytest.raises(ValueError, match="empty"):
+        meshes.check_mesh(trimesh.Trimesh(), "m")
+    holed = trimesh.Trimesh(box.vertices, box.faces[:-1])
+    with pytest.raises(ValueError, match="not watertight .1 edges|not watertight"):
+        meshes.check_mesh(holed, "m")
+    flipped = box.copy()
+    flipped.faces[0] = flipped.faces[0][::-1]
+    with pytest.raises(ValueError, match="not consistently"):
+        meshes.check_mesh(flipped, "m")
+    inside_out = box.copy()
+    inside_out.invert()
+    assert meshes.check_mesh(inside_out, "m").volume == pytest.approx(1e-3)
+
+
+def test_reduce_hull_keeps_a_subset_inside_the_hull_and_most_of_its_volume():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(150, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    pts *= [0.03, 0.02, 0.01]
+    out = meshes.reduce_hull(pts, 32)
+    assert len(out) <= 32
+    # every kept vertex is one of the input points
+    d = np.linalg.norm(out[:, None] - pts[None], axis=-1).min(1)
+    assert d.max() == 0.0
+    full = scipy.spatial.ConvexHull(pts).volume
+    kept = scipy.spatial.ConvexHull(out).volume
+    assert 0.8 * full < kept <= full * (1 + 1e-12)
+    # and a hull that is small enough is returned as it is
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    np.testing.assert_array_equal(np.sort(meshes.reduce_hull(cube, 8), 0), np.sort(cube, 0))
+
+
+def test_a_convex_mesh_is_one_part_without_coacd(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path))
+    monkeypatch.setattr(meshes, "_run_coacd", lambda *a: pytest.fail("CoACD called"))
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=64)
+    dec = meshes.decompose(cyl)
+    assert dec.n_parts == 1 and dec.convex and len(dec.parts[0]) <= 32
+    assert dec.volume_kept > 0.95
+
+
+# a coarse decomposition (high concavity threshold, short search): a fraction of a second
+_QUICK = dict(max_parts=6, threshold=0.3, resolution=300, mcts_iterations=5, mcts_nodes=5,
+              mcts_max_depth=1)
+
+
+def test_the_second_decomposition_comes_from_the_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path))
+    calls = []
+    real = meshes._run_coacd
+
+    def counted(mesh, params):
+        calls.append(params)
+        return real(mesh, params)
+
+    monkeypatch.setattr(meshes, "_run_coacd", counted)
+    m = meshes.frame_mesh(meshes.bowl(radius=0.05, height=0.03, n=16, k=5))
+    params = meshes.DecompositionParams(**_QUICK)
+    first = meshes.decompose(m, params)
+    assert len(calls) == 1 and not first.from_cache and 1 < first.n_parts <= 6
+    assert all(len(p) <= objects._MAX_MESH_VERTS for p in first.parts)
+    files = list((tmp_path / "coacd").glob("*.npz"))
+    assert [f.stem for f in files] == [meshes.mesh_digest(m, params)]
+    again = meshes.decompose(m, params)
+    assert len(calls) == 1 and again.from_cache
+    for a, b in zip(first.parts, again.parts):
+        np.testing.assert_array_equal(a, b)
+    # the key changes with every parameter and with the geometry
+    keys = {meshes.mesh_digest(m, meshes.DecompositionParams(**{**_QUICK, k: v}))
+            for k, v in [("max_parts", 5), ("threshold", 0.2), ("seed", 1), ("max_vertices", 20)]}
+    bigger = m.copy()
+    bigger.apply_scale(1.001)
+    keys.add(meshes.mesh_digest(bigger, params))
+    assert len(keys) == 5 and meshes.mesh_digest(m, params) not in keys
+
+
+def _mug_model(parts, finger_half, finger_pos):
+    """The mug's collision parts (a fixed body) and a box finger, compiled."""
+    spec = mujoco.MjSpec()
+    b = spec.worldbody.add_body()
+    b.name = "mug"
+    for i, p in enumerate(parts):
+        mesh = spec.add_mesh()
+        mesh.name = f"p{i}"
+        mesh.uservert = np.asarray(p).ravel().tolist()
+        g = b.add_geom()
+        g.type = mujoco.mjtGeom.mjGEOM_MESH
+        g.meshname = f"p{i}"
+        g.margin = 0.0
+    f = spec.worldbody.add_body()
+    f.name = "finger"
+    f.pos = finger_pos
+    g = f.add_geom()
+    g.name = "finger"
+    g.type = mujoco.mjtGeom.mjGEOM_BOX
+    g.size = finger_half
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+def _clearance(parts, finger_half, finger_pos) -> float:
+    """m, MuJoCo C's signed distance between the finger and the nearest part (< 0: inside)."""
+    m, d = _mug_model(parts, finger_half, finger_pos)
+    fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "finger")
+    return min(mujoco.mj_geomDistance(m, d, g, fid, 0.1, None)
+               for g in range(m.ngeom) if g != fid)
+
+
+def test_a_finger_fits_inside_the_decomposed_mug_and_through_its_handle(mug):
+    m, parts = mug
+    hull = [m.vertices]  # how MuJoCo collides the mesh undecomposed
+    lo, hi = m.bounds
+    axis = np.array([lo[0] + 0.04, 0.0])  # the cup's axis (the handle is along +x)
+    # a finger (1 x 2 x 5 cm, the gripper's) upright in the middle of the cup
+    inside = ((0.005, 0.01, 0.025), (axis[0], 0.0, 0.06))
+    # a 8 mm bar through the handle's gap, along y (the gap: 2.5 cm wide, 4.5 cm high)
+    gap = ((0.004, 0.03, 0.004), (axis[0] + 0.052, 0.0, 0.0525))
+    for half, pos in (inside, gap):
+        assert _clearance(parts, half, pos) > 0.003  # free by several mm
+        assert _clearance(hull, half, pos) < -0.003  # inside the hull
+    # and the parts are the mug: a finger in its wall touches them
+    wall = ((0.001, 0.005, 0.01), (axis[0] - 0.038, 0.0, 0.05))
+    assert _clearance(parts, *wall) < 0
+
+
+def _mug_scene(tmp_path, mesh, max_parts):
+    obj = tmp_path / "mug.obj"
+    mesh.export(str(obj))
+    f = tmp_path / f"mug_{max_parts}.yaml"
+    f.write_text(f"max_parts: {max_parts}\n"
+                 "objects:\n"
+                 "  - {name: mug, mesh: mug.obj, density: 2400, friction: 0.6, pose: [0, 0, 0]}\n")
+    return f
+
+
+def test_a_pinch_with_one_finger_inside_lifts_the_decomposed_mug_not_its_hull(tmp_path, mug):
+    m, _ = mug
+    lo, hi = m.bounds
+    axis = np.array([lo[0] + 0.04, 0.0, 0.0])
+    top = hi[2] + 0.001  # the mug starts 1 mm above the table
+    # EGA3-style pinch of the wall opposite the handle, from above: the closing axis is
+    # radial, so one finger goes down inside the mug and one outside
+    g = make_grasps([axis + [-0.038, 0.0, top]], [(0.0, 0.0, -1.0)], [(0.0, 1.0, 0.0)], EGA3,
+                    0.04, orthonormalize=True)
+    decomposed = build_model(_mug_scene(tmp_path, m, 16))
+    assert decomposed.scene == "mug_16" and decomposed.object_names == ("mug",)
+    out = execute.evaluate(execute.make_runner(decomposed, "c", nthread=1), g)
+    assert int(out.code[0]) == R_G and bool(out.held[0]) and out.rise[0] > 0.05
+    hull = build_model(_mug_scene(tmp_path, m, 1))
+    out = execute.evaluate(execute.make_runner(hull, "c", nthread=1), g)
+    assert int(out.code[0]) == R_FE and not bool(out.lifted[0])
+
+
+def test_mjx_accepts_a_scene_of_meshes_and_primitives(tmp_path, mug):
+    from mjxgrasp.sim import import_mjx, scenes
+
+    m, _ = mug
+    m.export(str(tmp_path / "mug.obj"))
+    f = tmp_path / "mixed.yaml"
+    f.write_text("objects:\n"
+                 "  - {name: mug, mesh: mug.obj, pose: [0, 0, 0]}\n"
+                 "  - {cylinder: {radius: 0.03, height: 0.1}, pose: [0.15, 0, 0]}\n"
+                 "  - {sphere: 0.02, pose: [-0.15, 0, 0]}\n"
+                 "  - {capsule: {radius: 0.015, height: 0.08}, pose: [0, 0.15, 0]}\n"
+                 "  - {box: [0.04, 0.03, 0.02], pose: [0, -0.15, 0]}\n")
+    model = scenes.build_scene(f).compile()
+    mx = import_mjx().put_model(model)
+    assert mx.ngeom == model.ngeom
+    assert int(mujoco.mjtGeom.mjGEOM_CYLINDER) not in set(model.geom_type.tolist())
+    # the mesh parts collide, the mesh as given is drawn only
+    ids, names = objects.object_bodies(model)
+    mug_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == ids[names.index("mug")]]
+    drawn = [g for g in mug_geoms if model.geom_group[g] == objects.GROUP_OBJECT]
+    assert len(drawn) == 1 and model.geom_contype[drawn[0]] == model.geom_conaffinity[drawn[0]] == 0
+    assert all(model.geom_group[g] == objects.GROUP_COLLISION and model.geom_contype[g]
+               == objects.CT_OBJECT for g in mug_geoms if g not in drawn)
+    assert len(scenefile.load(f).reports) == 5

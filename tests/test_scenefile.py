@@ -1,0 +1,247 @@
+"""Scene files (`mjxgrasp.sim.scenefile`): the schema's errors (one line, exit 2, no files),
+masses against trimesh and the primitives' volumes, drops that come to rest without overlap
+(MuJoCo C), seeds, a calibrated rig read back against the rig it was written from (OpenCV),
+the scene's name in results, and `scenes --check`'s preview."""
+
+import os
+import tempfile
+
+import matplotlib.image
+import mujoco
+import numpy as np
+import pytest
+import scipy.spatial
+import trimesh
+from conftest import cli_fails
+
+from mjxgrasp import cli
+from mjxgrasp.sim import meshes, objects, scenefile, scenes
+from mjxgrasp.sim.model import build_model
+
+SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
+
+
+@pytest.fixture(autouse=True)
+def shared_cache(monkeypatch):
+    monkeypatch.setenv("MJXGRASP_CACHE", SHARED_CACHE)
+
+
+PRIMS = """\
+objects:
+  - {name: can, cylinder: {radius: 0.03, height: 0.1}, density: 800, pose: [0.1, 0, 0]}
+  - {name: ball, sphere: 0.025, mass: 0.05, pose: drop}
+  - {name: pill, capsule: {radius: 0.015, height: 0.08}, rotate: [90, 0, 0], pose: drop}
+  - {name: brick, box: [0.06, 0.04, 0.03], density: 600, friction: [0.8, 0.01, 0.001], pose: drop}
+placement: {seed: 3, region: [0.4, 0.3]}
+"""
+
+
+def _write(d, name, text):
+    f = d / name
+    f.write_text(text)
+    return f
+
+
+def test_primitives_masses_and_shapes(tmp_path):
+    f = _write(tmp_path, "prims.yaml", PRIMS)
+    m = scenes.build_scene(f).compile()
+    ids, names = objects.object_bodies(m)
+    mass = dict(zip(names, m.body_subtreemass[ids]))
+    prism = scipy.spatial.ConvexHull(meshes.cylinder_points(0.03, 0.1)).volume
+    assert mass["can"] == pytest.approx(800 * prism)
+    assert prism == pytest.approx(np.pi * 0.03**2 * 0.1, rel=0.03)  # 16-gon about the circle
+    assert mass["ball"] == pytest.approx(0.05)
+    assert mass["brick"] == pytest.approx(600 * 0.06 * 0.04 * 0.03)
+    assert mass["pill"] == pytest.approx(1000 * (np.pi * 0.015**2 * 0.05 + 4 / 3 * np.pi * 0.015**3))
+    types = {n: {int(m.geom_type[g]) for g in range(m.ngeom) if m.geom_bodyid[g] == b}
+             for b, n in zip(ids, names)}
+    assert types["can"] == {int(mujoco.mjtGeom.mjGEOM_MESH)}  # no cylinder (SPEC section 9)
+    can_mesh = m.geom_dataid[[g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[0]][0]]
+    assert m.mesh_vertnum[can_mesh] == 32
+    brick = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[names.index("brick")]][0]
+    np.testing.assert_allclose(m.geom_friction[brick], [0.8, 0.01, 0.001])
+    assert m.geom_condim[brick] == 3 and m.geom_margin[brick] == 0
+
+
+def test_dropped_objects_rest_apart_and_the_same_seed_gives_the_same_scene(tmp_path):
+    f = _write(tmp_path, "prims.yaml", PRIMS)
+    a = scenes.layout(f)
+    scenefile._load.cache_clear()
+    scenefile._layout.cache_clear()
+    b = scenes.layout(f)
+    assert [p.pose for p in a.placements] == [p.pose for p in b.placements]
+    c = scenes.layout(f, seed=1)
+    dropped = [i for i, p in enumerate(a.placements) if p.pose is not None]
+    assert dropped == [1, 2, 3]
+    assert all(np.linalg.norm(np.subtract(a.placements[i].xy, c.placements[i].xy)) > 1e-3
+               for i in dropped)
+    # the placed can is re-placed by hand at seed 1 (+-5 mm), the rig does not move
+    assert 0 < np.linalg.norm(np.subtract(a.placements[0].xy, c.placements[0].xy)) <= 0.0075
+    np.testing.assert_allclose(scenes.rig_poses(c)["left"][0], scenes.rig_poses(a)["left"][0])
+    # at rest: the built scene, simulated on, stays where it is, nothing penetrates
+    m = scenes.build_scene(f).compile()
+    d = mujoco.MjData(m)
+    ids, _ = objects.object_bodies(m)
+    mujoco.mj_forward(m, d)
+    start = d.xpos[ids].copy()
+    for _ in range(250):
+        mujoco.mj_step(m, d)
+    assert np.abs(d.xpos[ids] - start).max() < 2e-3
+    assert all(c.dist > -1e-3 for c in d.contact[:d.ncon])
+    # the capsule was laid on its side by `rotate` and rests so: its axis is horizontal
+    pill = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[2]]
+    assert len(pill) == 1 and abs(d.geom_xmat[pill[0]].reshape(3, 3)[2, 2]) < 0.05
+
+
+def test_a_mesh_scene_builds_with_its_stem_as_name(tmp_path):
+    m = meshes.mug()
+    m.export(str(tmp_path / "cup.ply"))
+    f = _write(tmp_path, "my_mug.yaml", "objects:\n  - {mesh: cup.ply, density: 2400, pose: [0, 0, 15]}\n")
+    sim = build_model(str(f))
+    assert sim.scene == "my_mug" and sim.object_names == ("cup",)
+    assert scenes.scene_label(str(f)) == "my_mug"
+    ids, _ = objects.object_bodies(sim.mj_model)
+    assert sim.mj_model.body_subtreemass[ids[0]] == pytest.approx(2400 * m.volume)
+    s = scenes.layout(str(f))
+    assert s.name == "my_mug" and len(s.digest) == 64 and s.source == str(f)
+    assert "my_mug" in scenes.describe(str(f))
+
+
+def test_urdf_and_mjcf_objects(tmp_path):
+    _write(tmp_path, "block.xml", """<mujoco><worldbody><body name="b">
+      <geom type="box" size="0.02 0.03 0.01" mass="0.1"/>
+      <geom type="sphere" size="0.01" pos="0 0 0.02" contype="0" conaffinity="0" rgba="1 0 0 1"/>
+    </body></worldbody></mujoco>""")
+    _write(tmp_path, "can.urdf", """<robot name="can"><link name="can">
+      <inertial><mass value="0.2"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
+      <collision><geometry><cylinder radius="0.03" length="0.1"/></geometry></collision>
+    </link></robot>""")
+    f = _write(tmp_path, "files.yaml", "objects:\n  - {mjcf: block.xml, pose: [0, 0, 0]}\n"
+               "  - {urdf: can.urdf, pose: [0.15, 0, 0]}\n")
+    m = scenes.build_scene(f).compile()
+    ids, names = objects.object_bodies(m)
+    assert names == ["block", "can"]
+    mass = dict(zip(names, m.body_subtreemass[ids]))
+    assert mass["can"] == pytest.approx(0.2)  # the file's own mass
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    # the block rests on its box (2 cm high); the visual sphere does not collide
+    bb = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[0]]
+    assert sorted(int(m.geom_contype[g]) for g in bb) == [0, objects.CT_OBJECT]
+    assert d.geom_xpos[bb[0]][2] == pytest.approx(0.011, abs=1e-6)  # 1 mm drop + half height
+    arts = _write(tmp_path, "arm.xml", """<mujoco><worldbody><body><geom size="0.01"/>
+      <body><joint type="hinge"/><geom size="0.01" pos="0 0 0.05"/></body></body></worldbody></mujoco>""")
+    assert arts.exists()
+    g = _write(tmp_path, "bad.yaml", "objects:\n  - {mjcf: arm.xml}\n")
+    with pytest.raises(ValueError, match=r"objects\[0\]\.mjcf: arm.xml: an articulated"):
+        scenefile.load(g)
+
+
+def test_a_calibrated_rig_renders_from_the_calibrated_poses(tmp_path):
+    from mjxgrasp.vision.rig import StereoRig
+
+    cup = scenes.build_scene("cup").compile()
+    ref = StereoRig.from_mujoco(cup)  # the built-in cup rig, world = table at z = 0
+    T = ref.T_world_left.copy()
+    T[2, 3] += 0.75  # the calibration's world has the table top 75 cm up
+    StereoRig(ref.K1, ref.D1, ref.K2, ref.D2, ref.R, ref.T, ref.image_size, T).to_yaml(
+        tmp_path / "rig.yaml")  # written by OpenCV
+    f = _write(tmp_path, "cal.yaml", "table: {height: 0.75}\nrig: {calibration: rig.yaml}\n"
+               "objects:\n  - {box: [0.05, 0.05, 0.05], pose: [0, 0, 0]}\n")
+    got = StereoRig.from_mujoco(scenes.build_scene(f).compile())
+    for k in ("K1", "K2", "R", "T", "T_world_left"):
+        np.testing.assert_allclose(getattr(got, k), getattr(ref, k), atol=1e-6, err_msg=k)
+    # a distorted calibration is refused, naming the key
+    StereoRig(ref.K1, [0.1, 0, 0, 0, 0], ref.K2, ref.D2, ref.R, ref.T, ref.image_size,
+              T).to_yaml(tmp_path / "distorted.yaml")
+    g = _write(tmp_path, "dist.yaml", "rig: {calibration: distorted.yaml}\n"
+               "objects:\n  - {box: [0.05, 0.05, 0.05]}\n")
+    with pytest.raises(ValueError, match=r"dist.yaml: rig.calibration: distorted.yaml: D1 is not zero"):
+        scenefile.load(g)
+
+
+def test_scenes_check_prints_the_objects_and_renders_a_preview(tmp_path, capsys):
+    f = _write(tmp_path, "prims.yaml", PRIMS)
+    assert cli.main(["scenes", "--check", str(f)]) == 0
+    out = capsys.readouterr().out
+    for name in ("can", "ball", "pill", "brick", "dropped ->", "1 (convex)"):
+        assert name in out, out
+    img = matplotlib.image.imread(tmp_path / "prims.preview.png")
+    assert img.shape[:2] == (480, 2 * 640 + 6)
+    left, parts = img[:, :640, :3], img[:, 646:, :3]
+    table = np.asarray(objects.TABLE_RGBA[:3])
+    # the objects are seen in both halves: pixels far from the table's colour
+    for half in (left, parts):
+        assert (np.abs(half - table).max(-1) > 0.3).mean() > 0.005
+
+
+# -------------------------------------------------------------------- bad files
+
+
+def _bad(tmp_path, capsys, text, *fragments, extra=None):
+    """`scenes --check` on `text`: exit 2, one line naming every fragment, no file written."""
+    d = tmp_path / f"case{len(list(tmp_path.iterdir()))}"
+    d.mkdir()
+    for name, content in (extra or {}).items():
+        if isinstance(content, trimesh.Trimesh):
+            content.export(str(d / name))
+        else:
+            (d / name).write_text(content)
+    f = _write(d, "scene.yaml", text)
+    before = sorted(os.listdir(d))
+    cli_fails(capsys, ["scenes", "--check", f, "--preview", d / "p.png"], *fragments)
+    assert sorted(os.listdir(d)) == before
+
+
+def test_unknown_keys_are_refused(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {box: [0.1, 0.1, 0.1], colour_x: [1, 0, 0]}\n",
+         "scene.yaml: objects[0].colour_x: unknown key")
+
+
+def test_unknown_top_and_nested_keys_are_refused(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {box: [0.1, 0.1, 0.1]}\ntable: {colour: [1, 0, 0], legs: 4}\n",
+         "scene.yaml: table.legs: unknown key")
+
+
+def test_a_bad_value_names_the_key(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {box: [0.1, 0.1, 0.1]}\n  - {sphere: 0.02, scale: -1}\n",
+         "scene.yaml: objects[1].scale: must be > 0")
+
+
+def test_a_missing_mesh_file(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: nothere.obj}\n",
+         "scene.yaml: objects[0].mesh: nothere.obj: no such file")
+
+
+def test_an_empty_mesh(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: empty.obj}\n", "objects[0].mesh", "empty",
+         extra={"empty.obj": "# nothing\n"})
+
+
+def test_a_mesh_with_a_hole(tmp_path, capsys):
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: holed.stl}\n", "objects[0].mesh: holed.stl",
+         "not watertight", extra={"holed.stl": trimesh.Trimesh(box.vertices, box.faces[:-2])})
+
+
+def test_a_mesh_in_millimetres(tmp_path, capsys):
+    mm = trimesh.creation.box((50.0, 80.0, 95.0))
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: mm.ply}\n", "objects[0]", "95 m across",
+         "scale: 0.001", extra={"mm.ply": mm})
+
+
+def test_overlapping_explicit_poses(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects:\n  - {name: a, box: [0.1, 0.1, 0.1], pose: [0, 0, 0]}\n"
+         "  - {name: b, cylinder: {radius: 0.03, height: 0.1}, pose: [0.07, 0, 0]}\n",
+         "scene.yaml", "'a' and 'b' overlap")
+
+
+def test_not_yaml_and_no_objects(tmp_path, capsys):
+    _bad(tmp_path, capsys, "objects: [\n", "scene.yaml: not valid YAML")
+    _bad(tmp_path, capsys, "table: {size: [1, 1]}\n", "scene.yaml: objects: missing")
+
+
+def test_commands_take_a_scene_file_and_refuse_a_missing_one(tmp_path, capsys):
+    cli_fails(capsys, ["run", "--scene", tmp_path / "none.yaml"], "none.yaml", "no such file")
+    cli_fails(capsys, ["run", "--scene", "nosuchscene"], "unknown scene", "FILE.yaml")
+    cli_fails(capsys, ["reflex", "--scene", tmp_path / "none.yaml"], "no such file")
