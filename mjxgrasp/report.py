@@ -422,7 +422,9 @@ def run_hypotheses(res: Results, scene: str, seed: int, cues: str, rows: Sequenc
 
         log(f"report: {scene} seed {seed}: re-running the vision front end for the {cues} "
             "hypotheses (pass --grasps-dir to skip) ...")
-        prims, _ = scene_primitives(scene, seed=seed)
+        from mjxgrasp.sim.scenes import find_scene
+
+        prims, _ = scene_primitives(find_scene(scene, [res.root]), seed=seed)
         where = "vision front end re-run"
     g = cue_filters.generate(prims, cues, geometry)
     if not _matches(g, rows):
@@ -743,6 +745,7 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
     """
     from mjxgrasp.figures import grasp_images, open_renderer
     from mjxgrasp.sim.model import build_model
+    from mjxgrasp.sim.scenes import find_scene
 
     blocks, unresolved = outcome_blocks(res.outcomes, res.table1)
     backend = {(r["scene"], r["seed"], r["cues"]): r["backend"] for r in res.table1}
@@ -756,6 +759,11 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
             notes.append(f"{scene}: no pictures: no outcome rows of a grouped cue combination")
             continue
         seed, cues = run
+        try:  # a scene file's runs are named by its stem: find the file
+            find_scene(scene, [res.root])
+        except ValueError as e:
+            notes.append(f"{scene}: no pictures: {e}")
+            continue
         rows = [res.outcomes[i] for i in blocks[(scene, seed, cues)]]
         picks = choose_examples([r["code"] for r in rows], [bool(r["held"]) for r in rows])
         t0 = time.perf_counter()
@@ -764,7 +772,7 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
             notes.append(f"{scene}: no pictures: {where}")
             continue
         t_gen = time.perf_counter() - t0
-        sim = build_model(scene, seed=int(seed))
+        sim = build_model(find_scene(scene, [res.root]), seed=int(seed))
         t1 = time.perf_counter()
         with open_renderer(sim, size) as renderer:
             shots = [grasp_images(sim, g, k, renderer=renderer) for k in picks]

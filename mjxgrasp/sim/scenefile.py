@@ -343,7 +343,8 @@ class ObjectReport:
     Fields: name; source (file or primitive); size (3,) m (bounding box); mass kg; volume m^3;
     parts (collision parts); convex (True: no decomposition needed); cached (parts read from
     the cache); volume_kept (hull volume kept by the vertex cap, 1.0 where none was cut);
-    placement ('drop' or 'x, y, yaw')."""
+    placement ('drop' or 'x, y, yaw'); faces: triangles of its meshes (0 for a primitive);
+    decompose_cpu_s: process CPU time of its decompositions [s] (CoACD is multi-threaded)."""
 
     name: str
     source: str
@@ -355,6 +356,8 @@ class ObjectReport:
     cached: bool
     volume_kept: float
     placement: str
+    faces: int = 0
+    decompose_cpu_s: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -502,7 +505,9 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         pose = (pose[0], pose[1], math.radians(pose[2]))
     report = ObjectReport(name, str(source), tuple(float(x) for x in hi - lo), float(mass),
                           float(volume), n_parts, all(dec.convex for dec in decs),
-                          bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt)
+                          bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt,
+                          faces=sum(len(sh.faces) for sh in shape_list if sh.faces is not None),
+                          decompose_cpu_s=sum(dec.seconds for dec in decs))
     return _Object(kind, pose, report)
 
 

@@ -259,6 +259,23 @@ def check_scene(name) -> None:
     _check_name(name)
 
 
+def find_scene(name, folders=()):
+    """`name` itself if it is a built-in scene or a scene file; for the stem of a scene file
+    (a scene's name in results), the file `<folder>/<name>.yaml` (or .yml) in `folders`,
+    then in the folders of $MJXGRASP_SCENES (separated by os.pathsep). ValueError if none."""
+    if is_scene_file(name) or name in _SCENE_NAMES:
+        return name
+    env = [f for f in os.environ.get("MJXGRASP_SCENES", "").split(os.pathsep) if f]
+    for folder in (*folders, *env):
+        for suffix in SCENE_FILE_SUFFIXES:
+            p = pathlib.Path(folder) / f"{name}{suffix}"
+            if p.is_file():
+                return str(p)
+    where = ", ".join(map(str, (*folders, *env))) or "no folder"
+    raise ValueError(f"unknown scene {name!r}: not built in, and no {name}.yaml in {where} "
+                     "(a scene file's folder can be put on MJXGRASP_SCENES)")
+
+
 def _check_name(name: str) -> None:
     if name not in _SCENE_NAMES:
         raise ValueError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)} "
