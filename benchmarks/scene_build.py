@@ -105,10 +105,14 @@ def main(argv: list[str] | None = None) -> int:
                             cpu_s=round(statistics.median(c for _, c in warm), 3),
                             loadavg_1min=load()))
     write_csv(args.out, rows, COLUMNS)
+    from importlib.metadata import version
+
     write_meta(args.out, {"script": "benchmarks/scene_build.py", "repeats": args.repeats,
+                          "trimesh": version("trimesh"), "coacd": version("coacd"),
                           "drop": args.drop, "goal_warm_s": GOAL_S, "ngeom": model.ngeom,
                           "nmesh": model.nmesh, "cpu_count": os.cpu_count()})
-    print(f"{'phase':<6} {'object':<10} {'faces':>6} {'parts':>5} {'wall s':>7} {'cpu s':>7} {'load':>5}")
+    print(f"{'phase':<6} {'object':<10} {'faces':>6} {'parts':>5} {'wall s':>7} {'cpu s':>7} "
+          f"{'load':>5}")
     for r in rows:
         print(f"{r['phase']:<6} {r['object']:<10} {r['faces']:>6} {r['parts']:>5} "
               f"{r['wall_s']!s:>7} {r['cpu_s']!s:>7} {r['loadavg_1min']:>5}")

@@ -52,7 +52,8 @@ def test_primitives_masses_and_shapes(tmp_path):
     assert prism == pytest.approx(np.pi * 0.03**2 * 0.1, rel=0.03)  # 16-gon about the circle
     assert mass["ball"] == pytest.approx(0.05)
     assert mass["brick"] == pytest.approx(600 * 0.06 * 0.04 * 0.03)
-    assert mass["pill"] == pytest.approx(1000 * (np.pi * 0.015**2 * 0.05 + 4 / 3 * np.pi * 0.015**3))
+    r = 0.015  # the capsule: 8 cm end to end, a 5 cm cylinder and two half spheres
+    assert mass["pill"] == pytest.approx(1000 * (np.pi * r**2 * 0.05 + 4 / 3 * np.pi * r**3))
     types = {n: {int(m.geom_type[g]) for g in range(m.ngeom) if m.geom_bodyid[g] == b}
              for b, n in zip(ids, names)}
     assert types["can"] == {int(mujoco.mjtGeom.mjGEOM_MESH)}  # no cylinder (SPEC section 9)
@@ -61,6 +62,25 @@ def test_primitives_masses_and_shapes(tmp_path):
     brick = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[names.index("brick")]][0]
     np.testing.assert_allclose(m.geom_friction[brick], [0.8, 0.01, 0.001])
     assert m.geom_condim[brick] == 3 and m.geom_margin[brick] == 0
+
+
+def test_textures_of_the_table_and_an_object_are_rendered(tmp_path):
+    from mjxgrasp.vision.render import render_scene
+
+    stripes = np.zeros((32, 32, 3), np.uint8)
+    stripes[:, ::8] = (250, 250, 250)
+    matplotlib.image.imsave(tmp_path / "stripes.png", stripes)
+    green = np.full((16, 16, 3), (20, 200, 40), np.uint8)
+    matplotlib.image.imsave(tmp_path / "green.png", green)
+    f = _write(tmp_path, "tex.yaml", "table: {size: [1.2, 0.8], texture: stripes.png}\n"
+               "objects:\n  - {box: [0.08, 0.08, 0.08], texture: green.png, pose: [0, 0, 0]}\n")
+    frame, *_ = render_scene(str(f), width=160, height=120, multisamples=0)
+    obj, table = frame.seg_left >= 0, frame.seg_left < 0
+    rgb = frame.left.astype(float)
+    # the box shows its green image (shaded), the table its black and white stripes
+    assert obj.sum() > 100 and np.median(rgb[obj][:, 1] - rgb[obj][:, 0]) > 40
+    grey = rgb[table].mean(1)
+    assert np.percentile(grey, 5) < 40 and np.percentile(grey, 95) > 150
 
 
 def test_dropped_objects_rest_apart_and_the_same_seed_gives_the_same_scene(tmp_path):
@@ -96,7 +116,8 @@ def test_dropped_objects_rest_apart_and_the_same_seed_gives_the_same_scene(tmp_p
 def test_a_mesh_scene_builds_with_its_stem_as_name(tmp_path):
     m = meshes.mug()
     m.export(str(tmp_path / "cup.ply"))
-    f = _write(tmp_path, "my_mug.yaml", "objects:\n  - {mesh: cup.ply, density: 2400, pose: [0, 0, 15]}\n")
+    f = _write(tmp_path, "my_mug.yaml",
+               "objects:\n  - {mesh: cup.ply, density: 2400, pose: [0, 0, 15]}\n")
     sim = build_model(str(f))
     assert sim.scene == "my_mug" and sim.object_names == ("cup",)
     assert scenes.scene_label(str(f)) == "my_mug"
@@ -113,7 +134,8 @@ def test_urdf_and_mjcf_objects(tmp_path):
       <geom type="sphere" size="0.01" pos="0 0 0.02" contype="0" conaffinity="0" rgba="1 0 0 1"/>
     </body></worldbody></mujoco>""")
     _write(tmp_path, "can.urdf", """<robot name="can"><link name="can">
-      <inertial><mass value="0.2"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
+      <inertial><mass value="0.2"/>
+        <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
       <collision><geometry><cylinder radius="0.03" length="0.1"/></geometry></collision>
     </link></robot>""")
     f = _write(tmp_path, "files.yaml", "objects:\n  - {mjcf: block.xml, pose: [0, 0, 0]}\n"
@@ -130,7 +152,8 @@ def test_urdf_and_mjcf_objects(tmp_path):
     assert sorted(int(m.geom_contype[g]) for g in bb) == [0, objects.CT_OBJECT]
     assert d.geom_xpos[bb[0]][2] == pytest.approx(0.011, abs=1e-6)  # 1 mm drop + half height
     arts = _write(tmp_path, "arm.xml", """<mujoco><worldbody><body><geom size="0.01"/>
-      <body><joint type="hinge"/><geom size="0.01" pos="0 0 0.05"/></body></body></worldbody></mujoco>""")
+      <body><joint type="hinge"/><geom size="0.01" pos="0 0 0.05"/></body></body>
+      </worldbody></mujoco>""")
     assert arts.exists()
     g = _write(tmp_path, "bad.yaml", "objects:\n  - {mjcf: arm.xml}\n")
     with pytest.raises(ValueError, match=r"objects\[0\]\.mjcf: arm.xml: an articulated"):
@@ -156,7 +179,7 @@ def test_a_calibrated_rig_renders_from_the_calibrated_poses(tmp_path):
               T).to_yaml(tmp_path / "distorted.yaml")
     g = _write(tmp_path, "dist.yaml", "rig: {calibration: distorted.yaml}\n"
                "objects:\n  - {box: [0.05, 0.05, 0.05]}\n")
-    with pytest.raises(ValueError, match=r"dist.yaml: rig.calibration: distorted.yaml: D1 is not zero"):
+    with pytest.raises(ValueError, match=r"dist.yaml: rig.calibration: distorted.yaml: D1 is not"):
         scenefile.load(g)
 
 
@@ -199,7 +222,8 @@ def test_unknown_keys_are_refused(tmp_path, capsys):
 
 
 def test_unknown_top_and_nested_keys_are_refused(tmp_path, capsys):
-    _bad(tmp_path, capsys, "objects:\n  - {box: [0.1, 0.1, 0.1]}\ntable: {colour: [1, 0, 0], legs: 4}\n",
+    _bad(tmp_path, capsys,
+         "objects:\n  - {box: [0.1, 0.1, 0.1]}\ntable: {colour: [1, 0, 0], legs: 4}\n",
          "scene.yaml: table.legs: unknown key")
 
 

@@ -26,7 +26,8 @@ def speckle(seed: int, px: int = 64) -> np.ndarray:
     for _ in range(px * px // 12):
         y, x = rng.integers(0, px, 2)
         r = int(rng.integers(1, 3))
-        img[max(0, y - r):y + r, max(0, x - r):x + r] = (96, 62, 40) if rng.random() < 0.7 else (40, 30, 24)
+        brown = rng.random() < 0.7
+        img[max(0, y - r):y + r, max(0, x - r):x + r] = (96, 62, 40) if brown else (40, 30, 24)
     return img
 
 
@@ -46,7 +47,8 @@ def main(argv=None) -> int:
         assert m.is_watertight and m.is_winding_consistent and m.volume > 0
     # OBJ without the header comment trimesh writes (it names the trimesh version)
     text = mug.export(file_type="obj", include_normals=False, include_texture=False)
-    (out / "mug.obj").write_text("\n".join(l for l in text.splitlines() if not l.startswith("#")) + "\n")
+    lines = [line for line in text.splitlines() if not line.startswith("#")]
+    (out / "mug.obj").write_text("\n".join(lines) + "\n")
     bowl.export(str(out / "bowl.stl"), file_type="stl")
     matplotlib.image.imsave(out / "speckle.png", speckle(args.seed), metadata={"Software": None})
     for f in sorted(out.iterdir()):

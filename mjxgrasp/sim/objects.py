@@ -38,6 +38,9 @@ Choices made where the papers are silent (they give no object models):
   meshes that collide small: the cup, plate, knife, box, puncher, tape and magnifier have
   none; the bottle and the canister have one each (MJX compiles a convex collider per
   distinct mesh and geom type pair).
+- Objects of scene files (your own meshes and primitives) are built by `meshes.mesh_kind`
+  with the same conventions: the mesh as given is a visual-only geom, its convex parts
+  (CoACD) collide in `GROUP_COLLISION`.
 """
 
 from __future__ import annotations

@@ -143,7 +143,8 @@ def _number(value, where: _Where, *, positive=False, minimum=None) -> float:
 
 
 def _numbers(value, where: _Where, n, *, positive=False) -> tuple:
-    if not isinstance(value, (list, tuple)) or len(value) not in ((n,) if isinstance(n, int) else n):
+    sizes = (n,) if isinstance(n, int) else n
+    if not isinstance(value, (list, tuple)) or len(value) not in sizes:
         want = n if isinstance(n, int) else " or ".join(map(str, n))
         raise where.error(f"must be a list of {want} numbers, got {value!r}")
     return tuple(_number(v, where, positive=positive) for v in value)
