@@ -103,10 +103,10 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
 
 
 def backend_name(runner: Runner) -> str:
-    """'mjx' or 'c'."""
+    """'mjx' or 'c' (a runner of neither engine's class names its own: `mjxgrasp.cluster`)."""
     from mjxgrasp.sim.backend_c import CRunner
 
-    return "c" if isinstance(runner, CRunner) else "mjx"
+    return getattr(runner, "backend", None) or ("c" if isinstance(runner, CRunner) else "mjx")
 
 
 def run_chunks(runner: Runner, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]:

@@ -6,6 +6,8 @@ combinations to test, executes each distinct grasp once in simulation and return
 By default the four grouped combinations of the paper's Table I are executed; `cues=ALL_CUES`
 executes every hypothesis of all eight (the ungrouped set of a scene holds every other set's
 hypotheses, so de-duplicated that is one pass over it: about 1.2 M grasps over the four scenes).
+With `cluster=` (a Dask client) the grasps run in MuJoCo C on its workers
+(`mjxgrasp.cluster`), through the same de-duplication and the same checkpoint.
 
 `table1_rows` and `table2_rows` turn the result into the rows of the paper's tables, in both
 units of SPEC section 4, each rate with its Wilson 95 % interval and the paper's rate beside it:
@@ -77,7 +79,8 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None,
               early_exit: bool = False, checkpoint=None, vision_noise: float | None = None,
-              sample_pairs: int | None = None) -> ErgRun:
+              sample_pairs: int | None = None, cluster=None, chunk: int | None = None,
+              nthread: int | None = None) -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
@@ -96,6 +99,13 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       sample_pairs: execute, of each ungrouped combination with more qualifying pairs, a random
         sample of this many pairs (all 8 hypotheses each; seeded by `seed`): an estimate of its
         rates at a fraction of the cost (Table I's `pairs` / `executed` then count the sample).
+      cluster: a `distributed.Client`: the grasps run in MuJoCo C on its workers, chunk by
+        chunk (`mjxgrasp.cluster.ClusterRunner`; same outcomes, same checkpoint).
+      chunk: grasps per chunk (`execute.make_runner`; on a cluster: per task, default 256).
+      nthread: C threads (of the local runner, or of each task on the cluster; default: all
+        cores, or each worker's share of its cores).
+    Raises:
+      ValueError: `cluster` with backend 'mjx'.
     """
     import time
 
@@ -104,7 +114,9 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     from mjxgrasp.sim.model import build_model
 
     cfg = geometry or default_config()
-    backend = execute.resolve_backend(backend)
+    backend = "c" if cluster is not None and backend == "auto" else execute.resolve_backend(backend)
+    if cluster is not None and backend == "mjx":
+        raise ValueError("a cluster runs MuJoCo C on its workers, not mjx")
     if primitives is None:
         from mjxgrasp.vision.extract import scene_primitives
 
@@ -121,8 +133,14 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
             if not c.startswith("gr") and n_pairs > sample_pairs:
                 pick = np.sort(rng.choice(n_pairs, sample_pairs, replace=False))
                 grasps[c] = take(g, (8 * pick[:, None] + np.arange(8)).reshape(-1))
-    runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
-                                 early_exit=early_exit)
+    if cluster is not None:
+        from mjxgrasp.cluster import CHUNK as C_CHUNK, ClusterRunner
+
+        runner = ClusterRunner(cluster, scene, sim_cfg, seed, chunk=chunk or C_CHUNK,
+                               nthread=nthread, early_exit=early_exit)
+    else:
+        runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
+                                     chunk=chunk, nthread=nthread, early_exit=early_exit)
     done, resumed = [0], []
 
     def counted(n, total):

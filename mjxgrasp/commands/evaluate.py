@@ -17,6 +17,11 @@ each process takes a contiguous block of the rows, runs it on its local devices 
 resumable `R.csv.part<k>of<n>`, and waits at a `jax.distributed` barrier; process 0 then merges
 the blocks, in order, into `R.csv`: the same file as one process writes.
 
+Cluster (`--cluster ADDRESS`, or `--workers N` for a local one). One process sends the chunks
+(`--chunk`, default 256 grasps) to the workers of a Dask scheduler, which run them in MuJoCo C
+(`mjxgrasp.cluster`), and writes them itself into the same resumable file, in order: the same
+file as one process writes; a worker lost mid-chunk only makes its chunk run again elsewhere.
+
 Resumable. Rows go to `R.csv.partial`, appended and flushed (fsync) one chunk at a time, whole
 rows in one write; when every requested row is there the file is renamed to `R.csv`. So a
 file named `R.csv` is always complete for the rows it holds, and `R.csv.partial` is work in
@@ -61,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "jax.distributed (environment: JAX_COORDINATOR_ADDRESS, "
                              "JAX_NUM_PROCESSES, JAX_PROCESS_ID): each runs its block of rows "
                              "on its own devices, process 0 merges one result file")
+    from mjxgrasp.commands import _cluster
+
+    _cluster.add_arguments(parser)  # --cluster ADDRESS, --workers N: chunks on Dask workers
 
 
 def header() -> list[str]:
@@ -122,6 +130,11 @@ def run(args: argparse.Namespace) -> int:
     sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
     warn_other_scene(sim, g, args.grasps, args.scene)
     n_req = g.m if args.limit is None else min(args.limit, g.m)
+    from mjxgrasp.commands import _cluster
+
+    if _cluster.wanted(args):  # the chunks run in MuJoCo C on Dask workers (mjxgrasp.cluster)
+        with _cluster.runner(args, cfg) as runner:
+            return evaluate_rows(args, sim, g, np.arange(n_req), args.out, runner=runner)
     if not args.distributed:
         return evaluate_rows(args, sim, g, np.arange(n_req), args.out)
     rank, size, client = init_distributed()
@@ -174,9 +187,9 @@ def merge_parts(out: str, parts: list[str]) -> None:
     say(f"merged {len(parts)} parts -> {out}")
 
 
-def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
-    `out.partial`), the work of one process."""
+    `out.partial`), the work of one process (with `runner`, default: `execute.make_runner`)."""
     import numpy as np
 
     from mjxgrasp import execute
@@ -193,8 +206,9 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
         say(f"{label}{out}: all {n_req} rows already done")
         return 0
-    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
-                                 early_exit=args.early_exit)
+    if runner is None:
+        runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
+                                     early_exit=args.early_exit)
     backend = execute.backend_name(runner)
 
     # rewrite the finished rows in order (drops torn lines), then append chunk by chunk

@@ -5,6 +5,11 @@ all eight cue combinations), executes the hypotheses of the grouped cue combinat
 and prints Table I (successes per hypothesis and per pair, paper's R_g and physical `held`).
 Writes primitives.npz, table1.csv, table2.csv and outcomes.csv under --out-dir, all at the end
 (each atomically): an interrupted run leaves the previous outputs as they were.
+
+`--cluster ADDRESS` / `--workers N`: the grasps run in MuJoCo C on the workers of a Dask
+cluster (`mjxgrasp.cluster`); with `--full` the checkpoint and the archive are the same as
+a one-process run's. The scheduler is reached (or the local cluster started) before the
+vision stage, so a bad address fails at once.
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="execute every hypothesis of all eight cue combinations (the ungrouped "
                         "ones too: ~120 000 grasps on the cup; resumable, early exit in C)")
     p.add_argument("--out-dir", default="out/run", help="where to write the CSVs (default out/run)")
+    from mjxgrasp.commands import _cluster
+
+    _cluster.add_arguments(p)  # --cluster ADDRESS, --workers N: the grasps on Dask workers
 
 
 def print_table(rows: list[dict], cols: list[str]) -> None:
@@ -48,9 +56,9 @@ def parse_cue_list(text: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp import config, execute, io, pipeline
-    from mjxgrasp.commands._common import output_dir, say
-    from mjxgrasp.results import atomic_output, write_csv
+    from mjxgrasp import config, execute, pipeline
+    from mjxgrasp.commands import _cluster
+    from mjxgrasp.commands._common import output_dir
     from mjxgrasp.sim.scenes import list_scenes
 
     if args.scene not in list_scenes():
@@ -58,10 +66,20 @@ def run(args: argparse.Namespace) -> int:
     cues = pipeline.ALL_CUES if args.full else parse_cue_list(args.cues)
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     out = output_dir("--out-dir", args.out_dir)
-    backend = execute.resolve_backend(args.backend)
+    if not _cluster.wanted(args):
+        return _run(args, cues, cfg, out, execute.resolve_backend(args.backend), None)
+    _cluster.check(args, args.backend)
+    with _cluster.client(args) as client:  # before the vision stage: a bad address fails fast
+        return _run(args, cues, cfg, out, "c", client)
 
+
+def _run(args, cues, cfg, out, backend: str, client) -> int:
     from tqdm import tqdm
 
+    from mjxgrasp import io, pipeline
+    from mjxgrasp.commands import _cluster
+    from mjxgrasp.commands._common import say
+    from mjxgrasp.results import atomic_output, write_csv
     from mjxgrasp.vision.extract import scene_primitives
 
     say(f"[1/3] rendering {args.scene} (seed {args.seed}) and extracting stereo primitives ...")
@@ -80,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
                                     geometry=cfg, primitives=prims, progress=progress,
                                     early_exit=args.full and backend == "c",
-                                    checkpoint=checkpoint)
+                                    checkpoint=checkpoint, cluster=client,
+                                    nthread=_cluster.nthread(args) if client else None)
     except KeyboardInterrupt:
         if checkpoint is None:
             raise

@@ -1,0 +1,90 @@
+"""`--cluster ADDRESS` / `--workers N`: the grasps of `evaluate` and `run` on a Dask cluster.
+
+The flags, their checks (one line naming the flag, before any work) and the client's lifetime;
+the work itself is `mjxgrasp.cluster`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("cluster (Dask distributed; MuJoCo C on the workers)")
+    g.add_argument("--cluster", metavar="ADDRESS",
+                   help="run the grasps on the workers of the Dask scheduler at ADDRESS "
+                        "(tcp://host:8786; `dask scheduler`, dask-jobqueue), chunk by chunk; "
+                        "needs `pip install 'mjxgrasp[cluster]'`")
+    g.add_argument("--workers", type=int, metavar="N",
+                   help="start a local Dask cluster of N worker processes for this command")
+    g.add_argument("--cluster-timeout", type=float, default=30.0, metavar="S",
+                   help="seconds to wait for the scheduler and for its first worker (default 30)")
+
+
+def wanted(args) -> bool:
+    return args.cluster is not None or args.workers is not None
+
+
+def check(args, backend: str) -> None:
+    """The cluster flags make sense together and `distributed` is there (ValueError)."""
+    if args.cluster is not None and args.workers is not None:
+        raise ValueError("give --cluster ADDRESS or --workers N, not both")
+    flag = "--cluster" if args.cluster is not None else "--workers"
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if not args.cluster_timeout > 0:
+        raise ValueError(f"--cluster-timeout must be > 0 s, got {args.cluster_timeout}")
+    if backend == "mjx":
+        raise ValueError(f"{flag} runs MuJoCo C on the workers: use --backend c or auto, "
+                         "not mjx")
+    if getattr(args, "distributed", False):
+        raise ValueError(f"{flag} and --distributed are two ways to spread the work: give one")
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ValueError(f"{flag} needs Dask's 'distributed' package: "
+                         "pip install 'mjxgrasp[cluster]'") from None
+
+
+@contextlib.contextmanager
+def client(args):
+    """The `distributed.Client` of --cluster or --workers (ValueError naming the flag when no
+    scheduler or worker answers within --cluster-timeout)."""
+    from mjxgrasp import cluster
+    from mjxgrasp.commands._common import say
+
+    flag = f"--cluster {args.cluster}" if args.cluster is not None else f"--workers {args.workers}"
+    if args.workers is not None:
+        say(f"starting a local Dask cluster of {args.workers} worker processes ...")
+    with contextlib.ExitStack() as stack:
+        try:
+            c = stack.enter_context(cluster.connect(args.cluster, workers=args.workers,
+                                                    timeout=args.cluster_timeout))
+        except (ConnectionError, ValueError) as e:
+            raise ValueError(f"{flag}: {e}") from None
+        say(f"Dask cluster at {c.scheduler.address}: {len(c.nthreads())} worker(s)")
+        yield c
+
+
+def nthread(args) -> int | None:
+    """C threads per task: --nthread, else a local cluster's share of this host's cores, else
+    None (each worker's share of its own cores, `mjxgrasp.cluster`)."""
+    if getattr(args, "nthread", None):
+        return args.nthread
+    if args.workers is not None:
+        return max(1, (os.cpu_count() or 1) // args.workers)
+    return None
+
+
+@contextlib.contextmanager
+def runner(args, cfg):
+    """`evaluate`'s `ClusterRunner` of --scene/--seed/--chunk/--nthread/--early-exit, the
+    flags checked first."""
+    from mjxgrasp import cluster
+
+    check(args, args.backend)
+    with client(args) as c:
+        yield cluster.ClusterRunner(c, args.scene, cfg, args.seed, chunk=args.chunk or cluster.CHUNK,
+                                    nthread=nthread(args), early_exit=args.early_exit)
