@@ -18,7 +18,8 @@ How a chunk runs:
 - The worker returns the chunk's `RolloutSummary` (the engine's raw per-grasp summary), the
   MuJoCo warnings it raised and a fingerprint of the model it built (the SHA-1 of the binary
   model, `mj_saveModel`, and the MuJoCo version). The client refuses a result whose model is
-  not its own: a worker with another MuJoCo or another mjxgrasp would give other numbers.
+  not its own (a worker with another MuJoCo or other scene definitions would give other
+  numbers; another mjxgrasp that builds the same model is not detected).
   Codes are then reduced on the client by `run_chunks`, as for a local runner.
 - Results are yielded in input order (chunks that finish early wait in memory until those
   before them are in), so the caller appends them as it would a local runner's: a chunk is
@@ -36,10 +37,12 @@ chunk neighbours and of the thread count (`backend_c`), so a cluster run's codes
 build on the same CPU architecture.
 
 Threads. A worker process with `T` task threads runs up to `T` chunks at once, each in a
-`CRunner` of `nthread` threads; by default `nthread` is the worker's share of the cores it may
-use (`os.sched_getaffinity`, which SLURM restricts, divided by `T`). The usual setup is one
-worker process per host with one task thread (`dask worker ADDR --nworkers 1 --nthreads 1`):
-each chunk then uses all of the host's cores.
+`CRunner` of `nthread` C threads, by default 1: the cluster is sized in Dask's own terms, one
+worker thread per core. Prefer processes to threads (`dask worker ADDR --nworkers 16 --nthreads
+1`, `SLURMCluster(cores=16, processes=16)`): the early exit steps grasps in Python threads,
+which share their process's GIL between `mj_step`s (2 threads on 2 cores: x1.47, README),
+and processes share nothing. A worker cannot tell how many other workers share its host, so it
+does not guess a larger `nthread` itself.
 
 `distributed` is imported only here and only when a cluster is used: the package works
 without it (`pip install 'mjxgrasp[cluster]'` adds it).
@@ -50,7 +53,6 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
-import os
 import threading
 import time
 import uuid
@@ -78,7 +80,7 @@ class WorkerSpec:
       cfg: the `SimConfig` (overrides included).
       early_exit: the C runner's early exit (`execute.make_runner`).
       chunk: grasps per `mujoco.rollout` call on the worker.
-      nthread: C threads per task; None: the worker's share of its cores (module docstring).
+      nthread: C threads per task (module docstring).
     """
 
     scene: str
@@ -86,7 +88,7 @@ class WorkerSpec:
     cfg: SimConfig
     early_exit: bool = False
     chunk: int = CHUNK
-    nthread: int | None = None
+    nthread: int = 1
 
 
 # -- on the workers -----------------------------------------------------------------------------
@@ -106,25 +108,6 @@ def model_fingerprint(mj_model) -> str:
     return hashlib.sha1(mujoco.__version__.encode() + buf.tobytes()).hexdigest()
 
 
-def _worker_threads() -> int:
-    """Task threads of the Dask worker this runs in (1 outside a worker)."""
-    try:
-        from distributed import get_worker
-
-        w = get_worker()
-    except (ImportError, ValueError):
-        return 1
-    state = getattr(w, "state", w)
-    return max(1, int(getattr(state, "nthreads", 1)))
-
-
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def worker_runner(spec: WorkerSpec):
     """The cached `(CRunner, fingerprint)` of `spec` for the calling thread (built on first use)."""
     key = (spec, threading.get_ident())
@@ -136,8 +119,7 @@ def worker_runner(spec: WorkerSpec):
     from mjxgrasp.sim.model import build_model
 
     sim = build_model(spec.scene, spec.cfg, seed=spec.seed)
-    nthread = spec.nthread or max(1, _cores() // _worker_threads())
-    entry = (CRunner(sim, nthread=nthread, chunk=spec.chunk, early_exit=spec.early_exit),
+    entry = (CRunner(sim, nthread=spec.nthread, chunk=spec.chunk, early_exit=spec.early_exit),
              model_fingerprint(sim.mj_model))
     with _LOCK:
         _RUNNERS[key] = entry
@@ -170,7 +152,7 @@ class ClusterRunner:
       cfg: `SimConfig` (default: the protocol's defaults).
       seed: scene seed.
       chunk: grasps per task (the unit of retry and of resume).
-      nthread: C threads per task on a worker (default: its share of the worker's cores).
+      nthread: C threads per task on a worker (module docstring).
       early_exit: the C early exit (`execute.make_runner`).
     Raises:
       ValueError: unknown scene, chunk < 1 or nthread < 1.
@@ -184,19 +166,19 @@ class ClusterRunner:
     backend = "c"
 
     def __init__(self, client, scene: str, cfg: SimConfig | None = None, seed: int = 0, *,
-                 chunk: int = CHUNK, nthread: int | None = None, early_exit: bool = False):
+                 chunk: int = CHUNK, nthread: int = 1, early_exit: bool = False):
         from mjxgrasp.sim.model import build_model
         from mjxgrasp.sim.protocol import default_config
 
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
-        if nthread is not None and nthread < 1:
+        if nthread < 1:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
         cfg = cfg or default_config()
         self.client = client
         self.sim = build_model(scene, cfg, seed=seed)  # the client's own copy: codes, names
         self.chunk = int(chunk)
-        self.spec = WorkerSpec(scene, int(seed), cfg, bool(early_exit), self.chunk, nthread)
+        self.spec = WorkerSpec(scene, int(seed), cfg, bool(early_exit), self.chunk, int(nthread))
         self.fingerprint = model_fingerprint(self.sim.mj_model)
         self._window = (0.0, WINDOW_MIN)
 
@@ -255,6 +237,9 @@ class ClusterRunner:
         except KilledWorker as e:
             raise RuntimeError(f"the chunk of rows {rows[0]}..{rows[1] - 1} killed every worker "
                                f"that ran it ({e}); the chunks before it are kept") from e
+        except ImportError as e:  # raised on the worker, unpickling the task
+            raise RuntimeError(f"a worker cannot import {e.name or 'mjxgrasp'} ({e}): install "
+                               "mjxgrasp and MuJoCo on every worker") from e
         if fingerprint != self.fingerprint:
             raise RuntimeError(
                 f"a worker built another model of scene {self.spec.scene!r} (seed "
@@ -294,9 +279,9 @@ def connect(address: str | None = None, *, workers: int | None = None,
             address = local.scheduler_address
         try:
             client = distributed.Client(address, timeout=timeout)
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError):
             raise ConnectionError(f"no Dask scheduler at {address} answered within "
-                                  f"{timeout:g} s ({e})") from None
+                                  f"{timeout:g} s") from None
         stack.enter_context(client)
         try:
             client.wait_for_workers(1, timeout=timeout)

@@ -102,8 +102,8 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       cluster: a `distributed.Client`: the grasps run in MuJoCo C on its workers, chunk by
         chunk (`mjxgrasp.cluster.ClusterRunner`; same outcomes, same checkpoint).
       chunk: grasps per chunk (`execute.make_runner`; on a cluster: per task, default 256).
-      nthread: C threads (of the local runner, or of each task on the cluster; default: all
-        cores, or each worker's share of its cores).
+      nthread: C threads (of the local runner, default all cores; or of each task on the
+        cluster, default 1).
     Raises:
       ValueError: `cluster` with backend 'mjx'.
     """
@@ -137,7 +137,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
         from mjxgrasp.cluster import CHUNK as C_CHUNK, ClusterRunner
 
         runner = ClusterRunner(cluster, scene, sim_cfg, seed, chunk=chunk or C_CHUNK,
-                               nthread=nthread, early_exit=early_exit)
+                               nthread=nthread or 1, early_exit=early_exit)
     else:
         runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
                                      chunk=chunk, nthread=nthread, early_exit=early_exit)

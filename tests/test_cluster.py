@@ -16,9 +16,11 @@ import numpy as np
 import pytest
 from conftest import cli_fails, grasps_of, hand_cases
 
-from mjxgrasp import cli, execute, io, pipeline, synthetic
+from mjxgrasp import cli, cluster, execute, io, pipeline, synthetic
+from mjxgrasp.cluster import ClusterRunner
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model
+from mjxgrasp.sim.protocol import default_config
 from mjxgrasp.types import concat
 
 # the plugin below is defined here: send it to the workers by value, not as `test_cluster`
@@ -27,9 +29,9 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 @pytest.fixture(scope="module")
 def client():
+    no_dashboard = dict(dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None,  # no dashboard, any free port
-                                  scheduler_kwargs={"dashboard_address": ":0"}) as lc, distributed.Client(lc) as c:
+                                  **no_dashboard) as lc, distributed.Client(lc) as c:
         yield c
 
 
@@ -72,7 +74,7 @@ def test_evaluate_on_cluster_equals_one_process(client, grasp_file, tmp_path, ca
     args = ["evaluate", "--scene", "cup", "--grasps", grasp_file, "--chunk", 16, "--early-exit",
             "--no-progress"]
     one, two = tmp_path / "one.csv", tmp_path / "two.csv"
-    assert cli.main([str(a) for a in [*args, "--backend", "c", "--nthread", 1, "--out", one]]) == 0
+    assert cli.main([str(a) for a in [*args, "--backend", "c", "--out", one]]) == 0  # all cores
     # the first 40 rows on a local cluster started by the command, resumed on `client`'s
     assert cli.main([str(a) for a in [*args, "--workers", 1, "--out", two, "--limit", 40]]) == 0
     capsys.readouterr()
@@ -88,12 +90,32 @@ def test_evaluate_on_cluster_equals_one_process(client, grasp_file, tmp_path, ca
     assert sorted(p.name for p in tmp_path.iterdir()) == ["one.csv", "two.csv"]
 
 
-def test_full_run_archive_survives_interrupt_and_killed_worker(client, tmp_path):
+@pytest.fixture(scope="module")
+def prims():
     full = synthetic.scene("cup", seed=0)
     pick = np.arange(0, full.n, 15)  # 8 primitives of the cup's edges: 28 pairs, 224 grasps
-    prims = io.make_primitives(**{k: np.asarray(getattr(full, k))[pick] for k in
-                                  ("position", "direction", "phase", "color", "xy", "theta")},
-                               viewpoint=full.viewpoint)
+    return io.make_primitives(**{k: np.asarray(getattr(full, k))[pick] for k in
+                                 ("position", "direction", "phase", "color", "xy", "theta")},
+                              viewpoint=full.viewpoint)
+
+
+def test_run_full_on_cluster_writes_the_same_archive(client, prims, tmp_path, monkeypatch):
+    import mjxgrasp.vision.extract as extract
+
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (prims, {}))  # no vision
+    run = ["run", "--scene", "cup", "--full", "--out-dir"]
+    assert cli.main([*run, str(tmp_path / "one"), "--backend", "c"]) == 0
+    assert cli.main([*run, str(tmp_path / "two"), "--cluster", client.scheduler.address]) == 0
+    a, b = np.load(tmp_path / "one" / "cup.s0.npz"), np.load(tmp_path / "two" / "cup.s0.npz")
+    assert a.files == b.files and a["code"].shape == (224,)
+    for k in a.files:
+        assert np.array_equal(a[k], b[k]), k
+    for name in ("table1.csv", "table2.csv", "outcomes.csv"):
+        assert (tmp_path / "one" / name).read_text() == (tmp_path / "two" / name).read_text()
+    assert not list((tmp_path / "two").glob("*.partial"))
+
+
+def test_full_run_archive_survives_interrupt_and_killed_worker(client, prims, tmp_path):
     kw = dict(cues=pipeline.ALL_CUES, backend="c", primitives=prims, early_exit=True, chunk=24,
               nthread=1)
     ref_ckpt = tmp_path / "one.partial"
@@ -118,8 +140,7 @@ def test_full_run_archive_survives_interrupt_and_killed_worker(client, tmp_path)
         client.unregister_worker_plugin("kill-once")
     assert run.resumed == sum(calls) > 0 and run.executed == ref.executed  # 2 chunks kept
     pid = int(marker.read_text())  # the worker that started the resumed run's chunk 1 ...
-    with pytest.raises(ProcessLookupError):
-        os.kill(pid, 0)  # ... is gone
+    assert pid not in client.run(os.getpid).values()  # ... is gone (its nanny started another)
     pipeline.save_full(tmp_path / "two.npz", run)
     a, b = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")
     assert a.files == b.files
@@ -147,9 +168,38 @@ def test_bad_cluster_flags(capsys, grasp_file, tmp_path, extra, fragment):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_without_distributed_the_flags_say_what_to_install(capsys, grasp_file, tmp_path,
+                                                           monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    cli_fails(capsys, ["evaluate", "--scene", "cup", "--grasps", grasp_file, "--out",
+                       tmp_path / "R.csv", "--workers", "2"], "--workers", "mjxgrasp[cluster]")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_run_full_unreachable_cluster_fails_before_vision(capsys, tmp_path):
     out = tmp_path / "run"
     err = cli_fails(capsys, ["run", "--scene", "cup", "--full", "--out-dir", out, "--cluster",
                              f"tcp://127.0.0.1:{_free_port()}", "--cluster-timeout", "1"],
                     "--cluster", "1 s")
     assert "rendering" not in err and not out.exists()
+
+
+def test_worker_with_another_model_is_refused(client):
+    runner = ClusterRunner(client, "cup", chunk=8, nthread=1)
+    runner.fingerprint = "a model built by another MuJoCo"
+    g = mixed_grasps(object_boxes(runner.sim), 12, seed=1)
+    with pytest.raises(RuntimeError, match="another model"):
+        execute.evaluate(runner, g)
+
+
+def test_worker_cache_builds_once_per_spec():
+    cfg = default_config()
+    a = cluster.worker_runner(cluster.WorkerSpec("cup", 0, cfg, nthread=1))
+    assert cluster.worker_runner(cluster.WorkerSpec("cup", 0, cfg, nthread=1)) is a
+    b = cluster.worker_runner(cluster.WorkerSpec("cup", 1, cfg, nthread=1))  # another seed
+    assert b is not a and b[1] != a[1]
+    assert a[1] == cluster.model_fingerprint(build_model("cup", cfg).mj_model)
+    for k in range(cluster.CACHE_SIZE):  # the oldest is dropped
+        cluster.worker_runner(cluster.WorkerSpec("cup", 0, cfg, chunk=1 + k, nthread=1))
+    assert cluster.worker_runner(cluster.WorkerSpec("cup", 0, cfg, nthread=1)) is not a
+    assert len(cluster._RUNNERS) == cluster.CACHE_SIZE

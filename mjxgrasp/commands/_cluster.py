@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,16 +67,6 @@ def client(args):
         yield c
 
 
-def nthread(args) -> int | None:
-    """C threads per task: --nthread, else a local cluster's share of this host's cores, else
-    None (each worker's share of its own cores, `mjxgrasp.cluster`)."""
-    if getattr(args, "nthread", None):
-        return args.nthread
-    if args.workers is not None:
-        return max(1, (os.cpu_count() or 1) // args.workers)
-    return None
-
-
 @contextlib.contextmanager
 def runner(args, cfg):
     """`evaluate`'s `ClusterRunner` of --scene/--seed/--chunk/--nthread/--early-exit, the
@@ -86,5 +75,6 @@ def runner(args, cfg):
 
     check(args, args.backend)
     with client(args) as c:
-        yield cluster.ClusterRunner(c, args.scene, cfg, args.seed, chunk=args.chunk or cluster.CHUNK,
-                                    nthread=nthread(args), early_exit=args.early_exit)
+        yield cluster.ClusterRunner(c, args.scene, cfg, args.seed,
+                                    chunk=args.chunk or cluster.CHUNK, nthread=args.nthread or 1,
+                                    early_exit=args.early_exit)

@@ -77,7 +77,6 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
     from tqdm import tqdm
 
     from mjxgrasp import io, pipeline
-    from mjxgrasp.commands import _cluster
     from mjxgrasp.commands._common import say
     from mjxgrasp.results import atomic_output, write_csv
     from mjxgrasp.vision.extract import scene_primitives
@@ -98,8 +97,7 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
         result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
                                     geometry=cfg, primitives=prims, progress=progress,
                                     early_exit=args.full and backend == "c",
-                                    checkpoint=checkpoint, cluster=client,
-                                    nthread=_cluster.nthread(args) if client else None)
+                                    checkpoint=checkpoint, cluster=client)
     except KeyboardInterrupt:
         if checkpoint is None:
             raise
