@@ -14,8 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("cluster (Dask distributed; MuJoCo C on the workers)")
     g.add_argument("--cluster", metavar="ADDRESS",
                    help="run the grasps on the workers of the Dask scheduler at ADDRESS "
-                        "(tcp://host:8786; `dask scheduler`, dask-jobqueue), chunk by chunk; "
-                        "needs `pip install 'mjxgrasp[cluster]'`")
+                        "(tcp://host:8786; `dask scheduler`, dask-jobqueue), chunk by chunk, "
+                        "one C thread each (evaluate: --nthread); needs "
+                        "`pip install 'mjxgrasp[cluster]'`")
     g.add_argument("--workers", type=int, metavar="N",
                    help="start a local Dask cluster of N worker processes for this command")
     g.add_argument("--cluster-timeout", type=float, default=30.0, metavar="S",
