@@ -71,9 +71,12 @@ def client(args):
 @contextlib.contextmanager
 def runner(args, cfg):
     """`evaluate`'s `ClusterRunner` of --scene/--seed/--chunk/--nthread/--early-exit, the
-    flags checked first."""
+    flags checked first; None without --cluster and --workers."""
     from mjxgrasp import cluster
 
+    if not wanted(args):
+        yield None
+        return
     check(args, args.backend)
     with client(args) as c:
         yield cluster.ClusterRunner(c, args.scene, cfg, args.seed,

@@ -167,11 +167,10 @@ def run(args: argparse.Namespace) -> int:
     n_req = g.m if args.limit is None else min(args.limit, g.m)
     from mjxgrasp.commands import _cluster
 
-    if _cluster.wanted(args):  # the chunks run in MuJoCo C on Dask workers (mjxgrasp.cluster)
+    if not args.distributed or _cluster.wanted(args):
+        # --cluster/--workers: the chunks run in MuJoCo C on Dask workers (else runner None)
         with _cluster.runner(args, cfg) as runner:
-            return evaluate_rows(args, sim, g, np.arange(n_req), args.out, runner=runner)
-    if not args.distributed:
-        evaluate_rows(args, sim, g, np.arange(n_req), rows_out)
+            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner)
         if imported is not None:
             write_dataset(args, sim, imported, rows_out)
         return 0
