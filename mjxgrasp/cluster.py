@@ -217,7 +217,7 @@ class ClusterRunner:
                 if f.key not in inflight:  # already taken (a future reported twice)
                     continue
                 i, _ = inflight.pop(f.key)
-                ready[i] = self._result(f, bounds[i])
+                ready[i] = self._result(f, i)
                 f.release()
                 while yielded in ready:
                     summary, messages = ready.pop(yielded)
@@ -229,14 +229,14 @@ class ClusterRunner:
             if inflight:  # interrupted, or a chunk failed: stop the others
                 self.client.cancel([f for _, f in inflight.values()])
 
-    def _result(self, f, rows: tuple[int, int]):
+    def _result(self, f, i: int):
         from distributed.scheduler import KilledWorker
 
         try:
             fingerprint, summary, messages = f.result()
         except KilledWorker as e:
-            raise RuntimeError(f"the chunk of rows {rows[0]}..{rows[1] - 1} killed every worker "
-                               f"that ran it ({e}); the chunks before it are kept") from e
+            raise RuntimeError(f"chunk {i} of this run killed every worker that ran it ({e}); "
+                               "the chunks before it are kept") from e
         except ImportError as e:  # raised on the worker, unpickling the task
             raise RuntimeError(f"a worker cannot import {e.name or 'mjxgrasp'} ({e}): install "
                                "mjxgrasp and MuJoCo on every worker") from e
