@@ -33,6 +33,11 @@ each process takes a contiguous block of the rows, runs it on its local devices 
 resumable `R.csv.part<k>of<n>`, and waits at a `jax.distributed` barrier; process 0 then merges
 the blocks, in order, into `R.csv`: the same file as one process writes.
 
+Cluster (`--cluster ADDRESS`, or `--workers N` for a local one). One process sends the chunks
+(`--chunk`, default 256 grasps) to the workers of a Dask scheduler, which run them in MuJoCo C
+(`mjxgrasp.cluster`), and writes them itself into the same resumable file, in order: the same
+file as one process writes; a worker lost mid-chunk only makes its chunk run again elsewhere.
+
 Resumable. Rows go to `R.csv.partial`, appended and flushed (fsync) one chunk at a time, whole
 rows in one write; when every requested row is there the file is renamed to `R.csv`. So a
 file named `R.csv` is always complete for the rows it holds, and `R.csv.partial` is work in
@@ -91,6 +96,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "jax.distributed (environment: JAX_COORDINATOR_ADDRESS, "
                              "JAX_NUM_PROCESSES, JAX_PROCESS_ID): each runs its block of rows "
                              "on its own devices, process 0 merges one result file")
+    from mjxgrasp.commands import _cluster
+
+    _cluster.add_arguments(parser)  # --cluster ADDRESS, --workers N: chunks on Dask workers
 
 
 def header() -> list[str]:
@@ -157,8 +165,12 @@ def run(args: argparse.Namespace) -> int:
     warn_wide(g, args.grasps)
     rows_out = args.out if imported is None else args.out + ".rows.csv"
     n_req = g.m if args.limit is None else min(args.limit, g.m)
-    if not args.distributed:
-        evaluate_rows(args, sim, g, np.arange(n_req), rows_out)
+    from mjxgrasp.commands import _cluster
+
+    if not args.distributed or _cluster.wanted(args):
+        # --cluster/--workers: the chunks run in MuJoCo C on Dask workers (else runner None)
+        with _cluster.runner(args, cfg) as runner:
+            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner)
         if imported is not None:
             write_dataset(args, sim, imported, rows_out)
         return 0
@@ -273,9 +285,9 @@ def merge_parts(out: str, parts: list[str]) -> None:
     say(f"merged {len(parts)} parts -> {out}")
 
 
-def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
-    `out.partial`), the work of one process."""
+    `out.partial`), the work of one process (with `runner`, default: `execute.make_runner`)."""
     import numpy as np
 
     from mjxgrasp import execute
@@ -292,8 +304,9 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
         say(f"{label}{out}: all {n_req} rows already done")
         return 0
-    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
-                                 early_exit=args.early_exit)
+    if runner is None:
+        runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
+                                     early_exit=args.early_exit)
     backend = execute.backend_name(runner)
 
     # rewrite the finished rows in order (drops torn lines), then append chunk by chunk
