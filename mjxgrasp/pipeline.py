@@ -59,6 +59,8 @@ class ErgRun:
       seconds: wall time of the execution stage [s].
       executed: number of distinct grasps simulated.
       resumed: how many of them came from a checkpoint (run before `seconds` started).
+      representative: the rule that picked the grouped combinations' pairs
+        (`erg.cues.REPRESENTATIVES`; 'centre' everywhere but the tables of the rule before).
     """
 
     scene: str
@@ -71,6 +73,7 @@ class ErgRun:
     seconds: float = 0.0
     executed: int = 0
     resumed: int = 0
+    representative: str = "centre"
 
 
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
@@ -219,7 +222,9 @@ def table1_rows(run: ErgRun) -> list[dict]:
         ega_name, ega_pairs = best_ega(g, rg)
         ref = paper.get((run.scene, cues), {})
         p_total, h_total = total.get(cues, (pairs, g.m))
-        row = dict(scene=run.scene, seed=run.seed, cues=cues, backend=run.backend, pairs=pairs,
+        row = dict(scene=run.scene, seed=run.seed, cues=cues,
+                   representative=run.representative if cues.startswith("gr") else "",
+                   backend=run.backend, pairs=pairs,
                    pairs_total=p_total, hypotheses=h_total, executed=n_ex,
                    success_rg=int(rg.sum()),
                    success_held=int(held.sum()), lifted=int((np.asarray(o.lifted) & executed).sum()),
@@ -336,15 +341,22 @@ def none_rows(n: int, pi, pj) -> np.ndarray:
 
 
 def run_from_full(full, geometry: GeometryConfig | None = None,
-                  cues: Sequence[str] = ALL_CUES) -> ErgRun:
-    """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds, without
-    physics: each cue combination's pairs are selected again on the archive's primitives and
-    their hypotheses' outcomes looked up (a grasp's pose does not depend on the thresholds).
+                  cues: Sequence[str] = ALL_CUES, representative: str = "centre") -> ErgRun:
+    """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds or another
+    representative rule (`erg.cues.REPRESENTATIVES`), without physics: each cue combination's
+    pairs are selected again on the archive's primitives and their hypotheses' outcomes looked
+    up (a grasp's pose depends on its pair only, not on the thresholds or on why the pair
+    was chosen).
+
+    Every looked-up hypothesis is checked against the same combination generated directly
+    (`erg.cues.generate`: pair, EGA and pose), and every one with a frame must have been
+    executed in the archive; anything else is a ValueError, never a silent gap.
 
     Args:
       full: a `load_full` dict or the path of an archive.
     Raises:
-      ValueError: the archive's hypotheses are not those the primitives generate.
+      ValueError: the archive's hypotheses are not those the primitives generate, or a
+        selected hypothesis is missing from it.
     """
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.types import take
@@ -364,10 +376,28 @@ def run_from_full(full, geometry: GeometryConfig | None = None,
     ctx = cue_filters.Context(prims, cfg)
     grasps, outs = {}, {}
     for c in cues:
-        sel = ctx.select(cue_filters.parse_cues(c))
+        sel = ctx.select(cue_filters.parse_cues(c), representative)
         rows = none_rows(prims.n, sel.pair_i, sel.pair_j)
         grasps[c], outs[c] = take(none, rows), take(out, rows)
+        _check_found(d["scene"], c, grasps[c], outs[c],
+                     cue_filters.generate(prims, c, cfg, ctx.rel, representative))
     counts = cue_filters.count_table(prims, cfg, ctx.rel)
     return ErgRun(scene=d["scene"], seed=d["seed"], primitives=prims, counts=counts,
-                  grasps=grasps, outcomes=outs, backend=d["backend"], executed=0)
+                  grasps=grasps, outcomes=outs, backend=d["backend"], executed=0,
+                  representative=representative)
 
+
+def _check_found(scene: str, cues: str, found: Grasps, found_out: Outcomes, want: Grasps) -> None:
+    """The hypotheses looked up in an archive are those of `want` and were executed."""
+    same = (found.m == want.m and np.array_equal(found.pair_i, want.pair_i)
+            and np.array_equal(found.pair_j, want.pair_j) and np.array_equal(found.ega, want.ega)
+            and np.allclose(found.position, want.position, rtol=0, atol=1e-6)
+            and np.allclose(found.approach, want.approach, rtol=0, atol=1e-5)
+            and np.allclose(found.normal, want.normal, rtol=0, atol=1e-5))
+    if not same:
+        raise ValueError(f"{scene} {cues}: the hypotheses looked up in the archive are not those "
+                         "the cue filters generate")
+    missing = int((np.asarray(want.valid, bool) & ~np.asarray(found_out.executed, bool)).sum())
+    if missing:
+        raise ValueError(f"{scene} {cues}: {missing} hypotheses with a frame were never executed "
+                         "in the archive")

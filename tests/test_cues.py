@@ -1,5 +1,7 @@
-"""Cue filters and counts (SPEC section 4) against independent brute-force counts."""
+"""Cue filters and counts (SPEC sections 3, 4) against independent brute-force counts, and
+the grouped representative against a float64 loop reference of its rule."""
 
+import dataclasses
 import itertools
 from math import comb
 
@@ -51,10 +53,14 @@ def test_ungrouped_counts_match_bruteforce():
 
 
 def _bruteforce_grouped(p, rel, cfg):
-    """Qualifying large-group pairs and, for each, its qualifying primitive pairs with scores."""
+    """Qualifying large-group pairs and, for each, its qualifying primitive pairs with the keys
+    of both rules (float64, loops): centre = (no plane, distance to the two centres), the
+    old cue score."""
     small = grouping.small_groups(p, rel, cfg)
     label, _ = grouping.large_groups(small, cfg.min_group_size)
     members = [[k for k in row if k >= 0] for row in small]
+    pos = np.asarray(p.position, np.float64)
+    centre = {g: pos[label == g].mean(axis=0) for g in set(label.tolist()) if g >= 0}
     out = {c: {} for c in ("gr", "gr+pl", "gr+col", "gr+pl+col")}
     for i, j in itertools.combinations(range(p.n), 2):
         if label[i] < 0 or label[j] < 0 or label[i] == label[j]:
@@ -62,31 +68,130 @@ def _bruteforce_grouped(p, rel, cfg):
         cop = min(rel.cop[a, b] for a in members[i] for b in members[j])
         coc = min(rel.coc[a, b] for a in members[i] for b in members[j])
         key = (min(label[i], label[j]), max(label[i], label[j]))
+        dist = (np.sqrt(np.sum((pos[i] - centre[label[i]]) ** 2))
+                + np.sqrt(np.sum((pos[j] - centre[label[j]]) ** 2)))
         for cues, q in out.items():
             if "pl" in cues and not (cop >= cfg.cop_min and rel.plane_ok[i, j]):
                 continue
             if "col" in cues and not coc >= cfg.coc_min:
                 continue
-            q.setdefault(key, []).append(((i, j), rel.plane_ok[i, j] + (cop + coc) / 4))
+            q.setdefault(key, []).append(((i, j), (not rel.plane_ok[i, j], dist),
+                                          rel.plane_ok[i, j] + (cop + coc) / 4))
     return out
+
+
+def _reference_pick(cands, rule):
+    if rule == "centre":
+        return min(cands, key=lambda c: (c[1], c[0]))[0]
+    best = max(s for _, _, s in cands)
+    return min(ij for ij, _, s in cands if s == best)
+
+
+def _assert_matches_bruteforce(p, rel, cfg=CFG):
+    brute = _bruteforce_grouped(p, rel, cfg)
+    table = {c: (pairs, hyps) for c, pairs, hyps in H.count_table(p, cfg, rel=rel)}
+    for cues, q in brute.items():
+        assert table[cues] == (len(q), 8 * len(q)), cues
+        for rule in H.REPRESENTATIVES:
+            sel = H.select(p, cues, cfg, rel=rel, representative=rule)
+            assert sel.pairs == len(q)
+            for i, j, gi, gj in zip(sel.pair_i, sel.pair_j, sel.group_i, sel.group_j):
+                assert (i, j) == _reference_pick(q[(min(gi, gj), max(gi, gj))], rule), (cues, rule)
+    return brute
 
 
 @pytest.mark.parametrize("scene", ["cup+box"])
 def test_grouped_counts_and_representatives_match_bruteforce(scene):
     p = synthetic.scene(scene, seed=2)
-    rel = to_numpy(relations(p, CFG))
-    brute = _bruteforce_grouped(p, rel, CFG)
-    table = {c: (pairs, hyps) for c, pairs, hyps in H.count_table(p, CFG, rel=rel)}
-    for cues, q in brute.items():
-        assert table[cues] == (len(q), 8 * len(q)), cues
-        sel = H.select(p, cues, CFG, rel=rel)
-        assert sel.pairs == len(q)
-        for i, j, gi, gj in zip(sel.pair_i, sel.pair_j, sel.group_i, sel.group_j):
-            cands = q[(min(gi, gj), max(gi, gj))]
-            best = max(s for _, s in cands)
-            first_best = min(ij for ij, s in cands if s == best)
-            assert (i, j) == first_best
+    brute = _assert_matches_bruteforce(p, to_numpy(relations(p, CFG)))
     assert len(brute["gr+pl+col"]) < len(brute["gr"])  # the cues do filter
+
+
+@pytest.mark.parametrize("scene,seed", [("box", 3), ("cup", 4), ("box+cup+plate", 5)])
+def test_representative_is_the_stated_rule(scene, seed):
+    """The representative against the float64 loop reference, on noisy synthetic scenes with
+    a random fifth of the pairs made plane-less (so the plane_ok preference is exercised)."""
+    rng = np.random.default_rng(seed)
+    p = synthetic.scene(scene, seed=seed, pos_sigma=0.002, color_sigma=0.1)
+    rel = to_numpy(relations(p, CFG))
+    drop = np.triu(rng.random(rel.plane_ok.shape) < 0.2, 1)
+    rel = dataclasses.replace(rel, plane_ok=rel.plane_ok & ~(drop | drop.T))
+    _assert_matches_bruteforce(p, rel)
+    sel = H.select(p, "gr", CFG, rel=rel)
+    # a group pair with a plane-less cross pair nearest its centres still gets a plane
+    dist = H.Context(p, CFG, rel).centre_distance
+    assert rel.plane_ok[sel.pair_i, sel.pair_j].all()
+    assert np.isfinite(dist[sel.pair_i]).all() and np.isfinite(dist[sel.pair_j]).all()
+
+
+def _permuted(rel, rng, names):
+    """`rel` with the values of `names` shuffled among the pairs (kept symmetric)."""
+    n = rel.cop.shape[0]
+    iu = np.triu_indices(n, 1)
+    out = {}
+    for name in names:
+        v = np.asarray(getattr(rel, name)).copy()
+        vals = v[iu][rng.permutation(iu[0].size)]
+        v[iu], v[iu[1], iu[0]] = vals, vals
+        out[name] = v
+    return dataclasses.replace(rel, **out)
+
+
+def _pairs(sel):
+    return list(zip(sel.pair_i.tolist(), sel.pair_j.tolist()))
+
+
+def test_gr_uses_no_relation_value():
+    """Permuting the co-planarity and co-colority values (plane_ok and collinearity kept)
+    leaves `gr` as it is; the old cue score does move with them (the test can fail)."""
+    p = synthetic.scene("cup+box", seed=1)
+    rel = to_numpy(relations(p, CFG))
+    other = _permuted(rel, np.random.default_rng(0), ("cop", "coc"))
+    gr = H.parse_cues("gr")
+    assert _pairs(H.Context(p, CFG, other).select(gr)) == _pairs(H.Context(p, CFG, rel).select(gr))
+    old = [_pairs(H.Context(p, CFG, r).select(gr, "cue_score")) for r in (rel, other)]
+    assert old[0] != old[1]
+
+
+def test_colours_do_not_move_gr_nor_gr_pl():
+    """Shuffling the primitives' colours (relations recomputed) leaves `gr` and `gr+pl`
+    unchanged, representatives included; `gr+col` does change (the colours do matter)."""
+    p = synthetic.scene("box+cup+plate", seed=0)
+    rng = np.random.default_rng(1)
+    shuffled = dataclasses.replace(p, color=np.asarray(p.color)[rng.permutation(p.n)])
+    a, b = H.Context(p, CFG), H.Context(shuffled, CFG)
+    np.testing.assert_array_equal(a.rel.cop, b.rel.cop)
+    assert not np.array_equal(a.rel.coc, b.rel.coc)
+    for cues in ("gr", "gr+pl"):
+        c = H.parse_cues(cues)
+        assert _pairs(a.select(c)) == _pairs(b.select(c)), cues
+    col = H.parse_cues("gr+col")
+    assert _pairs(a.select(col)) != _pairs(b.select(col))
+    old = H.parse_cues("gr+pl")
+    assert _pairs(a.select(old, "cue_score")) != _pairs(b.select(old, "cue_score"))
+
+
+def test_richer_cues_keep_grs_representative_where_it_passes():
+    """gr -> gr+pl -> gr+pl+col differ only by the filters: a group pair whose `gr`
+    representative passes a richer combination's filters keeps it there."""
+    p = synthetic.scene("box+cup+plate", seed=2)
+    ctx = H.Context(p, CFG)
+    cop_g, coc_g = ctx.group_min
+    base = ctx.select(H.parse_cues("gr"))
+    kept = 0
+    for cues in ("gr+pl", "gr+col", "gr+pl+col"):
+        c = H.parse_cues(cues)
+        sel = ctx.select(c)
+        rich = dict(zip(zip(sel.group_i.tolist(), sel.group_j.tolist()), _pairs(sel)))
+        for gi, gj, (i, j) in zip(base.group_i.tolist(), base.group_j.tolist(), _pairs(base)):
+            ok = ((not c.pl or (cop_g[i, j] >= CFG.cop_min and ctx.rel.plane_ok[i, j]))
+                  and (not c.col or coc_g[i, j] >= CFG.coc_min))
+            if ok:
+                assert rich[(gi, gj)] == (i, j), cues
+                kept += 1
+            else:
+                assert rich.get((gi, gj)) != (i, j)
+    assert kept > 0
 
 
 def test_generate_is_pair_major_8_per_pair():

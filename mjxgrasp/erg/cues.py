@@ -15,10 +15,28 @@ Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.
   needs plane_ok(i, j)). A pair of large groups qualifies when one of its primitive pairs does;
   it yields one representative primitive pair (so one hypothesis of each EGA kind per group
   pair), and Table I's "tested" column is the number of qualifying group pairs.
-  Representative: among the qualifying primitive pairs of the group pair, the one with the
-  highest score = plane_ok + (cop_g + coc_g) / 4 (cop_g, coc_g the small-group minima, whether
-  or not the cue is active): a pair that defines a plane first, then the most coplanar and
-  cocolour one; ties go to the smallest (i, j) in row-major order. Reported with i < j.
+- Representative (SPEC section 3: chosen by no relation the cue combination leaves out). Among
+  the qualifying primitive pairs (i, j) of the group pair (A, B), i in A, j in B, the rule is
+  the same for every combination and is geometry only, so a combination's filters are the only
+  thing that changes it:
+    1. pairs that define a grasp plane (`plane_ok`) first;
+    2. then the smallest |Lambda_i - c_A| + |Lambda_j - c_B|, c_G the mean 3D position of all
+       primitives of the large group G (its centre, whatever the cues): the cross pair nearest
+       the two groups' centres;
+    3. ties to the smallest (i, j) (i < j) in row-major order. Reported with i < j.
+  Why `plane_ok` may come first under `gr` alone: it is not the co-planarity relation (the value
+  cop compared with cop_min) but whether the pair has a plane at all (both primitives on the
+  line joining them: no plane, SPEC section 2); such a pair gives 8 hypotheses with no frame
+  (`valid` False, `egas`), i.e. no grasp. So the representative is a pair that is a grasp
+  whenever the group pair has one. Consequences, tested in tests/test_cues.py: permuting the
+  cop and coc values (plane_ok kept) leaves `gr` unchanged, shuffling the primitives' colours
+  leaves `gr` and `gr+pl` unchanged, and where `gr`'s representative passes a richer
+  combination's filters it is that combination's representative too, so `gr -> gr+pl ->
+  gr+pl+col` differ only by the filters added.
+  `representative="cue_score"` gives the rule used before (issue 18): the highest
+  plane_ok + (cop_g + coc_g) / 4 whether or not pl or col is active, which made `gr` use
+  co-planarity and co-colority; it is kept only to show what the change did
+  (`experiments/erg_tables.py` writes the tables of both).
 """
 
 from __future__ import annotations
@@ -36,6 +54,7 @@ from mjxgrasp.types import Grasps, Groups, Primitives3D, Relations
 
 CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
 _PARTS = ("gr", "pl", "col")
+REPRESENTATIVES = ("centre", "cue_score")  # the rule of the module docstring, the one before
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,6 +107,7 @@ class Context:
         self.rel = to_numpy(rel if rel is not None else relations(prims, cfg))
         self._groups = None
         self._gmin = None
+        self._cdist = None
 
     @property
     def groups(self) -> Groups:
@@ -103,7 +123,23 @@ class Context:
                           grouping.group_min(self.rel.coc, small))
         return self._gmin
 
-    def select(self, cues: Cues) -> Selection:
+    @property
+    def centre_distance(self) -> np.ndarray:
+        """(N,) float64: |Lambda_i - c_G| for i in large group G (inf outside the groups)."""
+        if self._cdist is None:
+            label = self.groups.large
+            pos = np.asarray(self.prims.position, dtype=np.float64)
+            dist = np.full(label.shape, np.inf)
+            for g in range(self.groups.n_groups):
+                m = label == g
+                dist[m] = np.linalg.norm(pos[m] - pos[m].mean(axis=0), axis=1)
+            self._cdist = dist
+        return self._cdist
+
+    def select(self, cues: Cues, representative: str = "centre") -> Selection:
+        if representative not in REPRESENTATIVES:
+            raise ValueError(f"unknown representative {representative!r}; "
+                             f"valid: {', '.join(REPRESENTATIVES)}")
         cfg, rel = self.cfg, self.rel
         n = rel.cop.shape[0]
         upper = np.triu(np.ones((n, n), dtype=bool), k=1)
@@ -127,12 +163,18 @@ class Context:
         if pi.size == 0:
             e = np.zeros(0, dtype=np.int64)
             return Selection(e, e.copy(), e.copy(), e.copy())
-        score = rel.plane_ok[pi, pj] + (np.minimum(cop_g[pi, pj], 1.0) + np.minimum(coc_g[pi, pj], 1.0)) / 4
+        plane = rel.plane_ok[pi, pj]
+        if representative == "centre":
+            dist = self.centre_distance
+            keys = (-plane.astype(np.int8), dist[pi] + dist[pj])  # plane first, then nearest
+        else:
+            score = plane + (np.minimum(cop_g[pi, pj], 1.0) + np.minimum(coc_g[pi, pj], 1.0)) / 4
+            keys = (-score,)
         gi, gj = label[pi], label[pj]
         lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
         key = lo * (self.groups.n_groups + 1) + hi
         rank = np.arange(pi.size)  # row-major position: tie break
-        order = np.lexsort((rank, -score, key))
+        order = np.lexsort((rank, *keys[::-1], key))
         first = np.ones(order.size, dtype=bool)
         first[1:] = key[order][1:] != key[order][:-1]
         pick = order[first]  # one per group pair, sorted by (lo, hi)
@@ -141,10 +183,10 @@ class Context:
 
 
 def select(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None = None,
-           rel: Relations | None = None) -> Selection:
+           rel: Relations | None = None, representative: str = "centre") -> Selection:
     """The qualifying primitive pairs of one cue combination."""
     cues = parse_cues(cues) if isinstance(cues, str) else cues
-    return Context(prims, cfg or default_config(), rel).select(cues)
+    return Context(prims, cfg or default_config(), rel).select(cues, representative)
 
 
 def count_table(prims: Primitives3D, cfg: GeometryConfig | None = None,
@@ -159,8 +201,8 @@ def count_table(prims: Primitives3D, cfg: GeometryConfig | None = None,
 
 
 def generate(prims: Primitives3D, cues: str | Cues, cfg: GeometryConfig | None = None,
-             rel: Relations | None = None) -> Grasps:
+             rel: Relations | None = None, representative: str = "centre") -> Grasps:
     """The hypotheses of one cue combination: 8 per qualifying pair, pair-major (NumPy)."""
     cfg = cfg or default_config()
-    sel = select(prims, cues, cfg, rel)
+    sel = select(prims, cues, cfg, rel, representative)
     return frames.to_numpy(ega_mod.egas(prims, sel.pair_i, sel.pair_j, cfg))
