@@ -80,7 +80,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None,
               early_exit: bool = False, checkpoint=None, vision_noise: float | None = None,
-              sample_pairs: int | None = None) -> ErgRun:
+              sample_pairs: int | None = None, representative: str = "centre") -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
@@ -99,6 +99,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       sample_pairs: execute, of each ungrouped combination with more qualifying pairs, a random
         sample of this many pairs (all 8 hypotheses each; seeded by `seed`): an estimate of its
         rates at a fraction of the cost (Table I's `pairs` / `executed` then count the sample).
+      representative: the grouped combinations' rule (`erg.cues.REPRESENTATIVES`).
     """
     import time
 
@@ -114,7 +115,8 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
         kw = {} if vision_noise is None else {"noise": vision_noise}
         primitives, _ = scene_primitives(scene, seed=seed, **kw)
     counts = cue_filters.count_table(primitives, cfg)
-    grasps = {c: cue_filters.generate(primitives, c, cfg) for c in cues}
+    grasps = {c: cue_filters.generate(primitives, c, cfg, representative=representative)
+              for c in cues}
     if sample_pairs is not None:
         from mjxgrasp.types import take
 
@@ -138,7 +140,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
                                   on_resume=resumed.append)
     return ErgRun(scene=scene, seed=seed, primitives=primitives, counts=counts, grasps=grasps,
                   outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
-                  executed=done[0], resumed=resumed[0])
+                  executed=done[0], resumed=resumed[0], representative=representative)
 
 
 # -- tables ----------------------------------------------------------------------------------

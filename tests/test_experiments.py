@@ -134,3 +134,113 @@ def test_erg_variation_summary_and_paired_steps(tmp_path):
     assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
     assert int(step["positive_seeds"]) == int((d > 0).sum()) == 2
     assert _main("erg_variation.py")(["--seed0", str(tmp_path / "missing.csv")]) == 2
+
+
+def _synthetic_archive(path, seed=0):
+    """A full-run archive of the synthetic cup with random outcomes (no physics)."""
+    import numpy as np
+
+    from mjxgrasp import synthetic
+    from mjxgrasp.erg import cues
+    from mjxgrasp.pipeline import ErgRun, save_full
+    from mjxgrasp.types import Outcomes
+
+    prims = synthetic.scene("cup", seed=1)
+    none = cues.generate(prims, "none")
+    rng = np.random.default_rng(seed)
+    code = rng.choice([0, 1, 2], none.m, p=[0.3, 0.6, 0.1])
+    held = (code == 0) & (rng.random(none.m) < 0.7)
+    out = Outcomes(code=code, held=held, lifted=held, rise=np.zeros(none.m),
+                   opening=np.zeros(none.m), object_index=np.full(none.m, -1),
+                   executed=np.ones(none.m, bool), steps=np.full(none.m, 150))
+    save_full(path, ErgRun(scene="cup", seed=0, primitives=prims, counts=[],
+                           grasps={"none": none}, outcomes={"none": out}, backend="c"))
+    return prims, none, code, held
+
+
+def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
+    """--from-full: table1.csv (current rule) and table1_old.csv (the old cue score) count the
+    outcomes of each rule's representatives, found by (pair, EGA) in the archive; an archive
+    where a selected hypothesis was never executed is an error, not a smaller table."""
+    import numpy as np
+
+    from mjxgrasp.erg import cues
+    from mjxgrasp.pipeline import TABLE1_CUES, load_full
+
+    (tmp_path / "full").mkdir()
+    path = tmp_path / "full" / "cup.s0.npz"
+    prims, none, code, held = _synthetic_archive(path)
+    key = {(int(a), int(b), int(e)): k for k, (a, b, e) in
+           enumerate(zip(none.pair_i, none.pair_j, none.ega))}
+    args = ["--from-full", "--scenes", "cup", "--out-dir", str(tmp_path)]
+    assert _main("erg_tables.py")(args) == 0
+    for name, rule in (("table1.csv", "centre"), ("table1_old.csv", "cue_score")):
+        rows = {r["cues"]: r for r in _rows(tmp_path / name)}
+        assert set(TABLE1_CUES) <= set(rows)
+        for c in TABLE1_CUES:
+            g = cues.generate(prims, c, representative=rule)
+            idx = [key[(int(a), int(b), int(e))] for a, b, e in zip(g.pair_i, g.pair_j, g.ega)]
+            assert rows[c]["representative"] == rule
+            assert int(rows[c]["hypotheses"]) == g.m > 0
+            assert int(rows[c]["success_rg"]) == int((code[idx] == 0).sum())
+            assert int(rows[c]["success_held"]) == int(held[idx].sum())
+    new = {r["cues"]: r for r in _rows(tmp_path / "table1.csv")}
+    old = {r["cues"]: r for r in _rows(tmp_path / "table1_old.csv")}
+    assert any(new[c]["success_rg"] != old[c]["success_rg"] for c in TABLE1_CUES)
+    # a hole in the archive where the gr representative sits
+    d = load_full(path)
+    g = cues.generate(prims, "gr")
+    hole = key[(int(g.pair_i[0]), int(g.pair_j[0]), int(g.ega[0]))]
+    z = dict(np.load(path))
+    z["code"] = z["code"].copy()
+    z["code"][hole] = -1
+    np.savez_compressed(path, **z)
+    assert d["primitives"].n == prims.n
+    before = (tmp_path / "table1.csv").read_text()
+    capsys.readouterr()
+    assert _main("erg_tables.py")(args) == 2
+    assert "never executed in the archive" in capsys.readouterr().err
+    assert (tmp_path / "table1.csv").read_text() == before
+
+
+@pytest.fixture(scope="module")
+def old_tables(tmp_path_factory):
+    """The cup's grouped tables under the rule before issue 18, executed (C backend)."""
+    out = tmp_path_factory.mktemp("erg_old")
+    assert _main("erg_tables.py")(["--scenes", "cup", "--backend", "c", "--representative",
+                                   "cue_score", "--out-dir", str(out)]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_regroup_equals_a_direct_run(tables, old_tables, tmp_path):
+    """--regroup on the old rule's folder (reusing its outcomes, executing only the new
+    hypotheses, re-executing some stored ones) gives the tables a direct run of the current
+    rule gives, and keeps the old ones as table1_old / outcomes_old."""
+    import shutil
+
+    for f in ("table1.csv", "table2.csv", "outcomes.csv"):
+        shutil.copy(old_tables / f, tmp_path / f)
+    args = ["--regroup", "--scenes", "cup", "--seeds", "0", "--backend", "c", "--verify", "16",
+            "--out-dir", str(tmp_path)]
+    assert _main("erg_tables.py")(args) == 0
+    keys = ("cues", "representative", "pairs", "hypotheses", "executed", "success_rg",
+            "success_held", "pairs_success_rg", "best_ega", "n_R_fe")
+    got, want = _rows(tmp_path / "table1.csv"), _rows(tables / "table1.csv")
+    assert [{k: r[k] for k in keys} for r in got] == [{k: r[k] for k in keys} for r in want]
+    # the object under the fingers too, except after an early contact: --regroup stops those
+    # grasps there (early exit, as the variation's runs did), the direct run goes on
+    cols = ("cues", "row", "pair_i", "pair_j", "ega", "code", "held", "object")
+    pick = lambda r: {k: r[k] for k in cols if k != "object" or r["code"] != "R_fe"}  # noqa: E731
+    assert ([pick(r) for r in _rows(tmp_path / "outcomes.csv")]
+            == [pick(r) for r in _rows(tables / "outcomes.csv")])
+    old = _rows(tmp_path / "table1_old.csv")
+    assert [r["success_rg"] for r in old] == [r["success_rg"] for r in _rows(old_tables / "table1.csv")]
+    assert {r["representative"] for r in old} == {"cue_score"}
+    meta = json.loads((tmp_path / "table1.meta.json").read_text())["runs"][-1]["config"]
+    assert meta["regroup"][0]["verified"] == 16 and meta["regroup"][0]["executed"] > 0
+    # a second call reuses the folder's rollouts and writes the same table
+    before = (tmp_path / "table1.csv").read_text()
+    assert _main("erg_tables.py")(args) == 0
+    assert (tmp_path / "table1.csv").read_text() == before
+    assert _main("erg_tables.py")(args[:-1] + [str(tmp_path / "nowhere")]) == 2
