@@ -133,6 +133,23 @@ def test_erg_variation_summary_and_paired_steps(tmp_path):
     d = np.array([b - a for a, b in rates.values()])
     assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
     assert int(step["positive_seeds"]) == int((d > 0).sum()) == 2
+    assert "diff_rg_mean_old" not in step  # no old tables beside the tables
+    # the grouped rows of the rule before (table1_old.csv beside both tables): *_old columns
+    for name, seeds in (("a", [0]), ("b", [1, 2])):
+        (tmp_path / name).mkdir()
+        write(tmp_path / name / "table1.csv", seeds)
+    rates.update({0: (0.30, 0.10), 1: (0.30, 0.20), 2: (0.30, 0.40)})
+    write(tmp_path / "a" / "table1_old.csv", [0])
+    write(tmp_path / "b" / "table1_old.csv", [1, 2])
+    assert _main("erg_variation.py")(["--seed0", str(tmp_path / "a" / "table1.csv"),
+                                      "--seeds-table", str(tmp_path / "b" / "table1.csv"),
+                                      "--out-dir", str(tmp_path / "b")]) == 0
+    (step,) = [r for r in _rows(tmp_path / "b" / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
+    assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
+    assert float(step["diff_rg_mean_old"]) == pytest.approx((-0.2 - 0.1 + 0.1) / 3, abs=1e-4)
+    assert int(step["positive_seeds_old"]) == 1
+    gr = {r["cues"]: r for r in _rows(tmp_path / "b" / "summary.csv")}["gr"]
+    assert float(gr["rate_rg_mean_old"]) == pytest.approx(0.30, abs=1e-4)
     assert _main("erg_variation.py")(["--seed0", str(tmp_path / "missing.csv")]) == 2
 
 
