@@ -12,8 +12,12 @@ primitives a stereo system finds, so they carry over to this system's primitives
   to the paper's over the four scenes (sum of |log(ours / paper)|); the paper's grouped counts
   do depend on the number of primitives, but theirs (108-482) and ours (140-342) are alike.
 
-Geometry only (vision + relations), no physics. Writes results/erg/threshold_fit.csv (one row
-per scene and parameter, plus the chosen default) with its meta file.
+Geometry only (vision + relations), no physics: no grasp outcome enters the fit (issue 18
+asked). It is fitted on the four evaluated ERG scenes because the paper's counts exist for
+those scenes only; what it matches there is counts (the evaluated quantity of Table II, not of
+Table I). Success against each threshold is shown afterwards, not used
+(`threshold_sweep.py`). Writes results/erg/threshold_fit.csv (one row per scene and
+parameter, plus the chosen default) with its meta file.
 
     python experiments/threshold_fit.py [--scenes cup]
 """

@@ -261,3 +261,32 @@ def test_regroup_equals_a_direct_run(tables, old_tables, tmp_path):
     assert _main("erg_tables.py")(args) == 0
     assert (tmp_path / "table1.csv").read_text() == before
     assert _main("erg_tables.py")(args[:-1] + [str(tmp_path / "nowhere")]) == 2
+
+
+def test_tip_extension_model_choice_and_bad_input(tmp_path, capsys):
+    """The tip value moves the fingertips (and only for that build); the rule picks the most
+    held over the selection scenes' gr rows, never an evaluation row; bad flags exit 2."""
+    import mujoco
+    import numpy as np
+
+    mod = runpy.run_path(str(ROOT / "experiments" / "tip_extension.py"))
+    from mjxgrasp.sim import gripper as G
+
+    for tip in (0.0, 0.025):
+        m = mod["model_with_tip"]("cup", 0, tip).mj_model
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "finger_l_geom")
+        np.testing.assert_allclose(m.geom_pos[g][2] + m.geom_size[g][2], tip, atol=1e-12)
+    assert G.TIP_EXT == 0.010
+    rows = [dict(split=s, tip_ext=t, cues=c, hypotheses=100, executed=100, success_rg=rg,
+                 held=h) for s, t, c, rg, h in (
+        ("select", 0.0, "gr", 30, 10), ("select", 0.01, "gr", 20, 15),
+        ("select", 0.02, "gr", 40, 12), ("select", 0.02, "gr+pl", 90, 90),
+        ("evaluation", 0.0, "gr", 99, 99))]
+    chosen = [r for r in mod["choose"](rows, 0.01) if r["chosen"]]
+    assert [(r["split"], r["tip_ext"], r["cues"]) for r in chosen] == [("select", 0.01, "gr")]
+    main = mod["main"]
+    for bad, msg in ((["--tips", "0.2"], "--tips"), (["--seeds", "3"], "--seeds"),
+                     (["--full-dir", str(tmp_path)], "no such archive")):
+        assert main(bad + ["--out", str(tmp_path / "t.csv")]) == 2
+        assert msg in capsys.readouterr().err
+    assert not (tmp_path / "t.csv").exists()
