@@ -1,11 +1,12 @@
-"""The execution stage: grasps -> outcomes, in MJX or in MuJoCo's C engine.
+"""The execution stage: grasps -> outcomes, in MJX, in MuJoCo's C engine or in MuJoCo Warp.
 
 Everything that executes grasps goes through this module: commands, the pipeline, experiments
 and benchmarks.
 
-- `Runner` is the protocol both engines implement (`mjxgrasp.sim.backend_mjx.MJXRunner`,
-  `mjxgrasp.sim.backend_c.CRunner`): a `sim`, a `chunk` size and
-  `stream(grasps) -> (start, stop, RolloutSummary)` over grasps that are all valid.
+- `Runner` is the protocol every engine implements (`mjxgrasp.sim.backend_mjx.MJXRunner`,
+  `mjxgrasp.sim.backend_c.CRunner`, `mjxgrasp.sim.backend_warp.WarpRunner`): a `sim`, a
+  `chunk` size and `stream(grasps) -> (start, stop, RolloutSummary)` over grasps that are all
+  valid.
 - `make_runner(sim, backend)` picks the engine and its device-aware defaults (below).
 - `run_chunks(runner, grasps)` streams `(start, stop, Outcomes)` over consecutive input rows:
   invalid rows (`valid == False`) are never simulated (code -1, `executed == False`), valid
@@ -22,6 +23,9 @@ Backend defaults (`make_runner`):
   mjx   chunk 4096 grasps on an accelerator, 128 on a CPU (run in vmaps of 32: larger vmaps
         can hang XLA:CPU, see `backend_mjx`).
   c     chunk 256 grasps per `mujoco.rollout` call, threads = all cores.
+  warp  MuJoCo Warp (the optional `warp` extra; never picked by auto): Warp's preferred device
+        (the first GPU, else the CPU), chunk 4096 worlds on a GPU, 64 on the CPU; no early
+        exit, float32 (capabilities: `backend_warp`'s module constants).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from mjxgrasp.sim import outcomes
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.types import Grasps, Outcomes, RolloutSummary, concat, take
 
-BACKENDS = ("auto", "mjx", "c")
+BACKENDS = ("auto", "mjx", "c", "warp")
 MJX_CHUNK_ACCELERATOR = 4096
 MJX_CHUNK_CPU = 128
 C_CHUNK = 256
@@ -60,7 +64,7 @@ def accelerator() -> bool:
 
 
 def resolve_backend(backend: str) -> str:
-    """'auto' -> 'mjx' when JAX has an accelerator, else 'c'; 'mjx' and 'c' unchanged."""
+    """'auto' -> 'mjx' when JAX has an accelerator, else 'c'; the others unchanged."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     if backend != "auto":
@@ -70,12 +74,13 @@ def resolve_backend(backend: str) -> str:
 
 def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
                 nthread: int | None = None, devices=None, early_exit: bool = False) -> Runner:
-    """The executor of `sim` on `backend` ('auto', 'mjx' or 'c'), with the defaults above.
+    """The executor of `sim` on `backend` ('auto', 'mjx', 'c' or 'warp'), with the defaults above.
 
     Args:
       sim: the compiled scene (`mjxgrasp.sim.model.build_model`).
-      backend: 'auto', 'mjx' or 'c'.
-      chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
+      backend: 'auto', 'mjx', 'c' or 'warp'.
+      chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call; Warp:
+        the worlds of one Warp `Data`).
       nthread: C threads (default: all cores).
       devices: MJX devices to shard over (default: all local devices).
       early_exit: stop grasps decided by an early contact (R_fe; they lift nothing). C: each
@@ -84,7 +89,8 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         runs to the end of the settle phase (`steps` = its end), then only the undecided ones
         go on, gathered into smaller batches (`backend_mjx`).
     Raises:
-      ValueError: unknown backend, chunk < 1 or nthread < 1.
+      ValueError: unknown backend, chunk < 1 or nthread < 1; 'warp' without MuJoCo Warp
+        installed or with early_exit.
     """
     backend = resolve_backend(backend)
     if chunk is not None and chunk < 1:
@@ -96,6 +102,14 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
 
         default = MJX_CHUNK_ACCELERATOR if accelerator() else MJX_CHUNK_CPU
         return MJXRunner(sim, chunk=chunk or default, devices=devices, early_exit=early_exit)
+    if backend == "warp":
+        from mjxgrasp.sim import backend_warp
+
+        if early_exit and not backend_warp.EARLY_EXIT:
+            raise ValueError("backend 'warp' has no early exit")
+        if not backend_warp.available():
+            raise ValueError(f"backend 'warp' needs MuJoCo Warp: {backend_warp.INSTALL}")
+        return backend_warp.WarpRunner(sim, chunk=chunk)
     from mjxgrasp.sim.backend_c import CRunner
 
     return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK,
@@ -103,9 +117,12 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
 
 
 def backend_name(runner: Runner) -> str:
-    """'mjx' or 'c'."""
+    """'mjx', 'c' or 'warp'."""
     from mjxgrasp.sim.backend_c import CRunner
+    from mjxgrasp.sim.backend_warp import WarpRunner
 
+    if isinstance(runner, WarpRunner):
+        return "warp"
     return "c" if isinstance(runner, CRunner) else "mjx"
 
 

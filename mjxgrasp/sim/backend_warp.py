@@ -70,6 +70,7 @@ def import_warp():
         import warp
     except ImportError as e:
         raise ImportError(f"the warp backend needs MuJoCo Warp: {INSTALL} ({e})") from e
+    warp.config.quiet = True  # no banner, no line per module loaded on stdout
     return warp, mujoco_warp
 
 
