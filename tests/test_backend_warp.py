@@ -86,14 +86,16 @@ def test_mixed_codes_and_physical_success_agree_with_c(results):
 
 @pytest.mark.slow
 @needs_warp
-def test_graph_replay_over_padded_chunks_gives_the_eager_codes(results):
-    """One captured protocol step replayed T times (Warp's CPU graph), over two chunks of 8
-    worlds (the second padded with copies of its last grasp), gives the one-chunk eager run."""
+def test_eager_steps_over_padded_chunks_give_the_graph_replay(results):
+    """Every kernel launched from Python, over two chunks of 8 worlds (the second padded with
+    copies of its last grasp), gives the one-chunk run that replays one captured protocol step
+    T times (Warp's CPU graph, the default)."""
     cases, g, runner, _, out_w = results
     n = len(cases)
-    replay = backend_warp.WarpRunner(runner.sim, chunk=8, device="cpu", graph=True)
-    out = evaluate(replay, take(g, np.arange(n)))
-    assert replay._captured is not None
+    assert runner.graph and runner._captured is not None
+    eager = backend_warp.WarpRunner(runner.sim, chunk=8, device="cpu", graph=False)
+    out = evaluate(eager, take(g, np.arange(n)))
+    assert eager._captured is None
     np.testing.assert_array_equal(out.code, out_w.code[:n])
     np.testing.assert_array_equal(out.lifted, out_w.lifted[:n])
     np.testing.assert_allclose(out.opening, out_w.opening[:n], atol=1e-3)

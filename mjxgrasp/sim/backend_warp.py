@@ -8,9 +8,11 @@ per-step `sensordata` is folded on the host by the same `outcomes.update` and
 `outcomes.finalize`. Each chunk: the controls of every step are put on the device once, then
 each protocol step is (copy that step's controls into `ctrl`, `mujoco_warp.step`, record the
 step's `sensordata` and its overflow and divergence flags into device buffers); one transfer
-brings the (T, chunk, nsensordata) record back. On CUDA the protocol step is captured once as a
+brings the (T, chunk, nsensordata) record back. The protocol step is captured once as a Warp
 graph (the step index lives in a device counter, so one graph serves every step) and replayed
-T times; on the CPU device it runs eagerly (`graph=True` replays Warp's CPU graph, tested).
+T times: a CUDA graph on a GPU, Warp's recorded launches on the CPU device, where that is 2.5x
+less CPU time than launching each kernel from Python (64 cup grasps: 2.0 s instead of 4.9 s);
+`graph=False` steps eagerly (tested equal).
 
 Choices:
 - `mujoco_warp` (PyPI, the `warp` extra) rather than MJX's `impl="warp"`: MJX's Warp path
@@ -70,7 +72,10 @@ def import_warp():
         import warp
     except ImportError as e:
         raise ImportError(f"the warp backend needs MuJoCo Warp: {INSTALL} ({e})") from e
-    warp.config.quiet = True  # no banner, no line per module loaded on stdout
+    # no banner and no line per kernel module loaded on stdout (warnings still show)
+    warp.config.quiet = True
+    if hasattr(warp, "LOG_WARNING"):
+        warp.config.log_level = warp.LOG_WARNING
     return warp, mujoco_warp
 
 
@@ -149,7 +154,7 @@ class WarpRunner:
       chunk: worlds per `Data` (default: CHUNK_CUDA on a GPU, CHUNK_CPU on the CPU device).
       device: a Warp device ('cpu', 'cuda', 'cuda:1'; default: Warp's preferred one, the
         first GPU if there is one).
-      graph: replay one captured protocol step (default: on CUDA).
+      graph: replay one captured protocol step (default), else launch every kernel.
       nconmax, njmax: contacts and constraint rows per world (module docstring).
     Raises:
       ImportError: mujoco_warp / warp are not installed.
@@ -157,7 +162,7 @@ class WarpRunner:
     """
 
     def __init__(self, sim: SimModel, chunk: int | None = None, device=None,
-                 graph: bool | None = None, nconmax: int = NCONMAX, njmax: int = NJMAX):
+                 graph: bool = True, nconmax: int = NCONMAX, njmax: int = NJMAX):
         import mujoco
 
         wp, mjw = import_warp()
@@ -170,7 +175,7 @@ class WarpRunner:
             raise ValueError(f"the warp backend runs on {' or '.join(DEVICES)}, got {self.device}")
         self.sim = sim
         self.chunk = int(chunk or (CHUNK_CUDA if self.device.is_cuda else CHUNK_CPU))
-        self.graph = self.device.is_cuda if graph is None else bool(graph)
+        self.graph = bool(graph)
         self._wp, self._mjw = wp, mjw
         self._kernels = _kernels()
         self._lost = lost_contact_bits(mjw)
