@@ -20,6 +20,12 @@
 #              CSCALE_MJX of the same grasps (default 0: none)      -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
 #              the default C reference                                -> rollouts_tuned.csv
+#   warp       benchmarks/rollouts.py --engines mjx,warp: MuJoCo Warp grasps/s beside MJX and C
+#              on the same grasps, with agreement, per batch in WARP_BATCHES (default "4096
+#              16384"). Needs mujoco-warp + warp-lang on the machine: warp-lang's ~150 MB wheel
+#              cannot be carried (64 MiB a call), so the part prints one line and skips unless
+#              the image has warp (SPEC section 9); mujoco-warp's 2.6 MB wheel can travel in
+#              .whl                                                       -> rollouts_warp.csv
 set -u
 : "${OUT:?OUT must be set}"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
@@ -77,5 +83,21 @@ if has tuned; then
   sets=(); for kv in ${TUNED:-max_contact_points=32 iterations=4 ls_iterations=4}; do sets+=(--mjx-set "$kv"); done
   timeout "${TUNED_TIMEOUT:-120}" python3 benchmarks/rollouts.py --batches "${TUNED_BATCH:-16384}" \
     --c-grasps "${C_GRASPS:-2048}" "${sets[@]}" --out "$OUT/rollouts_tuned.csv" 2>&1 | quiet
+fi
+if has warp; then
+  if ! python3 -c "import warp" 2>/dev/null; then
+    echo "warp: skipped, warp-lang is not installed on this machine (its wheel cannot be carried)"
+  elif ! python3 -c "import mujoco_warp" 2>/dev/null; then
+    echo "warp: skipped, mujoco-warp is not installed (carry its wheel in .whl)"
+  else
+    first=1
+    for b in ${WARP_BATCHES:-4096 16384}; do
+      extra=(); [ $first = 1 ] || extra=(--append); first=0
+      # not through quiet(): its lines name warp
+      timeout "${WARP_TIMEOUT:-300}" python3 benchmarks/rollouts.py --engines mjx,warp \
+        --scene "${WARP_SCENE:-cup}" --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
+        --out "$OUT/rollouts_warp.csv" "${extra[@]}" 2>&1 | grep -v "^Module "
+    done
+  fi
 fi
 ls -l "$OUT"
