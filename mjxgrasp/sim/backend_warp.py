@@ -11,17 +11,17 @@ step's `sensordata` and its overflow and divergence flags into device buffers); 
 brings the (T, chunk, nsensordata) record back. The protocol step is captured once as a Warp
 graph (the step index lives in a device counter, so one graph serves every step) and replayed
 T times: a CUDA graph on a GPU, Warp's recorded launches on the CPU device, where that is 2.5x
-less CPU time than launching each kernel from Python (64 cup grasps: 2.0 s instead of 4.9 s);
-`graph=False` steps eagerly (tested equal).
+less CPU time than launching each kernel from Python (64 cup grasps: 2.0 s instead of 4.9 s
+of CPU); `graph=False` steps eagerly (tested equal).
 
 Choices:
 - `mujoco_warp` (PyPI, the `warp` extra) rather than MJX's `impl="warp"`: MJX's Warp path
   wraps the same kernels in JAX FFI calls, and the MJX rollout (`sim.rollout`) reads MJX-JAX
   internals (the contact array for the overflow test, the SAT box depth) that the Warp
   implementation does not have; the direct API also gives the per-world overflow bits.
-  MuJoCo Warp's own version must match the MuJoCo C library it reads the model from:
-  mujoco-warp 4.1.0 (warp-lang 1.18.0, the version MJX 3.17's own `warp` extra pins) runs
-  with the pinned mujoco 4.0.1.
+  mujoco-warp reads the model from the MuJoCo C library: 3.17.0, 4.0.0 and 4.1.0 all put and
+  step the pinned mujoco 4.0.1's cup model; 4.1.0, the newest, is pinned, with warp-lang
+  1.18.0, the version MJX 3.17's own `warp` extra pins.
 - The physics is the C model's (`sim.mj_model`): the MJX-only knobs of `SimConfig`
   (`max_geom_pairs`, `max_contact_points`, `mjx_contact_timeconst`, `mjx_box_depth`) do not
   apply. Warp computes in float32 (as MJX on a GPU; C in float64).
@@ -39,8 +39,8 @@ Choices:
 - No early exit: every world runs all T steps (a world cannot leave a Warp `Data`).
 - A chunk is padded to `chunk` worlds with copies of its last grasp (one `Data`, one graph).
 
-Capabilities (module constants, read by `mjxgrasp.execute`): DEVICES, EARLY_EXIT, FLOAT64,
-THREADS. Warp's CPU device runs a kernel's threads one after another in the calling thread.
+Capabilities (module constants; `mjxgrasp.execute` reads EARLY_EXIT): DEVICES, EARLY_EXIT,
+FLOAT64, THREADS. Warp's CPU device runs a kernel's threads one after another in the calling thread.
 Kernels compile on first use into Warp's kernel cache (`~/.cache/warp`): ~3 minutes of CPU for
 the cup model on Warp's CPU device, seconds once cached.
 """
