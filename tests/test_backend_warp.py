@@ -9,7 +9,7 @@ apart.
 These tests need the optional `warp` extra (mujoco-warp, warp-lang); without it they are
 skipped (reported by `-ra`), except the check that `make_runner` then refuses 'warp' with
 the install line. They are marked slow: the first run compiles MJWarp's kernels for the CPU
-(~3 minutes of CPU for the cup, then cached in ~/.cache/warp); after that ~30 s.
+(~75 s of CPU for the cup, then cached in ~/.cache/warp); after that ~20 s of CPU.
 """
 
 import dataclasses

@@ -41,8 +41,8 @@ Choices:
 
 Capabilities (module constants; `mjxgrasp.execute` reads EARLY_EXIT): DEVICES, EARLY_EXIT,
 FLOAT64, THREADS. Warp's CPU device runs a kernel's threads one after another in the calling thread.
-Kernels compile on first use into Warp's kernel cache (`~/.cache/warp`): ~3 minutes of CPU for
-the cup model on Warp's CPU device, seconds once cached.
+Kernels compile on first use into Warp's kernel cache (`~/.cache/warp`): ~75 s of CPU for the
+cup model on Warp's CPU device, seconds once cached.
 """
 
 # no `from __future__ import annotations`: Warp evaluates the kernels' annotations, which name
