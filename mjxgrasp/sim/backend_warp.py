@@ -207,7 +207,7 @@ class WarpRunner:
 
     def _reset(self, g: Grasps):
         """Every world at its grasp's pre-grasp pose (rows past g.m: copies of the last)."""
-        wp, sim, n = self._wp, self.sim, self.chunk
+        sim, n = self.sim, self.chunk
         rows = np.minimum(np.arange(n), g.m - 1)
         f = lambda a: np.asarray(a, np.float64)[rows]  # noqa: E731
         base, fingers = protocol.initial_base(f(g.position), f(g.approach), f(g.rpy),
