@@ -258,11 +258,15 @@ class Replay:
       states: {step: MjData copy after that step} for the requested steps.
       first_touch: the first gripper contact above `f_contact` before the target pose
         (`mjxgrasp.sim.contacts.Touch`: step, part, touched, force), None if there was none.
+      warnings: {MuJoCo warning type name (e.g. 'mjWARN_BADQACC'): the first step after which
+        it was counted}; a divergence (BADQACC, BADQPOS, BADQVEL: MuJoCo reset the state) codes
+        the grasp R_UNSTABLE and a full arena R_OVERFLOW, as in the C backend.
     """
 
     outcome: Outcomes | None
     states: dict
     first_touch: object
+    warnings: dict = dataclasses.field(default_factory=dict)
 
 
 def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None) -> Replay:
@@ -279,6 +283,7 @@ def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None
     from mjxgrasp.sim.contacts import gripper_bodies, gripper_touches
 
     m, cfg = sim.mj_model, sim.cfg
+    backend_c.install_warning_log()  # MuJoCo's messages kept, not printed
     one = take(g, [row])
     n = cfg.n_steps if until is None else min(int(until), cfg.n_steps)
     state0 = backend_c.initial_states(sim, one)[0]
@@ -288,10 +293,13 @@ def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None
     keep = set(int(k) for k in keep)
     gripper = gripper_bodies(m)
     acc = outcomes.init((), sim.n_objects)
-    states, first = {}, None
+    states, first, warned = {}, None, {}
     for t in range(n):
         d.ctrl[:] = ctrl[t]
         mujoco.mj_step(m, d)
+        for w in backend_c._ALL_WARNINGS:
+            if w.name not in warned and d.warning[w].number > 0:
+                warned[w.name] = t
         acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
         if first is None and t < cfg.phases.settle:
             touches = gripper_touches(m, d, t, cfg.f_contact, gripper)
@@ -303,5 +311,8 @@ def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None
     if n == cfg.n_steps:
         acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
                                 for f in dataclasses.fields(acc)})
+        kinds = lambda ws: np.array([any(w.name in warned for w in ws)])  # noqa: E731
+        acc = backend_c._suspect(acc, kinds(backend_c._OVERFLOW_WARNINGS),
+                                 kinds(backend_c._UNSTABLE_WARNINGS))
         out = outcomes.finalize(acc, one.ega, cfg)
-    return Replay(outcome=out, states=states, first_touch=first)
+    return Replay(outcome=out, states=states, first_touch=first, warnings=warned)

@@ -10,8 +10,16 @@ and pictures of tested grasps like the paper's Figs. 9-11.
                 of `erg.cues.generate`, runs appended one (scene, seed) after another
   threshold_sweep.png / .csv, table1.meta.json   optional
 
-and writes `d/report.html` with its figures in `d/report/` (PNG, relative links; the page has no
-script and no outside link, so the folder can be copied or archived as it is).
+and writes `d/report.html` (or any `out` path `<folder>/<name>.html`) with its figures in
+`<folder>/<name>/` (PNG, relative links; the page has no script and no outside link, so the
+page and its folder can be copied or archived as they are).
+
+Provenance (the page's first paragraph and its last line): the commit that the results say
+computed them (the last run in `table1.meta.json`: its command, commit and dirty flag), the
+git commit that holds the three tables as they are read (or that they have uncommitted
+changes, or are not in git), and the commit of the code that drew the page (with a note when
+`mjxgrasp/` has uncommitted changes). `mjxgrasp report` refuses to overwrite files tracked by
+git unless asked (`--force`); `scripts/erg_report.sh` regenerates the committed report.
 
 Several seeds: Table I pools the counts over the seeds (the Wilson interval is that of the
 pooled counts) and gives the mean and the sample standard deviation of the per-seed rates
@@ -388,13 +396,15 @@ def _geometry(meta: dict | None, scene: str, seed: int):
 
 
 def run_hypotheses(res: Results, scene: str, seed: int, cues: str, rows: Sequence[dict],
-                   grasps_dir: str | os.PathLike | None, log: Callable[[str], None]):
+                   grasps_dir: str | os.PathLike | None, log: Callable[[str], None],
+                   cache_dir: str | os.PathLike | None = None):
     """The hypotheses of run (scene, seed, cues), checked against its outcome `rows`
-    (module docstring: sources tried fastest first). Returns (Grasps, where from) or
-    (None, why not)."""
+    (module docstring: sources tried fastest first; `cache_dir`: source 2, default
+    `d/report/hypotheses`). Returns (Grasps, where from) or (None, why not)."""
     from mjxgrasp import io
 
-    cache = res.root / FIGURE_DIR / "hypotheses" / f"{scene}.s{seed}.{cues}.csv"
+    cache = (Path(cache_dir) if cache_dir is not None else res.root / FIGURE_DIR / "hypotheses") \
+        / f"{scene}.s{seed}.{cues}.csv"
     files = []
     if grasps_dir is not None:
         files += [Path(grasps_dir) / f"{scene}.s{seed}.{cues}.csv",
@@ -734,8 +744,10 @@ class GraspFigure:
 
 
 def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
-                  log: Callable[[str], None] = lambda s: None) -> tuple[list, list]:
-    """Render the tested grasps of every scene (module docstring).
+                  log: Callable[[str], None] = lambda s: None,
+                  fig_dir: Path | None = None) -> tuple[list, list]:
+    """Render the tested grasps of every scene (module docstring) into `fig_dir` (default
+    `d/report`), linked as `<fig_dir's name>/grasp_....png` from a page beside it.
 
     Returns:
       figures: [GraspFigure], scene by scene.
@@ -744,6 +756,7 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
     from mjxgrasp.figures import grasp_images, open_renderer
     from mjxgrasp.sim.model import build_model
 
+    fig_dir = Path(fig_dir) if fig_dir is not None else res.root / FIGURE_DIR
     blocks, unresolved = outcome_blocks(res.outcomes, res.table1)
     backend = {(r["scene"], r["seed"], r["cues"]): r["backend"] for r in res.table1}
     figs, notes = [], []
@@ -759,7 +772,8 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
         rows = [res.outcomes[i] for i in blocks[(scene, seed, cues)]]
         picks = choose_examples([r["code"] for r in rows], [bool(r["held"]) for r in rows])
         t0 = time.perf_counter()
-        g, where = run_hypotheses(res, scene, seed, cues, rows, grasps_dir, log)
+        g, where = run_hypotheses(res, scene, seed, cues, rows, grasps_dir, log,
+                                  cache_dir=fig_dir / "hypotheses")
         if g is None:
             notes.append(f"{scene}: no pictures: {where}")
             continue
@@ -771,8 +785,8 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
         for k, shot in zip(picks, shots):
             r = rows[k]
             code = CODE_NAMES[int(shot.outcome.code[0])]
-            rel = f"{FIGURE_DIR}/grasp_{scene}_s{seed}_{cues.replace('+', '-')}_{k}.png"
-            save_grasp_image(shot, res.root / rel)
+            rel = f"{fig_dir.name}/grasp_{scene}_s{seed}_{cues.replace('+', '-')}_{k}.png"
+            save_grasp_image(shot, fig_dir.parent / rel)
             obj = int(shot.outcome.object_index[0])
             cap = (f"<b>{_e(r['ega'])} {_e(code)}</b>, {_e(cues)} hypothesis {k}, pair "
                    f"({r['pair_i']}, {r['pair_j']}); held {bool(shot.outcome.held[0])}, "
@@ -790,14 +804,78 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
     return figs, notes
 
 
-def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None = None,
+def figure_dir(out: str | os.PathLike) -> Path:
+    """The figures' folder of page `out`: `<folder>/<name>/` beside `<folder>/<name>.html`."""
+    out = Path(out)
+    return out.parent / out.stem
+
+
+def _git(cwd: Path, *args: str) -> str | None:
+    """`git args` in `cwd` (stdout, stripped), None where git or the repository is missing."""
+    import subprocess
+
+    try:
+        r = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def tracked_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
+    """Those of `paths` (existing files) that git tracks, in the repository they lie in."""
+    out = []
+    for p in map(Path, paths):
+        if p.is_file() and _git(p.resolve().parent, "ls-files", "--error-unmatch", "--",
+                                p.name) is not None:
+            out.append(p)
+    return out
+
+
+def provenance(res: Results) -> tuple[str, str]:
+    """(where the results come from, which code drew the page): plain text (module
+    docstring)."""
+    runs = (res.meta or {}).get("runs") or []
+    if runs:
+        run, git = runs[-1], runs[-1].get("git") or {}
+        commit = str(git.get("commit") or "unknown")[:10]
+        dirty = {True: " with uncommitted changes", None: " (dirty state unknown)"}.get(
+            git.get("dirty"), "")
+        made = (f"Computed by {' '.join(map(str, run.get('argv') or ['?']))} at commit "
+                f"{commit}{dirty}, {run.get('time_utc', '?')} (table1.meta.json, last of "
+                f"{len(runs)} run(s)).")
+    else:
+        made = "No table1.meta.json: the commit that computed them is not recorded."
+    names = list(REQUIRED_FILES)
+    root = res.root.resolve()
+    if _git(root, "ls-files", "--error-unmatch", "--", *names) is None:
+        held = "The tables are not (all) in a git repository."
+    elif _git(root, "status", "--porcelain", "--untracked-files=no", "--", *names):
+        held = "The tables have uncommitted changes."
+    else:
+        c = _git(root, "log", "-1", "--format=%h %cs", "--", *names) or "? ?"
+        held = f"The tables as committed in {c.split()[0]} ({c.split()[-1]})."
+    code = Path(__file__).resolve().parent
+    head = _git(code, "rev-parse", "--short=10", "HEAD")
+    if head is None:
+        drawn = f"code commit {os.environ.get('GIT_COMMIT', 'unknown')} (no git repository)"
+    else:
+        changed = _git(code, "status", "--porcelain", "--untracked-files=no", "--", ".")
+        drawn = f"code at commit {head}" + (" with uncommitted changes in mjxgrasp/"
+                                            if changed else "")
+    return f"{made} {held}", drawn
+
+
+def write_report(d: str | os.PathLike, *, out: str | os.PathLike | None = None,
+                 grasps_dir: str | os.PathLike | None = None,
                  size: tuple[int, int] = IMAGE_SIZE, images: bool = True,
                  backend: str | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> Path:
-    """Write `d/report.html` and its figures in `d/report/` (module docstring).
+    """Write the page `out` (default `d/report.html`) and its figures in `figure_dir(out)`
+    (module docstring).
 
     Args:
       d: a results folder of `experiments/erg_tables.py`.
+      out: the page's path (`.html`).
       grasps_dir: folder of hypothesis CSVs for the tested-grasp pictures (fastest source).
       size: (width, height) of each view of a pictured grasp [px].
       images: False: no grasp pictures (tables and plots only, a few seconds).
@@ -812,14 +890,15 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
       ValueError: a table lacks columns (named).
     """
     res = load_results(d, backend)
-    fig_dir = res.root / FIGURE_DIR
+    out = Path(out) if out is not None else res.root / "report.html"
+    fig_dir = figure_dir(out)
     t1 = table1_summary(res.table1)
     t2 = table2_summary(res.table2)
     ega = ega_summary(res.outcomes)
     several = any(len(s["seeds"]) > 1 for s in t1)
 
     parts = []
-    rel = lambda name: f"{FIGURE_DIR}/{name}"
+    rel = lambda name: f"{fig_dir.name}/{name}"
     plot_rates(t1, fig_dir / "rates.png")
     plot_counts(t2, fig_dir / "counts.png")
     if ega:
@@ -832,16 +911,12 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
 
     seeds = sorted({r["seed"] for r in res.table1})
     backends = sorted({str(r["backend"]) for r in res.table1})
-    commit = ""
-    if res.meta and res.meta.get("runs"):
-        git = res.meta["runs"][-1].get("git", {})
-        commit = f", commit {_e(str(git.get('commit', '?'))[:10])}"
-        if git.get("dirty"):
-            commit += " (dirty)"
+    origin, drawn = provenance(res)
     parts.append(
         f"<h1>Early reactive grasping: reproduction report</h1>\n<p>Results of "
         f"<code>{_e(res.root)}</code>: {len(_order(r['scene'] for r in res.table1))} scene(s), "
-        f"seed(s) {_e(', '.join(map(str, seeds)))}, backend {_e(', '.join(backends))}{commit}. "
+        f"seed(s) {_e(', '.join(map(str, seeds)))}, backend {_e(', '.join(backends))}. "
+        f"{_e(origin)} Drawn by mjxgrasp report, {_e(drawn)}. "
         f"Paper: Kraft et al., <i>Early Reactive Grasping with Second Order 3D Feature "
         f"Relations</i>, sec. VI, Tables I and II, Figs. 9-11.</p>\n"
         "<p>R_g: the paper's success (no failure code fired); held: R_g and the object lifted "
@@ -884,7 +959,7 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
 
     parts.append("<h2>Tested grasps (cf. Figs. 9-11)</h2>\n")
     if images:
-        figs, notes = grasp_figures(res, grasps_dir, size, log)
+        figs, notes = grasp_figures(res, grasps_dir, size, log, fig_dir=fig_dir)
         parts.append("<p>Per scene: a successful grasp and one grasp of each failure code "
                      "present, replayed in MuJoCo C; left: at the target pose, right: after "
                      "the hold (the red dot is the gripper centre).</p>\n")
@@ -901,12 +976,11 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
     else:
         parts.append("<p>Not rendered (--no-images).</p>\n")
     stamp = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-    parts.append(f"<hr><p><small>Written by <code>mjxgrasp report</code> at {stamp}."
-                 "</small></p>\n")
+    parts.append(f"<hr><p><small>Written by <code>mjxgrasp report</code> at {stamp}: "
+                 f"{_e(drawn)}. {_e(origin)}</small></p>\n")
     page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<title>mjxgrasp ERG report</title>"
             f"<style>{_CSS}</style></head>\n<body>\n" + "".join(parts) + "</body></html>\n")
-    out = res.root / "report.html"
     with atomic_output(out) as tmp:
         Path(tmp).write_text(page, encoding="utf-8")
     return out

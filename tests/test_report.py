@@ -15,7 +15,7 @@ from html.parser import HTMLParser
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-from conftest import hand_cases
+from conftest import cli_fails, hand_cases
 
 from mjxgrasp import cli, io, report
 from mjxgrasp.frames import make_grasps
@@ -215,3 +215,62 @@ def test_geometry_of_the_latest_run_that_covers_the_scene():
 
     geo, note = report._geometry(meta, "cup", 2)
     assert note.startswith("default") and geo == default_config()
+
+
+def _git(cwd, *args):
+    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True,
+                          text=True).stdout.strip()
+
+
+def test_out_elsewhere_leaves_the_results_folder_alone(results, tmp_path, capsys):
+    d, _ = results
+    src = tmp_path / "erg"
+    shutil.copytree(d, src, ignore=shutil.ignore_patterns("report*"))
+    before = sorted(p.name for p in src.iterdir())
+    page = tmp_path / "pages" / "mine.html"
+    page.parent.mkdir()
+    assert cli.main(["report", str(src), "--no-images", "--out", str(page)]) == 0
+    assert f"wrote {page}" in capsys.readouterr().err
+    assert sorted(p.name for p in src.iterdir()) == before
+    dom = _Dom()
+    dom.feed(page.read_text())
+    assert "mine/rates.png" in dom.images and (tmp_path / "pages" / "mine" / "rates.png").is_file()
+    cli_fails(capsys, ["report", str(src), "--no-images", "--out", tmp_path / "p.txt"],
+              "--out", ".html")
+
+
+def test_tracked_report_is_kept_unless_forced_and_says_where_it_comes_from(results, tmp_path,
+                                                                           capsys):
+    """In a git repository: the default page over a committed report.html is refused (exit 2,
+    naming --force and --out, the page untouched); --force rewrites it, and its provenance names
+    the commit that holds the tables, the commit recorded in table1.meta.json and the code's."""
+    d, _ = results
+    repo = tmp_path / "repo"
+    src = repo / "erg"
+    shutil.copytree(d, src, ignore=shutil.ignore_patterns("report*"))
+    (src / "table1.meta.json").write_text(
+        '{"runs": [{"argv": ["experiments/erg_tables.py", "--fresh"], "time_utc": "T0", '
+        '"git": {"commit": "0123456789abcdef", "dirty": false}}]}')
+    (src / "report.html").write_text("committed page\n")
+    _git(repo, "init", "-q")
+    _git(repo, "add", ".")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "results")
+    head = _git(repo, "rev-parse", "--short", "HEAD")
+    cli_fails(capsys, ["report", src, "--no-images"], "--out", "--force", "tracked by git")
+    assert (src / "report.html").read_text() == "committed page\n"
+    assert not (src / "report").exists()
+    assert cli.main(["report", str(src), "--no-images", "--force"]) == 0
+    capsys.readouterr()
+    text = " ".join(_text_of(src / "report.html").split())
+    assert "at commit 0123456789" in text and "experiments/erg_tables.py --fresh" in text
+    assert f"as committed in {head}" in text and "uncommitted" not in text.split("Drawn")[0]
+    assert "Drawn by mjxgrasp report, code at commit" in text
+    (src / "table1.csv").write_text((src / "table1.csv").read_text() + "\n")
+    assert cli.main(["report", str(src), "--no-images", "--out", str(tmp_path / "r.html")]) == 0
+    assert "The tables have uncommitted changes" in _text_of(tmp_path / "r.html")
+
+
+def _text_of(page):
+    dom = _Dom()
+    dom.feed(page.read_text())
+    return " ".join(dom.text)

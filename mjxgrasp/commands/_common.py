@@ -27,31 +27,53 @@ def input_file(flag: str, path: str) -> str:
     return path
 
 
+def _writable_folder(flag: str, path: str, folder: Path) -> None:
+    """Create and remove a temporary file in `folder`: the only honest test (`os.access` says
+    yes to root on read-only filesystems such as /sys, and knows nothing of full disks)."""
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".mjxgrasp-probe-", dir=folder)
+    except OSError as e:
+        raise ValueError(f"{flag} {path!r}: cannot write in folder {str(folder)!r} "
+                         f"({e.strerror or e})") from None
+    os.close(fd)
+    os.remove(probe)
+
+
 def output_file(flag: str, path: str, suffixes: tuple[str, ...] | None = None) -> str:
-    """`path` must be writable as a file: not a directory, its folder existing, and (when
-    `suffixes` is given) one of those file types."""
+    """`path` must be writable as a file: not a directory, its folder existing and writable
+    (a temporary file is created and removed there), and (when `suffixes` is given) one of
+    those file types. Call it before any work, for every output flag."""
     p = Path(path)
+    if not str(path):
+        raise ValueError(f"{flag}: empty file name")
     if p.is_dir():
         raise ValueError(f"{flag} {path!r} is a directory, not a file name")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} is not writable")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise ValueError(f"{flag} {path!r}: the file type must be one of {', '.join(suffixes)}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        what = "is a file" if parent.exists() else "does not exist"
+        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} {what}")
+    _writable_folder(flag, path, parent)
     return path
 
 
 def output_dir(flag: str, path: str) -> Path:
-    """`path` must be a directory or creatable as one (not an existing file)."""
+    """`path` must be a writable directory, or creatable as one: not an existing file, its
+    nearest existing ancestor a directory in which a file can be created (tried, as in
+    `output_file`). Nothing is created; call it before any work."""
+    if not str(path):
+        raise ValueError(f"{flag}: empty folder name")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ValueError(f"{flag} {path!r} is an existing file, not a directory")
-    for parent in p.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ValueError(f"{flag} {path!r}: {str(parent)!r} is a file, not a directory")
+    for folder in (p, *p.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise ValueError(f"{flag} {path!r}: {str(folder)!r} is a file, not a directory")
+            _writable_folder(flag, path, folder)
             break
     return p
 

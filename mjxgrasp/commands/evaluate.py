@@ -61,6 +61,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "jax.distributed (environment: JAX_COORDINATOR_ADDRESS, "
                              "JAX_NUM_PROCESSES, JAX_PROCESS_ID): each runs its block of rows "
                              "on its own devices, process 0 merges one result file")
+    parser.add_argument("--join-timeout", type=float, default=60.0, metavar="S",
+                        help="--distributed: seconds to wait for every process to join "
+                             "(default 60); then exit 2 naming the missing ones")
 
 
 def header() -> list[str]:
@@ -115,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
     at_least("--limit", args.limit, 0)
     at_least("--chunk", args.chunk, 1)
     at_least("--nthread", args.nthread, 1)
+    if not args.join_timeout > 0:
+        raise ValueError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
     input_file("--grasps", args.grasps)
     output_file("--out", args.out, (".csv",))
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
@@ -124,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     n_req = g.m if args.limit is None else min(args.limit, g.m)
     if not args.distributed:
         return evaluate_rows(args, sim, g, np.arange(n_req), args.out)
-    rank, size, client = init_distributed()
+    rank, size, client = init_distributed(args.join_timeout)
     lo, hi = rank * n_req // size, (rank + 1) * n_req // size
     part = f"{args.out}.part{rank}of{size}"
     evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
@@ -135,12 +140,16 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def init_distributed():
+def init_distributed(timeout: float = 60.0):
     """`jax.distributed.initialize` from the environment: JAX_COORDINATOR_ADDRESS (host:port of
     process 0), JAX_NUM_PROCESSES and JAX_PROCESS_ID where set, else JAX's own cluster
-    detection (SLURM, Open MPI, ...). Returns (process id, process count, the runtime client)."""
+    detection (SLURM, Open MPI, ...). Every process must join within `timeout` seconds, else
+    one line names the missing ones (`mjxgrasp.commands._distributed`). Returns (process id,
+    process count, the runtime client)."""
     import jax
     from jax._src import distributed
+
+    from mjxgrasp.commands import _distributed
 
     kw = {}
     for key, name in (("JAX_NUM_PROCESSES", "num_processes"), ("JAX_PROCESS_ID", "process_id")):
@@ -149,11 +158,23 @@ def init_distributed():
                 kw[name] = int(os.environ[key])
             except ValueError:
                 raise ValueError(f"{key} must be an integer, got {os.environ[key]!r}") from None
+    coordinator = os.environ.get("JAX_COORDINATOR_ADDRESS")
+    if coordinator and len(kw) == 2:
+        n, rank = kw["num_processes"], kw["process_id"]
+        if not 0 <= rank < n:
+            raise ValueError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
+        _distributed.rendezvous(coordinator, n, rank, timeout)
+        what = "jax.distributed.initialize did not return (all processes had joined)"
+    else:
+        what = "not every process joined jax.distributed (which: JAX's cluster detection does not say)"
+    done = _distributed.watchdog(timeout, what)
     try:
-        jax.distributed.initialize(**kw)
+        jax.distributed.initialize(**kw, initialization_timeout=int(timeout) + 30)
     except (RuntimeError, ValueError) as e:
         raise ValueError(f"--distributed: cannot initialise jax.distributed ({e}); set "
                          "JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID") from None
+    finally:
+        done.set()
     return jax.process_index(), jax.process_count(), distributed.global_state.client
 
 
@@ -203,7 +224,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
         f.write(",".join(cols) + "\n")
         f.write("".join(done[r] + "\n" for r in sorted(done)))
     os.replace(tmp, partial)
-    warnings0 = WARNINGS.count
+    warnings0, rollouts0 = WARNINGS.count, WARNINGS.rollouts.copy()
+    coded = {"unstable": 0, "overflow": 0}  # this run's rows with those codes
     bar = None
     try:
         if todo.size:
@@ -221,6 +243,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
                     for k in range(stop - start):
                         row = int(todo[start + k])
                         code = "not_run" if o.code[k] == R_NOT_RUN else CODE_NAMES[int(o.code[k])]
+                        if code in coded:
+                            coded[code] += 1
                         obj = sim.object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
                         lines.append(",".join([str(row), *_input_cells(g, row), code,
                                                str(int(bool(o.held[k]))),
@@ -243,13 +267,28 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
         _sort_rows(partial)
     os.replace(partial, out)
     n_warn = WARNINGS.count - warnings0
-    if n_warn:
+    if n_warn or any(coded.values()):
         log = (out[:-4] if out.endswith(".csv") else out) + ".log"
         with open(log, "w") as f:
-            f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
-        say(f"{label}{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
+            f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:] if n_warn))
+        say(f"{label}{warning_summary(coded, WARNINGS.rollouts - rollouts0, n_warn)} -> {log}")
     say(f"{label}wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
     return 0
+
+
+def warning_summary(coded: dict, rollouts, n_messages: int) -> str:
+    """One line on MuJoCo's warnings of a run: the rows coded unstable / overflow (as in the
+    CSV), and the warning types that change no code, counted per grasp rollout."""
+    from mjxgrasp.sim.backend_c import _OVERFLOW_WARNINGS, _UNSTABLE_WARNINGS
+
+    coding = {w.name for w in (*_OVERFLOW_WARNINGS, *_UNSTABLE_WARNINGS)}
+    other = {k: v for k, v in sorted(rollouts.items()) if k not in coding and v}
+    text = (f"MuJoCo warnings: {coded['unstable']} grasp(s) coded unstable (the simulation "
+            f"diverged), {coded['overflow']} overflow (contacts dropped)")
+    if other:
+        text += ("; warnings that change no code: "
+                 + ", ".join(f"{k.removeprefix('mjWARN_')} in {v} grasp(s)" for k, v in other.items()))
+    return text + f"; {n_messages} message(s)"
 
 
 def warn_other_scene(sim, g, path: str, scene: str, margin: float = 0.15) -> None:

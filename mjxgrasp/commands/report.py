@@ -1,15 +1,19 @@
 """`mjxgrasp report`: the first paper's results folder as one static HTML page.
 
 Examples:
-  mjxgrasp report results/erg                                   # tables, plots, grasp pictures
-  mjxgrasp report results/erg --grasps-dir results/erg/hypotheses   # pictures without vision
+  mjxgrasp report /tmp/erg_cup                                  # /tmp/erg_cup/report.html
+  mjxgrasp report results/erg --out /tmp/erg.html               # figures in /tmp/erg/
+  mjxgrasp report results/erg --grasps-dir results/erg/hypotheses --force   # the committed one
   mjxgrasp report /tmp/erg_cup --no-images                      # tables and plots only
 
 Reads DIR/table1.csv, table2.csv and outcomes.csv (`experiments/erg_tables.py --out-dir DIR`;
-threshold_sweep.png/.csv and table1.meta.json if present) and writes DIR/report.html with its
-figures in DIR/report/ (see `mjxgrasp.report` for what is on the page and how the pictured
-grasps are chosen and found again). Without --grasps-dir the hypotheses of each pictured run
-are regenerated once (5-15 s a scene) and kept in DIR/report/hypotheses/ for the next run.
+threshold_sweep.png/.csv and table1.meta.json if present) and writes --out (default
+DIR/report.html) with its figures in the folder of the same name beside it (DIR/report/; see
+`mjxgrasp.report` for what is on the page, its provenance lines, and how the pictured grasps
+are chosen and found again). Files that git tracks are not overwritten unless --force is given
+(`scripts/erg_report.sh` regenerates the committed results/erg/report.html). Without
+--grasps-dir the hypotheses of each pictured run are regenerated once (5-15 s a scene) and
+kept in the figures' folder (hypotheses/) for the next run.
 """
 
 from __future__ import annotations
@@ -22,6 +26,11 @@ HELP = "HTML report of an ERG results folder: Tables I/II against the paper, plo
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", metavar="DIR", help="results folder (table1.csv, table2.csv, "
                         "outcomes.csv)")
+    parser.add_argument("--out", metavar="R.html", default=None,
+                        help="the page (default DIR/report.html); its figures go to the folder "
+                             "of the same name beside it")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite files that git tracks (the committed report)")
     parser.add_argument("--grasps-dir", metavar="D", default=None,
                         help="hypothesis CSVs <scene>.s<seed>.<cues>.csv or <scene>.<cues>.csv "
                              "for the grasp pictures (skips regenerating them)")
@@ -36,15 +45,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import os
 
-    from mjxgrasp.commands._common import image_size, say
+    from mjxgrasp.commands._common import image_size, output_dir, output_file, say
 
+    out = args.out if args.out is not None else os.path.join(args.dir, "report.html")
+    output_file("--out", out, (".html",))
+    from mjxgrasp import report
+
+    fig_dir = report.figure_dir(out)
+    output_dir("--out", str(fig_dir))  # its figures' folder
     size = image_size("--size", args.size)
     if args.grasps_dir is not None and not os.path.isdir(args.grasps_dir):
         raise ValueError(f"--grasps-dir {args.grasps_dir!r}: no such directory")
-    from mjxgrasp import report
-
     report.check_dir(args.dir)  # names every missing table before any work
-    out = report.write_report(args.dir, grasps_dir=args.grasps_dir, size=size,
+    if not args.force:
+        tracked = report.tracked_files([out, *(fig_dir.glob("*") if fig_dir.is_dir() else ())])
+        if tracked:
+            raise ValueError(
+                f"--out {out!r}: {len(tracked)} file(s) there are tracked by git "
+                f"({', '.join(str(p) for p in tracked[:2])}{', ...' if len(tracked) > 2 else ''}): "
+                "pass --force to overwrite them, or --out another page")
+    out = report.write_report(args.dir, out=out, grasps_dir=args.grasps_dir, size=size,
                               images=not args.no_images, backend=args.backend, log=say)
     say(f"wrote {out}")
     return 0

@@ -54,8 +54,9 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.figures import grasp_images
     from mjxgrasp.results import atomic_output
     from mjxgrasp.sim import protocol
+    from mjxgrasp.sim.backend_c import WARNINGS
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+    from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_OVERFLOW, R_UNSTABLE
 
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     g = io.load_grasps_csv(args.grasps)
@@ -65,17 +66,28 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
     sim = build_model(args.scene, cfg, seed=args.seed)
     warn_other_scene(sim, g, args.grasps, args.scene)
+    heard = WARNINGS.count
     shot = grasp_images(sim, g, args.row, (w, h))
     out, images = shot.outcome, (shot.before, shot.after)
+    new = WARNINGS.count - heard
+    messages = list(WARNINGS.messages)[-new:] if new else []
 
     code = CODE_NAMES[int(out.code[0])]
     obj = sim.object_names[out.object_index[0]] if out.object_index[0] >= 0 else "none"
     fig, axes = plt.subplots(1, 2, figsize=(2 * w / 100, h / 100 + 0.6), dpi=100)
+    if out.code[0] in (R_UNSTABLE, R_OVERFLOW):
+        # MuJoCo reset the state (or dropped contacts): the final opening and lift mean nothing
+        what = ("the simulation was unstable (MuJoCo reset the state)" if out.code[0] == R_UNSTABLE
+                else "the contact arena overflowed (MuJoCo dropped contacts)")
+        say(f"warning: row {args.row}: {what}; MuJoCo said: "
+            + ("; ".join(dict.fromkeys(messages)) or "(no message)"))
+        after = f"after: {code}: {what}"
+    else:
+        after = (f"after: {code}, held={bool(out.held[0])}, lifted={bool(out.lifted[0])}, "
+                 f"object={obj}, opening {out.opening[0] * 100:.1f} cm, "
+                 f"rise {out.rise[0] * 100:.1f} cm")
     titles = ((f"row {args.row}: {EGA_NAMES[int(g.ega[args.row])]} at target pose "
-               f"(delta {g.delta[args.row] * 100:.1f} cm)"),
-              (f"after: {code}, held={bool(out.held[0])}, lifted={bool(out.lifted[0])}, "
-               f"object={obj}, opening {out.opening[0] * 100:.1f} cm, "
-               f"rise {out.rise[0] * 100:.1f} cm"))
+               f"(delta {g.delta[args.row] * 100:.1f} cm)"), after)
     for ax, img, title in zip(axes, images, titles):
         ax.imshow(img)
         ax.set_title(title, fontsize=9)

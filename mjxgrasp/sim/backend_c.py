@@ -30,10 +30,19 @@ Divergence. When a step's accelerations are not finite or exceed mjMAXVAL, MuJoC
 (mjWARN_BADQACC, or BADQPOS / BADQVEL) and silently resets the state, which would make any
 code computed after it meaningless. Those warnings are checked the same way, and the grasps
 that fired them get R_UNSTABLE.
+
+Which grasps warned. `mujoco.rollout` clears an `MjData`'s warning counters at the start of
+every trajectory, so after a batched call they tell only of each thread's last grasp. A
+batch is therefore suspect when its counters are set *or* the warning handler (`WARNINGS`)
+was called during it; then each of its grasps is re-run alone (the handler muted: the same
+messages again), and its own counters say which warning types it fired. `WARNINGS.rollouts`
+counts, per warning type, the grasp rollouts that fired it (the types other than the overflow
+and divergence ones, e.g. mjWARN_INERTIA, change no code).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 
@@ -48,6 +57,7 @@ from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
 _UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                       mujoco.mjtWarning.mjWARN_BADQVEL)
+_ALL_WARNINGS = tuple(w for k, w in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING")
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
@@ -87,13 +97,39 @@ class WarningLog:
 
     def __init__(self, maxlen: int = 1000):
         import collections
+        import threading
 
         self.messages = collections.deque(maxlen=maxlen)
         self.count = 0
+        self.rollouts = collections.Counter()  # warning type name -> grasp rollouts that fired it
+        self._lock = threading.Lock()
+        self._muted = False
 
     def __call__(self, message: str) -> None:
-        self.count += 1
-        self.messages.append(message)
+        if self._muted:
+            return
+        with self._lock:
+            self.count += 1
+            self.messages.append(message)
+
+    @contextlib.contextmanager
+    def muted(self):
+        """Drop the messages of re-runs (the culprit search repeats the batch's warnings)."""
+        self._muted = True
+        try:
+            yield self
+        finally:
+            self._muted = False
+
+    def record(self, d: mujoco.MjData) -> tuple[bool, bool]:
+        """Count the warning types set in `d` after the steps of one grasp; returns (contact
+        overflow, divergence) for that grasp."""
+        fired = [w for w in _ALL_WARNINGS if d.warning[w].number > 0]
+        if fired:
+            with self._lock:
+                self.rollouts.update(w.name for w in fired)
+        return (any(w in _OVERFLOW_WARNINGS for w in fired),
+                any(w in _UNSTABLE_WARNINGS for w in fired))
 
 
 WARNINGS = WarningLog()
@@ -139,28 +175,31 @@ class CRunner:
         install_warning_log()
 
     def _rollout(self, datas, state0, ctrl, warmstart=None):
+        """(sensordata, whether any grasp may have warned: module docstring)."""
         for d in datas:
             mujoco.mj_resetData(self.sim.mj_model, d)
+        heard = WARNINGS.count
         _, sens = mj_rollout.rollout(self.sim.mj_model, datas, state0, ctrl,
                                      initial_warmstart=warmstart,
                                      persistent_pool=len(datas) > 1)
-        over = any(d.warning[w].number > 0 for d in datas for w in _OVERFLOW_WARNINGS)
-        unstable = any(d.warning[w].number > 0 for d in datas for w in _UNSTABLE_WARNINGS)
-        return sens, over, unstable
+        warned = WARNINGS.count > heard or any(d.warning[w].number > 0 for d in datas
+                                               for w in _ALL_WARNINGS)
+        return sens, warned
 
     def _summaries(self, state0, ctrl, warmstart=None, t0=0, acc=None) -> RolloutSummary:
         """Roll out `ctrl` (M, T, nu) from `state0` (M, nstate) (and solver warm starts
         `warmstart` (M, nv), else cold) and fold the T steps, protocol steps t0 .. t0 + T - 1,
         into `acc` (default: empty)."""
         sim, m = self.sim, state0.shape[0]
-        sens, any_over, any_unstable = self._rollout(self.datas, state0, ctrl, warmstart)
+        sens, warned = self._rollout(self.datas, state0, ctrl, warmstart)
         over = np.zeros(m, bool)
         unstable = np.zeros(m, bool)
-        if any_over or any_unstable:  # find the culprits one grasp at a time
-            for i in range(m):
-                w = None if warmstart is None else warmstart[i:i + 1]
-                _, over[i], unstable[i] = self._rollout(self.datas[:1], state0[i:i + 1],
-                                                        ctrl[i:i + 1], w)
+        if warned:  # find the culprits one grasp at a time
+            with WARNINGS.muted():
+                for i in range(m):
+                    w = None if warmstart is None else warmstart[i:i + 1]
+                    self._rollout(self.datas[:1], state0[i:i + 1], ctrl[i:i + 1], w)
+                    over[i], unstable[i] = WARNINGS.record(self.datas[0])
         acc = outcomes.init((m,), sim.n_objects) if acc is None else acc
         for t in range(ctrl.shape[1]):
             acc = outcomes.update(acc, sens[:, t], t0 + t, sim.sens, sim.cfg)
@@ -205,8 +244,7 @@ class CRunner:
                         break
                 out[t + 1:] = out[t]  # a stopped grasp's last step, repeated (the fold below)
                 length[i] = t + 1
-                over[i] = any(d.warning[w].number > 0 for w in _OVERFLOW_WARNINGS)
-                unstable[i] = any(d.warning[w].number > 0 for w in _UNSTABLE_WARNINGS)
+                over[i], unstable[i] = WARNINGS.record(d)
                 mujoco.mj_getState(model, d, state_end[i], STATE)
                 warm_end[i] = d.qacc_warmstart
 

@@ -1,0 +1,100 @@
+"""Every output flag of every command is checked before any work (`commands._common.output_file`,
+`output_dir`): an unwritable folder, a directory given as a file, a file given as a folder.
+
+Each case exits with status 2 and one line naming the flag, writes nothing, and runs no stage:
+the stages that do the work (rendering, model building, hypothesis generation, training) are
+replaced by a function that fails the test if it is called. The unwritable folder is /sys,
+where no one may create a file, root included (`os.access` says root may: a file is tried).
+"""
+
+import os
+import tempfile
+
+import pytest
+from conftest import cli_fails, grasps_of, hand_cases
+
+from mjxgrasp import io
+from mjxgrasp.sim.model import build_model
+
+UNWRITABLE = "/sys"
+
+
+def _sys_is_unwritable() -> bool:
+    try:
+        fd, p = tempfile.mkstemp(dir=UNWRITABLE)
+    except OSError:
+        return True
+    os.close(fd)
+    os.remove(p)
+    return False
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("out")
+    io.save_grasps_csv(d / "H.csv", grasps_of(hand_cases(build_model("cup"))))
+    (d / "R.csv").write_text("row\n")
+    (d / "afile").write_text("x")
+    return d
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    def work(*a, **k):
+        raise AssertionError("work started before the output check")
+
+    from mjxgrasp import reflex, synthetic
+    from mjxgrasp.erg import cues
+    from mjxgrasp.ivc import dataset, pipeline
+    from mjxgrasp.sim import model, scenes
+    from mjxgrasp.vision import extract
+
+    for mod, name in ((model, "build_model"), (extract, "scene_primitives"),
+                      (extract, "extract_3d"), (pipeline, "ivc_scene"), (cues, "generate"),
+                      (synthetic, "scene"), (reflex, "run"), (dataset, "training_set"),
+                      (scenes, "layout")):
+        monkeypatch.setattr(mod, name, work)
+
+
+def _commands(d, out):
+    """(argv, flag) for every output flag, the output set to `out(name)`."""
+    h = d / "H.csv"
+    return [
+        (["hypotheses", "--synthetic", "cup", "--out", out("H.csv")], "--out"),
+        (["evaluate", "--scene", "cup", "--grasps", h, "--out", out("R.csv")], "--out"),
+        (["show", "--scene", "cup", "--grasps", h, "--row", "0", "--out", out("g.png")], "--out"),
+        (["primitives", "--scene", "cup", "--out", out("P.npz")], "--out"),
+        (["primitives", "--scene", "cup", "--out", d / "P.npz", "--plot", out("f.png")],
+         "--plot"),
+        (["export", "--scene", "cup", "--grasps", h, "--out", out("G.npz")], "--out"),
+        (["scenes", "cup", "--xml", out("c.xml")], "--xml"),
+        (["reflex", "--scene", "cup", "--log", out("s.csv")], "--log"),
+        (["reflex", "--scene", "cup", "--record", out("e.npz")], "--record"),
+        (["reflex", "--scene", "cup", "--images", out("frames")], "--images"),
+        (["ivc-train", "--out", out("M.npz")], "--out"),
+        (["ivc-train", "--out", d / "M.npz", "--dataset", out("D.npz")], "--dataset"),
+        (["ivc-train", "--labels", "outcomes", "--out", d / "M.npz", "--outcomes-file",
+          out("O.npz")],
+         "--outcomes-file"),
+        (["run", "--out-dir", out("run")], "--out-dir"),
+        (["ivc", "--scene", "canister", "--out", out("ivc")], "--out"),
+        (["report", str(d), "--out", out("report.html")], "--out"),
+    ]
+
+
+def test_unwritable_folder_before_any_work(files, capsys, no_work):
+    assert _sys_is_unwritable(), "the test needs a folder where no file can be created"
+    before = sorted(os.listdir(files))
+    for argv, flag in _commands(files, lambda name: f"{UNWRITABLE}/{name}"):
+        err = cli_fails(capsys, argv, flag, UNWRITABLE, "cannot write")
+        assert "Errno" not in err and ".tmp" not in err, err
+    assert sorted(os.listdir(files)) == before
+
+
+def test_folder_given_as_a_file_and_file_as_a_folder(files, capsys, no_work):
+    before = sorted(os.listdir(files))
+    for argv, flag in _commands(files, lambda name: files if "." in name else files / "afile"):
+        cli_fails(capsys, argv, flag)
+    for argv, flag in _commands(files, lambda name: files / "afile" / name):
+        cli_fails(capsys, argv, flag, "afile")
+    assert sorted(os.listdir(files)) == before
