@@ -844,7 +844,7 @@ def provenance(res: Results) -> tuple[str, str]:
                 f"{commit}{dirty}, {run.get('time_utc', '?')} (table1.meta.json, last of "
                 f"{len(runs)} run(s)).")
     else:
-        made = "No table1.meta.json: the commit that computed them is not recorded."
+        made = "No table1.meta.json: which commit computed them is unknown."
     names = list(REQUIRED_FILES)
     root = res.root.resolve()
     if _git(root, "ls-files", "--error-unmatch", "--", *names) is None:
