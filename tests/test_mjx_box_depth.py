@@ -80,23 +80,30 @@ def test_sat_depth_matches_c_on_tile_edges():
     assert worst[True] < 5e-5  # capped at the SAT overlap: C's depths within 0.05 mm
 
 
-# cup_knife rows (committed `gr` hypotheses) that C holds and MJX with its own box-box depth
-# dropped (results/sim/held_gap/cup_knife.base.candidates.npz); with the SAT depth MJX held
-# them in two runs with different chunk neighbours (.mjx_sat.candidates / .mjx_sat.study).
-CUP_KNIFE_ROWS = [145, 177, 353, 369, 399, 473, 479, 504]
+# cup_knife rows (committed `gr` hypotheses) that C holds, and holds again with the gripper
+# centre moved 1 mm along each axis (6 shifts: far from the held / dropped boundary), and that
+# MJX with its own box-box depth dropped (results/sim/held_gap/cup_knife.base.candidates.npz).
+# In float32 MJX is chaotic on such pinches (its solver, not the depth: float32 MJX with the SAT
+# depth holds 37 of the 51 robust rows, float64 49, results/sim/held_gap/cup_knife.mjx_sat*):
+# an outcome that rounding decides, so it is checked in float64 (`jax.enable_x64`).
+CUP_KNIFE_ROWS = [177, 353, 369, 399, 473, 491, 504, 512]
+SHIFTS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]) * 1e-3
 
 
 @pytest.mark.slow
 def test_sat_depth_mjx_holds_what_c_holds():
+    import dataclasses
+
     from mjxgrasp.execute import evaluate, make_runner
-    from mjxgrasp.types import take
+    from mjxgrasp.types import concat, take
 
     g = take(io.load_grasps_csv(ROOT / "results" / "erg" / "hypotheses" / "cup_knife.gr.csv"),
              CUP_KNIFE_ROWS)
-    out_c = evaluate(make_runner(build_model("cup_knife"), "c", nthread=2), g)
-    assert out_c.held.all()
-    sim = build_model("cup_knife", SimConfig(mjx_box_depth="sat"))
-    out_m = evaluate(make_runner(sim, "mjx", chunk=32), g)  # the experiment's chunk shape
-    # MJX in float32 is chaotic on these marginal pinches (a grasp's outcome can change with
-    # its chunk neighbours): allow one of the eight to differ
-    assert (out_m.held == out_c.held).sum() >= len(CUP_KNIFE_ROWS) - 1, out_m.held
+    shifted = concat([dataclasses.replace(g, position=np.asarray(g.position) + s)
+                      for s in SHIFTS])
+    c = make_runner(build_model("cup_knife"), "c", nthread=2)
+    assert evaluate(c, g).held.all() and evaluate(c, shifted).held.all()  # far from the boundary
+    with jax.enable_x64(True):
+        sim = build_model("cup_knife", SimConfig(mjx_box_depth="sat"))
+        out_m = evaluate(make_runner(sim, "mjx", chunk=len(CUP_KNIFE_ROWS)), g)
+    assert out_m.held.all(), out_m.code

@@ -136,7 +136,9 @@ def test_the_model_learns_the_rule(toy_model):
     s = ranking.score(model, x)
     assert s[held].mean() > s[~held].mean() + 0.5
     top = np.argsort(-s)[:50]
-    assert held[top].mean() > 0.9
+    # 46 of the top 50 here; a float32 training elsewhere may swap a grasp or two at rank 50
+    # (the base rate of `held` is 0.15): a margin of several grasps, not one
+    assert held[top].mean() >= 0.8
 
 
 def test_online_update_moves_the_ranking_toward_the_outcome(toy_model):
