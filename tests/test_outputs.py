@@ -5,11 +5,13 @@ Each case exits with status 2 and one line naming the flag, writes nothing, and 
 the stages that do the work (rendering, model building, hypothesis generation, training) are
 replaced by a function that fails the test if it is called. The unwritable folder is /sys,
 where no one may create a file, root included (`os.access` says root may: a file is tried).
+And the messages of checked values name the flag and print plain numbers.
 """
 
 import os
 import tempfile
 
+import numpy as np
 import pytest
 from conftest import cli_fails, grasps_of, hand_cases
 
@@ -50,7 +52,8 @@ def no_work(monkeypatch):
     from mjxgrasp.vision import extract
 
     for mod, name in ((model, "build_model"), (extract, "scene_primitives"),
-                      (extract, "extract_3d"), (pipeline, "ivc_scene"), (cues, "generate"),
+                      (extract, "extract_3d"), (pipeline, "ivc_scene"), (pipeline, "ivc_frame"),
+                      (cues, "generate"),
                       (synthetic, "scene"), (reflex, "run"), (dataset, "training_set"),
                       (scenes, "layout")):
         monkeypatch.setattr(mod, name, work)
@@ -98,3 +101,26 @@ def test_folder_given_as_a_file_and_file_as_a_folder(files, capsys, no_work):
     for argv, flag in _commands(files, lambda name: files / "afile" / name):
         cli_fails(capsys, argv, flag, "afile")
     assert sorted(os.listdir(files)) == before
+
+
+def test_messages_name_the_flag_and_print_plain_numbers(tmp_path, capsys, no_work):
+    """A fixation outside the user's left image: named as --fixation, numbers as typed (not
+    `np.float64(5000.0)`), before any stage; a --scene fixates its object itself."""
+    import cv2
+
+    from mjxgrasp.vision.rig import StereoRig
+
+    w, h = 320, 240
+    k = np.array([[300.0, 0, (w - 1) / 2], [0, 300.0, (h - 1) / 2], [0, 0, 1]])
+    StereoRig(k, np.zeros(5), k, np.zeros(5), np.eye(3), [-0.1, 0, 0], (w, h)).to_yaml(
+        tmp_path / "c.yaml")
+    for side in "LR":
+        cv2.imwrite(str(tmp_path / f"{side}.png"), np.full((h, w, 3), 128, np.uint8))
+    own = ["ivc", "--left", tmp_path / "L.png", "--right", tmp_path / "R.png", "--calib",
+           tmp_path / "c.yaml", "--out", tmp_path / "ivc"]
+    err = cli_fails(capsys, [*own, "--fixation", "5000", "5000"], "--fixation", "5000 5000",
+                    "320x240")
+    assert "np." not in err and "float64" not in err, err
+    cli_fails(capsys, ["ivc", "--scene", "canister", "--fixation", "1", "2", "--out",
+                       tmp_path / "ivc"], "--fixation", "--scene")
+    assert not (tmp_path / "ivc").exists()
