@@ -67,13 +67,14 @@ def test_warned_grasps_are_coded_unstable_and_counted(diverged, tmp_path, capsys
         assert unstable.sum() >= 1 and not (unstable & ~bad).any()
     else:
         np.testing.assert_array_equal(unstable, bad)
-    line = next(x for x in err.splitlines() if "MuJoCo warnings" in x)
+    line = next(x for x in err.splitlines() if "coded unstable" in x)
     assert f"{unstable.sum()} grasp(s) coded unstable" in line, line
     assert f"{(codes == 'overflow').sum()} overflow" in line, line
     log = tmp_path / "R.log"
     assert log.is_file() and str(log) in line
     n_msg = len(log.read_text().splitlines())
-    assert f"{n_msg} message(s)" in line and n_msg == unstable.sum()  # one per diverged grasp
+    assert f"{n_msg} MuJoCo warning message(s)" in line
+    assert n_msg == unstable.sum()  # one per diverged grasp
     assert all("unstable" in m for m in log.read_text().splitlines())
 
 

@@ -277,18 +277,20 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
 
 
 def warning_summary(coded: dict, rollouts, n_messages: int) -> str:
-    """One line on MuJoCo's warnings of a run: the rows coded unstable / overflow (as in the
-    CSV), and the warning types that change no code, counted per grasp rollout."""
+    """One line on the grasps whose simulation went wrong in a run: the rows coded unstable /
+    overflow (as in the CSV; C: from MuJoCo's warnings, MJX: a NaN state or full contact
+    slots), the MuJoCo warning types that change no code (counted per grasp rollout), and the
+    number of MuJoCo's messages (written to the log)."""
     from mjxgrasp.sim.backend_c import _OVERFLOW_WARNINGS, _UNSTABLE_WARNINGS
 
     coding = {w.name for w in (*_OVERFLOW_WARNINGS, *_UNSTABLE_WARNINGS)}
     other = {k: v for k, v in sorted(rollouts.items()) if k not in coding and v}
-    text = (f"MuJoCo warnings: {coded['unstable']} grasp(s) coded unstable (the simulation "
-            f"diverged), {coded['overflow']} overflow (contacts dropped)")
+    text = (f"{coded['unstable']} grasp(s) coded unstable (the simulation diverged), "
+            f"{coded['overflow']} overflow (contacts lost)")
     if other:
-        text += ("; warnings that change no code: "
+        text += ("; MuJoCo warnings that change no code: "
                  + ", ".join(f"{k.removeprefix('mjWARN_')} in {v} grasp(s)" for k, v in other.items()))
-    return text + f"; {n_messages} message(s)"
+    return text + f"; {n_messages} MuJoCo warning message(s)"
 
 
 def warn_other_scene(sim, g, path: str, scene: str, margin: float = 0.15) -> None:
