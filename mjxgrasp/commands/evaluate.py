@@ -268,10 +268,13 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
     os.replace(partial, out)
     n_warn = WARNINGS.count - warnings0
     if n_warn or any(coded.values()):
-        log = (out[:-4] if out.endswith(".csv") else out) + ".log"
-        with open(log, "w") as f:
-            f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:] if n_warn))
-        say(f"{label}{warning_summary(coded, WARNINGS.rollouts - rollouts0, n_warn)} -> {log}")
+        line = warning_summary(coded, WARNINGS.rollouts - rollouts0, n_warn)
+        if n_warn:  # MJX codes from its state; only the C engine has messages
+            log = (out[:-4] if out.endswith(".csv") else out) + ".log"
+            with open(log, "w") as f:
+                f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
+            line += f" -> {log}"
+        say(label + line)
     say(f"{label}wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
     return 0
 
