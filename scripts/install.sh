@@ -2,7 +2,8 @@
 # Install everything mjxgrasp and its tests need on a fresh Debian (12 or 13) machine:
 # the Debian packages of scripts/debian-packages.txt (through sudo unless root; Python 3 and
 # its venv module too where missing), then a virtual environment (.venv, or $VENV) holding the
-# package, editable, with its test extra. Packages already installed are not touched.
+# package, editable, with its test extra and the MuJoCo Warp engine (extra warp, ~400 MB:
+# its tests run on Warp's CPU device). Packages already installed are not touched.
 #
 # The README's first line:  scripts/install.sh && . .venv/bin/activate && mjxgrasp run --scene cup
 set -euo pipefail
@@ -40,5 +41,5 @@ fi
 
 python3 -m venv "$venv"
 "$venv/bin/python" -m pip install -q --upgrade pip
-"$venv/bin/python" -m pip install -q -e ".[test]"
+"$venv/bin/python" -m pip install -q -e ".[test,warp]"
 echo "install.sh: done; activate the environment with: . $venv/bin/activate" >&2
