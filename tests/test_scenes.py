@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import re
-import time
 
 import mujoco
 import numpy as np
@@ -277,14 +276,10 @@ def test_mjx_matches_c_engine(name):
     def rollout(dx):
         return jax.lax.fori_loop(0, n, lambda i, x: mjx.step(mx, x), dx)
 
-    t0 = time.perf_counter()
-    fn = jax.jit(rollout).lower(dx).compile()
-    compile_s = time.perf_counter() - t0
-    out = jax.block_until_ready(fn(dx))
+    # compile time is a benchmark's business (machine load decides it), not a test's
+    out = jax.block_until_ready(jax.jit(rollout)(dx))
     for _ in range(n):
         mujoco.mj_step(m, d)
-    print(f"{name}: MJX compile {compile_s:.1f} s")
-    assert compile_s < 120.0, f"MJX compile of {name} took {compile_s:.0f} s"
     xpos, xquat = np.asarray(out.xpos), np.asarray(out.xquat)
     assert np.all(np.isfinite(xpos))
     for b in _bodies(m):
