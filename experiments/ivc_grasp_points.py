@@ -1,6 +1,6 @@
 """IVC sec. 5: the grasp-point SVM by label source (tags, executed grasps, AND, OR) and kernel.
 
-One database (`mjxgrasp.ivc.dataset.training_set`: --objects procedural objects and the nine
+One database (`mjxgrasp.ivc.train.training_set`: --objects procedural objects and the nine
 catalog ones, --views views each, contours of the pipeline's contour stage) with two label
 sources: the tagged graspable parts of every row, and executed-grasp outcomes (a pinch from
 above and one along the viewing ray at the patch's surface point, MuJoCo C; positive if one
@@ -51,7 +51,7 @@ SOURCES = (("tags", "all"), ("tags", "outcome"), ("outcomes", "outcome"), ("both
 
 def agreement_rows(ds, objs, tags, ol) -> list[dict]:
     """Tags vs outcomes on the outcome-labelled rows, per family and over all."""
-    from mjxgrasp.ivc import dataset as D
+    from mjxgrasp.ivc import labels as ivc_labels
 
     fam_of_obj = np.array([o.family for o in objs])
     fam = fam_of_obj[ds.object_of_row]
@@ -59,7 +59,7 @@ def agreement_rows(ds, objs, tags, ol) -> list[dict]:
     out = []
     for f in [*sorted(set(fam_of_obj)), "all"]:
         sel = rows & ((fam == f) if f != "all" else True)
-        a = D.agreement(tags[sel], ol.held[sel])
+        a = ivc_labels.agreement(tags[sel], ol.held[sel])
         n_obj = len(set(ds.object_of_row[sel])) if sel.any() else 0
         out.append(dict(family=f, objects=n_obj, n=a["n"],
                         tags_pos=round(float(tags[sel].mean()), 4) if a["n"] else "",
@@ -145,33 +145,35 @@ def main(argv=None) -> int:
 
     from mjxgrasp.commands._common import say
     from mjxgrasp.commands.ivc_train import recipe
-    from mjxgrasp.ivc import dataset as D
+    from mjxgrasp.ivc import families
+    from mjxgrasp.ivc import labels as ivc_labels
+    from mjxgrasp.ivc import train as ivc_training
 
-    ocfg = D.OutcomeConfig(per_view=args.per_view)
-    ds, ol, seconds = D.training_set(args.seed, n_procedural=args.objects,
+    ocfg = ivc_labels.OutcomeConfig(per_view=args.per_view)
+    ds, ol, seconds = ivc_training.training_set(args.seed, n_procedural=args.objects,
                                      views_per_object=args.views, outcomes=ocfg,
                                      dataset_path=args.dataset, outcomes_path=args.outcomes_file,
                                      log=say)
-    objs = D.training_objects(args.seed, args.objects)
-    tags = D.tag_labels(ds)
+    objs = families.training_objects(args.seed, args.objects)
+    tags = ivc_labels.tag_labels(ds)
     agree = agreement_rows(ds, objs, tags, ol)
     for r in agree:
         print(f"  {r['family']:>13}: n {r['n']:6d} tags+ {r['tags_pos']} outcomes+ "
               f"{r['outcomes_pos']} agree {r['agree']:.3f} kappa {r['kappa']:.3f}")
-    lab_tags, _ = D.combine_labels("tags", tags, ol)
-    lab_out, out_rows = D.combine_labels("outcomes", tags, ol)
+    lab_tags, _ = ivc_labels.combine_labels("tags", tags, ol)
+    lab_out, out_rows = ivc_labels.combine_labels("outcomes", tags, ol)
     table, rff_models = [], {}
     for source, which in SOURCES:
-        labels, _ = D.combine_labels(source, tags, ol)
+        labels, _ = ivc_labels.combine_labels(source, tags, ol)
         rows = np.ones(len(labels), bool) if which == "all" else out_rows
         for kernel in args.kernels:
-            model, rep = D.train(ds, svm=recipe(kernel, None, None, None, 300),
+            model, rep = ivc_training.train(ds, svm=recipe(kernel, None, None, None, 300),
                                  key=jax.random.key(args.seed), labels=labels, rows=rows,
                                  max_train_rows=args.max_train_rows)
             if kernel == "rff":
                 rff_models[f"{source}" + ("" if which == "outcome" else "_all")] = model
-            vs_t = D.held_out_scores(model, ds, lab_tags, out_rows)
-            vs_o = D.held_out_scores(model, ds, lab_out, out_rows)
+            vs_t = ivc_training.held_out_scores(model, ds, lab_tags, out_rows)
+            vs_o = ivc_training.held_out_scores(model, ds, lab_out, out_rows)
             h = rep["held_out"]
             table.append({
                 "labels": source, "rows": which, "kernel": kernel,

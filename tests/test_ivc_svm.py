@@ -7,7 +7,8 @@ from sklearn.datasets import make_circles, make_classification
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC, LinearSVC
 
-from mjxgrasp.ivc import dataset, svm
+from mjxgrasp.ivc import families, render_views, svm
+from mjxgrasp.ivc import labels as ivc_labels
 from mjxgrasp.ivc import shape_context as scm
 
 KEY = jax.random.key(0)
@@ -35,9 +36,9 @@ def circles():
 @pytest.fixture(scope="module")
 def real_features():
     """Shape-context patch features of a few rendered views (random row split)."""
-    objs = [o for o in dataset.training_objects(0, 0) if o.name in ("cup", "cereal_box")]
-    ds = dataset.build_dataset(3, views_per_object=3, objects_list=objs)
-    x, y = np.asarray(ds.features), dataset.tag_labels(ds)
+    objs = [o for o in families.training_objects(0, 0) if o.name in ("cup", "cereal_box")]
+    ds = render_views.build_dataset(3, views_per_object=3, objects_list=objs)
+    x, y = np.asarray(ds.features), ivc_labels.tag_labels(ds)
     order = np.random.default_rng(0).permutation(len(y))
     x, y = x[order], y[order]
     return _split(x, y, int(0.7 * len(y)))
@@ -198,7 +199,7 @@ def test_grasp_probability_map_and_readout(real_features):
     circle = 60 * np.stack([np.cos(np.linspace(0, 2 * np.pi, 100)),
                             np.sin(np.linspace(0, 2 * np.pi, 100))], 1) + [100, 80]
     handle = np.array([[160.0, 60.0], [185.0, 60.0], [185.0, 100.0], [160.0, 100.0]])
-    size = dataset.IMAGE_SIZE  # (480, 640): the shapes compiled for the fixture
+    size = render_views.IMAGE_SIZE  # (480, 640): the shapes compiled for the fixture
     prob = np.asarray(svm.grasp_probability(model, [circle, handle], size))
     _, pf = scm.contour_features([circle, handle], size)
     has = np.asarray(pf.has_samples)

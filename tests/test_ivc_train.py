@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjxgrasp.ivc import dataset as D
-from mjxgrasp.ivc import svm
+from mjxgrasp.ivc import families, render_views, svm
+from mjxgrasp.ivc import labels as ivc_labels
+from mjxgrasp.ivc import train as ivc_training
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -23,16 +24,16 @@ _DOWN_CAM = ((0.0, 0.0, 0.7), (1.0, 0.0, 0.0, 0.0))  # looking straight down, im
 
 
 def _cup():
-    return next(o for o in D.training_objects(0, 0) if o.name == "cup")
+    return next(o for o in families.training_objects(0, 0) if o.name == "cup")
 
 
 def _hand_view(points, tangents):
     """A PatchDataset of one view of the upright cup with hand-placed patches."""
     k = len(points)
-    views = D.Views(object_index=np.array([0]), obj_pos=np.zeros((1, 3)),
+    views = render_views.Views(object_index=np.array([0]), obj_pos=np.zeros((1, 3)),
                     obj_quat=np.array([[1.0, 0, 0, 0]]), cam_pos=np.array([_DOWN_CAM[0]]),
                     cam_quat=np.array([_DOWN_CAM[1]]), n_patches=np.array([k]))
-    return D.PatchDataset(
+    return render_views.PatchDataset(
         features=np.zeros((k, 180), np.float32), graspable_fraction=np.zeros(k, np.float32),
         object_px=np.zeros(k, np.int32), view=np.zeros(k, np.int32), rc=np.zeros((k, 2), np.int32),
         anchor_xy=np.zeros((k, 2), np.float32), anchor_tangent=np.asarray(tangents, np.float32),
@@ -45,8 +46,8 @@ def test_outcome_labels_of_a_hand_made_view():
     tang = [-math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0]
     pts = [_RIM, _TABLE, _FOOT, (np.nan, 0.0, 0.0)]
     ds = _hand_view(pts, tang)
-    cfg = D.OutcomeConfig(approaches=("down",))
-    ol = D.outcome_labels(ds, [_cup()], config=cfg)
+    cfg = ivc_labels.OutcomeConfig(approaches=("down",))
+    ol = ivc_labels.outcome_labels(ds, [_cup()], config=cfg)
     np.testing.assert_array_equal(ol.labelled, [True, True, True, False])
     np.testing.assert_array_equal(ol.held, [True, False, False, False])
     assert ol.code[1, 0] == 1 and ol.code[2, 0] == 1  # R_fe: the fingertips meet the table
@@ -58,7 +59,7 @@ def test_patch_grasps_geometry():
     cam_pos, cam_quat = _DOWN_CAM
     pts = np.array([[0.1, 0.05, 0.02], [0.0, 0.0, 0.1], [np.nan, 0, 0]])
     tang = np.array([0.0, -math.pi / 2, 0.0])
-    ray = D.patch_grasps(pts, tang, cam_pos, cam_quat, "ray")
+    ray = ivc_labels.patch_grasps(pts, tang, cam_pos, cam_quat, "ray")
     v = pts[0] - cam_pos
     np.testing.assert_allclose(ray.approach[0], v / np.linalg.norm(v), atol=1e-12)
     np.testing.assert_allclose(ray.approach[1], [0, 0, -1], atol=1e-12)
@@ -69,18 +70,18 @@ def test_patch_grasps_geometry():
     np.testing.assert_allclose(ray.position[:2], pts[:2])
     np.testing.assert_array_equal(ray.ega, 1)
     np.testing.assert_allclose(ray.delta, 0.04)
-    down = D.patch_grasps(pts, tang, cam_pos, cam_quat, "down", D.OutcomeConfig(depth=0.01))
+    down = ivc_labels.patch_grasps(pts, tang, cam_pos, cam_quat, "down", ivc_labels.OutcomeConfig(depth=0.01))
     np.testing.assert_allclose(down.approach[:2], [[0, 0, -1]] * 2)
     np.testing.assert_allclose(down.position[0], pts[0] + [0, 0, -0.01])
     np.testing.assert_allclose(down.normal[0], [1, 0, 0], atol=1e-12)
     # a vertical image tangent of a side view is parallel to a downward approach: undefined
-    side = D.patch_grasps([[0, 0, 0.05]], [math.pi / 2], (0, -0.6, 0.05),
+    side = ivc_labels.patch_grasps([[0, 0, 0.05]], [math.pi / 2], (0, -0.6, 0.05),
                           (math.sqrt(0.5), math.sqrt(0.5), 0, 0), "down")
     assert not side.valid[0]
     with pytest.raises(ValueError, match="approach"):
-        D.patch_grasps(pts, tang, cam_pos, cam_quat, "side")
+        ivc_labels.patch_grasps(pts, tang, cam_pos, cam_quat, "side")
     with pytest.raises(ValueError, match="approaches"):
-        D.OutcomeConfig(approaches=("down", "down"))
+        ivc_labels.OutcomeConfig(approaches=("down", "down"))
 
 
 @pytest.fixture(scope="module")
@@ -88,58 +89,58 @@ def built(tmp_path_factory):
     """The nine catalog objects and 8 procedural ones, one view each, with outcome labels on 12 rows per view,
     kept in files for the command and the script."""
     d = tmp_path_factory.mktemp("ivct")
-    cfg = D.OutcomeConfig(per_view=12)
-    ds, ol, _ = D.training_set(0, n_procedural=8, views_per_object=1, outcomes=cfg,
+    cfg = ivc_labels.OutcomeConfig(per_view=12)
+    ds, ol, _ = ivc_training.training_set(0, n_procedural=8, views_per_object=1, outcomes=cfg,
                                dataset_path=d / "ds.npz", outcomes_path=d / "ol.npz")
     return d, ds, ol, cfg
 
 
 def test_outcome_labels_are_seeded(built):
     _, ds, ol, cfg = built
-    again = D.outcome_labels(ds, D.training_objects(0, 8), seed=0, config=cfg)
+    again = ivc_labels.outcome_labels(ds, families.training_objects(0, 8), seed=0, config=cfg)
     for f in ("held", "held_by", "labelled", "code", "lifted"):
         np.testing.assert_array_equal(getattr(again, f), getattr(ol, f))
     per_view = np.bincount(ds.view[ol.labelled], minlength=len(ds.views.object_index))
     assert np.all(per_view <= 12) and per_view.sum() > 60
-    other = D.outcome_labels(ds, D.training_objects(0, 8), seed=1, config=cfg)
+    other = ivc_labels.outcome_labels(ds, families.training_objects(0, 8), seed=1, config=cfg)
     assert not np.array_equal(other.labelled, ol.labelled)
     assert ol.held.any() and not ol.held[ol.labelled].all()
     np.testing.assert_array_equal(ol.held, ol.held_by.any(axis=1))
     with pytest.raises(ValueError, match="differ"):
-        D.outcome_labels(ds, D.training_objects(0, 8)[:3], config=cfg)
+        ivc_labels.outcome_labels(ds, families.training_objects(0, 8)[:3], config=cfg)
 
 
 def test_label_sources_and_agreement(built):
     _, ds, ol, _ = built
-    tags = D.tag_labels(ds)
-    lab, rows = D.combine_labels("tags", tags, ol)
+    tags = ivc_labels.tag_labels(ds)
+    lab, rows = ivc_labels.combine_labels("tags", tags, ol)
     assert rows.all() and np.array_equal(lab, tags)
-    both, r2 = D.combine_labels("both", tags, ol)
-    either, r3 = D.combine_labels("either", tags, ol)
+    both, r2 = ivc_labels.combine_labels("both", tags, ol)
+    either, r3 = ivc_labels.combine_labels("either", tags, ol)
     np.testing.assert_array_equal(r2, ol.labelled)
     np.testing.assert_array_equal(both[r2], tags[r2] & ol.held[r2])
     np.testing.assert_array_equal(either[r3], tags[r3] | ol.held[r3])
     assert not both[~r2].any()
     with pytest.raises(ValueError, match="needs outcome labels"):
-        D.combine_labels("outcomes", tags, None)
+        ivc_labels.combine_labels("outcomes", tags, None)
     with pytest.raises(ValueError, match="unknown label source"):
-        D.combine_labels("votes", tags, ol)
-    a = D.agreement([1, 1, 0, 0], [1, 0, 0, 0])
+        ivc_labels.combine_labels("votes", tags, ol)
+    a = ivc_labels.agreement([1, 1, 0, 0], [1, 0, 0, 0])
     assert a["agree"] == 0.75 and (a["n_tt"], a["n_tf"], a["n_ft"], a["n_ff"]) == (1, 1, 0, 2)
     assert a["kappa"] == pytest.approx(0.5)  # po 0.75, pe 0.5
-    assert D.agreement([1, 0], [1, 0])["kappa"] == pytest.approx(1.0)
+    assert ivc_labels.agreement([1, 0], [1, 0])["kappa"] == pytest.approx(1.0)
 
 
 def test_outcome_file_is_checked(built, tmp_path):
     d, ds, ol, cfg = built
-    back = D.load_outcomes(d / "ol.npz", ds, cfg, 0)
+    back = ivc_labels.load_outcomes(d / "ol.npz", ds, cfg, 0)
     np.testing.assert_array_equal(back.code, ol.code)
     with pytest.raises(ValueError, match="per_view|config"):
-        D.load_outcomes(d / "ol.npz", ds, D.OutcomeConfig(per_view=5), 0)
+        ivc_labels.load_outcomes(d / "ol.npz", ds, ivc_labels.OutcomeConfig(per_view=5), 0)
     with pytest.raises(ValueError, match="seed"):
-        D.load_outcomes(d / "ol.npz", ds, cfg, 3)
+        ivc_labels.load_outcomes(d / "ol.npz", ds, cfg, 3)
     with pytest.raises(ValueError, match="n_procedural"):
-        D.training_set(0, n_procedural=4, views_per_object=1, dataset_path=d / "ds.npz")
+        ivc_training.training_set(0, n_procedural=4, views_per_object=1, dataset_path=d / "ds.npz")
 
 
 def _cli(*argv):
@@ -185,8 +186,8 @@ def test_command_trains_and_refuses_to_overwrite(built, capsys):
     assert model.meta["report"]["held_out"]["f1"] == pytest.approx(float(rows[0]["f1"]), abs=1e-4)
     assert _cli(*args) == 2 and "--force" in capsys.readouterr().err
     # the library's recipe of the shipped model, with the same settings, gives the same model
-    lib, _ = D.make_default_model(d / "lib.npz", n_procedural=8, views_per_object=1,
-                                  labels="either", outcomes=D.OutcomeConfig(per_view=12),
+    lib, _ = ivc_training.make_default_model(d / "lib.npz", n_procedural=8, views_per_object=1,
+                                  labels="either", outcomes=ivc_labels.OutcomeConfig(per_view=12),
                                   svm=svm.make_linear_svm(C=0.1), dataset_path=d / "ds.npz",
                                   outcomes_path=d / "ol.npz")
     np.testing.assert_array_equal(np.asarray(lib.svm.w), np.asarray(model.svm.w))

@@ -6,7 +6,7 @@ Examples:
   mjxgrasp ivc-train --objects 8 --views 4 --kernel linear --out M.npz   # a quick small one
   mjxgrasp ivc-train --force                                       # retrain the shipped model
 
-The database is `mjxgrasp.ivc.dataset.build_dataset(--seed, n_procedural=--objects,
+The database is `mjxgrasp.ivc.render_views.build_dataset(--seed, n_procedural=--objects,
 views_per_object=--views)`: the nine catalog objects and --objects procedural ones, rendered,
 cut into shape-context patches of the contour stage's contours. Labels (`--labels`): `tags`
 (the tagged graspable parts), `outcomes` (a patch is positive when a pinch at it, executed in
@@ -116,19 +116,20 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from mjxgrasp.commands._common import say
-    from mjxgrasp.ivc import dataset as D
+    from mjxgrasp.ivc import labels as L
+    from mjxgrasp.ivc import train as T
     from mjxgrasp.results import atomic_output
 
     need = args.labels != "tags"
-    ocfg = D.OutcomeConfig(per_view=args.per_view) if need else None
+    ocfg = L.OutcomeConfig(per_view=args.per_view) if need else None
     say(f"building the grasp-point database (seed {args.seed}, {9 + args.objects} objects, "
         f"{args.views} views each) ...")
-    ds, ol, seconds = D.training_set(args.seed, n_procedural=args.objects,
+    ds, ol, seconds = T.training_set(args.seed, n_procedural=args.objects,
                                      views_per_object=args.views, outcomes=ocfg,
                                      dataset_path=args.dataset, outcomes_path=args.outcomes_file,
                                      nthread=args.nthread, log=say)
     say(f"training a {args.kernel} SVM on {args.labels} labels ...")
-    model, report = D.fit_grasp_model(
+    model, report = T.fit_grasp_model(
         ds, ol, args.labels, svm=recipe(args.kernel, args.C, args.components, args.gamma,
                                         args.steps),
         seed=args.seed, max_train_rows=args.max_train_rows, outcome_config=ocfg)

@@ -4,7 +4,8 @@ Two stages live here, both small: a generic binary SVM (`make_linear_svm`, `make
 `decision_function`, `predict_proba`, `save_model` / `load_model`) and the grasp-point model
 that applies it to shape-context patch features (`GraspPointModel`, `grasp_probability`,
 `probability_at`, `local_maxima`, `load_default_model`). Nothing here renders or imports
-the simulator: the training set is made in `mjxgrasp.ivc.dataset`.
+the simulator: the training set is made in `mjxgrasp.ivc.render_views` (objects in `ivc.families`,
+labels in `ivc.labels`, training in `ivc.train`).
 
 Choices where the paper is silent (it trains "an SVM" on the database of Saxena et al.):
 - Objective, primal, as scikit-learn's `LinearSVC`: 0.5 |w|^2 + C sum_i c_i L(y_i f(x_i)),
