@@ -7,6 +7,7 @@ error with exit status 2 and no output left behind.
 """
 
 import csv
+import re
 
 import numpy as np
 import pytest
@@ -94,22 +95,50 @@ def test_source_arguments(tmp_path, capsys):
            "not both")
 
 
+def test_fixation_outside_the_image(tmp_path, capsys):
+    calib = _rig(tmp_path)
+    left, right = _pair(tmp_path, "f", _table(), _table())
+    err = cli_fails(capsys, ["ivc", "--scene", "tape", "--fixation", "5000", "5000",
+                             "--out", tmp_path / "o1"])
+    assert err.strip().endswith("--fixation 5000 5000: outside the 640x480 left image"), err
+    err = cli_fails(capsys, ["ivc", "--left", left, "--right", right, "--calib", calib,
+                             "--fixation", "320", "-1", "--out", tmp_path / "o2"])
+    assert err.strip().endswith(f"--fixation 320 -1: outside the {W}x{H} left image"), err
+    assert not (tmp_path / "o1").exists() and not (tmp_path / "o2").exists()
+
+
 @pytest.mark.slow
 def test_scene_end_to_end_executes_the_best_planes(tmp_path, capsys):
+    """Exit status 0; the outcomes written are those of executing the written grasps again,
+    independently, in MuJoCo C; the status lines name them."""
+    from mjxgrasp import execute, io
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.types import CODE_NAMES
+
     out = tmp_path / "magnifier"
-    assert cli.main(["ivc", "--scene", "magnifier_clutter", "--backend", "c",
-                     "--out", str(out)]) == 0, capsys.readouterr().err
+    rc = cli.main(["ivc", "--scene", "magnifier_clutter", "--backend", "c", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0, err
     planes = list(csv.DictReader(open(out / "planes.csv")))
     outcomes = list(csv.DictReader(open(out / "outcomes.csv")))
     support = [float(r["support"]) for r in planes]
     assert len(planes) >= 2 and support == sorted(support, reverse=True)
+    assert [int(r["rank"]) for r in planes] == list(range(len(planes)))
     ranks = [int(r["rank"]) for r in outcomes]
     assert 1 <= len(outcomes) <= 5 and ranks == sorted(set(ranks))  # best reachable planes first
-    assert all(r["code"] in ("R_g", "R_fe", "R_fl", "R_ft", "R_fh", "R_fc", "not_run", "unstable")
-               for r in outcomes)
-    from mjxgrasp import io
-
-    assert io.load_grasps_csv(out / "grasps.csv").m == len(outcomes)
+    grasps = io.load_grasps_csv(out / "grasps.csv")
+    assert grasps.m == len(outcomes)
+    again = execute.evaluate(execute.make_runner(build_model("magnifier_clutter"), "c"), grasps)
+    assert [r["code"] for r in outcomes] == [CODE_NAMES.get(int(c), "not_run") for c in again.code]
+    assert [r["held"] == "True" for r in outcomes] == [bool(h) for h in again.held]
+    lines = err.strip().splitlines()
+    assert lines[0] == "rendering magnifier_clutter and running the second paper's stages ..."
+    assert lines[1] == "grasps: " + ", ".join(f"plane #{r['rank']} {r['code']}" for r in outcomes)
+    stages = ", ".join(rf"{s} \d+ ms" for s in ("segment", "contours", "wireframe",
+                                                 "grasp_points", "planes", "grasps"))
+    assert re.fullmatch(rf"\d+ wireframe points, {len(planes)} planes \({stages}\)", lines[2])
+    assert lines[3] == (f"wrote {out / 'planes.csv'}, {out / 'grasps.csv'}, {out / 'fig4.png'}, "
+                        f"{out / 'outcomes.csv'}")
     import matplotlib.image as mpimg
 
     assert mpimg.imread(out / "fig4.png").shape[1] > 1000

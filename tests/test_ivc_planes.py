@@ -6,7 +6,6 @@ ray, as a stereo mismatch does) and scattered points (short contours of 5 random
 """
 
 import math
-import time
 
 import jax
 import numpy as np
@@ -433,20 +432,89 @@ def test_bad_input_raises_clear_errors():
         pl.find_planes(pts, cid, prob, is_max, rng=0, strategy="best")
 
 
-# ---------------------------------------------------------------------------- speed
+# ---------------------------------------------------------------------------- larger inputs
 
-def test_search_speed_on_3000_points():
-    """Four boxes, 2.5 mm spacing and clutter (~3000 points): loose bound (shared CPU)."""
+def test_search_on_3000_points():
+    """Four boxes, 2.5 mm spacing and clutter (~3000 points): faces are found (its speed is
+    benchmarks/ivc.py's business)."""
     rng = np.random.default_rng(4)
-    edges = []
+    edges, faces = [], []
     for c in ((-0.25, -0.2), (0.2, -0.15), (-0.15, 0.25), (0.25, 0.25)):
-        edges += box_edges(tuple(rng.uniform(0.06, 0.2, 3)), c)
+        size = tuple(rng.uniform(0.06, 0.2, 3))
+        edges += box_edges(size, c)
+        faces += box_faces(size, c)[:5]  # the bottoms lie on the table
     pts, cid, real = wireframe(edges, rng, spacing=0.0025, n_false=6, n_scatter=300)
     prob, is_max = cues(rng, real, every=10)
     assert 2500 <= pts.shape[0] <= 3500
-    pl.find_planes(pts[:300], cid[:300], prob[:300], is_max[:300], rng=0)  # warm caches
-    t = time.perf_counter()
     planes = pl.find_planes(pts, cid, prob, is_max, rng=0)
-    dt = time.perf_counter() - t
     assert planes.q >= 8
-    assert dt < 3.0, f"plane search took {dt:.2f} s for P = {pts.shape[0]}"
+    found = sum(any(matches(planes.normal[q], planes.centre[q], f) for q in range(planes.q))
+                for f in faces)
+    assert found >= 2  # of the 20 faces above the table (measured: 3; the scatter is dense)
+
+
+# ---------------------------------------------------------------------------- the support plane
+
+def _boxes_on_table(rng):
+    """Two boxes on the table, each with a second ring of contour points around its foot (a
+    contact line seen twice, as stereo finds it) so that the table is a plane of its own."""
+    edges = box_edges(BOX, (0.0, 0.0)) + box_edges((0.10, 0.08, 0.05), (0.2, 0.05))
+    feet = []
+    for (sx, sy, _), (cx, cy) in ((BOX, (0.0, 0.0)), ((0.10, 0.08, 0.05), (0.2, 0.05))):
+        for grow in (0.01, 0.02):
+            x0, x1, y0, y1 = cx - sx / 2 - grow, cx + sx / 2 + grow, cy - sy / 2 - grow, cy + sy / 2 + grow
+            c = [np.array(v, float) for v in ((x0, y0, 0), (x1, y0, 0), (x1, y1, 0), (x0, y1, 0))]
+            feet += [(c[k], c[(k + 1) % 4]) for k in range(4)]
+    pts, cid, real = wireframe(edges + feet, rng)
+    return pts, cid, real
+
+
+def _is_table(planes, q, cfg=CFG):
+    """Plane q coincides with z = 0 (the definitions of planes.py step 9)."""
+    n, c = planes.normal[q], planes.centre[q]
+    parallel = abs(n[2]) >= math.cos(math.radians(cfg.support_angle_deg)) and abs(c[2]) <= cfg.support_dist
+    return parallel
+
+
+def test_the_support_plane_is_never_returned():
+    rng = np.random.default_rng(11)
+    pts, cid, real = _boxes_on_table(rng)
+    prob, is_max = cues(rng, real, every=5)
+    table = np.array([0.0, 0.0, 1.0, 0.0])
+    free = pl.find_planes(pts, cid, prob, is_max, rng=0)
+    assert any(_is_table(free, q) for q in range(free.q))  # without it, the table is found
+    kept = pl.find_planes(pts, cid, prob, is_max, rng=0, support=table)
+    assert kept.q >= 4 and not any(_is_table(kept, q) for q in range(kept.q))
+    # nor a plane made of table points (at most support_frac of any plane's inliers on it)
+    on = np.abs(pts[:, 2]) <= CFG.support_dist
+    assert all((kept.inlier[q] & on).sum() < CFG.support_frac * kept.n_inliers[q]
+               for q in range(kept.q))
+    # the boxes' tops are still there (the low box's top at 5 cm)
+    for top in ((np.array([0.0, 0.0, 1.0]), BOX[2]), (np.array([0.0, 0.0, 1.0]), 0.05)):
+        assert any(matches(kept.normal[q], kept.centre[q], top) for q in range(kept.q))
+    # a support plane 2 cm under the table removes nothing that is there
+    low = pl.find_planes(pts, cid, prob, is_max, rng=0, support=np.array([0.0, 0.0, 1.0, 0.02]))
+    assert any(_is_table(low, q) for q in range(low.q))
+    same = pl.find_planes(pts, cid, prob, is_max, rng=0, support=np.full(4, np.nan))
+    np.testing.assert_array_equal(same.normal, free.normal)
+    with pytest.raises(ValueError, match="unit vector"):
+        pl.find_planes(pts, cid, prob, is_max, rng=0, support=np.array([0.0, 0.0, 2.0, 0.0]))
+    with pytest.raises(ValueError, match=r"\(4,\) plane"):
+        pl.find_planes(pts, cid, prob, is_max, rng=0, support=np.zeros(3))
+
+
+# ---------------------------------------------------------------------------- seeded runs
+
+def test_seeded_runs_same_seed_same_planes_other_seeds_other_samples():
+    """Each run draws its own RANSAC samples: with 2 samples per pick, which one wins (and so
+    the refitted plane) depends on the draw; the same seed gives the same planes."""
+    rng = np.random.default_rng(5)
+    pts, cid, real = wireframe(box_edges(), rng, noise=0.002)
+    prob, is_max = cues(rng, real)
+    cfg = CFG.replace(ransac_iters=2, refit_iters=1)
+    runs = [pl.find_planes(pts, cid, prob, is_max, rng=s, cfg=cfg) for s in (0, 0, 1, 2)]
+    np.testing.assert_array_equal(runs[0].normal, runs[1].normal)
+    np.testing.assert_array_equal(runs[0].inlier, runs[1].inlier)
+    for other in runs[2:]:
+        assert other.normal.shape != runs[0].normal.shape or \
+            not np.array_equal(other.normal, runs[0].normal)

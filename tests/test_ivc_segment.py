@@ -14,7 +14,8 @@ MIN_IOU_TEXTURED = 0.93
 
 def _render(name: str, textured: bool = False):
     """(frame, rig, fixation) of an IVC scene; the fixation is the first object's body origin
-    projected into the left image (what the head's fixation provides)."""
+    projected into the left image: a user's pick (`--fixation`), here taken from the ground
+    truth (the pipeline's own fixation is the attention's: tests/test_ivc_attention.py)."""
     import mujoco
 
     from mjxgrasp.sim.scenes import build_scene
@@ -60,7 +61,8 @@ def test_iou_with_rendered_segmentation(frames, name):
     # the right band holds the object's right-image pixels
     rgt = frame.seg_right == 0
     assert (seg.right_mask & rgt).sum() >= 0.99 * rgt.sum()
-    assert not np.any(np.isfinite(seg.plane))  # untextured table: colour cue only
+    assert not np.any(np.isfinite(seg.plane))  # untextured table, up unknown: colour cue only
+    assert not bool(seg.attended) and seg.region_stands.all()  # no plane: colour alone
 
 
 def test_textured_table_uses_the_plane():
@@ -79,9 +81,10 @@ def test_textured_table_uses_the_plane():
     np.testing.assert_array_equal(again.mask, seg.mask)
 
 
-def test_default_fixation_is_nearest_component(frames):
-    frame, rig, _ = frames["tape"]  # the image centre is on the table: nearest component
+def test_without_a_fixation_the_attention_picks_the_object(frames):
+    frame, rig, _ = frames["tape"]  # no table plane (up unknown): the most salient colour region
     seg = segment(frame.left, frame.right, rig)
+    assert bool(seg.attended) and seg.mask[round(seg.fixation[1]), round(seg.fixation[0])]
     assert _iou(seg.mask, frame.seg_left == 0) >= MIN_IOU
 
 

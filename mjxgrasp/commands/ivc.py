@@ -3,6 +3,11 @@
 Examples:
   mjxgrasp ivc --scene canister --out results/ivc/canister
   mjxgrasp ivc --left L.png --right R.png --calib C.yaml --out out/ivc   # your own pair
+  mjxgrasp ivc --scene magnifier_clutter --fixation 300 260 --out out/ivc  # you pick the object
+
+The object to grasp is the attention's most salient region standing above the table plane
+(`mjxgrasp.ivc.attention`), or the one at `--fixation X Y` (a left-image pixel). A scene's
+images get sensor noise seeded by --seed and --run-seed (`mjxgrasp.ivc.pipeline`).
 
 Writes under --out (a folder): `planes.csv` (rank, support, normal, centre, eigenvalues, inliers),
 `grasps.csv` (the grasp CSV of `mjxgrasp.io`, one per plane, best first), `outcomes.csv` (for a
@@ -24,11 +29,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_source_arguments(p, ", e.g. canister")
     p.add_argument("--fixation", type=float, nargs=2, metavar=("X", "Y"),
-                   help="left-image pixel of the object to grasp (own pair; default: centre)")
+                   help="left-image pixel of the object to grasp (default: the attention's "
+                        "most salient region above the table)")
     p.add_argument("--model", metavar="M.npz", help="grasp-point model (default: the shipped one)")
     p.add_argument("--strategy", default="proposed", choices=("proposed", "random", "longest_first"),
                    help="seeding of the plane search (default: proposed, the paper's)")
-    p.add_argument("--run-seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument("--run-seed", type=int, default=0,
+                   help="seed of this run: the plane search's RANSAC and, for a scene, the image "
+                        "noise (default 0)")
     p.add_argument("--backend", default="auto", choices=("auto", "mjx", "c"))
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
@@ -40,6 +48,17 @@ def run(args: argparse.Namespace) -> int:
     if args.model:
         input_file("--model", args.model)
     out = output_dir("--out", args.out)
+    rig = None
+    if args.scene is None:
+        from mjxgrasp.vision.rig import StereoRig
+
+        rig = StereoRig.from_yaml(args.calib)
+    if args.fixation is not None:
+        from mjxgrasp.ivc.segment import check_fixation
+        from mjxgrasp.sim.scenes import STEREO
+
+        size = rig.image_size if rig is not None else (STEREO.width, STEREO.height)
+        check_fixation(args.fixation, size, "--fixation")
 
     from mjxgrasp import execute, io
     from mjxgrasp.ivc import pipeline, svm
@@ -56,14 +75,12 @@ def run(args: argparse.Namespace) -> int:
     if args.scene:
         say(f"rendering {args.scene} and running the second paper's stages ...")
         res, ex = pipeline.ivc_scene(args.scene, seed=args.seed, model=model, params=params,
-                                     run_seed=args.run_seed)
+                                     run_seed=args.run_seed, fixation=args.fixation)
         left = ex["frame"].left
         false = false_matches(res.wireframe, ex["rig"], ex["frame"].depth_left)
     else:
         from mjxgrasp.commands.primitives import read_rgb
-        from mjxgrasp.vision.rig import StereoRig
 
-        rig = StereoRig.from_yaml(args.calib)
         left, right = read_rgb(args.left), read_rgb(args.right)
         res = pipeline.ivc_frame(left, right, rig, model=model, fixation=args.fixation,
                                  params=params, seed=args.run_seed)

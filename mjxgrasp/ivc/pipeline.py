@@ -3,19 +3,28 @@
 `ivc_frame(left, right, rig)` runs the stages of IVC Fig. 1 (d-h) in order, each from its own
 module, and returns every intermediate result with the time each stage took:
 
-  segment      figure-ground segmentation of the fixated object (`ivc.segment`)
+  segment      the table plane, the attention's fixation (`ivc.attention`) and the
+               figure-ground segmentation of the fixated object (`ivc.segment`)
   contours     Canny contours inside the object mask, left and right (`ivc.contours`)
   wireframe    DTW stereo contour matching -> sparse 3D wireframe (`ivc.wireframe`)
   grasp_points shape context of the matched contours -> SVM grasp-point probability per
                10 x 10 px patch, read at every wireframe point (`ivc.shape_context`, `ivc.svm`)
-  planes       seeded RANSAC plane search ranked by the support of eq. (1) (`ivc.planes`)
+  planes       seeded RANSAC plane search ranked by the support of eq. (1), the planes that
+               coincide with the table dropped (`ivc.planes`)
   grasps       the best planes as EGA-type grasps (`ivc.grasps`)
 
-`ivc_scene(scene)` renders a scene of `mjxgrasp.sim.scenes` and runs `ivc_frame` on it. The
-paper's head fixates the object (its saliency-driven attention is not modelled): the fixation
-pixel is the projection of the scene's target object (its first object) into the left image;
-for a user's own pair it is the image centre unless given. Executing the grasps is the
-execution stage's job (`mjxgrasp.execute`), done by the command and the experiments.
+`ivc_scene(scene)` renders a scene of `mjxgrasp.sim.scenes` and runs `ivc_frame` on it. What
+the pipeline perceives comes from the two images only: the object is the attention's most
+salient region standing above the table (`ivc.attention`), unless a fixation pixel is given;
+nothing reads the simulator's object poses (the rendered depth and segmentation are for
+evaluation only). The scene's world frame gives the direction of gravity (z up, as a robot's
+head kinematics would), which `ivc.attention` uses to measure the table's height. A rendered
+image has no sensor noise, so `ivc_scene` adds Gaussian noise of `noise` grey levels (default
+`vision.extract.SEED_NOISE`, 2 of 255, the first paper's noise for seeded scenes) to both
+images, drawn from a Generator seeded by (scene seed, run seed); the run seed also seeds the
+plane search, so every run draws its own randomness and the same seeds give the same result.
+Executing the grasps is the execution stage's job (`mjxgrasp.execute`), done by the command
+and the experiments.
 
 Input to the grasp-point model: "the projection of this wireframe in one of the images" (IVC
 sec. 3): the left-image samples of the matched contours, each contour in its sample order
@@ -81,7 +90,8 @@ class IvcResult:
       is_local_max: (P,) bool, the point lies in a local-maximum patch (proposed seeds).
       planes: `ivc.planes.Planes`, best first.
       grasps: `mjxgrasp.types.Grasps`, one per plane (the first `grasps.max_grasps`).
-      seconds: {stage: seconds} (module docstring's stages).
+      seconds: {stage: wall seconds} (module docstring's stages).
+      cpu_seconds: {stage: CPU seconds of the process, all its threads}.
     """
 
     segmentation: object
@@ -94,6 +104,7 @@ class IvcResult:
     planes: object
     grasps: object
     seconds: dict
+    cpu_seconds: dict
 
 
 def up_of(seg, rig: StereoRig, up=None):
@@ -116,12 +127,14 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
       left, right: (H, W, 3) uint8 RGB images of `rig`.
       rig: the calibrated stereo rig (`mjxgrasp.vision.rig.StereoRig`).
       model: grasp-point model (`ivc.svm.GraspPointModel`; default: the shipped one).
-      fixation: (2,) left-image pixel of the fixated object (default: the image centre).
+      fixation: (2,) left-image pixel of the object to grasp (default: the attention's
+        fixation, `ivc.attention`).
       params: `IvcParams`.
       seed: seed of the plane search's RANSAC (and of the random seeding strategy).
-      up: (3,) direction away from the table in the rig's world frame, which rules out
-        planes reachable only from below (`ivc.grasps`); default: the normal of the table
-        plane that segmentation fits, if it fits one.
+      up: (3,) direction away from the table in the rig's world frame: the table's height is
+        measured along it (`ivc.attention`) and it rules out planes reachable only from below
+        (`ivc.grasps`); default: unknown (the table plane is then fitted to dense
+        disparities, which needs a textured table, and its normal is used as up).
     Raises:
       ValueError: no object, no contours, no contour matches, or too few wireframe points.
     """
@@ -129,16 +142,17 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
 
     p = params or IvcParams()
     model = model or svm.load_default_model()
-    t = {}
+    t, cpu = {}, {}
 
     def timed(stage, fn, *a, **k):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn(*a, **k)
         t[stage] = t.get(stage, 0.0) + time.perf_counter() - t0
+        cpu[stage] = cpu.get(stage, 0.0) + time.process_time() - c0
         return out
 
     seg = timed("segment", segment_mod.segment, left, right, rig, fixation=fixation,
-                params=p.segment)
+                params=p.segment, up=up)
     def contours(image, mask, side):
         try:
             return contours_mod.extract_contours(image, mask, p.contours)
@@ -168,34 +182,69 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
 
     prob_map, point_prob, is_max = timed("grasp_points", grasp_points)
     planes = timed("planes", planes_mod.find_planes, wf.points, wf.contour, point_prob, is_max,
-                   np.random.default_rng(seed), strategy=p.strategy, cfg=p.planes)
+                   np.random.default_rng(seed), strategy=p.strategy, cfg=p.planes,
+                   support=table_in_world(seg, rig))
     grasps = timed("grasps", grasps_mod.plane_grasps, planes, p.grasps, up=up_of(seg, rig, up))
     return IvcResult(segmentation=seg, left_contours=lc, right_contours=rc, wireframe=wf,
                      prob_map=prob_map, point_prob=point_prob, is_local_max=is_max,
-                     planes=planes, grasps=grasps, seconds=t)
+                     planes=planes, grasps=grasps, seconds=t, cpu_seconds=cpu)
 
 
-def fixation_of(rig: StereoRig, model, data, body: int) -> np.ndarray:
-    """(2,) left-image pixel of a body's origin (the simulated fixation)."""
-    x_left = rig.world_to_left(np.asarray(data.xpos[body], float)[None])
-    return rig.project(x_left, "left")[0]
+def table_in_world(seg, rig: StereoRig) -> np.ndarray:
+    """(4,) the segmentation's table plane (n, d), n . X + d = 0, in the rig's world frame (the
+    wireframe's frame); NaN when there is none."""
+    pl = np.asarray(seg.plane, np.float64)
+    if not np.all(np.isfinite(pl)):
+        return np.full(4, np.nan)
+    n = rig.rotate_to_world(pl[:3][None])[0]
+    return np.r_[n, pl[3] - n @ rig.T_world_left[:3, 3]]
+
+
+def noisy_frame(frame, sigma: float, seed: int, run_seed: int):
+    """The rendered frame with Gaussian image noise of `sigma` grey levels on both images, from
+    a Generator seeded by (seed, run_seed) (module docstring)."""
+    from mjxgrasp.vision.extract import add_image_noise
+
+    if sigma <= 0:
+        return frame
+    rng = np.random.default_rng([int(seed), int(run_seed), 7])
+    return dataclasses.replace(frame, left=add_image_noise(frame.left, sigma, rng),
+                               right=add_image_noise(frame.right, sigma, rng))
 
 
 def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None = None,
-              run_seed: int = 0):
-    """Render `scene` and run `ivc_frame` on it, fixating its target (first) object.
+              run_seed: int = 0, fixation=None, noise: float | None = None, rendered=None):
+    """Render `scene` and run `ivc_frame` on it (module docstring).
 
+    Args:
+      scene, seed: the scene of `mjxgrasp.sim.scenes` and its seed.
+      model, params: as `ivc_frame`.
+      run_seed: seeds the image noise (with `seed`) and the plane search.
+      fixation: (2,) left-image pixel of the object (default: the attention's).
+      noise: image noise std in grey levels (default `vision.extract.SEED_NOISE`).
+      rendered: (frame, rig, MjModel, MjData) of `vision.render.render_scene(scene, seed)`,
+        to render a scene once for many runs.
     Returns:
-      (IvcResult, extras) with extras `frame` (StereoFrame), `rig`, `model`, `data`,
-      `target` (object name).
+      (IvcResult, extras) with extras `frame` (the StereoFrame the pipeline saw, noise
+      included; its depth and segmentation are ground truth for evaluation), `rig`, `model`,
+      `data`, `target` (name of the object most of the segmented mask shows in the rendered
+      segmentation: evaluation only, None if the mask shows none).
     """
-    from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.vision.extract import SEED_NOISE
     from mjxgrasp.vision.render import render_scene
 
-    frame, rig, mj_model, data = render_scene(scene, seed)
-    ids, names = object_bodies(mj_model)
-    fix = fixation_of(rig, mj_model, data, ids[0])
-    res = ivc_frame(frame.left, frame.right, rig, model=model, fixation=fix, params=params,
-                    seed=run_seed, up=(0.0, 0.0, 1.0))  # the scenes' world: z up, table at 0
+    frame, rig, mj_model, data = rendered if rendered is not None else render_scene(scene, seed)
+    frame = noisy_frame(frame, SEED_NOISE if noise is None else float(noise), seed, run_seed)
+    res = ivc_frame(frame.left, frame.right, rig, model=model, fixation=fixation, params=params,
+                    seed=run_seed, up=(0.0, 0.0, 1.0))  # the scenes' world: z up
     return res, {"frame": frame, "rig": rig, "model": mj_model, "data": data,
-                 "target": names[0]}
+                 "target": target_of(frame, res.segmentation.mask)}
+
+
+def target_of(frame, mask) -> str | None:
+    """Evaluation only: the object that most of `mask` shows in the rendered segmentation."""
+    ids = frame.seg_left[np.asarray(mask, bool)]
+    ids = ids[ids >= 0]
+    if ids.size == 0:
+        return None
+    return frame.object_names[int(np.bincount(ids).argmax())]

@@ -47,8 +47,19 @@ order in which p1 is tried):
   9. PCA of the inliers: eigenvalues lambda1 >= lambda2 >= lambda3 of the (1/n) covariance, in
      m^2. Degenerate planes are dropped before they can claim points: fewer than `min_inliers`
      inliers, or lambda2 / lambda1 < `min_ratio` (a single straight edge, extent in one
-     direction only). Otherwise the plane is kept and its inliers become unavailable as p1
-     (they may still serve as p2 or p3: the paper restricts only p1).
+     direction only). So is a plane that coincides with the support plane (the table, given
+     as `support`; SPEC sec. 8: the table is the support, never a graspable face): its normal
+     within `support_angle_deg` of the table's and its centre within `support_dist` of it, or
+     at least `support_frac` of its inliers within `support_dist` of the table (a plane
+     through an object's contact line, tilted about it, is made of table points all the
+     same). 10 deg and 6 mm: the table's height is measured 1-3 mm above the true one
+     (`ivc.attention`) and the wireframe's depth noise is a few mm; the lowest graspable
+     faces of the scenes (the magnifier box's top, 3 cm) are far from both bounds.
+     The points within `support_dist` of the support plane are the table's from the start:
+     unavailable as p1, as if assigned to it (a seed on a contact line would only find planes
+     through it tilted into the objects), still usable as p2, p3 and inliers.
+     Otherwise the plane is kept and its inliers become unavailable as p1 (they may still
+     serve as p2 or p3: the paper restricts only p1).
   10. After the last seed: normals are oriented away from the mean of all wireframe points
      (all P of them, outliers included, as written), the support of eq. (1) is computed,
      planes are sorted by support (best first, stable) and near-duplicates removed.
@@ -170,6 +181,10 @@ class PlaneConfig:
       seed_budget: [seeds] if > 0, at most this many seeds are tried (every strategy).
       min_contour_inliers: [points] a point within tau is an inlier only if at least this many
         points of its contour are within tau (see module docstring, step 8).
+      support_angle_deg: [deg] a plane this parallel to the support plane ...
+      support_dist: [m] ... and with its centre this close to it coincides with it; so does
+        one with `support_frac` of its inliers this close (step 9).
+      support_frac: [1] see support_dist.
     """
 
     tau: float = 0.005
@@ -193,6 +208,9 @@ class PlaneConfig:
     p3_stride: int = 2
     seed_budget: int = 0
     min_contour_inliers: int = 5
+    support_angle_deg: float = 10.0
+    support_dist: float = 0.006
+    support_frac: float = 0.8
 
     def __post_init__(self):
         for name in ("tau", "p2_max", "region_radius", "weight_scale"):
@@ -207,7 +225,13 @@ class PlaneConfig:
             raise ValueError(f"PlaneConfig.p2_min ({self.p2_min}) exceeds p2_max ({self.p2_max})")
         if not (math.isfinite(self.screen_factor) and self.screen_factor >= 1):
             raise ValueError(f"PlaneConfig.screen_factor must be >= 1, got {self.screen_factor}")
-        for name in ("accept_frac", "dup_overlap"):
+        if not 0.0 <= self.support_angle_deg < 90.0:
+            raise ValueError(f"PlaneConfig.support_angle_deg must be in [0, 90), got "
+                             f"{self.support_angle_deg}")
+        if not (math.isfinite(self.support_dist) and self.support_dist >= 0):
+            raise ValueError(f"PlaneConfig.support_dist must be finite and >= 0 [m], got "
+                             f"{self.support_dist}")
+        for name in ("accept_frac", "dup_overlap", "support_frac"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"PlaneConfig.{name} must be in [0, 1], got {v}")
@@ -440,7 +464,7 @@ def _ransac(points, r1, r2, g3, m3, rng, cfg):
 
 
 def search_planes(points, contour, prob, order, budget: int, rng: np.random.Generator,
-                  cfg: PlaneConfig | None = None) -> Planes:
+                  cfg: PlaneConfig | None = None, support=None) -> Planes:
     """The plane search of IVC sec. 6 for a given seed order (steps 1-10, module docstring).
 
     Args:
@@ -449,6 +473,8 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
       budget: the search stops after this many seeds have been tried.
       rng: numpy Generator for RANSAC.
       cfg: PlaneConfig.
+      support: (4,) (n, d) of the support plane n . X + d = 0 (n unit, the points' frame), or
+        None: planes that coincide with it are dropped (module docstring, step 9).
     Returns:
       Planes, sorted by support, near-duplicates removed. Inputs are assumed valid (see
       `find_planes`, which validates them).
@@ -462,13 +488,18 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
     block = np.repeat(np.arange(starts.size), ends - starts)
     origin = points.mean(axis=0)
     pts = points - origin  # centred: the moment sums of the refits stay well conditioned
+    if support is not None:
+        sup_n = np.asarray(support, np.float64)[:3]
+        sup_d = float(np.asarray(support, np.float64)[3] + sup_n @ origin)  # centred frame
+        on_support = np.abs(pts @ sup_n + sup_d) <= cfg.support_dist  # (P,)
+        cos_support = math.cos(math.radians(cfg.support_angle_deg))
     outer = (pts[:, :, None] * pts[:, None, :]).reshape(p, 9)
     nbr, nbr_ok = _regions(pts, block, cfg)
     n_region = nbr_ok.sum(axis=1)
     px, py, pz = (np.ascontiguousarray(pts[:, k]) for k in range(3))
     tol = cfg.screen_factor * cfg.tau
     cos_sep = math.cos(math.radians(cfg.pick_sep_deg))
-    assigned = np.zeros(p, bool)
+    assigned = np.zeros(p, bool) if support is None else on_support.copy()
     found = []  # (normal, centre, eigenvalues, eigenvectors, inlier mask, seed)
     tried = 0
     for i in np.asarray(order, np.int64):
@@ -540,6 +571,11 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
                 n, o, c, lam, vec, inl = n[good], o[good], c[good], lam[good], vec[good], inl[good]
         count = inl.sum(axis=1)
         ok = (count >= cfg.min_inliers) & (lam[:, 1] >= cfg.min_ratio * lam[:, 0])
+        if support is not None:
+            parallel = (np.abs(n @ sup_n) >= cos_support) & \
+                (np.abs(c @ sup_n + sup_d) <= cfg.support_dist)
+            made_of = (inl & on_support).sum(axis=1) >= cfg.support_frac * np.maximum(count, 1)
+            ok &= ~(parallel | made_of)
         for q in np.flatnonzero(ok):
             found.append((n[q], c[q] + origin, lam[q], vec[q], inl[q], int(i)))
             assigned |= inl[q]
@@ -587,7 +623,8 @@ def _dedupe(normal, inlier, cfg) -> np.ndarray:
 
 
 def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | int,
-                strategy: str = "proposed", cfg: PlaneConfig | None = None) -> Planes:
+                strategy: str = "proposed", cfg: PlaneConfig | None = None,
+                support=None) -> Planes:
     """Plane hypotheses of a wireframe, ranked by eq. (1) (IVC sec. 6).
 
     Args:
@@ -598,11 +635,14 @@ def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | 
       rng: numpy Generator (or an int seed for one) for the random order and RANSAC.
       strategy: "proposed", "random" or "longest_first" (see module docstring).
       cfg: PlaneConfig; `default_config()` if None.
+      support: (4,) the support plane (n, d), n . X + d = 0 in the points' frame (the table),
+        or None (NaN counts as None): planes coinciding with it are dropped (step 9).
     Returns:
       Planes, best first.
     Raises:
       ValueError: empty wireframe, wrong shapes, NaN/inf points, prob outside [0, 1], a contour
-        split into several runs, or an unknown strategy.
+        split into several runs, an unknown strategy, or a support plane whose normal is
+        not a unit vector.
 
     Example:
       >>> planes = find_planes(pts, contour, prob, is_max, rng=np.random.default_rng(0))
@@ -616,4 +656,12 @@ def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | 
         rng = np.random.default_rng(rng)
     rng_order, rng_ransac = rng.spawn(2)
     order, budget = seed_order(strategy, contour, prob, is_local_max, rng_order, cfg)
-    return search_planes(points, contour, prob, order, budget, rng_ransac, cfg)
+    if support is not None:
+        support = np.asarray(support, np.float64).reshape(-1)
+        if support.shape != (4,):
+            raise ValueError(f"support must be a (4,) plane (n, d), got shape {support.shape}")
+        if not np.all(np.isfinite(support)):
+            support = None
+        elif abs(np.linalg.norm(support[:3]) - 1.0) > 1e-6:
+            raise ValueError(f"support's normal must be a unit vector, got {support[:3]}")
+    return search_planes(points, contour, prob, order, budget, rng_ransac, cfg, support)

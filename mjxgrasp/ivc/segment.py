@@ -2,35 +2,42 @@
 
 The paper segments the fixated object with the method of its ref. [9] (fixation on a salient
 point; disparity and colour cues, the table as a dominant plane) and gives no numbers. This
-module does the same with two cues, from the two images alone (a simulator's segmentation is
-never an input):
+module does the same with two cues, from the two images alone (a simulator's segmentation or
+object poses are never an input); where the head looks is `ivc.attention`'s:
 
 1. Colour. A background colour model is learnt from a ring of `border_px` pixels along the
-   image border (the fixated object is assumed not to touch the border, which fixation
-   ensures): a CIELAB histogram (`colour_bins` bins a channel, OpenCV's 8-bit Lab) of the ring,
-   spread by one bin in every direction (so that shades within about one bin of a table colour
-   count as table). A pixel whose colour has a spread frequency below `min_background_freq` is
-   colour foreground. On a textured table the ring samples the texture's colours too.
-2. Disparity. Both images are rectified (`StereoRig.rectification`; skipped when it is the
-   identity, as for a rendered rig) and matched densely with `cv2.StereoSGBM` at 1/`sgbm_scale`
-   resolution over the disparities of `min_depth`..`max_depth`. A disparity is *trusted* only
-   where the left image has texture (mean Sobel magnitude over the block > `min_texture`):
-   SGBM fills untextured regions by smoothness, and there its values are guesses (on the
-   scenes' uniformly coloured table 7 % of them are within 1 px of the truth). The table plane
-   is fitted by seeded RANSAC (`ransac_iters` triples, inliers within `plane_tol` m, least-
-   squares refit on the inliers) to the back-projected trusted pixels that are colour
-   background and at least `plane_margin_px` from any colour-foreground pixel (pixels next to
-   an object get its disparity from SGBM's block). With fewer than `min_plane_points` such
-   pixels (an untextured table, as in the project's scenes) no plane is fitted and the colour
-   cue alone decides; `Segmentation.plane` is then NaN.
-3. Combination, per pixel of the left image: foreground = (colour foreground and not trusted-on-
-   the-plane, |height| <= plane_tol) or trusted-above-the-plane (height > `min_height` m, on the
-   camera's side). Then a morphological opening (`open_px`) and closing (`close_px`) with
-   elliptic kernels; holes are kept (a tape roll's hole shows the table).
-4. The fixated object is the 8-connected foreground component (of at least `min_area_px`
-   pixels) that contains the fixation pixel, else the one nearest to it; the fixation defaults
-   to the image centre. Components are not split by depth: objects that touch in the image
-   form one component (a known limit; the IVC scenes' objects are apart in the image).
+   image border (the objects are assumed not to touch the border): a CIELAB histogram
+   (`colour_bins` bins a channel, OpenCV's 8-bit Lab) of the ring, spread by one bin in every
+   direction (so that shades within about one bin of a table colour count as table). A pixel
+   whose colour has a spread frequency below `min_background_freq` is colour foreground. On a
+   textured table the ring samples the texture's colours too.
+2. Disparity and the table plane. Both images are rectified (`StereoRig.rectification`;
+   skipped when it is the identity, as for a rendered rig) and matched densely with
+   `cv2.StereoSGBM` at 1/`sgbm_scale` resolution over the disparities of
+   `min_depth`..`max_depth`. A disparity is *trusted* only where the left image has texture
+   (mean Sobel magnitude over the block > `min_texture`): SGBM fills untextured regions by
+   smoothness, and there its values are guesses. The table plane: with the up direction known
+   (`up`, the rig's world frame), its height is measured from sparse edge stereo
+   (`ivc.attention.table_plane`: dense disparities are not good enough for it on an
+   untextured table); without it, the plane is fitted by seeded RANSAC (`ransac_iters`
+   triples, inliers within `plane_tol` m, least-squares refit on the inliers) to the
+   back-projected trusted pixels that are colour background and at least `plane_margin_px`
+   from any colour-foreground pixel (pixels next to an object get its disparity from SGBM's
+   block); with fewer than `min_plane_points` such pixels (an untextured table) no plane is
+   fitted and `Segmentation.plane` is NaN.
+3. Combination, per pixel of the left image: foreground = colour foreground and not trusted-
+   on-the-plane (|height| <= plane_tol; the table's texture and shadows on it drop out), or
+   trusted-above-the-plane (height > `min_height` m, on the camera's side) where no table
+   height came from edges (with `up`, the dense heights next to an object are the object's,
+   SGBM's block, and would grow every object by a halo). Then a morphological opening
+   (`open_px`) and closing (`close_px`) with elliptic kernels; holes are kept (a tape roll's
+   hole shows the table).
+4. The candidate regions are the 8-connected foreground components of at least `min_area_px`
+   pixels. Without a `fixation`, `ivc.attention` keeps those standing above the table and
+   fixates the most salient one; with one (a user's pick, in the left image), the object is
+   the component that contains it, else the one nearest to it. Components are not split by
+   depth: objects that touch in the image form one component (a known limit; in clutter the
+   fixated region can hold several objects).
 
 `right_mask` is where the object can appear in the right image: the left mask swept along the
 rectified rows over the object's disparity interval (the 2nd-98th percentile of the trusted
@@ -136,9 +143,17 @@ class Segmentation:
         use).
       plane: (4,) float, (n, d) of the table plane n . X + d = 0 in the left camera frame
         (n unit, d > 0: the camera is on the positive side), metres; NaN when none was fitted.
-      plane_inliers: () int, trusted table pixels within plane_tol of the plane (0 if none).
+      plane_inliers: () int, points the plane was measured on: edge points within
+        `AttentionParams.table_tol` of the table's height (with `up`), or trusted table pixels
+        within plane_tol of the plane (without); 0 if none.
       fixation: (2,) float, px, the fixation pixel used (left image).
       disparity_range: (2,) float, px, the object's disparity interval (rectified).
+      regions: (H, W) int32, the candidate regions (foreground components of >= min_area_px
+        pixels) numbered 1..K in label order, 0 elsewhere.
+      region_stands: (K,) bool, region k + 1 stands above the table (all True without a plane).
+      region_saliency: (K,) float, its saliency (0 where it does not stand above the table).
+      fixated: () int, the region (1..K) that is the object.
+      attended: () bool, the fixation came from the attention (False: given by the caller).
     """
 
     mask: np.ndarray
@@ -151,6 +166,11 @@ class Segmentation:
     plane_inliers: np.ndarray
     fixation: np.ndarray
     disparity_range: np.ndarray
+    regions: np.ndarray
+    region_stands: np.ndarray
+    region_saliency: np.ndarray
+    fixated: np.ndarray
+    attended: np.ndarray
 
 
 # ---------------------------------------------------------------- rectification of images
@@ -304,42 +324,58 @@ def _disk(r: int):
 
 
 # ---------------------------------------------------------------- the stage
-def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | None = None) -> Segmentation:
+def check_fixation(fixation, size: tuple[int, int], name: str = "fixation") -> np.ndarray:
+    """(2,) float64 of a fixation pixel (x, y) inside an image of `size` (w, h); ValueError
+    naming `name` otherwise (plain numbers, e.g. "--fixation 5000 5000: outside the 640x480
+    left image")."""
+    fix = np.asarray(fixation, dtype=np.float64).reshape(-1)
+    if fix.shape != (2,) or not np.all(np.isfinite(fix)):
+        raise ValueError(f"{name} must be a finite pixel X Y, got {fixation!r}")
+    w, h = size
+    if not (0 <= fix[0] <= w - 1 and 0 <= fix[1] <= h - 1):
+        raise ValueError(f"{name} {float(fix[0]):g} {float(fix[1]):g}: outside the {w}x{h} "
+                         "left image")
+    return fix
+
+
+def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | None = None,
+            *, up=None, attention=None) -> Segmentation:
     """Segment the fixated object of a stereo pair (see the module docstring).
 
     Args:
       left, right: (H, W, 3) RGB images (uint8, or float in [0, 1]) of the calibrated pair,
         rectified or not; their size must be `rig.image_size`.
       rig: the StereoRig.
-      fixation: (x, y) left-image pixel on (or near) the object; None = the image centre.
+      fixation: (x, y) left-image pixel on (or near) the object; None = the attention picks
+        the most salient region standing above the table (`ivc.attention`).
       params: SegmentParams (defaults if None).
+      up: (3,) direction away from the table in the rig's world frame, if known (the table's
+        height is then measured from edge stereo, `ivc.attention.table_plane`).
+      attention: `ivc.attention.AttentionParams` (defaults if None).
 
     Returns:
       Segmentation (numpy arrays).
 
     Raises:
       ValueError: bad images or fixation, or "segmentation found no object above the table plane"
-        when no foreground component of at least `min_area_px` pixels remains.
+        when no foreground component of at least `min_area_px` pixels remains (or, with a
+        table plane and no fixation, none stands above it).
 
     Example:
-      >>> seg = segment(frame.left, frame.right, rig)          # doctest: +SKIP
-      >>> seg.mask.sum()                                       # doctest: +SKIP
+      >>> seg = segment(frame.left, frame.right, rig, up=(0, 0, 1))   # doctest: +SKIP
+      >>> seg.mask.sum(), seg.fixation                                 # doctest: +SKIP
     """
     import cv2
     from scipy import ndimage
 
+    from mjxgrasp.ivc import attention as att
+
     p = params or SegmentParams()
+    ap = attention or att.AttentionParams()
     a = _check_image(left, "left image", rig.image_size)
     b = _check_image(right, "right image", rig.image_size)
     w, h = rig.image_size
-    if fixation is None:
-        fix = np.array([(w - 1) / 2.0, (h - 1) / 2.0])
-    else:
-        fix = np.asarray(fixation, dtype=np.float64).reshape(-1)
-        if fix.shape != (2,) or not np.all(np.isfinite(fix)):
-            raise ValueError(f"fixation must be a finite (x, y) pixel, got {fixation!r}")
-        if not (0 <= fix[0] <= w - 1 and 0 <= fix[1] <= h - 1):
-            raise ValueError(f"fixation {tuple(fix)} lies outside the {w}x{h} image")
+    fix = None if fixation is None else check_fixation(fixation, (w, h))
     if min(w, h) <= 2 * p.border_px + 2:
         raise ValueError(f"image {w}x{h} is too small for border_px={p.border_px}")
 
@@ -357,52 +393,85 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     gr = cv2.cvtColor(rectify_image(b, rig, "right"), cv2.COLOR_RGB2GRAY)
     disp, searched = _disparity(gl, gr, fb, p)
     trusted = np.isfinite(disp) & _texture(gl, p)
-    if not identity:  # colour cue on the rectified grid, for the plane's table pixels
-        col_rect = rectify_image(col.astype(np.uint8), rig, "left").astype(bool)
-    else:
-        col_rect = col
-    far_from_fg = cv2.dilate(col_rect.astype(np.uint8), _disk(p.plane_margin_px)) == 0
-    table_px = trusted & far_from_fg
     f, cx, cy = rect["P1"][0, 0], rect["P1"][0, 2], rect["P1"][1, 2]
     yy, xx = np.mgrid[0:h, 0:w]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = fb / disp
+    Xr = np.stack([(xx - cx) * z / f, (yy - cy) * z / f, z], axis=-1)  # rectified-left frame
+    X1 = Xr @ rect["R1"]  # rectified-left -> left camera frame (R1^T on row vectors)
+
+    # the table plane
     plane = np.full(4, np.nan)
     n_inl = 0
+    edge_xy, edge_h = np.zeros((0, 2)), np.zeros(0)
+    if up is not None:
+        edge_xy, edge_X = att.edge_points(a, b, rig, p.min_depth, p.max_depth)
+        plane, _, edge_h = att.table_plane(edge_X, up, rig, ap)
+        if np.all(np.isfinite(plane)):
+            n_inl = int(np.sum(np.abs(edge_h) <= ap.table_tol))
+    else:
+        if not identity:  # colour cue on the rectified grid, for the plane's table pixels
+            col_rect = rectify_image(col.astype(np.uint8), rig, "left").astype(bool)
+        else:
+            col_rect = col
+        far_from_fg = cv2.dilate(col_rect.astype(np.uint8), _disk(p.plane_margin_px)) == 0
+        table_px = trusted & far_from_fg
+        if table_px.sum() >= p.min_plane_points:
+            rng = np.random.default_rng(p.seed)
+            pl, inl = fit_plane(X1[table_px], p.plane_tol, p.ransac_iters, rng, p.max_plane_points)
+            if np.all(np.isfinite(pl)):
+                plane, n_inl = (-pl if pl[3] < 0 else pl), int(inl.sum())
     height_rect = np.full((h, w), np.nan, np.float32)
-    if table_px.sum() >= p.min_plane_points:
-        z = fb / disp
-        Xr = np.stack([(xx - cx) * z / f, (yy - cy) * z / f, z], axis=-1)  # rectified-left frame
-        X1 = Xr @ rect["R1"]  # rectified-left -> left camera frame (R1^T on row vectors)
-        rng = np.random.default_rng(p.seed)
-        pl, inl = fit_plane(X1[table_px], p.plane_tol, p.ransac_iters, rng, p.max_plane_points)
-        if np.all(np.isfinite(pl)):
-            if pl[3] < 0:
-                pl = -pl
-            plane, n_inl = pl, int(inl.sum())
-            with np.errstate(invalid="ignore"):
-                height_rect = np.where(trusted, X1 @ pl[:3] + pl[3], np.nan).astype(np.float32)
+    if np.all(np.isfinite(plane)):
+        with np.errstate(invalid="ignore"):
+            height_rect = np.where(trusted, X1 @ plane[:3] + plane[3], np.nan).astype(np.float32)
     height = height_rect if identity else unrectify_image(height_rect, rig, "left")
     with np.errstate(invalid="ignore"):
         on_plane = np.abs(height) <= p.plane_tol
-        above = height > p.min_height
+        above = (height > p.min_height) if up is None else np.zeros((h, w), bool)
     fg = (col & ~on_plane) | above
     fg = cv2.morphologyEx(fg.astype(np.uint8), cv2.MORPH_OPEN, _disk(p.open_px)) if p.open_px else fg.astype(np.uint8)
     if p.close_px:
         fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _disk(p.close_px))
     fg = fg.astype(bool)
 
-    # the fixated component
+    # the candidate regions, and the fixated one
     n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), connectivity=8)
     big = [k for k in range(1, n_lab) if stats[k, cv2.CC_STAT_AREA] >= p.min_area_px]
     if not big:
         raise ValueError("segmentation found no object above the table plane "
                          f"(no foreground component of >= {p.min_area_px} px)")
-    fx, fy = round(float(fix[0])), round(float(fix[1]))
-    k_fix = lab[fy, fx]
-    if k_fix == 0 or k_fix not in big:
-        d2 = (xx - fix[0]) ** 2 + (yy - fix[1]) ** 2
-        dmin = ndimage.minimum(d2, lab, big)
-        k_fix = big[int(np.argmin(dmin))]
-    mask = lab == k_fix
+    regions = np.zeros((h, w), np.int32)
+    for r, k in enumerate(big, 1):
+        regions[lab == k] = r
+    ids = np.arange(1, len(big) + 1)
+    if np.all(np.isfinite(plane)):
+        stands, _, _ = att.stands_above(regions, ids, edge_xy, edge_h, height, ap)
+    else:
+        stands = np.ones(len(ids), bool)
+    b_ = p.border_px
+    ring = np.ones((h, w), bool)
+    ring[b_:-b_, b_:-b_] = False
+    lab_img = cv2.cvtColor(a, cv2.COLOR_RGB2LAB)
+    table_lab = lab_img[ring].astype(np.float64).mean(axis=0)
+    sal = np.zeros(len(ids))
+    if stands.any():
+        sal[stands] = att.region_saliency(lab_img, regions, ids[stands], table_lab, w * h)[:, 0]
+    if fix is None:
+        if not stands.any():
+            raise ValueError("segmentation found no object above the table plane (no foreground "
+                             f"region of >= {p.min_area_px} px stands {ap.min_height * 1e3:g} mm "
+                             "above it)")
+        k_fix = int(ids[np.flatnonzero(stands)[np.argmax(sal[stands])]])
+        fix = att.innermost_pixel(regions == k_fix)
+        attended = True
+    else:
+        k_fix = int(regions[round(float(fix[1])), round(float(fix[0]))])
+        if k_fix == 0:
+            d2 = (xx - fix[0]) ** 2 + (yy - fix[1]) ** 2
+            k_fix = int(ids[int(np.argmin(ndimage.minimum(d2, regions, ids)))])
+        attended = False
+    mask = regions == k_fix
 
     # the object's disparity interval, and where it can appear in the right image
     mask_rect = mask if identity else rectify_image(mask.astype(np.uint8), rig, "left").astype(bool)
@@ -422,7 +491,9 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     return Segmentation(
         mask=mask, right_mask=rmask, foreground=fg, colour_foreground=col,
         disparity=disp, trusted=trusted, plane=plane, plane_inliers=np.asarray(n_inl),
-        fixation=fix, disparity_range=np.array([lo, hi]),
+        fixation=fix, disparity_range=np.array([lo, hi]), regions=regions,
+        region_stands=stands, region_saliency=sal, fixated=np.asarray(k_fix),
+        attended=np.asarray(attended),
     )
 
 
