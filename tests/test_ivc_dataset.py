@@ -38,6 +38,27 @@ def test_object_set_is_seeded_and_split_by_object():
         families.training_objects(0, -1)
 
 
+def test_a_share_of_the_objects_is_printed_and_shapes_do_not_depend_on_it():
+    plain = families.training_objects(0, 48, textured=0.0)
+    dressed = families.training_objects(0, 48)
+    strip = [dataclasses.replace(o, texture=-1) for o in dressed]
+    assert tuple(strip) == plain  # the same shapes, colours and split
+    printed = [o for o in dressed if o.texture >= 0]
+    assert all(o.family not in objects.CATALOG for o in printed)
+    assert 0.2 < len(printed) / 48 < 0.6  # TEXTURED_SHARE = 1/3 drawn, and every tin
+    obj = next(o for o in printed if o.family == "box")
+    m = families.object_spec(obj).compile()
+    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"obj_{obj.name}/box")
+    mat = m.geom_matid[g]
+    assert mat >= 0 and m.mat(mat).name == f"print_{obj.name}"
+    np.testing.assert_allclose(m.geom_rgba[g], 1.0)
+    img = families.print_texture(obj.texture)
+    assert img.shape == (6 * 128, 128, 3) and len(np.unique(img.reshape(-1, 3), axis=0)) >= 4
+    np.testing.assert_array_equal(img, families.print_texture(obj.texture))
+    with pytest.raises(ValueError, match="textured"):
+        families.training_objects(0, 4, textured=1.5)
+
+
 def test_every_tag_names_parts_of_its_object():
     for obj in families.training_objects(1, len(families._FAMILIES)):
         m = families.object_spec(obj).compile()
@@ -180,6 +201,10 @@ def test_features_are_those_of_the_contour_stage(small):
         obj_mask, _ = render_views.graspable_mask(scene, gid, depth)
     finally:
         scene.close()
+    from mjxgrasp.vision.extract import SEED_NOISE, add_image_noise
+
+    # the view's sensor noise: seed 5, object 1, its first view (build_dataset's Generator)
+    rgb = add_image_noise(rgb, SEED_NOISE, np.random.default_rng([5, 4, 1, 0]))
     c = contours.extract_contours(rgb, obj_mask, contours.ContourParams())
     assert c.energy.max() <= contours.ContourParams().max_energy  # the stage's filters
     _, pf = scm.contour_features(c.xy, render_views.IMAGE_SIZE, lengths=c.length, closed=c.closed)

@@ -86,10 +86,10 @@ def test_patch_grasps_geometry():
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    """The nine catalog objects and 8 procedural ones, one view each, with outcome labels on 12 rows per view,
+    """The catalog objects and 8 procedural ones, one view each, with outcome labels on 16 rows per view,
     kept in files for the command and the script."""
     d = tmp_path_factory.mktemp("ivct")
-    cfg = ivc_labels.OutcomeConfig(per_view=12)
+    cfg = ivc_labels.OutcomeConfig(per_view=16)
     ds, ol, _ = ivc_training.training_set(0, n_procedural=8, views_per_object=1, outcomes=cfg,
                                dataset_path=d / "ds.npz", outcomes_path=d / "ol.npz")
     return d, ds, ol, cfg
@@ -101,7 +101,7 @@ def test_outcome_labels_are_seeded(built):
     for f in ("held", "held_by", "labelled", "code", "lifted"):
         np.testing.assert_array_equal(getattr(again, f), getattr(ol, f))
     per_view = np.bincount(ds.view[ol.labelled], minlength=len(ds.views.object_index))
-    assert np.all(per_view <= 12) and per_view.sum() > 60
+    assert np.all(per_view <= 16) and per_view.sum() > 60
     other = ivc_labels.outcome_labels(ds, families.training_objects(0, 8), seed=1, config=cfg)
     assert not np.array_equal(other.labelled, ol.labelled)
     assert ol.held.any() and not ol.held[ol.labelled].all()
@@ -173,7 +173,7 @@ def test_command_bad_input(argv, message, capsys, tmp_path, monkeypatch):
 def test_command_trains_and_refuses_to_overwrite(built, capsys):
     d, _, _, _ = built
     out = d / "m.npz"
-    args = ["--objects", "8", "--views", "1", "--per-view", "12", "--labels", "either",
+    args = ["--objects", "8", "--views", "1", "--per-view", "16", "--labels", "either",
             "--kernel", "linear", "--dataset", str(d / "ds.npz"),
             "--outcomes-file", str(d / "ol.npz"), "--out", str(out)]
     assert _cli(*args) == 0
@@ -187,7 +187,7 @@ def test_command_trains_and_refuses_to_overwrite(built, capsys):
     assert _cli(*args) == 2 and "--force" in capsys.readouterr().err
     # the library's recipe of the shipped model, with the same settings, gives the same model
     lib, _ = ivc_training.make_default_model(d / "lib.npz", n_procedural=8, views_per_object=1,
-                                  labels="either", outcomes=ivc_labels.OutcomeConfig(per_view=12),
+                                  labels="either", outcomes=ivc_labels.OutcomeConfig(per_view=16),
                                   svm=svm.make_linear_svm(C=0.1), dataset_path=d / "ds.npz",
                                   outcomes_path=d / "ol.npz")
     np.testing.assert_array_equal(np.asarray(lib.svm.w), np.asarray(model.svm.w))
@@ -198,7 +198,7 @@ def test_grasp_points_script(built, tmp_path):
     d, _, _, _ = built
     out = tmp_path / "gp.csv"
     main = runpy.run_path(str(ROOT / "experiments" / "ivc_grasp_points.py"))["main"]
-    assert main(["--objects", "8", "--views", "1", "--per-view", "12", "--kernels", "linear",
+    assert main(["--objects", "8", "--views", "1", "--per-view", "16", "--kernels", "linear",
                  "--dataset", str(d / "ds.npz"), "--outcomes-file", str(d / "ol.npz"),
                  "--scene-runs", "0", "--out", str(out)]) == 0
     rows = list(csv.DictReader(out.open()))

@@ -7,7 +7,7 @@ Examples:
   mjxgrasp ivc-train --force                                       # retrain the shipped model
 
 The database is `mjxgrasp.ivc.render_views.build_dataset(--seed, n_procedural=--objects,
-views_per_object=--views)`: the nine catalog objects and --objects procedural ones, rendered,
+views_per_object=--views)`: the catalog objects and --objects procedural ones, rendered,
 cut into shape-context patches of the contour stage's contours. Labels (`--labels`): `tags`
 (the tagged graspable parts), `outcomes` (a patch is positive when a pinch at it, executed in
 MuJoCo C, holds the object; --per-view patches of each view get grasps), `both` (tag AND
@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the objects, poses, cameras, grasp subsets and training (default 0)")
     p.add_argument("--objects", type=int, default=48,
-                   help="procedural objects besides the 9 catalog ones (default 48)")
+                   help="procedural objects besides the catalog ones (default 48)")
     p.add_argument("--views", type=int, default=16, help="views per object (default 16)")
     p.add_argument("--labels", choices=LABELS, default="tags",
                    help="label source: tags, outcomes (executed grasps), both (AND), either (OR)")
@@ -119,10 +119,11 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.ivc import labels as L
     from mjxgrasp.ivc import train as T
     from mjxgrasp.results import atomic_output
+    from mjxgrasp.sim.objects import CATALOG
 
     need = args.labels != "tags"
     ocfg = L.OutcomeConfig(per_view=args.per_view) if need else None
-    say(f"building the grasp-point database (seed {args.seed}, {9 + args.objects} objects, "
+    say(f"building the grasp-point database (seed {args.seed}, {len(CATALOG) + args.objects} objects, "
         f"{args.views} views each) ...")
     ds, ol, seconds = T.training_set(args.seed, n_procedural=args.objects,
                                      views_per_object=args.views, outcomes=ocfg,

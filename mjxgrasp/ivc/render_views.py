@@ -14,7 +14,9 @@ Choices where the paper is silent:
   for the images.
 - Cameras: one camera with the stereo rig's intrinsics (fovy 30 deg, 640 x 480) at a
   uniform azimuth, elevation 25-75 deg, distance 0.45-0.9 m (the scenes use 0.55-0.8 m),
-  looking at the object's centre moved by up to 2 cm. Lights as in `sim.scenes`.
+  looking at the object's centre moved by up to 2 cm. Lights as in `sim.scenes`. Every view
+  gets the sensor noise that the pipeline adds to a rendered scene (`noise`, 2 grey levels),
+  so that training and inference contours come from images alike.
 - Contours: the pipeline's own contour stage, `ivc.contours.extract_contours` with its
   default `ContourParams` (Canny, thinning, linking split at junctions, the length and
   curvature-energy filters, 2 px resampling), inside the ground-truth object mask (dilated
@@ -44,6 +46,8 @@ from mjxgrasp.ivc import contours as contours_mod
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc.families import (
     _FOVY,
+    FAMILY_NAMES,
+    TEXTURED_SHARE,
     TrainingObject,
     narrow_faces,
     object_spec,
@@ -345,24 +349,31 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
                   config: scm.ShapeContextConfig = scm.DEFAULT_CONFIG,
                   contour_params: contours_mod.ContourParams | None = None,
                   objects_list: Sequence[TrainingObject] | None = None,
+                  noise: float | None = None,
                   log: Callable[[str], None] | None = None) -> PatchDataset:
     """Render the objects and make the labelled patch set.
 
     Args:
       seed: seeds the procedural objects (unless `objects_list` is given), poses and cameras.
-      n_procedural: procedural objects besides the 9 catalog kinds.
+      n_procedural: procedural objects besides the catalog kinds.
       views_per_object: rendered views of each object (views without contours are skipped).
       config: shape-context settings of the features.
       contour_params: settings of the contour stage (default: the pipeline's,
         `ivc.contours.ContourParams()`).
       objects_list: use these objects instead of `training_objects(seed, n_procedural)`.
+      noise: image noise std in grey levels added to every view (default
+        `vision.extract.SEED_NOISE`, what `ivc.pipeline` adds to a rendered scene), from a
+        Generator seeded by (seed, 4, object, view).
       log: called with one progress line per object.
 
     Returns:
       PatchDataset (numpy arrays).
     """
+    from mjxgrasp.vision.extract import SEED_NOISE, add_image_noise
+
     if views_per_object < 1:
         raise ValueError(f"views_per_object must be >= 1, got {views_per_object}")
+    sigma = SEED_NOISE if noise is None else float(noise)
     cparams = contour_params or contours_mod.ContourParams()
     objs = tuple(objects_list) if objects_list is not None else training_objects(seed, n_procedural)
     if not objs:
@@ -376,10 +387,11 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
         t0 = time.perf_counter()
         scene = _Scene(obj)
         try:
-            for _ in range(views_per_object):
+            for vi in range(views_per_object):
                 scene.place(rng)
                 scene.aim(rng)
                 rgb, gid, depth = scene.render()
+                rgb = add_image_noise(rgb, sigma, np.random.default_rng([seed, 4, oi, vi]))
                 obj_mask, grasp = graspable_mask(scene, gid, depth)
                 c = image_contours(rgb, obj_mask, cparams)
                 if c is None:
@@ -419,7 +431,9 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
                         held_out=tuple(bool(o.held_out) for o in objs), config=config,
                         contours=cparams, source=() if objects_list is not None else (
                             ("seed", int(seed)), ("n_procedural", int(n_procedural)),
-                            ("views_per_object", int(views_per_object))))
+                            ("views_per_object", int(views_per_object)),
+                            ("textured", round(TEXTURED_SHARE, 6)), ("noise", sigma),
+                            ("families", ",".join(FAMILY_NAMES))))
 
 
 # ---------------------------------------------------------------- files

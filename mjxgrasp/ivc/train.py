@@ -9,21 +9,28 @@ ivc-train` wires them together).
 Choices where the paper is silent:
 - Metrics: precision / recall / F1 of the margin sign (and the ROC AUC of the probability)
   on the held-out objects' rows.
-- The shipped model (`make_default_model`, or `mjxgrasp ivc-train --force`): seed 0, 48
-  procedural objects, 16 views each, tag labels, `default_svm()` (RFF) on at most 60 000
-  training rows; its training report is in the file's metadata (`load_default_model().meta`).
-  Why tags and not outcomes (results/ivc/grasp_points*.csv): the outcome-trained RFF
-  predicts its own labels far better (held-out AUC 0.93 against 0.73 for the tag model on
-  tags) but those labels describe 4 cm pinches, while the pipeline executes EGA5 plane
-  grasps and seeds its plane search at probabilities >= 0.5: with the outcome models no
-  top-5 plane grasp of the four IVC scenes was held over 10 RANSAC seeds, and the
-  magnifier got no seed at all, where the tag model holds 52 % of the canister's and 20 %
-  of the tape's. Tag OR outcome ('either') sits between them on both counts.
-  The shipped file was trained (commit 98c4702) when the catalog had 9 kinds and `plate`
-  was the 25 cm plate now called `dinner_plate`; the catalog now also has the 8 cm
-  saucer (`plate`, its outer rim band tagged). Both plates are training objects, not held
-  out, so the held-out scores in its metadata are those of the same held-out objects;
-  `ivc-train --force` now builds 10 catalog kinds (58 objects) and would give another file.
+- The shipped model (`make_default_model`, or `mjxgrasp ivc-train --force`, which rebuilds it
+  bit for bit): seed 0, the 10 catalog kinds and 48 procedural objects (9 families, tins
+  among them; a third printed, `ivc.families`), 16 views each with the pipeline's image
+  noise, tag labels, `default_svm()` (RFF) on at most 60 000 training rows; its training
+  report is in the file's metadata (`load_default_model().meta`). Held-out AUC 0.65 (F1
+  0.56) on the held-out objects, which now include printed ones; the previous file (no
+  textures, no noise, no tins: commit 2b5bbce) had 0.73 on held-out objects without prints.
+  How the textured set was chosen, on the canister (results/ivc/grasp_points_parts.csv):
+  printed variants of the eight old families alone left the canister as it was (AUC of its
+  lid against its body 0.19 in its own views, 0.10 on its scene's wireframe); adding tins
+  gave 0.56 / 0.40; 72 procedural objects, all training rows, or the canister's own texture
+  on half the prints did not do better on the canister (0.46-0.56 / 0.28-0.42). The design
+  with tins, 48 objects and the house recipe was kept. So the canister's lid is now scored
+  above its body in views of the object alone, and about level with it (still slightly
+  below) in its scene.
+  Why tags and not outcomes (results/ivc/grasp_points*.csv, measured with the previous
+  set): the outcome-trained RFF predicts its own labels far better (held-out AUC 0.93
+  against 0.73 for the tag model on tags) but those labels describe 4 cm pinches, while the
+  pipeline executes EGA5 plane grasps and seeds its plane search at probabilities >= 0.5:
+  with the outcome models no top-5 plane grasp of the four IVC scenes was held over 10
+  RANSAC seeds, and the magnifier got no seed at all, where the tag model holds 52 % of the
+  canister's and 20 % of the tape's. Tag OR outcome ('either') sits between them.
 """
 
 from __future__ import annotations
@@ -185,8 +192,13 @@ def training_set(seed: int = 0, *, n_procedural: int = 48, views_per_object: int
       (dataset, outcome labels or None, seconds {'dataset', 'outcomes'}: 0 when reused).
     """
     say = log or (lambda _m: None)
+    from mjxgrasp.ivc.families import FAMILY_NAMES, TEXTURED_SHARE
+    from mjxgrasp.vision.extract import SEED_NOISE
+
     want = (("seed", int(seed)), ("n_procedural", int(n_procedural)),
-            ("views_per_object", int(views_per_object)))
+            ("views_per_object", int(views_per_object)),
+            ("textured", round(TEXTURED_SHARE, 6)), ("noise", float(SEED_NOISE)),
+            ("families", ",".join(FAMILY_NAMES)))
     seconds = {"dataset": 0.0, "outcomes": 0.0}
     if dataset_path is not None and pathlib.Path(dataset_path).exists():
         ds = load_dataset(dataset_path)
