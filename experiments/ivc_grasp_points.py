@@ -16,14 +16,29 @@ with its .meta.json.
 
 Then (`--scene-runs` > 0) the RFF model of each label source, and the models given by
 `--models NAME=M.npz` (e.g. the shipped one), are run through the whole second paper on the
-four IVC scenes: per scene and model the frame once (`ivc.pipeline.ivc_scene`), then the
-plane search with RANSAC seeds 0..runs-1 and the grasps of the five best planes executed in
-MuJoCo C. results/ivc/grasp_points_scenes.csv: scene, model, runs, grasps, held (share of
-the grasps), r_g (share coded R_g), best_held (share of runs whose best plane's grasp is
-held), planes (mean), seeds (local-maximum points of the probability map).
+four IVC scenes: per scene, model and run 0..runs-1 the whole pipeline on a frame with that
+run's image noise and RANSAC seed (`ivc.pipeline.ivc_scene(run_seed=run)`, the attention's
+fixation), and the grasps of the five best reachable planes executed in MuJoCo C.
+results/ivc/grasp_points_scenes.csv: scene, model, runs, grasps, held (share of the grasps),
+r_g (share coded R_g), best_held (share of runs whose best plane's grasp is held), planes
+(mean), seeds (local-maximum points of the probability map, mean over runs).
+
+Labelled parts (results/ivc/grasp_points_parts.csv): does a model score the tagged graspable
+parts of the four IVC test objects above their other parts? Per model (the shipped one, those
+of --models and, in a full run, the RFF model of each label source) and object, two sources:
+`views`, 16 fresh views of the object alone (`render_views.build_dataset(--seed + 1000)`,
+noise as in training), every patch row with its tag label; `scene`, the object's IVC scene
+through the whole pipeline (fixated at the object's innermost pixel in the rendered
+segmentation: which object is evaluated is fixed here, not left to the attention), every
+wireframe point labelled by the tag of the object pixel nearest the camera within 3 px
+(points with none are left out). Columns: model, object, source, n_tagged, n_untagged,
+prob_tagged, prob_untagged (mean grasp-point probability), auc (ROC AUC of the probability
+against the tag labels: > 0.5 when the tagged parts score higher). Written with the scene runs
+(`--scene-runs` > 0); `--parts-only` writes only this file (no training).
 
     python experiments/ivc_grasp_points.py [--objects 48 --views 16 --per-view 32]
         [--dataset /tmp/ds.npz --outcomes-file /tmp/ol.npz]   # reuse the built set
+    python experiments/ivc_grasp_points.py --parts-only --models old=old.npz
 """
 
 from __future__ import annotations
@@ -45,6 +60,10 @@ AGREE_COLUMNS = ["family", "objects", "n", "tags_pos", "outcomes_pos", "agree", 
 SCENES = ("canister", "puncher", "tape", "magnifier_clutter")
 SCENE_COLUMNS = ["scene", "model", "runs", "grasps", "held", "r_g", "best_held", "planes",
                  "seeds"]
+PARTS_COLUMNS = ["model", "object", "source", "n_tagged", "n_untagged", "prob_tagged",
+                 "prob_untagged", "auc"]
+PART_SCENES = (("puncher", "puncher"), ("tape", "tape"), ("canister", "canister"),
+               ("magnifier_clutter", "magnifier"))
 SOURCES = (("tags", "all"), ("tags", "outcome"), ("outcomes", "outcome"), ("both", "outcome"),
            ("either", "outcome"))
 
@@ -69,35 +88,121 @@ def agreement_rows(ds, objs, tags, ol) -> list[dict]:
     return out
 
 
+def _part_row(name, obj, source, prob, tagged) -> dict:
+    from mjxgrasp.ivc.train import roc_auc
+
+    prob, tagged = np.asarray(prob, np.float64), np.asarray(tagged, bool)
+    return dict(model=name, object=obj, source=source, n_tagged=int(tagged.sum()),
+                n_untagged=int((~tagged).sum()),
+                prob_tagged=round(float(prob[tagged].mean()), 4) if tagged.any() else "",
+                prob_untagged=round(float(prob[~tagged].mean()), 4) if (~tagged).any() else "",
+                auc=round(roc_auc(prob, tagged), 4))
+
+
+def scene_tags(scene: str, kind: str):
+    """Ground truth of a rendered IVC scene's left image: (rendered, tagged (H, W) bool,
+    object (H, W) bool, depth (H, W)) for the object `kind` (`families` tags)."""
+    import types
+
+    import mujoco
+
+    from mjxgrasp.ivc import families, render_views
+    from mjxgrasp.vision.render import render_scene
+
+    rendered = render_scene(scene)
+    frame, rig, model, data = rendered
+    h, w = frame.depth_left.shape
+    with mujoco.Renderer(model, h, w) as r:
+        r.update_scene(data, camera="left")
+        r.enable_segmentation_rendering()
+        seg = r.render().copy()
+    gid = np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1).astype(np.int32)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"obj_{kind}")
+    tags = families._CATALOG_TAGS[kind][0]
+    prefix = f"obj_{kind}/"
+    part = [model.geom(g).name[len(prefix):] if model.geom(g).name.startswith(prefix) else None
+            for g in range(model.ngeom)]
+
+    def world_points(depth, rows, cols):
+        xy = np.stack([cols, rows], 1).astype(np.float64)
+        return rig.left_to_world(rig.backproject(xy, depth[rows, cols].astype(np.float64)))
+
+    view = types.SimpleNamespace(
+        model=model, data=data, body=body, obj=types.SimpleNamespace(tags=tags),
+        on_object=np.asarray(model.geom_bodyid) == body, world_points=world_points,
+        tag_geoms=np.array([[q is not None and q.startswith(t.part) for q in part] for t in tags],
+                           bool).reshape(len(tags), model.ngeom))
+    obj_mask, tagged = render_views.graspable_mask(view, gid, frame.depth_left)
+    return rendered, tagged, obj_mask, frame.depth_left
+
+
+def part_rows(models: dict, seed: int, pairs=PART_SCENES, views: int = 16) -> list[dict]:
+    """The labelled parts of the IVC objects under each model (module docstring); `pairs`:
+    (scene, object) of each object."""
+    from mjxgrasp.ivc import attention, families, pipeline, render_views, svm
+    from mjxgrasp.ivc import labels as ivc_labels
+
+    objs = {o.name: o for o in families.training_objects(seed, 0)}
+    ds = render_views.build_dataset(seed + 1000, views_per_object=views,
+                                    objects_list=[objs[k] for _, k in pairs])
+    tags = ivc_labels.tag_labels(ds)
+    out = []
+    for name, model in models.items():
+        prob = np.asarray(svm.predict_proba(model.svm, np.asarray(ds.features)))
+        for oi, obj in enumerate(ds.objects):
+            sel = ds.object_of_row == oi
+            out.append(_part_row(name, obj, "views", prob[sel], tags[sel]))
+    for scene, kind in pairs:
+        rendered, tagged, obj_mask, depth = scene_tags(scene, kind)
+        fix = attention.innermost_pixel(obj_mask)
+        for name, model in models.items():
+            res, _ = pipeline.ivc_scene(scene, model=model, fixation=fix, rendered=rendered)
+            xy = np.round(res.wireframe.xy).astype(np.int64)
+            h, w = obj_mask.shape
+            lab = np.full(len(xy), -1)
+            for i, (x, y) in enumerate(xy):
+                y0, y1, x0, x1 = max(y - 3, 0), min(y + 4, h), max(x - 3, 0), min(x + 4, w)
+                yy, xx = np.mgrid[y0:y1, x0:x1]
+                near = ((yy - y) ** 2 + (xx - x) ** 2 <= 9) & obj_mask[y0:y1, x0:x1]
+                if near.any():
+                    k = np.argmin(np.where(near, depth[y0:y1, x0:x1], np.inf))
+                    lab[i] = tagged[y0:y1, x0:x1].ravel()[k]
+            ok = lab >= 0
+            out.append(_part_row(name, kind, "scene", res.point_prob[ok], lab[ok] == 1))
+    for r in out:
+        print(f"  {r['model']:>14} {r['object']:>10} {r['source']:>6}: tagged {r['prob_tagged']} "
+              f"(n {r['n_tagged']}) untagged {r['prob_untagged']} (n {r['n_untagged']}) AUC "
+              f"{r['auc']}", flush=True)
+    return out
+
+
 def scene_rows(models: dict, scenes, runs: int) -> list[dict]:
     """The IVC scenes through the whole pipeline with each model (module docstring)."""
     from mjxgrasp import execute
-    from mjxgrasp.ivc import grasps as grasps_mod
     from mjxgrasp.ivc import pipeline
-    from mjxgrasp.ivc import planes as planes_mod
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import R_G, concat
+    from mjxgrasp.vision.render import render_scene
 
     out = []
     for scene in scenes:
         runner = execute.make_runner(build_model(scene), "c")
+        rendered = render_scene(scene)
         for name, model in models.items():
-            try:
-                res, _ = pipeline.ivc_scene(scene, model=model)
-            except ValueError as e:  # e.g. no wireframe: a row of zeros, with the reason printed
-                print(f"  {scene} / {name}: {e}")
-                res = None
-            params = pipeline.IvcParams()
-            gs, ranks, n_planes = [], [], []
-            for run in range(runs if res is not None else 0):
-                pl = planes_mod.find_planes(res.wireframe.points, res.wireframe.contour,
-                                            res.point_prob, res.is_local_max,
-                                            np.random.default_rng(run), strategy=params.strategy,
-                                            cfg=params.planes)
-                g = grasps_mod.plane_grasps(pl, params.grasps)
-                gs.append(g)
-                ranks.append(np.arange(g.m))
-                n_planes.append(pl.normal.shape[0])
+            gs, ranks, n_planes, seeds = [], [], [], []
+            for run in range(runs):
+                try:
+                    res, _ = pipeline.ivc_scene(scene, model=model, run_seed=run,
+                                                rendered=rendered)
+                except ValueError as e:  # e.g. no wireframe: this run gives no grasp
+                    print(f"  {scene} / {name} run {run}: {e}")
+                    n_planes.append(0)
+                    seeds.append(0)
+                    continue
+                gs.append(res.grasps)
+                ranks.append(np.arange(res.grasps.m))
+                n_planes.append(res.planes.q)
+                seeds.append(int(res.is_local_max.sum()))
             g = concat(gs) if gs else None
             o = execute.evaluate(runner, g) if g is not None and g.m else None
             m = 0 if o is None else g.m
@@ -109,7 +214,7 @@ def scene_rows(models: dict, scenes, runs: int) -> list[dict]:
                 "r_g": round(float(np.mean(np.asarray(o.code) == R_G)), 4) if m else 0.0,
                 "best_held": round(float(held[first].sum()) / runs, 4) if m else 0.0,
                 "planes": round(float(np.mean(n_planes)), 2) if n_planes else 0.0,
-                "seeds": int(res.is_local_max.sum()) if res is not None else 0})
+                "seeds": round(float(np.mean(seeds)), 1) if seeds else 0})
             r = out[-1]
             print(f"  {scene:>17} {name:>16}: held {r['held']:.2f} R_g {r['r_g']:.2f} best held "
                   f"{r['best_held']:.2f} ({r['grasps']} grasps, {r['planes']} planes, "
@@ -132,6 +237,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=list(SCENES))
     ap.add_argument("--models", nargs="*", default=[], metavar="NAME=M.npz",
                     help="other grasp-point models to run on the scenes")
+    ap.add_argument("--parts-only", action="store_true",
+                    help="only the labelled parts of the shipped model and --models")
     ap.add_argument("--out", default=str(ROOT / "results" / "ivc" / "grasp_points.csv"))
     args = ap.parse_args(argv)
     extra = {}
@@ -140,6 +247,18 @@ def main(argv=None) -> int:
         if not sep or not name or not Path(path).is_file():
             ap.error(f"--models wants NAME=M.npz of an existing file, got {item!r}")
         extra[name] = path
+
+    from mjxgrasp.ivc import svm
+
+    parts_out = Path(args.out).with_name("grasp_points_parts.csv")
+    if args.parts_only:
+        models = {"shipped": svm.load_default_model(),
+                  **{k: svm.load_grasp_model(v) for k, v in extra.items()}}
+        out = write_csv(parts_out, part_rows(models, args.seed), PARTS_COLUMNS)
+        write_meta(out, {"seed": args.seed, "models": {"shipped": str(svm.DEFAULT_MODEL_PATH),
+                                                       **extra}})
+        print(f"wrote {out}")
+        return 0
 
     import jax
 
@@ -204,8 +323,12 @@ def main(argv=None) -> int:
     write_meta(agree_out, config)
     print(f"wrote {out}, {agree_out}")
     if args.scene_runs > 0:
-        from mjxgrasp.ivc import svm
-
+        models = {"shipped": svm.load_default_model(),
+                  **{k: svm.load_grasp_model(v) for k, v in extra.items()}, **rff_models}
+        parts = write_csv(parts_out, part_rows(models, args.seed), PARTS_COLUMNS)
+        write_meta(parts, {**config, "models": {"shipped": str(svm.DEFAULT_MODEL_PATH), **extra,
+                                                **{k: "rff, trained here" for k in rff_models}}})
+        print(f"wrote {parts}")
         models = {**{k: svm.load_grasp_model(v) for k, v in extra.items()}, **rff_models}
         scenes = scene_rows(models, args.scenes, args.scene_runs)
         scene_out = write_csv(Path(args.out).with_name("grasp_points_scenes.csv"), scenes,

@@ -1,8 +1,10 @@
 """The two papers' grasps on the same scenes, executed: IVC's best planes vs ERG's hypotheses.
 
 For each IVC scene: the second paper's pipeline gives its ranked planes and one grasp per plane
-(the five best); the first paper's pipeline gives its grouped hypotheses (`gr`, the paper's
-Table I cue); both are executed with the same engine and protocol. Per method and scene:
+(the five best reachable) of the object its attention fixates (`ivc.attention`; run 0's image
+noise), the first paper's pipeline gives its grouped hypotheses (`gr`, the paper's Table I
+cue) over the whole scene; both are executed with the same engine and protocol. (On a scene
+of several objects IVC grasps one object, ERG all of them.) Per method and scene:
   grasps tested, R_g and held successes per tested grasp, objects of the scene with a held
   grasp, and the number of grasps needed to find the first held success: IVC tries its grasps
   in rank order (support); ERG has no ranking, so its number is the expectation under a random
