@@ -162,7 +162,8 @@ def test_fixation_errors_name_the_flag_in_plain_numbers():
 @pytest.mark.parametrize("scene", (*IVC_SCENES, "clutter"))
 def test_the_table_plane_is_never_among_the_returned_planes(scene):
     """The whole pipeline on rendered scenes: no returned plane coincides with the true table
-    z = 0 (planes.py step 9's definitions), though planes on its contact lines exist before."""
+    z = 0 (planes.py step 9's definitions); on the clutter scene, where a search without the
+    support plane finds the table, the rejection is what keeps it out."""
     from mjxgrasp.ivc import planes as planes_mod
 
     seed = 3 if scene == "clutter" else 0
@@ -176,11 +177,15 @@ def test_the_table_plane_is_never_among_the_returned_planes(scene):
         parallel = abs(pl.normal[q, 2]) >= cos and abs(pl.centre[q, 2]) <= cfg.support_dist
         made_of = (pl.inlier[q] & on_table).sum() >= cfg.support_frac * pl.n_inliers[q]
         assert not (parallel or made_of), (scene, q, pl.normal[q], pl.centre[q])
-    if scene == "puncher":
-        # the same search without the support plane returns the table here (measured: one
-        # plane of the puncher's base contact lines; on the other scenes none forms)
-        free = planes_mod.find_planes(wf.points, wf.contour, res.point_prob, res.is_local_max,
-                                      np.random.default_rng(0), cfg=cfg)
-        assert any(abs(free.normal[q, 2]) >= cos and abs(free.centre[q, 2]) <= cfg.support_dist
-                   or (free.inlier[q] & on_table).sum() >= cfg.support_frac * free.n_inliers[q]
-                   for q in range(free.q))
+    if scene == "clutter":
+        # the same search without the support plane, seeded at the table points too, returns
+        # the table on this scene's contact lines (measured: 2 such planes; none forms on
+        # the single objects' few contact points); with it, none (same seeds)
+        seeds = on_table | res.is_local_max
+        for support, want in ((None, True), (pipeline.table_in_world(res.segmentation, ex["rig"]), False)):
+            pl = planes_mod.find_planes(wf.points, wf.contour, res.point_prob, seeds,
+                                        np.random.default_rng(0), cfg=cfg, support=support)
+            found = any(abs(pl.normal[q, 2]) >= cos and abs(pl.centre[q, 2]) <= cfg.support_dist
+                        or (pl.inlier[q] & on_table).sum() >= cfg.support_frac * pl.n_inliers[q]
+                        for q in range(pl.q))
+            assert found == want
