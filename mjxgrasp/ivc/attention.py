@@ -23,11 +23,11 @@ gives only the direction of gravity, as a robot's head kinematics would):
    points themselves, the score their window count, the lowest supported one wins, so that
    object tops with more edges than the table's contact lines do not). On the IVC scenes and
    clutter seeds 1-8 this lands 1.0-3.2 mm above the true table (the edge of an object's
-   contact line is seen a pixel above it). A 3D RANSAC of the plane from the same points
-   (inliers minus points below it) found objects' sides when its normal was free, and with
-   the normal held within 20 deg of up it missed the table by 6-24 mm on four of those
-   eight scenes (single objects' contact lines are nearly one curve, which leaves the tilt
-   about it free): that is why `up` is used when known.
+   contact line is seen a pixel above it). A 3D RANSAC of the plane (score: inliers minus
+   points below it) found objects' sides on the dense disparities when its normal was free,
+   and on these edge points, with the normal held within 20 deg of up, it missed the table
+   by 6-24 mm on four of those eight scenes (single objects' contact lines are nearly one
+   curve, which leaves the tilt about it free): that is why `up` is used when known.
    Without `up` (a user's own pair, world = left camera), the plane is fitted by seeded 3D
    RANSAC to the trusted dense disparities of the colour background (`segment`), which needs
    a textured table; with too few such pixels there is no plane and no height cue.
