@@ -47,14 +47,14 @@ def no_work(monkeypatch):
 
     from mjxgrasp import reflex, synthetic
     from mjxgrasp.erg import cues
-    from mjxgrasp.ivc import dataset, pipeline
+    from mjxgrasp.ivc import pipeline, train
     from mjxgrasp.sim import model, scenes
     from mjxgrasp.vision import extract
 
     for mod, name in ((model, "build_model"), (extract, "scene_primitives"),
                       (extract, "extract_3d"), (pipeline, "ivc_scene"), (pipeline, "ivc_frame"),
                       (cues, "generate"),
-                      (synthetic, "scene"), (reflex, "run"), (dataset, "training_set"),
+                      (synthetic, "scene"), (reflex, "run"), (train, "training_set"),
                       (scenes, "layout")):
         monkeypatch.setattr(mod, name, work)
 
@@ -105,7 +105,7 @@ def test_folder_given_as_a_file_and_file_as_a_folder(files, capsys, no_work):
 
 def test_messages_name_the_flag_and_print_plain_numbers(tmp_path, capsys, no_work):
     """A fixation outside the user's left image: named as --fixation, numbers as typed (not
-    `np.float64(5000.0)`), before any stage; a --scene fixates its object itself."""
+    `np.float64(5000.0)`), before any stage (a --scene's own image size: test_ivc_cli)."""
     import cv2
 
     from mjxgrasp.vision.rig import StereoRig
@@ -121,6 +121,4 @@ def test_messages_name_the_flag_and_print_plain_numbers(tmp_path, capsys, no_wor
     err = cli_fails(capsys, [*own, "--fixation", "5000", "5000"], "--fixation", "5000 5000",
                     "320x240")
     assert "np." not in err and "float64" not in err, err
-    cli_fails(capsys, ["ivc", "--scene", "canister", "--fixation", "1", "2", "--out",
-                       tmp_path / "ivc"], "--fixation", "--scene")
     assert not (tmp_path / "ivc").exists()

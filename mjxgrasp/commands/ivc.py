@@ -45,9 +45,6 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands._common import check_source, input_file, output_dir, say
 
     check_source(args)
-    if args.fixation is not None and args.scene:
-        raise ValueError("--fixation is for your own pair (--left/--right/--calib); a --scene "
-                         "fixates its object itself")
     if args.model:
         input_file("--model", args.model)
     out = output_dir("--out", args.out)
@@ -84,13 +81,6 @@ def run(args: argparse.Namespace) -> int:
         from mjxgrasp.commands.primitives import read_rgb
 
         left, right = read_rgb(args.left), read_rgb(args.right)
-        if args.fixation is not None:
-            import math
-
-            (x, y), (h, w) = args.fixation, left.shape[:2]
-            if not (math.isfinite(x) and math.isfinite(y) and 0 <= x < w and 0 <= y < h):
-                raise ValueError(f"--fixation {x:g} {y:g} lies outside the {w}x{h} left image "
-                                 f"(x in 0..{w - 1}, y in 0..{h - 1})")
         res = pipeline.ivc_frame(left, right, rig, model=model, fixation=args.fixation,
                                  params=params, seed=args.run_seed)
         false = None
