@@ -34,6 +34,7 @@ that fired them get R_UNSTABLE.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 
@@ -41,8 +42,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim import outcomes, protocol
-from mjxgrasp.sim.model import SimModel
+from mjxgrasp.sim.model import SimModel, configure
 from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
 _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
@@ -53,6 +55,10 @@ STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 def initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
     """(M, nstate) full physics states at the pre-grasp poses."""
+    return _initial_states(sim, g)
+
+
+def _initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
     m, d, cfg = sim.mj_model, mujoco.MjData(sim.mj_model), sim.cfg
     base, fingers = protocol.initial_base(np.asarray(g.position, float),
                                           np.asarray(g.approach, float),
@@ -115,6 +121,256 @@ def _suspect(acc: RolloutSummary, over, unstable) -> RolloutSummary:
         unstable_first=np.where(unstable, 0, acc.unstable_first))
 
 
+def _fold(sim: SimModel, sens, t0: int, acc: RolloutSummary | None = None) -> RolloutSummary:
+    """Fold recorded sensordata `sens` (M, T, nsensordata), protocol steps t0 .. t0 + T - 1,
+    into `acc` (default: empty)."""
+    acc = outcomes.init((sens.shape[0],), sim.n_objects) if acc is None else acc
+    for t in range(sens.shape[1]):
+        acc = outcomes.update(acc, sens[:, t], t0 + t, sim.sens, sim.cfg)
+    return acc
+
+
+def _warned(d, which) -> bool:
+    return any(d.warning[w].number > 0 for w in which)
+
+
+class _Sweep:
+    """The kinematic sweep of the approach for one `SimModel` (module docstring, "Sweep").
+
+    Holds the gripper alone (`grip`: a model of the gripper only, checked at construction to
+    move bit-identically to the gripper of the scene; else the scene with contacts disabled),
+    the objects' trajectory over the approach and settle phases while the gripper touches
+    nothing (`rest_*`, states before each step 0 .. T) and a copy of the scene in which only
+    the gripper collides (`collide`).
+    """
+
+    EPS = 1e-7  # [m] a contact deeper than this is one at a pose off by rounding too
+    DELTA = 1e-3  # [N] a first touch this far above f_contact stands for the exact run
+
+    def __init__(self, sim: SimModel):
+        m, cfg = sim.mj_model, sim.cfg
+        self.sim, self.T = sim, cfg.phases.settle
+        if np.any(m.geom_margin != 0) or np.any(m.geom_gap != 0):
+            raise ValueError("sweep: every geom needs margin 0 and gap 0 (a contact is then a "
+                             "penetration, which the sweep tests)")
+        if m.npair:
+            raise ValueError("sweep: explicit contact pairs (<pair>) are not supported")
+        bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in G.GRIPPER_BODIES]
+        grip_geom = np.isin(m.geom_bodyid, bodies)
+        joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+                  for j in G.BASE_JOINTS + G.FINGER_JOINTS]
+        self.gq = np.asarray(m.jnt_qposadr[joints])
+        self.gdof = np.asarray(m.jnt_dofadr[joints])
+        if m.body_dofnum[bodies].sum() != len(joints):
+            raise ValueError("sweep: the gripper must be the bodies and joints of "
+                             "mjxgrasp.sim.gripper")
+        # the gripper's joints are one block of qpos in the scenes built here: slices, cheaper
+        # than index arrays in the per-step loop
+        g0, v0 = int(self.gq[0]), int(self.gdof[0])
+        self.gq_s = (slice(g0, g0 + 8) if np.array_equal(self.gq, np.arange(g0, g0 + 8))
+                     else self.gq)
+        self.gdof_s = (slice(v0, v0 + 8) if np.array_equal(self.gdof, np.arange(v0, v0 + 8))
+                       else self.gdof)
+        self.oq = np.setdiff1d(np.arange(m.nq), self.gq)
+        self.odof = np.setdiff1d(np.arange(m.nv), self.gdof)
+        self.nq, self.nv = m.nq, m.nv
+        self.grip = self._gripper_model(sim)
+        self.alone = self.grip.nq == 8
+
+        # the objects while the gripper touches nothing: its geoms do not collide
+        mr = copy.copy(m)
+        mr.geom_contype[grip_geom] = 0
+        mr.geom_conaffinity[grip_geom] = 0
+        dr = mujoco.MjData(mr)
+        T = self.T
+        self.rest_time = np.zeros(T + 1)
+        self.rest_qpos = np.zeros((T + 1, m.nq))  # full rows; the gripper part is overwritten
+        self.rest_qvel = np.zeros((T + 1, m.nv))
+        self.rest_warm = np.zeros((T + 1, m.nv))
+        for t in range(T + 1):
+            if t:
+                mujoco.mj_step(mr, dr)
+            self.rest_time[t] = dr.time
+            self.rest_qpos[t], self.rest_qvel[t] = dr.qpos, dr.qvel
+            self.rest_warm[t] = dr.qacc_warmstart
+        # objects that warn at rest: no sweep (every grasp is stepped from step 0)
+        self.usable = not any(dr.warning[w].number > 0
+                              for w in _OVERFLOW_WARNINGS + _UNSTABLE_WARNINGS)
+
+        # the scene's gripper contacts only: every other geom keeps just the bits that meet
+        # the gripper's, then the pair sets are compared
+        grip_type = np.bitwise_or.reduce(m.geom_contype[grip_geom])
+        grip_aff = np.bitwise_or.reduce(m.geom_conaffinity[grip_geom])
+        ms = copy.copy(m)
+        ms.geom_contype[~grip_geom] &= grip_aff
+        ms.geom_conaffinity[~grip_geom] &= grip_type
+        if _pairs(ms, grip_geom, others=True):
+            raise ValueError("sweep: the scene's objects share contact bits with the gripper")
+        if _pairs(ms, grip_geom) != _pairs(m, grip_geom):
+            raise RuntimeError("sweep: the gripper-only copy lost a gripper contact pair")
+        self.collide = ms
+        self._datas: dict = {}
+
+    @staticmethod
+    def _gripper_model(sim: SimModel):
+        """A model of the gripper alone with the scene's options, if it moves bit-identically
+        to the scene's gripper over the approach (two reference grasps far above the scene,
+        one with closed fingers at their limit); else the scene with contacts disabled."""
+        m = sim.mj_model
+        spec = mujoco.MjSpec()
+        G.add_gripper(spec)
+        configure(spec, sim.cfg)
+        alone = spec.compile()
+        for name in dir(m.opt):
+            if not name.startswith("_"):
+                try:
+                    setattr(alone.opt, name, getattr(m.opt, name))
+                except (AttributeError, TypeError):
+                    pass
+        free = copy.copy(m)
+        free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        T = sim.cfg.phases.settle
+        ref = _far_grasps(sim)
+        state0, ctrl = _initial_states(sim, ref), controls(sim, ref)[:, :T]
+        for candidate, is_alone in ((alone, True), (free, False)):
+            if all(_same_gripper_motion(sim, candidate, is_alone, state0[i], ctrl[i])
+                   for i in range(ref.m)):
+                return candidate
+        raise RuntimeError("sweep: neither the gripper alone nor the contact-free scene moves "
+                           "like the scene's gripper")
+
+    def thread_datas(self, k: int):
+        """(gripper data, collision data) of worker thread k."""
+        if k not in self._datas:
+            self._datas[k] = (mujoco.MjData(self.grip), mujoco.MjData(self.collide))
+        return self._datas[k]
+
+    def eligible(self, state0) -> np.ndarray:
+        """(M,) whether each initial state (M, nstate) has the objects where the rest
+        trajectory starts (and the scene's objects rest without warnings)."""
+        nq, nv = self.nq, self.nv
+        q, v = state0[:, 1:1 + nq], state0[:, 1 + nq:1 + nq + nv]
+        return (self.usable & (state0[:, 0] == self.rest_time[0])
+                & (q[:, self.oq] == self.rest_qpos[0, self.oq]).all(1)
+                & (v[:, self.odof] == self.rest_qvel[0, self.odof]).all(1))
+
+    def first_contact(self, dg, ds, s0, c):
+        """The first step k (0 .. T - 1) of the approach and settle phases whose pose has a
+        gripper contact, T if none; `dg` then holds the gripper's state before step k (moved
+        alone through steps 0 .. k - 1 under the controls `c`).
+
+        Returns (k, exact, robust): `exact`, the gripper alone met no constraint (a finger at
+        its joint limit) in those steps, so its state is the scene's bit for bit; `robust`,
+        every contact at k is deeper than `EPS`.
+        """
+        T, gq, nq = self.T, self.gq_s, self.nq
+        model, grip, rest = self.collide, self.grip, self.rest_qpos
+        kinematics, collision, step = mujoco.mj_kinematics, mujoco.mj_collision, mujoco.mj_step
+        mujoco.mj_resetData(grip, dg)
+        if self.alone:
+            dg.qpos[:] = s0[1:1 + nq][self.gq]
+            dg.qvel[:] = s0[1 + nq:][self.gdof]
+            q = dg.qpos  # live view
+        else:
+            mujoco.mj_setState(grip, dg, s0, STATE)
+        dg.time = s0[0]
+        u, sq = dg.ctrl, ds.qpos
+        exact = True
+        for t in range(T):
+            sq[:] = rest[t]
+            sq[gq] = q if self.alone else dg.qpos[gq]
+            kinematics(model, ds)
+            collision(model, ds)
+            if ds.ncon:
+                return t, exact, bool((ds.contact.dist[:ds.ncon] < -self.EPS).all())
+            u[:] = c[t]
+            step(grip, dg)
+            if dg.nefc:
+                exact = False
+        return T, exact, True
+
+    def compose(self, d, dg, k: int) -> None:
+        """`d` (a data of the scene) := the state before step k of a grasp whose gripper did
+        not touch anything before it: the objects from the rest trajectory, the gripper (state
+        and solver warm start) from `dg`."""
+        mujoco.mj_resetData(self.sim.mj_model, d)
+        d.time = self.rest_time[k]
+        d.qpos[:] = self.rest_qpos[k]
+        d.qvel[:] = self.rest_qvel[k]
+        d.qacc_warmstart[:] = self.rest_warm[k]
+        gq, gv = self.gq_s, self.gdof_s
+        if self.alone:
+            d.qpos[gq], d.qvel[gv], d.qacc_warmstart[gv] = dg.qpos, dg.qvel, dg.qacc_warmstart
+        else:
+            d.qpos[gq], d.qvel[gv] = dg.qpos[gq], dg.qvel[gv]
+            d.qacc_warmstart[gv] = dg.qacc_warmstart[gv]
+
+    @staticmethod
+    def warnings(ds) -> int:
+        """Contact-overflow warnings of a collision data so far (a sweep that dropped contacts
+        raised the count)."""
+        return sum(ds.warning[w].number for w in _OVERFLOW_WARNINGS)
+
+
+def _pairs(m, grip_geom, others: bool = False) -> set:
+    """Geom pairs that contype/conaffinity allow to collide (different bodies, not excluded):
+    those with a gripper geom, or (others) those without."""
+    out = set()
+    ex = {(int(a), int(b)) for a, b in zip(m.exclude_signature >> 16,
+                                             m.exclude_signature & 0xFFFF)}
+    for i in range(m.ngeom):
+        for j in range(i + 1, m.ngeom):
+            bi, bj = int(m.geom_bodyid[i]), int(m.geom_bodyid[j])
+            if (bool(grip_geom[i] or grip_geom[j]) == others or bi == bj
+                    or (min(bi, bj), max(bi, bj)) in ex):
+                continue
+            if (m.geom_contype[i] & m.geom_conaffinity[j]) or (m.geom_contype[j] & m.geom_conaffinity[i]):
+                out.add((i, j))
+    return out
+
+
+def _far_grasps(sim: SimModel) -> Grasps:
+    """Two grasps 3 m above the table (nothing to touch): fingers half open, and closed at
+    their joint limit."""
+    from mjxgrasp.frames import make_grasps
+
+    return make_grasps([[0.1, -0.2, 3.0], [-0.3, 0.1, 3.2]], [[0.3, -0.2, -0.93], [-0.5, 0.4, 0.77]],
+                       [[1.0, 0.2, 0.1], [0.1, 1.0, 0.3]], [1, 2], [0.04, 0.0],
+                       orthonormalize=True)
+
+
+def _same_gripper_motion(sim, model, alone, s0, c) -> bool:
+    """Whether `model` (the gripper alone if `alone`, else a scene copy) moves the gripper
+    bit-identically to the scene under controls `c` from `s0` (state, velocity, warm start)
+    for as long as it meets no constraint."""
+    m = sim.mj_model
+    d, dm = mujoco.MjData(m), mujoco.MjData(model)
+    mujoco.mj_resetData(m, d)
+    mujoco.mj_setState(m, d, s0, STATE)
+    nq = m.nq
+    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+              for j in G.BASE_JOINTS + G.FINGER_JOINTS]
+    gq, gdof = m.jnt_qposadr[joints], m.jnt_dofadr[joints]
+    mujoco.mj_resetData(model, dm)
+    if alone:
+        dm.qpos[:], dm.qvel[:] = s0[1:1 + nq][gq], s0[1 + nq:][gdof]
+        dm.time = s0[0]
+        mq, mv = slice(None), slice(None)
+    else:
+        mujoco.mj_setState(model, dm, s0, STATE)
+        mq, mv = gq, gdof
+    for t in range(c.shape[0]):
+        d.ctrl[:] = dm.ctrl[:] = c[t]
+        mujoco.mj_step(m, d)
+        mujoco.mj_step(model, dm)
+        if dm.nefc:  # a finger at its limit: the scene's solver start may differ from here on
+            return t > 0
+        if not (np.array_equal(d.qpos[gq], dm.qpos[mq]) and np.array_equal(d.qvel[gdof], dm.qvel[mv])
+                and np.array_equal(d.qacc_warmstart[gdof], dm.qacc_warmstart[mv])):
+            return False
+    return True
+
+
 class CRunner:
     """Threaded C rollouts for one `SimModel`.
 
@@ -123,20 +379,48 @@ class CRunner:
       nthread: threads (default: all cores, `os.cpu_count()`).
       chunk: grasps per `rollout` call (memory: chunk * steps * (nstate + nsensordata) doubles).
       early_exit: stop grasps whose code is decided by an early contact (module docstring).
+      stop_decided: also stop the grasps whose closing failed (R_fl, R_ft, R_fh, R_fc) at the
+        end of the dwell, where that code is decided; they lift nothing. Implies early_exit.
+      sweep: find each grasp's first contact before the target pose by moving the gripper
+        alone and colliding it with the resting objects (module docstring, "Sweep"); the
+        scene is stepped from there only. Implies early_exit; same results.
     """
 
     def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256,
-                 early_exit: bool = False):
+                 early_exit: bool = False, *, stop_decided: bool = False, sweep: bool = False):
         self.sim = sim
         self.nthread = int(nthread or os.cpu_count() or 1)
         self.chunk = int(chunk)
-        self.early_exit = bool(early_exit)
+        self.stop_decided = bool(stop_decided)
+        self.sweep = bool(sweep)
+        self.early_exit = bool(early_exit) or self.stop_decided or self.sweep
         if self.nthread < 1 or self.chunk < 1:
             raise ValueError(f"nthread and chunk must be >= 1, got {self.nthread}, {self.chunk}")
         m = sim.mj_model
         self.datas = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._pool = None  # the early exit's stepping threads, made on first use
+        self._sweep = _Sweep(sim) if self.sweep else None
+        # grasps by sweep path so far: not swept, exact, R_fe at a robust touch, from step 0
+        self.sweep_paths = np.zeros(4, int)
         install_warning_log()
+
+    def options(self) -> dict:
+        """The engine options, for result files."""
+        return dict(engine="c", nthread=self.nthread, chunk=self.chunk,
+                    early_exit=self.early_exit, stop_decided=self.stop_decided,
+                    sweep=self.sweep)
+
+    def _map(self, work, m: int) -> None:
+        """Run `work(k)` in min(nthread, m) threads (k: the thread's index)."""
+        import concurrent.futures
+
+        if self._pool is None:
+            self._pool = concurrent.futures.ThreadPoolExecutor(self.nthread)
+        if min(self.nthread, m) == 1:
+            work(0)
+            return
+        for f in [self._pool.submit(work, k) for k in range(min(self.nthread, m))]:
+            f.result()  # re-raises a worker's exception
 
     def _rollout(self, datas, state0, ctrl, warmstart=None):
         for d in datas:
@@ -168,21 +452,24 @@ class CRunner:
 
     def _until_contact(self, state0, ctrl):
         """Step each grasp alone through `ctrl` (M, T, nu) from `state0`, stopping at its first
-        contact (`outcomes.touching`). Returns (summary of the steps run, whether each grasp
-        ran all T steps without a contact, their full physics states and solver warm starts
-        after step T - 1)."""
-        import concurrent.futures
-
+        contact (`outcomes.touching`); with `sweep`, from the step of its first contact found
+        by the sweep. Returns (summary of the steps run, whether each grasp ran all T steps
+        without a contact, their full physics states and solver warm starts after step T - 1)."""
         sim, m, T = self.sim, state0.shape[0], ctrl.shape[1]
         model, cfg = sim.mj_model, sim.cfg
         if T > cfg.phases.settle:
             raise ValueError(f"stepping to the first contact covers the approach and settle "
                              f"phases ({cfg.phases.settle} steps), got {T}")
+        sw = self._sweep
+        if sw is not None and T != sw.T:
+            raise ValueError(f"the sweep covers all {sw.T} steps to the target pose, got {T}")
         sens = np.zeros((m, T, model.nsensordata))
         length = np.zeros(m, int)
         over, unstable = np.zeros(m, bool), np.zeros(m, bool)
         state_end = np.zeros((m, state0.shape[1]))
         warm_end = np.zeros((m, model.nv))
+        paths = np.zeros(m, int)  # sweep: 0 not swept, 1 exact, 2 R_fe at a robust touch, 3 from 0
+        eligible = sw.eligible(state0) if sw is not None else None
 
         # the R_fe test of `outcomes.touching` on Python floats (the same sum in the same order,
         # cheaper than numpy per step: the threads hold the GIL only between `mj_step`s)
@@ -193,11 +480,44 @@ class CRunner:
         def work(k):
             d = self.datas[k]
             u, sd = d.ctrl, d.sensordata  # live views
+            if sw is not None:
+                dg, ds = sw.thread_datas(k)
             for i in rows:
-                mujoco.mj_resetData(model, d)
-                mujoco.mj_setState(model, d, state0[i], STATE)
-                out, c = sens[i], ctrl[i]
-                for t in range(T):
+                t0, out, c = 0, sens[i], ctrl[i]
+                if sw is not None and eligible[i]:
+                    n_warn = sw.warnings(ds)
+                    t0, exact, robust = sw.first_contact(dg, ds, state0[i], ctrl[i])
+                    if sw.warnings(ds) > n_warn:
+                        t0 = 0  # contacts dropped in the sweep: step this grasp from 0
+                    elif t0 and not exact:
+                        # The gripper alone is off by rounding (a finger met its limit: the
+                        # scene's solver starts from its own choice of warm start). A first
+                        # touch well above f_contact at a robust contact decides R_fe as in
+                        # the exact run; anything else is stepped from 0.
+                        if robust and t0 < T:
+                            sw.compose(d, dg, t0)
+                            u[:] = c[t0]
+                            mujoco.mj_step(model, d)
+                            if (sum(sd[j] for j in cols) > f_contact + sw.DELTA
+                                    and not any(d.warning[w].number > 0 for w in
+                                                _OVERFLOW_WARNINGS + _UNSTABLE_WARNINGS)):
+                                out[t0:] = sd
+                                length[i] = t0 + 1
+                                mujoco.mj_getState(model, d, state_end[i], STATE)
+                                warm_end[i] = d.qacc_warmstart
+                                paths[i] = 2
+                                continue
+                        t0 = 0
+                        paths[i] = 3
+                    else:
+                        paths[i] = 1
+                if t0:
+                    sw.compose(d, dg, t0)
+                else:
+                    mujoco.mj_resetData(model, d)
+                    mujoco.mj_setState(model, d, state0[i], STATE)
+                t = t0 - 1  # reached the target pose without touching (t0 == T)
+                for t in range(t0, T):
                     u[:] = c[t]
                     mujoco.mj_step(model, d)
                     out[t] = sd
@@ -210,23 +530,71 @@ class CRunner:
                 mujoco.mj_getState(model, d, state_end[i], STATE)
                 warm_end[i] = d.qacc_warmstart
 
-        if self._pool is None:
-            self._pool = concurrent.futures.ThreadPoolExecutor(self.nthread)
-        for f in [self._pool.submit(work, k) for k in range(min(self.nthread, m))]:
-            f.result()  # re-raises a worker's exception
+        self._map(work, m)
+        if sw is not None:
+            self.sweep_paths += np.bincount(paths, minlength=4)
         # Fold all T steps of every grasp, a stopped one's last step repeated: within the
         # approach and settle phases that changes no field but `steps` (maxima, a first step
-        # and the latest opening see the same values again), which is then set to the steps run.
-        acc = outcomes.init((m,), sim.n_objects)
-        for t in range(T):
-            acc = outcomes.update(acc, sens[:, t], t, sim.sens, cfg)
-        acc = dataclasses.replace(acc, steps=length.copy())
+        # and the latest opening see the same values again), which is then set to the steps
+        # run. Steps the sweep skipped had no contact: all-zero rows (no touch; a later
+        # recorded step overwrites the rest).
+        acc = dataclasses.replace(_fold(sim, sens, 0), steps=length.copy())
         # stopped at a contact, or ran to the end without one (the fold decides R_fe)
         through = (length == T) & (acc.fe_first >= outcomes.NEVER)
         if (bad := np.flatnonzero((length < T) & (acc.fe_first != length - 1))).size:
             raise RuntimeError(f"C early exit: grasps {bad[:10].tolist()} stopped at a step "
                                "that outcomes.update does not count as their first contact")
         return _suspect(acc, over, unstable), through, state_end, warm_end
+
+    def _resume_stepped(self, state1, warm1, ctrl, ega, t0: int,
+                        acc: RolloutSummary) -> RolloutSummary:
+        """Step each grasp alone from `state1` and solver warm start `warm1` (M, ...) through
+        `ctrl` (M, T, nu), protocol steps t0 .. t0 + T - 1, folded into `acc`; a grasp whose
+        closing failed (`outcomes.closing_failures`) stops at the end of the dwell."""
+        sim, m, T = self.sim, state1.shape[0], ctrl.shape[1]
+        model, cfg, ph = sim.mj_model, sim.cfg, sim.cfg.phases
+        n1 = ph.dwell - t0  # steps of this segment up to the end of the dwell
+        if not 0 < n1 <= T:
+            raise ValueError(f"resuming at step {t0} passes no end of the dwell ({ph.dwell})")
+        sens = np.zeros((m, T, model.nsensordata))
+        length = np.zeros(m, int)
+        over, unstable = np.zeros(m, bool), np.zeros(m, bool)
+        qcols, scols = sim.sens.finger_q, sim.sens.touch_side
+        g0 = max(ph.grasp - t0, 0)
+        ega = np.asarray(ega)
+        rows = iter(range(m))
+
+        def work(k):
+            d = self.datas[k]
+            u, sd = d.ctrl, d.sensordata
+            for i in rows:
+                mujoco.mj_resetData(model, d)
+                mujoco.mj_setState(model, d, state1[i], STATE)
+                d.qacc_warmstart[:] = warm1[i]
+                out, c = sens[i], ctrl[i]
+                for t in range(T):
+                    u[:] = c[t]
+                    mujoco.mj_step(model, d)
+                    out[t] = sd
+                    if t == n1 - 1:  # the same values as the fold's opening_grasp and side
+                        side = np.maximum(0.0, out[g0:n1, scols].sum(-1).max())
+                        if np.any(outcomes.closing_failures(ega[i], out[t, qcols].sum(),
+                                                            side, cfg)):
+                            break
+                length[i] = t + 1
+                over[i] = _warned(d, _OVERFLOW_WARNINGS)
+                unstable[i] = _warned(d, _UNSTABLE_WARNINGS)
+
+        self._map(work, m)
+        acc = _fold(sim, sens[:, :n1], t0, acc)
+        on = length > n1
+        if on.any():
+            acc = outcomes.scatter(acc, on, _fold(sim, sens[on, n1:], ph.dwell, take(acc, on)))
+        failed = np.any(outcomes.closing_failures(ega, acc.opening_grasp, acc.side, cfg), axis=0)
+        if (bad := np.flatnonzero(failed == on)).size:
+            raise RuntimeError(f"C stop at the dwell: grasps {bad[:10].tolist()} stopped (or "
+                               "went on) against outcomes.closing_failures")
+        return _suspect(acc, over, unstable)
 
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
@@ -246,7 +614,12 @@ class CRunner:
             first, through, state1, warm1 = self._until_contact(state0, ctrl[:, :settle])
             acc = first
             if through.any():  # not decided by the target pose: resume where they are
-                acc = outcomes.scatter(first, through, self._summaries(
-                    state1[through], ctrl[through, settle:], warm1[through], t0=settle,
-                    acc=take(first, through)))
+                if self.stop_decided:
+                    part = self._resume_stepped(state1[through], warm1[through],
+                                                ctrl[through, settle:], sub.ega[through],
+                                                settle, take(first, through))
+                else:
+                    part = self._summaries(state1[through], ctrl[through, settle:],
+                                           warm1[through], t0=settle, acc=take(first, through))
+                acc = outcomes.scatter(first, through, part)
             yield int(idx[0]), int(idx[-1]) + 1, acc

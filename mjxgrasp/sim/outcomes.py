@@ -104,10 +104,18 @@ def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, uns
     side = sd[..., sens.touch_side].sum(-1)
     opening = sd[..., sens.finger_q].sum(-1)
     obj = sd[..., sens.obj_pos]  # B + (K, 3)
-    rel = _rotate_inv(sd[..., sens.obj_quat], sd[..., None, sens.center] - obj, xp)
+    # A host fold (numpy, a Python step) skips what this step cannot change: the same values,
+    # without the per-step cost of the grasp-point rotation (C backend folds ~10^8 steps).
+    lazy = xp is np and isinstance(t, (int, np.integer))
+    if lazy and t not in (ph.lift - 1, ph.hold - 1):
+        rel = None  # read at those steps only
+    else:
+        rel = _rotate_inv(sd[..., sens.obj_quat], sd[..., None, sens.center] - obj, xp)
     fingers = sd[..., sens.touch_all[1:]]  # B + (2,) left, right finger
 
     def at(step, new, old):
+        if lazy:
+            return np.array(new) if t == step else old
         flag = t == step
         return xp.where(flag, new, old)
 
@@ -135,8 +143,36 @@ def update(acc: RolloutSummary, sd, t, sens, cfg: SimConfig, overflow=False, uns
 def _rotate_inv(q, v, xp):
     """Rotate v (..., 3) by the inverse of unit quaternions q (..., 4) = (w, x, y, z)."""
     w, r = q[..., :1], -q[..., 1:]
-    t = 2.0 * xp.cross(r, v)
-    return v + w * t + xp.cross(r, t)
+    t = 2.0 * _cross(r, v, xp)
+    return v + w * t + _cross(r, t, xp)
+
+
+def _cross(a, b, xp):
+    """a x b over the last axis; numpy: `np.cross`'s own products and differences, without
+    its per-call overhead (bit-identical)."""
+    if xp is not np:
+        return xp.cross(a, b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def closing_failures(ega, opening_grasp, side, cfg: SimConfig):
+    """(R_fl, R_ft, R_fh, R_fc) masks of the closing failures (numpy), from the opening at the
+    end of the dwell (`RolloutSummary.opening_grasp`) and the largest outer-side touch over the
+    grasp and dwell phases (`RolloutSummary.side`).
+
+    All four are decided at the end of the dwell (step `phases.dwell - 1`): no later step
+    changes either input, so a grasp that fails here needs no lift and no hold (the C
+    backend's `stop_decided`). Only a divergence or a contact overflow found later would
+    outrank them in `finalize`.
+    """
+    ega = np.asarray(ega)
+    fl = closes(ega) & (opening_grasp < cfg.closed_max)
+    ft = ((ega == EGA1) | (ega == EGA3)) & (opening_grasp > cfg.delta_min)
+    fh = (ega == EGA2) & (opening_grasp > cfg.open_min)
+    fc = (ega == EGA4) & (side < cfg.f_contact)
+    return fl, ft, fh, fc
 
 
 def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcomes:
@@ -150,10 +186,7 @@ def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcom
     # kept contacts are the most penetrating ones, so the touching ones are real); else an
     # overflow makes everything after it untrustworthy
     overflow = (s.overflow_first < NEVER) & ~(s.fe_first <= s.overflow_first)
-    fl = closes(ega) & (og < cfg.closed_max)
-    ft = ((ega == EGA1) | (ega == EGA3)) & (og > cfg.delta_min)
-    fh = (ega == EGA2) & (og > cfg.open_min)
-    fc = (ega == EGA4) & (s.side < cfg.f_contact)
+    fl, ft, fh, fc = closing_failures(ega, og, s.side, cfg)
     unstable_any = s.unstable_first < NEVER
     unstable = unstable_any & ~(s.fe_first < s.unstable_first)
     code = np.select([unstable, overflow, fe, fl, ft, fh, fc],
