@@ -130,10 +130,6 @@ def _fold(sim: SimModel, sens, t0: int, acc: RolloutSummary | None = None) -> Ro
     return acc
 
 
-def _warned(d, which) -> bool:
-    return any(d.warning[w].number > 0 for w in which)
-
-
 class _Sweep:
     """The kinematic sweep of the approach for one `SimModel` (module docstring, "Sweep").
 
@@ -324,7 +320,8 @@ def _pairs(m, grip_geom, others: bool = False) -> set:
             if (bool(grip_geom[i] or grip_geom[j]) == others or bi == bj
                     or (min(bi, bj), max(bi, bj)) in ex):
                 continue
-            if (m.geom_contype[i] & m.geom_conaffinity[j]) or (m.geom_contype[j] & m.geom_conaffinity[i]):
+            ti, tj = m.geom_contype[i], m.geom_contype[j]
+            if (ti & m.geom_conaffinity[j]) or (tj & m.geom_conaffinity[i]):
                 out.add((i, j))
     return out
 
@@ -334,7 +331,8 @@ def _far_grasps(sim: SimModel) -> Grasps:
     their joint limit."""
     from mjxgrasp.frames import make_grasps
 
-    return make_grasps([[0.1, -0.2, 3.0], [-0.3, 0.1, 3.2]], [[0.3, -0.2, -0.93], [-0.5, 0.4, 0.77]],
+    return make_grasps([[0.1, -0.2, 3.0], [-0.3, 0.1, 3.2]],
+                       [[0.3, -0.2, -0.93], [-0.5, 0.4, 0.77]],
                        [[1.0, 0.2, 0.1], [0.1, 1.0, 0.3]], [1, 2], [0.04, 0.0],
                        orthonormalize=True)
 
@@ -365,7 +363,8 @@ def _same_gripper_motion(sim, model, alone, s0, c) -> bool:
         mujoco.mj_step(model, dm)
         if dm.nefc:  # a finger at its limit: the scene's solver start may differ from here on
             return t > 0
-        if not (np.array_equal(d.qpos[gq], dm.qpos[mq]) and np.array_equal(d.qvel[gdof], dm.qvel[mv])
+        if not (np.array_equal(d.qpos[gq], dm.qpos[mq])
+                and np.array_equal(d.qvel[gdof], dm.qvel[mv])
                 and np.array_equal(d.qacc_warmstart[gdof], dm.qacc_warmstart[mv])):
             return False
     return True
@@ -380,7 +379,8 @@ class CRunner:
       chunk: grasps per `rollout` call (memory: chunk * steps * (nstate + nsensordata) doubles).
       early_exit: stop grasps whose code is decided by an early contact (module docstring).
       stop_decided: also stop the grasps whose closing failed (R_fl, R_ft, R_fh, R_fc) at the
-        end of the dwell, where that code is decided; they lift nothing. Implies early_exit.
+        end of the dwell, where that code is decided; they lift nothing (module docstring).
+        Implies early_exit.
       sweep: find each grasp's first contact before the target pose by moving the gripper
         alone and colliding it with the resting objects (module docstring, "Sweep"); the
         scene is stepped from there only. Implies early_exit; same results.
@@ -546,22 +546,16 @@ class CRunner:
                                "that outcomes.update does not count as their first contact")
         return _suspect(acc, over, unstable), through, state_end, warm_end
 
-    def _resume_stepped(self, state1, warm1, ctrl, ega, t0: int,
-                        acc: RolloutSummary) -> RolloutSummary:
+    def _stepped(self, state1, warm1, ctrl, t0: int, acc: RolloutSummary):
         """Step each grasp alone from `state1` and solver warm start `warm1` (M, ...) through
-        `ctrl` (M, T, nu), protocol steps t0 .. t0 + T - 1, folded into `acc`; a grasp whose
-        closing failed (`outcomes.closing_failures`) stops at the end of the dwell."""
+        `ctrl` (M, T, nu), protocol steps t0 .. t0 + T - 1, folded into `acc`. Returns (the
+        summary, the full physics states and warm starts after the last step)."""
         sim, m, T = self.sim, state1.shape[0], ctrl.shape[1]
-        model, cfg, ph = sim.mj_model, sim.cfg, sim.cfg.phases
-        n1 = ph.dwell - t0  # steps of this segment up to the end of the dwell
-        if not 0 < n1 <= T:
-            raise ValueError(f"resuming at step {t0} passes no end of the dwell ({ph.dwell})")
+        model = sim.mj_model
         sens = np.zeros((m, T, model.nsensordata))
-        length = np.zeros(m, int)
         over, unstable = np.zeros(m, bool), np.zeros(m, bool)
-        qcols, scols = sim.sens.finger_q, sim.sens.touch_side
-        g0 = max(ph.grasp - t0, 0)
-        ega = np.asarray(ega)
+        state_end = np.zeros_like(state1)
+        warm_end = np.zeros((m, model.nv))
         rows = iter(range(m))
 
         def work(k):
@@ -576,25 +570,31 @@ class CRunner:
                     u[:] = c[t]
                     mujoco.mj_step(model, d)
                     out[t] = sd
-                    if t == n1 - 1:  # the same values as the fold's opening_grasp and side
-                        side = np.maximum(0.0, out[g0:n1, scols].sum(-1).max())
-                        if np.any(outcomes.closing_failures(ega[i], out[t, qcols].sum(),
-                                                            side, cfg)):
-                            break
-                length[i] = t + 1
-                over[i] = _warned(d, _OVERFLOW_WARNINGS)
-                unstable[i] = _warned(d, _UNSTABLE_WARNINGS)
+                over[i] = any(d.warning[w].number > 0 for w in _OVERFLOW_WARNINGS)
+                unstable[i] = any(d.warning[w].number > 0 for w in _UNSTABLE_WARNINGS)
+                mujoco.mj_getState(model, d, state_end[i], STATE)
+                warm_end[i] = d.qacc_warmstart
 
         self._map(work, m)
-        acc = _fold(sim, sens[:, :n1], t0, acc)
-        on = length > n1
+        return _suspect(_fold(sim, sens, t0, acc), over, unstable), state_end, warm_end
+
+    def _resume_decided(self, state1, warm1, ctrl, ega, t0: int,
+                        acc: RolloutSummary) -> RolloutSummary:
+        """The grasps resumed at step t0 (state, warm start, controls of steps t0 .. end),
+        folded into `acc`: stepped to the end of the dwell, where the closing failures
+        (`outcomes.closing_failures`) stop; the others go on in one rollout from their state
+        and warm start there."""
+        sim, ph = self.sim, self.sim.cfg.phases
+        n1 = ph.dwell - t0  # steps up to the end of the dwell
+        if not 0 < n1 < ctrl.shape[1]:
+            raise ValueError(f"resuming at step {t0} passes no end of the dwell ({ph.dwell})")
+        acc, state2, warm2 = self._stepped(state1, warm1, ctrl[:, :n1], t0, acc)
+        on = ~np.any(outcomes.closing_failures(ega, acc.opening_grasp, acc.side, sim.cfg),
+                     axis=0)
         if on.any():
-            acc = outcomes.scatter(acc, on, _fold(sim, sens[on, n1:], ph.dwell, take(acc, on)))
-        failed = np.any(outcomes.closing_failures(ega, acc.opening_grasp, acc.side, cfg), axis=0)
-        if (bad := np.flatnonzero(failed == on)).size:
-            raise RuntimeError(f"C stop at the dwell: grasps {bad[:10].tolist()} stopped (or "
-                               "went on) against outcomes.closing_failures")
-        return _suspect(acc, over, unstable)
+            acc = outcomes.scatter(acc, on, self._summaries(
+                state2[on], ctrl[on, n1:], warm2[on], t0=ph.dwell, acc=take(acc, on)))
+        return acc
 
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
@@ -615,9 +615,10 @@ class CRunner:
             acc = first
             if through.any():  # not decided by the target pose: resume where they are
                 if self.stop_decided:
-                    part = self._resume_stepped(state1[through], warm1[through],
-                                                ctrl[through, settle:], sub.ega[through],
-                                                settle, take(first, through))
+                    part = self._resume_decided(state1[through], warm1[through],
+                                                ctrl[through, settle:],
+                                                np.asarray(sub.ega)[through], settle,
+                                                take(first, through))
                 else:
                     part = self._summaries(state1[through], ctrl[through, settle:],
                                            warm1[through], t0=settle, acc=take(first, through))
