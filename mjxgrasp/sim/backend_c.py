@@ -450,12 +450,14 @@ class CRunner:
             acc = outcomes.update(acc, sens[:, t], t0 + t, sim.sens, sim.cfg)
         return _suspect(acc, over, unstable)
 
-    def _until_contact(self, state0, ctrl):
-        """Step each grasp alone through `ctrl` (M, T, nu) from `state0`, stopping at its first
-        contact (`outcomes.touching`); with `sweep`, from the step of its first contact found
-        by the sweep. Returns (summary of the steps run, whether each grasp ran all T steps
-        without a contact, their full physics states and solver warm starts after step T - 1)."""
-        sim, m, T = self.sim, state0.shape[0], ctrl.shape[1]
+    def _until_contact(self, state0, ctrl, go_on: int = 0):
+        """Step each grasp alone through `ctrl` (M, T + go_on, nu) from `state0`, stopping at
+        its first contact (`outcomes.touching`) in the first T steps; with `sweep`, from the
+        step of its first contact found by the sweep. A grasp that ran the T steps without a
+        contact goes on for the `go_on` steps after them. Returns (summary of the steps run,
+        whether each grasp ran all T steps without a contact, their full physics states and
+        solver warm starts after the last step run)."""
+        sim, m, T = self.sim, state0.shape[0], ctrl.shape[1] - go_on
         model, cfg = sim.mj_model, sim.cfg
         if T > cfg.phases.settle:
             raise ValueError(f"stepping to the first contact covers the approach and settle "
@@ -464,6 +466,8 @@ class CRunner:
         if sw is not None and T != sw.T:
             raise ValueError(f"the sweep covers all {sw.T} steps to the target pose, got {T}")
         sens = np.zeros((m, T, model.nsensordata))
+        sens2 = np.zeros((m, go_on, model.nsensordata))
+        went_on = np.zeros(m, bool)
         length = np.zeros(m, int)
         over, unstable = np.zeros(m, bool), np.zeros(m, bool)
         state_end = np.zeros((m, state0.shape[1]))
@@ -516,15 +520,23 @@ class CRunner:
                 else:
                     mujoco.mj_resetData(model, d)
                     mujoco.mj_setState(model, d, state0[i], STATE)
-                t = t0 - 1  # reached the target pose without touching (t0 == T)
+                t, touched = t0 - 1, False  # t0 == T: reached the target pose untouched
                 for t in range(t0, T):
                     u[:] = c[t]
                     mujoco.mj_step(model, d)
                     out[t] = sd
                     if sum(sd[j] for j in cols) > f_contact:
+                        touched = True
                         break
                 out[t + 1:] = out[t]  # a stopped grasp's last step, repeated (the fold below)
                 length[i] = t + 1
+                if go_on and not touched:
+                    out2 = sens2[i]
+                    for t in range(go_on):
+                        u[:] = c[T + t]
+                        mujoco.mj_step(model, d)
+                        out2[t] = sd
+                    went_on[i] = True
                 over[i] = any(d.warning[w].number > 0 for w in _OVERFLOW_WARNINGS)
                 unstable[i] = any(d.warning[w].number > 0 for w in _UNSTABLE_WARNINGS)
                 mujoco.mj_getState(model, d, state_end[i], STATE)
@@ -541,60 +553,13 @@ class CRunner:
         acc = dataclasses.replace(_fold(sim, sens, 0), steps=length.copy())
         # stopped at a contact, or ran to the end without one (the fold decides R_fe)
         through = (length == T) & (acc.fe_first >= outcomes.NEVER)
-        if (bad := np.flatnonzero((length < T) & (acc.fe_first != length - 1))).size:
+        if (bad := np.flatnonzero(((length < T) & (acc.fe_first != length - 1))
+                                  | (go_on and (went_on != through)))).size:
             raise RuntimeError(f"C early exit: grasps {bad[:10].tolist()} stopped at a step "
                                "that outcomes.update does not count as their first contact")
+        if go_on and through.any():
+            acc = outcomes.scatter(acc, through, _fold(sim, sens2[through], T, take(acc, through)))
         return _suspect(acc, over, unstable), through, state_end, warm_end
-
-    def _stepped(self, state1, warm1, ctrl, t0: int, acc: RolloutSummary):
-        """Step each grasp alone from `state1` and solver warm start `warm1` (M, ...) through
-        `ctrl` (M, T, nu), protocol steps t0 .. t0 + T - 1, folded into `acc`. Returns (the
-        summary, the full physics states and warm starts after the last step)."""
-        sim, m, T = self.sim, state1.shape[0], ctrl.shape[1]
-        model = sim.mj_model
-        sens = np.zeros((m, T, model.nsensordata))
-        over, unstable = np.zeros(m, bool), np.zeros(m, bool)
-        state_end = np.zeros_like(state1)
-        warm_end = np.zeros((m, model.nv))
-        rows = iter(range(m))
-
-        def work(k):
-            d = self.datas[k]
-            u, sd = d.ctrl, d.sensordata
-            for i in rows:
-                mujoco.mj_resetData(model, d)
-                mujoco.mj_setState(model, d, state1[i], STATE)
-                d.qacc_warmstart[:] = warm1[i]
-                out, c = sens[i], ctrl[i]
-                for t in range(T):
-                    u[:] = c[t]
-                    mujoco.mj_step(model, d)
-                    out[t] = sd
-                over[i] = any(d.warning[w].number > 0 for w in _OVERFLOW_WARNINGS)
-                unstable[i] = any(d.warning[w].number > 0 for w in _UNSTABLE_WARNINGS)
-                mujoco.mj_getState(model, d, state_end[i], STATE)
-                warm_end[i] = d.qacc_warmstart
-
-        self._map(work, m)
-        return _suspect(_fold(sim, sens, t0, acc), over, unstable), state_end, warm_end
-
-    def _resume_decided(self, state1, warm1, ctrl, ega, t0: int,
-                        acc: RolloutSummary) -> RolloutSummary:
-        """The grasps resumed at step t0 (state, warm start, controls of steps t0 .. end),
-        folded into `acc`: stepped to the end of the dwell, where the closing failures
-        (`outcomes.closing_failures`) stop; the others go on in one rollout from their state
-        and warm start there."""
-        sim, ph = self.sim, self.sim.cfg.phases
-        n1 = ph.dwell - t0  # steps up to the end of the dwell
-        if not 0 < n1 < ctrl.shape[1]:
-            raise ValueError(f"resuming at step {t0} passes no end of the dwell ({ph.dwell})")
-        acc, state2, warm2 = self._stepped(state1, warm1, ctrl[:, :n1], t0, acc)
-        on = ~np.any(outcomes.closing_failures(ega, acc.opening_grasp, acc.side, sim.cfg),
-                     axis=0)
-        if on.any():
-            acc = outcomes.scatter(acc, on, self._summaries(
-                state2[on], ctrl[on, n1:], warm2[on], t0=ph.dwell, acc=take(acc, on)))
-        return acc
 
     def summaries(self, g: Grasps) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
@@ -603,7 +568,7 @@ class CRunner:
 
     def stream(self, g: Grasps):
         """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
-        settle = self.sim.cfg.phases.settle
+        settle, dwell = self.sim.cfg.phases.settle, self.sim.cfg.phases.dwell
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
@@ -611,16 +576,20 @@ class CRunner:
             if not self.early_exit:
                 yield int(idx[0]), int(idx[-1]) + 1, self._summaries(state0, ctrl)
                 continue
-            first, through, state1, warm1 = self._until_contact(state0, ctrl[:, :settle])
+            # stop_decided: the grasps that reach the target pose untouched go on in the same
+            # stepping to the end of the dwell, where their closing may have failed
+            go_on = dwell - settle if self.stop_decided else 0
+            first, through, state1, warm1 = self._until_contact(state0, ctrl[:, :settle + go_on],
+                                                                go_on)
+            on = through.copy()
+            if self.stop_decided and through.any():
+                failed = np.any(outcomes.closing_failures(
+                    np.asarray(sub.ega)[through], first.opening_grasp[through],
+                    first.side[through], self.sim.cfg), axis=0)
+                on[np.flatnonzero(through)[failed]] = False
             acc = first
-            if through.any():  # not decided by the target pose: resume where they are
-                if self.stop_decided:
-                    part = self._resume_decided(state1[through], warm1[through],
-                                                ctrl[through, settle:],
-                                                np.asarray(sub.ega)[through], settle,
-                                                take(first, through))
-                else:
-                    part = self._summaries(state1[through], ctrl[through, settle:],
-                                           warm1[through], t0=settle, acc=take(first, through))
-                acc = outcomes.scatter(first, through, part)
+            if on.any():  # not decided yet: resume where they are in one rollout
+                t1 = settle + go_on
+                acc = outcomes.scatter(first, on, self._summaries(
+                    state1[on], ctrl[on, t1:], warm1[on], t0=t1, acc=take(first, on)))
             yield int(idx[0]), int(idx[-1]) + 1, acc
