@@ -26,6 +26,40 @@ early exit (tested). An early contact that the full protocol would have turned i
 divergence later stays R_fe, as in MJX (`outcomes`: an early contact before a divergence
 stands).
 
+Stop at the dwell (`stop_decided=True`, implies the early exit). The closing failures R_fl,
+R_ft, R_fh and R_fc are decided at the end of the dwell (`outcomes.closing_failures`: the
+opening then and the largest outer-side touch of the grasp and dwell phases). The grasps that
+reach the target pose untouched go on in the same stepping to the end of the dwell; those
+whose closing failed stop there (`steps` = the end of the dwell, they lift nothing), the
+others resume in one rollout from their state and warm start (bit-identical to the full run).
+A divergence or contact overflow that the lift or hold of a stopped grasp would have met is
+not seen (the full run would code it R_UNSTABLE / R_OVERFLOW; 5 of the 950 728 archived
+hypotheses diverge at all), and `lifted` of a stopped grasp is False where the full run may
+find its object raised (0.07 % of the archived hypotheses: lifted although not R_g).
+
+Sweep (`sweep=True`, implies the early exit). Until the gripper first touches something, it
+moves as if alone and the objects rest as if the gripper were absent: MuJoCo's island solver
+keeps the two apart (tested bit for bit). So per scene the objects' trajectory over the
+approach and settle phases is computed once (`_Sweep.rest_*`, the gripper's geoms not
+colliding), and per grasp only the gripper is stepped, alone (a model of the gripper only:
+~5 us a step against ~40 us for box_cup_bottle at rest), and collided at each step's pose
+with the resting objects (`mj_kinematics` + `mj_collision` on a scene copy in which only the
+gripper's pairs collide: the same pairs, margins and colliders as the scene). At the first
+step with a contact the scene's state is composed (objects from the rest trajectory, the
+gripper's state and warm start from its own model) and stepped as by the early exit; a grasp
+with no contact before the target pose is composed there. Exact (bit-identical to the scene)
+while the gripper alone meets no constraint. When a finger sits at its joint limit (EGA2 and
+EGA4 start closed, EGA5 wide open: half the hypotheses) the limit becomes active and the
+scene's solver starts that island from a warm start chosen over all islands (MuJoCo's
+`warmstart()` compares the costs of the whole problem), so the gripper alone is off by
+~1e-14: such a grasp is decided R_fe only at a contact deeper than `EPS` (1e-7 m) whose first
+touch exceeds f_contact by `DELTA` (1e-3 N), the same code and step as the exact run with a
+touch and an opening equal to rounding; anything else of it is stepped from step 0.
+Grasps whose objects do not start at the rest trajectory's state, and every grasp of a scene
+whose objects warn at rest, are stepped from step 0. Tried and dropped: skipping collision
+checks while the gripper is farther from everything than a margin (box-box contacts within a
+margin are not all reported, so the skip missed first contacts).
+
 Divergence. When a step's accelerations are not finite or exceed mjMAXVAL, MuJoCo warns
 (mjWARN_BADQACC, or BADQPOS / BADQVEL) and silently resets the state, which would make any
 code computed after it meaningless. Those warnings are checked the same way, and the grasps
