@@ -25,6 +25,9 @@ Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_fh        EGA2: opening after opening above `open_min` (fully opened);
   R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
   R_g         otherwise.
+R_fe is decided at its first touching step and the closing failures R_fl, R_ft, R_fh, R_fc
+(`closing_failures`) at the end of the dwell; R_g and `lifted` need the whole protocol (the
+C backend's early exits stop there).
 `lifted`: both fingers touch something (> `f_contact`) during at least half of the hold steps,
 and some object rose at least `lift_frac * lift_height` between the end of the dwell and the end
 of the hold while the grasp point (the gripper centre in the object's frame) moved less than
