@@ -257,6 +257,10 @@ class _Sweep:
                     setattr(alone.opt, name, getattr(m.opt, name))
                 except (AttributeError, TypeError):
                     pass
+        # it has nothing to collide (fingers excluded, palm their parent) and its sensors are
+        # not read: skipping both changes no state (checked below), ~1.5 of ~7.7 us a step
+        alone.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT
+                                      | mujoco.mjtDisableBit.mjDSBL_SENSOR)
         free = copy.copy(m)
         free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         T = sim.cfg.phases.settle
