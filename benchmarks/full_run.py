@@ -8,8 +8,10 @@ chosen engine options, in tasks of `--chunk` grasps. Every outcome is compared w
 archive's, which an uninterrupted run made (C backend, early exit v1, identical codes).
 
 Written: `results/bench/full_run.csv` (appended, one row per scene and a `total` row per run):
-  run (start time), scene, sample (hypotheses drawn per scene, or 'all'), grasps, wall_s,
-  grasps_per_s, cpu_s (worker CPU seconds), cpu_ms_per_grasp (CPU of one worker thread per
+  run (start time), scene, sample (hypotheses drawn per scene, or 'all'), grasps, wall_s
+  (the scene's tasks, summed over the sessions that ran them), elapsed_s (this session from
+  start to end: regenerating the hypotheses and starting the workers included), grasps_per_s,
+  cpu_s (worker CPU seconds), cpu_ms_per_grasp (CPU of one worker thread per
   grasp: what machine load disturbs least), workers, cores, options (engine options),
   code_agree / held_agree / lifted_agree (fractions equal to the archive), code_diff /
   held_diff (counts), code_diff_ub / held_diff_ub (one-sided 95 % Clopper-Pearson upper bound
@@ -47,7 +49,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 OPTIONS = ("sweep", "stop_decided")  # CRunner options on top of early_exit
-COLUMNS = ["run", "scene", "sample", "grasps", "wall_s", "grasps_per_s", "cpu_s",
+COLUMNS = ["run", "scene", "sample", "grasps", "wall_s", "elapsed_s", "grasps_per_s", "cpu_s",
            "cpu_ms_per_grasp", "workers", "cores", "options", "code_agree", "held_agree",
            "lifted_agree", "code_diff", "held_diff", "code_diff_ub", "held_diff_ub",
            "archive_grasps", "projected_full_s", "load"]
@@ -169,6 +171,7 @@ def run_scene(pool, scene, rows, g, full, args, options, part_dir: Path) -> dict
     if bad.size:
         say(f"  differing rows (archive index): {rows[bad[:20]].tolist()}")
     row["_paths"], row["_lifted_diff"] = paths.tolist(), diff["lifted"]
+    row["_wall"], row["_cpu"] = wall, cpu
     return row
 
 
@@ -211,7 +214,7 @@ def main(argv=None) -> int:
                        .encode()).hexdigest()[:10]
     part_root = out.with_name(out.stem + ".partial") / key
     run_id = time.strftime("%Y-%m-%dT%H:%M:%S")
-    load0 = os.getloadavg()[0]
+    load0, start = os.getloadavg()[0], time.perf_counter()
     for scene in args.scenes:
         path = ROOT / "results" / "erg" / "full" / f"{scene}.s0.npz"
         if not path.is_file():
@@ -234,8 +237,8 @@ def main(argv=None) -> int:
                                       part_root / scene))
     load1 = os.getloadavg()[0]
     n = sum(r["grasps"] for r in rows_out)
-    wall = sum(r["wall_s"] for r in rows_out)
-    cpu = sum(r["cpu_s"] for r in rows_out)
+    wall = sum(r.pop("_wall") for r in rows_out)
+    cpu = sum(r.pop("_cpu") for r in rows_out)
     total_archive = sum(r["archive_grasps"] for r in rows_out)
     # a simultaneous 95 % bound on the whole experiment's disagreeing share: each scene's at
     # 1 - 0.05 / k, weighted by its share of all hypotheses
@@ -254,17 +257,20 @@ def main(argv=None) -> int:
                  held_diff=sum(r["held_diff"] for r in rows_out),
                  code_diff_ub=round(ub["code"], 7), held_diff_ub=round(ub["held"], 7),
                  archive_grasps=total_archive,
-                 projected_full_s=round(sum(r["projected_full_s"] for r in rows_out), 1))
+                 projected_full_s=round(sum(r["archive_grasps"] * r["cpu_ms_per_grasp"] * 1e-3
+                                            for r in rows_out) / args.workers, 1))
     paths = {r["scene"]: r.pop("_paths") for r in rows_out}
+    elapsed = time.perf_counter() - start
     for r in rows_out + [total]:
-        r.update(run=run_id, load=f"{load0:.2f}-{load1:.2f}")
+        r.update(run=run_id, load=f"{load0:.2f}-{load1:.2f}", elapsed_s=round(elapsed, 1))
     write_csv(out, rows_out + [total], COLUMNS, append=True)
     write_meta(out, {"run": run_id, "scenes": args.scenes, "sample": args.sample,
                      "seed": args.seed, "workers": args.workers, "chunk": args.chunk,
                      "options": options_name(options), "sweep_paths": paths,
                      "note": "sweep paths: not swept, exact, R_fe at a robust first touch, "
                              "stepped from step 0"}, append=True)
-    say(f"total: {n} grasps, {wall:.0f} s wall ({n / max(wall, 1e-9):.0f} grasps/s), "
+    say(f"total: {n} grasps, {wall:.0f} s wall in the tasks ({n / max(wall, 1e-9):.0f} "
+        f"grasps/s), {elapsed:.0f} s from start to end, "
         f"{cpu / n * 1e3:.3f} ms CPU a grasp; the full experiment ({total_archive} grasps) on "
         f"{args.workers} idle cores: {total['projected_full_s'] / 60:.1f} min; codes "
         f"{total['code_agree']:.5f}, held {total['held_agree']:.5f} equal (95 % bound on the "
