@@ -52,9 +52,10 @@ while the gripper alone meets no constraint. When a finger sits at its joint lim
 EGA4 start closed, EGA5 wide open: half the hypotheses) the limit becomes active and the
 scene's solver starts that island from a warm start chosen over all islands (MuJoCo's
 `warmstart()` compares the costs of the whole problem), so the gripper alone is off by
-~1e-14: such a grasp is decided R_fe only at a contact deeper than `EPS` (1e-7 m) whose first
-touch exceeds f_contact by `DELTA` (1e-3 N), the same code and step as the exact run with a
-touch and an opening equal to rounding; anything else of it is stepped from step 0.
+rounding (<= 8e-10 m seen): such a grasp is decided R_fe only at a contact deeper than `EPS`
+(10 um) whose first touch exceeds f_contact by `DELTA` (0.01 N): the code of the exact run,
+and its step unless the exact run has an earlier contact shallower than the rounding (16 000
+of 16 000 sampled steps equal); anything else of it is stepped from step 0.
 Grasps whose objects do not start at the rest trajectory's state, and every grasp of a scene
 whose objects warn at rest, are stepped from step 0. Tried and dropped: skipping collision
 checks while the gripper is farther from everything than a margin (box-box contacts within a
@@ -174,8 +175,11 @@ class _Sweep:
     the gripper collides (`collide`).
     """
 
-    EPS = 1e-7  # [m] a contact deeper than this is one at a pose off by rounding too
-    DELTA = 1e-3  # [N] a first touch this far above f_contact stands for the exact run
+    # A gripper moved alone while a finger met its limit is off the scene's by rounding: on
+    # 456 such cup grasps positions by <= 8e-10 m (99 % by < 1e-17), first touches by
+    # <= 3e-7 N. Margins far above that:
+    EPS = 1e-5  # [m] a contact deeper than this is one at the exact pose too
+    DELTA = 1e-2  # [N] a first touch this far above f_contact is one in the exact run too
 
     def __init__(self, sim: SimModel):
         m, cfg = sim.mj_model, sim.cfg
