@@ -15,7 +15,7 @@ hypotheses in physics (Table I) and write
 
 Default: the four grouped combinations of the paper's Table I (a few minutes on a laptop CPU).
 `--full`: all eight, every hypothesis (about 1.2 M grasps over the four scenes at seed 0;
-with the C backend, early exit of decided grasps is on). Resumable: a (scene, seed) whose rows
+with the engine's early exit of decided grasps, on in C). Resumable: a (scene, seed) whose rows
 are already in table1.csv is skipped; within a scene every finished chunk is appended to a
 checkpoint file (`full/<scene>.s<seed>.partial`), so an interrupted run loses no finished chunk.
 Each scene's rows are appended and flushed as soon as it finishes. `--fresh` starts over.
@@ -33,6 +33,7 @@ from pathlib import Path
 
 from mjxgrasp import config, execute, pipeline
 from mjxgrasp.results import devices, write_csv, write_meta
+from mjxgrasp.sim import engines
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
@@ -55,7 +56,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=list(SCENES))
     ap.add_argument("--seeds", type=int, nargs="+", default=[0],
                     help="vision seeds (seed > 0: pose jitter and image noise)")
-    ap.add_argument("--backend", default="auto", choices=execute.BACKENDS)
+    ap.add_argument("--backend", default="auto", choices=engines.choices(),
+                    help=engines.help_text())
     ap.add_argument("--full", action="store_true",
                     help="execute every hypothesis of all eight cue combinations")
     ap.add_argument("--sample-pairs", type=int, default=None, metavar="N",
@@ -99,8 +101,10 @@ def main(argv=None) -> int:
 
             run = pipeline.erg_scene(scene, seed=seed, cues=cues, backend=backend, geometry=cfg,
                                      progress=progress, sample_pairs=args.sample_pairs,
-                                     early_exit=(args.full or bool(args.sample_pairs))
-                                     and backend == "c",
+                                     # the engine's early exit where the run is large;
+                                     # else every row's `lifted` in outcomes.csv
+                                     early_exit=None if args.full or args.sample_pairs
+                                     else False,
                                      checkpoint=partial if args.full else None)
             bar.close()
             t1, t2 = pipeline.table1_rows(run), pipeline.table2_rows(run)

@@ -55,7 +55,10 @@ def row(scene, method, o, valid, n_objects, ranked) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenes", nargs="+", default=list(SCENES))
-    ap.add_argument("--backend", default="auto", choices=("auto", "mjx", "c"))
+    from mjxgrasp.sim import engines
+
+    ap.add_argument("--backend", default="auto", choices=engines.choices(),
+                    help=engines.help_text())
     ap.add_argument("--erg-cues", default="gr")
     ap.add_argument("--out", default=str(ROOT / "results" / "ivc" / "vs_erg.csv"))
     args = ap.parse_args(argv)

@@ -128,14 +128,14 @@ def worker_runner(spec: WorkerSpec):
     return entry
 
 
-def run_chunk(spec: WorkerSpec, g: Grasps) -> tuple[str, RolloutSummary, list]:
-    """A task: (model fingerprint, summaries of every grasp of `g` (all valid), the MuJoCo
-    warnings raised meanwhile)."""
+def run_chunk(spec: WorkerSpec, g: Grasps, state=None) -> tuple[str, RolloutSummary, list]:
+    """A task: (model fingerprint, summaries of every grasp of `g` (all valid) from the world
+    state `state`, the MuJoCo warnings raised meanwhile)."""
     from mjxgrasp.sim.backend_c import WARNINGS
 
     runner, fingerprint = worker_runner(spec)
     n0 = WARNINGS.count
-    summary = concat([s for _, _, s in runner.stream(g)])
+    summary = concat([s for _, _, s in runner.stream(g, state)])
     n = WARNINGS.count - n0  # other task threads of this worker may add theirs: a log only
     return fingerprint, summary, (list(WARNINGS.messages)[-n:] if n > 0 else [])
 
@@ -153,7 +153,7 @@ class ClusterRunner:
       seed: scene seed.
       chunk: grasps per task (the unit of retry and of resume).
       nthread: C threads per task on a worker (module docstring).
-      early_exit: the C early exit (`execute.make_runner`).
+      early_exit: the C early exit (`execute.make_runner`; None: the engine's default).
     Raises:
       ValueError: unknown scene, chunk < 1 or nthread < 1.
 
@@ -166,9 +166,13 @@ class ClusterRunner:
     backend = "c"
 
     def __init__(self, client, scene: str, cfg: SimConfig | None = None, seed: int = 0, *,
-                 chunk: int = CHUNK, nthread: int = 1, early_exit: bool = False):
+                 chunk: int = CHUNK, nthread: int = 1, early_exit: bool | None = None):
+        from mjxgrasp.sim import engines
         from mjxgrasp.sim.model import build_model
         from mjxgrasp.sim.protocol import default_config
+
+        if early_exit is None:  # the C engine's own choice (`mjxgrasp.sim.engines`)
+            early_exit = engines.ENGINES[self.backend].early_exit_default
 
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
@@ -192,9 +196,10 @@ class ClusterRunner:
             self._window = (time.monotonic(), n)
         return n
 
-    def stream(self, g: Grasps) -> Iterator[tuple[int, int, RolloutSummary]]:
+    def stream(self, g: Grasps, state=None) -> Iterator[tuple[int, int, RolloutSummary]]:
         """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (every row
-        valid), in input order, whatever order the workers finish them in."""
+        valid), each grasp from the world state `state` (None: the scene as built), in input
+        order, whatever order the workers finish them in."""
         from distributed import as_completed
 
         from mjxgrasp.sim.backend_c import WARNINGS
@@ -209,7 +214,8 @@ class ClusterRunner:
                 while submitted < len(bounds) and submitted - yielded < self.window():
                     s0, s1 = bounds[submitted]
                     f = self.client.submit(run_chunk, self.spec, take(g, np.arange(s0, s1)),
-                                           key=f"mjxgrasp-chunk-{token}-{submitted}", pure=False)
+                                           state, key=f"mjxgrasp-chunk-{token}-{submitted}",
+                                           pure=False)
                     inflight[f.key] = (submitted, f)
                     pending.add(f)
                     submitted += 1

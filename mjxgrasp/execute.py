@@ -1,122 +1,144 @@
-"""The execution stage: grasps -> outcomes, in MJX or in MuJoCo's C engine.
+"""The execution stage: grasps -> outcomes, in any registered engine, from any world state.
 
 Everything that executes grasps goes through this module: commands, the pipeline, experiments
 and benchmarks.
 
-- `Runner` is the protocol both engines implement (`mjxgrasp.sim.backend_mjx.MJXRunner`,
-  `mjxgrasp.sim.backend_c.CRunner`): a `sim`, a `chunk` size and
-  `stream(grasps) -> (start, stop, RolloutSummary)` over grasps that are all valid.
-- `make_runner(sim, backend)` picks the engine and its device-aware defaults (below).
-- `run_chunks(runner, grasps)` streams `(start, stop, Outcomes)` over consecutive input rows:
-  invalid rows (`valid == False`) are never simulated (code -1, `executed == False`), valid
-  rows are packed into full chunks, and MJX dispatches the next chunk before fetching the
-  current one. `evaluate` collects everything; `execute_unique` runs each distinct grasp of
-  several hypothesis sets once.
-- `replay(sim, grasps, row)` runs one grasp in the C engine step by step, with the states at
-  chosen steps and the first touch before the target pose: what `mjxgrasp show`, the
-  failure-cause and contact-comparison experiments look at.
+- Engines are registered once in `mjxgrasp.sim.engines` (name, capabilities, defaults); each
+  is a `Runner`: a `sim`, a `chunk` size, its registered name `backend`, and
+  `stream(grasps, state=None) -> (start, stop, RolloutSummary)` over grasps that are all
+  valid, each from the `types.WorldState` `state` (None: the scene as built).
+- `make_runner(sim, backend)` makes the runner of a registered engine ('auto' resolved in
+  `engines.resolve`, the only place) with its defaults: chunk, threads, early exit.
+- `run_chunks(runner, grasps, state)` streams `(start, stop, Outcomes)` over consecutive input
+  rows: invalid rows (`valid == False`) are never simulated (code -1, `executed == False`),
+  valid rows are packed into full chunks, and MJX dispatches the next chunk before fetching
+  the current one. `evaluate` collects everything; `execute_unique` runs each distinct grasp
+  of several hypothesis sets once.
+- Result rows. One row format for every result file: `row`, the grasp's columns
+  (`io.GRASP_COLUMNS`: pair, EGA, pose, opening, frame, valid) and `RESULT_COLUMNS` (code,
+  held, lifted, opening, rise, object, steps; floats written exactly, `repr`). `execute_rows`
+  is the one resumable execution: it appends each finished chunk's rows to a file (flushed,
+  fsynced) and, run again on the same file, does only the rows not in it. `mjxgrasp
+  evaluate`'s `R.csv.partial` and `execute_unique`'s checkpoint (`mjxgrasp run --full`) are
+  such files. `grasps_of_rows` turns any rows carrying the pose columns (a result file, the
+  pipeline's `outcomes.csv`) back into `Grasps`, so a replay needs only the row.
+- `replay(sim, grasps, row, state=...)` runs one grasp in the C engine step by step
+  (`mjxgrasp.sim.replay`, equal to the C runner bit for bit), with the states at chosen steps,
+  the first touch before the target pose and the end state: what `mjxgrasp show`, the report,
+  the reflex loop, the failure-cause and contact-comparison experiments look at.
 
-Backend defaults (`make_runner`):
-  auto  MJX where JAX has an accelerator, else MuJoCo C on all cores (MJX on a CPU is ~50x
-        slower than C threads; it is for tests).
-  mjx   chunk 4096 grasps on an accelerator, 128 on a CPU (run in vmaps of 32: larger vmaps
-        can hang XLA:CPU, see `backend_mjx`).
-  c     chunk 256 grasps per `mujoco.rollout` call, threads = all cores.
+Engine defaults: `mjxgrasp.sim.engines` (MJX: chunk 4096 on an accelerator, 128 on a CPU, no
+early exit; C: chunk 256, all cores, early exit on).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
-from typing import Callable, Iterator, Protocol
+from typing import Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
-from mjxgrasp.sim import outcomes
+from mjxgrasp.sim import engines, outcomes
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.types import Grasps, Outcomes, RolloutSummary, concat, take
+from mjxgrasp.types import CODE_NAMES, Grasps, Outcomes, RolloutSummary, concat, take
 
-BACKENDS = ("auto", "mjx", "c")
-MJX_CHUNK_ACCELERATOR = 4096
-MJX_CHUNK_CPU = 128
-C_CHUNK = 256
+RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")
+NOT_RUN = "not_run"  # the code cell of a row with valid == 0
 
 
 class Runner(Protocol):
-    """A grasp executor for one `SimModel`."""
+    """A grasp executor for one `SimModel` (an engine of `mjxgrasp.sim.engines`)."""
 
     sim: SimModel
     chunk: int
+    backend: str
 
-    def stream(self, g: Grasps) -> Iterator[tuple[int, int, RolloutSummary]]:
-        """Summaries of consecutive row ranges of `g` (every row valid)."""
-
-
-def accelerator() -> bool:
-    """Whether JAX's default backend is an accelerator (imports JAX)."""
-    import jax
-
-    return jax.default_backend() != "cpu"
+    def stream(self, g: Grasps, state=None) -> Iterator[tuple[int, int, RolloutSummary]]:
+        """Summaries of consecutive row ranges of `g` (every row valid), from `state`."""
 
 
 def resolve_backend(backend: str) -> str:
-    """'auto' -> 'mjx' when JAX has an accelerator, else 'c'; 'mjx' and 'c' unchanged."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
-    if backend != "auto":
-        return backend
-    return "mjx" if accelerator() else "c"
+    """'auto' -> the registry's engine for JAX's default platform; a registered name unchanged
+    (`mjxgrasp.sim.engines.resolve`). Raises ValueError for an unknown name."""
+    return engines.resolve(backend)
 
 
 def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
-                nthread: int | None = None, devices=None, early_exit: bool = False) -> Runner:
-    """The executor of `sim` on `backend` ('auto', 'mjx' or 'c'), with the defaults above.
+                nthread: int | None = None, devices=None, early_exit: bool | None = None) -> Runner:
+    """The runner of `sim` on the registered engine `backend`, with its defaults.
 
     Args:
       sim: the compiled scene (`mjxgrasp.sim.model.build_model`).
-      backend: 'auto', 'mjx' or 'c'.
-      chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call).
-      nthread: C threads (default: all cores).
-      devices: MJX devices to shard over (default: all local devices).
-      early_exit: stop grasps decided by an early contact (R_fe; they lift nothing). C: each
-        grasp stops at its first contact (`steps` = that step + 1), the others resume
-        bit-identically after the settle phase (`backend_c`). MJX (one device): every grasp
-        runs to the end of the settle phase (`steps` = its end), then only the undecided ones
-        go on, gathered into smaller batches (`backend_mjx`).
+      backend: 'auto' or a registered engine (`mjxgrasp.sim.engines.choices()`).
+      chunk: grasps per chunk (MJX: the compiled batch; C: per `mujoco.rollout` call); default
+        the engine's for JAX's default platform.
+      nthread: CPU threads, for engines with threads (C; default: all cores).
+      devices: JAX devices to shard over, for engines that take them (MJX; default: all local).
+      early_exit: stop grasps decided by an early contact (R_fe; they lift nothing, no code
+        changes); None: the engine's default (`engines` module docstring). C: each grasp stops
+        at its first contact (`steps` = that step + 1), the others resume bit-identically after
+        the settle phase (`backend_c`). MJX (one device): every grasp runs to the end of the
+        settle phase (`steps` = its end), then only the undecided ones go on (`backend_mjx`).
     Raises:
-      ValueError: unknown backend, chunk < 1 or nthread < 1.
+      ValueError: unknown or uninstalled backend, chunk < 1, nthread < 1, an option the
+        engine does not take, or early_exit on an engine without one.
     """
-    backend = resolve_backend(backend)
+    engine = engines.get(backend)
     if chunk is not None and chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     if nthread is not None and nthread < 1:
         raise ValueError(f"nthread must be >= 1, got {nthread}")
-    if backend == "mjx":
-        from mjxgrasp.sim.backend_mjx import MJXRunner
-
-        default = MJX_CHUNK_ACCELERATOR if accelerator() else MJX_CHUNK_CPU
-        return MJXRunner(sim, chunk=chunk or default, devices=devices, early_exit=early_exit)
-    from mjxgrasp.sim.backend_c import CRunner
-
-    return CRunner(sim, nthread=nthread or os.cpu_count() or 1, chunk=chunk or C_CHUNK,
-                   early_exit=early_exit)
+    if nthread is not None and not engine.threads:
+        raise ValueError(f"nthread: backend {engine.name!r} takes no CPU threads")
+    if devices is not None and not engine.devices_option:
+        raise ValueError(f"devices: backend {engine.name!r} takes no JAX devices")
+    if early_exit is None:
+        early_exit = engine.early_exit_default
+    if early_exit and not engine.early_exit:
+        raise ValueError(f"backend {engine.name!r} has no early exit")
+    if chunk is None:
+        chunk = engine.chunk_cpu
+        if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":
+            chunk = engine.chunk_accelerator
+    kw = dict(chunk=int(chunk), early_exit=bool(early_exit))
+    if engine.threads:
+        kw["nthread"] = nthread or os.cpu_count() or 1
+    if engine.devices_option:
+        kw["devices"] = devices
+    return engine.load()(sim, **kw)
 
 
 def backend_name(runner: Runner) -> str:
-    """'mjx' or 'c' (a runner of neither engine's class names its own: `mjxgrasp.cluster`)."""
-    from mjxgrasp.sim.backend_c import CRunner
-
-    return getattr(runner, "backend", None) or ("c" if isinstance(runner, CRunner) else "mjx")
+    """The registered engine name of `runner` (its class attribute `backend`)."""
+    return runner.backend
 
 
-def run_chunks(runner: Runner, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]:
-    """Yield `(start, stop, Outcomes)` for consecutive input rows of `g` (module docstring)."""
+def run_chunks(runner: Runner, g: Grasps, state=None) -> Iterator[tuple[int, int, Outcomes]]:
+    """Yield `(start, stop, Outcomes)` for consecutive input rows of `g`, every grasp from the
+    `types.WorldState` `state` (None: the scene as built; module docstring).
+
+    Raises:
+      ValueError: a state for an engine that cannot start from one, or a state that does not
+        fit the scene (`sim.state.check`).
+    """
     sim = runner.sim
+    if state is not None:
+        engine = engines.ENGINES.get(runner.backend)
+        if engine is not None and not engine.from_state:
+            raise ValueError(f"backend {runner.backend!r} cannot start from a world state")
+        from mjxgrasp.sim.state import check
+
+        state = check(sim, state)
     valid = np.asarray(g.valid, bool)
     ega = np.asarray(g.ega)
     rows = np.flatnonzero(valid)
     prev = 0
-    stream = runner.stream(take(g, rows)) if rows.size else iter(())
+    if not rows.size:
+        stream = iter(())
+    elif state is None:
+        stream = runner.stream(take(g, rows))
+    else:
+        stream = runner.stream(take(g, rows), state)
     for _, end, part in stream:
         stop = g.m if end == rows.size else int(rows[end - 1]) + 1
         mask = valid[prev:stop]
@@ -129,14 +151,20 @@ def run_chunks(runner: Runner, g: Grasps) -> Iterator[tuple[int, int, Outcomes]]
                                            ega[prev:], sim.cfg, mask)
 
 
-def evaluate(runner: Runner, g: Grasps) -> Outcomes:
-    """All outcomes of `g` at once."""
-    return concat([o for _, _, o in run_chunks(runner, g)])
+def evaluate(runner: Runner, g: Grasps, state=None) -> Outcomes:
+    """All outcomes of `g` at once, every grasp from `state` (None: the scene as built)."""
+    parts = [o for _, _, o in run_chunks(runner, g, state)]
+    return concat(parts) if parts else _empty(runner.sim)
+
+
+def _empty(sim: SimModel, m: int = 0) -> Outcomes:
+    return outcomes.finalize(outcomes.init((m,), sim.n_objects), np.zeros(m, int), sim.cfg,
+                             np.zeros(m, bool))
 
 
 def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None = None,
                    checkpoint: str | os.PathLike | None = None,
-                   on_resume: Callable[[int], None] | None = None) -> dict:
+                   on_resume: Callable[[int], None] | None = None, state=None) -> dict:
     """Execute every distinct grasp of several hypothesis sets once; outcomes per set.
 
     Hypotheses are identified by (pair_i, pair_j, ega) and their pose: the grouped cue
@@ -144,52 +172,35 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
     holds every other set's hypotheses. `progress(n, total)` is called chunk by chunk with the
     number of distinct grasps just finished (or resumed) and their total.
 
-    `checkpoint`: a file to which each finished chunk is appended (and flushed) as it ends; a
-    call with the same grasps and checkpoint resumes after the last complete chunk (a torn
-    last record is dropped), so an interrupted run loses no finished chunk. The file is
-    refused (ValueError) if it was written for other grasps. `on_resume(n)` is called once
-    with the number of distinct grasps taken from the checkpoint (0 for a fresh run).
+    `checkpoint`: a result file (`execute_rows`; one row per distinct grasp, in a fixed
+    order) to which each finished chunk is appended as it ends; a call with the same grasps
+    and checkpoint does only the rows not in it (a torn last line is redone), so an
+    interrupted run loses no finished chunk and ends with the same outcomes. A file written
+    for other grasps is refused (ValueError). `on_resume(n)` is called once with the number
+    of distinct grasps taken from the checkpoint (0 for a fresh run).
     """
     names = list(grasp_sets)
     if not names:
         return {}
     allg = concat([grasp_sets[k] for k in names])
     if allg.m == 0:
-        empty = outcomes.finalize(outcomes.init((0,), runner.sim.n_objects), np.zeros(0, int),
-                                  runner.sim.cfg, np.zeros(0, bool))
-        return {k: empty for k in names}
+        return {k: _empty(runner.sim) for k in names}
     key = np.concatenate([np.stack([allg.pair_i, allg.pair_j, allg.ega], 1).astype(np.float64),
                           np.round(np.asarray(allg.position, np.float64), 7)], axis=1)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     todo = take(allg, first)
-    parts, start = [], 0
-    log = None
-    if checkpoint is not None:
-        digest = _digest(todo)
-        parts = _read_checkpoint(checkpoint, digest)
-        start = sum(p.code.shape[0] for p in parts)
-        log = open(checkpoint, "ab")
-        if start == 0:
-            log.truncate(0)
-            np.save(log, np.frombuffer(digest.encode(), np.uint8))
-    if on_resume is not None:
-        on_resume(start)
-    try:
-        if progress and start:
-            progress(start, todo.m)
-        rest = take(todo, np.arange(start, todo.m))
-        for s0, s1, out in run_chunks(runner, rest):
+    if checkpoint is None:
+        if on_resume is not None:
+            on_resume(0)
+        parts = []
+        for s0, s1, out in run_chunks(runner, todo, state):
             parts.append(out)
-            if log is not None:
-                np.save(log, _record(out))
-                log.flush()
-                os.fsync(log.fileno())
             if progress:
                 progress(s1 - s0, todo.m)
-    finally:
-        if log is not None:
-            log.close()
-    done = concat(parts)
+        done = concat(parts)
+    else:
+        done, _ = execute_rows(runner, todo, np.arange(todo.m), os.fspath(checkpoint),
+                               state=state, progress=progress, on_resume=on_resume)
     result, offset = {}, 0
     for k in names:
         m = grasp_sets[k].m
@@ -198,110 +209,210 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
     return result
 
 
-_RECORD = [(f.name, t) for f, t in zip(dataclasses.fields(Outcomes),
-                                        ("i4", "?", "?", "f8", "f8", "i4", "?", "i4"))]
+# -- result rows: one format for every result file, and the one resumable execution ----------
 
 
-def _record(o: Outcomes) -> np.ndarray:
-    rec = np.empty(o.code.shape[0], dtype=_RECORD)
-    for name, _ in _RECORD:
-        rec[name] = np.asarray(getattr(o, name))
-    return rec
+def row_header() -> list[str]:
+    """The columns of a result file: `row`, `io.GRASP_COLUMNS`, `RESULT_COLUMNS`."""
+    from mjxgrasp.io import GRASP_COLUMNS
+
+    return ["row", *GRASP_COLUMNS, *RESULT_COLUMNS]
 
 
-def _digest(g: Grasps) -> str:
-    import hashlib
+def grasp_cells(g: Grasps, i: int) -> list[str]:
+    """The `io.GRASP_COLUMNS` cells of grasp `i` (the grasp CSV's own format, `%.9g`)."""
+    f = lambda v: f"{float(v):.9g}"  # noqa: E731  (the format of io.save_grasps_csv)
+    return [str(int(g.pair_i[i])), str(int(g.pair_j[i])), str(int(g.ega[i])),
+            *map(f, g.position[i]), *map(f, g.rpy[i]), f(g.delta[i]),
+            *map(f, g.approach[i]), *map(f, g.normal[i]), str(int(bool(g.valid[i])))]
 
-    h = hashlib.sha1()
-    for f in ("pair_i", "pair_j", "ega", "position", "approach", "normal", "delta", "valid"):
-        h.update(np.ascontiguousarray(getattr(g, f)).tobytes())
-    return h.hexdigest()
+
+def exact(v) -> str:
+    """A float as the shortest text that reads back to the same double (`repr`)."""
+    return repr(float(v))
 
 
-def _read_checkpoint(path, digest: str) -> list:
-    """The complete chunk records of a checkpoint file, [] if it does not exist."""
+def result_cells(o: Outcomes, k: int, object_names: Sequence[str]) -> list[str]:
+    """The `RESULT_COLUMNS` cells of outcome row `k`."""
+    code = NOT_RUN if o.code[k] == outcomes.R_NOT_RUN else CODE_NAMES[int(o.code[k])]
+    obj = object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
+    return [code, str(int(bool(o.held[k]))), str(int(bool(o.lifted[k]))), exact(o.opening[k]),
+            exact(o.rise[k]), obj, str(int(o.steps[k]))]
+
+
+def result_lines(g: Grasps, rows: np.ndarray, o: Outcomes, object_names) -> list[str]:
+    """One result line per outcome row k: input row `rows[k]` of `g` and its outcome."""
+    return [",".join([str(int(r)), *grasp_cells(g, int(r)), *result_cells(o, k, object_names)])
+            for k, r in enumerate(rows)]
+
+
+def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
+    """{row: line} of the finished rows of a result file (none if it does not exist); a torn
+    last line (no newline, or too few cells) is dropped: that row is redone.
+
+    Raises:
+      ValueError: the file is not a result file of this format, or a row was computed for
+        other grasps than `g` (its grasp cells differ).
+    """
+    done: dict[int, str] = {}
     if not os.path.exists(path):
-        return []
+        return done
+    cols = row_header()
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            text = f.read()
+    except UnicodeDecodeError:
+        text = ""
+    lines = text.split("\n")
+    if not lines or lines[0].strip() != ",".join(cols):
+        raise ValueError(f"{os.fspath(path)} is not a result file of this format (header "
+                         "differs); remove it or choose another file")
+    body = lines[1:]
+    if body and body[-1] == "":
+        body = body[:-1]
+    elif body:
+        body = body[:-1]  # torn last line (no newline): redo that row
+    n_in = len(cols) - len(RESULT_COLUMNS)  # row + the grasp cells
+    for line in body:
+        cells = line.split(",")
+        if len(cells) != len(cols):
+            continue  # torn line: redo that row
+        row = int(cells[0])
+        if row >= g.m or cells[1:n_in] != grasp_cells(g, row):
+            raise ValueError(f"{os.fspath(path)} row {row} was computed for other grasps; "
+                             "remove it or choose another file")
+        done[row] = line
+    return done
+
+
+def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np.ndarray, Outcomes]:
+    """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written."""
+    codes = {v: k for k, v in CODE_NAMES.items()}
+    codes[NOT_RUN] = outcomes.R_NOT_RUN
+    objects = {n: k for k, n in enumerate(object_names)}
+    objects[""] = -1
+    k0 = len(row_header()) - len(RESULT_COLUMNS)
+    table = [line.split(",") for line in lines]
+    col = lambda j, f, dt: np.array([f(c[k0 + j]) for c in table], dt).reshape(-1)  # noqa: E731
+    code = col(0, codes.__getitem__, np.int64)
+    o = Outcomes(code=code, held=col(1, lambda v: v == "1", bool),
+                 lifted=col(2, lambda v: v == "1", bool), opening=col(3, float, np.float64),
+                 rise=col(4, float, np.float64), object_index=col(5, objects.__getitem__, np.int64),
+                 executed=code != outcomes.R_NOT_RUN, steps=col(6, int, np.int64))
+    return np.array([int(c[0]) for c in table], np.int64).reshape(-1), o
+
+
+def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
+                 progress: Callable | None = None, on_resume: Callable[[int], None] | None = None,
+                 resume_from: str | None = None) -> tuple[Outcomes, int]:
+    """Execute rows `rows` of `g` into the result file `path`, resumably (module docstring).
+
+    The finished rows already in `path` (or, when it does not exist, in `resume_from`: e.g. a
+    complete `R.csv` being extended) are kept, rewritten in row order; the others run chunk by
+    chunk from `state`, each chunk's lines appended in one write, flushed and fsynced. So an
+    interruption (KeyboardInterrupt is not caught) loses no finished chunk, and a second call
+    gives what one uninterrupted call gives.
+
+    Args:
+      progress: `progress(n, total)` with the rows just finished (first the resumed ones).
+      on_resume: called once with the number of rows of `rows` taken from the file.
+    Returns:
+      (Outcomes of `rows`, in their order; how many of them were taken from the file).
+    Raises:
+      ValueError: the file is not a result file, or was written for other grasps.
+    """
+    names = runner.sim.object_names
+    rows = np.asarray(rows, np.int64).reshape(-1)
+    src = path if os.path.exists(path) or resume_from is None else resume_from
+    done = read_results(src, g)
+    tmp = path + ".tmp"
+    with open(tmp, "w", newline="") as f:
+        f.write(",".join(row_header()) + "\n")
+        f.write("".join(done[r] + "\n" for r in sorted(done)))
+    os.replace(tmp, path)
+    have = np.isin(rows, np.fromiter(done, np.int64, len(done)))
+    todo = rows[~have]
+    n_resumed = int(have.sum())
+    if on_resume is not None:
+        on_resume(n_resumed)
+    if progress and n_resumed:
+        progress(n_resumed, rows.size)
     parts = []
-    with open(path, "rb") as f:
-        try:
-            head = np.load(f, allow_pickle=False)
-        except (ValueError, EOFError, OSError):
-            return []  # torn before the first chunk: start over
-        if bytes(head).decode(errors="replace") != digest:
-            raise ValueError(f"checkpoint {os.fspath(path)!r} was written for other grasps; "
-                             "remove it to start over")
-        while True:
-            try:
-                rec = np.load(f, allow_pickle=False)
-            except (ValueError, EOFError, OSError):
-                break  # end of file, or a torn last record
-            parts.append(Outcomes(**{name: rec[name] for name, _ in _RECORD}))
-    with open(path, "r+b") as f:  # drop a torn tail so appends start on a record boundary
-        f.seek(0)
-        np.load(f, allow_pickle=False)
-        for _ in parts:
-            np.load(f, allow_pickle=False)
-        f.truncate(f.tell())
-    return parts
+    if n_resumed:
+        parts.append(parse_results([done[int(r)] for r in rows[have]], names))
+    with open(path, "a", newline="") as f:
+        for start, stop, o in run_chunks(runner, take(g, todo), state):
+            idx = todo[start:stop]
+            f.write("\n".join(result_lines(g, idx, o, names)) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+            parts.append((idx, o))
+            if progress:
+                progress(stop - start, rows.size)
+    if done and todo.size and todo[0] < max(done):  # a gap was filled: keep rows in order
+        _sort_rows(path)
+    if not parts:
+        return _empty(runner.sim), 0
+    idx = np.concatenate([p[0] for p in parts])
+    out = concat([p[1] for p in parts])
+    pos = {int(r): k for k, r in enumerate(idx)}
+    return take(out, np.array([pos[int(r)] for r in rows], np.int64)), n_resumed
+
+
+def _sort_rows(path: str) -> None:
+    with open(path) as f:
+        head, *rows = f.read().rstrip("\n").split("\n")
+    rows.sort(key=lambda line: int(line.split(",", 1)[0]))
+    with open(path + ".tmp", "w") as f:
+        f.write(head + "\n" + "".join(r + "\n" for r in rows))
+    os.replace(path + ".tmp", path)
+
+
+def grasps_of_rows(rows: Sequence[dict]) -> Grasps:
+    """`Grasps` from result rows (dicts, e.g. `csv.DictReader`'s) that carry the pose columns
+    x, y, z, roll, pitch, yaw, delta and ega (an integer or 'EGA<k>'); the frame columns nx..az
+    where present, else the frame of the rpy angles; pair_i, pair_j and valid where present.
+
+    Raises:
+      ValueError: a row without the pose columns (a file written before rows carried them).
+    """
+    from mjxgrasp.frames import make_grasps, rpy_to_matrix
+
+    need = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "ega")
+    if rows and (missing := [c for c in need if c not in rows[0] or rows[0][c] in ("", None)]):
+        raise ValueError(f"result rows without the grasp pose columns {missing}: written "
+                         "before result rows carried the grasp; run the experiment again")
+    f = lambda c: np.array([float(r[c]) for r in rows], np.float64)  # noqa: E731
+    pos = np.stack([f("x"), f("y"), f("z")], -1).reshape(-1, 3)
+    rpy = np.stack([f("roll"), f("pitch"), f("yaw")], -1).reshape(-1, 3)
+    if rows and all(c in rows[0] for c in ("nx", "ny", "nz", "ax", "ay", "az")):
+        n = np.stack([f("nx"), f("ny"), f("nz")], -1)
+        a = np.stack([f("ax"), f("ay"), f("az")], -1)
+    else:
+        R = rpy_to_matrix(rpy)
+        n, a = R[..., :, 2], R[..., :, 1]
+    ega = [int(str(r["ega"]).upper().removeprefix("EGA")) for r in rows]
+    opt = lambda c: np.array([int(float(r[c])) for r in rows]) if rows and c in rows[0] else None  # noqa: E731
+    valid = opt("valid")
+    return make_grasps(pos, n, a, ega, f("delta"), rpy=rpy, pair_i=opt("pair_i"),
+                       pair_j=opt("pair_j"), valid=None if valid is None else valid == 1)
 
 
 # -- one grasp, step by step, in the C engine ---------------------------------------------------
 
 
-@dataclasses.dataclass
-class Replay:
-    """One grasp replayed in MuJoCo C (`replay`).
-
-    Fields:
-      outcome: Outcomes of the grasp (one row), None when the replay stopped early (`until`).
-      states: {step: MjData copy after that step} for the requested steps.
-      first_touch: the first gripper contact above `f_contact` before the target pose
-        (`mjxgrasp.sim.contacts.Touch`: step, part, touched, force), None if there was none.
-    """
-
-    outcome: Outcomes | None
-    states: dict
-    first_touch: object
-
-
-def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None) -> Replay:
-    """Replay grasp `row` of `g` in the C engine from the C backend's initial state, with its
-    controls, one `mj_step` at a time (the same physics as `mujoco.rollout`).
+def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None, state=None,
+           early_exit: bool = False):
+    """Replay grasp `row` of `g` in the C engine, one `mj_step` at a time, from the world state
+    `state` (None: the scene as built): `mjxgrasp.sim.replay.replay`, the one replay path.
 
     Args:
       keep: steps whose state (after the step) is copied into `Replay.states`.
       until: stop after this many steps (default: the whole protocol).
+      early_exit: stop at the first contact before the target pose (as the C runner).
+    Returns:
+      `mjxgrasp.sim.replay.Replay` (outcome, states, first_touch, stopped, end).
     """
-    import mujoco
+    from mjxgrasp.sim import replay as one
 
-    from mjxgrasp.sim import backend_c
-    from mjxgrasp.sim.contacts import gripper_bodies, gripper_touches
-
-    m, cfg = sim.mj_model, sim.cfg
-    one = take(g, [row])
-    n = cfg.n_steps if until is None else min(int(until), cfg.n_steps)
-    state0 = backend_c.initial_states(sim, one)[0]
-    ctrl = backend_c.controls(sim, one)[0]
-    d = mujoco.MjData(m)
-    mujoco.mj_setState(m, d, state0, backend_c.STATE)
-    keep = set(int(k) for k in keep)
-    gripper = gripper_bodies(m)
-    acc = outcomes.init((), sim.n_objects)
-    states, first = {}, None
-    for t in range(n):
-        d.ctrl[:] = ctrl[t]
-        mujoco.mj_step(m, d)
-        acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
-        if first is None and t < cfg.phases.settle:
-            touches = gripper_touches(m, d, t, cfg.f_contact, gripper)
-            first = touches[0] if touches else None
-        if t in keep:
-            states[t] = mujoco.MjData(m)
-            mujoco.mj_copyData(states[t], m, d)
-    out = None
-    if n == cfg.n_steps:
-        acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
-                                for f in dataclasses.fields(acc)})
-        out = outcomes.finalize(acc, one.ega, cfg)
-    return Replay(outcome=out, states=states, first_touch=first)
+    return one.replay(sim, g, row, keep=keep, until=until, state=state, early_exit=early_exit)

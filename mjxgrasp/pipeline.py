@@ -78,7 +78,7 @@ class ErgRun:
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None,
-              early_exit: bool = False, checkpoint=None, vision_noise: float | None = None,
+              early_exit: bool | None = None, checkpoint=None, vision_noise: float | None = None,
               sample_pairs: int | None = None, cluster=None, chunk: int | None = None,
               nthread: int | None = None) -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
@@ -93,7 +93,8 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       sim_cfg: simulation protocol (`mjxgrasp.sim.protocol.SimConfig`).
       primitives: skip the vision stage and use these (world frame of the scene).
       progress: `progress(n, total)`, called chunk by chunk (`execute.execute_unique`).
-      early_exit: C backend: stop grasps decided by an early contact (`execute.make_runner`).
+      early_exit: stop grasps decided by an early contact (`execute.make_runner`; None: the
+        engine's default, on in C).
       checkpoint: file that makes the execution resumable (`execute.execute_unique`).
       vision_noise: image noise sigma of the vision stage (default: its own, 0 at seed 0).
       sample_pairs: execute, of each ungrouped combination with more qualifying pairs, a random
@@ -115,8 +116,8 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
 
     cfg = geometry or default_config()
     backend = "c" if cluster is not None and backend == "auto" else execute.resolve_backend(backend)
-    if cluster is not None and backend == "mjx":
-        raise ValueError("a cluster runs MuJoCo C on its workers, not mjx")
+    if cluster is not None and backend != "c":
+        raise ValueError(f"a cluster runs MuJoCo C on its workers, not {backend}")
     if primitives is None:
         from mjxgrasp.vision.extract import scene_primitives
 
@@ -271,9 +272,16 @@ def table2_rows(run: ErgRun) -> list[dict]:
             for c, p, h in run.counts]
 
 
+POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "nx", "ny", "nz", "ax", "ay",
+                "az")  # the grasp's own columns (`io.GRASP_COLUMNS`), written exactly
+
+
 def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
     """One row per hypothesis of the tested cue combinations among `cues` (`row`: its index in
-    the combination's hypotheses, the order of `erg.cues.generate`)."""
+    the combination's hypotheses, the order of `erg.cues.generate`), with the grasp's pose
+    (`POSE_COLUMNS`, exact), so a replay needs only the row (`execute.grasps_of_rows`)."""
+    from mjxgrasp.execute import exact
+
     rows = []
     for name in cues:
         if name not in run.grasps:
@@ -287,7 +295,10 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
                              opening=(round(float(o.opening[k]), 6)
                                       if np.isfinite(o.opening[k]) else ""),
-                             object=int(o.object_index[k])))
+                             object=int(o.object_index[k]),
+                             **dict(zip(POSE_COLUMNS, map(exact, (
+                                 *g.position[k], *g.rpy[k], g.delta[k], *g.approach[k],
+                                 *g.normal[k]))))))
     return rows
 
 

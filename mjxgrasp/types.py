@@ -283,3 +283,31 @@ class RolloutSummary:
     opening_end: Array
     steps: Array
 
+
+
+@_pytree
+class WorldState:
+    """Where the scene's objects are when a grasp starts (the world an execution starts from).
+
+    An engine puts every object where this says (`mjxgrasp.sim.state.joints`), the gripper at
+    the grasp's pre-grasp pose at rest, everything else as `mj_resetData` leaves it (time 0,
+    a cold solver warm start), and runs the protocol from there. K objects, in the order of
+    `SimModel.object_names`; each object is one free body.
+
+    Fields:
+      obj_pos: (K, 3) float, object body position in the world frame [m] (its free joint).
+      obj_quat: (K, 4) float, object body orientation, unit quaternion (w, x, y, z).
+      obj_vel: (K, 6) float, free-joint velocity: linear [m/s] in the world frame, then
+        angular [rad/s] in the body frame (MuJoCo's free-joint `qvel`).
+      removed: (K,) bool, objects taken off the table: an engine puts them in the store out of
+        reach (`mjxgrasp.sim.state.STORE`, at rest, upright) whatever their pose says.
+    """
+
+    obj_pos: Array
+    obj_quat: Array
+    obj_vel: Array
+    removed: Array
+
+    @property
+    def k(self) -> int:
+        return int(self.removed.shape[0])

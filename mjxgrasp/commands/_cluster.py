@@ -36,9 +36,9 @@ def check(args, backend: str) -> None:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if not args.cluster_timeout > 0:
         raise ValueError(f"--cluster-timeout must be > 0 s, got {args.cluster_timeout}")
-    if backend == "mjx":
+    if backend not in ("auto", "c"):
         raise ValueError(f"{flag} runs MuJoCo C on the workers: use --backend c or auto, "
-                         "not mjx")
+                         f"not {backend}")
     if getattr(args, "distributed", False):
         raise ValueError(f"{flag} and --distributed are two ways to spread the work: give one")
     try:

@@ -25,8 +25,11 @@ Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the i
 index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
 valid == 0), `held` (0/1: R_g and the object lifted and still held after the hold), `lifted` (0/1:
 an object ended lifted in the gripper, whatever the code), `opening` [m], `rise` [m, height the
-lifted object gained], `object` (the object that rose with the gripper, empty if none) and
-`steps` (protocol steps simulated; fewer with `--early-exit` for decided R_fe grasps).
+lifted object gained; both written exactly], `object` (the object that rose with the gripper,
+empty if none) and `steps` (protocol steps simulated; fewer for the R_fe grasps the early exit
+stopped: on by default in C, `--no-early-exit` runs every grasp through, and then an R_fe
+grasp that still lifts the object is `lifted`). The row format of every result file
+(`mjxgrasp.execute.row_header`).
 
 Distributed (`--distributed`). Started once per process (host) with the same arguments,
 each process takes a contiguous block of the rows, runs it on its local devices into its own
@@ -43,7 +46,9 @@ rows in one write; when every requested row is there the file is renamed to `R.c
 file named `R.csv` is always complete for the rows it holds, and `R.csv.partial` is work in
 progress. A rerun with the same arguments skips finished rows (reading `R.csv.partial`, or
 `R.csv` when extending it, e.g. after `--limit`), drops a torn last line, and refuses to mix
-results of different grasp files (the input columns of finished rows must match).
+results of different grasp files (the input columns of finished rows must match). This is
+`mjxgrasp.execute.execute_rows`, the one resumable execution (`mjxgrasp run --full`'s
+checkpoint is the same).
 """
 
 from __future__ import annotations
@@ -53,9 +58,7 @@ import os
 import sys
 
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
-BACKENDS = ("auto", "mjx", "c")
-
-RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")
+RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")  # = execute's
 GRASP_FRAMES = ("mjxgrasp", "acronym")  # = mjxgrasp.export.FRAMES (not imported at start-up)
 
 
@@ -77,17 +80,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "wider than Delta_min); default: the file's grasps/ega, else 5")
     parser.add_argument("--any-scene", action="store_true",
                         help="run grasps made for another scene or seed than --scene/--seed")
-    parser.add_argument("--backend", choices=BACKENDS, default="auto",
-                        help="mjx, c (MuJoCo C, threaded) or auto (mjx on an accelerator, else c)")
+    from mjxgrasp.sim import engines
+
+    parser.add_argument("--backend", choices=engines.choices(), default="auto",
+                        help=engines.help_text())
     parser.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     parser.add_argument("--chunk", type=int, default=None,
                         help="grasps per chunk (MJX: compiled batch; default 4096 on an "
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
-    parser.add_argument("--early-exit", action="store_true",
+    parser.add_argument("--early-exit", action=argparse.BooleanOptionalAction, default=None,
                         help="stop grasps decided by an early contact (R_fe; they lift "
-                             "nothing): C at the first contact (about 2x faster on ungrouped "
-                             "hypotheses), MJX (one device) at the end of the settle phase")
+                             "nothing, no code changes): C at the first contact (about 2.5x "
+                             "faster on ungrouped hypotheses), MJX (one device) at the end of "
+                             "the settle phase; default: the engine's (C on, MJX off)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -102,44 +108,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def header() -> list[str]:
-    from mjxgrasp.io import GRASP_COLUMNS
+    """The result file's columns (`mjxgrasp.execute.row_header`)."""
+    from mjxgrasp.execute import row_header
 
-    return ["row", *GRASP_COLUMNS, *RESULT_COLUMNS]
-
-
-def _input_cells(g, i: int) -> list[str]:
-    f = lambda v: f"{float(v):.9g}"  # noqa: E731  (the format of io.save_grasps_csv)
-    return [str(int(g.pair_i[i])), str(int(g.pair_j[i])), str(int(g.ega[i])),
-            *map(f, g.position[i]), *map(f, g.rpy[i]), f(g.delta[i]),
-            *map(f, g.approach[i]), *map(f, g.normal[i]), str(int(bool(g.valid[i])))]
-
-
-def read_done(path: str, g, cols: list[str]) -> dict[int, str]:
-    """{row: line} of finished rows in a result file; drops a torn last line; checks inputs."""
-    done: dict[int, str] = {}
-    if not os.path.exists(path):
-        return done
-    with open(path, newline="") as f:
-        text = f.read()
-    lines = text.split("\n")
-    if not lines or lines[0].strip() != ",".join(cols):
-        raise ValueError(f"{path} is not a result file of this format (header differs); "
-                         "remove it or choose another --out")
-    body = lines[1:]
-    if body and body[-1] == "":
-        body = body[:-1]
-    elif body:
-        body = body[:-1]  # torn last line (no newline): redo that row
-    for line in body:
-        cells = line.split(",")
-        if len(cells) != len(cols):
-            continue  # torn line: redo that row
-        row = int(cells[0])
-        if row >= g.m or cells[1:1 + 17] != _input_cells(g, row):
-            raise ValueError(f"{path} row {row} was computed for other grasps than "
-                             "--grasps; remove it or choose another --out")
-        done[row] = line
-    return done
+    return row_header()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -287,72 +259,52 @@ def merge_parts(out: str, parts: list[str]) -> None:
 
 def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
-    `out.partial`), the work of one process (with `runner`, default: `execute.make_runner`)."""
+    `out.partial`: `execute.execute_rows`), the work of one process (with `runner`, default:
+    `execute.make_runner`)."""
     import numpy as np
 
     from mjxgrasp import execute
     from mjxgrasp.commands._common import Interrupted, say
     from mjxgrasp.sim.backend_c import WARNINGS
-    from mjxgrasp.sim.outcomes import R_NOT_RUN
-    from mjxgrasp.types import CODE_NAMES, take
 
     n_req = len(rows)
-    cols = header()
     partial = out + ".partial"
-    done = read_done(partial, g, cols) if os.path.exists(partial) else read_done(out, g, cols)
-    todo = np.array([r for r in rows if r not in done], dtype=int)
-    if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
-        say(f"{label}{out}: all {n_req} rows already done")
-        return 0
+    if not os.path.exists(partial) and os.path.exists(out):
+        done = execute.read_results(out, g)
+        if all(int(r) in done for r in rows):
+            say(f"{label}{out}: all {n_req} rows already done")
+            return 0
     if runner is None:
         runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
                                      early_exit=args.early_exit)
     backend = execute.backend_name(runner)
-
-    # rewrite the finished rows in order (drops torn lines), then append chunk by chunk
-    tmp = partial + ".tmp"
-    with open(tmp, "w", newline="") as f:
-        f.write(",".join(cols) + "\n")
-        f.write("".join(done[r] + "\n" for r in sorted(done)))
-    os.replace(tmp, partial)
     warnings0 = WARNINGS.count
-    bar = None
-    try:
-        if todo.size:
-            if not args.no_progress:
-                from tqdm import tqdm
+    bar, n_todo = None, [n_req]
 
-                bar = tqdm(total=n_req, initial=n_req - todo.size, unit="grasp", file=sys.stderr,
-                           desc=label.rstrip(": ") or None)
-            if backend == "mjx":
-                say(f"compiling the MJX rollout for chunks of {runner.chunk} grasps "
-                    "(a minute on a CPU) ...")
-            with open(partial, "a", newline="") as f:
-                for start, stop, o in execute.run_chunks(runner, take(g, todo)):
-                    lines = []
-                    for k in range(stop - start):
-                        row = int(todo[start + k])
-                        code = "not_run" if o.code[k] == R_NOT_RUN else CODE_NAMES[int(o.code[k])]
-                        obj = sim.object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
-                        lines.append(",".join([str(row), *_input_cells(g, row), code,
-                                               str(int(bool(o.held[k]))),
-                                               str(int(bool(o.lifted[k]))),
-                                               f"{float(o.opening[k]):.6f}",
-                                               f"{float(o.rise[k]):.6f}", obj,
-                                               str(int(o.steps[k]))]))
-                    f.write("\n".join(lines) + "\n")
-                    f.flush()
-                    os.fsync(f.fileno())
-                    if bar is not None:
-                        bar.update(stop - start)
+    def progress(n: int, total: int) -> None:
+        nonlocal bar
+        if bar is None and not args.no_progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="grasp", file=sys.stderr, desc=label.rstrip(": ") or None)
+        if bar is not None:
+            bar.update(n)
+
+    def resumed(n: int) -> None:
+        n_todo[0] = n_req - n
+        if n_todo[0] and backend == "mjx":
+            say(f"compiling the MJX rollout for chunks of {runner.chunk} grasps "
+                "(a minute on a CPU) ...")
+
+    try:
+        execute.execute_rows(runner, g, np.asarray(rows), partial, progress=progress,
+                             on_resume=resumed, resume_from=out)
     except KeyboardInterrupt:
         raise Interrupted(f"interrupted; the finished rows are kept in {partial} (run the same "
                           "command again to resume)") from None
     finally:
         if bar is not None:
             bar.close()
-    if done and todo.size and todo[0] < max(done):  # a gap was filled: keep rows in order
-        _sort_rows(partial)
     os.replace(partial, out)
     n_warn = WARNINGS.count - warnings0
     if n_warn:
@@ -360,7 +312,7 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) ->
         with open(log, "w") as f:
             f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
         say(f"{label}{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
-    say(f"{label}wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
+    say(f"{label}wrote {out}: {n_req} rows ({n_todo[0]} simulated, {backend})")
     return 0
 
 
@@ -382,12 +334,3 @@ def warn_other_scene(sim, g, path: str, scene: str, margin: float = 0.15) -> Non
     if far.mean() > 0.5:
         say(f"warning: {int(far.sum())} of {int(valid.sum())} grasps in {path} are more than "
             f"{margin * 100:.0f} cm from every object of scene {scene!r}: grasps of another scene?")
-
-
-def _sort_rows(path: str) -> None:
-    with open(path) as f:
-        head, *rows = f.read().rstrip("\n").split("\n")
-    rows.sort(key=lambda line: int(line.split(",", 1)[0]))
-    with open(path + ".tmp", "w") as f:
-        f.write(head + "\n" + "".join(r + "\n" for r in rows))
-    os.replace(path + ".tmp", path)

@@ -29,7 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strategy", default="proposed", choices=("proposed", "random", "longest_first"),
                    help="seeding of the plane search (default: proposed, the paper's)")
     p.add_argument("--run-seed", type=int, default=0, help="RANSAC seed (default 0)")
-    p.add_argument("--backend", default="auto", choices=("auto", "mjx", "c"))
+    from mjxgrasp.sim import engines
+
+    p.add_argument("--backend", default="auto", choices=engines.choices(),
+                   help="physics engine of the executed grasps: " + engines.help_text())
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
 

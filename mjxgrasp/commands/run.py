@@ -25,13 +25,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     p.add_argument("--cues", default="gr,gr+pl,gr+col,gr+pl+col",
                    help="comma-separated cue combinations to execute (default: Table I's four)")
-    p.add_argument("--backend", default="auto", choices=("auto", "mjx", "c"),
-                   help="physics engine: mjx, c (MuJoCo C, threaded) or auto (mjx on an accelerator, else c)")
+    from mjxgrasp.sim import engines
+
+    p.add_argument("--backend", default="auto", choices=engines.choices(),
+                   help="physics engine: " + engines.help_text())
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
     p.add_argument("--full", action="store_true",
                    help="execute every hypothesis of all eight cue combinations (the ungrouped "
-                        "ones too: ~120 000 grasps on the cup; resumable, early exit in C)")
+                        "ones too: ~120 000 grasps on the cup; resumable; the engine's "
+                        "early exit, on in C)")
     p.add_argument("--out-dir", default="out/run", help="where to write the CSVs (default out/run)")
     from mjxgrasp.commands import _cluster
 
@@ -99,7 +102,8 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
     try:
         result = pipeline.erg_scene(args.scene, seed=args.seed, cues=cues, backend=backend,
                                     geometry=cfg, primitives=prims, progress=progress,
-                                    early_exit=args.full and backend == "c",
+                                    # every row's `lifted` in the tables, unless --full
+                                    early_exit=None if args.full else False,
                                     checkpoint=checkpoint, cluster=client)
     except KeyboardInterrupt:
         if checkpoint is None:

@@ -42,6 +42,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from mjxgrasp.sim import outcomes, protocol
+from mjxgrasp.sim import state as world_state
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
@@ -51,9 +52,11 @@ _UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-def initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
-    """(M, nstate) full physics states at the pre-grasp poses."""
+def initial_states(sim: SimModel, g: Grasps, state=None) -> np.ndarray:
+    """(M, nstate) full physics states at the pre-grasp poses, the objects where the
+    `types.WorldState` `state` puts them (None: the scene as built; `sim.state.joints`)."""
     m, d, cfg = sim.mj_model, mujoco.MjData(sim.mj_model), sim.cfg
+    qpos, qvel = world_state.joints(sim, state)
     base, fingers = protocol.initial_base(np.asarray(g.position, float),
                                           np.asarray(g.approach, float),
                                           np.asarray(g.rpy, float),
@@ -61,6 +64,7 @@ def initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
     out = np.empty((g.m, mujoco.mj_stateSize(m, STATE)))
     for i in range(g.m):
         mujoco.mj_resetData(m, d)
+        d.qpos[:], d.qvel[:] = qpos, qvel
         d.qpos[sim.base_qadr] = base[i]
         d.qpos[sim.finger_qadr] = fingers[i]
         mujoco.mj_getState(m, d, out[i], STATE)
@@ -124,6 +128,8 @@ class CRunner:
       chunk: grasps per `rollout` call (memory: chunk * steps * (nstate + nsensordata) doubles).
       early_exit: stop grasps whose code is decided by an early contact (module docstring).
     """
+
+    backend = "c"  # its name in the engine registry (`mjxgrasp.sim.engines`)
 
     def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256,
                  early_exit: bool = False):
@@ -228,18 +234,23 @@ class CRunner:
                                "that outcomes.update does not count as their first contact")
         return _suspect(acc, over, unstable), through, state_end, warm_end
 
-    def summaries(self, g: Grasps) -> RolloutSummary:
+    def summaries(self, g: Grasps, state=None) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
-        parts = [s for _, _, s in self.stream(g)]
+        parts = [s for _, _, s in self.stream(g, state)]
         return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
 
-    def stream(self, g: Grasps):
-        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
+    def stream(self, g: Grasps, state=None):
+        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid),
+        each grasp from the `types.WorldState` `state` (None: the scene as built)."""
         settle = self.sim.cfg.phases.settle
+        if state is not None:
+            state = world_state.check(self.sim, state)
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
-            state0, ctrl = initial_states(self.sim, sub), controls(self.sim, sub)
+            state0 = (initial_states(self.sim, sub) if state is None
+                      else initial_states(self.sim, sub, state))
+            ctrl = controls(self.sim, sub)
             if not self.early_exit:
                 yield int(idx[0]), int(idx[-1]) + 1, self._summaries(state0, ctrl)
                 continue

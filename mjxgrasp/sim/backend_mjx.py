@@ -45,6 +45,16 @@ def grasp_arrays(g: Grasps) -> tuple[np.ndarray, ...]:
             np.asarray(g.ega, np.int32))
 
 
+def state_arrays(sim: SimModel, state, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The world each of `m` grasps starts from, (M, nq) qpos and (M, nv) qvel float32
+    (`sim.state.joints` of the `types.WorldState` `state`, None: the scene as built)."""
+    from mjxgrasp.sim.state import joints
+
+    qpos, qvel = joints(sim, state)
+    return (np.broadcast_to(qpos.astype(np.float32), (m, qpos.size)),
+            np.broadcast_to(qvel.astype(np.float32), (m, qvel.size)))
+
+
 def _batched(f, sub_batch: int, *args):
     """vmap of f over the leading axis of args, in sub-batches of `sub_batch` (the XLA:CPU
     hang; the row count is a multiple of it). By hand, not `lax.map(batch_size=)`: that one
@@ -72,6 +82,8 @@ class MJXRunner:
         four bucket sizes (chunk / 8 .. chunk): exact, the MJX `Data` carries the whole state.
         One device only.
     """
+
+    backend = "mjx"  # its name in the engine registry (`mjxgrasp.sim.engines`)
 
     def __init__(self, sim: SimModel, chunk: int = 1024, devices=None, sub_batch=None,
                  early_exit: bool = False):
@@ -144,15 +156,16 @@ class MJXRunner:
         rest = jax.tree.map(lambda x: np.asarray(x)[:left.size], rest)
         return outcomes.scatter(first, np.isin(np.arange(n), left), rest)
 
-    def summaries(self, g: Grasps) -> RolloutSummary:
+    def summaries(self, g: Grasps, state=None) -> RolloutSummary:
         """Summaries (numpy) of all grasps of `g` (assumed valid)."""
-        parts = [s for _, _, s in self.stream(g)]
+        parts = [s for _, _, s in self.stream(g, state)]
         return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
 
-    def stream(self, g: Grasps):
+    def stream(self, g: Grasps, state=None):
         """Yield `(start, stop, RolloutSummary)` chunk by chunk over the rows of `g` (assumed
-        valid); chunk k + 1 is dispatched before chunk k is fetched."""
-        arrays, m = grasp_arrays(g), g.m
+        valid), each grasp from the `types.WorldState` `state` (None: the scene as built);
+        chunk k + 1 is dispatched before chunk k is fetched."""
+        arrays, m = grasp_arrays(g) + state_arrays(self.sim, state, g.m), g.m
         if self.early_exit:  # each chunk waits for its first phase: no overlap
             for start in range(0, m, self.chunk):
                 stop = min(m, start + self.chunk)

@@ -1,7 +1,9 @@
 """One grasp in MJX: `jax.lax.scan` over the protocol's steps, folding signals into a summary.
 
-`make_rollout(sim)` returns `rollout(position, approach, rpy, delta, ega) -> summary` for ONE
-grasp (shapes (3,), (3,), (3,), (), ()), pure and jittable; `mjxgrasp.sim.backend_mjx` vmaps it.
+`make_rollout(sim)` returns `rollout(position, approach, rpy, delta, ega[, qpos, qvel]) ->
+summary` for ONE grasp (shapes (3,), (3,), (3,), (), (), and the world it starts from: (nq,),
+(nv,) from `sim.state.joints`, default the model's `qpos0` at rest), pure and jittable;
+`mjxgrasp.sim.backend_mjx` vmaps it.
 Nothing per step is stored: the scan carries the MJX `Data` and the `outcomes` summary
 (a few floats per grasp), so memory per grasp is one `Data` whatever the step count.
 
@@ -92,12 +94,15 @@ def diverged(d) -> jax.Array:
             | ~jnp.all(jnp.abs(d.qacc) <= MAXVAL))
 
 
-def initial_data(sim: SimModel, d0, position, approach, rpy, delta):
-    """MJX `Data` of one grasp at its pre-grasp pose: `d0` (from `mjx.make_data`) with the
-    gripper base and fingers placed by `protocol.initial_base`."""
+def initial_data(sim: SimModel, d0, position, approach, rpy, delta, qpos=None, qvel=None):
+    """MJX `Data` of one grasp at its pre-grasp pose: `d0` (from `mjx.make_data`), with the
+    world's `qpos` (nq,) and `qvel` (nv,) where given (`sim.state.joints`: the gripper's
+    velocities zero), and the gripper base and fingers placed by `protocol.initial_base`."""
     base, fingers = protocol.initial_base(position, approach, rpy, delta, sim.cfg, xp=jnp)
-    qpos = d0.qpos.at[jnp.asarray(sim.base_qadr)].set(base)
-    return d0.replace(qpos=qpos.at[jnp.asarray(sim.finger_qadr)].set(fingers))
+    q = d0.qpos if qpos is None else jnp.asarray(qpos, d0.qpos.dtype)
+    v = d0.qvel if qvel is None else jnp.asarray(qvel, d0.qvel.dtype)
+    q = q.at[jnp.asarray(sim.base_qadr)].set(base)
+    return d0.replace(qpos=q.at[jnp.asarray(sim.finger_qadr)].set(fingers), qvel=v)
 
 
 def _advance_fn(sim: SimModel, mx, mjx):
@@ -148,14 +153,15 @@ def make_rollout(sim: SimModel, mx=None):
     """Pure single-grasp rollout for `sim` (see module docstring).
 
     Returns:
-      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()) -> `RolloutSummary`
-      (float32 / int32 leaves), to be finalised with `outcomes.finalize`.
+      rollout(position (3,), approach (3,), rpy (3,), delta (), ega ()[, qpos (nq,), qvel
+      (nv,)]) -> `RolloutSummary` (float32 / int32 leaves), to be finalised with
+      `outcomes.finalize`.
     """
     d0, scan = _make_scan(sim, mx)
 
-    def rollout(*grasp):
-        grasp = _grasp(*grasp)
-        d = initial_data(sim, d0, *grasp[:4])
+    def rollout(*args):
+        grasp = _grasp(*args[:5])
+        d = initial_data(sim, d0, *grasp[:4], *args[5:])
         _, acc = scan(d, outcomes.init((), sim.n_objects, xp=jnp), 0, sim.cfg.n_steps, grasp)
         return acc
 
@@ -171,13 +177,13 @@ def make_phases(sim: SimModel, mx=None):
     d0, scan = _make_scan(sim, mx)
     settle, n = sim.cfg.phases.settle, sim.cfg.n_steps
 
-    def start(*grasp):
-        grasp = _grasp(*grasp)
-        d = initial_data(sim, d0, *grasp[:4])
+    def start(*args):
+        grasp = _grasp(*args[:5])
+        d = initial_data(sim, d0, *grasp[:4], *args[5:])
         return scan(d, outcomes.init((), sim.n_objects, xp=jnp), 0, settle, grasp)
 
-    def finish(d, acc, *grasp):
-        return scan(d, acc, settle, n, _grasp(*grasp))[1]
+    def finish(d, acc, *args):  # the world state (args[5:]) is in `d` already
+        return scan(d, acc, settle, n, _grasp(*args[:5]))[1]
 
     return start, finish
 
@@ -186,7 +192,8 @@ def make_state_at(sim: SimModel, mx=None):
     """Pure single-grasp function: the MJX `Data` after the first `steps` protocol steps.
 
     Returns:
-      state_at(steps () int, position (3,), approach (3,), rpy (3,), delta (), ega ()) -> Data.
+      state_at(steps () int, position (3,), approach (3,), rpy (3,), delta (), ega ()[, qpos
+      (nq,), qvel (nv,)]) -> Data.
       `steps` may be traced (one compile serves every step count): the same steps as the
       rollout's scan, through `jax.lax.fori_loop`.
     """
@@ -197,8 +204,8 @@ def make_state_at(sim: SimModel, mx=None):
     d0 = mjx.make_data(mx)
     advance = _advance_fn(sim, mx, mjx)
 
-    def state_at(steps, position, approach, rpy, delta, ega):
-        d = initial_data(sim, d0, position, approach, rpy, delta)
+    def state_at(steps, position, approach, rpy, delta, ega, qpos=None, qvel=None):
+        d = initial_data(sim, d0, position, approach, rpy, delta, qpos, qvel)
         body = lambda t, d: advance(d, t, position, approach, rpy, delta, ega)  # noqa: E731
         return jax.lax.fori_loop(0, steps, body, d)
 
