@@ -88,7 +88,7 @@ def main(argv=None) -> int:
         g = grasps_of(scene)
         sim = build_model(scene)
         t0 = time.perf_counter()
-        out_c = evaluate(make_runner(sim, "c"), g)
+        out_c = evaluate(make_runner(sim, "c", early_exit=False), g)  # as MJX: all steps
         t_c = time.perf_counter() - t0
         # float64 MJX: the model is built and every MJX call traced inside jax.enable_x64
         with jax.enable_x64(True) if args.mjx_x64 else contextlib.nullcontext():

@@ -91,7 +91,7 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
         raise ValueError(f"{path}: cached for other rows; remove it to start over")
     if "c_code" not in state:
         sim_c = build_model(scene, cfg(c_over))
-        out = evaluate(make_runner(sim_c, "c"), g)
+        out = evaluate(make_runner(sim_c, "c", early_exit=False), g)  # every row's `lifted`
         state.update({f"c_{k}": np.asarray(getattr(out, k)) for k in keys})
         state["rows_idx"] = np.asarray(rows_idx)
         state["done"] = np.zeros(len(rows_idx), bool)
@@ -222,7 +222,7 @@ def main(argv=None) -> int:
             from mjxgrasp.execute import evaluate, make_runner
             from mjxgrasp.sim.model import build_model
 
-            o = evaluate(make_runner(build_model(scene), "c"), g)
+            o = evaluate(make_runner(build_model(scene), "c", early_exit=False), g)
             c_base = {"c_code": np.asarray(o.code), "c_lifted": np.asarray(o.lifted)}
         rows_idx = choose_rows(args.rows, c_base, base_cand, control, args.seed)
         print(f"{scene}: {args.rows} rows {rows_idx.size} of {g.m}", flush=True)

@@ -15,8 +15,9 @@ update its representation of the world." `run` is that loop on one simulated sce
                paper's cue filters as a priority, seeded ties) or 'random' (seeded; both
                `erg.ranking.baseline_candidates`); the first valid one that is not a repeat of
                a grasp already tried (below) is chosen ('not_triggered' if none is left);
-  4. act       execute it from the current state (`World.attempt`, MuJoCo C, the protocol and
-               outcome code of `mjxgrasp.execute`);
+  4. act       execute it from the current state (`World.attempt`: the world's
+               `types.WorldState`, executed by `mjxgrasp.execute.replay`, MuJoCo C with the
+               protocol, outcome code and early exit of the C runner, bit for bit);
   5. reinforce its code (R_g, R_fe, ...) and `held`; with `online`, the learned model takes a
                few SGD steps on this episode's reinforcements so far (`ranking.update`);
   6. a held object is removed from the table; the gripper is parked, the scene settles, and
@@ -25,20 +26,23 @@ update its representation of the world." `run` is that loop on one simulated sce
                the reflex anyway) or `budget` attempts are spent ('budget').
 
 Choices where the paper is silent (its robot and its cognitive system are not modelled):
-- Execution from the current state. The full physics state of the scene (objects as they lie,
-  possibly pushed or toppled by earlier attempts) with the gripper put at the grasp's
-  pre-grasp pose (fingers at the initial opening, at rest), then the open-loop controls of
-  `sim.protocol` step by step (`mj_step`, the physics of `mujoco.rollout`), each step's
-  sensordata folded by `sim.outcomes.update`, so the codes mean what they mean everywhere.
+- Execution from the current state. The objects as they lie (possibly pushed or toppled by
+  earlier attempts, still moving a little after the settle: poses and velocities, the
+  `types.WorldState` of `World.world_state`), the gripper put at the grasp's pre-grasp pose
+  (fingers at the initial opening, at rest), then the open-loop controls of `sim.protocol`:
+  exactly what every engine runs from that state (`sim.state`; the solver's warm start
+  starts cold, as in `mujoco.rollout`), so the codes mean what they mean everywhere and the
+  attempt equals the batch engines' run of the same grasp from the same state (tested, bit
+  for bit against the C runner). The stepping is `mjxgrasp.sim.replay`, the one replay
+  path: it also gives the state where the attempt ended, from which the world goes on.
 - A pre-grasp pose where the gripper already overlaps an object or the table (by more than
   1 mm) is an early failure before any motion (R_fe, the scene untouched): an arm could not
   have got there, and starting a simulation inside an object throws it across the room. (The
   batch engines give such a grasp R_fe at its first step.)
 - The reflex stops at an early contact: when the touch exceeds `f_contact` before the target
   pose, the attempt ends at that step with R_fe (the paper: "if the hand, during the approach,
-  detects a collision ..., the grasping process is stopped"). The object it touched stays
-  where the contact left it. (The batch engines go on to the target pose; the code is the same
-  since R_fe is decided at the first contact.)
+  detects a collision ..., the grasping process is stopped"): the C runner's early exit. The
+  object it touched stays where the contact left it.
 - After an attempt the gripper is taken away (parked out of view, behind the cameras), so an
   object it was still holding after a failed grasp falls back; the scene then settles for
   `settle_s`. A `held` grasp's object (R_g, lifted, still held) is put in a store behind the
@@ -75,8 +79,6 @@ from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, R_UNSTABLE, Grasps, take
 METHODS = ("learned", "heuristic", "random")
 END_REASONS = ("clear", "budget", "not_triggered")
 PARK = (0.0, -3.0, 1.5)  # m, gripper parked here (behind the cameras, looking along +y)
-STORE = (-2.0, -4.0)  # m, lifted objects go here, 0.5 m apart along x
-_STORE_STEP = 0.5
 _REPEAT_SCAN = 4096  # candidates examined per choice
 _PENETRATION = 0.001  # m, overlap of the gripper at its pre-grasp pose that stops an attempt
 
@@ -125,11 +127,13 @@ class Attempt:
       stopped: protocol step after which the attempt ended (the first early contact, or the
         last step; -1 when the gripper overlapped something at its pre-grasp pose).
       states: {step: MjData copy} of the requested steps (`World.attempt(keep=...)`).
+      end: MjData where the attempt ended (None when it never started).
     """
 
     outcome: object
     stopped: int
     states: dict
+    end: object = None
 
 
 class World:
@@ -185,6 +189,12 @@ class World:
         mujoco.mj_getState(m, self.data, out, mujoco.mjtState.mjSTATE_INTEGRATION)
         return out
 
+    def world_state(self):
+        """The objects now (poses, velocities, which are off the table): `types.WorldState`."""
+        from mjxgrasp.sim.state import of_qpos
+
+        return of_qpos(self.sim, self.data.qpos, self.data.qvel, self.removed)
+
     def set_state(self, state: np.ndarray, removed=None) -> None:
         import mujoco
 
@@ -217,10 +227,11 @@ class World:
         """Take object k off the table: into the store behind the cameras, at rest, upright."""
         import mujoco
 
+        from mjxgrasp.sim.state import store_pose
+
         m, d = self.sim.mj_model, self.data
         q, v = self._obj_qadr[k], self._obj_dadr[k]
-        d.qpos[q:q + 2] = (STORE[0] + _STORE_STEP * k, STORE[1])
-        d.qpos[q + 2:q + 7] = m.qpos0[q + 2:q + 7]
+        d.qpos[q:q + 3], d.qpos[q + 3:q + 7] = store_pose(self.sim, k)  # as the engines do
         d.qvel[v:v + 6] = 0.0
         mujoco.mj_forward(m, d)
         self.removed[k] = True
@@ -279,55 +290,28 @@ class World:
         afterwards is the end of the attempt (the gripper still there): call `finish`."""
         import mujoco
 
-        from mjxgrasp.sim import backend_c, outcomes, protocol
-        from mjxgrasp.types import RolloutSummary
+        from mjxgrasp import execute
+        from mjxgrasp.sim import backend_c, outcomes
 
-        sim, m, d, cfg = self.sim, self.sim.mj_model, self.data, self.sim.cfg
+        sim, m, cfg = self.sim, self.sim.mj_model, self.sim.cfg
         if g.m != 1:
             raise ValueError(f"attempt takes one grasp, got {g.m}")
-        base, fingers = protocol.initial_base(np.asarray(g.position, float),
-                                              np.asarray(g.approach, float),
-                                              np.asarray(g.rpy, float),
-                                              np.asarray(g.delta, float), cfg)
-        d.qpos[sim.base_qadr] = base[0]
-        d.qpos[sim.finger_qadr] = fingers[0]
-        d.qvel[self._grip_dof] = 0.0
-        mujoco.mj_forward(m, d)
-        if self._penetrates():  # the arm could not even get there: R_fe, nothing moved
+        ws = self.world_state()
+        probe = mujoco.MjData(m)  # the engines' start, looked at, not stepped
+        mujoco.mj_setState(m, probe, backend_c.initial_states(sim, g, ws)[0], backend_c.STATE)
+        mujoco.mj_forward(m, probe)
+        if self._penetrates(probe):  # the arm could not even get there: R_fe, nothing moved
             acc = outcomes.init((1,), sim.n_objects)
             acc = dataclasses.replace(acc, fe_first=np.zeros(1, int))
             return Attempt(outcome=outcomes.finalize(acc, np.asarray(g.ega), cfg), stopped=-1,
                            states={})
-        ctrl = backend_c.controls(sim, g)[0]
-        for w in (*backend_c._OVERFLOW_WARNINGS, *backend_c._UNSTABLE_WARNINGS):
-            d.warning[w].number = 0
-        acc = outcomes.init((), sim.n_objects)
-        keep = set(int(k) for k in keep)
-        states = {}
-        stopped = cfg.n_steps - 1
-        for t in range(cfg.n_steps):
-            d.ctrl[:] = ctrl[t]
-            mujoco.mj_step(m, d)
-            acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
-            if t in keep or (acc.fe_first < outcomes.NEVER and keep):
-                states[t] = mujoco.MjData(m)
-                mujoco.mj_copyData(states[t], m, d)
-            if acc.fe_first < outcomes.NEVER or any(d.warning[w].number
-                                                      for w in backend_c._UNSTABLE_WARNINGS):
-                stopped = t
-                break
-        over = any(d.warning[w].number for w in backend_c._OVERFLOW_WARNINGS)
-        unstable = any(d.warning[w].number for w in backend_c._UNSTABLE_WARNINGS)
-        acc = dataclasses.replace(acc, overflow_first=0 if over else acc.overflow_first,
-                                  unstable_first=0 if unstable else acc.unstable_first)
-        acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
-                                for f in dataclasses.fields(acc)})
-        out = outcomes.finalize(acc, np.asarray(g.ega), cfg)
-        return Attempt(outcome=out, stopped=stopped, states=states)
+        rep = execute.replay(sim, g, 0, keep=keep, state=ws, early_exit=True)
+        mujoco.mj_copyData(self.data, m, rep.end)
+        return Attempt(outcome=rep.outcome, stopped=rep.stopped, states=rep.states, end=rep.end)
 
-    def _penetrates(self) -> bool:
-        """Whether a gripper geom overlaps anything (contact distance < -1 mm) right now."""
-        m, d = self.sim.mj_model, self.data
+    def _penetrates(self, d) -> bool:
+        """Whether a gripper geom overlaps anything (contact distance < -1 mm) in `d`."""
+        m = self.sim.mj_model
         if self._grip_bodies is None:
             from mjxgrasp.sim.contacts import gripper_bodies
 
@@ -454,7 +438,8 @@ def _repeats(g: Grasps, rows: np.ndarray, tried: list, dist: float, angle_deg: f
 
 def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, online: bool = True,
         run_seed: int = 0, cfg: ReflexConfig | None = None, geometry=None, sim_cfg=None,
-        on_step: Callable | None = None, world: World | None = None) -> Episode:
+        on_step: Callable | None = None, world: World | None = None,
+        on_update: Callable | None = None) -> Episode:
     """One episode of the reflex loop (module docstring).
 
     Args:
@@ -466,6 +451,8 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
       cfg: `ReflexConfig`; geometry: `GeometryConfig`; sim_cfg: `SimConfig` of the World.
       on_step: called with each `Step` as soon as it is done.
       world: a `World` to run in (default: a fresh one of scene/seed).
+      on_update: with `online`, called after each update as on_update(model after it, the
+        features (R, F) and the outcomes R_g (R,), held (R,) it was fitted to).
     Raises:
       ValueError: unknown method.
     """
@@ -534,6 +521,8 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
                 buf_held.append(held)
                 model = ranking.update(model, np.stack(buf_x), buf_rg, buf_held,
                                        lr=cfg.online_lr, steps=cfg.online_steps)
+                if on_update is not None:
+                    on_update(model, np.stack(buf_x), np.array(buf_rg), np.array(buf_held))
             step = Step(step=k, primitives=prims.n, hypotheses=n_pool, rank=rank,
                         pair_i=int(g.pair_i[0]), pair_j=int(g.pair_j[0]), ega=int(g.ega[0]),
                         position=np.asarray(g.position[0], float),
@@ -649,16 +638,15 @@ def replay_images(ep: Episode, out_dir, size: tuple[int, int] = (480, 360), sim_
                 mujoco.mj_forward(m, ghost)
                 r.update_scene(ghost, camera="left")
                 before = r.render().copy()
-                att = w.attempt(g, keep=(sim.cfg.n_steps - 1,))
+                att = w.attempt(g)
                 if int(att.outcome.code[0]) != s.code:
                     raise ValueError(f"step {i}: replay gave {CODE_NAMES.get(int(att.outcome.code[0]))}"
                                      f", the episode recorded {CODE_NAMES.get(s.code)}")
-                key = max(att.states) if att.states else None
                 cam = mujoco.MjvCamera()
                 cam.type = mujoco.mjtCamera.mjCAMERA_FREE
                 cam.azimuth = camera_azimuth(np.asarray(s.approach), np.asarray(s.normal))
                 cam.elevation, cam.distance = _ELEVATION, _DISTANCE
-                shot = att.states.get(key, w.data)
+                shot = att.end if att.end is not None else w.data
                 cam.lookat[:] = shot.site("grip_center").xpos
                 opt = mujoco.MjvOption()
                 opt.sitegroup[4] = True

@@ -21,25 +21,15 @@ added when any cell has more than one seed.
 Tested grasps (Figs. 9-11). Per scene, one run is chosen: the lowest seed, and the grouped cue
 combination whose outcome rows hold the most distinct codes (ties: the order gr, gr+pl,
 gr+col, gr+pl+col). From its rows: the first R_g grasp that is also held (else the first R_g)
-and the first grasp of every failure code present, in code order. outcomes.csv names a grasp
-only by its pair and EGA (EGA1, EGA3 and EGA4 give two grasps per pair), so a grasp is found by
-its position in its run's rows, which follow `erg.cues.generate`; the run's hypotheses are
-needed again. They are taken from the first of these sources whose grasps match the run's
-rows one for one (count, pair and EGA of every row), fastest first:
-
-  1. `grasps_dir`: `<scene>.s<seed>.<cues>.csv` or `<scene>.<cues>.csv` (`mjxgrasp.io` grasp
-     CSVs, e.g. `experiments/erg_agreement.py --save-grasps`): a file read, well under 1 s;
-  2. `d/report/hypotheses/<scene>.s<seed>.<cues>.csv`, written by an earlier report;
-  3. the primitives of the full-run archive `d/full/<scene>.s<seed>.npz` (`--full` runs),
-     through `erg.cues.generate` for that one cue combination;
-  4. the vision front end again: `vision.extract.scene_primitives` + `erg.cues.generate`
-     (5-15 s per scene on a 2-core CPU: rendering, stereo, the relations' first compile).
-
-Generation uses the geometry recorded for that run in `table1.meta.json` (defaults if none).
-Sources 3 and 4 are written to source 2 for the next report. Each chosen grasp is then
-replayed in MuJoCo C and rendered (`mjxgrasp.figures`, 0.2-0.5 s a grasp at 320 x 240); the
-caption gives the replayed code and, where it differs, the recorded one (an MJX run can differ
-from the C replay on a few grasps in a hundred, see results/erg/agreement.csv).
+and the first grasp of every failure code present, in code order. Each outcome row carries
+its grasp's pose (x, y, z, roll, pitch, yaw, delta and the frame nx..az, written exactly by
+`pipeline.outcome_rows`), so the grasp is rebuilt from its row alone
+(`execute.grasps_of_rows`) and replayed in MuJoCo C from the scene as built
+(`execute.replay` through `mjxgrasp.figures`, 0.2-0.5 s a grasp at 320 x 240); the caption
+gives the replayed code and, where it differs, the recorded one (an MJX run can differ from
+the C replay on a few grasps in a hundred, see results/erg/agreement.csv). Rows without the
+pose columns (outcomes.csv written before rows carried them) get no pictures and the page
+says so (`experiments/erg_tables.py --from-full` rewrites them from the full-run archives).
 
 The runs of one (scene, cues) in outcomes.csv are told apart by an optional `seed` column, or
 else by splitting the rows in table1.csv's order of seeds and its hypothesis counts; where the
@@ -358,82 +348,6 @@ def choose_run(scene: str, blocks: dict, outcomes: Sequence[dict]) -> tuple | No
     return seed, cues[0]
 
 
-# -- hypotheses of one run, for its pictures --------------------------------------------------
-
-
-def _matches(g, rows: Sequence[dict]) -> bool:
-    if g.m != len(rows):
-        return False
-    ega = [EGA_NAMES[int(e)] for e in g.ega]
-    return all(int(g.pair_i[k]) == r["pair_i"] and int(g.pair_j[k]) == r["pair_j"]
-               and ega[k] == r["ega"] for k, r in enumerate(rows))
-
-
-def _geometry(meta: dict | None, scene: str, seed: int):
-    """GeometryConfig of the run (scene, seed) as recorded in table1.meta.json, else defaults;
-    and a note saying which."""
-    from mjxgrasp import config
-
-    runs = (meta or {}).get("runs", [])
-    for run in reversed(runs):
-        c = run.get("config", {})
-        # a run of one (scene, seed), or one over several (`erg_tables.py --from-full`)
-        scenes = c.get("scenes", [c.get("scene")])
-        seeds = [int(x) for x in c.get("seeds", [c.get("seed", -1)])]
-        if scene in scenes and int(seed) in seeds and "geometry" in c:
-            fields = {f.name for f in dataclasses.fields(config.GeometryConfig)}
-            geo = {k: v for k, v in c["geometry"].items() if k in fields}
-            return config.replace(config.default_config(), geo), "geometry of table1.meta.json"
-    return config.default_config(), "default geometry (none recorded in table1.meta.json)"
-
-
-def run_hypotheses(res: Results, scene: str, seed: int, cues: str, rows: Sequence[dict],
-                   grasps_dir: str | os.PathLike | None, log: Callable[[str], None]):
-    """The hypotheses of run (scene, seed, cues), checked against its outcome `rows`
-    (module docstring: sources tried fastest first). Returns (Grasps, where from) or
-    (None, why not)."""
-    from mjxgrasp import io
-
-    cache = res.root / FIGURE_DIR / "hypotheses" / f"{scene}.s{seed}.{cues}.csv"
-    files = []
-    if grasps_dir is not None:
-        files += [Path(grasps_dir) / f"{scene}.s{seed}.{cues}.csv",
-                  Path(grasps_dir) / f"{scene}.{cues}.csv"]
-    files.append(cache)
-    for f in files:
-        if f.is_file():
-            g = io.load_grasps_csv(f)
-            if _matches(g, rows):
-                return g, f"read from {f}"
-            log(f"report: {f} does not match the outcome rows of ({scene}, seed {seed}, "
-                f"{cues}); not used")
-
-    from mjxgrasp.erg import cues as cue_filters
-
-    geometry, geo_note = _geometry(res.meta, scene, seed)
-    archive = res.root / "full" / f"{scene}.s{seed}.npz"
-    t0 = time.perf_counter()
-    if archive.is_file():
-        from mjxgrasp.pipeline import load_full
-
-        prims, where = load_full(archive)["primitives"], f"primitives of {archive}"
-    else:
-        from mjxgrasp.vision.extract import scene_primitives
-
-        log(f"report: {scene} seed {seed}: re-running the vision front end for the {cues} "
-            "hypotheses (pass --grasps-dir to skip) ...")
-        from mjxgrasp.sim.scenes import find_scene
-
-        prims, _ = scene_primitives(find_scene(scene, [res.root]), seed=seed)
-        where = "vision front end re-run"
-    g = cue_filters.generate(prims, cues, geometry)
-    if not _matches(g, rows):
-        return None, (f"the regenerated {cues} hypotheses ({where}, {geo_note}) do not match "
-                      "outcomes.csv")
-    io.save_grasps_csv(cache, g, scene=scene, seed=seed)
-    return g, f"regenerated ({where}, {geo_note}) in {time.perf_counter() - t0:.0f} s"
-
-
 # -- figures ---------------------------------------------------------------------------------
 
 
@@ -735,7 +649,7 @@ class GraspFigure:
     caption: str
 
 
-def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
+def grasp_figures(res: Results, size=IMAGE_SIZE,
                   log: Callable[[str], None] = lambda s: None) -> tuple[list, list]:
     """Render the tested grasps of every scene (module docstring).
 
@@ -743,6 +657,7 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
       figures: [GraspFigure], scene by scene.
       notes: [str], one per scene pictured or not (where from, how long, or why not).
     """
+    from mjxgrasp.execute import grasps_of_rows
     from mjxgrasp.figures import grasp_images, open_renderer
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.sim.scenes import find_scene
@@ -766,16 +681,15 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
             continue
         rows = [res.outcomes[i] for i in blocks[(scene, seed, cues)]]
         picks = choose_examples([r["code"] for r in rows], [bool(r["held"]) for r in rows])
-        t0 = time.perf_counter()
-        g, where = run_hypotheses(res, scene, seed, cues, rows, grasps_dir, log)
-        if g is None:
-            notes.append(f"{scene}: no pictures: {where}")
+        try:  # the rows carry their grasps
+            g = grasps_of_rows([rows[k] for k in picks])
+        except ValueError as e:
+            notes.append(f"{scene}: no pictures: outcomes.csv {e}")
             continue
-        t_gen = time.perf_counter() - t0
         sim = build_model(find_scene(scene, [res.root]), seed=int(seed))
         t1 = time.perf_counter()
         with open_renderer(sim, size) as renderer:
-            shots = [grasp_images(sim, g, k, renderer=renderer) for k in picks]
+            shots = [grasp_images(sim, g, i, renderer=renderer) for i in range(g.m)]
         for k, shot in zip(picks, shots):
             r = rows[k]
             code = CODE_NAMES[int(shot.outcome.code[0])]
@@ -791,22 +705,20 @@ def grasp_figures(res: Results, grasps_dir=None, size=IMAGE_SIZE,
                         f'{_e(backend.get((scene, seed, cues), "?"))})</span>')
             figs.append(GraspFigure(scene=scene, rel=rel, caption=cap))
         t_img = time.perf_counter() - t1
-        notes.append(f"{scene}: seed {seed}, {cues}: {len(picks)} grasps; hypotheses {where}; "
-                     f"replayed and rendered in {t_img:.1f} s")
+        notes.append(f"{scene}: seed {seed}, {cues}: {len(picks)} grasps from their outcome "
+                     f"rows, replayed and rendered in {t_img:.1f} s")
         log(f"report: {scene} seed {seed} {cues}: {len(picks)} grasp images "
-            f"({t_gen:.1f} s hypotheses, {t_img:.1f} s rendering)")
+            f"({t_img:.1f} s replay and rendering)")
     return figs, notes
 
 
-def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None = None,
-                 size: tuple[int, int] = IMAGE_SIZE, images: bool = True,
+def write_report(d: str | os.PathLike, *, size: tuple[int, int] = IMAGE_SIZE, images: bool = True,
                  backend: str | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> Path:
     """Write `d/report.html` and its figures in `d/report/` (module docstring).
 
     Args:
       d: a results folder of `experiments/erg_tables.py`.
-      grasps_dir: folder of hypothesis CSVs for the tested-grasp pictures (fastest source).
       size: (width, height) of each view of a pictured grasp [px].
       images: False: no grasp pictures (tables and plots only, a few seconds).
       backend: only the table1.csv rows of this backend ('c' or 'mjx').
@@ -892,7 +804,7 @@ def write_report(d: str | os.PathLike, *, grasps_dir: str | os.PathLike | None =
 
     parts.append("<h2>Tested grasps (cf. Figs. 9-11)</h2>\n")
     if images:
-        figs, notes = grasp_figures(res, grasps_dir, size, log)
+        figs, notes = grasp_figures(res, size, log)
         parts.append("<p>Per scene: a successful grasp and one grasp of each failure code "
                      "present, replayed in MuJoCo C; left: at the target pose, right: after "
                      "the hold (the red dot is the gripper centre).</p>\n")

@@ -1,6 +1,8 @@
 """The execution stage (`mjxgrasp.execute`): backend choice, chunking over invalid rows,
 de-duplication, and the resumable checkpoint, against direct C-engine runs."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import grasps_of, hand_cases
@@ -18,10 +20,17 @@ def setup():
     return sim, g, runner, execute.evaluate(execute.make_runner(sim, "c", nthread=1), g)
 
 
-def test_auto_backend_is_c_on_a_cpu_and_bad_values_are_refused(setup):
+def test_auto_is_the_registrys_engine_for_this_platform_and_bad_values_are_refused(setup):
+    import jax
+
+    from mjxgrasp.sim import engines
+
     sim, *_ = setup
-    assert execute.resolve_backend("auto") == "c"  # the tests run without an accelerator
-    assert execute.backend_name(execute.make_runner(sim)) == "c"
+    platform = jax.default_backend()
+    auto = [e.name for e in engines.ENGINES.values() if platform in e.auto][0]
+    assert execute.resolve_backend("auto") == auto
+    # (making a runner compiles nothing: MJX compiles on its first chunk)
+    assert execute.backend_name(execute.make_runner(sim, chunk=1)) == auto
     with pytest.raises(ValueError, match="unknown backend"):
         execute.make_runner(sim, "gpu")
     with pytest.raises(ValueError, match="nthread must be >= 1"):
@@ -66,14 +75,41 @@ def test_checkpoint_resumes_after_an_interruption(setup, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         execute.execute_unique(runner, {"all": g}, stop_after_first, checkpoint=ck)
     assert calls == [3]  # one chunk of 3 finished (and written) before the interruption
-    with open(ck, "ab") as f:
-        f.write(b"\x93NUMPY torn")  # a record torn half-way through its write
+    with open(ck, "a") as f:
+        f.write("3,1,2,3,0.0")  # a row torn half-way through its write
     resumed, from_ck = [], []
     res = execute.execute_unique(runner, {"all": g}, lambda n, t: resumed.append(n),
                                  checkpoint=ck, on_resume=from_ck.append)
     assert resumed[0] == 3 and sum(resumed) == g.m and from_ck == [3]
-    for f in ("code", "lifted", "steps"):
-        np.testing.assert_array_equal(getattr(res["all"], f), getattr(ref, f))
+    for f in dataclasses.fields(ref):  # the rows read back are the rows run, exactly
+        np.testing.assert_array_equal(getattr(res["all"], f.name), getattr(ref, f.name))
+    # the checkpoint is a result file of the one row format, every row once, in order
+    lines = open(ck).read().splitlines()
+    assert lines[0] == ",".join(execute.row_header()) and len(lines) == g.m + 1
+    assert [int(line.split(",")[0]) for line in lines[1:]] == list(range(g.m))
     other = concat([take(g, [1]), take(g, [0])])
-    with pytest.raises(ValueError, match="written for other grasps"):
+    with pytest.raises(ValueError, match="computed for other grasps"):
         execute.execute_unique(runner, {"x": other}, checkpoint=ck)
+    ck.write_bytes(b"\x93NUMPY an old checkpoint")
+    with pytest.raises(ValueError, match="not a result file"):
+        execute.execute_unique(runner, {"all": g}, checkpoint=ck)
+
+
+def test_result_rows_carry_their_grasps(setup):
+    """A grasp rebuilt from its result row (`grasps_of_rows`) replays to the same outcome."""
+    import csv
+    import io as _io
+
+    sim, g, runner, ref = setup
+    lines = execute.result_lines(g, np.arange(g.m), ref, sim.object_names)
+    rows = list(csv.DictReader(_io.StringIO("\n".join([",".join(execute.row_header()), *lines]))))
+    back = execute.grasps_of_rows(rows)
+    for f in ("pair_i", "pair_j", "ega", "valid"):
+        np.testing.assert_array_equal(getattr(back, f), getattr(g, f))
+    np.testing.assert_allclose(back.position, g.position, atol=1e-8)  # %.9g cells
+    again = execute.evaluate(execute.make_runner(sim, "c", nthread=1), back)
+    np.testing.assert_array_equal(again.code, ref.code)
+    rows_out, parsed = execute.parse_results(lines, sim.object_names)
+    np.testing.assert_array_equal(rows_out, np.arange(g.m))
+    for f in dataclasses.fields(ref):
+        np.testing.assert_array_equal(getattr(parsed, f.name), getattr(ref, f.name))

@@ -173,16 +173,70 @@ def test_save_load_roundtrip_and_bad_files(toy_model, tmp_path):
         ranking.load(tmp_path / "other.npz")
 
 
-@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
-def test_shipped_model_is_small_and_ranks(pool):
+@pytest.fixture(scope="module")
+def executed_cup():
+    """The cup scene's 'gr' hypotheses (results/erg/hypotheses/cup.gr.csv) with their outcomes
+    in MuJoCo C (the full-run archive results/erg/full/cup.s0.npz: every hypothesis of the
+    scene executed) and their features on the archive's primitives. The cup is not among the
+    shipped model's training scenes (`experiments/learned_ranking.py`)."""
+    from pathlib import Path
+
+    from mjxgrasp import io, pipeline
+
+    root = Path(__file__).resolve().parent.parent / "results" / "erg"
+    full = pipeline.load_full(root / "full" / "cup.s0.npz")
+    prims = full["primitives"]
+    g = io.load_grasps_csv(root / "hypotheses" / "cup.gr.csv")
+    first = np.arange(0, g.m, HYPOTHESES_PER_PAIR)  # a pair's 8 hypotheses are consecutive
+    lo = np.minimum(g.pair_i[first], g.pair_j[first])
+    hi = np.maximum(g.pair_i[first], g.pair_j[first])
+    rows = pipeline.none_rows(prims.n, lo, hi)
+    assert np.array_equal(full["ega"][rows], g.ega)
+    assert np.array_equal(full["pair_i"][rows], g.pair_i)
+    assert (full["code"][rows] >= 0).all()
+    return ranking.features(prims, g), full["held"][rows].astype(bool)
+
+
+def test_shipped_model_ranks_executed_grasps_of_a_scene_it_never_saw(executed_cup):
+    """Ordered by the shipped model, the cup's executed 'gr' hypotheses put the held ones first:
+    far better than chance (AUC 0.5, top 20 at the base rate)."""
+    from scipy.stats import mannwhitneyu
+
     assert ranking.DEFAULT_MODEL_PATH.stat().st_size < 100_000
+    x, held = executed_cup
+    assert 50 <= held.sum() <= held.size - 50  # both classes well represented
+    s = ranking.score(ranking.load_default(), x)
+    auc = mannwhitneyu(s[held], s[~held]).statistic / (held.sum() * (~held).sum())
+    assert auc > 0.8  # 0.96 measured
+    top = np.argsort(-s, kind="stable")[:20]
+    assert held[top].mean() > 3 * held.mean()  # 0.9 measured against 0.13
+
+
+def test_online_update_moves_one_grasp_and_keeps_the_others_order(executed_cup):
+    """An online update on one executed grasp's outcome (the shipped model, the reflex loop's
+    rate) moves that grasp's rank toward its outcome and its logit more than most others',
+    while the order of the other grasps stays nearly as it was. The grasps updated are the
+    model's mistakes: the held grasp it ranks lowest, the failure it ranks highest."""
+    from scipy.stats import spearmanr
+
+    x, held = executed_cup
     model = ranking.load_default()
-    prims, p = pool
-    s = ranking.score(model, p.features[:1000])
-    assert np.isfinite(s).all() and (s >= 0).all() and (s <= 1).all()
+    s = ranking.score(model, x)
+    lo = int(np.flatnonzero(held)[np.argmin(s[held])])
+    hi = int(np.flatnonzero(~held)[np.argmax(s[~held])])
+    rank = lambda v: np.argsort(np.argsort(-v, kind="stable"), kind="stable")  # noqa: E731
+    for row, outcome in ((lo, True), (hi, False)):
+        after = ranking.update(model, x[row], outcome, outcome)
+        l0, l1 = ranking.logits(model, x)[:, 1], ranking.logits(after, x)[:, 1]
+        r0, r1 = rank(l0), rank(l1)
+        sign = 1 if outcome else -1
+        assert sign * (l1[row] - l0[row]) > 0
+        assert sign * (r0[row] - r1[row]) >= 1  # up the ranking if held, down if not
+        others = np.arange(x.shape[0]) != row
+        assert abs(l1[row] - l0[row]) > np.median(np.abs(l1 - l0)[others])
+        assert spearmanr(l0[others], l1[others]).statistic > 0.8
 
 
-@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
 def test_cli_hypotheses_rank_learned(tmp_path, pool):
     from mjxgrasp import io
 

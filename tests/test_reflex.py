@@ -92,13 +92,82 @@ def test_repeats_are_skipped():
     np.testing.assert_array_equal(rep, [True, True, False, False])
 
 
-@pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
-def test_learned_online_loop_updates_its_model(cup_world):
+def test_the_online_loop_moves_the_tried_grasps_score_toward_its_outcome(cup_world):
+    """One attempt of the learned loop with online updates: the model it goes on with scores
+    the grasp it tried closer to that grasp's outcome than the shipped model did, and the
+    update was fitted to exactly that attempt."""
     start = cup_world.state()
+    seen = []
     ep = reflex.run("cup", method="learned", online=True, world=cup_world,
-                    cfg=reflex.ReflexConfig(budget=1))
-    assert ep.attempts == 1 and ep.online and 0 <= ep.steps[0].score <= 1
+                    cfg=reflex.ReflexConfig(budget=1),
+                    on_update=lambda *a: seen.append(a))
     cup_world.set_state(start, np.zeros(1, bool))
+    assert ep.attempts == 1 and ep.online and len(seen) == 1
+    after, x, rg, held = seen[0]
+    step = ep.steps[0]
+    assert x.shape[0] == 1 and bool(held[0]) == step.held and bool(rg[0]) == (step.code == R_G)
+    shipped = ranking.load_default()
+    assert ranking.score(shipped, x)[0] == pytest.approx(step.score, abs=1e-6)  # scored before
+    before_logit = float(ranking.logits(shipped, x)[0, 1])
+    after_logit = float(ranking.logits(after, x)[0, 1])
+    # toward the outcome, by more than float32 rounding of a logit (~1e-6)
+    assert (after_logit - before_logit) * (1 if step.held else -1) > 1e-3
+
+
+def test_attempt_from_a_settled_world_is_stepping_by_hand(cup_world):
+    """The reflex loop's settle-then-attempt is MuJoCo C stepped by hand from the world's state
+    (a fresh MjData with the objects' poses and velocities, the gripper at the pre-grasp pose
+    at rest, the protocol's controls step by step, stopped at the first contact), bit for bit:
+    outcome and end state; and it is the C runner started from that state."""
+    import dataclasses
+
+    import mujoco
+
+    from mjxgrasp import execute
+    from mjxgrasp.sim import outcomes, protocol
+    from mjxgrasp.types import RolloutSummary
+
+    w = cup_world
+    start = w.state()
+    w.settle(0.02)  # the cup still rocks a little: a state with velocities
+    before, ws = w.state(), w.world_state()
+    assert np.abs(ws.obj_vel).max() > 0
+    sim, m, cfg = w.sim, w.sim.mj_model, w.sim.cfg
+    for name in ("rim pinch EGA1", "EGA3 into the wall"):
+        g = _case(sim, name)
+        w.set_state(before)
+        world = mujoco.MjData(m)
+        mujoco.mj_copyData(world, m, w.data)
+        att = w.attempt(g)
+        # by hand
+        d = mujoco.MjData(m)
+        d.qpos[:] = m.qpos0
+        for k in range(sim.n_objects):
+            adr = m.jnt_qposadr[m.body_jntadr[sim.object_body[k]]]
+            dof = m.jnt_dofadr[m.body_jntadr[sim.object_body[k]]]
+            d.qpos[adr:adr + 7] = world.qpos[adr:adr + 7]
+            d.qvel[dof:dof + 6] = world.qvel[dof:dof + 6]
+        base, fingers = protocol.initial_base(g.position, g.approach, g.rpy, g.delta, cfg)
+        d.qpos[sim.base_qadr], d.qpos[sim.finger_qadr] = base[0], fingers[0]
+        acc = outcomes.init((), sim.n_objects)
+        for t in range(cfg.n_steps):
+            d.ctrl[:] = protocol.controls(t, g.position[0], g.approach[0], g.rpy[0],
+                                          g.delta[0], g.ega[0], cfg)
+            mujoco.mj_step(m, d)
+            acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
+            if acc.fe_first < outcomes.NEVER:
+                break
+        acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
+                                for f in dataclasses.fields(acc)})
+        ref = outcomes.finalize(acc, g.ega, cfg)
+        runner = execute.evaluate(execute.make_runner(sim, "c", nthread=1), g, state=ws)
+        for f in dataclasses.fields(ref):
+            np.testing.assert_array_equal(getattr(att.outcome, f.name), getattr(ref, f.name))
+            np.testing.assert_array_equal(getattr(runner, f.name), getattr(ref, f.name))
+        np.testing.assert_array_equal(w.data.qpos, d.qpos)
+        np.testing.assert_array_equal(w.data.qvel, d.qvel)
+        assert att.stopped == t and (name == "rim pinch EGA1") == (t == cfg.n_steps - 1)
+    w.set_state(start, np.zeros(1, bool))
 
 
 def test_cli_refuses_bad_input(tmp_path, capsys):
@@ -143,6 +212,12 @@ def test_reflex_experiment_summary_and_plot(tmp_path):
     assert again[("all", "learned_online")] == get[("all", "learned_online")]
     pairs = {(r["group"], r["method_a"], r["method_b"]): r for r in mod["paired"](as_read)}
     assert set(pairs) == set()  # no pair of PAIRS ran here (learned_online vs random is none)
+    pairs = {(r["group"], r["method_a"], r["method_b"]): r
+             for r in mod["paired"](as_read + [dict(r, method="learned") for r in as_read
+                                               if r["method"] == "random"])}
+    r = pairs[("all", "learned_online", "learned")]  # online cleared all, learned none
+    assert r["pairs"] == 4 and (r["a_better"], r["b_better"], r["ties"]) == (4, 0, 0)
+    assert r["object_share_diff_mean"] == 1.0
     mod["plot"](rows, [{k: str(v) for k, v in s.items()} for s in steps], 5, tmp_path / "r.png")
     assert (tmp_path / "r.png").stat().st_size > 0
 
@@ -185,6 +260,19 @@ def test_reflex_scene_bootstrap_against_numpy():
     r = got[("all", "learned", "heuristic")]
     assert r["pairs"] == 9 == diff.size
     assert r["object_share_diff_mean"] == pytest.approx(diff.mean(), abs=1e-4)
+    # the interval: whole scenes resampled, by hand, with the statistic's own generator
+    by_scene = {}
+    for (sc, sd, m), v in share.items():
+        if m == "learned" and (sc, sd, "heuristic") in share:
+            by_scene.setdefault(sc, []).append(v - share[(sc, sd, "heuristic")])
+    keys = sorted(by_scene)  # `paired` meets the scenes in sorted order
+    pick = mod["_rng"](0, "all", "learned", "heuristic").integers(
+        0, len(keys), size=(mod["BOOT"], len(keys)))
+    ref = [np.concatenate([by_scene[keys[j]] for j in row]).mean() for row in pick]
+    lo, hi = np.percentile(ref, [2.5, 97.5])
+    assert (r["object_share_diff_lo"], r["object_share_diff_hi"]) == pytest.approx(
+        (lo, hi), abs=1e-4)
+    assert r["object_share_diff_lo"] < r["object_share_diff_hi"]
     assert (r["a_better"], r["b_better"], r["ties"]) == (
         int((diff > 0).sum()), int((diff < 0).sum()), int((diff == 0).sum()))
     assert got[("clutter", "learned", "heuristic")]["pairs"] == 6

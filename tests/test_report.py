@@ -3,7 +3,8 @@
 The folder is written here with the columns of `pipeline.table1_rows`, `table2_rows` and
 `outcome_rows`: the cup scene, two seeds, two cue combinations. Its pictured run (seed 0, gr)
 holds two hand-made cup grasps of known outcome (a rim pinch, R_g; an EGA3 into the wall,
-R_fe), given through --grasps-dir, so two small images are rendered and no vision is run.
+R_fe), whose poses its outcome rows carry, so two small images are rendered from the rows
+alone and nothing is regenerated.
 Chromium is required (Debian's `chromium`, installed by .ci/run): without it the test fails.
 """
 
@@ -17,7 +18,7 @@ import numpy as np
 import pytest
 from conftest import hand_cases
 
-from mjxgrasp import cli, io, report
+from mjxgrasp import cli, report
 from mjxgrasp.frames import make_grasps
 from mjxgrasp.pipeline import ALL_CUES, paper_reference, wilson
 from mjxgrasp.sim.model import build_model
@@ -49,9 +50,18 @@ def _table1_row(seed, cues, outcomes, pairs):
     return row
 
 
-def _outcome(cues, i, j, ega, code, held):
+POSE = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "nx", "ny", "nz", "ax", "ay", "az")
+
+
+def _outcome(cues, i, j, ega, code, held, g=None, k=0):
+    """An outcome row as `pipeline.outcome_rows` writes it; the pose that of grasp k of g (the
+    pictured run's), else a placeholder."""
+    pose = (dict(zip(POSE, (*g.position[k], *g.rpy[k], g.delta[k], *g.approach[k],
+                            *g.normal[k]))) if g is not None else
+            dict(zip(POSE, (0.3, 0.3, 0.1, 0, 0, 0, 0.04, 0, 0, 1, 0, 1, 0))))
     return dict(scene="cup", cues=cues, pair_i=i, pair_j=j, ega=ega, code=code, held=held,
-                lifted=held, opening=0.01, object=0 if held else -1)
+                lifted=held, opening=0.01, object=0 if held else -1,
+                **{c: repr(float(v)) for c, v in pose.items()})
 
 
 def _write(path, rows):
@@ -64,17 +74,15 @@ def _write(path, rows):
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     d = tmp_path_factory.mktemp("erg")
-    gd = tmp_path_factory.mktemp("hyp")
     sim = build_model("cup")
     cases = [c for c in hand_cases(sim) if c[0] in CASES]
     g = make_grasps([c[1] for c in cases], [c[2] for c in cases], [c[3] for c in cases],
                     [c[4] for c in cases], [c[5] for c in cases], pair_i=[3, 3], pair_j=[9, 9],
                     orthonormalize=True)
-    io.save_grasps_csv(gd / "cup.s0.gr.csv", g)
     names = [EGA_NAMES[int(e)] for e in g.ega]
     # runs in the order erg_tables.py appends them: seed 0 (gr, gr+pl), then seed 1 (gr)
-    runs = [(0, "gr", [_outcome("gr", 3, 9, names[0], "R_g", True),
-                       _outcome("gr", 3, 9, names[1], "R_fe", False)], 1),
+    runs = [(0, "gr", [_outcome("gr", 3, 9, names[0], "R_g", True, g, 0),
+                       _outcome("gr", 3, 9, names[1], "R_fe", False, g, 1)], 1),
             (0, "gr+pl", [_outcome("gr+pl", 3, 9, "EGA1", "R_g", True)], 1),
             (1, "gr", [_outcome("gr", 2, 5, "EGA2", "R_fh", False),
                        _outcome("gr", 2, 5, "EGA5", "R_g", False),
@@ -85,7 +93,7 @@ def results(tmp_path_factory):
                                    pairs=100 // (k + 1), hypotheses=800 // (k + 1),
                                    paper_hypotheses=paper_reference()[("cup", c)]["hypotheses"])
                               for s in (0, 1) for k, c in enumerate(ALL_CUES)])
-    return d, gd
+    return d
 
 
 def _chromium() -> str:
@@ -122,8 +130,8 @@ class _Dom(HTMLParser):
 
 def test_report_in_chromium(results, capsys, tmp_path):
     exe = _chromium()
-    d, gd = results
-    rc = cli.main(["report", str(d), "--grasps-dir", str(gd), "--size", "160x120"])
+    d = results
+    rc = cli.main(["report", str(d), "--size", "160x120"])
     err = capsys.readouterr().err
     assert rc == 0, err
     assert f"wrote {d / 'report.html'}" in err
@@ -155,7 +163,7 @@ def test_report_in_chromium(results, capsys, tmp_path):
 
 
 def test_missing_and_old_tables(results, tmp_path, capsys):
-    d, _ = results
+    d = results
     assert cli.main(["report", str(tmp_path), "--no-images"]) == 2
     err = capsys.readouterr().err
     assert "table1.csv" in err and "table2.csv" in err and "outcomes.csv" in err
@@ -167,11 +175,10 @@ def test_missing_and_old_tables(results, tmp_path, capsys):
     assert "lacks columns" in err and "rate_pairs_rg" in err
     assert not (tmp_path / "report.html").exists()
     assert cli.main(["report", str(d), "--size", "12x12"]) == 2
-    assert cli.main(["report", str(d), "--grasps-dir", str(tmp_path / "nope")]) == 2
 
 
 def test_blocks_and_choice(results):
-    d, _ = results
+    d = results
     res = report.load_results(d)
     blocks, unresolved = report.outcome_blocks(res.outcomes, res.table1)
     assert not unresolved
@@ -191,7 +198,7 @@ def test_blocks_and_choice(results):
 
 
 def test_two_backends_need_a_choice(results, tmp_path, capsys):
-    d, _ = results
+    d = results
     rows = report.read_table(d / "table1.csv", ())
     for name in ("table2.csv", "outcomes.csv"):
         shutil.copy(d / name, tmp_path / name)
@@ -202,16 +209,13 @@ def test_two_backends_need_a_choice(results, tmp_path, capsys):
     assert (tmp_path / "report.html").is_file()
 
 
-def test_geometry_of_the_latest_run_that_covers_the_scene():
-    """A `--from-full` run (several scenes, new thresholds) after a per-scene run wins."""
-    meta = {"runs": [
-        {"config": {"scene": "cup", "seed": 0, "geometry": {"cop_min": 0.9}}},
-        {"config": {"scenes": ["plate", "cup"], "seeds": [0], "geometry": {"cop_min": 0.38}}},
-        {"config": {"scene": "plate", "seed": 1, "geometry": {"cop_min": 0.7}}},
-    ]}
-    assert report._geometry(meta, "cup", 0)[0].cop_min == 0.38
-    assert report._geometry(meta, "plate", 1)[0].cop_min == 0.7
-    from mjxgrasp.config import default_config
-
-    geo, note = report._geometry(meta, "cup", 2)
-    assert note.startswith("default") and geo == default_config()
+def test_pictures_need_rows_that_carry_their_grasps(results, tmp_path):
+    """outcomes.csv rows without the pose columns (an older file): no pictures, and the page
+    says why; nothing is regenerated."""
+    for name in ("table1.csv", "table2.csv"):
+        shutil.copy(results / name, tmp_path / name)
+    rows = report.read_table(results / "outcomes.csv", ())
+    _write(tmp_path / "outcomes.csv", [{k: v for k, v in r.items() if k not in POSE}
+                                       for r in rows])
+    figs, notes = report.grasp_figures(report.load_results(tmp_path), (64, 48))
+    assert figs == [] and "no pictures" in notes[0] and "pose columns" in notes[0]

@@ -2,14 +2,13 @@
 
 Examples:
   mjxgrasp report results/erg                                   # tables, plots, grasp pictures
-  mjxgrasp report results/erg --grasps-dir results/erg/hypotheses   # pictures without vision
   mjxgrasp report /tmp/erg_cup --no-images                      # tables and plots only
 
 Reads DIR/table1.csv, table2.csv and outcomes.csv (`experiments/erg_tables.py --out-dir DIR`;
 threshold_sweep.png/.csv and table1.meta.json if present) and writes DIR/report.html with its
 figures in DIR/report/ (see `mjxgrasp.report` for what is on the page and how the pictured
-grasps are chosen and found again). Without --grasps-dir the hypotheses of each pictured run
-are regenerated once (5-15 s a scene) and kept in DIR/report/hypotheses/ for the next run.
+grasps are chosen). A pictured grasp is rebuilt from its outcome row, which carries its pose,
+and replayed in MuJoCo C: no hypothesis is regenerated.
 """
 
 from __future__ import annotations
@@ -22,9 +21,6 @@ HELP = "HTML report of an ERG results folder: Tables I/II against the paper, plo
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", metavar="DIR", help="results folder (table1.csv, table2.csv, "
                         "outcomes.csv)")
-    parser.add_argument("--grasps-dir", metavar="D", default=None,
-                        help="hypothesis CSVs <scene>.s<seed>.<cues>.csv or <scene>.<cues>.csv "
-                             "for the grasp pictures (skips regenerating them)")
     parser.add_argument("--size", default="320x240",
                         help="size of each view of a pictured grasp, WxH (default 320x240)")
     parser.add_argument("--backend", choices=("c", "mjx"), default=None,
@@ -34,17 +30,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
-
     from mjxgrasp.commands._common import image_size, say
 
     size = image_size("--size", args.size)
-    if args.grasps_dir is not None and not os.path.isdir(args.grasps_dir):
-        raise ValueError(f"--grasps-dir {args.grasps_dir!r}: no such directory")
     from mjxgrasp import report
 
     report.check_dir(args.dir)  # names every missing table before any work
-    out = report.write_report(args.dir, grasps_dir=args.grasps_dir, size=size,
+    out = report.write_report(args.dir, size=size,
                               images=not args.no_images, backend=args.backend, log=say)
     say(f"wrote {out}")
     return 0

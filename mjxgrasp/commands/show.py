@@ -4,8 +4,11 @@ execution (end of the hold), side by side, with its outcome.
 Example:
   mjxgrasp show --scene cup --grasps H.csv --row 3 --out grasp.png
 
-The grasp is executed in MuJoCo's C engine with the protocol and outcome function of
-`mjxgrasp evaluate` (so the title's code is the C backend's code) and rendered by
+`--grasps` is a grasp CSV (`mjxgrasp.io`) or a result file of `mjxgrasp evaluate` (its rows
+carry their grasps, `mjxgrasp.execute.grasps_of_rows`); for a result row the recorded code is
+printed beside the replayed one. The grasp is replayed in MuJoCo's C engine
+(`mjxgrasp.execute.replay`, the one replay path: the C runner's numbers, so the title's code
+is the C backend's code) and rendered by
 `mjxgrasp.figures.grasp_images`: the camera looks at the grasp point along the finger-plane
 normal `a` (both fingers side by side in the image), from slightly above; the red dot is the
 gripper centre p. Offscreen rendering uses `MUJOCO_GL=egl` unless MUJOCO_GL is already set
@@ -24,7 +27,8 @@ HELP = "render one grasp before and after execution (PNG)"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", required=True)
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
-    parser.add_argument("--grasps", required=True, metavar="H.csv")
+    parser.add_argument("--grasps", required=True, metavar="H.csv|R.csv",
+                        help="grasp CSV, or a result file of `mjxgrasp evaluate`")
     parser.add_argument("--row", type=int, required=True, help="row index (0-based) in H.csv")
     parser.add_argument("--out", required=True, metavar="grasp.png")
     parser.add_argument("--size", default="640x480", help="size of each view, WxH (default 640x480)")
@@ -61,9 +65,11 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.types import CODE_NAMES, EGA_NAMES
 
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
-    g = io.load_grasps_csv(args.grasps)
+    g, recorded = load(args.grasps)
     if not 0 <= args.row < g.m:  # checked here too, to name the file before any physics
         raise ValueError(f"--row {args.row} out of range: {args.grasps} has {g.m} grasps")
+    if recorded is not None and recorded[args.row] is None:
+        raise ValueError(f"--row {args.row}: {args.grasps} has no result for it yet")
     if not g.valid[args.row]:
         raise ValueError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
     made_for = io.read_scene(args.grasps)
@@ -91,5 +97,39 @@ def run(args: argparse.Namespace) -> int:
     with atomic_output(args.out) as tmp:
         fig.savefig(tmp, format="jpeg" if fmt == "jpg" else fmt)
     plt.close(fig)
-    say(f"wrote {args.out}: {titles[1]}")
+    note = ""
+    if recorded is not None:
+        note = (f" (recorded: {recorded[args.row]}" + (", the same)" if recorded[args.row] == code
+                                                       else ")"))
+    say(f"wrote {args.out}: {titles[1]}{note}")
     return 0
+
+
+def load(path: str):
+    """(Grasps, the recorded code of each row or None): a grasp CSV, or a result file."""
+    import csv
+
+    from mjxgrasp import io
+
+    with open(path, newline="", encoding="utf-8", errors="replace") as f:
+        head = f.readline()
+    if "code" not in [c.strip() for c in head.split(",")]:
+        return io.load_grasps_csv(path), None
+    from mjxgrasp.execute import grasps_of_rows
+
+    with open(path, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if not str(r.get("row", "")).startswith("#")]
+    try:  # by the `row` column: a partial file (evaluate --limit) may lack some rows
+        by_row = {int(r["row"]): r for r in rows}
+        order = [by_row[k] for k in sorted(by_row)]
+        g = grasps_of_rows(order)
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"--grasps {path!r}: not a grasp CSV or a result file ({e})") from None
+    if g.m and sorted(by_row) != list(range(g.m)):  # rows 0 .. n-1 as in the grasp file
+        n = max(by_row) + 1
+        pad = [order[0]] * n
+        for k, r in by_row.items():
+            pad[k] = r
+        g = grasps_of_rows(pad)
+    io.validate_grasps(g)
+    return g, [by_row[k]["code"] if k in by_row else None for k in range(g.m)]

@@ -69,7 +69,7 @@ Choices where the paper is silent:
   defaults), the C engine with early exit. The views place objects kinematically, so each
   view's object is first simulated alone for 0.4 s from its rendered pose (gripper parked
   1 m up); the view's grasps are carried along by that rigid motion and start from the
-  settled pose (`qpos0`); a view whose grasp points move more than 1 cm (the object rolled
+  settled pose (a `types.WorldState`, `sim.state`); a view whose grasp points move more than 1 cm (the object rolled
   or tipped: not what was rendered) gets no outcome labels. On the shipped set (912 views)
   the largest motion was 1.5 mm, 99 % of the views moved less than 0.12 mm. `OutcomeConfig.per_view` draws a seeded subset of each view's
   rows (numpy Generator of (seed, 2, view)), to keep it to minutes.
@@ -907,6 +907,7 @@ def outcome_labels(ds: PatchDataset, objects_list: Sequence[TrainingObject], *, 
       OutcomeLabels (numpy).
     """
     from mjxgrasp import execute
+    from mjxgrasp.sim import state as world_state
 
     cfg = config or OutcomeConfig()
     objs = tuple(objects_list)
@@ -928,7 +929,7 @@ def outcome_labels(ds: PatchDataset, objects_list: Sequence[TrainingObject], *, 
         t0 = time.perf_counter()
         sim = outcome_sim(obj)
         runner = execute.make_runner(sim, "c", nthread=nthread, early_exit=True)
-        qpos0 = sim.mj_model.qpos0.copy()
+        placed = world_state.initial(sim)
         n_done = 0
         for v in views:
             rows = view_rows[v]
@@ -939,11 +940,8 @@ def outcome_labels(ds: PatchDataset, objects_list: Sequence[TrainingObject], *, 
             gs, pose, motion[v] = view_grasps(sim, ds, int(v), rows, cfg)
             if gs is None:
                 continue
-            set_object_pose(sim, *pose)
-            try:  # all approaches of the view in one call: fuller chunks
-                o = execute.evaluate(runner, concat(gs))
-            finally:
-                sim.mj_model.qpos0[:] = qpos0
+            # all approaches of the view in one call (fuller chunks), from the settled pose
+            o = execute.evaluate(runner, concat(gs), state=world_state.with_pose(placed, 0, *pose))
             k = len(rows)
             ran = np.asarray(o.executed, bool).reshape(n_ap, k).T
             # a row with a surface point is labelled; an undefined pinch there is a failure
@@ -985,15 +983,6 @@ def view_grasps(sim, ds: PatchDataset, v: int, rows, config: OutcomeConfig | Non
     gs = [patch_grasps(moved, ds.anchor_tangent[rows], cam_pos, cam_quat, a, cfg)
           for a in cfg.approaches]
     return gs, (x_s, q_s), motion
-
-
-def set_object_pose(sim, pos, quat) -> None:
-    """Make (pos, quat) the initial pose of the one object of `sim` (its `qpos0`, where the
-    engines' reset puts it)."""
-    m = sim.mj_model
-    adr = m.jnt_qposadr[m.body_jntadr[sim.object_body[0]]]
-    m.qpos0[adr:adr + 3] = pos
-    m.qpos0[adr + 3:adr + 7] = quat
 
 
 LABEL_SOURCES = ("tags", "outcomes", "both", "either")
