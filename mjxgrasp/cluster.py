@@ -63,7 +63,7 @@ import numpy as np
 from mjxgrasp.sim.protocol import SimConfig
 from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
-CHUNK = 256            # grasps per task: the C backend's chunk (execute.C_CHUNK)
+CHUNK = 256            # grasps per task: the C engine's default chunk (`sim.engines`)
 WINDOW_PER_THREAD = 4  # tasks in flight per worker thread ...
 WINDOW_MIN = 8         # ... and at least this many
 CACHE_SIZE = 8         # runners kept per worker process (scenes x specs x task threads)

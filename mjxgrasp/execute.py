@@ -193,7 +193,8 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
         if on_resume is not None:
             on_resume(0)
         parts = []
-        for s0, s1, out in run_chunks(runner, todo, state):
+        chunks = run_chunks(runner, todo) if state is None else run_chunks(runner, todo, state)
+        for s0, s1, out in chunks:
             parts.append(out)
             if progress:
                 progress(s1 - s0, todo.m)
@@ -340,8 +341,10 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     parts = []
     if n_resumed:
         parts.append(parse_results([done[int(r)] for r in rows[have]], names))
+    sub = take(g, todo)
+    chunks = run_chunks(runner, sub) if state is None else run_chunks(runner, sub, state)
     with open(path, "a", newline="") as f:
-        for start, stop, o in run_chunks(runner, take(g, todo), state):
+        for start, stop, o in chunks:
             idx = todo[start:stop]
             f.write("\n".join(result_lines(g, idx, o, names)) + "\n")
             f.flush()

@@ -2,7 +2,8 @@
 
 The grasp set is the fixed mixed set of `mjxgrasp.sim.fixtures.mixed_grasps` on the cup (rim pinches,
 inverted and wide grasps, side grasps, grasps inside the object's box, each EGA in empty air),
-plus the hand-built cases of tests/conftest.py. The C engine is the oracle.
+plus the hand-built cases of tests/conftest.py. The C engine is the oracle. (What every
+registered engine must do on its own is the contract test, tests/test_engines.py.)
 """
 
 import numpy as np
@@ -24,7 +25,7 @@ def results():
     sim = build_model("cup")
     mixed = mixed_grasps(object_boxes(sim), N_MIXED, seed=0)
     g = concat([mixed, grasps_of(hand_cases(sim))])
-    out_c = evaluate(make_runner(sim, "c", nthread=2), g)
+    out_c = evaluate(make_runner(sim, "c", nthread=2, early_exit=False), g)  # every step
     out_m = evaluate(make_runner(sim, "mjx", chunk=MJX_CHUNK), g)
     return sim, g, out_c, out_m
 

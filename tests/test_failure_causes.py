@@ -54,7 +54,7 @@ def test_replay_equals_the_threaded_backend():
 
     sim = build_model("cup")
     g = grasps_of(hand_cases(sim))
-    out = evaluate(make_runner(sim, "c", nthread=2), g)
+    out = evaluate(make_runner(sim, "c", nthread=2, early_exit=False), g)  # all steps, too
     for i in range(g.m):
         rep = replay(sim, g, i, keep=(10, sim.cfg.n_steps - 1))
         assert rep.outcome.code[0] == out.code[i] and rep.outcome.lifted[0] == out.lifted[i]

@@ -40,8 +40,15 @@ def _write_h5(path, arrays, attrs=None):
 
 
 def _same(a, b):
+    """Equal arrays; floats (widths [m]) within 0.1 um: the two paths start from poses that
+    differ by ~1e-9 (a CSV's 9 digits vs the re-orthonormalised frames), and result files
+    keep every digit of the outcome (`execute.result_cells`)."""
     a, b = np.asarray(a), np.asarray(b)
-    return a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if a.shape != b.shape:
+        return False
+    if a.dtype.kind == "f":
+        return np.allclose(a, b, rtol=0, atol=1e-7, equal_nan=True)
+    return np.array_equal(a, b)
 
 
 @pytest.fixture(scope="module")

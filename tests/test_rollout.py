@@ -37,7 +37,8 @@ def hand(sim, mjx_runner):
 @pytest.mark.parametrize("engine", ["mjx", "c"])
 def test_hand_built_cases(sim, hand, engine):
     cases, g, out_mjx = hand
-    out = out_mjx if engine == "mjx" else evaluate(make_runner(sim, "c", nthread=2), g)
+    out = out_mjx if engine == "mjx" else evaluate(make_runner(sim, "c", nthread=2,
+                                                               early_exit=False), g)
     for i, (name, *_, code, held) in enumerate(cases):
         if code is not None:
             assert out.code[i] == code, (engine, name, out.code[i])
