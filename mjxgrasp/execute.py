@@ -118,17 +118,21 @@ def run_chunks(runner: Runner, g: Grasps, state=None) -> Iterator[tuple[int, int
     `types.WorldState` `state` (None: the scene as built; module docstring).
 
     Raises:
-      ValueError: a state for an engine that cannot start from one, or a state that does not
-        fit the scene (`sim.state.check`).
+      ValueError: at the call, before any work: a state for an engine that cannot start from
+        one, or a state that does not fit the scene (`sim.state.check`).
     """
-    sim = runner.sim
     if state is not None:
         engine = engines.ENGINES.get(runner.backend)
         if engine is not None and not engine.from_state:
             raise ValueError(f"backend {runner.backend!r} cannot start from a world state")
         from mjxgrasp.sim.state import check
 
-        state = check(sim, state)
+        state = check(runner.sim, state)
+    return _chunks(runner, g, state)
+
+
+def _chunks(runner: Runner, g: Grasps, state) -> Iterator[tuple[int, int, Outcomes]]:
+    sim = runner.sim
     valid = np.asarray(g.valid, bool)
     ega = np.asarray(g.ega)
     rows = np.flatnonzero(valid)
@@ -326,14 +330,16 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     rows = np.asarray(rows, np.int64).reshape(-1)
     src = path if os.path.exists(path) or resume_from is None else resume_from
     done = read_results(src, g)
+    have = np.isin(rows, np.fromiter(done, np.int64, len(done)))
+    todo = rows[~have]
+    n_resumed = int(have.sum())
+    sub = take(g, todo)  # (a bad state is refused here, before the file is touched)
+    chunks = run_chunks(runner, sub) if state is None else run_chunks(runner, sub, state)
     tmp = path + ".tmp"
     with open(tmp, "w", newline="") as f:
         f.write(",".join(row_header()) + "\n")
         f.write("".join(done[r] + "\n" for r in sorted(done)))
     os.replace(tmp, path)
-    have = np.isin(rows, np.fromiter(done, np.int64, len(done)))
-    todo = rows[~have]
-    n_resumed = int(have.sum())
     if on_resume is not None:
         on_resume(n_resumed)
     if progress and n_resumed:
@@ -341,8 +347,6 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     parts = []
     if n_resumed:
         parts.append(parse_results([done[int(r)] for r in rows[have]], names))
-    sub = take(g, todo)
-    chunks = run_chunks(runner, sub) if state is None else run_chunks(runner, sub, state)
     with open(path, "a", newline="") as f:
         for start, stop, o in chunks:
             idx = todo[start:stop]

@@ -57,7 +57,7 @@ class ErgRun:
       counts: Table II, `(cues, pairs, hypotheses)` for all eight cue combinations.
       grasps: cue combination -> its hypotheses (Grasps, numpy).
       outcomes: cue combination -> the outcome of each of its hypotheses (Outcomes, numpy).
-      backend: the engine that executed the grasps ('mjx' or 'c').
+      backend: the engine that executed the grasps (its registered name).
       seconds: wall time of the execution stage [s].
       executed: number of distinct grasps simulated.
       resumed: how many of them came from a checkpoint (run before `seconds` started).
@@ -91,7 +91,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       seed: scene seed (clutter layout; small pose jitter and image noise of the fixed scenes
         for seed > 0, see `mjxgrasp.sim.scenes` and `mjxgrasp.vision.extract`).
       cues: the cue combinations whose hypotheses are executed.
-      backend: 'auto', 'mjx' or 'c'.
+      backend: 'auto' or a registered engine (`mjxgrasp.sim.engines`).
       geometry: thresholds and EGA constants (`mjxgrasp.config`).
       sim_cfg: simulation protocol (`mjxgrasp.sim.protocol.SimConfig`).
       primitives: skip the vision stage and use these (world frame of the scene).

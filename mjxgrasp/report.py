@@ -721,7 +721,7 @@ def write_report(d: str | os.PathLike, *, size: tuple[int, int] = IMAGE_SIZE, im
       d: a results folder of `experiments/erg_tables.py`.
       size: (width, height) of each view of a pictured grasp [px].
       images: False: no grasp pictures (tables and plots only, a few seconds).
-      backend: only the table1.csv rows of this backend ('c' or 'mjx').
+      backend: only the table1.csv rows of this backend (a registered engine's name).
       log: status lines (the command passes `say`).
 
     Returns:

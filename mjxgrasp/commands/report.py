@@ -23,7 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "outcomes.csv)")
     parser.add_argument("--size", default="320x240",
                         help="size of each view of a pictured grasp, WxH (default 320x240)")
-    parser.add_argument("--backend", choices=("c", "mjx"), default=None,
+    from mjxgrasp.sim import engines
+
+    parser.add_argument("--backend", choices=engines.names(), default=None,
                         help="only the table1.csv rows of this backend (where both ran)")
     parser.add_argument("--no-images", action="store_true",
                         help="no grasp pictures (no physics, no rendering)")
