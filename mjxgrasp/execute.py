@@ -28,7 +28,7 @@ and benchmarks.
   the reflex loop, the failure-cause and contact-comparison experiments look at.
 
 Engine defaults: `mjxgrasp.sim.engines` (MJX: chunk 4096 on an accelerator, 128 on a CPU, no
-early exit; C: chunk 256, all cores, early exit on).
+early exit; C: chunk 256, all cores, early exit on; Warp: its runner's chunk, no early exit).
 """
 
 from __future__ import annotations
@@ -96,11 +96,11 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         early_exit = engine.early_exit_default
     if early_exit and not engine.early_exit:
         raise ValueError(f"backend {engine.name!r} has no early exit")
-    if chunk is None:
+    if chunk is None:  # the engine's default for JAX's platform (None: the runner's own)
         chunk = engine.chunk_cpu
         if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":
             chunk = engine.chunk_accelerator
-    kw = dict(chunk=int(chunk), early_exit=bool(early_exit))
+    kw = dict(chunk=None if chunk is None else int(chunk), early_exit=bool(early_exit))
     if engine.threads:
         kw["nthread"] = nthread or os.cpu_count() or 1
     if engine.devices_option:

@@ -17,7 +17,8 @@ stop, RolloutSummary)` over consecutive chunks of valid grasps, starting from th
 
 'auto' (`resolve`): the first registered engine whose `auto` lists JAX's default platform
 (`jax.default_backend()`: 'cpu', 'gpu' or 'tpu'): MJX on an accelerator, MuJoCo C on a CPU
-(MJX on a CPU is ~50x slower than C threads; it is for tests).
+(MJX on a CPU is ~50x slower than C threads; it is for tests). MuJoCo Warp is never picked by
+'auto' (an optional extra, not measured on a GPU yet).
 
 Early exit: stopping the grasps whose code an early contact decided (R_fe; they lift nothing,
 so `lifted`, `opening`, `rise` and `steps` of those grasps differ from a full run, no code
@@ -53,7 +54,8 @@ class Engine:
       threads: it takes `nthread` (CPU threads; default all cores).
       devices_option: it takes `devices` (JAX devices to shard over).
       chunk_cpu, chunk_accelerator: default grasps per chunk on a CPU / an accelerator (JAX's
-        default platform); equal for engines that do not care.
+        default platform); equal for engines that do not care; None: the runner's own default
+        (Warp picks by its own device, which need not be JAX's).
       available: 'module:function' -> bool, whether its optional packages are installed
         (None: always).
       install: what to install when it is not available.
@@ -70,8 +72,8 @@ class Engine:
     from_state: bool = False
     threads: bool = False
     devices_option: bool = False
-    chunk_cpu: int = 256
-    chunk_accelerator: int = 256
+    chunk_cpu: int | None = 256
+    chunk_accelerator: int | None = 256
     available: str | None = None
     install: str = ""
 
@@ -116,6 +118,14 @@ register(Engine(
     summary="MuJoCo C, threaded mujoco.rollout on all cores",
     platforms=("cpu",), auto=("cpu",), early_exit=True, early_exit_default=True,
     float64=True, from_state=True, threads=True, chunk_cpu=256, chunk_accelerator=256))
+register(Engine(
+    name="warp", runner="mjxgrasp.sim.backend_warp:WarpRunner",
+    summary="MuJoCo Warp on a CUDA GPU or Warp's CPU device (the 'warp' extra; never auto)",
+    platforms=("cpu", "gpu"), auto=(), early_exit=False, float64=False, from_state=True,
+    # WarpRunner: 4096 worlds a chunk on a GPU, 64 on the CPU device, by its Warp device
+    chunk_cpu=None, chunk_accelerator=None,
+    available="mjxgrasp.sim.backend_warp:available",
+    install="pip install 'mjxgrasp[warp]' (mujoco-warp, warp-lang)"))
 
 
 def names() -> tuple[str, ...]:
