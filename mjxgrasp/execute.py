@@ -83,7 +83,7 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
       ValueError: unknown or uninstalled backend, chunk < 1, nthread < 1, an option the
         engine does not take, or early_exit on an engine without one.
     """
-    engine = engines.get(backend)
+    engine = engines.ENGINES[engines.resolve(backend)]
     if chunk is not None and chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     if nthread is not None and nthread < 1:
@@ -96,6 +96,7 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         early_exit = engine.early_exit_default
     if early_exit and not engine.early_exit:
         raise ValueError(f"backend {engine.name!r} has no early exit")
+    engines.get(engine.name)  # installed? (after the options: those errors need nothing)
     if chunk is None:  # the engine's default for JAX's platform (None: the runner's own)
         chunk = engine.chunk_cpu
         if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":

@@ -115,7 +115,7 @@ def test_the_registry_names_every_choice_and_resolves_auto_once():
 def test_unavailable_or_unsupported_options_are_refused(world, name):
     e = engines.ENGINES[name]
     if not e.is_available():
-        with pytest.raises(ValueError, match="not installed"):
+        with pytest.raises(ValueError, match="needs"):
             execute.make_runner(world.sim, name)
         return
     if not e.threads:

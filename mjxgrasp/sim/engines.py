@@ -58,7 +58,7 @@ class Engine:
         (Warp picks by its own device, which need not be JAX's).
       available: 'module:function' -> bool, whether its optional packages are installed
         (None: always).
-      install: what to install when it is not available.
+      install: what it needs when it is not available ("<what>: pip install ...").
     """
 
     name: str
@@ -125,7 +125,7 @@ register(Engine(
     # WarpRunner: 4096 worlds a chunk on a GPU, 64 on the CPU device, by its Warp device
     chunk_cpu=None, chunk_accelerator=None,
     available="mjxgrasp.sim.backend_warp:available",
-    install="pip install 'mjxgrasp[warp]' (mujoco-warp, warp-lang)"))
+    install="MuJoCo Warp: pip install 'mjxgrasp[warp]' (mujoco-warp, warp-lang)"))
 
 
 def names() -> tuple[str, ...]:
@@ -152,7 +152,7 @@ def get(name: str) -> Engine:
     """
     e = ENGINES.get(resolve(name))
     if not e.is_available():
-        raise ValueError(f"backend {e.name!r} is not installed: {e.install}")
+        raise ValueError(f"backend {e.name!r} needs {e.install}")
     return e
 
 
