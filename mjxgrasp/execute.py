@@ -310,6 +310,7 @@ def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np
 
 def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
                  progress: Callable | None = None, on_resume: Callable[[int], None] | None = None,
+                 on_chunk: Callable | None = None,
                  resume_from: str | None = None) -> tuple[Outcomes, int]:
     """Execute rows `rows` of `g` into the result file `path`, resumably (module docstring).
 
@@ -322,6 +323,7 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     Args:
       progress: `progress(n, total)` with the rows just finished (first the resumed ones).
       on_resume: called once with the number of rows of `rows` taken from the file.
+      on_chunk: called with (input rows, Outcomes) of each chunk run here, once it is written.
     Returns:
       (Outcomes of `rows`, in their order; how many of them were taken from the file).
     Raises:
@@ -355,6 +357,8 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
             f.flush()
             os.fsync(f.fileno())
             parts.append((idx, o))
+            if on_chunk is not None:
+                on_chunk(idx, o)
             if progress:
                 progress(stop - start, rows.size)
     if done and todo.size and todo[0] < max(done):  # a gap was filled: keep rows in order

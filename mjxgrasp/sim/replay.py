@@ -39,6 +39,9 @@ class Replay:
       stopped: the last step simulated (the first contact with the early exit, `until` - 1, or
         the protocol's last step).
       end: the MjData after step `stopped` (the gripper still there).
+      warnings: {MuJoCo warning type name (e.g. 'mjWARN_BADQACC'): the first step after which
+        it was counted}; a divergence (BADQACC, BADQPOS, BADQVEL: MuJoCo reset the state) codes
+        the grasp R_UNSTABLE and a full arena R_OVERFLOW, as in the C backend.
     """
 
     outcome: Outcomes | None
@@ -46,6 +49,7 @@ class Replay:
     first_touch: object
     stopped: int
     end: object
+    warnings: dict = dataclasses.field(default_factory=dict)
 
 
 def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None, state=None,
@@ -72,10 +76,13 @@ def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None
     keep = set(int(k) for k in keep)
     gripper = gripper_bodies(m)
     acc = outcomes.init((), sim.n_objects)
-    states, first, t = {}, None, -1
+    states, first, t, warned = {}, None, -1, {}
     for t in range(n):
         d.ctrl[:] = ctrl[t]
         mujoco.mj_step(m, d)
+        for w in backend_c._ALL_WARNINGS:
+            if w.name not in warned and d.warning[w].number > 0:
+                warned[w.name] = t
         acc = outcomes.update(acc, d.sensordata.copy(), t, sim.sens, cfg)
         if first is None and t < cfg.phases.settle:
             touches = gripper_touches(m, d, t, cfg.f_contact, gripper)
@@ -88,10 +95,11 @@ def replay(sim: SimModel, g: Grasps, row: int, keep=(), until: int | None = None
     decided = n == cfg.n_steps or acc.fe_first < outcomes.NEVER and early_exit
     out = None
     if decided:
-        over = any(d.warning[w].number > 0 for w in backend_c._OVERFLOW_WARNINGS)
-        unstable = any(d.warning[w].number > 0 for w in backend_c._UNSTABLE_WARNINGS)
+        kinds = lambda ws: np.array([any(w.name in warned for w in ws)])  # noqa: E731
         acc = RolloutSummary(**{f.name: np.asarray(getattr(acc, f.name))[None]
                                 for f in dataclasses.fields(acc)})
-        acc = backend_c._suspect(acc, np.array([over]), np.array([unstable]))
+        acc = backend_c._suspect(acc, kinds(backend_c._OVERFLOW_WARNINGS),
+                                 kinds(backend_c._UNSTABLE_WARNINGS))
         out = outcomes.finalize(acc, one.ega, cfg)
-    return Replay(outcome=out, states=states, first_touch=first, stopped=t, end=d)
+    return Replay(outcome=out, states=states, first_touch=first, stopped=t, end=d,
+                  warnings=warned)
