@@ -11,4 +11,4 @@ if ! git diff --quiet HEAD -- $tables; then
   echo "erg_report.sh: results/erg has uncommitted changes in its tables; commit them first" >&2
   exit 2
 fi
-python -m mjxgrasp.cli report results/erg --grasps-dir results/erg/hypotheses --force
+python -m mjxgrasp.cli report results/erg --force

@@ -9,6 +9,7 @@ fingers), so the agreement is asserted as fractions with room for a few grasps t
 decides: with and without FMA (`XLA_FLAGS=--xla_cpu_max_isa=SSE4_2`) all 58 codes agreed and,
 where both engines held, 17 of 19 final openings were within 0.8 mm (the other two 1.1-1.6 and
 2.9-3.3 mm) and every lift within 4.3 mm.
+(What every registered engine must do on its own is the contract test, tests/test_engines.py.)
 """
 
 import numpy as np
@@ -30,7 +31,7 @@ def results():
     sim = build_model("cup")
     mixed = mixed_grasps(object_boxes(sim), N_MIXED, seed=0)
     g = concat([mixed, grasps_of(hand_cases(sim))])
-    out_c = evaluate(make_runner(sim, "c", nthread=2), g)
+    out_c = evaluate(make_runner(sim, "c", nthread=2, early_exit=False), g)  # every step
     out_m = evaluate(make_runner(sim, "mjx", chunk=MJX_CHUNK), g)
     return sim, g, out_c, out_m
 

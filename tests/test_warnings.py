@@ -58,7 +58,8 @@ def test_warned_grasps_are_coded_unstable_and_counted(diverged, tmp_path, capsys
     out = tmp_path / "R.csv"
     argv = ["evaluate", "--scene", "cup", "--grasps", h, "--backend", "c", "--nthread", "2",
             "--chunk", "8", "--no-progress", "--out", out, *DT]
-    assert cli.main([str(a) for a in argv + (["--early-exit"] if early_exit else [])]) == 0
+    flag = "--early-exit" if early_exit else "--no-early-exit"  # (C's default: the early exit)
+    assert cli.main([str(a) for a in argv + [flag]]) == 0
     err = capsys.readouterr().err
     codes = np.array(_codes(out))
     unstable = codes == "unstable"

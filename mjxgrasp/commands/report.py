@@ -3,17 +3,17 @@
 Examples:
   mjxgrasp report /tmp/erg_cup                                  # /tmp/erg_cup/report.html
   mjxgrasp report results/erg --out /tmp/erg.html               # figures in /tmp/erg/
-  mjxgrasp report results/erg --grasps-dir results/erg/hypotheses --force   # the committed one
+  mjxgrasp report results/erg --force                           # the committed one
   mjxgrasp report /tmp/erg_cup --no-images                      # tables and plots only
 
 Reads DIR/table1.csv, table2.csv and outcomes.csv (`experiments/erg_tables.py --out-dir DIR`;
 threshold_sweep.png/.csv and table1.meta.json if present) and writes --out (default
 DIR/report.html) with its figures in the folder of the same name beside it (DIR/report/; see
 `mjxgrasp.report` for what is on the page, its provenance lines, and how the pictured grasps
-are chosen and found again). Files that git tracks are not overwritten unless --force is given
-(`scripts/erg_report.sh` regenerates the committed results/erg/report.html). Without
---grasps-dir the hypotheses of each pictured run are regenerated once (5-15 s a scene) and
-kept in the figures' folder (hypotheses/) for the next run.
+are chosen). Files that git tracks are not overwritten unless --force is given
+(`scripts/erg_report.sh` regenerates the committed results/erg/report.html). A pictured grasp
+is rebuilt from its outcome row, which carries its pose, and replayed in MuJoCo C: no
+hypothesis is regenerated.
 """
 
 from __future__ import annotations
@@ -31,12 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "of the same name beside it")
     parser.add_argument("--force", action="store_true",
                         help="overwrite files that git tracks (the committed report)")
-    parser.add_argument("--grasps-dir", metavar="D", default=None,
-                        help="hypothesis CSVs <scene>.s<seed>.<cues>.csv or <scene>.<cues>.csv "
-                             "for the grasp pictures (skips regenerating them)")
     parser.add_argument("--size", default="320x240",
                         help="size of each view of a pictured grasp, WxH (default 320x240)")
-    parser.add_argument("--backend", choices=("c", "mjx"), default=None,
+    from mjxgrasp.sim import engines
+
+    parser.add_argument("--backend", choices=engines.names(), default=None,
                         help="only the table1.csv rows of this backend (where both ran)")
     parser.add_argument("--no-images", action="store_true",
                         help="no grasp pictures (no physics, no rendering)")
@@ -54,8 +53,6 @@ def run(args: argparse.Namespace) -> int:
     fig_dir = report.figure_dir(out)
     output_dir("--out", str(fig_dir))  # its figures' folder
     size = image_size("--size", args.size)
-    if args.grasps_dir is not None and not os.path.isdir(args.grasps_dir):
-        raise ValueError(f"--grasps-dir {args.grasps_dir!r}: no such directory")
     report.check_dir(args.dir)  # names every missing table before any work
     if not args.force:
         tracked = report.tracked_files([out, *(fig_dir.glob("*") if fig_dir.is_dir() else ())])
@@ -64,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
                 f"--out {out!r}: {len(tracked)} file(s) there are tracked by git "
                 f"({', '.join(str(p) for p in tracked[:2])}{', ...' if len(tracked) > 2 else ''}): "
                 "pass --force to overwrite them, or --out another page")
-    out = report.write_report(args.dir, out=out, grasps_dir=args.grasps_dir, size=size,
+    out = report.write_report(args.dir, out=out, size=size,
                               images=not args.no_images, backend=args.backend, log=say)
     say(f"wrote {out}")
     return 0

@@ -88,6 +88,7 @@ from mujoco import rollout as mj_rollout
 
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim import outcomes, protocol
+from mjxgrasp.sim import state as world_state
 from mjxgrasp.sim.model import SimModel, configure
 from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
@@ -98,13 +99,11 @@ _ALL_WARNINGS = tuple(w for k, w in mujoco.mjtWarning.__members__.items() if k !
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-def initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
-    """(M, nstate) full physics states at the pre-grasp poses."""
-    return _initial_states(sim, g)
-
-
-def _initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
+def initial_states(sim: SimModel, g: Grasps, state=None) -> np.ndarray:
+    """(M, nstate) full physics states at the pre-grasp poses, the objects where the
+    `types.WorldState` `state` puts them (None: the scene as built; `sim.state.joints`)."""
     m, d, cfg = sim.mj_model, mujoco.MjData(sim.mj_model), sim.cfg
+    qpos, qvel = world_state.joints(sim, state)
     base, fingers = protocol.initial_base(np.asarray(g.position, float),
                                           np.asarray(g.approach, float),
                                           np.asarray(g.rpy, float),
@@ -112,6 +111,7 @@ def _initial_states(sim: SimModel, g: Grasps) -> np.ndarray:
     out = np.empty((g.m, mujoco.mj_stateSize(m, STATE)))
     for i in range(g.m):
         mujoco.mj_resetData(m, d)
+        d.qpos[:], d.qvel[:] = qpos, qvel
         d.qpos[sim.base_qadr] = base[i]
         d.qpos[sim.finger_qadr] = fingers[i]
         mujoco.mj_getState(m, d, out[i], STATE)
@@ -305,7 +305,7 @@ class _Sweep:
         free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         T = sim.cfg.phases.settle
         ref = _far_grasps(sim)
-        state0, ctrl = _initial_states(sim, ref), controls(sim, ref)[:, :T]
+        state0, ctrl = initial_states(sim, ref), controls(sim, ref)[:, :T]
         for candidate, is_alone in ((alone, True), (free, False)):
             if all(_same_gripper_motion(sim, candidate, is_alone, state0[i], ctrl[i])
                    for i in range(ref.m)):
@@ -463,6 +463,8 @@ class CRunner:
         alone and colliding it with the resting objects (module docstring, "Sweep"); the
         scene is stepped from there only. Implies early_exit; same results.
     """
+
+    backend = "c"  # its name in the engine registry (`mjxgrasp.sim.engines`)
 
     def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256,
                  early_exit: bool = False, *, stop_decided: bool = False, sweep: bool = False):
@@ -641,18 +643,25 @@ class CRunner:
             acc = outcomes.scatter(acc, through, _fold(sim, sens2[through], T, take(acc, through)))
         return _suspect(acc, over, unstable), through, state_end, warm_end
 
-    def summaries(self, g: Grasps) -> RolloutSummary:
+    def summaries(self, g: Grasps, state=None) -> RolloutSummary:
         """Summaries (numpy, float64) of every grasp of `g` (assumed valid)."""
-        parts = [s for _, _, s in self.stream(g)]
+        parts = [s for _, _, s in self.stream(g, state)]
         return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
 
-    def stream(self, g: Grasps):
-        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
+    def stream(self, g: Grasps, state=None):
+        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid),
+        each grasp from the `types.WorldState` `state` (None: the scene as built). The sweep
+        knows the objects' rest from the scene as built: from another state its grasps are
+        stepped in the scene from step 0 (`_Sweep.eligible`)."""
         settle, dwell = self.sim.cfg.phases.settle, self.sim.cfg.phases.dwell
+        if state is not None:
+            state = world_state.check(self.sim, state)
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
-            state0, ctrl = initial_states(self.sim, sub), controls(self.sim, sub)
+            state0 = (initial_states(self.sim, sub) if state is None
+                      else initial_states(self.sim, sub, state))
+            ctrl = controls(self.sim, sub)
             if not self.early_exit:
                 yield int(idx[0]), int(idx[-1]) + 1, self._summaries(state0, ctrl)
                 continue

@@ -39,8 +39,9 @@ Choices:
 - No early exit: every world runs all T steps (a world cannot leave a Warp `Data`).
 - A chunk is padded to `chunk` worlds with copies of its last grasp (one `Data`, one graph).
 
-Capabilities (module constants; `mjxgrasp.execute` reads EARLY_EXIT): DEVICES, EARLY_EXIT,
-FLOAT64, THREADS. Warp's CPU device runs a kernel's threads one after another in the calling thread.
+Capabilities: registered in `mjxgrasp.sim.engines` (the module constants DEVICES, EARLY_EXIT,
+FLOAT64, THREADS say the same). Execution from a `types.WorldState`: the objects' `qpos` and
+`qvel` of `sim.state.joints` (float32) before the gripper is placed. Warp's CPU device runs a kernel's threads one after another in the calling thread.
 Kernels compile on first use into Warp's kernel cache (`~/.cache/warp`): ~75 s of CPU for the
 cup model on Warp's CPU device, seconds once cached.
 """
@@ -161,10 +162,15 @@ class WarpRunner:
       ValueError: chunk, nconmax or njmax < 1, or a device that is neither CPU nor CUDA.
     """
 
+    backend = "warp"  # its name in the engine registry (`mjxgrasp.sim.engines`)
+
     def __init__(self, sim: SimModel, chunk: int | None = None, device=None,
-                 graph: bool = True, nconmax: int = NCONMAX, njmax: int = NJMAX):
+                 graph: bool = True, nconmax: int = NCONMAX, njmax: int = NJMAX,
+                 early_exit: bool = False):
         import mujoco
 
+        if early_exit:
+            raise ValueError("backend 'warp' has no early exit")
         wp, mjw = import_warp()
         for name, v in (("chunk", chunk if chunk is not None else 1), ("nconmax", nconmax),
                         ("njmax", njmax)):
@@ -191,7 +197,6 @@ class WarpRunner:
             self._over = wp.zeros(n, dtype=wp.int32)
             self._unst = wp.zeros(n, dtype=wp.int32)
             self._step = wp.zeros(1, dtype=wp.int32)
-        self._qpos0 = np.asarray(m.qpos0, np.float64)
         self._captured = None
 
     def _protocol_step(self):
@@ -205,14 +210,18 @@ class WarpRunner:
                           self._lost, MAXVAL, self._sens, self._over, self._unst])
         wp.launch(tick, dim=1, inputs=[self._step])
 
-    def _reset(self, g: Grasps):
-        """Every world at its grasp's pre-grasp pose (rows past g.m: copies of the last)."""
+    def _reset(self, g: Grasps, state=None):
+        """Every world at its grasp's pre-grasp pose (rows past g.m: copies of the last), the
+        objects where the `types.WorldState` `state` puts them (None: the scene as built)."""
+        from mjxgrasp.sim.state import joints
+
         sim, n = self.sim, self.chunk
         rows = np.minimum(np.arange(n), g.m - 1)
         f = lambda a: np.asarray(a, np.float64)[rows]  # noqa: E731
         base, fingers = protocol.initial_base(f(g.position), f(g.approach), f(g.rpy),
                                               f(g.delta), sim.cfg)
-        qpos = np.tile(self._qpos0, (n, 1))
+        qpos0, qvel0 = joints(sim, state)
+        qpos = np.tile(qpos0, (n, 1))
         qpos[:, sim.base_qadr] = base
         qpos[:, sim.finger_qadr] = fingers
         t = np.arange(sim.cfg.n_steps)[:, None]  # (T, 1): controls (T, n, nu)
@@ -220,6 +229,8 @@ class WarpRunner:
                                  np.asarray(g.ega)[rows], sim.cfg)
         self._mjw.reset_data(self.m, self.d)
         self.d.qpos.assign(qpos.astype(np.float32))
+        if state is not None:
+            self.d.qvel.assign(np.tile(qvel0, (n, 1)).astype(np.float32))
         self._ctrl.assign(ctrl.astype(np.float32))
         self._over.fill_(outcomes.NEVER)
         self._unst.fill_(outcomes.NEVER)
@@ -232,13 +243,13 @@ class WarpRunner:
             self._protocol_step()
         self._captured = cap.graph
 
-    def _chunk(self, g: Grasps) -> RolloutSummary:
-        """Summaries (numpy) of the g.m <= chunk grasps of `g`."""
+    def _chunk(self, g: Grasps, state=None) -> RolloutSummary:
+        """Summaries (numpy) of the g.m <= chunk grasps of `g`, from `state`."""
         wp, sim, n = self._wp, self.sim, g.m
         with wp.ScopedDevice(self.device):
             if self.graph and self._captured is None:
                 self._capture()  # on whatever state: `_reset` starts the chunk over
-            self._reset(g)
+            self._reset(g, state)
             for _ in range(sim.cfg.n_steps):
                 if self.graph:
                     wp.capture_launch(self._captured)
@@ -252,13 +263,14 @@ class WarpRunner:
                                   unstable=unst <= t)
         return acc
 
-    def summaries(self, g: Grasps) -> RolloutSummary:
+    def summaries(self, g: Grasps, state=None) -> RolloutSummary:
         """Summaries (numpy) of every grasp of `g` (assumed valid)."""
-        parts = [s for _, _, s in self.stream(g)]
+        parts = [s for _, _, s in self.stream(g, state)]
         return concat(parts) if parts else outcomes.init((0,), self.sim.n_objects)
 
-    def stream(self, g: Grasps):
-        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid)."""
+    def stream(self, g: Grasps, state=None):
+        """Yield `(start, stop, RolloutSummary)` for consecutive chunks of `g` (assumed valid),
+        each grasp from the `types.WorldState` `state` (None: the scene as built)."""
         for start in range(0, g.m, self.chunk):
             stop = min(g.m, start + self.chunk)
-            yield start, stop, self._chunk(take(g, np.arange(start, stop)))
+            yield start, stop, self._chunk(take(g, np.arange(start, stop)), state)
