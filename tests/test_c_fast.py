@@ -162,8 +162,8 @@ def test_sweep_steps_grasps_with_unusual_initial_states(monkeypatch):
     states = backend_c.initial_states(sim, g)
     m = sim.mj_model
     states[1, 1 + m.nq + m.jnt_dofadr[m.body_jntadr[sim.object_body[0]]]] = 1e12
-    monkeypatch.setattr(backend_c, "initial_states", lambda _sim, _g: states)
-    runner = CRunner(sim, nthread=1, sweep=True)
+    runner = CRunner(sim, nthread=1, sweep=True)  # its sweep made from the scene as built
+    monkeypatch.setattr(backend_c, "initial_states", lambda _sim, _g, _state=None: states)
     out = evaluate(runner, g)
     assert out.code[1] == R_UNSTABLE and out.code[0] == good.code[0]
     assert runner.sweep_paths[0] == 1  # the thrown cup: not swept
