@@ -115,11 +115,12 @@ def worker_runner(spec: WorkerSpec):
         if key in _RUNNERS:
             _RUNNERS.move_to_end(key)
             return _RUNNERS[key]
-    from mjxgrasp.sim.backend_c import CRunner
+    from mjxgrasp import execute
     from mjxgrasp.sim.model import build_model
 
     sim = build_model(spec.scene, spec.cfg, seed=spec.seed)
-    entry = (CRunner(sim, nthread=spec.nthread, chunk=spec.chunk, early_exit=spec.early_exit),
+    entry = (execute.make_runner(sim, "c", nthread=spec.nthread, chunk=spec.chunk,
+                                 early_exit=spec.early_exit),
              model_fingerprint(sim.mj_model))
     with _LOCK:
         _RUNNERS[key] = entry

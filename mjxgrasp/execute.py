@@ -102,6 +102,7 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":
             chunk = engine.chunk_accelerator
     kw = dict(chunk=None if chunk is None else int(chunk), early_exit=bool(early_exit))
+    kw.update({k: bool(early_exit) for k in engine.early_exit_options})
     if engine.threads:
         kw["nthread"] = nthread or os.cpu_count() or 1
     if engine.devices_option:

@@ -25,7 +25,9 @@ from conftest import grasps_of, hand_cases
 from mjxgrasp import execute, reflex
 from mjxgrasp.sim import engines
 from mjxgrasp.sim import state as world_state
-from mjxgrasp.types import R_FE, R_G, concat, take
+from mjxgrasp.types import R_FE, R_FH, R_FC, R_FL, R_FT, R_G, concat, take
+
+CLOSING_FAILURES = (R_FL, R_FT, R_FH, R_FC)
 
 CHUNK = 16
 NAMES = engines.names()
@@ -148,8 +150,16 @@ def test_early_exit_equals_the_full_run(world, cases, name):
     full = execute.evaluate(runner(world, name, False), g)
     fast = execute.evaluate(runner(world, name, True), g)
     np.testing.assert_array_equal(fast.code, full.code)
+    np.testing.assert_array_equal(fast.held, full.held)
     stopped = fast.steps < world.sim.cfg.n_steps
-    assert stopped.sum() >= 2 and (fast.code[stopped] == R_FE).all()
+    # stopped: R_fe at its first touch, or (C, `early_exit_options`) a closing failure at the
+    # end of the dwell, where it is decided
+    closing = np.isin(fast.code, CLOSING_FAILURES)
+    assert (fast.code[stopped] == R_FE).sum() >= 2
+    assert np.all((fast.code[stopped] == R_FE) | closing[stopped])
+    if "stop_decided" in e.early_exit_options:
+        assert closing.any() and stopped[closing].all()
+        assert (fast.steps[closing] == world.sim.cfg.phases.dwell).all()
     assert not fast.lifted[stopped].any() and not fast.held[stopped].any()
     for k, v in _fields(fast).items():
         w = _fields(full)[k]
@@ -192,7 +202,8 @@ def test_execution_from_a_world_state(world, cases, name):
 def test_every_engine_gives_the_reflex_attempts_codes_from_the_settled_world(world, cases, name):
     """The reflex world after its settle (the cup still moving a little): each hand-built
     grasp attempted by the reflex loop, and the same grasps run by the engine from the
-    world's state. C: every field bit for bit (the early exit is the reflex's rule too)."""
+    world's state. C: every field bit for bit with the reflex's early exit (R_fe only: the
+    loop goes on from the world a failed closing leaves, so it runs those through)."""
     e = engines.ENGINES[name]
     cs, g = cases
     before = world.state()
@@ -209,5 +220,9 @@ def test_every_engine_gives_the_reflex_attempts_codes_from_the_settled_world(wor
     np.testing.assert_array_equal(out.code, ref.code, err_msg=name)
     np.testing.assert_array_equal(out.held, ref.held, err_msg=name)
     if name == "c":
-        _assert_same(out, ref, where="C runner vs reflex attempt")
+        from mjxgrasp.sim.backend_c import CRunner
+
+        first_touch = execute.evaluate(CRunner(world.sim, chunk=CHUNK, early_exit=True), g,
+                                       state=ws)
+        _assert_same(first_touch, ref, where="C runner vs reflex attempt")
 

@@ -20,9 +20,10 @@ stop, RolloutSummary)` over consecutive chunks of valid grasps, starting from th
 (MJX on a CPU is ~50x slower than C threads; it is for tests). MuJoCo Warp is never picked by
 'auto' (an optional extra, not measured on a GPU yet).
 
-Early exit: stopping the grasps whose code an early contact decided (R_fe; they lift nothing,
-so `lifted`, `opening`, `rise` and `steps` of those grasps differ from a full run, no code
-does). Each engine says whether it can (`early_exit`) and whether it does unless told
+Early exit: stopping the grasps whose code is decided before the lift (R_fe at an early
+contact; with the C engine also the closing failures R_fl, R_ft, R_fh, R_fc at the end of the
+dwell, `early_exit_options`); they lift nothing, so `lifted`, `opening`, `rise` and `steps` of
+those grasps differ from a full run, no code and no `held` does. Each engine says whether it can (`early_exit`) and whether it does unless told
 (`early_exit_default`): the C engine does (it steps each grasp to its first contact and
 resumes the others bit for bit, 2.5x the grasps per second on the ungrouped sets), MJX does
 not (its early exit is one device only and gives up the overlap of dispatch and fetch;
@@ -49,6 +50,10 @@ class Engine:
       auto: platforms on which 'auto' picks it (module docstring).
       early_exit: it can stop grasps decided by an early contact.
       early_exit_default: it does so unless told otherwise (`make_runner(early_exit=None)`).
+      early_exit_options: the runner's keyword flags that its early exit also turns on (C:
+        `stop_decided`, the closing failures stop where they are decided, and `sweep`, the
+        approach is swept kinematically up to the first contact; `backend_c`): with them the
+        early exit stops every failure the step its code is decided.
       float64: it computes in double precision (C; MJX and Warp in float32).
       from_state: it starts from any `types.WorldState` (`stream(g, state)`).
       threads: it takes `nthread` (CPU threads; default all cores).
@@ -68,6 +73,7 @@ class Engine:
     auto: tuple = ()
     early_exit: bool = False
     early_exit_default: bool = False
+    early_exit_options: tuple = ()
     float64: bool = False
     from_state: bool = False
     threads: bool = False
@@ -117,7 +123,7 @@ register(Engine(
     name="c", runner="mjxgrasp.sim.backend_c:CRunner",
     summary="MuJoCo C, threaded mujoco.rollout on all cores",
     platforms=("cpu",), auto=("cpu",), early_exit=True, early_exit_default=True,
-    float64=True, from_state=True, threads=True, chunk_cpu=256, chunk_accelerator=256))
+    early_exit_options=("stop_decided", "sweep"), float64=True, from_state=True, threads=True, chunk_cpu=256, chunk_accelerator=256))
 register(Engine(
     name="warp", runner="mjxgrasp.sim.backend_warp:WarpRunner",
     summary="MuJoCo Warp on a CUDA GPU or Warp's CPU device (the 'warp' extra; never auto)",
