@@ -10,6 +10,10 @@ loop tries hypotheses):
   heuristic       the paper's cue filters as a priority, seeded ties;
   random          a seeded random order.
   learned_online_lr10x  (only with --methods) learned_online at 10x the online rate.
+  learned_nms     (only with --methods) the fixed model's order through non-maximum
+                  suppression over poses, the grasps tried in the episode suppressing too
+                  (`mjxgrasp.reflex`, `erg.ranking.nms`: 3 cm, 45 deg); compared with
+                  `learned` in reflex_paired.csv.
 All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.reflex`).
 
 Scenes: the four ERG scenes (plate, cup, cup_knife, box_cup_bottle) and `--clutter` seeded
@@ -53,7 +57,8 @@ ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 METHODS = ("learned_online", "learned", "heuristic", "random")  # the default set
 # an ablation, run only when asked for (--methods): online updates at 10x the rate
 ONLINE_LR_X10 = "learned_online_lr10x"
-ALL_METHODS = METHODS + (ONLINE_LR_X10,)
+NMS = "learned_nms"  # the diversity rule, run only when asked for (--methods)
+ALL_METHODS = METHODS + (ONLINE_LR_X10, NMS)
 COLUMNS = ["scene", "method", "seed", "attempts", "objects_cleared", "objects_total", "cleared",
            "end", "scene_seed", "seconds"]
 STEP_COLUMNS = ["scene", "method", "seed"]
@@ -94,8 +99,8 @@ def episode(job):
     from mjxgrasp.erg import ranking
 
     model = ranking.load(model_path)[0] if model_path else None
-    base = "learned" if method.startswith("learned") else method
-    if base == "learned" and model is None:
+    base = NMS if method == NMS else "learned" if method.startswith("learned") else method
+    if base in ("learned", NMS) and model is None:
         model = ranking.load_default()
     cfg = reflex.ReflexConfig(budget=budget)
     if method == ONLINE_LR_X10:
@@ -126,7 +131,7 @@ def read(path: Path) -> list[dict]:
 
 BOOT = 2000  # bootstrap resamples of the scenes (seeded: the same rows give the same intervals)
 PAIRS = (("learned", "heuristic"), ("learned", "random"), ("learned_online", "learned"),
-         ("heuristic", "random"), (ONLINE_LR_X10, "learned"))
+         ("heuristic", "random"), (ONLINE_LR_X10, "learned"), (NMS, "learned"))
 GROUPS = {"erg": lambda s: not s.startswith("clutter"),
           "clutter": lambda s: s.startswith("clutter"), "all": lambda s: True}
 
@@ -230,7 +235,7 @@ def plot(rows: list[dict], steps: list[dict], budget: int, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     colors = {"learned_online": "tab:blue", "learned": "tab:cyan", "heuristic": "tab:orange",
-              "random": "tab:gray", ONLINE_LR_X10: "tab:purple"}
+              "random": "tab:gray", ONLINE_LR_X10: "tab:purple", NMS: "tab:green"}
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     for ax, (title, keep) in zip(axes[:2], (("ERG scenes", lambda s: not s.startswith("clutter")),
                                             ("clutter scenes", lambda s: s.startswith("clutter")))):
@@ -284,7 +289,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=ALL_METHODS,
                     help=f"default: {' '.join(METHODS)}; {ONLINE_LR_X10}: online updates at "
-                         "10x the rate (an ablation)")
+                         f"10x the rate (an ablation); {NMS}: non-maximum suppression over "
+                         "poses")
     ap.add_argument("--budget", type=int, default=10)
     ap.add_argument("--model", help="ranking model (default: the shipped one)")
     ap.add_argument("--jobs", type=int, default=1, help="episodes run in parallel processes")

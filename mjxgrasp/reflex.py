@@ -11,8 +11,9 @@ update its representation of the world." `run` is that loop on one simulated sce
                previous grasps left them, lifted ones gone) and extract 3D primitives;
   2. trigger   stop ('not_triggered') when fewer than `min_primitives` are seen;
   3. rank      every hypothesis of the ungrouped pool (8 per primitive pair) in the order of
-               the method: 'learned' (P(held), `erg.ranking.top_learned`), 'heuristic' (the
-               paper's cue filters as a priority, seeded ties) or 'random' (seeded; both
+               the method: 'learned' (P(held), `erg.ranking.top_learned`), 'learned_nms' (the
+               same order through `erg.ranking.nms`, below), 'heuristic' (the paper's cue
+               filters as a priority, seeded ties) or 'random' (seeded; both
                `erg.ranking.baseline_candidates`); the first valid one that is not a repeat of
                a grasp already tried (below) is chosen ('not_triggered' if none is left);
   4. act       execute it from the current state (`World.attempt`, MuJoCo C, the protocol and
@@ -49,6 +50,12 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   its approach within `repeat_angle` of an attempt already made in this episode is skipped,
   for every method (without it a fixed order retries a failed grasp on an unchanged scene for
   ever; the learned order with online updates learns to avoid it, and more: similar grasps).
+- 'learned_nms': the learned order's `_REPEAT_SCAN` best through non-maximum suppression over
+  poses (`erg.ranking.nms`: within `nms_dist` and `nms_angle` of a better one), with every
+  grasp already tried in the episode as a suppressor ranked above all: after a failure the
+  loop moves at least 3 cm (or 45 deg) away from it instead of to the next copy 1 cm beside
+  it. The suppressed ones follow the kept ones (each in the learned order), so the loop
+  falls back to them only where every kept one is a repeat. It never updates the model online.
 - Perception noise: each view gets Gaussian image noise (`noise` grey levels, the scenes'
   `SEED_NOISE`) from a generator seeded by (seed, attempt), so seeds differ in what is seen.
 - A clutter scene's seed picks its layout (`sim.scenes`); the episode's `run_seed` picks the
@@ -72,7 +79,7 @@ import numpy as np
 
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, R_UNSTABLE, Grasps, take
 
-METHODS = ("learned", "heuristic", "random")
+METHODS = ("learned", "learned_nms", "heuristic", "random")
 END_REASONS = ("clear", "budget", "not_triggered")
 PARK = (0.0, -3.0, 1.5)  # m, gripper parked here (behind the cameras, looking along +y)
 STORE = (-2.0, -4.0)  # m, lifted objects go here, 0.5 m apart along x
@@ -93,6 +100,7 @@ class ReflexConfig:
       repeat_dist: [m], repeat_angle: [deg] a hypothesis this close to a tried one (same EGA)
         is a repeat and skipped.
       online_lr, online_steps: the online update (`erg.ranking.update`).
+      nms_dist: [m], nms_angle: [deg] the suppression of 'learned_nms' (`erg.ranking.nms`).
       multisamples: MSAA samples of the rendered views (as `vision.extract.scene_primitives`).
     """
 
@@ -105,13 +113,16 @@ class ReflexConfig:
     online_lr: float = 0.1
     online_steps: int = 5
     multisamples: int = 4
+    nms_dist: float = 0.03
+    nms_angle: float = 45.0
 
     def __post_init__(self):
         if self.budget < 1:
             raise ValueError(f"budget must be >= 1, got {self.budget}")
         if self.min_primitives < 2:
             raise ValueError(f"min_primitives must be >= 2, got {self.min_primitives}")
-        for name in ("settle_s", "noise", "repeat_dist", "repeat_angle", "online_lr"):
+        for name in ("settle_s", "noise", "repeat_dist", "repeat_angle", "online_lr",
+                     "nms_dist", "nms_angle"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -446,10 +457,37 @@ def _repeats(g: Grasps, rows: np.ndarray, tried: list, dist: float, angle_deg: f
     p = np.asarray(g.position, float)[rows]
     n = np.asarray(g.approach, float)[rows]
     cos_max = math.cos(math.radians(angle_deg))
-    for e, tp, tn in tried:
+    for e, tp, tn, *_ in tried:
         out |= ((ega == e) & (np.linalg.norm(p - tp, axis=1) < dist)
                 & (n @ tn > cos_max))
     return out
+
+
+def _tried_grasps(tried: list) -> Grasps | None:
+    """The tried (ega, position, approach, normal) as `Grasps` poses (for `ranking.nms`)."""
+    if not tried:
+        return None
+    n = len(tried)
+    return Grasps(pair_i=np.zeros(n, np.int64), pair_j=np.zeros(n, np.int64),
+                  ega=np.array([t[0] for t in tried]), position=np.stack([t[1] for t in tried]),
+                  rpy=np.zeros((n, 3)), delta=np.zeros(n),
+                  approach=np.stack([t[2] for t in tried]),
+                  normal=np.stack([t[3] for t in tried]), valid=np.ones(n, bool))
+
+
+def candidate_order(method: str, cand: Grasps, tried: list, cfg: ReflexConfig) -> np.ndarray:
+    """The order (indices into `cand`, the method's candidates best first) in which the loop
+    scans for the first non-repeat: `cand` as it is, or for 'learned_nms' the rows that
+    `erg.ranking.nms` keeps (the `tried` (ega, position, approach, normal) suppressing too),
+    then the suppressed ones, each in the learned order (module docstring)."""
+    order = np.arange(cand.m)
+    if method != "learned_nms":
+        return order
+    from mjxgrasp.erg import ranking
+
+    kept = ranking.nms(cand, order, dist=cfg.nms_dist, angle=cfg.nms_angle,
+                       prior=_tried_grasps(tried))
+    return np.concatenate([kept, order[~np.isin(order, kept)]])
 
 
 def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, online: bool = True,
@@ -459,8 +497,8 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
 
     Args:
       scene, seed: the scene (`mjxgrasp scenes`) and its seed (clutter layout).
-      method: 'learned', 'heuristic' or 'random'.
-      model: `erg.ranking.RankModel` for 'learned' (default: the shipped one).
+      method: 'learned', 'learned_nms', 'heuristic' or 'random'.
+      model: `erg.ranking.RankModel` for 'learned' / 'learned_nms' (default: the shipped one).
       online: update the learned model from each reinforcement ('learned' only).
       run_seed: image noise and the permutations of 'heuristic' and 'random'.
       cfg: `ReflexConfig`; geometry: `GeometryConfig`; sim_cfg: `SimConfig` of the World.
@@ -477,7 +515,9 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
     cfg = cfg or ReflexConfig()
     geometry = geometry or default_config()
-    if method == "learned" and model is None:
+    learned = method in ("learned", "learned_nms")
+    online = bool(online and method == "learned")
+    if learned and model is None:
         model = ranking.load_default()
     own = world is None
     world = world or World(scene, seed, sim_cfg, cfg.multisamples)
@@ -498,13 +538,13 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
                 break
             n_pool = HYPOTHESES_PER_PAIR * (prims.n * (prims.n - 1) // 2)
             # only the first candidates of each order leave the ranking (`_REPEAT_SCAN`)
-            if method == "learned":
+            if learned:
                 rows, cand, feats, scores = ranking.top_learned(
                     model, prims, geometry, k=_REPEAT_SCAN, approach_dist=approach_dist)
             else:
                 rows, cand = ranking.baseline_candidates(prims, method, [run_seed, k, 1],
                                                          _REPEAT_SCAN, geometry)
-            order = np.arange(rows.size)
+            order = candidate_order(method, cand, tried, cfg)
             rank = 0
             while rank < order.size:
                 chunk = order[rank:rank + _REPEAT_SCAN]
@@ -516,8 +556,9 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
             if rank >= order.size:
                 end = "not_triggered"  # nothing valid and new to try
                 break
-            g = take(cand, [int(order[rank])])
-            score = float(scores[rank]) if method == "learned" else float("nan")
+            pick = int(order[rank])
+            g = take(cand, [pick])
+            score = float(scores[pick]) if learned else float("nan")
             before = world.state()
             states.append(before)
             removed.append(world.removed.copy())
@@ -527,9 +568,9 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
             obj = int(out.object_index[0])
             world.finish(att, before, cfg.settle_s)
             tried.append((int(g.ega[0]), np.asarray(g.position[0], float),
-                          np.asarray(g.approach[0], float)))
-            if method == "learned" and online:
-                buf_x.append(feats[rank])
+                          np.asarray(g.approach[0], float), np.asarray(g.normal[0], float)))
+            if online:
+                buf_x.append(feats[pick])
                 buf_rg.append(code == R_G)
                 buf_held.append(held)
                 model = ranking.update(model, np.stack(buf_x), buf_rg, buf_held,
@@ -554,7 +595,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
         if own:
             world.close()
     return Episode(scene=scene, seed=int(seed), run_seed=int(run_seed), method=method,
-                   online=bool(online and method == "learned"), objects=tuple(names),
+                   online=online, objects=tuple(names),
                    steps=steps, end=end, states=np.stack(states), removed=np.stack(removed),
                    config=dataclasses.asdict(cfg))
 

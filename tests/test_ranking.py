@@ -227,3 +227,85 @@ def test_learned_ranking_summary_and_plot(tmp_path):
     assert d["success_mean"] == pytest.approx(0.4) and d["success_lo"] == pytest.approx(0.4)
     mod["plot"](summary, tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def _random_poses(n, seed):
+    rng = np.random.default_rng(seed)
+    unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
+    # a few clumps, as a ranking's top has: many near copies and some far ones
+    centres = rng.uniform(-0.1, 0.1, (6, 3))
+    pos = centres[rng.integers(0, 6, n)] + rng.normal(0, 0.02, (n, 3))
+    base = unit(rng.normal(size=(6, 3)))
+    app = unit(base[rng.integers(0, 6, n)] + rng.normal(0, 0.4, (n, 3)))
+    nor = unit(rng.normal(size=(n, 3)))
+    z = np.zeros(n)
+    from mjxgrasp.types import Grasps
+
+    return Grasps(pair_i=z.astype(int), pair_j=z.astype(int), ega=np.ones(n, int), position=pos,
+                  rpy=np.zeros((n, 3)), delta=z, approach=app, normal=nor,
+                  valid=np.ones(n, bool))
+
+
+def _near64(g, i, j, dist, angle):
+    """float64 scalar reference of `ranking.pose_near` for the pair (i, j)."""
+    p, n, a = (np.asarray(x, np.float64) for x in (g.position, g.approach, g.normal))
+    c = np.cos(np.radians(angle))
+    return (np.sqrt(((p[i] - p[j]) ** 2).sum()) < dist and float(n[i] @ n[j]) > c
+            and abs(float(a[i] @ a[j])) > c)
+
+
+@pytest.mark.parametrize("chunk", [ranking._NMS_CHUNK, 7])
+def test_nms_against_a_brute_force_reference(chunk, monkeypatch):
+    monkeypatch.setattr(ranking, "_NMS_CHUNK", chunk)
+    g = _random_poses(600, seed=3)
+    order = np.random.default_rng(4).permutation(g.m)
+    dist, angle = 0.03, 45.0
+    kept = ranking.nms(g, order, dist=dist, angle=angle)
+    # reference: greedy in order, a row survives when no kept row is near it
+    ref = []
+    for r in order:
+        if not any(_near64(g, r, q, dist, angle) for q in ref):
+            ref.append(int(r))
+    np.testing.assert_array_equal(kept, ref)
+    assert 20 < kept.size < g.m - 100  # the case suppresses a lot and keeps a lot
+    rank = np.empty(g.m, int)
+    rank[order] = np.arange(g.m)
+    ks = set(kept.tolist())
+    for a in kept:  # no two kept ones near each other
+        assert not any(_near64(g, a, b, dist, angle) for b in kept if b != a)
+    for r in set(range(g.m)) - ks:  # every suppressed one has a better kept one near it
+        assert any(_near64(g, r, q, dist, angle) and rank[q] < rank[r] for q in kept)
+    # k: the first k of the same walk; prior poses suppress but are never returned
+    np.testing.assert_array_equal(ranking.nms(g, order, dist=dist, angle=angle, k=5), ref[:5])
+    prior = take(g, [ref[0]])
+    with_prior = ranking.nms(g, order, dist=dist, angle=angle, prior=prior)
+    assert ref[0] not in with_prior.tolist()
+    assert not any(_near64(g, ref[0], q, dist, angle) for q in with_prior)
+
+
+def test_nms_treats_the_finger_swap_as_the_same_grasp():
+    from mjxgrasp.frames import make_grasps
+
+    g = make_grasps([[0, 0, 0.1], [0.01, 0, 0.1], [0.01, 0, 0.1], [0.05, 0, 0.1]],
+                    [[0, 0, -1.0]] * 4, [[0, 1.0, 0], [0, -1.0, 0], [1.0, 0, 0], [0, 1.0, 0]],
+                    [1, 2, 1, 1], [0.04] * 4)
+    # row 1: the same jaw turned 180 deg (and another EGA), suppressed; row 2 turned 90 deg
+    # about the approach, kept; row 3 5 cm away, kept
+    np.testing.assert_array_equal(ranking.nms(g, np.arange(4)), [0, 2, 3])
+
+
+def test_diversity_counts_a_hand_computed_case():
+    # centres 2 cm apart chain into one cluster (single linkage at 3 cm); 0.10 and 0.20 alone
+    x = np.array([0.0, 0.02, 0.04, 0.10, 0.20])
+    pos = np.column_stack([x, np.zeros(5), np.full(5, 0.05)])
+    assert ranking.position_clusters(pos, 0.03) == 3
+    assert ranking.position_clusters(pos, 0.015) == 5
+    assert ranking.position_clusters(pos[:0]) == 0
+    assert ranking.distinct_objects([0, 0, 2, -1, 2, 5]) == 3
+    assert ranking.distinct_objects([-1, -1]) == 0
+    # against SciPy's single linkage on random centres (no distance near the cut)
+    from scipy.cluster.hierarchy import fcluster, linkage
+
+    p = _random_poses(40, seed=5).position
+    z = linkage(p, method="single")
+    assert ranking.position_clusters(p, 0.03) == fcluster(z, 0.03, "distance").max()

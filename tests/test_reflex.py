@@ -92,6 +92,28 @@ def test_repeats_are_skipped():
     np.testing.assert_array_equal(rep, [True, True, False, False])
 
 
+def test_learned_nms_moves_away_from_what_it_tried():
+    # candidates best first: the best, copies of it 4 and 12 mm away, a 90-deg turn of it
+    # 2 cm away, one 5 cm away
+    g = make_grasps([[0, 0, 0.1], [0.004, 0, 0.1], [0.012, 0, 0.1], [0.02, 0, 0.1],
+                     [0.05, 0, 0.1]], [[0, 0, -1.0]] * 5,
+                    [[0, 1.0, 0], [0, 1.0, 0], [0, 1.0, 0], [1.0, 0, 0], [0, 1.0, 0]],
+                    [1] * 5, [0.04] * 5)
+    cfg = reflex.ReflexConfig()
+    np.testing.assert_array_equal(reflex.candidate_order("learned", g, [], cfg), np.arange(5))
+    # nothing tried: the kept ones (0, 3, 4), then the suppressed ones in order
+    np.testing.assert_array_equal(reflex.candidate_order("learned_nms", g, [], cfg),
+                                  [0, 3, 4, 1, 2])
+    # row 0 tried and failed: it and its copies go behind the others
+    tried = [(1, np.array([0, 0, 0.1]), np.array([0, 0, -1.0]), np.array([0, 1.0, 0]))]
+    order = reflex.candidate_order("learned_nms", g, tried, cfg)
+    np.testing.assert_array_equal(order, [3, 4, 0, 1, 2])
+    # the loop picks the first non-repeat: learned the 12 mm copy, learned_nms the turned one
+    rep = reflex._repeats(g, np.arange(5), tried, cfg.repeat_dist, cfg.repeat_angle)
+    np.testing.assert_array_equal(rep, [True, True, False, False, False])
+    assert int(np.argmin(rep)) == 2 and order[np.argmin(rep[order])] == 3
+
+
 @pytest.mark.skipif(not ranking.DEFAULT_MODEL_PATH.exists(), reason="no shipped model yet")
 def test_learned_online_loop_updates_its_model(cup_world):
     start = cup_world.state()

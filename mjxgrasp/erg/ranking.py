@@ -68,6 +68,22 @@ Baselines (the paper gives no order within a cue selection):
              gr+pl, then gr+col, then gr, then the rest (the order of the paper's Table I
              precision); within a level a seeded random permutation (`heuristic_order`);
   random     a seeded permutation of all valid hypotheses (`random_order`).
+
+Diversity (not in the paper; issue 18). The learned order's best hypotheses crowd together:
+a grasp that scores high has near copies (neighbouring primitive pairs of the same edges) that
+score as high, so a scene's top 20 sit on one object. `nms` is greedy non-maximum suppression
+over grasp poses: walking the order, a hypothesis is dropped when a kept one (or a grasp
+already tried, `prior`) has its centre within `NMS_DIST` = 3 cm, its approach within
+`NMS_ANGLE` = 45 deg and its finger axis within 45 deg up to sign (`pose_near`; the parallel
+jaw turned 180 deg about its approach is the same grasp). The EGA type is not compared: two
+types at one pose touch the same spot. Over poses, not per object: the primitives' `object_id`
+comes from the renderer's segmentation (the simulator's ground truth), which a camera does not
+give, and the pipeline has no vision-side segment label; a rule that kept one grasp per object
+would use knowledge the system does not have. The thresholds were set before any grasp was
+ranked with them (3 cm: about half the smallest object's footprint; 45 deg: half the angle
+between a side and a top approach). What a top k covers is counted by `distinct_objects`
+(labels of what it grasps or touches) and `position_clusters` (single-linkage clusters of the
+grasp centres at `CLUSTER_RADIUS` = 3 cm).
 """
 
 from __future__ import annotations
@@ -75,6 +91,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 import pathlib
 
 import jax
@@ -105,9 +122,13 @@ _TOP_RADIUS = 0.03  # m, horizontal reach of top_gap
 _APPROACH_DIST = 0.10  # m, default pre-grasp distance (SimConfig.approach_dist)
 _SCORE_CHUNK = 1 << 18  # rows per jitted scoring call (smaller sets: padded to a power of 2)
 _PAD_PRIMITIVES = 64  # relations are computed on sets padded to a multiple of this
+_NMS_CHUNK = 4096  # rows of the order compared with the kept ones at once
 _MIN_BUFFER = 16  # online update buffers are padded to a power of 2, at least this
 ONLINE_LR = 0.1
 ONLINE_STEPS = 5
+NMS_DIST = 0.03  # m, a grasp this close to a better one (and within NMS_ANGLE) is suppressed
+NMS_ANGLE = 45.0  # deg, between approaches and between finger axes (up to sign)
+CLUSTER_RADIUS = 0.03  # m, grasp centres closer than this are one position (diversity counts)
 
 
 # -- the pool and its features ------------------------------------------------------------------
@@ -442,6 +463,85 @@ def features(prims: Primitives3D, grasps: Grasps, ctx: "cue_mod.Context | None" 
                    np.asarray(g.position, np.float32), np.asarray(g.approach, np.float32),
                    np.asarray(g.normal, np.float32), np.asarray(g.delta, np.float32),
                    approach_dist)
+
+
+# -- diversity: non-maximum suppression over grasp poses, and what a top k covers -------------
+
+
+def pose_near(position, approach, normal, p, n, a, dist: float = None,
+              angle: float = None) -> np.ndarray:
+    """(M,) bool: which of M poses (position (M, 3) [m], approach (M, 3), normal (M, 3), unit)
+    lie within `dist` [m] and `angle` [deg] of the one pose (p, n, a) (module docstring,
+    "Diversity"): |position - p| < dist, the approaches less than `angle` apart and the finger
+    axes less than `angle` apart up to sign (the parallel jaw is the same grasp turned by
+    180 deg about its approach). Defaults `NMS_DIST`, `NMS_ANGLE`."""
+    dist = NMS_DIST if dist is None else float(dist)
+    cos = math.cos(math.radians(NMS_ANGLE if angle is None else float(angle)))
+    position = np.asarray(position, np.float64).reshape(-1, 3)
+    d = np.linalg.norm(position - np.asarray(p, np.float64), axis=1)
+    ca = np.asarray(approach, np.float64).reshape(-1, 3) @ np.asarray(n, np.float64)
+    cn = np.abs(np.asarray(normal, np.float64).reshape(-1, 3) @ np.asarray(a, np.float64))
+    return (d < dist) & (ca > cos) & (cn > cos)
+
+
+def nms(grasps: Grasps, order, *, dist: float = None, angle: float = None, k: int | None = None,
+        prior: Grasps | None = None) -> np.ndarray:
+    """Greedy non-maximum suppression over grasp poses (module docstring, "Diversity").
+
+    Walks `order` (rows of `grasps`, best first) and keeps a row unless a kept row, or one of
+    the `prior` poses (grasps already tried: they suppress and are never returned), is within
+    `dist` [m] and `angle` [deg] of it (`pose_near`). Stops after `k` kept rows (all when None).
+    Returns the kept rows, in `order`'s order. float64 throughout.
+    """
+    order = np.asarray(order, np.int64)
+    pos = np.asarray(grasps.position, np.float64)
+    app = np.asarray(grasps.approach, np.float64)
+    nor = np.asarray(grasps.normal, np.float64)
+    if prior is not None and prior.m:
+        sup = [(np.asarray(prior.position, np.float64)[i], np.asarray(prior.approach, np.float64)[i],
+                np.asarray(prior.normal, np.float64)[i]) for i in range(prior.m)]
+    else:
+        sup = []
+    kept: list[int] = []
+    limit = order.size if k is None else int(k)
+    for s in range(0, order.size, _NMS_CHUNK):
+        if len(kept) >= limit:
+            break
+        rows = order[s:s + _NMS_CHUNK]
+        alive = np.ones(rows.size, bool)
+        for p, n, a in sup:  # earlier kept rows and the prior poses
+            alive &= ~pose_near(pos[rows], app[rows], nor[rows], p, n, a, dist, angle)
+        rows = rows[alive]
+        while rows.size and len(kept) < limit:
+            r = int(rows[0])
+            kept.append(r)
+            sup.append((pos[r], app[r], nor[r]))
+            rest = rows[1:]
+            rows = rest[~pose_near(pos[rest], app[rest], nor[rest], pos[r], app[r], nor[r],
+                                   dist, angle)]
+    return np.asarray(kept, np.int64)
+
+
+def position_clusters(position, radius: float = CLUSTER_RADIUS) -> int:
+    """Number of clusters of grasp centres (position (K, 3) [m]): the connected components of
+    the graph joining two centres closer than `radius` (single linkage; independent of the
+    order). 0 for no grasp."""
+    p = np.asarray(position, np.float64).reshape(-1, 3)
+    n = p.shape[0]
+    label = np.arange(n)
+    near = np.linalg.norm(p[:, None] - p[None], axis=-1) < radius
+    for _ in range(n):  # label propagation: each node takes the smallest label it reaches
+        new = np.where(near, label[None, :], n).min(1)
+        if np.array_equal(new, label):
+            break
+        label = new
+    return int(np.unique(label).size)
+
+
+def distinct_objects(objects) -> int:
+    """Number of distinct objects among labels (>= 0; -1, no object, is not counted)."""
+    o = np.asarray(objects).reshape(-1)
+    return int(np.unique(o[o >= 0]).size)
 
 
 # -- baselines -------------------------------------------------------------------------------
