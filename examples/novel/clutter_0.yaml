@@ -1,0 +1,36 @@
+# Novel objects (examples/novel/make_objects.py; do not edit, run it again).
+description: "novel clutter 0: blob_2, mug_loop, bowl_small, blob_0, bracket_angle"
+objects:
+  - name: blob_2
+    mesh: meshes/blob_2.obj
+    density: 1000
+    friction: 0.7
+    color: [0.9, 0.8, 0.55]
+    pose: drop
+  - name: mug_loop
+    mesh: meshes/mug_loop.obj
+    density: 2400
+    friction: 0.6
+    color: [0.8, 0.12, 0.1]
+    pose: drop
+  - name: bowl_small
+    mesh: meshes/bowl_small.obj
+    density: 2400
+    friction: 0.6
+    color: [0.3, 0.7, 0.85]
+    pose: drop
+  - name: blob_0
+    mesh: meshes/blob_0.obj
+    density: 1000
+    friction: 0.7
+    color: [0.8, 0.4, 0.5]
+    pose: drop
+  - name: bracket_angle
+    mesh: meshes/bracket_angle.obj
+    density: 7800
+    friction: 0.5
+    color: [0.7, 0.72, 0.75]
+    pose: drop
+placement:
+  seed: 0
+  region: [0.4, 0.3]
