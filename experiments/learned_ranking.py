@@ -7,10 +7,18 @@ makes the training data, trains, evaluates on held-out scenes and ships the mode
 Scenes and split (`HELD_OUT_KINDS` = plate, tape: no training scene contains them):
   train   seeded `clutter` scenes, the first `--train-scenes` seeds from 1000 up whose layout
           has no held-out kind (24 by default);
-  test    the four ERG scenes (plate, cup, cup_knife, box_cup_bottle; vision seed 0) and
-          `--test-scenes` clutter seeds from 0 up (12 by default). A test scene's `split` is
-          'object' when it holds a held-out kind (plate; clutter with a tape roll), else
-          'scene' (only kinds seen in training, in layouts never seen).
+  test    the four ERG scenes (plate, cup, cup_knife, box_cup_bottle; vision seed 0),
+          `--test-scenes` clutter seeds from 0 up (12 by default) and the scene files of
+          `--novel` (default every examples/novel/*.yaml: 13 single novel objects and 6
+          clutter scenes of them, scene seed 0; `examples/novel/make_objects.py`). A test
+          scene's `split` is
+            'novel'   every object of a kind outside the catalog the model trained on
+                      (`sim.objects.CATALOG`): mugs, bowls, tori, brackets, blobs, a drill;
+            'object'  some object of an unseen kind: a held-out one (plate; clutter with a
+                      tape roll) or one outside the catalog;
+            'scene'   only kinds seen in training, in layouts never seen.
+          The 'object' split names where a held-out kind is in the scene, not what its top k
+          grasps: `held_unseen` counts the held grasps whose object is of an unseen kind.
 
 Training data (per training scene, cached in `--data-dir/<scene>.s<seed>.npz`):
   round 1  every hypothesis that a grouped cue filter picks (`ranking.Pool.level` < 4), a
@@ -26,23 +34,34 @@ each method, seeds 0..S-1 (`--seeds`):
   heuristic  the paper's cue filters as a priority (gr+pl+col, gr+pl, gr+col, gr, the rest),
              ties in the seed's random order (`ranking.heuristic_order`),
   random     the seed's random permutation;
+  learned_nms  the learned order through non-maximum suppression over poses
+             (`ranking.nms`: a hypothesis within 3 cm and 45 deg of a better kept one is
+             dropped);
 and the top k (1, 5, 20) are looked up in the scene's full archive (`--full-dir/<scene>.s0.npz`
 from `experiments/erg_tables.py --full`) when there is one, else executed (C, early exit) and
 cached in `--data-dir/<scene>.s<seed>.eval.npz`. success_rate = share of R_g (the paper's
 success) among the top k, held_rate = share held (lifted and still held: the strict one, which
-the model ranks by).
+the model ranks by). What the top k covers: `objects`, the distinct objects its grasps aim at
+(the object of the gripper's primitive, `pair_i`: the primitives' segmentation label),
+`objects_held`, the distinct objects it holds (`Outcomes.object_index` of its held grasps),
+`positions`, the clusters of its grasp centres (single linkage at 3 cm,
+`ranking.position_clusters`), and `held_unseen`, its held grasps whose object is of a kind
+not in training. Evaluation caches written before object indices were kept are executed again
+for the rows whose object is asked for (only those: codes and held stay as cached).
 
 Writes
   results/erg/learned_ranking.csv          one row per (scene, method, k, seed)
   results/erg/learned_ranking_summary.csv  per (split, method, k): mean over the split's
-                                           scenes, 95 % t-interval over seeds; and the paired
-                                           difference learned - heuristic
+                                           scenes, 95 % t-interval over seeds (rates and the
+                                           diversity counts), held and held_unseen totals; and
+                                           the paired differences learned - heuristic,
+                                           learned - random, learned_nms - learned
   results/erg/learned_ranking.png          the summary as bars
   mjxgrasp/data/ranking.npz                with --ship: the seed-0 model (the shipped one)
 each with a .meta.json.
 
     python experiments/learned_ranking.py [--train-scenes 24] [--test-scenes 12] [--seeds 5]
-        [--ship]
+        [--novel examples/novel/*.yaml] [--ship]
 """
 
 from __future__ import annotations
@@ -64,11 +83,18 @@ HELD_OUT_KINDS = ("plate", "tape")
 TRAIN_SEED0 = 1000
 FEATURES_VERSION = 2  # bump when `ranking.features` changes: cached features are remade
 KS = (1, 5, 20)
-METHODS = ("learned", "heuristic", "random")
+METHODS = ("learned", "learned_nms", "heuristic", "random")
+PAIRS = ("learned-heuristic", "learned-random", "learned_nms-learned")
+SPLITS = ("scene", "object", "novel")
+NOVEL_DIR = ROOT / "examples" / "novel"
+UNKNOWN = -2  # object index of a cached outcome from before object indices were kept
 COLUMNS = ["scene", "split", "method", "k", "seed", "success_rate", "held_rate", "successes",
-           "held", "pool", "source"]
-SUMMARY_COLUMNS = ["split", "method", "k", "scenes", "seeds", "success_mean", "success_lo",
-                   "success_hi", "held_mean", "held_lo", "held_hi"]
+           "held", "objects", "objects_held", "positions", "held_unseen", "pool", "source"]
+MEASURES = (("success_rate", "success"), ("held_rate", "held"), ("objects", "objects"),
+            ("objects_held", "objects_held"), ("positions", "positions"))
+SUMMARY_COLUMNS = ["split", "method", "k", "scenes", "seeds"] + [
+    f"{c}_{x}" for _, c in MEASURES for x in ("mean", "lo", "hi")] + ["held_total",
+                                                                      "held_unseen_total"]
 
 
 def say(msg: str) -> None:
@@ -76,14 +102,27 @@ def say(msg: str) -> None:
 
 
 def scene_kinds(scene: str, seed: int) -> list[str]:
+    """The kind of each object, in object index order (a scene file's object: its name)."""
+    from mjxgrasp.sim import objects
     from mjxgrasp.sim.scenes import layout
 
-    return [p.kind for p in layout(scene, seed=seed).placements]
+    return [objects.info(p.kind).kind for p in layout(scene, seed=seed).placements]
+
+
+def unseen(kind: str) -> bool:
+    """Whether the model never trained on `kind`: a held-out kind or one outside the catalog."""
+    from mjxgrasp.sim.objects import CATALOG
+
+    return kind in HELD_OUT_KINDS or kind not in CATALOG
 
 
 def scene_id(scene: str, seed: int) -> str:
-    """'cup' for a fixed scene at seed 0, else '<scene>.s<seed>' (the archives' naming)."""
-    return scene if scene != "clutter" and seed == 0 else f"{scene}.s{seed}"
+    """'cup' for a fixed scene (or a scene file's stem) at seed 0, else '<name>.s<seed>' (the
+    archives' naming)."""
+    from mjxgrasp.sim.scenes import scene_label
+
+    name = scene_label(scene)
+    return name if scene != "clutter" and seed == 0 else f"{name}.s{seed}"
 
 
 def train_seeds(n: int) -> list[int]:
@@ -97,7 +136,13 @@ def train_seeds(n: int) -> list[int]:
 
 
 def split_of(scene: str, seed: int) -> str:
-    return "object" if set(scene_kinds(scene, seed)) & set(HELD_OUT_KINDS) else "scene"
+    """'novel', 'object' or 'scene' (module docstring)."""
+    from mjxgrasp.sim.objects import CATALOG
+
+    kinds = scene_kinds(scene, seed)
+    if not any(k in CATALOG for k in kinds):
+        return "novel"
+    return "object" if any(unseen(k) for k in kinds) else "scene"
 
 
 def digest(prims) -> str:
@@ -115,36 +160,48 @@ def perceive(scene: str, seed: int, full_dir: Path):
 
 
 class Executor:
-    """Runs chosen pool rows of one scene in MuJoCo C (early exit), once each, with a cache."""
+    """Runs chosen pool rows of one scene in MuJoCo C (early exit), once each, with a cache of
+    (code, held, object index) per row (`UNKNOWN` object in caches from before it was kept)."""
+
+    rerun = 0  # cached rows executed again for their object (all executors), and of them
+    changed = 0  # how many gave another code or held (reported in the meta file)
 
     def __init__(self, scene: str, seed: int, pool, cache: Path | None, key: str):
         self.scene, self.seed, self.pool, self.cache, self.key = scene, seed, pool, cache, key
-        self.done: dict[int, tuple[int, bool]] = {}
+        self.done: dict[int, tuple[int, bool, int]] = {}
         self._runner = None
         if cache is not None and cache.exists():
             with np.load(cache) as z:
                 if str(z["digest"]) == key:
-                    for r, c, h in zip(z["rows"], z["code"], z["held"]):
-                        self.done[int(r)] = (int(c), bool(h))
+                    obj = z["obj"] if "obj" in z.files else np.full(z["rows"].size, UNKNOWN)
+                    for r, c, h, o in zip(z["rows"], z["code"], z["held"], obj):
+                        self.done[int(r)] = (int(c), bool(h), int(o))
 
-    def outcomes(self, rows) -> tuple[np.ndarray, np.ndarray]:
+    def outcomes(self, rows, need_object: bool = False):
+        """(code, held, object index) of pool `rows`, executing those not cached (and with
+        `need_object` those cached without their object)."""
         from mjxgrasp import execute
         from mjxgrasp.sim.model import build_model
         from mjxgrasp.types import take
 
         rows = np.asarray(rows, np.int64)
-        todo = np.array(sorted(set(rows.tolist()) - set(self.done)), np.int64)
+        todo = np.array(sorted(r for r in set(rows.tolist()) if r not in self.done or (
+            need_object and self.done[r][2] == UNKNOWN)), np.int64)
         if todo.size:
             if self._runner is None:
                 self._runner = execute.make_runner(build_model(self.scene, seed=self.seed), "c",
                                                    early_exit=True)
             out = execute.evaluate(self._runner, take(self.pool.grasps, todo))
-            for r, c, h in zip(todo, out.code, out.held):
-                self.done[int(r)] = (int(c), bool(h))
+            for r, c, h, o in zip(todo, out.code, out.held, out.object_index):
+                if int(r) in self.done:  # executed again for its object: same physics?
+                    Executor.rerun += 1
+                    Executor.changed += (self.done[int(r)][:2] != (int(c), bool(h)))
+                self.done[int(r)] = (int(c), bool(h), int(o))
             self.save()
         code = np.array([self.done[int(r)][0] for r in rows], np.int64)
         held = np.array([self.done[int(r)][1] for r in rows], bool)
-        return code, held
+        obj = np.array([self.done[int(r)][2] for r in rows], np.int64)
+        return code, held, obj
 
     def save(self):
         if self.cache is None:
@@ -155,7 +212,8 @@ class Executor:
         with atomic_output(self.cache) as tmp, open(tmp, "wb") as f:
             np.savez_compressed(f, digest=np.str_(self.key), rows=rows,
                                 code=np.array([self.done[r][0] for r in rows], np.int8),
-                                held=np.array([self.done[r][1] for r in rows], bool))
+                                held=np.array([self.done[r][1] for r in rows], bool),
+                                obj=np.array([self.done[r][2] for r in rows], np.int8))
 
 
 def collect(seed: int, args, model=None) -> dict:
@@ -197,7 +255,7 @@ def collect(seed: int, args, model=None) -> dict:
         rows = np.concatenate([rows, new])
         rounds = np.concatenate([rounds, np.full(new.size, 2, np.int8)])
     t0 = time.perf_counter()
-    code, held = ex.outcomes(rows)
+    code, held, _ = ex.outcomes(rows)
     say(f"clutter.s{seed}: {prims.n} primitives, {pool.m} hypotheses, {rows.size} executed "
         f"(round {max(done, want)}, {time.perf_counter() - t0:.0f} s), R_g "
         f"{int((code == 0).sum())}, held {int(held.sum())}")
@@ -233,6 +291,19 @@ def t_interval(values) -> tuple[float, float, float]:
     return m, m - half, m + half
 
 
+def diversity(pool, prims, top, held, obj, unseen_obj) -> dict:
+    """What the top rows `top` cover (module docstring): objects aimed at, objects held,
+    position clusters, held grasps of an unseen kind (`unseen_obj`: (K,) bool per object)."""
+    from mjxgrasp.erg import ranking
+
+    aim = np.asarray(prims.object_id)[np.asarray(pool.grasps.pair_i)[top]]
+    held_obj = obj[held & (obj >= 0)]
+    return dict(objects=ranking.distinct_objects(aim),
+                objects_held=ranking.distinct_objects(held_obj),
+                positions=ranking.position_clusters(np.asarray(pool.grasps.position)[top]),
+                held_unseen=int(unseen_obj[held_obj].sum()))
+
+
 def evaluate_scene(scene: str, seed: int, models: list, args) -> list[dict]:
     from mjxgrasp.erg import ranking
 
@@ -240,94 +311,126 @@ def evaluate_scene(scene: str, seed: int, models: list, args) -> list[dict]:
     pool = ranking.make_pool(prims)
     valid = np.asarray(pool.grasps.valid, bool)
     name, split = scene_id(scene, seed), split_of(scene, seed)
+    unseen_obj = np.array([unseen(k) for k in scene_kinds(scene, seed)], bool)
     if full is not None:
-        lookup = lambda rows: (full["code"][rows].astype(int), full["held"][rows])  # noqa: E731
+        lookup = lambda rows: (full["code"][rows].astype(int), full["held"][rows],  # noqa: E731
+                               full["object_index"][rows].astype(int))
         source = "archive"
     else:
         ex = Executor(scene, seed, pool, Path(args.data_dir) / f"{name}.eval.npz", digest(prims))
-        lookup, source = ex.outcomes, "executed"
+        lookup, source = lambda rows: ex.outcomes(rows, need_object=True), "executed"  # noqa: E731
     kmax = max(KS)
     rows = []
     for s, model in enumerate(models):
-        orders = {"learned": ranking.learned_order(model, pool.features, valid),
+        learned = ranking.learned_order(model, pool.features, valid)
+        orders = {"learned": learned, "learned_nms": ranking.nms(pool.grasps, learned, k=kmax),
                   "heuristic": ranking.heuristic_order(pool.level, valid, s),
                   "random": ranking.random_order(valid, s)}
         for method in METHODS:
             top = orders[method][:kmax]
-            code, held = lookup(top)
+            code, held, obj = lookup(top)
             for k in KS:
                 c, h = code[:k], held[:k]
                 rows.append(dict(scene=name, split=split, method=method, k=k, seed=s,
                                  success_rate=round(float((c == 0).mean()), 4) if c.size else "",
                                  held_rate=round(float(h.mean()), 4) if h.size else "",
                                  successes=int((c == 0).sum()), held=int(h.sum()),
+                                 **diversity(pool, prims, top[:k], h, obj[:k], unseen_obj),
                                  pool=int(valid.sum()), source=source))
     best = {m: np.mean([r["held_rate"] for r in rows if r["method"] == m and r["k"] == 5])
             for m in METHODS}
+    obj20 = {m: np.mean([r["objects"] for r in rows if r["method"] == m and r["k"] == 20])
+             for m in ("learned", "learned_nms")}
     say(f"{name} ({split}, {source}): {prims.n} primitives, {int(valid.sum())} hypotheses; "
-        f"held@5 " + ", ".join(f"{m} {v:.2f}" for m, v in best.items()))
+        f"held@5 " + ", ".join(f"{m} {v:.2f}" for m, v in best.items())
+        + "; objects@20 " + ", ".join(f"{m} {v:.1f}" for m, v in obj20.items()))
     return rows
 
 
 def summarise(rows: list[dict]) -> list[dict]:
+    """Per (split, method, k): the mean over the split's scenes of each measure (`MEASURES`),
+    with a 95 % t-interval over seeds, and the held and held_unseen totals; per method pair
+    (`PAIRS`) the same of the paired difference (no totals)."""
     out = []
-    splits = sorted({r["split"] for r in rows}) + ["all"]
+    splits = [x for x in SPLITS if any(r["split"] == x for r in rows)]
+    splits += sorted({r["split"] for r in rows} - set(SPLITS)) + ["all"]
     seeds = sorted({r["seed"] for r in rows})
+    methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
     for split in splits:
         sel = [r for r in rows if split == "all" or r["split"] == split]
         scenes = sorted({r["scene"] for r in sel})
         for k in KS:
             per = {}
-            for method in METHODS:
-                for name in ("success_rate", "held_rate"):
-                    per[(method, name)] = [np.mean([r[name] for r in sel if r["method"] == method
-                                                    and r["k"] == k and r["seed"] == s])
+            for method in methods:
+                mine = [r for r in sel if r["method"] == method and r["k"] == k]
+                for name, _ in MEASURES:
+                    per[(method, name)] = [np.mean([float(r[name]) for r in mine
+                                                    if r["seed"] == s and name in r])
+                                           if any(name in r for r in mine) else np.nan
                                            for s in seeds]
-            for method in (*METHODS, "learned-heuristic", "learned-random"):
+            pairs = [p for p in PAIRS if all(m in methods for m in p.split("-"))]
+            for method in (*methods, *pairs):
                 row = dict(split=split, method=method, k=k, scenes=len(scenes), seeds=len(seeds))
-                for name, col in (("success_rate", "success"), ("held_rate", "held")):
+                for name, col in MEASURES:
                     if "-" in method:
                         a, b = method.split("-")
                         v = np.subtract(per[(a, name)], per[(b, name)])
                     else:
                         v = per[(method, name)]
-                    m, lo, hi = t_interval(v)
-                    row.update({f"{col}_mean": round(m, 4), f"{col}_lo": round(lo, 4),
-                                f"{col}_hi": round(hi, 4)})
+                    m, lo, hi = t_interval(v) if np.all(np.isfinite(v)) else ("", "", "")
+                    row.update({f"{col}_mean": m if m == "" else round(m, 4),
+                                f"{col}_lo": lo if lo == "" else round(lo, 4),
+                                f"{col}_hi": hi if hi == "" else round(hi, 4)})
+                if "-" not in method:
+                    mine = [r for r in sel if r["method"] == method and r["k"] == k]
+                    row["held_total"] = sum(int(r.get("held", 0)) for r in mine)
+                    row["held_unseen_total"] = (sum(int(r["held_unseen"]) for r in mine)
+                                                if all("held_unseen" in r for r in mine) else "")
                 out.append(row)
     return out
 
 
+_SPLIT_TITLES = {"scene": "unseen layouts, trained kinds", "object": "with an unseen kind",
+                 "novel": "novel kinds only", "all": "all test scenes"}
+
+
 def plot(summary: list[dict], path: Path) -> None:
+    """Bars per split (columns): R_g and held rates of the top k, and the distinct objects its
+    grasps aim at, per method, with the t-intervals over seeds."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    splits = [s for s in ("scene", "object", "all") if any(r["split"] == s for r in summary)]
-    fig, axes = plt.subplots(2, len(splits), figsize=(4.2 * len(splits), 6.4), squeeze=False)
-    colors = {"learned": "tab:blue", "heuristic": "tab:orange", "random": "tab:gray"}
+    splits = [s for s in (*SPLITS, "all") if any(r["split"] == s for r in summary)]
+    methods = [m for m in METHODS if any(r["method"] == m for r in summary)]
+    fig, axes = plt.subplots(3, len(splits), figsize=(4.2 * len(splits), 9.0), squeeze=False)
+    colors = {"learned": "tab:blue", "learned_nms": "tab:green", "heuristic": "tab:orange",
+              "random": "tab:gray"}
+    width = 0.8 / len(methods)
+    rows = (("success", "R_g rate of the top k"), ("held", "held rate of the top k"),
+            ("objects", "distinct objects aimed at"))
     for col, split in enumerate(splits):
-        for row, (measure, label) in enumerate((("success", "R_g"), ("held", "held"))):
+        for row, (measure, label) in enumerate(rows):
             ax = axes[row, col]
-            for j, method in enumerate(METHODS):
+            for j, method in enumerate(methods):
                 sel = [r for r in summary if r["split"] == split and r["method"] == method]
-                x = np.arange(len(KS)) + (j - 1) * 0.27
-                m = np.array([r[f"{measure}_mean"] for r in sel])
-                lo = np.array([r[f"{measure}_lo"] for r in sel])
-                hi = np.array([r[f"{measure}_hi"] for r in sel])
-                ax.bar(x, m, 0.27, color=colors[method], label=method,
-                       yerr=np.stack([m - lo, hi - m]), capsize=3)
+                x = np.arange(len(KS)) + (j - (len(methods) - 1) / 2) * width
+                m = np.array([r[f"{measure}_mean"] for r in sel], float)
+                lo = np.array([r[f"{measure}_lo"] for r in sel], float)
+                hi = np.array([r[f"{measure}_hi"] for r in sel], float)
+                ax.bar(x, m, width, color=colors.get(method), label=method,
+                       yerr=np.stack([m - lo, hi - m]), capsize=2)
             ax.set_xticks(np.arange(len(KS)), [f"top {k}" for k in KS])
             n = next(r["scenes"] for r in summary if r["split"] == split)
-            ax.set_title(f"held-out {split}s ({n} scenes): {label}" if split != "all"
-                         else f"all held-out ({n} scenes): {label}", fontsize=9)
-            ax.set_ylim(0, 1)
+            ax.set_title(f"{_SPLIT_TITLES.get(split, split)} ({n} scenes)", fontsize=9)
+            if measure != "objects":
+                ax.set_ylim(0, 1)
             if col == 0:
-                ax.set_ylabel(f"{label} rate of the top k")
-    axes[0, -1].legend(fontsize=8)
+                ax.set_ylabel(label, fontsize=8)
+    axes[0, -1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -336,6 +439,9 @@ def main(argv=None) -> int:
     ap.add_argument("--train-scenes", type=int, default=24)
     ap.add_argument("--test-scenes", type=int, default=12, help="held-out clutter seeds 0..N-1")
     ap.add_argument("--erg-scenes", nargs="*", default=list(ERG_SCENES))
+    ap.add_argument("--novel", nargs="*", default=None, metavar="FILE.yaml",
+                    help="scene files of novel objects (default: examples/novel/*.yaml; none "
+                         "with an empty list), scene seed 0")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--uniform", type=int, default=3000)
     ap.add_argument("--topdown", type=int, default=2000)
@@ -372,7 +478,9 @@ def main(argv=None) -> int:
     if args.ship:
         ranking.save(ranking.DEFAULT_MODEL_PATH, models[0], meta={**train_info, "seed": 0})
         say(f"wrote {ranking.DEFAULT_MODEL_PATH}")
+    novel = sorted(str(p) for p in NOVEL_DIR.glob("*.yaml")) if args.novel is None else args.novel
     tests = [(s, 0) for s in args.erg_scenes] + [("clutter", s) for s in range(args.test_scenes)]
+    tests += [(f, 0) for f in novel]
     rows = []
     for scene, seed in tests:
         rows += evaluate_scene(scene, seed, models, args)
@@ -383,7 +491,11 @@ def main(argv=None) -> int:
     plot(summary, out / "learned_ranking.png")
     meta = {**train_info, "test_scenes": [scene_id(s, d) for s, d in tests], "seeds": args.seeds,
             "ks": list(KS), "uniform": args.uniform, "topdown": args.topdown,
-            "active": args.active, "seconds": round(time.perf_counter() - t_start, 1)}
+            "active": args.active, "nms": {"dist": ranking.NMS_DIST, "angle": ranking.NMS_ANGLE},
+            "cluster_radius": ranking.CLUSTER_RADIUS,
+            "cached_rows_executed_again": Executor.rerun,
+            "of_them_another_outcome": Executor.changed,
+            "seconds": round(time.perf_counter() - t_start, 1)}
     for p in (csv_path, out / "learned_ranking_summary.csv"):
         write_meta(p, meta)
     for r in summary:

@@ -201,32 +201,63 @@ def test_cli_hypotheses_rank_learned(tmp_path, pool):
     assert main(["hypotheses", "--primitives", str(npz), "--top", "3", "--out", str(out)]) == 2
 
 
-def test_learned_ranking_summary_and_plot(tmp_path):
-    """The experiment's summary: means over a split's scenes, intervals over seeds, paired
-    differences; the plot is written."""
+def _experiment():
     import runpy
     from pathlib import Path
 
-    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
-                             / "learned_ranking.py"))
+    return runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
+                              / "learned_ranking.py"))
+
+
+def test_learned_ranking_summary_and_plot(tmp_path):
+    """The experiment's summary: means over a split's scenes, intervals over seeds, paired
+    differences, diversity means and held totals; the plot is written."""
+    mod = _experiment()
     rows = []
-    for scene, split in (("a", "scene"), ("b", "object")):
+    for scene, split in (("a", "scene"), ("b", "object"), ("c", "novel"), ("d", "novel")):
         for seed in range(3):
-            for method, base in (("learned", 0.6), ("heuristic", 0.2), ("random", 0.1)):
+            for method, base in (("learned", 0.6), ("learned_nms", 0.5), ("heuristic", 0.2),
+                                 ("random", 0.1)):
                 for k in mod["KS"]:
                     v = base + 0.1 * seed
                     rows.append(dict(scene=scene, split=split, method=method, k=k, seed=seed,
-                                     success_rate=v, held_rate=v / 2))
+                                     success_rate=v, held_rate=v / 2, held=2,
+                                     objects=1 + (method == "learned_nms"), objects_held=1,
+                                     positions=3, held_unseen=int(split != "scene")))
     summary = mod["summarise"](rows)
     get = {(r["split"], r["method"], r["k"]): r for r in summary}
     r = get[("all", "learned", 5)]
-    assert r["scenes"] == 2 and r["seeds"] == 3
+    assert r["scenes"] == 4 and r["seeds"] == 3
     assert r["success_mean"] == pytest.approx(0.7)
     assert r["success_lo"] < r["success_mean"] < r["success_hi"]
     d = get[("scene", "learned-heuristic", 5)]
     assert d["success_mean"] == pytest.approx(0.4) and d["success_lo"] == pytest.approx(0.4)
+    n = get[("novel", "learned_nms-learned", 20)]
+    assert n["scenes"] == 2 and n["objects_mean"] == pytest.approx(1.0)
+    assert n["success_mean"] == pytest.approx(-0.1)
+    assert get[("novel", "learned", 5)]["held_unseen_total"] == 6  # 2 scenes x 3 seeds
+    assert get[("scene", "learned", 5)]["held_unseen_total"] == 0
+    assert get[("object", "random", 1)]["held_total"] == 6
     mod["plot"](summary, tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_learned_ranking_splits_by_kind():
+    """'novel' only where every object's kind is outside the training catalog; 'object' where
+    a held-out kind is in the scene."""
+    from pathlib import Path
+
+    from mjxgrasp.sim.objects import CATALOG
+
+    mod = _experiment()
+    root = Path(__file__).resolve().parent.parent
+    novel = str(root / "examples" / "novel" / "clutter_0.yaml")
+    assert mod["split_of"](novel, 0) == "novel"
+    assert not set(mod["scene_kinds"](novel, 0)) & set(CATALOG)
+    assert mod["split_of"]("cup", 0) == "scene" and mod["split_of"]("plate", 0) == "object"
+    assert mod["scene_id"](novel, 0) == "clutter_0" and mod["scene_id"](novel, 2) == "clutter_0.s2"
+    tape = next(s for s in range(40) if "tape" in mod["scene_kinds"]("clutter", s))
+    assert mod["split_of"]("clutter", tape) == "object"
 
 
 def _random_poses(n, seed):
