@@ -6,6 +6,8 @@ combinations to test, executes each distinct grasp once in simulation and return
 By default the four grouped combinations of the paper's Table I are executed; `cues=ALL_CUES`
 executes every hypothesis of all eight (the ungrouped set of a scene holds every other set's
 hypotheses, so de-duplicated that is one pass over it: about 1.2 M grasps over the four scenes).
+With `cluster=` (a Dask client) the grasps run in MuJoCo C on its workers
+(`mjxgrasp.cluster`), through the same de-duplication and the same checkpoint.
 
 `table1_rows` and `table2_rows` turn the result into the rows of the paper's tables, in both
 units of SPEC section 4, each rate with its Wilson 95 % interval and the paper's rate beside it:
@@ -59,6 +61,8 @@ class ErgRun:
       seconds: wall time of the execution stage [s].
       executed: number of distinct grasps simulated.
       resumed: how many of them came from a checkpoint (run before `seconds` started).
+      representative: the rule that picked the grouped combinations' pairs
+        (`erg.cues.REPRESENTATIVES`; 'centre' everywhere but the tables of the rule before).
     """
 
     scene: str
@@ -71,13 +75,15 @@ class ErgRun:
     seconds: float = 0.0
     executed: int = 0
     resumed: int = 0
+    representative: str = "centre"
 
 
 def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
               backend: str = "auto", geometry: GeometryConfig | None = None, sim_cfg=None,
               primitives: Primitives3D | None = None, progress: Callable | None = None,
               early_exit: bool = False, checkpoint=None, vision_noise: float | None = None,
-              sample_pairs: int | None = None) -> ErgRun:
+              sample_pairs: int | None = None, cluster=None, chunk: int | None = None,
+              nthread: int | None = None, representative: str = "centre") -> ErgRun:
     """Run the first paper's pipeline on one scene (see module docstring).
 
     Args:
@@ -96,6 +102,14 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
       sample_pairs: execute, of each ungrouped combination with more qualifying pairs, a random
         sample of this many pairs (all 8 hypotheses each; seeded by `seed`): an estimate of its
         rates at a fraction of the cost (Table I's `pairs` / `executed` then count the sample).
+      cluster: a `distributed.Client`: the grasps run in MuJoCo C on its workers, chunk by
+        chunk (`mjxgrasp.cluster.ClusterRunner`; same outcomes, same checkpoint).
+      chunk: grasps per chunk (`execute.make_runner`; on a cluster: per task, default 256).
+      nthread: C threads (of the local runner, default all cores; or of each task on the
+        cluster, default 1).
+      representative: the grouped combinations' rule (`erg.cues.REPRESENTATIVES`).
+    Raises:
+      ValueError: `cluster` with backend 'mjx'.
     """
     import time
 
@@ -104,14 +118,17 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     from mjxgrasp.sim.model import build_model
 
     cfg = geometry or default_config()
-    backend = execute.resolve_backend(backend)
+    backend = "c" if cluster is not None and backend == "auto" else execute.resolve_backend(backend)
+    if cluster is not None and backend == "mjx":
+        raise ValueError("a cluster runs MuJoCo C on its workers, not mjx")
     if primitives is None:
         from mjxgrasp.vision.extract import scene_primitives
 
         kw = {} if vision_noise is None else {"noise": vision_noise}
         primitives, _ = scene_primitives(scene, seed=seed, **kw)
     counts = cue_filters.count_table(primitives, cfg)
-    grasps = {c: cue_filters.generate(primitives, c, cfg) for c in cues}
+    grasps = {c: cue_filters.generate(primitives, c, cfg, representative=representative)
+              for c in cues}
     if sample_pairs is not None:
         from mjxgrasp.types import take
 
@@ -121,8 +138,14 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
             if not c.startswith("gr") and n_pairs > sample_pairs:
                 pick = np.sort(rng.choice(n_pairs, sample_pairs, replace=False))
                 grasps[c] = take(g, (8 * pick[:, None] + np.arange(8)).reshape(-1))
-    runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
-                                 early_exit=early_exit)
+    if cluster is not None:
+        from mjxgrasp.cluster import CHUNK as C_CHUNK, ClusterRunner
+
+        runner = ClusterRunner(cluster, scene, sim_cfg, seed, chunk=chunk or C_CHUNK,
+                               nthread=nthread or 1, early_exit=early_exit)
+    else:
+        runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
+                                     chunk=chunk, nthread=nthread, early_exit=early_exit)
     done, resumed = [0], []
 
     def counted(n, total):
@@ -137,7 +160,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
 
     return ErgRun(scene=scene_label(scene), seed=seed, primitives=primitives, counts=counts,
                   grasps=grasps, outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
-                  executed=done[0], resumed=resumed[0])
+                  executed=done[0], resumed=resumed[0], representative=representative)
 
 
 # -- tables ----------------------------------------------------------------------------------
@@ -221,7 +244,9 @@ def table1_rows(run: ErgRun) -> list[dict]:
         ega_name, ega_pairs = best_ega(g, rg)
         ref = paper.get((run.scene, cues), {})
         p_total, h_total = total.get(cues, (pairs, g.m))
-        row = dict(scene=run.scene, seed=run.seed, cues=cues, backend=run.backend, pairs=pairs,
+        row = dict(scene=run.scene, seed=run.seed, cues=cues,
+                   representative=run.representative if cues.startswith("gr") else "",
+                   backend=run.backend, pairs=pairs,
                    pairs_total=p_total, hypotheses=h_total, executed=n_ex,
                    success_rg=int(rg.sum()),
                    success_held=int(held.sum()), lifted=int((np.asarray(o.lifted) & executed).sum()),
@@ -338,15 +363,22 @@ def none_rows(n: int, pi, pj) -> np.ndarray:
 
 
 def run_from_full(full, geometry: GeometryConfig | None = None,
-                  cues: Sequence[str] = ALL_CUES) -> ErgRun:
-    """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds, without
-    physics: each cue combination's pairs are selected again on the archive's primitives and
-    their hypotheses' outcomes looked up (a grasp's pose does not depend on the thresholds).
+                  cues: Sequence[str] = ALL_CUES, representative: str = "centre") -> ErgRun:
+    """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds or another
+    representative rule (`erg.cues.REPRESENTATIVES`), without physics: each cue combination's
+    pairs are selected again on the archive's primitives and their hypotheses' outcomes looked
+    up (a grasp's pose depends on its pair only, not on the thresholds or on why the pair
+    was chosen).
+
+    Every looked-up hypothesis is checked against the same combination generated directly
+    (`erg.cues.generate`: pair, EGA and pose), and every one with a frame must have been
+    executed in the archive; anything else is a ValueError, never a silent gap.
 
     Args:
       full: a `load_full` dict or the path of an archive.
     Raises:
-      ValueError: the archive's hypotheses are not those the primitives generate.
+      ValueError: the archive's hypotheses are not those the primitives generate, or a
+        selected hypothesis is missing from it.
     """
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.types import take
@@ -366,10 +398,28 @@ def run_from_full(full, geometry: GeometryConfig | None = None,
     ctx = cue_filters.Context(prims, cfg)
     grasps, outs = {}, {}
     for c in cues:
-        sel = ctx.select(cue_filters.parse_cues(c))
+        sel = ctx.select(cue_filters.parse_cues(c), representative)
         rows = none_rows(prims.n, sel.pair_i, sel.pair_j)
         grasps[c], outs[c] = take(none, rows), take(out, rows)
+        _check_found(d["scene"], c, grasps[c], outs[c],
+                     cue_filters.generate(prims, c, cfg, ctx.rel, representative))
     counts = cue_filters.count_table(prims, cfg, ctx.rel)
     return ErgRun(scene=d["scene"], seed=d["seed"], primitives=prims, counts=counts,
-                  grasps=grasps, outcomes=outs, backend=d["backend"], executed=0)
+                  grasps=grasps, outcomes=outs, backend=d["backend"], executed=0,
+                  representative=representative)
 
+
+def _check_found(scene: str, cues: str, found: Grasps, found_out: Outcomes, want: Grasps) -> None:
+    """The hypotheses looked up in an archive are those of `want` and were executed."""
+    same = (found.m == want.m and np.array_equal(found.pair_i, want.pair_i)
+            and np.array_equal(found.pair_j, want.pair_j) and np.array_equal(found.ega, want.ega)
+            and np.allclose(found.position, want.position, rtol=0, atol=1e-6)
+            and np.allclose(found.approach, want.approach, rtol=0, atol=1e-5)
+            and np.allclose(found.normal, want.normal, rtol=0, atol=1e-5))
+    if not same:
+        raise ValueError(f"{scene} {cues}: the hypotheses looked up in the archive are not those "
+                         "the cue filters generate")
+    missing = int((np.asarray(want.valid, bool) & ~np.asarray(found_out.executed, bool)).sum())
+    if missing:
+        raise ValueError(f"{scene} {cues}: {missing} hypotheses with a frame were never executed "
+                         "in the archive")

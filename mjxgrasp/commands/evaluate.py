@@ -33,6 +33,11 @@ each process takes a contiguous block of the rows, runs it on its local devices 
 resumable `R.csv.part<k>of<n>`, and waits at a `jax.distributed` barrier; process 0 then merges
 the blocks, in order, into `R.csv`: the same file as one process writes.
 
+Cluster (`--cluster ADDRESS`, or `--workers N` for a local one). One process sends the chunks
+(`--chunk`, default 256 grasps) to the workers of a Dask scheduler, which run them in MuJoCo C
+(`mjxgrasp.cluster`), and writes them itself into the same resumable file, in order: the same
+file as one process writes; a worker lost mid-chunk only makes its chunk run again elsewhere.
+
 Resumable. Rows go to `R.csv.partial`, appended and flushed (fsync) one chunk at a time, whole
 rows in one write; when every requested row is there the file is renamed to `R.csv`. So a
 file named `R.csv` is always complete for the rows it holds, and `R.csv.partial` is work in
@@ -91,6 +96,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "jax.distributed (environment: JAX_COORDINATOR_ADDRESS, "
                              "JAX_NUM_PROCESSES, JAX_PROCESS_ID): each runs its block of rows "
                              "on its own devices, process 0 merges one result file")
+    parser.add_argument("--join-timeout", type=float, default=60.0, metavar="S",
+                        help="--distributed: seconds to wait for every process to join "
+                             "(default 60); then exit 2 naming the missing ones")
+
+    from mjxgrasp.commands import _cluster
+
+    _cluster.add_arguments(parser)  # --cluster ADDRESS, --workers N: chunks on Dask workers
 
 
 def header() -> list[str]:
@@ -145,6 +157,8 @@ def run(args: argparse.Namespace) -> int:
     at_least("--limit", args.limit, 0)
     at_least("--chunk", args.chunk, 1)
     at_least("--nthread", args.nthread, 1)
+    if not args.join_timeout > 0:
+        raise ValueError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
     input_file("--grasps", args.grasps)
     kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
@@ -157,12 +171,16 @@ def run(args: argparse.Namespace) -> int:
     warn_wide(g, args.grasps)
     rows_out = args.out if imported is None else args.out + ".rows.csv"
     n_req = g.m if args.limit is None else min(args.limit, g.m)
-    if not args.distributed:
-        evaluate_rows(args, sim, g, np.arange(n_req), rows_out)
+    from mjxgrasp.commands import _cluster
+
+    if not args.distributed or _cluster.wanted(args):
+        # --cluster/--workers: the chunks run in MuJoCo C on Dask workers (else runner None)
+        with _cluster.runner(args, cfg) as runner:
+            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner)
         if imported is not None:
             write_dataset(args, sim, imported, rows_out)
         return 0
-    rank, size, client = init_distributed()
+    rank, size, client = init_distributed(args.join_timeout)
     lo, hi = rank * n_req // size, (rank + 1) * n_req // size
     part = f"{rows_out}.part{rank}of{size}"
     evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
@@ -234,12 +252,16 @@ def write_dataset(args, sim, imported, rows_out: str) -> None:
         f"{imported.ega_from}, widths from {imported.width_from})")
 
 
-def init_distributed():
+def init_distributed(timeout: float = 60.0):
     """`jax.distributed.initialize` from the environment: JAX_COORDINATOR_ADDRESS (host:port of
     process 0), JAX_NUM_PROCESSES and JAX_PROCESS_ID where set, else JAX's own cluster
-    detection (SLURM, Open MPI, ...). Returns (process id, process count, the runtime client)."""
+    detection (SLURM, Open MPI, ...). Every process must join within `timeout` seconds, else
+    one line names the missing ones (`mjxgrasp.commands._distributed`). Returns (process id,
+    process count, the runtime client)."""
     import jax
     from jax._src import distributed
+
+    from mjxgrasp.commands import _distributed
 
     kw = {}
     for key, name in (("JAX_NUM_PROCESSES", "num_processes"), ("JAX_PROCESS_ID", "process_id")):
@@ -248,11 +270,23 @@ def init_distributed():
                 kw[name] = int(os.environ[key])
             except ValueError:
                 raise ValueError(f"{key} must be an integer, got {os.environ[key]!r}") from None
+    coordinator = os.environ.get("JAX_COORDINATOR_ADDRESS")
+    if coordinator and len(kw) == 2:
+        n, rank = kw["num_processes"], kw["process_id"]
+        if not 0 <= rank < n:
+            raise ValueError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
+        _distributed.rendezvous(coordinator, n, rank, timeout)
+        what = "jax.distributed.initialize did not return (all processes had joined)"
+    else:
+        what = "not every process joined jax.distributed (which: JAX's cluster detection does not say)"
+    done = _distributed.watchdog(timeout, what)
     try:
-        jax.distributed.initialize(**kw)
+        jax.distributed.initialize(**kw, initialization_timeout=int(timeout) + 30)
     except (RuntimeError, ValueError) as e:
         raise ValueError(f"--distributed: cannot initialise jax.distributed ({e}); set "
                          "JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID") from None
+    finally:
+        done.set()
     return jax.process_index(), jax.process_count(), distributed.global_state.client
 
 
@@ -273,9 +307,9 @@ def merge_parts(out: str, parts: list[str]) -> None:
     say(f"merged {len(parts)} parts -> {out}")
 
 
-def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
-    `out.partial`), the work of one process."""
+    `out.partial`), the work of one process (with `runner`, default: `execute.make_runner`)."""
     import numpy as np
 
     from mjxgrasp import execute
@@ -292,8 +326,9 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
     if todo.size == 0 and not os.path.exists(partial) and os.path.exists(out):
         say(f"{label}{out}: all {n_req} rows already done")
         return 0
-    runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
-                                 early_exit=args.early_exit)
+    if runner is None:
+        runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
+                                     early_exit=args.early_exit)
     backend = execute.backend_name(runner)
 
     # rewrite the finished rows in order (drops torn lines), then append chunk by chunk
@@ -302,7 +337,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
         f.write(",".join(cols) + "\n")
         f.write("".join(done[r] + "\n" for r in sorted(done)))
     os.replace(tmp, partial)
-    warnings0 = WARNINGS.count
+    warnings0, rollouts0 = WARNINGS.count, WARNINGS.rollouts.copy()
+    coded = {"unstable": 0, "overflow": 0}  # this run's rows with those codes
     bar = None
     try:
         if todo.size:
@@ -320,6 +356,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
                     for k in range(stop - start):
                         row = int(todo[start + k])
                         code = "not_run" if o.code[k] == R_NOT_RUN else CODE_NAMES[int(o.code[k])]
+                        if code in coded:
+                            coded[code] += 1
                         obj = sim.object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
                         lines.append(",".join([str(row), *_input_cells(g, row), code,
                                                str(int(bool(o.held[k]))),
@@ -342,13 +380,33 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "") -> int:
         _sort_rows(partial)
     os.replace(partial, out)
     n_warn = WARNINGS.count - warnings0
-    if n_warn:
-        log = (out[:-4] if out.endswith(".csv") else out) + ".log"
-        with open(log, "w") as f:
-            f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
-        say(f"{label}{n_warn} MuJoCo warning(s) (those grasps are coded unstable or overflow) -> {log}")
+    if n_warn or any(coded.values()):
+        line = warning_summary(coded, WARNINGS.rollouts - rollouts0, n_warn)
+        if n_warn:  # MJX codes from its state; only the C engine has messages
+            log = (out[:-4] if out.endswith(".csv") else out) + ".log"
+            with open(log, "w") as f:
+                f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
+            line += f" -> {log}"
+        say(label + line)
     say(f"{label}wrote {out}: {n_req} rows ({todo.size} simulated, {backend})")
     return 0
+
+
+def warning_summary(coded: dict, rollouts, n_messages: int) -> str:
+    """One line on the grasps whose simulation went wrong in a run: the rows coded unstable /
+    overflow (as in the CSV; C: from MuJoCo's warnings, MJX: a NaN state or full contact
+    slots), the MuJoCo warning types that change no code (counted per grasp rollout), and the
+    number of MuJoCo's messages (written to the log)."""
+    from mjxgrasp.sim.backend_c import _OVERFLOW_WARNINGS, _UNSTABLE_WARNINGS
+
+    coding = {w.name for w in (*_OVERFLOW_WARNINGS, *_UNSTABLE_WARNINGS)}
+    other = {k: v for k, v in sorted(rollouts.items()) if k not in coding and v}
+    text = (f"{coded['unstable']} grasp(s) coded unstable (the simulation diverged), "
+            f"{coded['overflow']} overflow (contacts lost)")
+    if other:
+        text += ("; MuJoCo warnings that change no code: "
+                 + ", ".join(f"{k.removeprefix('mjWARN_')} in {v} grasp(s)" for k, v in other.items()))
+    return text + f"; {n_messages} MuJoCo warning message(s)"
 
 
 def warn_other_scene(sim, g, path: str, scene: str, margin: float = 0.15) -> None:
