@@ -82,6 +82,11 @@ ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
 HELD_OUT_KINDS = ("plate", "tape")
 TRAIN_SEED0 = 1000
 FEATURES_VERSION = 2  # bump when `ranking.features` changes: cached features are remade
+# The grouped rows of round 1 were picked under the cue filters' representative rule of the
+# time the shipped model was trained ('cue_score', `erg.cues`); kept for the training data so
+# that the model stays the shipped one. The evaluation's heuristic uses today's rule.
+TRAIN_REPRESENTATIVE = "cue_score"
+VERIFY_ROWS = 32  # cached rows executed again when a cache's primitives digest differs
 KS = (1, 5, 20)
 METHODS = ("learned", "learned_nms", "heuristic", "random")
 PAIRS = ("learned-heuristic", "learned-random", "learned_nms-learned")
@@ -165,17 +170,55 @@ class Executor:
 
     rerun = 0  # cached rows executed again for their object (all executors), and of them
     changed = 0  # how many gave another code or held (reported in the meta file)
+    verified = 0  # caches of another primitives digest kept after `_verify`, and dropped
+    dropped = 0
 
     def __init__(self, scene: str, seed: int, pool, cache: Path | None, key: str):
         self.scene, self.seed, self.pool, self.cache, self.key = scene, seed, pool, cache, key
         self.done: dict[int, tuple[int, bool, int]] = {}
         self._runner = None
+        self._unverified = False
         if cache is not None and cache.exists():
             with np.load(cache) as z:
-                if str(z["digest"]) == key:
-                    obj = z["obj"] if "obj" in z.files else np.full(z["rows"].size, UNKNOWN)
-                    for r, c, h, o in zip(z["rows"], z["code"], z["held"], obj):
-                        self.done[int(r)] = (int(c), bool(h), int(o))
+                obj = z["obj"] if "obj" in z.files else np.full(z["rows"].size, UNKNOWN)
+                for r, c, h, o in zip(z["rows"], z["code"], z["held"], obj):
+                    self.done[int(r)] = (int(c), bool(h), int(o))
+                self._unverified = str(z["digest"]) != key
+
+    def check(self) -> None:
+        """Verify a cache of another primitives digest now (`_verify`), once."""
+        if self._unverified:
+            self._verify()
+
+    def _verify(self) -> None:
+        """A cache whose primitives digest differs (the vision stage's float64 positions move
+        by ~1e-10 m from one machine or library build to another, and the digest hashes their
+        bits): `VERIFY_ROWS` of its rows (seeded) are executed again; all the same, and the
+        cache is kept (and saved under today's digest), else it is dropped. Counted in
+        `Executor.verified` / `Executor.dropped`."""
+        from mjxgrasp import execute
+        from mjxgrasp.sim.model import build_model
+        from mjxgrasp.types import take
+
+        self._unverified = False
+        if not self.done:
+            return
+        rows = np.array(sorted(self.done), np.int64)
+        pick = np.sort(np.random.default_rng(0).choice(rows, min(VERIFY_ROWS, rows.size),
+                                                       replace=False))
+        self._runner = self._runner or execute.make_runner(
+            build_model(self.scene, seed=self.seed), "c", early_exit=True)
+        out = execute.evaluate(self._runner, take(self.pool.grasps, pick))
+        same = all(self.done[int(r)][:2] == (int(c), bool(h))
+                   for r, c, h in zip(pick, out.code, out.held))
+        say(f"{self.cache.name}: primitives digest differs; {pick.size} cached rows executed "
+            f"again: {'the same, cache kept' if same else 'DIFFERENT, cache dropped'}")
+        if same:
+            Executor.verified += 1
+            self.save()
+        else:
+            Executor.dropped += 1
+            self.done = {}
 
     def outcomes(self, rows, need_object: bool = False):
         """(code, held, object index) of pool `rows`, executing those not cached (and with
@@ -185,6 +228,7 @@ class Executor:
         from mjxgrasp.types import take
 
         rows = np.asarray(rows, np.int64)
+        self.check()
         todo = np.array(sorted(r for r in set(rows.tolist()) if r not in self.done or (
             need_object and self.done[r][2] == UNKNOWN)), np.int64)
         if todo.size:
@@ -231,13 +275,18 @@ def collect(seed: int, args, model=None) -> dict:
             have = {k: z[k] for k in z.files}
     done = int(have.get("rounds", 0))
     want = 2 if model is not None and args.active > 0 else 1
-    if done >= want and int(have.get("features_version", 0)) == FEATURES_VERSION:
+    if int(have.get("features_version", 0)) != FEATURES_VERSION:
+        have, done = {}, 0
+    if done >= want:
         return have
+    if want == 2 and int(have.get("pending", np.zeros(0)).size) == args.active:
+        return _second_round(path, have, model)
     prims, _ = perceive("clutter", seed, Path(args.full_dir))
-    pool = ranking.make_pool(prims)
+    pool = ranking.make_pool(prims, representative=TRAIN_REPRESENTATIVE)
     valid = np.asarray(pool.grasps.valid, bool)
     ex = Executor("clutter", seed, pool, Path(args.data_dir) / f"clutter.s{seed}.exec.npz",
                   digest(prims))
+    ex.check()
     if done == 0:
         rng = np.random.default_rng([seed, 1])
         ok = np.flatnonzero(valid)
@@ -247,8 +296,12 @@ def collect(seed: int, args, model=None) -> dict:
         rows = np.union1d(grouped, rng.choice(ok, min(args.uniform, ok.size), replace=False))
         rows = np.union1d(rows, rng.choice(top, min(args.topdown, top.size), replace=False))
         rounds = np.ones(rows.size, np.int8)
+        # rows an earlier run executed beyond round 1: its round 2, kept with their features
+        # so that this run's round 2 needs no second pass over the pool (`_second_round`)
+        pending = np.array(sorted(set(ex.done) - set(rows.tolist())), np.int64)
     else:
         rows, rounds = have["rows"], have["round"]
+        pending = np.zeros(0, np.int64)
     if want == 2 and done < 2:
         order = ranking.learned_order(model, pool.features, valid)
         new = order[~np.isin(order, rows)][:args.active]
@@ -263,8 +316,37 @@ def collect(seed: int, args, model=None) -> dict:
                 features=pool.features[rows], rounds=np.int64(max(done, want)),
                 features_version=np.int64(FEATURES_VERSION), digest=np.str_(digest(prims)),
                 n_primitives=np.int64(prims.n))
+    if max(done, want) == 1 and args.active > 0:
+        p_code, p_held, _ = ex.outcomes(pending)
+        data.update(pending=pending, pending_features=pool.features[pending],
+                    pending_code=p_code.astype(np.int8), pending_held=p_held)
     with atomic_output(path) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, **data)
+    return data
+
+
+def _second_round(path: Path, have: dict, model) -> dict:
+    """Round 2 from the rows an earlier run executed beyond round 1 (`pending`, exactly
+    `--active` of them, with their features and outcomes): that run's round 2 were the
+    `--active` best rows of the same model not yet executed, so ordered by that model's score
+    (ties by row, as `ranking.learned_order`) they are the same rows in the same order, and
+    no perception or pool is needed. (A run whose round-1 model differs gives a different
+    seed-0 model than the shipped one: `main` says so.)"""
+    from mjxgrasp.erg import ranking
+    from mjxgrasp.results import atomic_output
+
+    pend, feats = have["pending"], have["pending_features"]
+    order = np.lexsort((pend, -ranking.score(model, feats)))
+    data = {k: v for k, v in have.items() if not k.startswith("pending")}
+    data.update(rows=np.concatenate([have["rows"], pend[order]]),
+                round=np.concatenate([have["round"], np.full(pend.size, 2, np.int8)]),
+                code=np.concatenate([have["code"], have["pending_code"][order]]),
+                held=np.concatenate([have["held"], have["pending_held"][order]]),
+                features=np.concatenate([have["features"], feats[order]]),
+                rounds=np.int64(2))
+    with atomic_output(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **data)
+    say(f"{path.stem}: round 2 from {pend.size} rows executed before")
     return data
 
 
@@ -472,9 +554,16 @@ def main(argv=None) -> int:
     models = [ranking.fit(x, y_rg, y_held, seed=s, weights=w, steps=args.steps)
               for s in range(args.seeds)]
     t_fit = (time.perf_counter() - t0) / max(1, args.seeds)
+    shipped_same = None
+    if ranking.DEFAULT_MODEL_PATH.exists() and not args.ship:
+        ref = ranking.load_default()
+        shipped_same = all(np.array_equal(np.asarray(getattr(ref, k)), np.asarray(
+            getattr(models[0], k), np.float32)) for k in ("w1", "w2", "w3", "b3"))
+        say(f"seed-0 model {'equals' if shipped_same else 'DIFFERS FROM'} the shipped one")
     train_info = {"train_scenes": [scene_id("clutter", s) for s in seeds], "rows": int(x.shape[0]),
                   "rg": int(y_rg.sum()), "held": int(y_held.sum()), "steps": args.steps,
-                  "held_out_kinds": list(HELD_OUT_KINDS), "fit_seconds": round(t_fit, 1)}
+                  "held_out_kinds": list(HELD_OUT_KINDS), "fit_seconds": round(t_fit, 1),
+                  "seed0_equals_shipped": shipped_same}
     if args.ship:
         ranking.save(ranking.DEFAULT_MODEL_PATH, models[0], meta={**train_info, "seed": 0})
         say(f"wrote {ranking.DEFAULT_MODEL_PATH}")
@@ -493,6 +582,9 @@ def main(argv=None) -> int:
             "ks": list(KS), "uniform": args.uniform, "topdown": args.topdown,
             "active": args.active, "nms": {"dist": ranking.NMS_DIST, "angle": ranking.NMS_ANGLE},
             "cluster_radius": ranking.CLUSTER_RADIUS,
+            "caches_of_another_digest_kept": Executor.verified,
+            "caches_of_another_digest_dropped": Executor.dropped,
+            "train_representative": TRAIN_REPRESENTATIVE,
             "cached_rows_executed_again": Executor.rerun,
             "of_them_another_outcome": Executor.changed,
             "seconds": round(time.perf_counter() - t_start, 1)}

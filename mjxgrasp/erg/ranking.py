@@ -161,13 +161,16 @@ def pair_index(i, j, n: int) -> np.ndarray:
 
 
 def make_pool(prims: Primitives3D, cfg: GeometryConfig | None = None, *,
-              approach_dist: float = _APPROACH_DIST, with_features: bool = True) -> Pool:
+              approach_dist: float = _APPROACH_DIST, with_features: bool = True,
+              representative: str = "centre") -> Pool:
     """All hypotheses of `prims` with their features and heuristic levels (module docstring).
 
     `approach_dist` [m]: the pre-grasp distance of the execution protocol (corridor and
     clearance features). `with_features=False` leaves `features` empty, (M, 0): all the
-    heuristic and random orders need. The hypotheses and their features are computed on the
-    device in one program (`_device_pool`), then copied to the host.
+    heuristic and random orders need. `representative`: the grouped cue filters' rule
+    (`erg.cues`), which decides `level` only (no feature depends on it). The hypotheses and
+    their features are computed on the device in one program (`_device_pool`), then copied to
+    the host.
     """
     from mjxgrasp import frames
 
@@ -182,7 +185,7 @@ def make_pool(prims: Primitives3D, cfg: GeometryConfig | None = None, *,
         feats = np.asarray(_features_jit(tables, g, approach_dist))[:m]
     level = np.full(m, len(HEURISTIC_LEVELS), np.int64)
     for k, name in reversed(list(enumerate(HEURISTIC_LEVELS))):
-        sel = ctx.select(cue_mod.parse_cues(name))
+        sel = ctx.select(cue_mod.parse_cues(name), representative)
         if sel.pairs:
             level[_rows_of(sel.pair_i, sel.pair_j, n)] = k
     return Pool(grasps=grasps, features=feats, level=level)
