@@ -358,8 +358,9 @@ def plot(summary: list[dict], path: Path) -> None:
         ax.set_xticks(np.arange(len(names)), names, rotation=40, ha="right", fontsize=7)
         ax.set_ylim(0, 1)
         ax.set_ylabel("held rate")
-    axes[0].set_title("novel objects: held share of the top 5 per scene (3 drops each; Wilson "
-                      "95 %)", fontsize=9)
+    seeds = max(int(r["seeds"]) for r in summary)
+    axes[0].set_title(f"novel objects: held share of the top 5 per scene ({seeds} scene seeds "
+                      "each; Wilson 95 %; ERG: every hypothesis of the set)", fontsize=9)
     axes[1].set_title("groups of scenes (scene bootstrap 95 %)", fontsize=9)
     axes[0].legend(fontsize=7, ncol=4)
     fig.tight_layout()
