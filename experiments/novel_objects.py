@@ -23,12 +23,13 @@ Per (scene, seed): the vision stage (`vision.extract.scene_primitives`) gives th
                model), k = 1, 5 (it gives at most `ivc.grasps.GraspConfig.max_grasps`).
 Per row: grasps tested, R_g and held counts and rates; what the grasps cover (distinct objects
 aimed at: the object of the gripper's primitive; objects held; clusters of grasp centres at
-3 cm, `ranking.position_clusters`); `first_held`, the grasps tried until the first held one
+3 cm, `ranking.position_clusters`; `held_objects`, each held object's name and count);
+`first_held`, the grasps tried until the first held one
 (in rank order; for the unordered ERG sets the random-order expectation (n + 1) / (h + 1),
 n + 1 when none holds, as `experiments/ivc_vs_erg.py`).
 
 Intervals (results/objects/novel_summary.csv, per group and method): the held and R_g rate
-pooled over the group's grasps; for one scene a Wilson 95 % interval over its grasps (its
+pooled over the group's grasps (and the held grasps per object, most first); for one scene a Wilson 95 % interval over its grasps (its
 seeds' grasps counted as independent: optimistic), for a group of scenes a 95 % percentile
 bootstrap over the scenes (a scene's seeds and grasps kept together, 2000 resamples, seeded).
 Groups: each scene; 'single' (the 13 single objects), 'single_far' (those without a mug, the
@@ -68,10 +69,11 @@ RANKED = ("learned", "learned_nms", "heuristic", "random")
 CACHE_VERSION = 1  # bump when a row's meaning changes: cached scenes are remade
 COLUMNS = ["scene", "kind", "objects", "near_training", "seed", "method", "k", "tested",
            "successes", "held", "success_rate", "held_rate", "objects_aimed", "objects_held",
-           "positions", "first_held", "primitives", "pool", "seconds", "note"]
+           "positions", "held_objects", "first_held", "primitives", "pool", "seconds", "note"]
 SUMMARY_COLUMNS = ["group", "method", "k", "scenes", "seeds", "tested", "held", "held_rate",
                    "held_lo", "held_hi", "successes", "success_rate", "success_lo",
-                   "success_hi", "objects_aimed_mean", "positions_mean", "interval"]
+                   "success_hi", "objects_aimed_mean", "positions_mean", "held_objects",
+                   "interval"]
 BOOT = 2000
 
 
@@ -145,15 +147,23 @@ def first_held(held: np.ndarray, ranked: bool) -> float:
     return (n + 1) / (h + 1) if h else float(n + 1)
 
 
-def cover(prims, grasps, rows, held, obj) -> dict:
-    """Distinct objects aimed at (the gripper primitive's label) and held, position clusters."""
+def held_objects(held, obj, names) -> str:
+    """'name:count' of each object held, in object order ('mug_tall:3 blob_0:1')."""
+    o = np.asarray(obj)[np.asarray(held, bool)]
+    return " ".join(f"{names[i]}:{int((o == i).sum())}" for i in sorted(set(o[o >= 0].tolist())))
+
+
+def cover(prims, grasps, rows, held, obj, names) -> dict:
+    """Distinct objects aimed at (the gripper primitive's label) and held, position clusters,
+    and which objects were held how often."""
     from mjxgrasp.erg import ranking
 
     rows = np.asarray(rows, np.int64)
     aim = np.asarray(prims.object_id)[np.asarray(grasps.pair_i)[rows]]
     return dict(objects_aimed=ranking.distinct_objects(aim),
                 objects_held=ranking.distinct_objects(np.asarray(obj)[np.asarray(held, bool)]),
-                positions=ranking.position_clusters(np.asarray(grasps.position)[rows]))
+                positions=ranking.position_clusters(np.asarray(grasps.position)[rows]),
+                held_objects=held_objects(held, obj, names))
 
 
 def _row(base: dict, method: str, k, code, held, extra: dict, ranked: bool) -> dict:
@@ -199,7 +209,8 @@ def run_scene(path: Path, seed: int, model) -> list[dict]:
         for k in KS:
             sel = i[:k]
             rows.append(_row(base, method, k, code[sel], held[sel],
-                             cover(prims, pool.grasps, top[:k], held[sel], obj[sel]), True))
+                             cover(prims, pool.grasps, top[:k], held[sel], obj[sel],
+                                   sim.object_names), True))
     t_rank = time.perf_counter() - t0
     run = pipeline.erg_scene(str(path), seed=seed, cues=pipeline.TABLE1_CUES, backend="c",
                              early_exit=True, primitives=prims)
@@ -208,10 +219,11 @@ def run_scene(path: Path, seed: int, model) -> list[dict]:
         ok = np.asarray(o.executed, bool) & np.asarray(g.valid, bool)
         rows_ok = np.flatnonzero(ok)
         h = np.asarray(o.held, bool)[rows_ok]
-        extra = cover(prims, g, rows_ok, h, np.asarray(o.object_index)[rows_ok])
+        extra = cover(prims, g, rows_ok, h, np.asarray(o.object_index)[rows_ok],
+                      sim.object_names)
         rows.append(_row(base, f"erg_{cues}", "", np.asarray(o.code)[rows_ok], h, extra, False))
     t_erg = time.perf_counter() - t0 - t_rank
-    rows += ivc_rows(path, seed, base, prims, runner)
+    rows += ivc_rows(path, seed, base, runner, sim.object_names)
     t_all = time.perf_counter() - t0
     for r in rows:
         r["seconds"] = round(t_rank if r["method"] in RANKED else
@@ -219,7 +231,7 @@ def run_scene(path: Path, seed: int, model) -> list[dict]:
     return rows
 
 
-def ivc_rows(path: Path, seed: int, base: dict, prims, runner) -> list[dict]:
+def ivc_rows(path: Path, seed: int, base: dict, runner, names) -> list[dict]:
     """IVC's plane grasps of the scene, executed (k = 1, 5); one empty row with the reason
     where its pipeline finds no grasp."""
     from mjxgrasp import execute
@@ -234,7 +246,7 @@ def ivc_rows(path: Path, seed: int, base: dict, prims, runner) -> list[dict]:
     except ValueError as e:
         return [dict(base, method="ivc", k=k, tested=0, successes=0, held=0, success_rate="",
                      held_rate="", first_held="", objects_aimed="", objects_held="",
-                     positions="", note=f"ivc: {e}"[:200]) for k in IVC_KS]
+                     positions="", held_objects="", note=f"ivc: {e}"[:200]) for k in IVC_KS]
     g = take(res.grasps, ok)
     o = execute.evaluate(runner, g)
     code, held, obj = (np.asarray(x) for x in (o.code, o.held, o.object_index))
@@ -245,7 +257,8 @@ def ivc_rows(path: Path, seed: int, base: dict, prims, runner) -> list[dict]:
         from mjxgrasp.erg import ranking
 
         extra = dict(objects_aimed="", objects_held=ranking.distinct_objects(obj[:n][held[:n]]),
-                     positions=ranking.position_clusters(pos))
+                     positions=ranking.position_clusters(pos),
+                     held_objects=held_objects(held[:n], obj[:n], names))
         rows.append(_row(base, "ivc", k, code[:n], held[:n], extra, True))
     return rows
 
@@ -316,8 +329,15 @@ def summarise(rows: list[dict]) -> list[dict]:
                         lo, hi = _bootstrap(per, f"{g}/{method}/{k}/{name}")
                     row[f"{col}_lo"], row[f"{col}_hi"] = round(lo, 4), round(hi, 4)
                 for name in ("objects_aimed", "positions"):
-                    v = [float(r[name]) for r in sel if r[name] != ""]
+                    v = [float(r[name]) for r in sel if r.get(name, "") != ""]
                     row[f"{name}_mean"] = round(float(np.mean(v)), 3) if v else ""
+                count: dict = {}
+                for r in sel:
+                    for item in str(r.get("held_objects", "")).split():
+                        obj, c = item.rsplit(":", 1)
+                        count[obj] = count.get(obj, 0) + int(c)
+                row["held_objects"] = " ".join(f"{o}:{c}" for o, c in sorted(
+                    count.items(), key=lambda oc: (-oc[1], oc[0])))
                 row["interval"] = "wilson" if len(scenes) == 1 else "scene bootstrap"
                 out.append(row)
     return out
