@@ -39,12 +39,15 @@ Writes
   results/objects/novel.csv          one row per (scene, seed, method, k)
   results/objects/novel_summary.csv  per (group, method, k): pooled rates and intervals
   results/objects/novel.png          held rate of the top 5 per scene and method, and the groups
+  results/objects/novel_scenes.png   with --sheet (only): each scene's left view at seed 0 with
+                                     its primitives, and their count per object in the meta
   results/objects/cache/<scene>.s<seed>.json   each (scene, seed)'s rows: a run resumes from
                                      them (remade when a scene file, a mesh, the shipped model
                                      or erg/cues.py changes)
 each CSV with a .meta.json.
 
     nice -n 10 python experiments/novel_objects.py [--seeds 3] [--scenes FILE.yaml ...]
+    python experiments/novel_objects.py --sheet
 """
 
 from __future__ import annotations
@@ -388,15 +391,66 @@ def plot(summary: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def sheet(files: list[Path], path: Path) -> list[dict]:
+    """The left view of every scene at seed 0 with its 3D primitives drawn where they project
+    (`vision.plot.draw_primitives_2d`): does each object look like what it is, and does the
+    vision stage find primitives on it? Returns per scene the primitives on each object."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mjxgrasp.vision.extract import scene_primitives
+    from mjxgrasp.vision.plot import draw_primitives_2d
+
+    cols = 5
+    rows = -(-len(files) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    out = []
+    for ax, f in zip(axes.flat, files):
+        prims, ex = scene_primitives(str(f), 0)
+        names = scene_info(f)["names"]
+        oid = np.asarray(prims.object_id)
+        per = {n: int((oid == i).sum()) for i, n in enumerate(names)}
+        out.append(dict(scene=f.stem, primitives=prims.n, **{"on_objects": per}))
+        h, w = ex["frame"].left.shape[:2]
+        # the cameras look at the middle of the image: crop to the objects' part of it
+        draw_primitives_2d(ax, ex["frame"].left, prims, sides=False,
+                           title=f"{f.stem}: {prims.n} primitives")
+        xy = np.asarray(prims.xy, float)
+        if len(xy):
+            lo, hi = xy.min(0) - 40, xy.max(0) + 40
+            ax.set_xlim(max(0, lo[0]), min(w, hi[0]))
+            ax.set_ylim(min(h, hi[1]), max(0, lo[1]))
+    for ax in axes.flat[len(files):]:
+        ax.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenes", nargs="*", help="scene files (default examples/novel/*.yaml)")
     ap.add_argument("--seeds", type=int, default=3, help="scene seeds 0..N-1 (default 3)")
     ap.add_argument("--out-dir", default=str(OUT_DIR))
+    ap.add_argument("--sheet", action="store_true", help="only draw results/objects/"
+                    "novel_scenes.png: each scene's left view (seed 0) with its primitives")
     args = ap.parse_args(argv)
     if args.seeds < 1:
-        raise SystemExit("--seeds must be >= 1")
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     files = scene_files(args.scenes)
+    if args.sheet:
+        out = Path(args.out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        per = sheet(files, out / "novel_scenes.png")
+        write_meta(out / "novel_scenes.png", {"scenes": [f.stem for f in files], "seed": 0,
+                                              "primitives": per})
+        for r in per:
+            say(f"{r['scene']:>14}: {r['primitives']:4d} primitives, on the objects "
+                + ", ".join(f"{k} {v}" for k, v in r["on_objects"].items()))
+        return 0
     from mjxgrasp.erg import ranking
 
     model = ranking.load_default()
@@ -446,4 +500,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except ValueError as e:  # bad input: one line, before any work
+        print(f"novel_objects.py: error: {e}", file=sys.stderr)
+        sys.exit(2)

@@ -97,7 +97,7 @@ def _report():
     return runpy.run_path(str(ROOT / "experiments" / "novel_objects.py"))
 
 
-def test_report_summary_intervals_and_first_held():
+def test_report_summary_intervals_and_first_held(tmp_path):
     from mjxgrasp.pipeline import wilson
 
     mod = _report()
@@ -123,6 +123,21 @@ def test_report_summary_intervals_and_first_held():
     assert single["scenes"] == 3 and single["held_rate"] == pytest.approx(21 / 45, abs=1e-4)
     assert single["held_lo"] <= single["held_rate"] <= single["held_hi"]
     assert s[("clutter", "learned", 5)]["held"] == 9 and ("kind:mug", "learned", 5) in s
+    summary = mod["summarise"](rows)
+    mod["plot"](summary, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_report_counts_held_objects():
+    mod = _report()
+    held = np.array([True, True, False, True, True])
+    obj = np.array([2, 0, 1, 2, -1])
+    assert mod["held_objects"](held, obj, ["mug", "bowl", "blob"]) == "mug:1 blob:2"
+    rows = [dict(scene="s", kind="clutter", near_training="", seed=sd, method="learned", k=5,
+                 tested=5, held=3, successes=3, objects_aimed=1, positions=1,
+                 held_objects=h) for sd, h in enumerate(["mug:1 blob:2", "blob:1"])]
+    s = {(r["group"], r["method"], r["k"]): r for r in mod["summarise"](rows)}
+    assert s[("clutter", "learned", 5)]["held_objects"] == "blob:3 mug:1"
 
 
 def test_report_refuses_missing_scene_files(tmp_path):
