@@ -27,6 +27,13 @@ Training data (per training scene, cached in `--data-dir/<scene>.s<seed>.npz`):
   round 2  the `--active` best hypotheses not yet executed by a model trained on round 1
            (seed 0): its mistakes at the top of the ranking are what a ranking must learn.
 Sampling on features does not bias P(success | features); each scene weighs the same in the loss.
+The grouped rows of round 1 are picked under the cue filters' representative rule the shipped
+model was trained with (`TRAIN_REPRESENTATIVE` = 'cue_score', `erg.cues`); the evaluation's
+heuristic uses today's default rule. Round 2 needs no second pass over a scene's pool when an
+earlier run executed its rows (`_second_round`). A cache's key is a digest of the primitives'
+float64 positions, which move by ~1e-10 m between builds of the vision stack: a cache of
+another digest is kept only when `VERIFY_ROWS` of its rows, executed again, give the same
+outcomes (`Executor._verify`; the counts are in the meta file).
 
 Evaluation: on each test scene, the valid hypotheses of the whole ungrouped pool are ordered by
 each method, seeds 0..S-1 (`--seeds`):
