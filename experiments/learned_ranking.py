@@ -29,8 +29,7 @@ Training data (per training scene, cached in `--data-dir/<scene>.s<seed>.npz`):
 Sampling on features does not bias P(success | features); each scene weighs the same in the loss.
 The grouped rows of round 1 are picked under the cue filters' representative rule the shipped
 model was trained with (`TRAIN_REPRESENTATIVE` = 'cue_score', `erg.cues`); the evaluation's
-heuristic uses today's default rule. Round 2 needs no second pass over a scene's pool when an
-earlier run executed its rows (`_second_round`). A cache's key is a digest of the primitives'
+heuristic uses today's default rule. A cache's key is a digest of the primitives'
 float64 positions, which move by ~1e-10 m between builds of the vision stack: a cache of
 another digest is kept only when `VERIFY_ROWS` of its rows, executed again, give the same
 outcomes (`Executor._verify`; the counts are in the meta file).
@@ -282,12 +281,8 @@ def collect(seed: int, args, model=None) -> dict:
             have = {k: z[k] for k in z.files}
     done = int(have.get("rounds", 0))
     want = 2 if model is not None and args.active > 0 else 1
-    if int(have.get("features_version", 0)) != FEATURES_VERSION:
-        have, done = {}, 0
-    if done >= want:
+    if done >= want and int(have.get("features_version", 0)) == FEATURES_VERSION:
         return have
-    if want == 2 and int(have.get("pending", np.zeros(0)).size) == args.active:
-        return _second_round(path, have, model)
     prims, _ = perceive("clutter", seed, Path(args.full_dir))
     pool = ranking.make_pool(prims, representative=TRAIN_REPRESENTATIVE)
     valid = np.asarray(pool.grasps.valid, bool)
@@ -303,12 +298,8 @@ def collect(seed: int, args, model=None) -> dict:
         rows = np.union1d(grouped, rng.choice(ok, min(args.uniform, ok.size), replace=False))
         rows = np.union1d(rows, rng.choice(top, min(args.topdown, top.size), replace=False))
         rounds = np.ones(rows.size, np.int8)
-        # rows an earlier run executed beyond round 1: its round 2, kept with their features
-        # so that this run's round 2 needs no second pass over the pool (`_second_round`)
-        pending = np.array(sorted(set(ex.done) - set(rows.tolist())), np.int64)
     else:
         rows, rounds = have["rows"], have["round"]
-        pending = np.zeros(0, np.int64)
     if want == 2 and done < 2:
         order = ranking.learned_order(model, pool.features, valid)
         new = order[~np.isin(order, rows)][:args.active]
@@ -323,37 +314,8 @@ def collect(seed: int, args, model=None) -> dict:
                 features=pool.features[rows], rounds=np.int64(max(done, want)),
                 features_version=np.int64(FEATURES_VERSION), digest=np.str_(digest(prims)),
                 n_primitives=np.int64(prims.n))
-    if max(done, want) == 1 and args.active > 0:
-        p_code, p_held, _ = ex.outcomes(pending)
-        data.update(pending=pending, pending_features=pool.features[pending],
-                    pending_code=p_code.astype(np.int8), pending_held=p_held)
     with atomic_output(path) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, **data)
-    return data
-
-
-def _second_round(path: Path, have: dict, model) -> dict:
-    """Round 2 from the rows an earlier run executed beyond round 1 (`pending`, exactly
-    `--active` of them, with their features and outcomes): that run's round 2 were the
-    `--active` best rows of the same model not yet executed, so ordered by that model's score
-    (ties by row, as `ranking.learned_order`) they are the same rows in the same order, and
-    no perception or pool is needed. (A run whose round-1 model differs gives a different
-    seed-0 model than the shipped one: `main` says so.)"""
-    from mjxgrasp.erg import ranking
-    from mjxgrasp.results import atomic_output
-
-    pend, feats = have["pending"], have["pending_features"]
-    order = np.lexsort((pend, -ranking.score(model, feats)))
-    data = {k: v for k, v in have.items() if not k.startswith("pending")}
-    data.update(rows=np.concatenate([have["rows"], pend[order]]),
-                round=np.concatenate([have["round"], np.full(pend.size, 2, np.int8)]),
-                code=np.concatenate([have["code"], have["pending_code"][order]]),
-                held=np.concatenate([have["held"], have["pending_held"][order]]),
-                features=np.concatenate([have["features"], feats[order]]),
-                rounds=np.int64(2))
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **data)
-    say(f"{path.stem}: round 2 from {pend.size} rows executed before")
     return data
 
 

@@ -342,3 +342,49 @@ def test_diversity_counts_a_hand_computed_case():
     p = _random_poses(40, seed=5).position
     z = linkage(p, method="single")
     assert ranking.position_clusters(p, 0.03) == fcluster(z, 0.03, "distance").max()
+
+
+def test_learned_ranking_cache_of_another_digest_is_verified(tmp_path):
+    """An evaluation cache keyed by another primitives digest is kept only when its rows,
+    executed again, give the same outcomes; an old cache without object indices is executed
+    again for the rows whose object is asked for."""
+    import types
+
+    from conftest import grasps_of, hand_cases
+
+    from mjxgrasp.sim.model import build_model
+
+    mod = _experiment()
+    Executor = mod["Executor"]
+    cases = hand_cases(build_model("cup"))
+    pool = types.SimpleNamespace(grasps=grasps_of(cases))
+    rows = np.arange(pool.grasps.m)
+    path = tmp_path / "cup.eval.npz"
+    first = Executor("cup", 0, pool, path, "a")
+    code, held, obj = first.outcomes(rows)
+    np.testing.assert_array_equal(code, [c[6] for c in cases])
+    assert ((obj >= 0) == np.asarray([c[7] for c in cases])).all()
+    # another digest, the same scene: verified on re-executed rows and kept
+    again = Executor("cup", 0, pool, path, "b")
+    again.check()
+    assert len(again.done) == rows.size and str(np.load(path)["digest"]) == "b"
+    # a cache whose outcomes are not those of the scene is dropped
+    with np.load(path) as z:
+        d = dict(z)
+    d["code"] = (d["code"] + 1) % 3
+    d["digest"] = np.str_("c")
+    np.savez(path, **d)
+    wrong = Executor("cup", 0, pool, path, "d")
+    wrong.check()
+    assert wrong.done == {}
+    # without object indices (an old cache): codes kept, objects executed again on request
+    first.save()
+    with np.load(path) as z:
+        d = {k: z[k] for k in z.files if k != "obj"}
+    np.savez(path, **d)
+    old = Executor("cup", 0, pool, path, "a")
+    assert all(v[2] == mod["UNKNOWN"] for v in old.done.values())
+    before = Executor.rerun
+    _, _, obj2 = old.outcomes(rows, need_object=True)
+    np.testing.assert_array_equal(obj2, obj)
+    assert Executor.rerun - before == rows.size
