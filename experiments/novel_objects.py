@@ -16,24 +16,26 @@ Per (scene, seed): the vision stage (`vision.extract.scene_primitives`) gives th
   random       the top k of the seed's random order (`ranking.random_order`);
   erg_<cues>   every hypothesis of each of the paper's grouped cue combinations (gr, gr+pl,
                gr+col, gr+pl+col: Table I), as `mjxgrasp run --scene FILE` runs them
-               (`pipeline.erg_scene` on the same primitives; `erg.cues` as it is on this
-               branch when the script runs: its grouped representative is being changed);
+               (`pipeline.erg_scene` on the same primitives; `erg.cues` as it is when the
+               script runs: the results were made with main's grouped representative, the
+               'centre' rule);
   ivc          IVC's plane grasps, best first (`ivc.pipeline.ivc_scene`: the second paper on
                the same render, fixating the scene's first object, its current fixation
                model), k = 1, 5 (it gives at most `ivc.grasps.GraspConfig.max_grasps`).
 Per row: grasps tested, R_g and held counts and rates; what the grasps cover (distinct objects
 aimed at: the object of the gripper's primitive; objects held; clusters of grasp centres at
 3 cm, `ranking.position_clusters`; `held_objects`, each held object's name and count);
-`first_held`, the grasps tried until the first held one
-(in rank order; for the unordered ERG sets the random-order expectation (n + 1) / (h + 1),
-n + 1 when none holds, as `experiments/ivc_vs_erg.py`).
+`first_held`, the grasps tried until the first held one (in rank order; for the unordered ERG
+sets the random-order expectation (n + 1) / (h + 1), n + 1 when none holds, as
+`experiments/ivc_vs_erg.py`).
 
 Intervals (results/objects/novel_summary.csv, per group and method): the held and R_g rate
-pooled over the group's grasps (and the held grasps per object, most first); for one scene a Wilson 95 % interval over its grasps (its
-seeds' grasps counted as independent: optimistic), for a group of scenes a 95 % percentile
-bootstrap over the scenes (a scene's seeds and grasps kept together, 2000 resamples, seeded).
-Groups: each scene; 'single' (the 13 single objects), 'single_far' (those without a mug, the
-kind nearest to the training cup), 'mug'; each kind; 'clutter' (the 6 clutter scenes).
+pooled over the group's grasps (and the held grasps per object, most first); for one scene a
+Wilson 95 % interval over its grasps (its seeds' grasps counted as independent: optimistic),
+for a group of scenes a 95 % percentile bootstrap over the scenes (a scene's seeds and grasps
+kept together, 2000 resamples, seeded). Groups: each scene; 'single' (the 13 single objects),
+'single_far' (those but the mugs, the kind nearest the training cup); 'kind:<kind>' for each
+kind; 'clutter' (the 6 clutter scenes).
 
 Writes
   results/objects/novel.csv          one row per (scene, seed, method, k)

@@ -1,4 +1,5 @@
-"""The novel objects (`examples/novel/make_objects.py`) and their report (`experiments/novel_objects.py`)."""
+"""The novel objects (`examples/novel/make_objects.py`) and their report
+(`experiments/novel_objects.py`)."""
 
 import importlib.util
 import runpy

@@ -122,8 +122,9 @@ def torus(major: float, minor: float, n_major: int = 24, n_minor: int = 10):
     faces = []
     for i in range(n_major):
         for j in range(n_minor):
+            nxt = ((i + 1) % n_major) * n_minor
             a, b = i * n_minor + j, i * n_minor + (j + 1) % n_minor
-            c, d = ((i + 1) % n_major) * n_minor + (j + 1) % n_minor, ((i + 1) % n_major) * n_minor + j
+            c, d = nxt + (j + 1) % n_minor, nxt + j
             faces += [(a, b, c), (a, c, d)]
     return _closed(verts, faces)
 

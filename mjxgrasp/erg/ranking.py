@@ -500,11 +500,11 @@ def nms(grasps: Grasps, order, *, dist: float = None, angle: float = None, k: in
     pos = np.asarray(grasps.position, np.float64)
     app = np.asarray(grasps.approach, np.float64)
     nor = np.asarray(grasps.normal, np.float64)
+    sup = []
     if prior is not None and prior.m:
-        sup = [(np.asarray(prior.position, np.float64)[i], np.asarray(prior.approach, np.float64)[i],
-                np.asarray(prior.normal, np.float64)[i]) for i in range(prior.m)]
-    else:
-        sup = []
+        pp, pn, pa = (np.asarray(getattr(prior, f), np.float64)
+                      for f in ("position", "approach", "normal"))
+        sup = [(pp[i], pn[i], pa[i]) for i in range(prior.m)]
     kept: list[int] = []
     limit = order.size if k is None else int(k)
     for s in range(0, order.size, _NMS_CHUNK):
