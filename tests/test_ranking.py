@@ -257,29 +257,193 @@ def test_cli_hypotheses_rank_learned(tmp_path, pool):
     assert main(["hypotheses", "--primitives", str(npz), "--top", "3", "--out", str(out)]) == 2
 
 
-def test_learned_ranking_summary_and_plot(tmp_path):
-    """The experiment's summary: means over a split's scenes, intervals over seeds, paired
-    differences; the plot is written."""
+def _experiment():
     import runpy
     from pathlib import Path
 
-    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
-                             / "learned_ranking.py"))
+    return runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
+                              / "learned_ranking.py"))
+
+
+def test_learned_ranking_summary_and_plot(tmp_path):
+    """The experiment's summary: means over a split's scenes, intervals over seeds, paired
+    differences, diversity means and held totals; the plot is written."""
+    mod = _experiment()
     rows = []
-    for scene, split in (("a", "scene"), ("b", "object")):
+    for scene, split in (("a", "scene"), ("b", "object"), ("c", "novel"), ("d", "novel")):
         for seed in range(3):
-            for method, base in (("learned", 0.6), ("heuristic", 0.2), ("random", 0.1)):
+            for method, base in (("learned", 0.6), ("learned_nms", 0.5), ("heuristic", 0.2),
+                                 ("random", 0.1)):
                 for k in mod["KS"]:
                     v = base + 0.1 * seed
                     rows.append(dict(scene=scene, split=split, method=method, k=k, seed=seed,
-                                     success_rate=v, held_rate=v / 2))
+                                     success_rate=v, held_rate=v / 2, held=2,
+                                     objects=1 + (method == "learned_nms"), objects_held=1,
+                                     positions=3, held_unseen=int(split != "scene")))
     summary = mod["summarise"](rows)
     get = {(r["split"], r["method"], r["k"]): r for r in summary}
     r = get[("all", "learned", 5)]
-    assert r["scenes"] == 2 and r["seeds"] == 3
+    assert r["scenes"] == 4 and r["seeds"] == 3
     assert r["success_mean"] == pytest.approx(0.7)
     assert r["success_lo"] < r["success_mean"] < r["success_hi"]
     d = get[("scene", "learned-heuristic", 5)]
     assert d["success_mean"] == pytest.approx(0.4) and d["success_lo"] == pytest.approx(0.4)
+    n = get[("novel", "learned_nms-learned", 20)]
+    assert n["scenes"] == 2 and n["objects_mean"] == pytest.approx(1.0)
+    assert n["success_mean"] == pytest.approx(-0.1)
+    assert get[("novel", "learned", 5)]["held_unseen_total"] == 6  # 2 scenes x 3 seeds
+    assert get[("scene", "learned", 5)]["held_unseen_total"] == 0
+    assert get[("object", "random", 1)]["held_total"] == 6
     mod["plot"](summary, tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_learned_ranking_splits_by_kind():
+    """'novel' only where every object's kind is outside the training catalog; 'object' where
+    a held-out kind is in the scene."""
+    from pathlib import Path
+
+    from mjxgrasp.sim.objects import CATALOG
+
+    mod = _experiment()
+    root = Path(__file__).resolve().parent.parent
+    novel = str(root / "examples" / "novel" / "clutter_0.yaml")
+    assert mod["split_of"](novel, 0) == "novel"
+    assert not set(mod["scene_kinds"](novel, 0)) & set(CATALOG)
+    assert mod["split_of"]("cup", 0) == "scene" and mod["split_of"]("plate", 0) == "object"
+    assert mod["scene_id"](novel, 0) == "clutter_0" and mod["scene_id"](novel, 2) == "clutter_0.s2"
+    tape = next(s for s in range(40) if "tape" in mod["scene_kinds"]("clutter", s))
+    assert mod["split_of"]("clutter", tape) == "object"
+
+
+def _random_poses(n, seed):
+    rng = np.random.default_rng(seed)
+    unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
+    # a few clumps, as a ranking's top has: many near copies and some far ones
+    centres = rng.uniform(-0.1, 0.1, (6, 3))
+    pos = centres[rng.integers(0, 6, n)] + rng.normal(0, 0.02, (n, 3))
+    base = unit(rng.normal(size=(6, 3)))
+    app = unit(base[rng.integers(0, 6, n)] + rng.normal(0, 0.4, (n, 3)))
+    nor = unit(rng.normal(size=(n, 3)))
+    z = np.zeros(n)
+    from mjxgrasp.types import Grasps
+
+    return Grasps(pair_i=z.astype(int), pair_j=z.astype(int), ega=np.ones(n, int), position=pos,
+                  rpy=np.zeros((n, 3)), delta=z, approach=app, normal=nor,
+                  valid=np.ones(n, bool))
+
+
+def _near64(g, i, j, dist, angle):
+    """float64 scalar reference of `ranking.pose_near` for the pair (i, j)."""
+    p, n, a = (np.asarray(x, np.float64) for x in (g.position, g.approach, g.normal))
+    c = np.cos(np.radians(angle))
+    return (np.sqrt(((p[i] - p[j]) ** 2).sum()) < dist and float(n[i] @ n[j]) > c
+            and abs(float(a[i] @ a[j])) > c)
+
+
+@pytest.mark.parametrize("chunk", [ranking._NMS_CHUNK, 7])
+def test_nms_against_a_brute_force_reference(chunk, monkeypatch):
+    monkeypatch.setattr(ranking, "_NMS_CHUNK", chunk)
+    g = _random_poses(600, seed=3)
+    order = np.random.default_rng(4).permutation(g.m)
+    dist, angle = 0.03, 45.0
+    kept = ranking.nms(g, order, dist=dist, angle=angle)
+    # reference: greedy in order, a row survives when no kept row is near it
+    ref = []
+    for r in order:
+        if not any(_near64(g, r, q, dist, angle) for q in ref):
+            ref.append(int(r))
+    np.testing.assert_array_equal(kept, ref)
+    assert 20 < kept.size < g.m - 100  # the case suppresses a lot and keeps a lot
+    rank = np.empty(g.m, int)
+    rank[order] = np.arange(g.m)
+    ks = set(kept.tolist())
+    for a in kept:  # no two kept ones near each other
+        assert not any(_near64(g, a, b, dist, angle) for b in kept if b != a)
+    for r in set(range(g.m)) - ks:  # every suppressed one has a better kept one near it
+        assert any(_near64(g, r, q, dist, angle) and rank[q] < rank[r] for q in kept)
+    # k: the first k of the same walk; prior poses suppress but are never returned
+    np.testing.assert_array_equal(ranking.nms(g, order, dist=dist, angle=angle, k=5), ref[:5])
+    prior = take(g, [ref[0]])
+    with_prior = ranking.nms(g, order, dist=dist, angle=angle, prior=prior)
+    assert ref[0] not in with_prior.tolist()
+    assert not any(_near64(g, ref[0], q, dist, angle) for q in with_prior)
+
+
+def test_nms_treats_the_finger_swap_as_the_same_grasp():
+    from mjxgrasp.frames import make_grasps
+
+    g = make_grasps([[0, 0, 0.1], [0.01, 0, 0.1], [0.01, 0, 0.1], [0.05, 0, 0.1]],
+                    [[0, 0, -1.0]] * 4, [[0, 1.0, 0], [0, -1.0, 0], [1.0, 0, 0], [0, 1.0, 0]],
+                    [1, 2, 1, 1], [0.04] * 4)
+    # row 1: the same jaw turned 180 deg (and another EGA), suppressed; row 2 turned 90 deg
+    # about the approach, kept; row 3 5 cm away, kept
+    np.testing.assert_array_equal(ranking.nms(g, np.arange(4)), [0, 2, 3])
+
+
+def test_diversity_counts_a_hand_computed_case():
+    # centres 2 cm apart chain into one cluster (single linkage at 3 cm); 0.10 and 0.20 alone
+    x = np.array([0.0, 0.02, 0.04, 0.10, 0.20])
+    pos = np.column_stack([x, np.zeros(5), np.full(5, 0.05)])
+    assert ranking.position_clusters(pos, 0.03) == 3
+    assert ranking.position_clusters(pos, 0.015) == 5
+    assert ranking.position_clusters(pos[:0]) == 0
+    assert ranking.distinct_objects([0, 0, 2, -1, 2, 5]) == 3
+    assert ranking.distinct_objects([-1, -1]) == 0
+    # against SciPy's single linkage on random centres (no distance near the cut)
+    from scipy.cluster.hierarchy import fcluster, linkage
+
+    p = _random_poses(40, seed=5).position
+    z = linkage(p, method="single")
+    assert ranking.position_clusters(p, 0.03) == fcluster(z, 0.03, "distance").max()
+
+
+def test_learned_ranking_cache_of_another_digest_is_verified(tmp_path):
+    """An evaluation cache keyed by another primitives digest is kept only when its rows,
+    executed again, give the same outcomes; an old cache without object indices is executed
+    again for the rows whose object is asked for."""
+    import types
+
+    from conftest import grasps_of, hand_cases
+
+    from mjxgrasp.sim.model import build_model
+
+    mod = _experiment()
+    Executor = mod["Executor"]
+    cases = hand_cases(build_model("cup"))
+    pool = types.SimpleNamespace(grasps=grasps_of(cases))
+    rows = np.arange(pool.grasps.m)
+    path = tmp_path / "cup.eval.npz"
+    first = Executor("cup", 0, pool, path, "a")
+    code, held, obj = first.outcomes(rows)
+    np.testing.assert_array_equal(code, [c[6] for c in cases])
+    # the C early exit stops R_fe and the closing failures where they are decided: those lift
+    # nothing (only held grasps' objects enter the diversity columns)
+    from mjxgrasp.types import R_FC, R_FE, R_FH, R_FL, R_FT
+
+    stopped = np.isin(code, (R_FE, R_FL, R_FT, R_FH, R_FC))
+    assert ((obj >= 0) == (np.asarray([c[7] for c in cases]) & ~stopped)).all()
+    # another digest, the same scene: verified on re-executed rows and kept
+    again = Executor("cup", 0, pool, path, "b")
+    again.check()
+    assert len(again.done) == rows.size and str(np.load(path)["digest"]) == "b"
+    # a cache whose outcomes are not those of the scene is dropped
+    with np.load(path) as z:
+        d = dict(z)
+    d["code"] = (d["code"] + 1) % 3
+    d["digest"] = np.str_("c")
+    np.savez(path, **d)
+    wrong = Executor("cup", 0, pool, path, "d")
+    wrong.check()
+    assert wrong.done == {}
+    # without object indices (an old cache): codes kept, objects executed again on request
+    first.save()
+    with np.load(path) as z:
+        d = {k: z[k] for k in z.files if k != "obj"}
+    np.savez(path, **d)
+    old = Executor("cup", 0, pool, path, "a")
+    assert all(v[2] == mod["UNKNOWN"] for v in old.done.values())
+    before = Executor.rerun
+    _, _, obj2 = old.outcomes(rows, need_object=True)
+    np.testing.assert_array_equal(obj2, obj)
+    assert Executor.rerun - before == rows.size
