@@ -281,6 +281,17 @@ def plot(rows: list[dict], steps: list[dict], budget: int, path: Path) -> None:
     plt.close(fig)
 
 
+def drop_methods(paths, methods: set) -> None:
+    """Remove every row of `methods` from the CSV files `paths` (each rewritten atomically)."""
+    for p in paths:
+        if p.exists():
+            rows = read(p)
+            cols = list(rows[0]) if rows else None
+            if cols:
+                write_csv(p, [r for r in rows if r["method"] not in methods], cols)
+    say(f"dropped the finished episodes of {', '.join(sorted(methods))}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--erg-scenes", nargs="*", default=list(ERG_SCENES))
@@ -301,6 +312,9 @@ def main(argv=None) -> int:
                          "allocate memory', seen after ~150 episodes)")
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
+    ap.add_argument("--rerun", nargs="+", default=[], choices=ALL_METHODS, metavar="METHOD",
+                    help="drop the finished episodes of these methods (rows and steps) and run "
+                         "them again, e.g. after a change that alters their order")
     args = ap.parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -308,6 +322,9 @@ def main(argv=None) -> int:
     if args.fresh:
         for p in (csv_path, steps_path):
             p.unlink(missing_ok=True)
+    if args.rerun:
+        drop_methods((csv_path, steps_path), set(args.rerun))
+        args.methods = list(dict.fromkeys([*args.methods, *args.rerun]))
     done = done_keys(csv_path)
     scenes = [(s, 0) for s in args.erg_scenes] + [("clutter", s) for s in
                                                    range(args.clutter_start,
