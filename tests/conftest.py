@@ -94,3 +94,20 @@ def cli_fails(capsys, argv, *fragments) -> str:
     for f in fragments:
         assert f.lower() in err.lower(), err
     return err
+
+
+def textured_table(spec):
+    """`spec` with a wood-grain texture on its table plane (a table whose texture makes edges,
+    which segmentation and the table fit must not take for an object). Returns `spec`."""
+    import mujoco
+
+    spec.add_texture(name="grain", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT, mark=mujoco.mjtMark.mjMARK_RANDOM,
+                     random=0.3, rgb1=[0.6, 0.45, 0.3], rgb2=[0.6, 0.45, 0.3],
+                     markrgb=[0.35, 0.25, 0.15], width=512, height=512)
+    mat = spec.add_material(name="table_mat", texrepeat=[4, 4])
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grain"
+    for g in spec.geoms:
+        if g.name == "table":
+            g.material, g.rgba = "table_mat", [1, 1, 1, 1]
+    return spec

@@ -10,6 +10,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import textured_table
 
 from mjxgrasp.ivc import attention as att
 from mjxgrasp.ivc import pipeline
@@ -33,17 +34,6 @@ def _frame(spec, run_seed=0):
     return pipeline.noisy_frame(frame, 2.0, 0, run_seed), rig
 
 
-def _textured_table(spec):
-    spec.add_texture(name="grain", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                     builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT, mark=mujoco.mjtMark.mjMARK_RANDOM,
-                     random=0.3, rgb1=[0.6, 0.45, 0.3], rgb2=[0.6, 0.45, 0.3],
-                     markrgb=[0.35, 0.25, 0.15], width=512, height=512)
-    mat = spec.add_material(name="table_mat", texrepeat=[4, 4])
-    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grain"
-    for g in spec.geoms:
-        if g.name == "table":
-            g.material, g.rgba = "table_mat", [1, 1, 1, 1]
-    return spec
 
 
 def _decal(spec, xy, half=(0.06, 0.045), rgba=(0.05, 0.05, 0.3, 1.0)):
@@ -113,7 +103,7 @@ def test_the_table_is_measured_and_the_fixation_is_on_an_object(frames, name):
 
 
 def test_a_flat_salient_patch_on_a_textured_table_never_stands_above_it():
-    spec = _decal(_textured_table(build_scene("tape")), (-0.16, 0.02))
+    spec = _decal(textured_table(build_scene("tape")), (-0.16, 0.02))
     frame, rig = _frame(spec)
     seg = segment(frame.left, frame.right, rig, up=UP)
     assert abs(_table_height(seg, rig)) < MAX_TABLE_ERR

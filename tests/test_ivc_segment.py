@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import textured_table
 
 from mjxgrasp.ivc.segment import Segmentation, SegmentParams, _sweep, fit_plane, segment
 
@@ -23,15 +24,7 @@ def _render(name: str, textured: bool = False):
 
     spec = build_scene(name)
     if textured:
-        spec.add_texture(name="grain", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                         builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT, mark=mujoco.mjtMark.mjMARK_RANDOM,
-                         random=0.3, rgb1=[0.6, 0.45, 0.3], rgb2=[0.6, 0.45, 0.3],
-                         markrgb=[0.35, 0.25, 0.15], width=512, height=512)
-        mat = spec.add_material(name="table_mat", texrepeat=[4, 4])
-        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grain"
-        for g in spec.geoms:
-            if g.name == "table":
-                g.material, g.rgba = "table_mat", [1, 1, 1, 1]
+        textured_table(spec)
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

@@ -334,19 +334,7 @@ def _procedural_body(spec: mujoco.MjSpec, obj: TrainingObject) -> None:
 def _print(spec: mujoco.MjSpec, body, obj: TrainingObject, main_rgba) -> None:
     """Dress the geoms of the main colour in the object's printed texture (a cube texture:
     MuJoCo maps it by direction in the geom frame, so meshes need no texture coordinates)."""
-    img = print_texture(obj.texture)
-    name = f"print_{obj.name}"
-    tex = spec.add_texture()
-    tex.name = name
-    tex.type = mujoco.mjtTexture.mjTEXTURE_CUBE
-    tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_NONE
-    tex.width, tex.height = img.shape[1], img.shape[0]
-    tex.nchannel = 3
-    tex.data = img.tobytes()
-    mat = spec.add_material()
-    mat.name = name
-    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
-    mat.specular = 0.3
+    name = objects.add_cube_material(spec, f"print_{obj.name}", print_texture(obj.texture))
     for g in body.geoms:
         if np.allclose(g.rgba, main_rgba):
             g.material, g.rgba = name, [1.0, 1.0, 1.0, 1.0]

@@ -312,18 +312,25 @@ def ensure_materials(spec: mujoco.MjSpec) -> None:
     renders as one flat colour)."""
     if any(m.name == "tea_tin" for m in spec.materials):
         return
-    img = tea_tin_texture()
+    add_cube_material(spec, "tea_tin", tea_tin_texture())
+
+
+def add_cube_material(spec: mujoco.MjSpec, name: str, img: np.ndarray) -> str:
+    """A cube texture made of the faces `img` (6 px, px, 3) uint8 and a material `name` that
+    shows it (mapped by direction in the geom frame: meshes need no texture coordinates).
+    Returns the material's name."""
     tex = spec.add_texture()
-    tex.name = "tea_tin"
+    tex.name = name
     tex.type = mujoco.mjtTexture.mjTEXTURE_CUBE
     tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_NONE
     tex.width, tex.height = img.shape[1], img.shape[0]
     tex.nchannel = 3
     tex.data = img.tobytes()
     mat = spec.add_material()
-    mat.name = "tea_tin"
-    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "tea_tin"
+    mat.name = name
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
     mat.specular = 0.3
+    return name
 
 
 # ---------------------------------------------------------------- the objects
