@@ -59,7 +59,8 @@ def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("import")
     h, r = d / "H.csv", d / "R.csv"
     io.save_grasps_csv(h, g, scene="cup", seed=0)
-    assert cli.main(_evaluate("--grasps", h, "--out", r)) == 0
+    # like with like: a dataset runs without the early exit (its lifted quality is measured)
+    assert cli.main(_evaluate("--grasps", h, "--out", r, "--no-early-exit")) == 0
     assert cli.main(["export", "--grasps", str(h), "--scene", "cup", "--out", str(d / "G.npz")]) == 0
     assert cli.main(["export", "--grasps", str(h), "--results", str(r), "--scene", "cup",
                      "--out", str(d / "GR.npz")]) == 0

@@ -26,10 +26,13 @@ index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unst
 valid == 0), `held` (0/1: R_g and the object lifted and still held after the hold), `lifted` (0/1:
 an object ended lifted in the gripper, whatever the code), `opening` [m], `rise` [m, height the
 lifted object gained; both written exactly], `object` (the object that rose with the gripper,
-empty if none) and `steps` (protocol steps simulated; fewer for the R_fe grasps the early exit
-stopped: on by default in C, `--no-early-exit` runs every grasp through, and then an R_fe
-grasp that still lifts the object is `lifted`). The row format of every result file
-(`mjxgrasp.execute.row_header`).
+empty if none) and `steps` (protocol steps simulated; fewer for the failures the early exit
+stopped where their code was decided: R_fe at the first contact, the closing failures R_fl,
+R_ft, R_fh, R_fc at the dwell; on by default in C for a CSV, `--no-early-exit` runs every
+grasp through, and then a failure that still lifts the object is `lifted`). The row format
+of every result file (`mjxgrasp.execute.row_header`). A dataset (`--grasps G.npz|.h5`) is run
+without the early exit unless `--early-exit` is given, since its `lifted` quality is written
+for every grasp; with it, the stopped failures' `lifted` is False (not measured).
 
 Distributed (`--distributed`). Started once per process (host) with the same arguments,
 each process takes a contiguous block of the rows, runs it on its local devices into its own
@@ -90,10 +93,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
     parser.add_argument("--early-exit", action=argparse.BooleanOptionalAction, default=None,
-                        help="stop grasps decided by an early contact (R_fe; they lift "
-                             "nothing, no code changes): C at the first contact (about 2.5x "
-                             "faster on ungrouped hypotheses), MJX (one device) at the end of "
-                             "the settle phase; default: the engine's (C on, MJX off)")
+                        help="stop the failures where their code is decided (they lift "
+                             "nothing, no code changes): C at the first contact (R_fe) or the "
+                             "dwell (closing failures), MJX (one device) R_fe at the end of "
+                             "the settle phase; default: the engine's (C on, MJX off) for a "
+                             "CSV, off for a dataset (its lifted quality is written)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -135,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
     kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     g, imported = load_grasps(args, kind)  # ValueError on NaN, bad frames, bad columns
+    if imported is not None and args.early_exit is None:
+        args.early_exit = False  # a dataset's lifted quality is measured for every grasp
     made_for = io.read_scene(args.grasps) if imported is None else imported.made_for
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
