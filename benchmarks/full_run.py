@@ -71,7 +71,7 @@ def hypotheses(scene: str, seed: int = 0):
     """(grasps, archive) of a scene: every hypothesis, regenerated from the archive's
     primitives and checked against it."""
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import load_full
+    from mjxgrasp.erg.pipeline import load_full
 
     path = ROOT / "results" / "erg" / "full" / f"{scene}.s{seed}.npz"
     if not path.is_file():

@@ -53,7 +53,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp import config, execute, pipeline
+from mjxgrasp import config, execute
+from mjxgrasp.erg import pipeline
 from mjxgrasp.results import atomic_output, devices, write_csv, write_meta
 from mjxgrasp.sim import engines
 

@@ -65,7 +65,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "results" / "ivc" / "vs_erg.csv"))
     args = ap.parse_args(argv)
 
-    from mjxgrasp import execute, pipeline as erg
+    from mjxgrasp import execute
+    from mjxgrasp.erg import pipeline as erg
     from mjxgrasp.ivc import pipeline as ivc
     from mjxgrasp.sim.model import build_model
 

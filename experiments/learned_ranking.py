@@ -109,7 +109,7 @@ def digest(prims) -> str:
 
 def perceive(scene: str, seed: int, full_dir: Path):
     """(primitives, archive or None): the full archive's primitives where there is one."""
-    from mjxgrasp.pipeline import primitives_for
+    from mjxgrasp.erg.pipeline import primitives_for
 
     return primitives_for(scene, seed, full_dir)
 

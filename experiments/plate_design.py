@@ -87,7 +87,8 @@ def measure(base, seed: int) -> dict:
     """One candidate scene `base` re-placed by `seed`: primitives, gr hypotheses, outcomes."""
     import numpy as np
 
-    from mjxgrasp import execute, pipeline
+    from mjxgrasp import execute
+    from mjxgrasp.erg import pipeline
     from mjxgrasp.erg import cues
     from mjxgrasp.sim import scenes
     from mjxgrasp.sim.model import build_model

@@ -46,7 +46,7 @@ def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
     from mjxgrasp import config
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.erg.relations import relations, to_numpy
-    from mjxgrasp.pipeline import ALL_CUES, none_rows
+    from mjxgrasp.erg.pipeline import ALL_CUES, none_rows
 
     prims = full["primitives"]
     n = prims.n
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "results" / "erg" / "threshold_sweep.csv"))
     args = ap.parse_args(argv)
 
-    from mjxgrasp.pipeline import load_full, paper_reference
+    from mjxgrasp.erg.pipeline import load_full, paper_reference
 
     params = args.param or list(SWEEPS)
     values = {p: ([int(v) for v in args.values] if p == "min_group_size" else args.values)

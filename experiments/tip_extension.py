@@ -55,7 +55,7 @@ CHOICE_COLUMNS = ["split", "tip_ext", "cues", "scenes", "hypotheses", "executed"
 
 
 def _row_of(split, scene, seed, tip, n_prims, cues, g, o) -> dict:
-    from mjxgrasp.pipeline import success_by_pair
+    from mjxgrasp.erg.pipeline import success_by_pair
     from mjxgrasp.types import CODE_NAMES, R_G
 
     code, ex = np.asarray(o.code), np.asarray(o.executed, bool)
@@ -93,7 +93,7 @@ def run_one(split: str, scene: str, seed: int, tip: float, prims) -> list[dict]:
     """Rows of one (scene, seed, tip value): the grouped hypotheses executed once each."""
     from mjxgrasp import execute
     from mjxgrasp.erg import cues as cue_filters
-    from mjxgrasp.pipeline import TABLE1_CUES
+    from mjxgrasp.erg.pipeline import TABLE1_CUES
 
     grasps = {c: cue_filters.generate(prims, c) for c in TABLE1_CUES}
     sim = model_with_tip(scene, seed, tip)
@@ -103,7 +103,7 @@ def run_one(split: str, scene: str, seed: int, tip: float, prims) -> list[dict]:
 
 def choose(rows: list[dict], default: float) -> list[dict]:
     """Pooled counts per (split, tip, cues) and the rule's pick (module docstring)."""
-    from mjxgrasp.pipeline import wilson
+    from mjxgrasp.erg.pipeline import wilson
 
     pooled: dict = {}
     for r in rows:
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
 
 
 def _run(args) -> int:
-    from mjxgrasp.pipeline import load_full
+    from mjxgrasp.erg.pipeline import load_full
     from mjxgrasp.sim import gripper
     from mjxgrasp.vision.extract import scene_primitives
 

@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp.pipeline import ALL_CUES, TABLE1_CUES, wilson
+from mjxgrasp.erg.pipeline import ALL_CUES, TABLE1_CUES, wilson
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES
 

@@ -39,7 +39,7 @@ def real_grasps(scene: str):
     from mjxgrasp import frames
     from mjxgrasp.config import default_config
     from mjxgrasp.erg.egas import egas
-    from mjxgrasp.pipeline import load_full
+    from mjxgrasp.erg.pipeline import load_full
 
     d = load_full(ROOT / "results" / "erg" / "full" / f"{scene}.s0.npz")
     pairs = set()

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from conftest import cli_fails, grasps_of, hand_cases
 
-from mjxgrasp import cli, cluster, execute, io, pipeline, synthetic
+from mjxgrasp import cli, cluster, execute, io, synthetic
+from mjxgrasp.erg import pipeline
 from mjxgrasp.cluster import ClusterRunner
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model

@@ -57,7 +57,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
 
     from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import ALL_CUES, ErgRun, load_full, save_full
+    from mjxgrasp.erg.pipeline import ALL_CUES, ErgRun, load_full, save_full
     from mjxgrasp.types import Outcomes
 
     prims = synthetic.scene("cup", seed=1)
@@ -91,7 +91,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     pl = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "pl"}
     assert pl[0.5] >= pl[0.95]  # a stricter co-planarity threshold keeps fewer pairs
     # the tables of the archive under other thresholds (erg_tables --from-full) count the same
-    from mjxgrasp.pipeline import run_from_full, table1_rows
+    from mjxgrasp.erg.pipeline import run_from_full, table1_rows
 
     cfg = cues.default_config().replace(cop_min=0.95)
     t1 = {r["cues"]: r for r in table1_rows(run_from_full(tmp_path / "cup.s0.npz", cfg))}
@@ -159,7 +159,7 @@ def _synthetic_archive(path, seed=0):
 
     from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import ErgRun, save_full
+    from mjxgrasp.erg.pipeline import ErgRun, save_full
     from mjxgrasp.types import Outcomes
 
     prims = synthetic.scene("cup", seed=1)
@@ -182,7 +182,7 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
     import numpy as np
 
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import TABLE1_CUES, load_full
+    from mjxgrasp.erg.pipeline import TABLE1_CUES, load_full
 
     (tmp_path / "full").mkdir()
     path = tmp_path / "full" / "cup.s0.npz"

@@ -183,7 +183,8 @@ def executed_cup():
     shipped model's training scenes (`experiments/learned_ranking.py`)."""
     from pathlib import Path
 
-    from mjxgrasp import io, pipeline
+    from mjxgrasp import io
+    from mjxgrasp.erg import pipeline
 
     root = Path(__file__).resolve().parent.parent / "results" / "erg"
     full = pipeline.load_full(root / "full" / "cup.s0.npz")

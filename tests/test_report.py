@@ -20,7 +20,7 @@ from conftest import cli_fails, hand_cases
 
 from mjxgrasp import cli, report
 from mjxgrasp.frames import make_grasps
-from mjxgrasp.pipeline import ALL_CUES, paper_reference, wilson
+from mjxgrasp.erg.pipeline import ALL_CUES, paper_reference, wilson
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES
 

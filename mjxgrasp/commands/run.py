@@ -60,7 +60,8 @@ def parse_cue_list(text: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp import config, execute, pipeline
+    from mjxgrasp import config, execute
+    from mjxgrasp.erg import pipeline
     from mjxgrasp.commands import _cluster
     from mjxgrasp.commands._common import output_dir
     from mjxgrasp.sim.scenes import check_scene
@@ -79,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
 def _run(args, cues, cfg, out, backend: str, client) -> int:
     from tqdm import tqdm
 
-    from mjxgrasp import io, pipeline
+    from mjxgrasp import io
+    from mjxgrasp.erg import pipeline
     from mjxgrasp.commands._common import say
     from mjxgrasp.results import atomic_output, write_csv
     from mjxgrasp.sim.scenes import scene_label

@@ -1,4 +1,10 @@
 """The first paper's geometry (Kraft et al., ERG): relations over all primitive pairs, collinear
 grouping, the five Elementary Grasping Actions, and the cue filters of Tables I and II.
 
-These stages know no physics and no images: they work on any `Primitives3D` set."""
+These stages (`relations`, `grouping`, `egas`, `cues`) know no physics and no images: they work
+on any `Primitives3D` set and import neither the simulator nor the vision front end.
+
+`erg/pipeline.py` is the one module of erg/ that executes: it wires the vision stage, these
+geometry stages and `mjxgrasp.execute` into the paper's experiment (scene -> Tables I and II,
+and the full-run archive). `erg/ranking.py` (the learned hypothesis order) computes features
+from the geometry and executes nothing."""

@@ -5,7 +5,7 @@ Choices where the papers are silent:
   frame instead of ~100 ms); object boundaries then are the image contours, not shadow edges.
 - Only geom groups 0, 1 and 2 are drawn by default (MuJoCo's default visible groups). A gripper
   must not appear in the images: put its geoms in group 3 or higher, or render the scene spec
-  before the gripper is attached (what `pipeline.scene_primitives` does).
+  before the gripper is attached (what `vision.extract.scene_primitives` does).
 - Depth is MuJoCo's linear depth: distance along the camera's optical axis (z-depth), metres.
 - Segmentation maps each pixel to an object index: the index, in body order, of the nearest
   ancestor body named `obj_<name>` of the geom seen there; -1 for the table, the world and

@@ -25,7 +25,9 @@ the code (e.g. an R_fe whose open-loop approach went on and still lifted it).
 The paper's Tables I and II are read from `mjxgrasp/data/erg_paper.csv` (`paper_reference`).
 
 Stages are imported lazily so that the geometry and the simulator stay usable without the vision
-front end (and without OpenCV) where only they are needed.
+front end (and without OpenCV) where only they are needed. This is the one module of `erg/`
+that executes grasps (through `mjxgrasp.execute`); the geometry modules beside it (relations,
+grouping, egas, cues) import no simulator.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, Grasps, Outcomes, Primiti
 
 TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
 ALL_CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
-PAPER_CSV = Path(__file__).resolve().parent / "data" / "erg_paper.csv"
+PAPER_CSV = Path(__file__).resolve().parent.parent / "data" / "erg_paper.csv"
 
 
 @dataclasses.dataclass(frozen=True)
