@@ -3,10 +3,10 @@
 import numpy as np
 
 from mjxgrasp import io
-from mjxgrasp import synthetic
-from mjxgrasp.erg import cues as H, egas as ega
 from mjxgrasp.cli import main
 from mjxgrasp.config import default_config
+from mjxgrasp.erg import cues as H, egas as ega
+from mjxgrasp.vision import synthetic
 
 
 def test_count_only_and_csv_out(tmp_path, capsys):

@@ -16,13 +16,14 @@ import numpy as np
 import pytest
 from conftest import cli_fails, grasps_of, hand_cases
 
-from mjxgrasp import cli, cluster, execute, io, synthetic
-from mjxgrasp.erg import pipeline
+from mjxgrasp import cli, cluster, execute, io
 from mjxgrasp.cluster import ClusterRunner
+from mjxgrasp.erg import pipeline
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.sim.protocol import default_config
 from mjxgrasp.types import concat
+from mjxgrasp.vision import synthetic
 
 # the plugin below is defined here: send it to the workers by value, not as `test_cluster`
 cloudpickle.register_pickle_by_value(sys.modules[__name__])

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from conftest import random_primitives
-from mjxgrasp import synthetic
-from mjxgrasp.erg import cues as H, egas as ega, grouping
 from mjxgrasp.config import default_config, parse_sets, replace
+from mjxgrasp.erg import cues as H, egas as ega, grouping
 from mjxgrasp.erg.relations import relations, to_numpy
+from mjxgrasp.vision import synthetic
 
 CFG = default_config()
 

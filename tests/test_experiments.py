@@ -55,10 +55,10 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     hypotheses directly and finding them in the archive by (pair_i, pair_j, ega, position)."""
     import numpy as np
 
-    from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
     from mjxgrasp.erg.pipeline import ALL_CUES, ErgRun, load_full, save_full
     from mjxgrasp.types import Outcomes
+    from mjxgrasp.vision import synthetic
 
     prims = synthetic.scene("cup", seed=1)
     none = cues.generate(prims, "none")
@@ -157,10 +157,10 @@ def _synthetic_archive(path, seed=0):
     """A full-run archive of the synthetic cup with random outcomes (no physics)."""
     import numpy as np
 
-    from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
     from mjxgrasp.erg.pipeline import ErgRun, save_full
     from mjxgrasp.types import Outcomes
+    from mjxgrasp.vision import synthetic
 
     prims = synthetic.scene("cup", seed=1)
     none = cues.generate(prims, "none")

@@ -45,11 +45,11 @@ def no_work(monkeypatch):
     def work(*a, **k):
         raise AssertionError("work started before the output check")
 
-    from mjxgrasp import reflex, synthetic
+    from mjxgrasp import reflex
     from mjxgrasp.erg import cues
     from mjxgrasp.ivc import pipeline, train
     from mjxgrasp.sim import model, scenes
-    from mjxgrasp.vision import extract
+    from mjxgrasp.vision import extract, synthetic
 
     for mod, name in ((model, "build_model"), (extract, "scene_primitives"),
                       (extract, "extract_3d"), (pipeline, "ivc_scene"), (pipeline, "ivc_frame"),

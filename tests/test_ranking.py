@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mjxgrasp import synthetic
+from mjxgrasp.vision import synthetic
 from mjxgrasp.cli import main
 from mjxgrasp.erg import cues, ranking
 from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR

@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from mjxgrasp import synthetic
 from mjxgrasp.io import validate_primitives
+from mjxgrasp.vision import synthetic
 
 NOISELESS = dict(pos_sigma=0.0, dir_sigma=0.0, px_sigma=0.0, color_sigma=0.0)
 

@@ -47,9 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp import config, io, synthetic
+    from mjxgrasp import config, io
     from mjxgrasp.commands._common import at_least, input_file, output_file, say
     from mjxgrasp.erg import cues
+    from mjxgrasp.vision import synthetic
 
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     chosen = cues.parse_cues(args.cues)

@@ -1,5 +1,9 @@
 """Synthetic primitive sets sampled on the 3D edges of known shapes, for tests and demos.
 
+It stands in for the vision stage (`vision.extract`): the same `Primitives3D` a stereo
+reconstruction of these shapes would give, without images, a renderer or OpenCV, so the
+geometry stages (`mjxgrasp.erg`) can be tested on sets whose shapes are known.
+
 A scene is a few objects standing on a table (world frame, z up, table at z = 0), seen by the
 left camera of a stereo rig (pinhole, x right, y down, z forward). Primitives are placed along
 the object edges that the camera can see, about `spacing_px` apart in the image, and carry what
