@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 from conftest import cli_fails, hand_cases
 
-from mjxgrasp import cli, report
-from mjxgrasp.frames import make_grasps
+from mjxgrasp import cli
 from mjxgrasp.erg.pipeline import ALL_CUES, paper_reference, wilson
+from mjxgrasp.frames import make_grasps
+from mjxgrasp.report import pictures, tables
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES
 
@@ -179,19 +180,19 @@ def test_missing_and_old_tables(results, tmp_path, capsys):
 
 def test_blocks_and_choice(results):
     d = results
-    res = report.load_results(d)
-    blocks, unresolved = report.outcome_blocks(res.outcomes, res.table1)
+    res = tables.load_results(d)
+    blocks, unresolved = tables.outcome_blocks(res.outcomes, res.table1)
     assert not unresolved
     assert blocks[("cup", 0, "gr")] == [0, 1] and blocks[("cup", 1, "gr")] == [3, 4, 5]
     assert blocks[("cup", 0, "gr+pl")] == [2]
-    assert report.choose_run("cup", blocks, res.outcomes) == (0, "gr")
+    assert pictures.choose_run("cup", blocks, res.outcomes) == (0, "gr")
     # a torn or doubled run: the rows no longer add up to table1's counts
-    _, unresolved = report.outcome_blocks(res.outcomes + res.outcomes[:1], res.table1)
+    _, unresolved = tables.outcome_blocks(res.outcomes + res.outcomes[:1], res.table1)
     assert "cup" in unresolved
     codes = ["R_fe", "R_g", "R_fl", "R_g", "R_fe"]
-    assert report.choose_examples(codes, [False, False, False, True, False]) == [3, 0, 2]
-    assert report.choose_examples(codes, [False] * 5) == [1, 0, 2]
-    s = {(r["scene"], r["cues"]): r for r in report.table1_summary(res.table1)}
+    assert pictures.choose_examples(codes, [False, False, False, True, False]) == [3, 0, 2]
+    assert pictures.choose_examples(codes, [False] * 5) == [1, 0, 2]
+    s = {(r["scene"], r["cues"]): r for r in tables.table1_summary(res.table1)}
     gr = s[("cup", "gr")]
     assert gr["pairs"] == 3 and gr["pairs_success_rg"] == 2 and gr["seeds"] == [0, 1]
     np.testing.assert_allclose(gr["rate_pairs_rg_mean"], 0.75)  # seeds 1/1 and 1/2
@@ -199,7 +200,7 @@ def test_blocks_and_choice(results):
 
 def test_two_backends_need_a_choice(results, tmp_path, capsys):
     d = results
-    rows = report.read_table(d / "table1.csv", ())
+    rows = tables.read_table(d / "table1.csv", ())
     for name in ("table2.csv", "outcomes.csv"):
         shutil.copy(d / name, tmp_path / name)
     _write(tmp_path / "table1.csv", rows + [dict(r, backend="mjx") for r in rows])
@@ -214,10 +215,10 @@ def test_pictures_need_rows_that_carry_their_grasps(results, tmp_path):
     says why; nothing is regenerated."""
     for name in ("table1.csv", "table2.csv"):
         shutil.copy(results / name, tmp_path / name)
-    rows = report.read_table(results / "outcomes.csv", ())
+    rows = tables.read_table(results / "outcomes.csv", ())
     _write(tmp_path / "outcomes.csv", [{k: v for k, v in r.items() if k not in POSE}
                                        for r in rows])
-    figs, notes = report.grasp_figures(report.load_results(tmp_path), (64, 48))
+    figs, notes = pictures.grasp_figures(tables.load_results(tmp_path), (64, 48))
     assert figs == [] and "no pictures" in notes[0] and "pose columns" in notes[0]
 
 

@@ -48,20 +48,22 @@ def run(args: argparse.Namespace) -> int:
 
     out = args.out if args.out is not None else os.path.join(args.dir, "report.html")
     output_file("--out", out, (".html",))
-    from mjxgrasp import report
+    from mjxgrasp.report.html import figure_dir, write_report
+    from mjxgrasp.report.provenance import tracked_files
+    from mjxgrasp.report.tables import check_dir
 
-    fig_dir = report.figure_dir(out)
+    fig_dir = figure_dir(out)
     output_dir("--out", str(fig_dir))  # its figures' folder
     size = image_size("--size", args.size)
-    report.check_dir(args.dir)  # names every missing table before any work
+    check_dir(args.dir)  # names every missing table before any work
     if not args.force:
-        tracked = report.tracked_files([out, *(fig_dir.glob("*") if fig_dir.is_dir() else ())])
+        tracked = tracked_files([out, *(fig_dir.glob("*") if fig_dir.is_dir() else ())])
         if tracked:
             raise ValueError(
                 f"--out {out!r}: {len(tracked)} file(s) there are tracked by git "
                 f"({', '.join(str(p) for p in tracked[:2])}{', ...' if len(tracked) > 2 else ''}): "
                 "pass --force to overwrite them, or --out another page")
-    out = report.write_report(args.dir, out=out, size=size,
-                              images=not args.no_images, backend=args.backend, log=say)
+    out = write_report(args.dir, out=out, size=size, images=not args.no_images,
+                       backend=args.backend, log=say)
     say(f"wrote {out}")
     return 0

@@ -1,0 +1,155 @@
+"""Pictures of tested grasps for the report, like the paper's Figs. 9-11.
+
+Per scene, one run is chosen (`choose_run`): the lowest seed, and the grouped cue combination
+whose outcome rows hold the most distinct codes (ties: the order gr, gr+pl, gr+col,
+gr+pl+col). From its rows (`choose_examples`): the first R_g grasp that is also held (else the
+first R_g) and the first grasp of every failure code present, in code order. Each outcome row
+carries its grasp's pose (x, y, z, roll, pitch, yaw, delta and the frame nx..az, written
+exactly by `erg.pipeline.outcome_rows`), so the grasp is rebuilt from its row alone
+(`execute.grasps_of_rows`) and replayed in MuJoCo C from the scene as built (`execute.replay`
+through `mjxgrasp.figures`, 0.2-0.5 s a grasp at 320 x 240); the caption gives the replayed
+code and, where it differs, the recorded one (an MJX run can differ from the C replay on a few
+grasps in a hundred, see results/erg/agreement.csv). Rows without the pose columns
+(outcomes.csv written before rows carried them) get no pictures and the page says so
+(`experiments/erg_tables.py --from-full` rewrites them from the full-run archives).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from html import escape
+from pathlib import Path
+
+import numpy as np
+
+from mjxgrasp.erg.pipeline import TABLE1_CUES
+from mjxgrasp.report.tables import Results, ordered, outcome_blocks
+from mjxgrasp.results import atomic_output
+from mjxgrasp.types import CODE_NAMES
+
+_FAILURES = tuple(c for c in CODE_NAMES.values() if c != "R_g")
+FIGURE_DIR = "report"  # figures go to d/report/, linked relatively from d/report.html
+IMAGE_SIZE = (320, 240)  # px, each view of a tested grasp
+
+
+def choose_examples(codes: Sequence[str], held: Sequence[bool]) -> list[int]:
+    """Positions within one run's rows to picture: the first held R_g (else the first R_g),
+    then the first of each failure code present, in code order."""
+    codes = list(codes)
+    picks = []
+    rg = [k for k, c in enumerate(codes) if c == "R_g"]
+    if rg:
+        held_rg = [k for k in rg if held[k]]
+        picks.append((held_rg or rg)[0])
+    for c in _FAILURES:
+        if c in codes:
+            picks.append(codes.index(c))
+    return picks
+
+
+def choose_run(scene: str, blocks: dict, outcomes: Sequence[dict]) -> tuple | None:
+    """(seed, cues) of the run pictured for `scene` (module docstring), or None."""
+    keys = [k for k in blocks if k[0] == scene and k[2] in TABLE1_CUES and blocks[k]]
+    if not keys:
+        return None
+    seed = min(k[1] for k in keys)
+
+    def variety(cues):
+        return len({outcomes[i]["code"] for i in blocks[(scene, seed, cues)]} - {"not_run"})
+
+    cues = sorted((k[2] for k in keys if k[1] == seed),
+                  key=lambda c: (-variety(c), TABLE1_CUES.index(c)))
+    return seed, cues[0]
+
+
+def save_grasp_image(images, path: Path, gap: int = 4) -> Path:
+    """before | after side by side, `gap` white pixels apart, as PNG."""
+    import matplotlib.image as mpimg
+
+    h = images.before.shape[0]
+    sep = np.full((h, gap, 3), 255, np.uint8)
+    with atomic_output(path) as tmp:
+        mpimg.imsave(tmp, np.concatenate([images.before, sep, images.after], axis=1),
+                     format="png")
+    return path
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspFigure:
+    """One pictured grasp: relative image path, its caption, the scene."""
+
+    scene: str
+    rel: str
+    caption: str
+
+
+def grasp_figures(res: Results, size=IMAGE_SIZE,
+                  log: Callable[[str], None] = lambda s: None,
+                  fig_dir: Path | None = None) -> tuple[list, list]:
+    """Render the tested grasps of every scene (module docstring) into `fig_dir` (default
+    `d/report`), linked as `<fig_dir's name>/grasp_....png` from a page beside it.
+
+    Returns:
+      figures: [GraspFigure], scene by scene.
+      notes: [str], one per scene pictured or not (where from, how long, or why not).
+    """
+    from mjxgrasp.execute import grasps_of_rows
+    from mjxgrasp.figures import grasp_images, open_renderer
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.sim.scenes import find_scene
+
+    fig_dir = Path(fig_dir) if fig_dir is not None else res.root / FIGURE_DIR
+    blocks, unresolved = outcome_blocks(res.outcomes, res.table1)
+    backend = {(r["scene"], r["seed"], r["cues"]): r["backend"] for r in res.table1}
+    figs, notes = [], []
+    for scene in ordered(r["scene"] for r in res.table1):
+        if scene in unresolved:
+            notes.append(f"{scene}: no pictures: {unresolved[scene]}")
+            continue
+        run = choose_run(scene, blocks, res.outcomes)
+        if run is None:
+            notes.append(f"{scene}: no pictures: no outcome rows of a grouped cue combination")
+            continue
+        seed, cues = run
+        try:  # a scene file's runs are named by its stem: find the file
+            find_scene(scene, [res.root])
+        except ValueError as e:
+            notes.append(f"{scene}: no pictures: {e}")
+            continue
+        rows = [res.outcomes[i] for i in blocks[(scene, seed, cues)]]
+        picks = choose_examples([r["code"] for r in rows], [bool(r["held"]) for r in rows])
+        try:  # the rows carry their grasps
+            g = grasps_of_rows([rows[k] for k in picks])
+        except ValueError as e:
+            notes.append(f"{scene}: no pictures: outcomes.csv {e}")
+            continue
+        sim = build_model(find_scene(scene, [res.root]), seed=int(seed))
+        t1 = time.perf_counter()
+        with open_renderer(sim, size) as renderer:
+            shots = [grasp_images(sim, g, i, renderer=renderer) for i in range(g.m)]
+        for k, shot in zip(picks, shots):
+            r = rows[k]
+            code = CODE_NAMES[int(shot.outcome.code[0])]
+            rel = f"{fig_dir.name}/grasp_{scene}_s{seed}_{cues.replace('+', '-')}_{k}.png"
+            save_grasp_image(shot, fig_dir.parent / rel)
+            obj = int(shot.outcome.object_index[0])
+            cap = (f"<b>{_h(r['ega'])} {_h(code)}</b>, {_h(cues)} hypothesis {k}, pair "
+                   f"({r['pair_i']}, {r['pair_j']}); held {bool(shot.outcome.held[0])}, "
+                   f"opening {100 * float(shot.outcome.opening[0]):.1f} cm"
+                   + (f", lifted {_h(sim.object_names[obj])}" if obj >= 0 else ""))
+            if code != r["code"]:
+                cap += (f' <span class="note">(recorded: {_h(r["code"])}, '
+                        f'{_h(backend.get((scene, seed, cues), "?"))})</span>')
+            figs.append(GraspFigure(scene=scene, rel=rel, caption=cap))
+        t_img = time.perf_counter() - t1
+        notes.append(f"{scene}: seed {seed}, {cues}: {len(picks)} grasps from their outcome "
+                     f"rows, replayed and rendered in {t_img:.1f} s")
+        log(f"report: {scene} seed {seed} {cues}: {len(picks)} grasp images "
+            f"({t_img:.1f} s replay and rendering)")
+    return figs, notes
+
+
+def _h(x) -> str:
+    return escape(str(x))
