@@ -598,8 +598,8 @@ def replay_images(ep: Episode, out_dir, size: tuple[int, int] = (480, 360), sim_
     """Re-run every attempt of `ep` from its recorded state and write one PNG per step to
     `out_dir` (`step_NN.png`): the left camera's view before the attempt with the gripper at
     the grasp's target pose, a close-up at the deciding moment (the early contact, else the
-    end of the hold; `figures.grasp_images`' camera), and the left camera's view after the
-    scene settled. Returns the paths written.
+    end of the hold; `report.pictures.grasp_images`' camera), and the left camera's view after
+    the scene settled. Returns the paths written.
 
     Raises:
       ValueError: the replayed code differs from the recorded one (another MuJoCo or model).
@@ -610,7 +610,7 @@ def replay_images(ep: Episode, out_dir, size: tuple[int, int] = (480, 360), sim_
     import matplotlib.pyplot as plt
     import mujoco
 
-    from mjxgrasp.figures import _DISTANCE, _ELEVATION, camera_azimuth, open_renderer
+    from mjxgrasp.report.pictures import _DISTANCE, _ELEVATION, camera_azimuth, open_renderer
     from mjxgrasp.results import atomic_output
     from mjxgrasp.sim import protocol
 

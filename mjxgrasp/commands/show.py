@@ -8,11 +8,10 @@ Example:
 carry their grasps, `mjxgrasp.execute.grasps_of_rows`); for a result row the recorded code is
 printed beside the replayed one. The grasp is replayed in MuJoCo's C engine
 (`mjxgrasp.execute.replay`, the one replay path: the C runner's numbers, so the title's code
-is the C backend's code) and rendered by
-`mjxgrasp.figures.grasp_images`: the camera looks at the grasp point along the finger-plane
-normal `a` (both fingers side by side in the image), from slightly above; the red dot is the
-gripper centre p. Offscreen rendering uses `MUJOCO_GL=egl` unless MUJOCO_GL is already set
-(the package sets the default). A grasp CSV that records its scene is refused for another
+is the C backend's code) and rendered by `mjxgrasp.report.pictures.grasp_images`: the camera
+looks at the grasp point along the finger-plane normal `a` (both fingers side by side in the
+image), from slightly above; the red dot is the gripper centre p. Offscreen rendering uses
+`MUJOCO_GL=egl` unless MUJOCO_GL is already set (the package sets the default). A grasp CSV that records its scene is refused for another
 `--scene`/`--seed` unless `--any-scene` (`mjxgrasp.io.check_scene`).
 """
 
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mjxgrasp import config, io
     from mjxgrasp.commands.evaluate import warn_other_scene
-    from mjxgrasp.figures import grasp_images
+    from mjxgrasp.report.pictures import grasp_images
     from mjxgrasp.results import atomic_output
     from mjxgrasp.sim import protocol
     from mjxgrasp.sim.backend_c import WARNINGS

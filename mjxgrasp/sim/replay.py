@@ -9,7 +9,7 @@ state after chosen steps, the first gripper contact before the target pose
 (`sim.contacts`), and the `MjData` where the grasp ended, from which a world goes on
 (`mjxgrasp.reflex`).
 
-The one replay path of the package: `mjxgrasp.execute.replay` (pictures in `figures`, `show`,
+The one replay path of the package: `mjxgrasp.execute.replay` (pictures in `report.pictures`, `show`,
 the report; the failure-cause and contact-comparison experiments) and the reflex loop's
 attempts (`reflex.World.attempt`) call it; no other module steps a grasp by hand.
 """
