@@ -26,7 +26,7 @@ names=True)` (which would take a first-line comment for the column names) and
 `pandas.read_csv(f, comment="#")`. Files without the line (older ones, grasps of the user's
 own images, synthetic primitive sets) carry no scene and are checked by nothing.
 A primitive set rendered from a scene records it in two more keys, `scene` () str and `seed`
-() int; the grasp datasets of `mjxgrasp.export` in `object/scene` and `object/seed`.
+() int; the grasp datasets of `mjxgrasp.report.grasp_dataset` in `object/scene` and `object/seed`.
 `read_scene` reads any of the three; `check_scene` refuses grasps of another scene. Scenes
 are compared by name, or by file stem where a scene is given as a file (`--scene my.yaml` and
 `my` are the same scene); the seed must match too (it places the clutter and jitters the fixed
@@ -396,7 +396,7 @@ def read_scene(path: str | os.PathLike) -> GraspScene | None:
                         header = True
             return None
         if suffix in (".h5", ".hdf5"):
-            from mjxgrasp.export import read_arrays
+            from mjxgrasp.report.grasp_dataset import read_arrays
 
             keys = read_arrays(path)
         else:

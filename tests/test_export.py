@@ -1,4 +1,5 @@
-"""`mjxgrasp export` / `mjxgrasp.export`: grasps + outcomes -> ACRONYM/GraspGen-style .npz.
+"""`mjxgrasp export` / `mjxgrasp.report.grasp_dataset`: grasps + outcomes -> an ACRONYM /
+GraspGen-style .npz.
 
 Hand-made cup grasps (conftest) plus one with valid == 0 are executed in C for the first 8
 rows only (`evaluate --limit 8`), so the file holds results, rows without one and a not-run
@@ -11,7 +12,8 @@ import numpy as np
 import pytest
 from conftest import grasps_of, hand_cases
 
-from mjxgrasp import cli, export, io
+from mjxgrasp import cli, io
+from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.frames import pose_matrix, rpy_to_matrix
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim.model import build_model

@@ -1,5 +1,5 @@
 """`mjxgrasp evaluate --grasps G.npz|G.h5`: grasps of other planners in the ACRONYM/GraspGen
-layout (`mjxgrasp.export.import_grasps`, `write_evaluated`).
+layout (`mjxgrasp.report.grasp_dataset.import_grasps`, `write_evaluated`).
 
 Round trip against `export`: the hand-made cup grasps (conftest) and one not-run row are
 exported without results (G.npz), read back through `evaluate --grasps G.npz` in the C engine,
@@ -17,7 +17,8 @@ import pytest
 from conftest import cli_fails, grasps_of, hand_cases
 from scipy.spatial.transform import Rotation
 
-from mjxgrasp import cli, export, io
+from mjxgrasp import cli, io
+from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim.model import build_model

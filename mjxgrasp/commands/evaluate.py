@@ -7,9 +7,9 @@ Examples:
   mjxgrasp evaluate --scene cup --grasps G.h5 --grasp-frame acronym --out E.h5  # ACRONYM poses
 
 Grasp files. `--grasps` is this package's grasp CSV (`mjxgrasp.io`) or a grasp dataset in the
-ACRONYM/GraspGen layout, `.npz` or `.h5` (`mjxgrasp.export`: `grasps/transforms` gripper base
-poses, `grasps/width`; `--grasp-frame` says where the base sits, `--ega` which EGA executes
-them, EGA5 by default). A dataset's results are written back in its own layout and file type
+ACRONYM/GraspGen layout, `.npz` or `.h5` (`mjxgrasp.report.grasp_dataset`: `grasps/transforms`
+gripper base poses, `grasps/width`; `--grasp-frame` says where the base sits, `--ega` which EGA
+executes them, EGA5 by default). A dataset's results are written back in its own layout and file type
 (`--out E.npz` / `E.h5`: the input's keys kept, the outcomes added as
 `grasps/qualities/mujoco/...` and `grasps/object_in_gripper`, as `mjxgrasp export` writes
 them); the rows go through `E.h5.rows.csv` (the result CSV below, resumable), removed once the
@@ -59,7 +59,7 @@ import sys
 
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
 RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")  # = execute's
-GRASP_FRAMES = ("mjxgrasp", "acronym")  # = mjxgrasp.export.FRAMES (not imported at start-up)
+GRASP_FRAMES = ("mjxgrasp", "acronym")  # = report.grasp_dataset.FRAMES (not imported at start-up)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,7 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
     parser.add_argument("--grasps", required=True, metavar="H.csv|G.npz|G.h5",
                         help="grasp CSV (mjxgrasp.io) or an ACRONYM/GraspGen-layout grasp "
-                             "dataset (.npz, .h5; mjxgrasp.export)")
+                             "dataset (.npz, .h5; mjxgrasp.report.grasp_dataset)")
     parser.add_argument("--out", required=True, metavar="R.csv|E.npz|E.h5",
                         help="result CSV, or for a dataset the same file type with outcomes")
     parser.add_argument("--grasp-frame", choices=("auto", *GRASP_FRAMES), default=None,
@@ -169,7 +169,7 @@ def _check_out(args) -> str | None:
     """`--out` must be of the `--grasps` file type (a dataset's results go back in its
     layout); the dataset-only flags need a dataset. Returns the dataset kind, None for CSV."""
     from mjxgrasp.commands._common import output_file
-    from mjxgrasp.export import DATASET_SUFFIXES, dataset_kind
+    from mjxgrasp.report.grasp_dataset import DATASET_SUFFIXES, dataset_kind
 
     kind = dataset_kind(args.grasps)
     if kind is None:
@@ -188,7 +188,8 @@ def _check_out(args) -> str | None:
 
 def load_grasps(args, kind):
     """(Grasps, the `ImportedGrasps` of a dataset or None for a grasp CSV)."""
-    from mjxgrasp import export, io
+    from mjxgrasp import io
+    from mjxgrasp.report import grasp_dataset as export
 
     if kind is None:
         return io.load_grasps_csv(args.grasps), None
@@ -213,7 +214,7 @@ def warn_wide(g, path: str) -> None:
 
 def write_dataset(args, sim, imported, rows_out: str) -> None:
     """The dataset `--out` from the finished result rows: the input's keys plus outcomes."""
-    from mjxgrasp import export
+    from mjxgrasp.report import grasp_dataset as export
     from mjxgrasp.commands._common import say
 
     o = export.read_results_csv(rows_out, imported.grasps, sim.object_names)

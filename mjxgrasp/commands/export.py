@@ -7,7 +7,8 @@ Examples:
 Writes `grasps/transforms` (M, 4, 4 world poses of the gripper base frame: z approach,
 x closing, origin `gripper/depth` behind the grasp centre), `grasps/object_in_gripper`
 (held), the reinforcement codes, widths, EGA types, scores and the scene's objects; the keys,
-units and the frame mapping are in `mjxgrasp.export`. `mjxgrasp.export.load_grasps_npz`
+units and the frame mapping are in `mjxgrasp.report.grasp_dataset`;
+`mjxgrasp.report.grasp_dataset.load_grasps_npz`
 reads it back. R.csv is the output of `mjxgrasp evaluate` for the same H.csv (rows missing
 from it, e.g. after --limit, are exported without a result: their number is said on stderr,
 and `--require-all` refuses to export such partial results). A grasp CSV that records its
@@ -44,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     output_file("--out", args.out, (".npz",))
     import numpy as np
 
-    from mjxgrasp import export, io
+    from mjxgrasp import io
+    from mjxgrasp.report import grasp_dataset as export
     from mjxgrasp.commands.evaluate import warn_other_scene
     from mjxgrasp.sim.model import build_model
 
