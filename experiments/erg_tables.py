@@ -55,6 +55,7 @@ import numpy as np
 
 from mjxgrasp import config, execute
 from mjxgrasp.erg import pipeline
+from mjxgrasp.erg.cues import CUES, TABLE1_CUES
 from mjxgrasp.results import atomic_output, devices, write_csv, write_meta
 from mjxgrasp.sim import engines
 
@@ -116,7 +117,7 @@ def main(argv=None) -> int:
 
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     backend = execute.resolve_backend(args.backend)
-    cues = pipeline.ALL_CUES if (args.full or args.sample_pairs) else pipeline.TABLE1_CUES
+    cues = CUES if (args.full or args.sample_pairs) else TABLE1_CUES
     if args.full and args.sample_pairs:
         raise SystemExit("--full executes every hypothesis: drop --sample-pairs")
     out = Path(args.out_dir)
@@ -193,7 +194,7 @@ def from_full(args) -> int:
         t1 += pipeline.table1_rows(run)
         t2 += pipeline.table2_rows(run)
         oc += pipeline.outcome_rows(run)
-        before = pipeline.run_from_full(full, cfg, pipeline.TABLE1_CUES, "cue_score")
+        before = pipeline.run_from_full(full, cfg, TABLE1_CUES, "cue_score")
         old += pipeline.table1_rows(before)
         print(f"{scene} seed {seed}: tables from {path}")
         _print_steps(t1[-len(run.grasps):], old[-len(before.grasps):])
@@ -263,7 +264,7 @@ def _known(rows: list[dict], scene: str, seed: int) -> dict:
 def _outcomes_of(g, known: dict, fresh: dict):
     """Outcomes of the hypotheses `g` from the stored rows (`known`) and the new rollouts
     (`fresh`: same key -> (code, held, lifted, opening, object))."""
-    from mjxgrasp.types import CODE_NAMES, EGA_NAMES, Outcomes
+    from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_NOT_RUN, Outcomes
 
     code_of = {v: k for k, v in CODE_NAMES.items()}
     code, held, lifted, opening, obj = [], [], [], [], []
@@ -271,12 +272,12 @@ def _outcomes_of(g, known: dict, fresh: dict):
                            np.asarray(g.valid, bool).tolist()):
         k = (i, j, EGA_NAMES[e])
         if not ok:  # no frame: never executed (`pipeline.table1_rows` counts executed ones)
-            c, h, li, op, ob = -1, False, False, float("nan"), -1
+            c, h, li, op, ob = R_NOT_RUN, False, False, float("nan"), -1
         elif k in fresh:
             c, h, li, op, ob = fresh[k]
         elif k in known:
             c, h, li, op, ob = known[k]
-            c, h, li = code_of.get(c, -1), h == "True", li == "True"
+            c, h, li = code_of.get(c, R_NOT_RUN), h == "True", li == "True"
             op, ob = float(op) if op != "" else float("nan"), int(ob)
         else:
             raise ValueError(f"hypothesis {k} has no outcome (a bug: it should have been run)")
@@ -316,14 +317,14 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
                          f"Table II counts ({want} vs {counts}); the stored outcomes do not apply")
     rows = [r for r in old_oc if r["scene"] == scene and int(r["seed"]) == seed]
     olds = []
-    for c in pipeline.TABLE1_CUES:
+    for c in TABLE1_CUES:
         g_old = cue_filters.generate(prims, c, cfg, ctx.rel, "cue_score")
         olds.append(g_old)
         if not _same_hypotheses(g_old, [r for r in rows if r["cues"] == c]):
             raise ValueError(f"{scene} seed {seed} {c}: the old rule on today's primitives does "
                              "not give the hypotheses of outcomes_old.csv")
     known = _known(rows, scene, seed)
-    grasps = {c: cue_filters.generate(prims, c, cfg, ctx.rel) for c in pipeline.TABLE1_CUES}
+    grasps = {c: cue_filters.generate(prims, c, cfg, ctx.rel) for c in TABLE1_CUES}
     done = out / "regroup" / f"{scene}.s{seed}.npz"
     info = {"scene": scene, "seed": seed, "backend": backend}
     if done.exists():
@@ -380,7 +381,7 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
 def _code_name(c: int) -> str:
     from mjxgrasp.types import CODE_NAMES
 
-    return CODE_NAMES.get(int(c), "not_run")
+    return CODE_NAMES[int(c)]
 
 
 def regroup(args) -> int:

@@ -46,7 +46,8 @@ def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
     from mjxgrasp import config
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.erg.relations import relations, to_numpy
-    from mjxgrasp.erg.pipeline import ALL_CUES, none_rows
+    from mjxgrasp.erg.cues import CUES
+    from mjxgrasp.erg.pipeline import none_rows
 
     prims = full["primitives"]
     n = prims.n
@@ -60,8 +61,8 @@ def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
         for v in values.get(param) or SWEEPS[param]:
             cfg = base.replace(**{param: v})
             ctx = cue_filters.Context(prims, cfg, rel)
-            sel = {c: ctx.select(cue_filters.parse_cues(c)) for c in ALL_CUES}
-            for c in ALL_CUES:
+            sel = {c: ctx.select(cue_filters.parse_cues(c)) for c in CUES}
+            for c in CUES:
                 s = sel[c]
                 r = none_rows(n, s.pair_i, s.pair_j)
                 ok = code[r] == 0

@@ -93,7 +93,7 @@ def run_one(split: str, scene: str, seed: int, tip: float, prims) -> list[dict]:
     """Rows of one (scene, seed, tip value): the grouped hypotheses executed once each."""
     from mjxgrasp import execute
     from mjxgrasp.erg import cues as cue_filters
-    from mjxgrasp.erg.pipeline import TABLE1_CUES
+    from mjxgrasp.erg.cues import TABLE1_CUES
 
     grasps = {c: cue_filters.generate(prims, c) for c in TABLE1_CUES}
     sim = model_with_tip(scene, seed, tip)

@@ -40,10 +40,10 @@ import numpy as np
 
 from mjxgrasp.sim import engines, outcomes
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.types import CODE_NAMES, Grasps, Outcomes, RolloutSummary, concat, take
+from mjxgrasp.types import (CODE_NAMES, R_NOT_RUN, Grasps, Outcomes, RolloutSummary, concat,
+                            take)
 
 RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")
-NOT_RUN = "not_run"  # the code cell of a row with valid == 0
 
 
 class Runner(Protocol):
@@ -241,7 +241,7 @@ def exact(v) -> str:
 
 def result_cells(o: Outcomes, k: int, object_names: Sequence[str]) -> list[str]:
     """The `RESULT_COLUMNS` cells of outcome row `k`."""
-    code = NOT_RUN if o.code[k] == outcomes.R_NOT_RUN else CODE_NAMES[int(o.code[k])]
+    code = CODE_NAMES[int(o.code[k])]  # 'not_run' for a row with valid == 0
     obj = object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
     return [code, str(int(bool(o.held[k]))), str(int(bool(o.lifted[k]))), exact(o.opening[k]),
             exact(o.rise[k]), obj, str(int(o.steps[k]))]
@@ -295,7 +295,6 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
 def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np.ndarray, Outcomes]:
     """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written."""
     codes = {v: k for k, v in CODE_NAMES.items()}
-    codes[NOT_RUN] = outcomes.R_NOT_RUN
     objects = {n: k for k, n in enumerate(object_names)}
     objects[""] = -1
     k0 = len(row_header()) - len(RESULT_COLUMNS)
@@ -305,7 +304,7 @@ def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np
     o = Outcomes(code=code, held=col(1, lambda v: v == "1", bool),
                  lifted=col(2, lambda v: v == "1", bool), opening=col(3, float, np.float64),
                  rise=col(4, float, np.float64), object_index=col(5, objects.__getitem__, np.int64),
-                 executed=code != outcomes.R_NOT_RUN, steps=col(6, int, np.int64))
+                 executed=code != R_NOT_RUN, steps=col(6, int, np.int64))
     return np.array([int(c[0]) for c in table], np.int64).reshape(-1), o
 
 

@@ -37,6 +37,9 @@ EGA_NAMES = {EGA1: "EGA1", EGA2: "EGA2", EGA3: "EGA3", EGA4: "EGA4", EGA5: "EGA5
 
 # Reinforcement codes (ERG sec. V, SPEC section 6). Integer codes used in every table.
 R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW, R_UNSTABLE = 0, 1, 2, 3, 4, 5, 6, 7
+R_NOT_RUN = -1  # a grasp never executed (valid == 0: its pair defines no frame)
+# the codes an executed grasp gets, in the order of every table's code columns
+EXECUTED_CODES = (R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW, R_UNSTABLE)
 CODE_NAMES = {
     R_G: "R_g",
     R_FE: "R_fe",
@@ -46,6 +49,7 @@ CODE_NAMES = {
     R_FC: "R_fc",
     R_OVERFLOW: "overflow",
     R_UNSTABLE: "unstable",
+    R_NOT_RUN: "not_run",
 }
 
 
@@ -217,7 +221,8 @@ class Outcomes:
     Fields:
       code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
         contact buffer overflowed, or R_UNSTABLE when the simulation diverged (NaN/huge
-        accelerations; outcome not trusted either way), or -1 for a grasp not executed.
+        accelerations; outcome not trusted either way), or R_NOT_RUN (-1) for a grasp not
+        executed.
       held: (M,) bool, the stricter physical success, a subset of R_g: code R_g AND an object
         was lifted and still held between the fingers after the hold phase.
       lifted: (M,) bool, an object ended lifted and held between the fingers, whatever the

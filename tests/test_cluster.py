@@ -19,6 +19,7 @@ from conftest import cli_fails, grasps_of, hand_cases
 from mjxgrasp import cli, cluster, execute, io
 from mjxgrasp.cluster import ClusterRunner
 from mjxgrasp.erg import pipeline
+from mjxgrasp.erg.cues import CUES
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.sim.protocol import default_config
@@ -118,7 +119,7 @@ def test_run_full_on_cluster_writes_the_same_archive(client, prims, tmp_path, mo
 
 
 def test_full_run_archive_survives_interrupt_and_killed_worker(client, prims, tmp_path):
-    kw = dict(cues=pipeline.ALL_CUES, backend="c", primitives=prims, early_exit=True, chunk=24,
+    kw = dict(cues=CUES, backend="c", primitives=prims, early_exit=True, chunk=24,
               nthread=1)
     ref_ckpt = tmp_path / "one.partial"
     ref = pipeline.erg_scene("cup", checkpoint=ref_ckpt, **kw)

@@ -61,7 +61,7 @@ def _bruteforce_grouped(p, rel, cfg):
     members = [[k for k in row if k >= 0] for row in small]
     pos = np.asarray(p.position, np.float64)
     centre = {g: pos[label == g].mean(axis=0) for g in set(label.tolist()) if g >= 0}
-    out = {c: {} for c in ("gr", "gr+pl", "gr+col", "gr+pl+col")}
+    out = {c: {} for c in H.TABLE1_CUES}
     for i, j in itertools.combinations(range(p.n), 2):
         if label[i] < 0 or label[j] < 0 or label[i] == label[j]:
             continue

@@ -45,7 +45,7 @@ def test_limit_then_full_no_duplicates(files):
     assert [int(r["row"]) for r in full] == list(range(g.m))
     assert full[:7] == first
     assert full[12]["code"] == "not_run" and full[12]["held"] == "0"
-    assert {r["code"] for r in full} <= {*CODE_NAMES.values(), "not_run"}
+    assert {r["code"] for r in full} <= set(CODE_NAMES.values())
     # input columns round-trip
     np.testing.assert_allclose([float(r["x"]) for r in full], g.position[:, 0], atol=1e-8)
     # a complete file is not recomputed

@@ -28,8 +28,10 @@ def tables(tmp_path_factory):
 
 
 def test_erg_tables_rows_match_their_outcomes(tables):
+    from mjxgrasp.erg.cues import TABLE1_CUES
+
     t1, t2, oc = (_rows(tables / f) for f in ("table1.csv", "table2.csv", "outcomes.csv"))
-    assert {r["cues"] for r in t1} == {"gr", "gr+pl", "gr+col", "gr+pl+col"}
+    assert {r["cues"] for r in t1} == set(TABLE1_CUES)
     assert len(t2) == 8 and all(r["scene"] == "cup" for r in t1 + t2)
     for r in t1:
         mine = [o for o in oc if o["cues"] == r["cues"]]
@@ -56,7 +58,8 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     import numpy as np
 
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import ALL_CUES, ErgRun, load_full, save_full
+    from mjxgrasp.erg.cues import CUES
+    from mjxgrasp.erg.pipeline import ErgRun, load_full, save_full
     from mjxgrasp.types import Outcomes
     from mjxgrasp.vision import synthetic
 
@@ -77,7 +80,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     assert sweep(["--scenes", "cup", "--param", "cop_min", "--values", "0.5", "0.95",
                   "--full-dir", str(tmp_path), "--out", str(csv_out)]) == 0
     rows = _rows(csv_out)
-    assert len(rows) == 2 * len(ALL_CUES) and (tmp_path / "sweep.png").exists()
+    assert len(rows) == 2 * len(CUES) and (tmp_path / "sweep.png").exists()
     key = {(int(a), int(b), int(e), tuple(np.round(p, 7))): k for k, (a, b, e, p) in
            enumerate(zip(none.pair_i, none.pair_j, none.ega, none.position))}
     for r in rows:
@@ -182,7 +185,8 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
     import numpy as np
 
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import TABLE1_CUES, load_full
+    from mjxgrasp.erg.cues import TABLE1_CUES
+    from mjxgrasp.erg.pipeline import load_full
 
     (tmp_path / "full").mkdir()
     path = tmp_path / "full" / "cup.s0.npz"

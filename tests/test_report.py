@@ -19,11 +19,12 @@ import pytest
 from conftest import cli_fails, hand_cases
 
 from mjxgrasp import cli
-from mjxgrasp.erg.pipeline import ALL_CUES, paper_reference, wilson
+from mjxgrasp.erg.cues import CUES
+from mjxgrasp.erg.pipeline import paper_reference, wilson
 from mjxgrasp.frames import make_grasps
 from mjxgrasp.report import pictures, tables
 from mjxgrasp.sim.model import build_model
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES
 
 CASES = ("rim pinch EGA1", "EGA3 into the wall")  # R_g (held), R_fe
 
@@ -46,8 +47,8 @@ def _table1_row(seed, cues, outcomes, pairs):
     row.update(best_ega="EGA1", best_ega_pairs_rg=row["pairs_success_rg"],
                paper_success=ref.get("success", ""), paper_tested=ref.get("tested", ""),
                paper_rate=ref["success"] / ref["tested"] if ref.get("tested") else "")
-    for c in CODE_NAMES.values():
-        row[f"n_{c}"] = codes.count(c)
+    for c in EXECUTED_CODES:
+        row[f"n_{CODE_NAMES[c]}"] = codes.count(CODE_NAMES[c])
     return row
 
 
@@ -93,7 +94,7 @@ def results(tmp_path_factory):
     _write(d / "table2.csv", [dict(scene="cup", seed=s, n_primitives=174 + s, cues=c,
                                    pairs=100 // (k + 1), hypotheses=800 // (k + 1),
                                    paper_hypotheses=paper_reference()[("cup", c)]["hypotheses"])
-                              for s in (0, 1) for k, c in enumerate(ALL_CUES)])
+                              for s in (0, 1) for k, c in enumerate(CUES)])
     return d
 
 

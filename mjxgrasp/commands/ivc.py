@@ -106,10 +106,10 @@ def run(args: argparse.Namespace) -> int:
         write_csv(out / "outcomes.csv", [
             dict(rank=int(rank[k]), support=round(float(pl.support[rank[k]]), 4),
                  valid=bool(res.grasps.valid[k]),
-                 code=CODE_NAMES.get(int(o.code[k]), "not_run"), held=bool(o.held[k]),
+                 code=CODE_NAMES[int(o.code[k])], held=bool(o.held[k]),
                  lifted=bool(o.lifted[k]), object=int(o.object_index[k]))
             for k in range(res.grasps.m)])
-        say("grasps: " + ", ".join(f"plane #{int(rank[k])} {CODE_NAMES.get(int(c), 'not_run')}"
+        say("grasps: " + ", ".join(f"plane #{int(rank[k])} {CODE_NAMES[int(c)]}"
                                    for k, c in enumerate(o.code)))
     figure_4(out / "fig4.png", left, res, false_match=false,
              title=args.scene or args.left)

@@ -23,8 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
                    "file FILE.yaml (default cup)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
-    p.add_argument("--cues", default="gr,gr+pl,gr+col,gr+pl+col",
-                   help="comma-separated cue combinations to execute (default: Table I's four)")
+    p.add_argument("--cues", default=None,
+                   help="comma-separated cue combinations to execute (default: Table I's four, "
+                        "the grouped ones)")
     from mjxgrasp.sim import engines
 
     p.add_argument("--backend", default="auto", choices=engines.choices(),
@@ -61,13 +62,14 @@ def parse_cue_list(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from mjxgrasp import config, execute
-    from mjxgrasp.erg import pipeline
     from mjxgrasp.commands import _cluster
     from mjxgrasp.commands._common import output_dir
+    from mjxgrasp.erg.cues import CUES, TABLE1_CUES
     from mjxgrasp.sim.scenes import check_scene
 
     check_scene(args.scene)
-    cues = pipeline.ALL_CUES if args.full else parse_cue_list(args.cues)
+    cues = (CUES if args.full else TABLE1_CUES if args.cues is None
+            else parse_cue_list(args.cues))
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     out = output_dir("--out-dir", args.out_dir)
     if not _cluster.wanted(args):

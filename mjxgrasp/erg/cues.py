@@ -52,7 +52,8 @@ from mjxgrasp.erg import grouping
 from mjxgrasp.erg.relations import relations, to_numpy
 from mjxgrasp.types import Grasps, Groups, Primitives3D, Relations
 
-CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
+CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")  # Table II's order
+TABLE1_CUES = tuple(c for c in CUES if c.startswith("gr"))  # the grouped four of Table I
 _PARTS = ("gr", "pl", "col")
 REPRESENTATIVES = ("centre", "cue_score")  # the rule of the module docstring, the one before
 

@@ -3,9 +3,10 @@
 `erg_scene(scene)` renders the scene's stereo pair, extracts the 3D primitives (vision), counts
 the hypotheses of all eight cue combinations (Table II), generates the hypotheses of the cue
 combinations to test, executes each distinct grasp once in simulation and returns everything.
-By default the four grouped combinations of the paper's Table I are executed; `cues=ALL_CUES`
-executes every hypothesis of all eight (the ungrouped set of a scene holds every other set's
-hypotheses, so de-duplicated that is one pass over it: about 1.2 M grasps over the four scenes).
+By default the four grouped combinations of the paper's Table I are executed
+(`erg.cues.TABLE1_CUES`); `cues=erg.cues.CUES` executes every hypothesis of all eight (the
+ungrouped set of a scene holds every other set's hypotheses, so de-duplicated that is one pass
+over it: about 1.2 M grasps over the four scenes).
 With `cluster=` (a Dask client) the grasps run in MuJoCo C on its workers
 (`mjxgrasp.cluster`), through the same de-duplication and the same checkpoint.
 
@@ -42,10 +43,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, Grasps, Outcomes, Primitives3D
+from mjxgrasp.erg.cues import CUES, TABLE1_CUES
+from mjxgrasp.types import (CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_G, Grasps, Outcomes,
+                            Primitives3D)
 
-TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
-ALL_CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
 PAPER_CSV = Path(__file__).resolve().parent.parent / "data" / "erg_paper.csv"
 
 
@@ -266,8 +267,8 @@ def table1_rows(run: ErgRun) -> list[dict]:
         row["paper_tested"] = "" if ref.get("tested") is None else ref["tested"]
         row["paper_rate"] = (round(ref["success"] / ref["tested"], 4)
                              if ref.get("tested") else "")
-        for c, name in CODE_NAMES.items():
-            row[f"n_{name}"] = int(((code == c) & executed).sum())
+        for c in EXECUTED_CODES:
+            row[f"n_{CODE_NAMES[c]}"] = int(((code == c) & executed).sum())
         rows.append(row)
     return rows
 
@@ -300,7 +301,7 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
             rows.append(dict(scene=run.scene, seed=run.seed, backend=run.backend, cues=name,
                              row=k, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
-                             code=CODE_NAMES.get(int(o.code[k]), "not_run"),
+                             code=CODE_NAMES[int(o.code[k])],
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
                              opening=(round(float(o.opening[k]), 6)
                                       if np.isfinite(o.opening[k]) else ""),
@@ -326,7 +327,7 @@ def save_full(path, run: ErgRun) -> None:
     from mjxgrasp.results import atomic_output
 
     if "none" not in run.grasps:
-        raise ValueError("save_full needs the ungrouped set: run with cues=ALL_CUES")
+        raise ValueError("save_full needs the ungrouped set: run with cues=erg.cues.CUES")
     g, o = run.grasps["none"], run.outcomes["none"]
     arrays = {f"prim_{k}": np.asarray(getattr(run.primitives, k))
               for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
@@ -376,7 +377,7 @@ def none_rows(n: int, pi, pj) -> np.ndarray:
 
 
 def run_from_full(full, geometry: GeometryConfig | None = None,
-                  cues: Sequence[str] = ALL_CUES, representative: str = "centre") -> ErgRun:
+                  cues: Sequence[str] = CUES, representative: str = "centre") -> ErgRun:
     """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds or another
     representative rule (`erg.cues.REPRESENTATIVES`), without physics: each cue combination's
     pairs are selected again on the archive's primitives and their hypotheses' outcomes looked

@@ -116,7 +116,8 @@ class OutcomeLabels:
       labelled: (M,) bool, the row has an outcome label: it was sampled, its view settled
         and it has a surface point (a pinch undefined there, tangent along the approach,
         is not executed and counts as a failure); `held` is meaningful only there.
-      code: (M, A) int, reinforcement codes (`mjxgrasp.types.CODE_NAMES`), -1 if not run.
+      code: (M, A) int, reinforcement codes (`mjxgrasp.types.CODE_NAMES`), R_NOT_RUN (-1) if
+        not run.
       lifted: (M,) bool, one grasp ended with the object lifted between the fingers,
         whatever its code.
       settle_motion: (V,) float, m, largest displacement of a view's grasp points while its

@@ -139,12 +139,11 @@ import numpy as np
 
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.results import atomic_output
-from mjxgrasp.types import CODE_NAMES, Grasps, Outcomes
+from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
 
 FORMAT = "mjxgrasp-grasps-1"
 GRIPPER_NAME = "mjxgrasp parallel jaw (mjxgrasp.sim.gripper)"
 SCORE_HELD, SCORE_RG, SCORE_FAIL = 1.0, 0.5, 0.0
-NO_RESULT = -1  # code of a grasp without an outcome (as `sim.outcomes.R_NOT_RUN`)
 _ROT_TOL = 1e-6  # allowed max |R^T R - I| entry and |det R - 1| of a stored pose
 _Q = "grasps/qualities/mujoco/"
 
@@ -244,7 +243,7 @@ def _object_transforms(sim) -> np.ndarray:
 def no_outcomes(m: int) -> Outcomes:
     """Outcomes of M grasps without results (code -1, nothing executed)."""
     z = np.zeros(m)
-    return Outcomes(code=np.full(m, NO_RESULT, np.int64), held=z.astype(bool),
+    return Outcomes(code=np.full(m, R_NOT_RUN, np.int64), held=z.astype(bool),
                     lifted=z.astype(bool), rise=z.copy(), opening=np.full(m, np.nan),
                     object_index=np.full(m, -1, np.int64), executed=z.astype(bool),
                     steps=z.astype(np.int64))
@@ -298,13 +297,13 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
             raise ValueError(f"{name}: row {i} was computed for other grasps than the "
                              "grasp file (its input columns differ)")
         code = r["code"]
-        if code not in names and code != "not_run":
+        if code not in names:
             raise ValueError(f"{name}: row {i} has unknown code {code!r}")
         if r["object"] and r["object"] not in objects:
             raise ValueError(f"{name}: row {i} names object {r['object']!r}, not in the "
                              f"scene's {list(object_names)}")
-        run = code != "not_run"
-        out.code[i] = names[code] if run else NO_RESULT
+        out.code[i] = names[code]
+        run = out.code[i] != R_NOT_RUN
         out.executed[i] = run
         out.held[i], out.lifted[i], out.rise[i] = held, lifted, rise
         out.opening[i] = opening if run else np.nan
@@ -320,13 +319,13 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
 
     o = outcomes
     executed = np.asarray(o.executed, bool)
-    code = np.where(executed, np.asarray(o.code), NO_RESULT)
+    code = np.where(executed, np.asarray(o.code), R_NOT_RUN)
     held = np.asarray(o.held, bool) & executed
     return {
         "grasps/object_in_gripper": held,
         _Q + "object_in_gripper": held,
         _Q + "reinforcement": code.astype(np.int8),
-        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in sorted(CODE_NAMES)]),
+        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in EXECUTED_CODES]),
         _Q + "lifted": np.asarray(o.lifted, bool) & executed,
         _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
         _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),

@@ -22,14 +22,14 @@ import shutil
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
-from mjxgrasp.erg.pipeline import ALL_CUES
+from mjxgrasp.erg.cues import CUES
 from mjxgrasp.report.pictures import IMAGE_SIZE, grasp_figures
 from mjxgrasp.report.plots import plot_counts, plot_ega, plot_rates, plot_seeds
 from mjxgrasp.report.provenance import provenance
 from mjxgrasp.report.tables import (ega_summary, load_results, number, ordered, table1_summary,
                                     table2_summary)
 from mjxgrasp.results import atomic_output
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES
 
 
 def _e(x) -> str:
@@ -96,7 +96,7 @@ def _table1_html(summary: Sequence[dict], several: bool) -> str:
 
 
 def _codes_html(summary: Sequence[dict]) -> str:
-    names = list(CODE_NAMES.values())
+    names = [CODE_NAMES[c] for c in EXECUTED_CODES]
     rows = []
     for s in summary:
         fails = s["executed"] - s["n_R_g"]
@@ -109,7 +109,7 @@ def _codes_html(summary: Sequence[dict]) -> str:
 
 
 def _table2_html(summary2: Sequence[dict]) -> str:
-    cues = ordered((s["cues"] for s in summary2), ALL_CUES)
+    cues = ordered((s["cues"] for s in summary2), CUES)
     scenes = ordered(s["scene"] for s in summary2)
     rows = []
     for scene in scenes:

@@ -41,15 +41,15 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp.erg.pipeline import TABLE1_CUES
+from mjxgrasp.erg.cues import TABLE1_CUES
 from mjxgrasp.report.tables import Results, ordered, outcome_blocks
 from mjxgrasp.results import atomic_output
-from mjxgrasp.types import CODE_NAMES, Grasps, Outcomes
+from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_G, R_NOT_RUN, Grasps, Outcomes
 
 _ELEVATION = -25.0  # deg, camera slightly above the grasp
 _DISTANCE = 0.45  # m, camera to the point looked at
 _LEVEL_MIN = 0.3  # |a levelled| below this: a is nearly vertical, look along the closing axis
-_FAILURES = tuple(c for c in CODE_NAMES.values() if c != "R_g")
+_FAILURES = tuple(CODE_NAMES[c] for c in EXECUTED_CODES if c != R_G)
 FIGURE_DIR = "report"  # figures go to d/report/, linked relatively from d/report.html
 IMAGE_SIZE = (320, 240)  # px, each view of a tested grasp
 
@@ -178,7 +178,8 @@ def choose_run(scene: str, blocks: dict, outcomes: Sequence[dict]) -> tuple | No
     seed = min(k[1] for k in keys)
 
     def variety(cues):
-        return len({outcomes[i]["code"] for i in blocks[(scene, seed, cues)]} - {"not_run"})
+        return len({outcomes[i]["code"] for i in blocks[(scene, seed, cues)]}
+                   - {CODE_NAMES[R_NOT_RUN]})
 
     cues = sorted((k[2] for k in keys if k[1] == seed),
                   key=lambda c: (-variety(c), TABLE1_CUES.index(c)))

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp.erg.pipeline import ALL_CUES
+from mjxgrasp.erg.cues import CUES
 from mjxgrasp.report.tables import number, ordered
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import EGA_NAMES
@@ -44,7 +44,7 @@ def plot_rates(summary: Sequence[dict], path: Path) -> Path:
     marked) and per hypothesis, with Wilson 95 % error bars (pooled over seeds)."""
     plt = _plt()
     scenes = ordered(s["scene"] for s in summary)
-    cues = ordered((s["cues"] for s in summary), ALL_CUES)
+    cues = ordered((s["cues"] for s in summary), CUES)
     fig, axes = plt.subplots(1, 2, figsize=(max(8.0, 1.1 * len(scenes) * len(cues) / 2), 3.8),
                              squeeze=False, layout="constrained")
     width = 0.8 / len(cues)
@@ -101,7 +101,7 @@ def plot_ega(ega: Sequence[dict], path: Path) -> Path:
     """R_g success per EGA type (per hypothesis, Wilson error bars), one panel per cue
     combination, bars per scene; hatched: held."""
     plt = _plt()
-    cues = ordered((e["cues"] for e in ega), ALL_CUES)
+    cues = ordered((e["cues"] for e in ega), CUES)
     scenes = ordered(e["scene"] for e in ega)
     names = list(EGA_NAMES.values())
     fig, axes = plt.subplots(1, max(1, len(cues)), figsize=(3.6 * max(1, len(cues)) + 1, 3.4),

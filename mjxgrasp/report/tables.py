@@ -34,8 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp.erg.pipeline import ALL_CUES, wilson
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+from mjxgrasp.erg.cues import CUES
+from mjxgrasp.erg.pipeline import wilson
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_NOT_RUN
 
 REQUIRED_FILES = ("table1.csv", "table2.csv", "outcomes.csv")
 TABLE1_COLUMNS = (
@@ -44,7 +45,7 @@ TABLE1_COLUMNS = (
     "rate_rg_hi", "rate_held", "rate_held_lo", "rate_held_hi", "rate_pairs_rg",
     "rate_pairs_rg_lo", "rate_pairs_rg_hi", "rate_pairs_held", "rate_pairs_held_lo",
     "rate_pairs_held_hi", "best_ega", "best_ega_pairs_rg", "paper_success", "paper_tested",
-    "paper_rate", *(f"n_{c}" for c in CODE_NAMES.values()))
+    "paper_rate", *(f"n_{CODE_NAMES[c]}" for c in EXECUTED_CODES))
 TABLE2_COLUMNS = ("scene", "seed", "n_primitives", "cues", "pairs", "hypotheses",
                   "paper_hypotheses")
 OUTCOME_COLUMNS = ("scene", "cues", "pair_i", "pair_j", "ega", "code", "held", "lifted",
@@ -198,13 +199,13 @@ def table1_summary(rows: Sequence[dict]) -> list[dict]:
     out = []
     scenes = ordered(r["scene"] for r in rows)
     for scene in scenes:
-        for cues in ordered((r["cues"] for r in rows if r["scene"] == scene), ALL_CUES):
+        for cues in ordered((r["cues"] for r in rows if r["scene"] == scene), CUES):
             sub = [r for r in rows if r["scene"] == scene and r["cues"] == cues]
             s = {"scene": scene, "cues": cues, "seeds": [r["seed"] for r in sub],
                  "backends": sorted({str(r["backend"]) for r in sub})}
             for k in ("pairs", "hypotheses", "executed", "pairs_success_rg", "pairs_success_held",
                       "success_rg", "success_held", "lifted",
-                      *(f"n_{c}" for c in CODE_NAMES.values())):
+                      *(f"n_{CODE_NAMES[c]}" for c in EXECUTED_CODES)):
                 s[k] = int(np.nansum([number(r[k]) for r in sub]))
             for unit, k, n in (("pairs_rg", "pairs_success_rg", "pairs"),
                                ("pairs_held", "pairs_success_held", "pairs"),
@@ -227,7 +228,7 @@ def table2_summary(rows: Sequence[dict]) -> list[dict]:
     pairs as (mean, sd) over seeds, the paper's hypotheses (nan if none)."""
     out = []
     for scene in ordered(r["scene"] for r in rows):
-        for cues in ordered((r["cues"] for r in rows if r["scene"] == scene), ALL_CUES):
+        for cues in ordered((r["cues"] for r in rows if r["scene"] == scene), CUES):
             sub = [r for r in rows if r["scene"] == scene and r["cues"] == cues]
             s = {"scene": scene, "cues": cues, "seeds": [r["seed"] for r in sub],
                  "paper_hypotheses": number(sub[0]["paper_hypotheses"])}
@@ -242,7 +243,7 @@ def ega_summary(outcomes: Sequence[dict]) -> list[dict]:
     counts, the R_g rate and its Wilson interval."""
     acc: dict = {}
     for r in outcomes:
-        if r["code"] == "not_run":
+        if r["code"] == CODE_NAMES[R_NOT_RUN]:
             continue
         a = acc.setdefault((r["scene"], r["cues"], r["ega"]), [0, 0, 0])
         a[0] += 1
@@ -250,7 +251,7 @@ def ega_summary(outcomes: Sequence[dict]) -> list[dict]:
         a[2] += bool(r["held"])
     out = []
     scenes = ordered(r["scene"] for r in outcomes)
-    cues_all = ordered((r["cues"] for r in outcomes), ALL_CUES)
+    cues_all = ordered((r["cues"] for r in outcomes), CUES)
     for scene in scenes:
         for cues in cues_all:
             for ega in EGA_NAMES.values():

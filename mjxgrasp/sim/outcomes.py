@@ -58,13 +58,13 @@ from mjxgrasp.types import (
     R_FL,
     R_FT,
     R_G,
+    R_NOT_RUN,
     R_OVERFLOW,
     R_UNSTABLE,
     Outcomes,
     RolloutSummary,
 )
 
-R_NOT_RUN = -1  # code of grasps with valid == False (never executed)
 NEVER = 2**30  # step index meaning "did not happen"
 
 def init(batch: tuple, n_objects: int, xp=np) -> RolloutSummary:
