@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxgrasp import npzfile
 from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -135,9 +136,9 @@ def run_scene(pool, scene, rows, g, full, args, options, part_dir: Path) -> dict
         jobs = ((scene, s, take(g, rows[s:s + args.chunk])) for s in todo)
         n = 0
         for start, arrays, cpu, paths in pool.imap_unordered(_task, jobs):
-            tmp = part_dir / f"{start}.tmp.npz"
-            np.savez(tmp, cpu=cpu, paths=paths, **arrays)
-            os.replace(tmp, part_dir / f"{start}.npz")
+            npzfile.write(part_dir / f"{start}.npz", {"paths": paths, **arrays},
+                          {"format": "mjxgrasp.bench.full_run_task", "version": 1,
+                           "cpu": float(cpu)}, compress=False)
             n += 1
             book_path.write_text(json.dumps(
                 {"wall_s": book["wall_s"] + time.perf_counter() - t0}))
@@ -147,10 +148,11 @@ def run_scene(pool, scene, rows, g, full, args, options, part_dir: Path) -> dict
                     f"{el / n * (len(todo) - n):.0f} s to go")
     wall = book["wall_s"] + (time.perf_counter() - t0 if todo else 0.0)
     book_path.write_text(json.dumps({"wall_s": wall}))
-    parts = [np.load(part_dir / f"{s}.npz") for s in starts]
-    res = {f: np.concatenate([p[f] for p in parts]) for f in FIELDS}
-    cpu = float(sum(float(p["cpu"]) for p in parts))
-    paths = np.sum([p["paths"] for p in parts], axis=0)
+    parts = [npzfile.read(part_dir / f"{s}.npz", "a task's results", legacy=("cpu",))
+             for s in starts]
+    res = {f: np.concatenate([p[f] for p, _ in parts]) for f in FIELDS}
+    cpu = float(sum(float(h["cpu"]) for _, h in parts))
+    paths = np.sum([p["paths"] for p, _ in parts], axis=0)
     n = rows.size
     same = {f: res[f] == full[f][rows] for f in ("code", "held", "lifted")}
     diff = {f: int((~same[f]).sum()) for f in same}

@@ -53,10 +53,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp import config, execute
+from mjxgrasp import config, execute, npzfile
 from mjxgrasp.erg import pipeline
 from mjxgrasp.erg.cues import CUES, TABLE1_CUES
-from mjxgrasp.results import atomic_output, devices, write_csv, write_meta
+from mjxgrasp.results import devices, write_csv, write_meta
 from mjxgrasp.sim import engines
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -328,10 +328,9 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
     done = out / "regroup" / f"{scene}.s{seed}.npz"
     info = {"scene": scene, "seed": seed, "backend": backend}
     if done.exists():
-        with np.load(done, allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-        info.update(executed=int(d["pair_i"].size), seconds=float(d["seconds"]),
-                    verified=int(d["verified"]), reused="from " + done.name)
+        d, head = npzfile.read(done, "a regroup archive", legacy=("seconds", "verified"))
+        info.update(executed=int(d["pair_i"].size), seconds=float(head["seconds"]),
+                    verified=int(head["verified"]), reused="from " + done.name)
     else:
         allg = concat(list(grasps.values()))
         keys = [(i, j, EGA_NAMES[e]) for i, j, e in
@@ -362,10 +361,9 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
         d = dict(pair_i=np.asarray(miss_g.pair_i), pair_j=np.asarray(miss_g.pair_j),
                  ega=np.asarray(miss_g.ega), code=np.asarray(o.code), held=np.asarray(o.held),
                  lifted=np.asarray(o.lifted), opening=np.asarray(o.opening, np.float64),
-                 object_index=np.asarray(o.object_index), steps=np.asarray(o.steps),
-                 seconds=np.float64(seconds), verified=np.int64(ver.m))
-        with atomic_output(done) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(f, **d)
+                 object_index=np.asarray(o.object_index), steps=np.asarray(o.steps))
+        npzfile.write(done, d, {"format": "mjxgrasp.erg.regroup", "version": 1,
+                                "seconds": float(seconds), "verified": int(ver.m)})
         partial.unlink(missing_ok=True)
         info.update(executed=int(miss_g.m), seconds=round(seconds, 2), verified=int(ver.m))
     fresh = {(int(i), int(j), EGA_NAMES[int(e)]): (int(c), bool(h), bool(li), float(op), int(ob))

@@ -41,10 +41,12 @@ import sys
 import time
 from pathlib import Path
 
+from mjxgrasp import npzfile
 from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
+CACHE_HEADER = {"format": "mjxgrasp.experiments.held_gap", "version": 1}  # of its caches
 
 X64 = "x64"  # in the MJX overrides: run MJX in float64 (MuJoCo C's precision)
 # name -> (C overrides, MJX overrides): NAME=VALUE strings for `mjxgrasp.config.replace`
@@ -86,7 +88,7 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
     m_over = tuple(o for o in m_over if o != X64)
     cfg = lambda over: replace(SimConfig(), dict(o.split("=", 1) for o in over))  # noqa: E731
     keys = ("code", "held", "lifted", "object_index", "rise")
-    state = dict(np.load(path)) if path.exists() else {}
+    state = npzfile.read(path, "a held-gap cache")[0] if path.exists() else {}
     if state and not np.array_equal(state.get("rows_idx"), rows_idx):
         raise ValueError(f"{path}: cached for other rows; remove it to start over")
     if "c_code" not in state:
@@ -98,7 +100,7 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
         state["seconds"] = np.zeros(())
         for k in keys:
             state[f"m_{k}"] = np.zeros_like(state[f"c_{k}"][rows_idx])
-        np.savez(path, **state)
+        npzfile.write(path, state, CACHE_HEADER, compress=False)
     todo = np.flatnonzero(~state["done"])
     if todo.size:
         import contextlib
@@ -119,7 +121,7 @@ def run_variant(scene, g, variant, rows_idx, path, chunk=32, log=print):
             state["done"][sel] = True
             state["seconds"] = np.asarray(float(state["seconds"]) + time.perf_counter() - t0)
             t0 = time.perf_counter()
-            np.savez(path, **state)
+            npzfile.write(path, state, CACHE_HEADER, compress=False)
             log(f"  {scene} {variant}: MJX {int(state['done'].sum())}/{len(rows_idx)} rows, "
                 f"{float(state['seconds']):.0f} s")
         stack.close()
@@ -216,7 +218,8 @@ def main(argv=None) -> int:
     for scene in args.scenes:
         g = io.load_grasps_csv(Path(args.grasps_dir) / f"{scene}.gr.csv")
         cand_path = cache_path(cache, scene, "base", "candidates")
-        base_cand = dict(np.load(cand_path)) if cand_path.exists() else None
+        base_cand = (npzfile.read(cand_path, "a held-gap cache")[0] if cand_path.exists()
+                     else None)
         c_base = base_cand
         if c_base is None:  # C baseline alone to choose the rows
             from mjxgrasp.execute import evaluate, make_runner
@@ -234,7 +237,7 @@ def main(argv=None) -> int:
             st = {k: v for k, v in base_cand.items() if not k.startswith("m_")}
             st.update({k: v[pos] for k, v in base_cand.items() if k.startswith("m_")})
             st.update(rows_idx=rows_idx, done=np.ones(rows_idx.size, bool))
-            np.savez(study_base, **st)
+            npzfile.write(study_base, st, CACHE_HEADER, compress=False)
         for variant in (["base"] if "base" not in args.variants else []) + args.variants:
             state = run_variant(scene, g, variant, rows_idx,
                                 cache_path(cache, scene, variant, args.rows))

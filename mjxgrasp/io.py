@@ -45,6 +45,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mjxgrasp import npzfile
 from mjxgrasp.frames import frame_matrix, make_grasps, rpy_to_matrix, to_numpy
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import Grasps, Primitives3D
@@ -161,8 +162,7 @@ def save_primitives(path: str | os.PathLike, prims: Primitives3D, scene: str | N
     arrays = {k: np.asarray(getattr(prims, k)) for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
     if scene is not None:
         arrays.update(scene=np.str_(_scene_name(scene)), seed=np.int64(seed))
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:  # numpy must not append ".npz"
-        np.savez(f, **arrays)
+    npzfile.write(path, arrays, None, compress=False)  # an interchange file: no header
 
 
 def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Primitives3D:
@@ -185,11 +185,9 @@ def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Pri
     if not magic.startswith((b"PK\x03\x04", b"PK\x05\x06")):
         raise ValueError(f"malformed .npz {name!r}: not a zip archive of arrays")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
-        raise ValueError(f"malformed .npz {name!r}: {e}".replace(
-            "allow_pickle=False", "object arrays are refused")) from None
+        data = npzfile.load(path)
+    except ValueError as e:
+        raise ValueError(f"malformed .npz {name!r}: {e}") from None
     missing = [k for k in PRIMITIVE_REQUIRED if k not in data]
     if missing:
         raise ValueError(f"malformed .npz {name!r}: missing keys {missing}")
@@ -400,8 +398,7 @@ def read_scene(path: str | os.PathLike) -> GraspScene | None:
 
             keys = read_arrays(path)
         else:
-            with np.load(path, allow_pickle=False) as z:
-                keys = {k: z[k] for k in z.files if k.endswith(("scene", "seed"))}
+            keys = {k: v for k, v in npzfile.load(path).items() if k.endswith(("scene", "seed"))}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError):
         return None
     for sk, dk in (("scene", "seed"), ("object/scene", "object/seed"),

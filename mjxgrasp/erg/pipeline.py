@@ -48,6 +48,7 @@ from mjxgrasp.types import (CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_G, Grasps, 
                             Primitives3D)
 
 PAPER_CSV = Path(__file__).resolve().parent.parent / "data" / "erg_paper.csv"
+FULL_FORMAT, FULL_VERSION = "mjxgrasp.erg.full_run", 1  # the header of a `save_full` archive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -317,14 +318,15 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
 
 def save_full(path, run: ErgRun) -> None:
     """Write the outcome of every hypothesis of the ungrouped set ('none': all pairs x 8, in
-    the order of `erg.cues.generate`) with the primitives that produced them, compressed.
+    the order of `erg.cues.generate`) with the primitives that produced them, compressed
+    (`mjxgrasp.npzfile`; the header: format, version, scene, seed, backend).
 
     Every other cue combination's hypotheses are among these (the filters select pairs; the
     grouped ones pick representative pairs), so any threshold's tables can be recomputed from
     this file without physics (`experiments/threshold_sweep.py`).
     """
+    from mjxgrasp import npzfile
     from mjxgrasp.io import PRIMITIVE_OPTIONAL, PRIMITIVE_REQUIRED
-    from mjxgrasp.results import atomic_output
 
     if "none" not in run.grasps:
         raise ValueError("save_full needs the ungrouped set: run with cues=erg.cues.CUES")
@@ -336,21 +338,34 @@ def save_full(path, run: ErgRun) -> None:
                   code=np.asarray(o.code, np.int8), held=np.asarray(o.held, bool),
                   lifted=np.asarray(o.lifted, bool), steps=np.asarray(o.steps, np.int16),
                   opening=np.asarray(o.opening, np.float32),
-                  object_index=np.asarray(o.object_index, np.int8),
-                  scene=np.str_(run.scene), seed=np.int64(run.seed), backend=np.str_(run.backend))
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
+                  object_index=np.asarray(o.object_index, np.int8))
+    npzfile.write(path, arrays, {"format": FULL_FORMAT, "version": FULL_VERSION,
+                                 "scene": run.scene, "seed": int(run.seed),
+                                 "backend": run.backend})
 
 
 def load_full(path) -> dict:
-    """The arrays of a `save_full` file, with `primitives` rebuilt as a `Primitives3D`."""
+    """The arrays of a `save_full` file, with `primitives` rebuilt as a `Primitives3D` and
+    `scene`, `seed`, `backend` from its header (archives written before the header, e.g. the
+    committed results/erg/full/, carry them as 0-d arrays: read the same).
+
+    Raises:
+      ValueError: naming the file, when it is not a full-run archive.
+    """
+    from mjxgrasp import npzfile
     from mjxgrasp.io import make_primitives
 
-    with np.load(path, allow_pickle=False) as z:
-        d = {k: z[k] for k in z.files}
+    what = "a full-run archive"
+    d, header = npzfile.read(path, what, legacy=("scene", "seed", "backend"))
+    if "format" in header:
+        npzfile.check(path, header, FULL_FORMAT, FULL_VERSION, what)
+    missing = [k for k in ("scene", "seed", "backend") if k not in header]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)}; not {what}")
     prims = make_primitives(**{k[5:]: d.pop(k) for k in list(d) if k.startswith("prim_")})
     d["primitives"] = prims
-    d["scene"], d["backend"], d["seed"] = str(d["scene"]), str(d["backend"]), int(d["seed"])
+    d["scene"], d["backend"], d["seed"] = (str(header["scene"]), str(header["backend"]),
+                                           int(header["seed"]))
     return d
 
 

@@ -354,30 +354,24 @@ def _outcome_header(config: OutcomeConfig, seed: int, ds: PatchDataset) -> dict:
 def save_outcomes(path, labels: OutcomeLabels, ds: PatchDataset, config: OutcomeConfig,
                   seed: int) -> pathlib.Path:
     """Write outcome labels (and what they were made with: config, seed, the dataset's size
-    and objects) as one compressed `.npz`."""
-    import json
+    and objects) as one compressed `.npz` (`mjxgrasp.npzfile`)."""
+    from mjxgrasp import npzfile
 
-    path = pathlib.Path(path)
     arrays = {f.name: np.asarray(getattr(labels, f.name)) for f in dataclasses.fields(OutcomeLabels)}
-    with open(path, "wb") as fh:
-        np.savez_compressed(fh, header=np.array(json.dumps(_outcome_header(config, seed, ds))),
-                            **arrays)
-    return path
+    return npzfile.write(path, arrays, _outcome_header(config, seed, ds))
 
 
 def load_outcomes(path, ds: PatchDataset, config: OutcomeConfig, seed: int) -> OutcomeLabels:
     """Read a file of `save_outcomes`; ValueError naming the file if it is not one, or was
     made for another dataset, config or seed."""
-    import json
+    from mjxgrasp import npzfile
 
     path = pathlib.Path(path)
+    files, header = npzfile.read(path, "an outcome-label file")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            files = dict(z)
-        header = json.loads(str(files["header"]))
         labels = OutcomeLabels(**{f.name: files[f.name] for f in dataclasses.fields(OutcomeLabels)})
-    except (OSError, KeyError, ValueError, TypeError, EOFError) as e:
-        raise ValueError(f"{path}: not an outcome-label file ({e})") from None
+    except (KeyError, TypeError) as e:
+        raise ValueError(f"{path}: not an outcome-label file (missing {e})") from None
     want = _outcome_header(config, seed, ds)
     diff = sorted(k for k in want if header.get(k) != want[k])
     if diff:

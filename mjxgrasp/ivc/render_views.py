@@ -445,34 +445,28 @@ _ROW_ARRAYS = ("features", "graspable_fraction", "object_px", "view", "rc", "anc
 
 
 def save_dataset(path, ds: PatchDataset) -> pathlib.Path:
-    """Write the dataset as one compressed `.npz`."""
-    import json
+    """Write the dataset as one compressed `.npz` (`mjxgrasp.npzfile`)."""
+    from mjxgrasp import npzfile
 
-    path = pathlib.Path(path)
     header = {"format": _DS_FORMAT, "version": _DS_VERSION, "objects": list(ds.objects),
               "held_out": list(ds.held_out), "shape_context": ds.config.to_dict(),
               "contours": dataclasses.asdict(ds.contours), "source": [list(kv) for kv in ds.source]}
     arrays = {k: np.asarray(getattr(ds, k)) for k in _ROW_ARRAYS}
     arrays.update({f"views_{f.name}": np.asarray(getattr(ds.views, f.name))
                    for f in dataclasses.fields(Views)})
-    with open(path, "wb") as fh:
-        np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
-    return path
+    return npzfile.write(path, arrays, header)
 
 
 def load_dataset(path) -> PatchDataset:
     """Read a file of `save_dataset`; ValueError naming the file if it is not one (files of
     version 1, made from cv2 contours without anchors, are refused: rebuild them)."""
-    import json
+    from mjxgrasp import npzfile
 
     path = pathlib.Path(path)
+    what = "a grasp-point dataset file"
+    files, header = npzfile.read(path, what)
+    npzfile.check(path, header, _DS_FORMAT, _DS_VERSION, what)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            files = dict(z)
-        header = json.loads(str(files["header"]))
-        if header.get("format") != _DS_FORMAT or header.get("version") != _DS_VERSION:
-            raise ValueError(f"format {header.get('format')!r} version {header.get('version')!r}, "
-                             f"this code reads version {_DS_VERSION}")
         views = Views(**{f.name: files[f"views_{f.name}"] for f in dataclasses.fields(Views)})
         return PatchDataset(**{k: files[k] for k in _ROW_ARRAYS},
                             views=views, objects=tuple(header["objects"]),
@@ -480,5 +474,5 @@ def load_dataset(path) -> PatchDataset:
                             config=scm.ShapeContextConfig.from_dict(header["shape_context"]),
                             contours=contours_mod.ContourParams(**header["contours"]),
                             source=tuple(tuple(kv) for kv in header.get("source", ())))
-    except (OSError, KeyError, ValueError, TypeError, EOFError) as e:
-        raise ValueError(f"{path}: not a grasp-point dataset file ({e})") from None
+    except (KeyError, ValueError, TypeError) as e:
+        raise ValueError(f"{path}: not {what} ({e})") from None

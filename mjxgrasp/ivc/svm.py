@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import pathlib
 from collections.abc import Callable, Mapping
 from typing import NamedTuple
@@ -415,15 +414,14 @@ _ARRAYS = ("mean", "scale", "proj", "phase", "w", "b", "platt_a", "platt_b")
 
 
 def save_model(path, model: SVMModel, *, meta: Mapping | None = None) -> pathlib.Path:
-    """Write `model` (and JSON-able `meta`) to the `.npz` file `path`; returns the path."""
-    path = pathlib.Path(path)
+    """Write `model` (and JSON-able `meta`) to the `.npz` file `path` (`mjxgrasp.npzfile`);
+    returns the path."""
+    from mjxgrasp import npzfile
+
     header = {"format": FORMAT, "version": VERSION, "config": model.config.to_dict(),
               "meta": dict(meta or {})}
     arrays = {k: np.asarray(getattr(model, k), np.float32) for k in _ARRAYS}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as fh:
-        np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
-    return path
+    return npzfile.write(path, arrays, header)
 
 
 def load_model(path) -> tuple[SVMModel, dict]:
@@ -436,11 +434,8 @@ def load_model(path) -> tuple[SVMModel, dict]:
     from mjxgrasp import npzfile
 
     path = pathlib.Path(path)
-    files, header = npzfile.read(path, "an SVM model file", f"an {FORMAT}")
-    if header.get("format") != FORMAT:
-        raise ValueError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
-    if header.get("version") != VERSION:
-        raise ValueError(f"{path}: version {header.get('version')!r}, this code reads {VERSION}")
+    files, header = npzfile.read(path, "an SVM model file")
+    npzfile.check(path, header, FORMAT, VERSION, "an SVM model file")
     missing = [k for k in _ARRAYS if k not in files]
     if missing:
         raise ValueError(f"{path}: missing arrays {', '.join(missing)}")

@@ -133,10 +133,10 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
-import zipfile
 
 import numpy as np
 
+from mjxgrasp import npzfile
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
@@ -374,8 +374,7 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/transforms": _object_transforms(sim),
         "format": np.str_(FORMAT),
     }
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:  # numpy must not append ".npz"
-        np.savez_compressed(f, **arrays)
+    npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
 
 
 def _check_rotations(name: str, t: np.ndarray) -> None:
@@ -401,9 +400,8 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
     if not os.path.isfile(path):
         raise FileNotFoundError(f"no grasp dataset {name!r}")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
+        d = npzfile.load(path)
+    except ValueError as e:
         raise ValueError(f"{name}: not a readable .npz ({e})") from None
     if str(d.get("format", "")) != FORMAT:
         raise ValueError(f"{name}: not an mjxgrasp grasp dataset (format "
@@ -522,11 +520,9 @@ def read_arrays(path: str | os.PathLike) -> dict:
     kind = dataset_kind(path)
     if kind == "npz":
         try:
-            with np.load(path, allow_pickle=False) as z:
-                return {k: z[k] for k in z.files}
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
-            raise ValueError(f"{name}: not a readable .npz ({e})".replace(
-                "allow_pickle=False", "object arrays are refused")) from None
+            return npzfile.load(path)
+        except ValueError as e:
+            raise ValueError(f"{name}: not a readable .npz ({e})") from None
     if kind != "h5":
         raise ValueError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
     h5py = _h5py(name)
@@ -670,9 +666,7 @@ def write_evaluated(path: str | os.PathLike, imported: ImportedGrasps, outcomes:
     had them, e.g. an earlier evaluation)."""
     new = outcome_arrays(imported.grasps, outcomes, sim, seed)
     if imported.kind == "npz":
-        arrays = {**imported.arrays, **new}
-        with atomic_output(path) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        npzfile.write(path, {**imported.arrays, **new}, None)
         return
     h5py = _h5py(os.fspath(path))
     with atomic_output(path) as tmp:

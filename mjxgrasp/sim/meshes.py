@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 import scipy.spatial
 
+from mjxgrasp import npzfile
 from mjxgrasp.sim import objects
 
 MAX_PARTS = 16  # default cap of convex parts per object
@@ -59,6 +60,7 @@ CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one
 MAX_SIZE = 1.5  # m, largest extent of an object (bigger: a mesh in millimetres?)
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 _CACHE_VERSION = 1  # bump when the cached layout or the reduction changes
+_CACHE_KEYS = ("n_parts", "convex", "volume_kept")  # 0-d arrays of a file from before its header
 
 
 def cache_dir() -> Path:
@@ -242,12 +244,11 @@ def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = 
     path = cache_dir() / f"{mesh_digest(mesh, params)}.npz"
     if cache and path.is_file():
         try:
-            with np.load(path) as z:
-                n = int(z["n_parts"])
-                parts = tuple(z[f"part{i}"] for i in range(n))
-                return Decomposition(parts, bool(z["convex"]), True, time.process_time() - t0,
-                                     float(z["volume_kept"]))
-        except (OSError, KeyError, ValueError):
+            z, head = npzfile.read(path, "a decomposition", legacy=_CACHE_KEYS)
+            parts = tuple(z[f"part{i}"] for i in range(int(head["n_parts"])))
+            return Decomposition(parts, bool(head["convex"]), True, time.process_time() - t0,
+                                 float(head["volume_kept"]))
+        except (KeyError, ValueError):
             pass  # a damaged file: decompose again and overwrite it
     convex = is_convex(mesh)
     # max_parts 1 is the mesh's hull, as MuJoCo would collide it undecomposed
@@ -256,11 +257,10 @@ def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = 
     parts = tuple(reduce_hull(p, params.max_vertices) for p in raw)
     kept = sum(_volume(p) for p in parts) / sum(_volume(p) for p in raw)
     if cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
-        np.savez(tmp, n_parts=len(parts), convex=convex, volume_kept=kept,
-                 **{f"part{i}": p for i, p in enumerate(parts)})
-        os.replace(tmp, path)
+        npzfile.write(path, {f"part{i}": p for i, p in enumerate(parts)},
+                      {"format": "mjxgrasp.sim.meshes.decomposition", "version": 1,
+                       "n_parts": len(parts), "convex": bool(convex),
+                       "volume_kept": float(kept)}, compress=False)
     return Decomposition(parts, convex, False, time.process_time() - t0, float(kept))
 
 
