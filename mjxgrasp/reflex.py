@@ -66,7 +66,6 @@ the full integration state before each attempt: `replay_images` re-runs an attem
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from pathlib import Path
@@ -557,30 +556,24 @@ _STEP_ARRAYS = ("step", "primitives", "hypotheses", "rank", "pair_i", "pair_j", 
 
 
 def save_episode(path, ep: Episode) -> Path:
-    """Write an episode (steps, states, header) to an `.npz` file for `replay_images`."""
-    from mjxgrasp.results import atomic_output
+    """Write an episode (steps, states, header) to an `.npz` file for `replay_images`
+    (`mjxgrasp.npzfile`)."""
+    from mjxgrasp import npzfile
 
     header = {"format": "mjxgrasp.reflex", "version": 1, "scene": ep.scene, "seed": ep.seed,
               "run_seed": ep.run_seed, "method": ep.method, "online": ep.online,
               "objects": list(ep.objects), "end": ep.end, "config": ep.config,
               "object": [s.object for s in ep.steps]}
     arrays = {f"step_{k}": np.array([getattr(s, k) for s in ep.steps]) for k in _STEP_ARRAYS}
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, header=np.array(json.dumps(header)), states=ep.states,
-                            removed=ep.removed, **arrays)
-    return Path(path)
+    return npzfile.write(path, {"states": ep.states, "removed": ep.removed, **arrays}, header)
 
 
 def load_episode(path) -> Episode:
     """Read a file of `save_episode`. Raises ValueError naming the file if it is not one."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            files = dict(z)
-        header = json.loads(str(files["header"]))
-    except (OSError, ValueError, KeyError, EOFError) as e:
-        raise ValueError(f"{path}: not a reflex episode file ({e})") from None
-    if header.get("format") != "mjxgrasp.reflex":
-        raise ValueError(f"{path}: not a reflex episode file")
+    from mjxgrasp import npzfile
+
+    files, header = npzfile.read(path, "a reflex episode file")
+    npzfile.check(path, header, "mjxgrasp.reflex", 1, "a reflex episode file")
     n = len(header["object"])
     steps = []
     for i in range(n):

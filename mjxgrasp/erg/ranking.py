@@ -74,7 +74,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import pathlib
 
 import jax
@@ -696,16 +695,14 @@ def update(model: RankModel, x, y_rg, y_held, *, lr: float = ONLINE_LR,
 
 
 def save(path, model: RankModel, *, meta: dict | None = None) -> pathlib.Path:
-    """Write `model` (and JSON-able `meta`) to the `.npz` file `path`; returns the path."""
-    from mjxgrasp.results import atomic_output
+    """Write `model` (and JSON-able `meta`) to the `.npz` file `path` (`mjxgrasp.npzfile`);
+    returns the path."""
+    from mjxgrasp import npzfile
 
-    path = pathlib.Path(path)
     header = {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
               "meta": dict(meta or {})}
     arrays = {k: np.asarray(getattr(model, k), np.float32) for k in _ARRAYS}
-    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
-    return path
+    return npzfile.write(path, arrays, header)
 
 
 def load(path) -> tuple[RankModel, dict]:
@@ -718,10 +715,8 @@ def load(path) -> tuple[RankModel, dict]:
     from mjxgrasp import npzfile
 
     path = pathlib.Path(path)
-    files, header = npzfile.read(path, "a ranking model", f"a {FORMAT}")
-    if header.get("format") != FORMAT or header.get("version") != VERSION:
-        raise ValueError(f"{path}: format {header.get('format')!r} version "
-                         f"{header.get('version')!r}, expected {FORMAT!r} version {VERSION}")
+    files, header = npzfile.read(path, "a ranking model")
+    npzfile.check(path, header, FORMAT, VERSION, "a ranking model")
     if header.get("features") != list(FEATURES):
         raise ValueError(f"{path}: trained on other features than this code computes")
     missing = [k for k in _ARRAYS if k not in files]
