@@ -81,6 +81,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxgrasp import npzfile
 from mjxgrasp.results import write_csv, write_meta
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -93,6 +94,11 @@ FEATURES_VERSION = 2  # bump when `ranking.features` changes: cached features ar
 # that the model stays the shipped one. The evaluation's heuristic uses today's rule.
 TRAIN_REPRESENTATIVE = "cue_score"
 VERIFY_ROWS = 32  # cached rows executed again when a cache's primitives digest differs
+# the caches' formats (`mjxgrasp.npzfile`; those from before their header keep these values in
+# 0-d arrays); a training-rows cache's header holds ROWS_META
+OUTCOME_CACHE = "mjxgrasp.experiments.ranking_outcomes"
+ROWS_CACHE = "mjxgrasp.experiments.ranking_rows"
+ROWS_META = ("rounds", "features_version", "digest", "n_primitives")
 KS = (1, 5, 20)
 METHODS = ("learned", "learned_nms", "heuristic", "random")
 PAIRS = ("learned-heuristic", "learned-random", "learned_nms-learned")
@@ -185,11 +191,11 @@ class Executor:
         self._runner = None
         self._unverified = False
         if cache is not None and cache.exists():
-            with np.load(cache) as z:
-                obj = z["obj"] if "obj" in z.files else np.full(z["rows"].size, UNKNOWN)
-                for r, c, h, o in zip(z["rows"], z["code"], z["held"], obj):
-                    self.done[int(r)] = (int(c), bool(h), int(o))
-                self._unverified = str(z["digest"]) != key
+            z, head = npzfile.read(cache, "an outcome cache", legacy=("digest",))
+            obj = z["obj"] if "obj" in z else np.full(z["rows"].size, UNKNOWN)
+            for r, c, h, o in zip(z["rows"], z["code"], z["held"], obj):
+                self.done[int(r)] = (int(c), bool(h), int(o))
+            self._unverified = str(head.get("digest")) != key
 
     def check(self) -> None:
         """Verify a cache of another primitives digest now (`_verify`), once."""
@@ -256,14 +262,12 @@ class Executor:
     def save(self):
         if self.cache is None:
             return
-        from mjxgrasp.results import atomic_output
-
         rows = np.array(sorted(self.done), np.int64)
-        with atomic_output(self.cache) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(f, digest=np.str_(self.key), rows=rows,
-                                code=np.array([self.done[r][0] for r in rows], np.int8),
-                                held=np.array([self.done[r][1] for r in rows], bool),
-                                obj=np.array([self.done[r][2] for r in rows], np.int8))
+        npzfile.write(self.cache, dict(rows=rows,
+                                       code=np.array([self.done[r][0] for r in rows], np.int8),
+                                       held=np.array([self.done[r][1] for r in rows], bool),
+                                       obj=np.array([self.done[r][2] for r in rows], np.int8)),
+                      {"format": OUTCOME_CACHE, "version": 1, "digest": self.key})
 
 
 def collect(seed: int, args, model=None) -> dict:
@@ -272,13 +276,12 @@ def collect(seed: int, args, model=None) -> dict:
     features; the outcomes also in the executor's cache, so features of another
     `FEATURES_VERSION` are remade without physics); returns the arrays."""
     from mjxgrasp.erg import ranking
-    from mjxgrasp.results import atomic_output
 
     path = Path(args.data_dir) / f"clutter.s{seed}.npz"
     have = {}
     if path.exists():
-        with np.load(path) as z:
-            have = {k: z[k] for k in z.files}
+        arrays, head = npzfile.read(path, "a training-rows cache", legacy=ROWS_META)
+        have = {**arrays, **{k: head[k] for k in ROWS_META if k in head}}
     done = int(have.get("rounds", 0))
     want = 2 if model is not None and args.active > 0 else 1
     if done >= want and int(have.get("features_version", 0)) == FEATURES_VERSION:
@@ -311,12 +314,11 @@ def collect(seed: int, args, model=None) -> dict:
         f"(round {max(done, want)}, {time.perf_counter() - t0:.0f} s), R_g "
         f"{int((code == 0).sum())}, held {int(held.sum())}")
     data = dict(rows=rows, round=rounds, code=code.astype(np.int8), held=held,
-                features=pool.features[rows], rounds=np.int64(max(done, want)),
-                features_version=np.int64(FEATURES_VERSION), digest=np.str_(digest(prims)),
-                n_primitives=np.int64(prims.n))
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **data)
-    return data
+                features=pool.features[rows])
+    meta = dict(rounds=int(max(done, want)), features_version=FEATURES_VERSION,
+                digest=digest(prims), n_primitives=int(prims.n))
+    npzfile.write(path, data, {"format": ROWS_CACHE, "version": 1, **meta})
+    return {**data, **meta}
 
 
 def training_set(datas: list[dict]):

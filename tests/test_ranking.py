@@ -407,6 +407,7 @@ def test_learned_ranking_cache_of_another_digest_is_verified(tmp_path):
 
     from conftest import grasps_of, hand_cases
 
+    from mjxgrasp import npzfile
     from mjxgrasp.sim.model import build_model
 
     mod = _experiment()
@@ -427,21 +428,18 @@ def test_learned_ranking_cache_of_another_digest_is_verified(tmp_path):
     # another digest, the same scene: verified on re-executed rows and kept
     again = Executor("cup", 0, pool, path, "b")
     again.check()
-    assert len(again.done) == rows.size and str(np.load(path)["digest"]) == "b"
+    d, head = npzfile.read(path, "a cache")
+    assert len(again.done) == rows.size and head["digest"] == "b"
     # a cache whose outcomes are not those of the scene is dropped
-    with np.load(path) as z:
-        d = dict(z)
     d["code"] = (d["code"] + 1) % 3
-    d["digest"] = np.str_("c")
-    np.savez(path, **d)
+    npzfile.write(path, d, {**head, "digest": "c"})
     wrong = Executor("cup", 0, pool, path, "d")
     wrong.check()
     assert wrong.done == {}
     # without object indices (an old cache): codes kept, objects executed again on request
     first.save()
-    with np.load(path) as z:
-        d = {k: z[k] for k in z.files if k != "obj"}
-    np.savez(path, **d)
+    d = {k: v for k, v in np.load(path).items() if k not in ("obj", "header")}
+    np.savez(path, digest=np.str_("a"), **d)  # as written before the header
     old = Executor("cup", 0, pool, path, "a")
     assert all(v[2] == mod["UNKNOWN"] for v in old.done.values())
     before = Executor.rerun
