@@ -19,6 +19,9 @@ with the engine's early exit of decided grasps, on in C). Resumable: a (scene, s
 are already in table1.csv is skipped; within a scene every finished chunk is appended to a
 checkpoint file (`full/<scene>.s<seed>.partial`), so an interrupted run loses no finished chunk.
 Each scene's rows are appended and flushed as soon as it finishes. `--fresh` starts over.
+The grouped tables run every grasp through (each outcome row's `lifted` measured);
+`--early-exit` gives them the engine's early exit as `--full` runs it (what
+`experiments/reproduce.py` compares with the committed tables, made from the archives).
 
 Without physics or with only the rollouts that are missing (issue 18: the grouped combinations'
 representative pair is now chosen by geometry only, `erg.cues`):
@@ -90,6 +93,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
+    ap.add_argument("--early-exit", action="store_true",
+                    help="the engine's early exit for the grouped tables too (as --full and the "
+                         "archives ran: R_fe and the closing failures lift nothing); default: "
+                         "every grasp run through, so each outcome row's `lifted` is measured")
     ap.add_argument("--from-full", action="store_true",
                     help="no physics: rewrite the tables from the full-run archives in "
                          "OUT/full/ under the current thresholds (--set)")
@@ -144,8 +151,8 @@ def main(argv=None) -> int:
                                      progress=progress, sample_pairs=args.sample_pairs,
                                      # the engine's early exit where the run is large;
                                      # else every row's `lifted` in outcomes.csv
-                                     early_exit=None if args.full or args.sample_pairs
-                                     else False,
+                                     early_exit=None if (args.full or args.sample_pairs
+                                                         or args.early_exit) else False,
                                      checkpoint=partial if args.full else None,
                                      representative=args.representative)
             bar.close()
@@ -161,6 +168,8 @@ def main(argv=None) -> int:
             rate = (run.executed - run.resumed) / run.seconds if run.seconds else 0.0
             write_meta(t1p, {"scene": scene, "seed": seed, "backend": backend,
                              "full": args.full, "cues": list(cues),
+                             "early_exit": bool(args.full or args.sample_pairs
+                                                or args.early_exit),
                              "distinct_grasps_executed": run.executed,
                              "resumed_from_checkpoint": run.resumed,
                              "execution_seconds": round(run.seconds, 2),
