@@ -55,8 +55,8 @@ def main(argv=None) -> int:
 
     from mjxgrasp import config
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.relations import relations, to_numpy
     from mjxgrasp.erg.pipeline import paper_reference
+    from mjxgrasp.erg.relations import relations, to_numpy
     from mjxgrasp.vision.extract import scene_primitives
 
     paper = paper_reference()

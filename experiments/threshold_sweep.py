@@ -45,9 +45,9 @@ COLUMNS = ["scene", "param", "value", "cues", "pairs", "hypotheses", "share_of_b
 def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
     from mjxgrasp import config
     from mjxgrasp.erg import cues as cue_filters
-    from mjxgrasp.erg.relations import relations, to_numpy
     from mjxgrasp.erg.cues import CUES
     from mjxgrasp.erg.pipeline import none_rows
+    from mjxgrasp.erg.relations import relations, to_numpy
 
     prims = full["primitives"]
     n = prims.n

@@ -13,8 +13,8 @@ import pytest
 from conftest import grasps_of, hand_cases
 
 from mjxgrasp import cli, io
-from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.frames import pose_matrix, rpy_to_matrix
+from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import CODE_NAMES, concat

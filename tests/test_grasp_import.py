@@ -18,8 +18,8 @@ from conftest import cli_fails, grasps_of, hand_cases
 from scipy.spatial.transform import Rotation
 
 from mjxgrasp import cli, io
-from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.frames import make_grasps, pose_matrix
+from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA1, EGA5, R_FT, R_G, concat

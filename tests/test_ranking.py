@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from mjxgrasp.vision import synthetic
 from mjxgrasp.cli import main
 from mjxgrasp.erg import cues, ranking
 from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.types import take
+from mjxgrasp.vision import synthetic
 
 
 @pytest.fixture(scope="module")

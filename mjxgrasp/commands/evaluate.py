@@ -214,8 +214,8 @@ def warn_wide(g, path: str) -> None:
 
 def write_dataset(args, sim, imported, rows_out: str) -> None:
     """The dataset `--out` from the finished result rows: the input's keys plus outcomes."""
-    from mjxgrasp.report import grasp_dataset as export
     from mjxgrasp.commands._common import say
+    from mjxgrasp.report import grasp_dataset as export
 
     o = export.read_results_csv(rows_out, imported.grasps, sim.object_names)
     export.write_evaluated(args.out, imported, o, sim, seed=args.seed)

@@ -46,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mjxgrasp import io
-    from mjxgrasp.report import grasp_dataset as export
     from mjxgrasp.commands.evaluate import warn_other_scene
+    from mjxgrasp.report import grasp_dataset as export
     from mjxgrasp.sim.model import build_model
 
     if args.require_all and args.results is None:

@@ -83,8 +83,8 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
     from tqdm import tqdm
 
     from mjxgrasp import io
-    from mjxgrasp.erg import pipeline
     from mjxgrasp.commands._common import say
+    from mjxgrasp.erg import pipeline
     from mjxgrasp.results import atomic_output, write_csv
     from mjxgrasp.sim.scenes import scene_label
     from mjxgrasp.vision.extract import scene_primitives
