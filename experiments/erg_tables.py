@@ -19,6 +19,9 @@ with the engine's early exit of decided grasps, on in C). Resumable: a (scene, s
 are already in table1.csv is skipped; within a scene every finished chunk is appended to a
 checkpoint file (`full/<scene>.s<seed>.partial`), so an interrupted run loses no finished chunk.
 Each scene's rows are appended and flushed as soon as it finishes. `--fresh` starts over.
+The grouped tables run every grasp through (each outcome row's `lifted` measured);
+`--early-exit` gives them the engine's early exit as `--full` runs it (what
+`experiments/reproduce.py` compares with the committed tables, made from the archives).
 
 Without physics or with only the rollouts that are missing (issue 18: the grouped combinations'
 representative pair is now chosen by geometry only, `erg.cues`):
@@ -53,8 +56,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxgrasp import config, execute, pipeline
-from mjxgrasp.results import atomic_output, devices, write_csv, write_meta
+from mjxgrasp import config, execute, npzfile
+from mjxgrasp.erg import pipeline
+from mjxgrasp.erg.cues import CUES, TABLE1_CUES
+from mjxgrasp.results import devices, write_csv, write_meta
 from mjxgrasp.sim import engines
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,6 +93,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out-dir", default=str(ROOT / "results" / "erg"))
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--fresh", action="store_true", help="delete previous results first")
+    ap.add_argument("--early-exit", action="store_true",
+                    help="the engine's early exit for the grouped tables too (as --full and the "
+                         "archives ran: R_fe and the closing failures lift nothing); default: "
+                         "every grasp run through, so each outcome row's `lifted` is measured")
     ap.add_argument("--from-full", action="store_true",
                     help="no physics: rewrite the tables from the full-run archives in "
                          "OUT/full/ under the current thresholds (--set)")
@@ -115,7 +124,7 @@ def main(argv=None) -> int:
 
     cfg = config.replace(config.default_config(), config.parse_sets(args.set))
     backend = execute.resolve_backend(args.backend)
-    cues = pipeline.ALL_CUES if (args.full or args.sample_pairs) else pipeline.TABLE1_CUES
+    cues = CUES if (args.full or args.sample_pairs) else TABLE1_CUES
     if args.full and args.sample_pairs:
         raise SystemExit("--full executes every hypothesis: drop --sample-pairs")
     out = Path(args.out_dir)
@@ -142,8 +151,8 @@ def main(argv=None) -> int:
                                      progress=progress, sample_pairs=args.sample_pairs,
                                      # the engine's early exit where the run is large;
                                      # else every row's `lifted` in outcomes.csv
-                                     early_exit=None if args.full or args.sample_pairs
-                                     else False,
+                                     early_exit=None if (args.full or args.sample_pairs
+                                                         or args.early_exit) else False,
                                      checkpoint=partial if args.full else None,
                                      representative=args.representative)
             bar.close()
@@ -159,6 +168,8 @@ def main(argv=None) -> int:
             rate = (run.executed - run.resumed) / run.seconds if run.seconds else 0.0
             write_meta(t1p, {"scene": scene, "seed": seed, "backend": backend,
                              "full": args.full, "cues": list(cues),
+                             "early_exit": bool(args.full or args.sample_pairs
+                                                or args.early_exit),
                              "distinct_grasps_executed": run.executed,
                              "resumed_from_checkpoint": run.resumed,
                              "execution_seconds": round(run.seconds, 2),
@@ -192,7 +203,7 @@ def from_full(args) -> int:
         t1 += pipeline.table1_rows(run)
         t2 += pipeline.table2_rows(run)
         oc += pipeline.outcome_rows(run)
-        before = pipeline.run_from_full(full, cfg, pipeline.TABLE1_CUES, "cue_score")
+        before = pipeline.run_from_full(full, cfg, TABLE1_CUES, "cue_score")
         old += pipeline.table1_rows(before)
         print(f"{scene} seed {seed}: tables from {path}")
         _print_steps(t1[-len(run.grasps):], old[-len(before.grasps):])
@@ -262,7 +273,7 @@ def _known(rows: list[dict], scene: str, seed: int) -> dict:
 def _outcomes_of(g, known: dict, fresh: dict):
     """Outcomes of the hypotheses `g` from the stored rows (`known`) and the new rollouts
     (`fresh`: same key -> (code, held, lifted, opening, object))."""
-    from mjxgrasp.types import CODE_NAMES, EGA_NAMES, Outcomes
+    from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_NOT_RUN, Outcomes
 
     code_of = {v: k for k, v in CODE_NAMES.items()}
     code, held, lifted, opening, obj = [], [], [], [], []
@@ -270,12 +281,12 @@ def _outcomes_of(g, known: dict, fresh: dict):
                            np.asarray(g.valid, bool).tolist()):
         k = (i, j, EGA_NAMES[e])
         if not ok:  # no frame: never executed (`pipeline.table1_rows` counts executed ones)
-            c, h, li, op, ob = -1, False, False, float("nan"), -1
+            c, h, li, op, ob = R_NOT_RUN, False, False, float("nan"), -1
         elif k in fresh:
             c, h, li, op, ob = fresh[k]
         elif k in known:
             c, h, li, op, ob = known[k]
-            c, h, li = code_of.get(c, -1), h == "True", li == "True"
+            c, h, li = code_of.get(c, R_NOT_RUN), h == "True", li == "True"
             op, ob = float(op) if op != "" else float("nan"), int(ob)
         else:
             raise ValueError(f"hypothesis {k} has no outcome (a bug: it should have been run)")
@@ -315,21 +326,20 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
                          f"Table II counts ({want} vs {counts}); the stored outcomes do not apply")
     rows = [r for r in old_oc if r["scene"] == scene and int(r["seed"]) == seed]
     olds = []
-    for c in pipeline.TABLE1_CUES:
+    for c in TABLE1_CUES:
         g_old = cue_filters.generate(prims, c, cfg, ctx.rel, "cue_score")
         olds.append(g_old)
         if not _same_hypotheses(g_old, [r for r in rows if r["cues"] == c]):
             raise ValueError(f"{scene} seed {seed} {c}: the old rule on today's primitives does "
                              "not give the hypotheses of outcomes_old.csv")
     known = _known(rows, scene, seed)
-    grasps = {c: cue_filters.generate(prims, c, cfg, ctx.rel) for c in pipeline.TABLE1_CUES}
+    grasps = {c: cue_filters.generate(prims, c, cfg, ctx.rel) for c in TABLE1_CUES}
     done = out / "regroup" / f"{scene}.s{seed}.npz"
     info = {"scene": scene, "seed": seed, "backend": backend}
     if done.exists():
-        with np.load(done, allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-        info.update(executed=int(d["pair_i"].size), seconds=float(d["seconds"]),
-                    verified=int(d["verified"]), reused="from " + done.name)
+        d, head = npzfile.read(done, "a regroup archive", legacy=("seconds", "verified"))
+        info.update(executed=int(d["pair_i"].size), seconds=float(head["seconds"]),
+                    verified=int(head["verified"]), reused="from " + done.name)
     else:
         allg = concat(list(grasps.values()))
         keys = [(i, j, EGA_NAMES[e]) for i, j, e in
@@ -360,10 +370,9 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
         d = dict(pair_i=np.asarray(miss_g.pair_i), pair_j=np.asarray(miss_g.pair_j),
                  ega=np.asarray(miss_g.ega), code=np.asarray(o.code), held=np.asarray(o.held),
                  lifted=np.asarray(o.lifted), opening=np.asarray(o.opening, np.float64),
-                 object_index=np.asarray(o.object_index), steps=np.asarray(o.steps),
-                 seconds=np.float64(seconds), verified=np.int64(ver.m))
-        with atomic_output(done) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(f, **d)
+                 object_index=np.asarray(o.object_index), steps=np.asarray(o.steps))
+        npzfile.write(done, d, {"format": "mjxgrasp.erg.regroup", "version": 1,
+                                "seconds": float(seconds), "verified": int(ver.m)})
         partial.unlink(missing_ok=True)
         info.update(executed=int(miss_g.m), seconds=round(seconds, 2), verified=int(ver.m))
     fresh = {(int(i), int(j), EGA_NAMES[int(e)]): (int(c), bool(h), bool(li), float(op), int(ob))
@@ -379,7 +388,7 @@ def _regroup_one(args, out: Path, scene: str, seed: int, cfg, backend: str,
 def _code_name(c: int) -> str:
     from mjxgrasp.types import CODE_NAMES
 
-    return CODE_NAMES.get(int(c), "not_run")
+    return CODE_NAMES[int(c)]
 
 
 def regroup(args) -> int:

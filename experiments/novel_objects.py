@@ -16,7 +16,7 @@ Per (scene, seed): the vision stage (`vision.extract.scene_primitives`) gives th
   random       the top k of the seed's random order (`ranking.random_order`);
   erg_<cues>   every hypothesis of each of the paper's grouped cue combinations (gr, gr+pl,
                gr+col, gr+pl+col: Table I), as `mjxgrasp run --scene FILE` runs them
-               (`pipeline.erg_scene` on the same primitives; `erg.cues` as it is when the
+               (`erg.pipeline.erg_scene` on the same primitives; `erg.cues` as it is when the
                script runs: the results were made with main's grouped representative, the
                'centre' rule);
   ivc          IVC's plane grasps, best first (`ivc.pipeline.ivc_scene`: the second paper on
@@ -183,8 +183,9 @@ def _row(base: dict, method: str, k, code, held, extra: dict, ranked: bool) -> d
 
 def run_scene(path: Path, seed: int, model) -> list[dict]:
     """Every method's rows of one (scene, seed) (module docstring)."""
-    from mjxgrasp import execute, pipeline
-    from mjxgrasp.erg import ranking
+    from mjxgrasp import execute
+    from mjxgrasp.erg import pipeline, ranking
+    from mjxgrasp.erg.cues import TABLE1_CUES
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import take
     from mjxgrasp.vision.extract import scene_primitives
@@ -217,9 +218,9 @@ def run_scene(path: Path, seed: int, model) -> list[dict]:
                              cover(prims, pool.grasps, top[:k], held[sel], obj[sel],
                                    sim.object_names), True))
     t_rank = time.perf_counter() - t0
-    run = pipeline.erg_scene(str(path), seed=seed, cues=pipeline.TABLE1_CUES, backend="c",
+    run = pipeline.erg_scene(str(path), seed=seed, cues=TABLE1_CUES, backend="c",
                              early_exit=True, primitives=prims)
-    for cues in pipeline.TABLE1_CUES:
+    for cues in TABLE1_CUES:
         g, o = run.grasps[cues], run.outcomes[cues]
         ok = np.asarray(o.executed, bool) & np.asarray(g.valid, bool)
         rows_ok = np.flatnonzero(ok)
@@ -284,7 +285,7 @@ def groups_of(rows: list[dict]) -> dict:
 
 
 def _wilson(k: int, n: int):
-    from mjxgrasp.pipeline import wilson
+    from mjxgrasp.erg.pipeline import wilson
 
     return wilson(k, n)
 

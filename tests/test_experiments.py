@@ -28,8 +28,10 @@ def tables(tmp_path_factory):
 
 
 def test_erg_tables_rows_match_their_outcomes(tables):
+    from mjxgrasp.erg.cues import TABLE1_CUES
+
     t1, t2, oc = (_rows(tables / f) for f in ("table1.csv", "table2.csv", "outcomes.csv"))
-    assert {r["cues"] for r in t1} == {"gr", "gr+pl", "gr+col", "gr+pl+col"}
+    assert {r["cues"] for r in t1} == set(TABLE1_CUES)
     assert len(t2) == 8 and all(r["scene"] == "cup" for r in t1 + t2)
     for r in t1:
         mine = [o for o in oc if o["cues"] == r["cues"]]
@@ -55,10 +57,11 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     hypotheses directly and finding them in the archive by (pair_i, pair_j, ega, position)."""
     import numpy as np
 
-    from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import ALL_CUES, ErgRun, load_full, save_full
+    from mjxgrasp.erg.cues import CUES
+    from mjxgrasp.erg.pipeline import ErgRun, load_full, save_full
     from mjxgrasp.types import Outcomes
+    from mjxgrasp.vision import synthetic
 
     prims = synthetic.scene("cup", seed=1)
     none = cues.generate(prims, "none")
@@ -77,7 +80,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     assert sweep(["--scenes", "cup", "--param", "cop_min", "--values", "0.5", "0.95",
                   "--full-dir", str(tmp_path), "--out", str(csv_out)]) == 0
     rows = _rows(csv_out)
-    assert len(rows) == 2 * len(ALL_CUES) and (tmp_path / "sweep.png").exists()
+    assert len(rows) == 2 * len(CUES) and (tmp_path / "sweep.png").exists()
     key = {(int(a), int(b), int(e), tuple(np.round(p, 7))): k for k, (a, b, e, p) in
            enumerate(zip(none.pair_i, none.pair_j, none.ega, none.position))}
     for r in rows:
@@ -91,7 +94,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     pl = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "pl"}
     assert pl[0.5] >= pl[0.95]  # a stricter co-planarity threshold keeps fewer pairs
     # the tables of the archive under other thresholds (erg_tables --from-full) count the same
-    from mjxgrasp.pipeline import run_from_full, table1_rows
+    from mjxgrasp.erg.pipeline import run_from_full, table1_rows
 
     cfg = cues.default_config().replace(cop_min=0.95)
     t1 = {r["cues"]: r for r in table1_rows(run_from_full(tmp_path / "cup.s0.npz", cfg))}
@@ -157,10 +160,10 @@ def _synthetic_archive(path, seed=0):
     """A full-run archive of the synthetic cup with random outcomes (no physics)."""
     import numpy as np
 
-    from mjxgrasp import synthetic
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import ErgRun, save_full
+    from mjxgrasp.erg.pipeline import ErgRun, save_full
     from mjxgrasp.types import Outcomes
+    from mjxgrasp.vision import synthetic
 
     prims = synthetic.scene("cup", seed=1)
     none = cues.generate(prims, "none")
@@ -182,7 +185,8 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
     import numpy as np
 
     from mjxgrasp.erg import cues
-    from mjxgrasp.pipeline import TABLE1_CUES, load_full
+    from mjxgrasp.erg.cues import TABLE1_CUES
+    from mjxgrasp.erg.pipeline import load_full
 
     (tmp_path / "full").mkdir()
     path = tmp_path / "full" / "cup.s0.npz"

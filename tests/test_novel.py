@@ -99,7 +99,7 @@ def _report():
 
 
 def test_report_summary_intervals_and_first_held(tmp_path):
-    from mjxgrasp.pipeline import wilson
+    from mjxgrasp.erg.pipeline import wilson
 
     mod = _report()
     assert mod["first_held"](np.array([False, False, True, True]), True) == 3

@@ -1,6 +1,6 @@
 """`mjxgrasp report`: a tiny results folder -> report.html, opened in headless Chromium.
 
-The folder is written here with the columns of `pipeline.table1_rows`, `table2_rows` and
+The folder is written here with the columns of `erg.pipeline.table1_rows`, `table2_rows` and
 `outcome_rows`: the cup scene, two seeds, two cue combinations. Its pictured run (seed 0, gr)
 holds two hand-made cup grasps of known outcome (a rim pinch, R_g; an EGA3 into the wall,
 R_fe), whose poses its outcome rows carry, so two small images are rendered from the rows
@@ -18,11 +18,13 @@ import numpy as np
 import pytest
 from conftest import cli_fails, hand_cases
 
-from mjxgrasp import cli, report
+from mjxgrasp import cli
+from mjxgrasp.erg.cues import CUES
+from mjxgrasp.erg.pipeline import paper_reference, wilson
 from mjxgrasp.frames import make_grasps
-from mjxgrasp.pipeline import ALL_CUES, paper_reference, wilson
+from mjxgrasp.report import pictures, tables
 from mjxgrasp.sim.model import build_model
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES
+from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES
 
 CASES = ("rim pinch EGA1", "EGA3 into the wall")  # R_g (held), R_fe
 
@@ -45,8 +47,8 @@ def _table1_row(seed, cues, outcomes, pairs):
     row.update(best_ega="EGA1", best_ega_pairs_rg=row["pairs_success_rg"],
                paper_success=ref.get("success", ""), paper_tested=ref.get("tested", ""),
                paper_rate=ref["success"] / ref["tested"] if ref.get("tested") else "")
-    for c in CODE_NAMES.values():
-        row[f"n_{c}"] = codes.count(c)
+    for c in EXECUTED_CODES:
+        row[f"n_{CODE_NAMES[c]}"] = codes.count(CODE_NAMES[c])
     return row
 
 
@@ -54,7 +56,7 @@ POSE = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "nx", "ny", "nz", "ax", 
 
 
 def _outcome(cues, i, j, ega, code, held, g=None, k=0):
-    """An outcome row as `pipeline.outcome_rows` writes it; the pose that of grasp k of g (the
+    """An outcome row as `erg.pipeline.outcome_rows` writes it; the pose that of grasp k of g (the
     pictured run's), else a placeholder."""
     pose = (dict(zip(POSE, (*g.position[k], *g.rpy[k], g.delta[k], *g.approach[k],
                             *g.normal[k]))) if g is not None else
@@ -92,7 +94,7 @@ def results(tmp_path_factory):
     _write(d / "table2.csv", [dict(scene="cup", seed=s, n_primitives=174 + s, cues=c,
                                    pairs=100 // (k + 1), hypotheses=800 // (k + 1),
                                    paper_hypotheses=paper_reference()[("cup", c)]["hypotheses"])
-                              for s in (0, 1) for k, c in enumerate(ALL_CUES)])
+                              for s in (0, 1) for k, c in enumerate(CUES)])
     return d
 
 
@@ -179,19 +181,19 @@ def test_missing_and_old_tables(results, tmp_path, capsys):
 
 def test_blocks_and_choice(results):
     d = results
-    res = report.load_results(d)
-    blocks, unresolved = report.outcome_blocks(res.outcomes, res.table1)
+    res = tables.load_results(d)
+    blocks, unresolved = tables.outcome_blocks(res.outcomes, res.table1)
     assert not unresolved
     assert blocks[("cup", 0, "gr")] == [0, 1] and blocks[("cup", 1, "gr")] == [3, 4, 5]
     assert blocks[("cup", 0, "gr+pl")] == [2]
-    assert report.choose_run("cup", blocks, res.outcomes) == (0, "gr")
+    assert pictures.choose_run("cup", blocks, res.outcomes) == (0, "gr")
     # a torn or doubled run: the rows no longer add up to table1's counts
-    _, unresolved = report.outcome_blocks(res.outcomes + res.outcomes[:1], res.table1)
+    _, unresolved = tables.outcome_blocks(res.outcomes + res.outcomes[:1], res.table1)
     assert "cup" in unresolved
     codes = ["R_fe", "R_g", "R_fl", "R_g", "R_fe"]
-    assert report.choose_examples(codes, [False, False, False, True, False]) == [3, 0, 2]
-    assert report.choose_examples(codes, [False] * 5) == [1, 0, 2]
-    s = {(r["scene"], r["cues"]): r for r in report.table1_summary(res.table1)}
+    assert pictures.choose_examples(codes, [False, False, False, True, False]) == [3, 0, 2]
+    assert pictures.choose_examples(codes, [False] * 5) == [1, 0, 2]
+    s = {(r["scene"], r["cues"]): r for r in tables.table1_summary(res.table1)}
     gr = s[("cup", "gr")]
     assert gr["pairs"] == 3 and gr["pairs_success_rg"] == 2 and gr["seeds"] == [0, 1]
     np.testing.assert_allclose(gr["rate_pairs_rg_mean"], 0.75)  # seeds 1/1 and 1/2
@@ -199,7 +201,7 @@ def test_blocks_and_choice(results):
 
 def test_two_backends_need_a_choice(results, tmp_path, capsys):
     d = results
-    rows = report.read_table(d / "table1.csv", ())
+    rows = tables.read_table(d / "table1.csv", ())
     for name in ("table2.csv", "outcomes.csv"):
         shutil.copy(d / name, tmp_path / name)
     _write(tmp_path / "table1.csv", rows + [dict(r, backend="mjx") for r in rows])
@@ -214,10 +216,10 @@ def test_pictures_need_rows_that_carry_their_grasps(results, tmp_path):
     says why; nothing is regenerated."""
     for name in ("table1.csv", "table2.csv"):
         shutil.copy(results / name, tmp_path / name)
-    rows = report.read_table(results / "outcomes.csv", ())
+    rows = tables.read_table(results / "outcomes.csv", ())
     _write(tmp_path / "outcomes.csv", [{k: v for k, v in r.items() if k not in POSE}
                                        for r in rows])
-    figs, notes = report.grasp_figures(report.load_results(tmp_path), (64, 48))
+    figs, notes = pictures.grasp_figures(tables.load_results(tmp_path), (64, 48))
     assert figs == [] and "no pictures" in notes[0] and "pose columns" in notes[0]
 
 

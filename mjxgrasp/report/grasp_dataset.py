@@ -133,18 +133,17 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
-import zipfile
 
 import numpy as np
 
+from mjxgrasp import npzfile
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.results import atomic_output
-from mjxgrasp.types import CODE_NAMES, Grasps, Outcomes
+from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
 
 FORMAT = "mjxgrasp-grasps-1"
 GRIPPER_NAME = "mjxgrasp parallel jaw (mjxgrasp.sim.gripper)"
 SCORE_HELD, SCORE_RG, SCORE_FAIL = 1.0, 0.5, 0.0
-NO_RESULT = -1  # code of a grasp without an outcome (as `sim.outcomes.R_NOT_RUN`)
 _ROT_TOL = 1e-6  # allowed max |R^T R - I| entry and |det R - 1| of a stored pose
 _Q = "grasps/qualities/mujoco/"
 
@@ -244,7 +243,7 @@ def _object_transforms(sim) -> np.ndarray:
 def no_outcomes(m: int) -> Outcomes:
     """Outcomes of M grasps without results (code -1, nothing executed)."""
     z = np.zeros(m)
-    return Outcomes(code=np.full(m, NO_RESULT, np.int64), held=z.astype(bool),
+    return Outcomes(code=np.full(m, R_NOT_RUN, np.int64), held=z.astype(bool),
                     lifted=z.astype(bool), rise=z.copy(), opening=np.full(m, np.nan),
                     object_index=np.full(m, -1, np.int64), executed=z.astype(bool),
                     steps=z.astype(np.int64))
@@ -298,13 +297,13 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
             raise ValueError(f"{name}: row {i} was computed for other grasps than the "
                              "grasp file (its input columns differ)")
         code = r["code"]
-        if code not in names and code != "not_run":
+        if code not in names:
             raise ValueError(f"{name}: row {i} has unknown code {code!r}")
         if r["object"] and r["object"] not in objects:
             raise ValueError(f"{name}: row {i} names object {r['object']!r}, not in the "
                              f"scene's {list(object_names)}")
-        run = code != "not_run"
-        out.code[i] = names[code] if run else NO_RESULT
+        out.code[i] = names[code]
+        run = out.code[i] != R_NOT_RUN
         out.executed[i] = run
         out.held[i], out.lifted[i], out.rise[i] = held, lifted, rise
         out.opening[i] = opening if run else np.nan
@@ -320,13 +319,13 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
 
     o = outcomes
     executed = np.asarray(o.executed, bool)
-    code = np.where(executed, np.asarray(o.code), NO_RESULT)
+    code = np.where(executed, np.asarray(o.code), R_NOT_RUN)
     held = np.asarray(o.held, bool) & executed
     return {
         "grasps/object_in_gripper": held,
         _Q + "object_in_gripper": held,
         _Q + "reinforcement": code.astype(np.int8),
-        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in sorted(CODE_NAMES)]),
+        _Q + "reinforcement_names": np.array([CODE_NAMES[k] for k in EXECUTED_CODES]),
         _Q + "lifted": np.asarray(o.lifted, bool) & executed,
         _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
         _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),
@@ -375,8 +374,7 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/transforms": _object_transforms(sim),
         "format": np.str_(FORMAT),
     }
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:  # numpy must not append ".npz"
-        np.savez_compressed(f, **arrays)
+    npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
 
 
 def _check_rotations(name: str, t: np.ndarray) -> None:
@@ -402,9 +400,8 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
     if not os.path.isfile(path):
         raise FileNotFoundError(f"no grasp dataset {name!r}")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
+        d = npzfile.load(path)
+    except ValueError as e:
         raise ValueError(f"{name}: not a readable .npz ({e})") from None
     if str(d.get("format", "")) != FORMAT:
         raise ValueError(f"{name}: not an mjxgrasp grasp dataset (format "
@@ -523,11 +520,9 @@ def read_arrays(path: str | os.PathLike) -> dict:
     kind = dataset_kind(path)
     if kind == "npz":
         try:
-            with np.load(path, allow_pickle=False) as z:
-                return {k: z[k] for k in z.files}
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
-            raise ValueError(f"{name}: not a readable .npz ({e})".replace(
-                "allow_pickle=False", "object arrays are refused")) from None
+            return npzfile.load(path)
+        except ValueError as e:
+            raise ValueError(f"{name}: not a readable .npz ({e})") from None
     if kind != "h5":
         raise ValueError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
     h5py = _h5py(name)
@@ -671,9 +666,7 @@ def write_evaluated(path: str | os.PathLike, imported: ImportedGrasps, outcomes:
     had them, e.g. an earlier evaluation)."""
     new = outcome_arrays(imported.grasps, outcomes, sim, seed)
     if imported.kind == "npz":
-        arrays = {**imported.arrays, **new}
-        with atomic_output(path) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        npzfile.write(path, {**imported.arrays, **new}, None)
         return
     h5py = _h5py(os.fspath(path))
     with atomic_output(path) as tmp:

@@ -3,9 +3,10 @@
 `erg_scene(scene)` renders the scene's stereo pair, extracts the 3D primitives (vision), counts
 the hypotheses of all eight cue combinations (Table II), generates the hypotheses of the cue
 combinations to test, executes each distinct grasp once in simulation and returns everything.
-By default the four grouped combinations of the paper's Table I are executed; `cues=ALL_CUES`
-executes every hypothesis of all eight (the ungrouped set of a scene holds every other set's
-hypotheses, so de-duplicated that is one pass over it: about 1.2 M grasps over the four scenes).
+By default the four grouped combinations of the paper's Table I are executed
+(`erg.cues.TABLE1_CUES`); `cues=erg.cues.CUES` executes every hypothesis of all eight (the
+ungrouped set of a scene holds every other set's hypotheses, so de-duplicated that is one pass
+over it: about 1.2 M grasps over the four scenes).
 With `cluster=` (a Dask client) the grasps run in MuJoCo C on its workers
 (`mjxgrasp.cluster`), through the same de-duplication and the same checkpoint.
 
@@ -25,7 +26,9 @@ the code (e.g. an R_fe whose open-loop approach went on and still lifted it).
 The paper's Tables I and II are read from `mjxgrasp/data/erg_paper.csv` (`paper_reference`).
 
 Stages are imported lazily so that the geometry and the simulator stay usable without the vision
-front end (and without OpenCV) where only they are needed.
+front end (and without OpenCV) where only they are needed. This is the one module of `erg/`
+that executes grasps (through `mjxgrasp.execute`); the geometry modules beside it (relations,
+grouping, egas, cues) import no simulator.
 """
 
 from __future__ import annotations
@@ -40,11 +43,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
-from mjxgrasp.types import CODE_NAMES, EGA_NAMES, R_G, Grasps, Outcomes, Primitives3D
+from mjxgrasp.erg.cues import CUES, TABLE1_CUES
+from mjxgrasp.types import (CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_G, Grasps, Outcomes,
+                            Primitives3D)
 
-TABLE1_CUES = ("gr", "gr+pl", "gr+col", "gr+pl+col")
-ALL_CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")
-PAPER_CSV = Path(__file__).resolve().parent / "data" / "erg_paper.csv"
+PAPER_CSV = Path(__file__).resolve().parent.parent / "data" / "erg_paper.csv"
+FULL_FORMAT, FULL_VERSION = "mjxgrasp.erg.full_run", 1  # the header of a `save_full` archive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -264,8 +268,8 @@ def table1_rows(run: ErgRun) -> list[dict]:
         row["paper_tested"] = "" if ref.get("tested") is None else ref["tested"]
         row["paper_rate"] = (round(ref["success"] / ref["tested"], 4)
                              if ref.get("tested") else "")
-        for c, name in CODE_NAMES.items():
-            row[f"n_{name}"] = int(((code == c) & executed).sum())
+        for c in EXECUTED_CODES:
+            row[f"n_{CODE_NAMES[c]}"] = int(((code == c) & executed).sum())
         rows.append(row)
     return rows
 
@@ -298,7 +302,7 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
             rows.append(dict(scene=run.scene, seed=run.seed, backend=run.backend, cues=name,
                              row=k, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
-                             code=CODE_NAMES.get(int(o.code[k]), "not_run"),
+                             code=CODE_NAMES[int(o.code[k])],
                              held=bool(o.held[k]), lifted=bool(o.lifted[k]),
                              opening=(round(float(o.opening[k]), 6)
                                       if np.isfinite(o.opening[k]) else ""),
@@ -314,17 +318,18 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
 
 def save_full(path, run: ErgRun) -> None:
     """Write the outcome of every hypothesis of the ungrouped set ('none': all pairs x 8, in
-    the order of `erg.cues.generate`) with the primitives that produced them, compressed.
+    the order of `erg.cues.generate`) with the primitives that produced them, compressed
+    (`mjxgrasp.npzfile`; the header: format, version, scene, seed, backend).
 
     Every other cue combination's hypotheses are among these (the filters select pairs; the
     grouped ones pick representative pairs), so any threshold's tables can be recomputed from
     this file without physics (`experiments/threshold_sweep.py`).
     """
+    from mjxgrasp import npzfile
     from mjxgrasp.io import PRIMITIVE_OPTIONAL, PRIMITIVE_REQUIRED
-    from mjxgrasp.results import atomic_output
 
     if "none" not in run.grasps:
-        raise ValueError("save_full needs the ungrouped set: run with cues=ALL_CUES")
+        raise ValueError("save_full needs the ungrouped set: run with cues=erg.cues.CUES")
     g, o = run.grasps["none"], run.outcomes["none"]
     arrays = {f"prim_{k}": np.asarray(getattr(run.primitives, k))
               for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL}
@@ -333,21 +338,34 @@ def save_full(path, run: ErgRun) -> None:
                   code=np.asarray(o.code, np.int8), held=np.asarray(o.held, bool),
                   lifted=np.asarray(o.lifted, bool), steps=np.asarray(o.steps, np.int16),
                   opening=np.asarray(o.opening, np.float32),
-                  object_index=np.asarray(o.object_index, np.int8),
-                  scene=np.str_(run.scene), seed=np.int64(run.seed), backend=np.str_(run.backend))
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
+                  object_index=np.asarray(o.object_index, np.int8))
+    npzfile.write(path, arrays, {"format": FULL_FORMAT, "version": FULL_VERSION,
+                                 "scene": run.scene, "seed": int(run.seed),
+                                 "backend": run.backend})
 
 
 def load_full(path) -> dict:
-    """The arrays of a `save_full` file, with `primitives` rebuilt as a `Primitives3D`."""
+    """The arrays of a `save_full` file, with `primitives` rebuilt as a `Primitives3D` and
+    `scene`, `seed`, `backend` from its header (archives written before the header, e.g. the
+    committed results/erg/full/, carry them as 0-d arrays: read the same).
+
+    Raises:
+      ValueError: naming the file, when it is not a full-run archive.
+    """
+    from mjxgrasp import npzfile
     from mjxgrasp.io import make_primitives
 
-    with np.load(path, allow_pickle=False) as z:
-        d = {k: z[k] for k in z.files}
+    what = "a full-run archive"
+    d, header = npzfile.read(path, what, legacy=("scene", "seed", "backend"))
+    if "format" in header:
+        npzfile.check(path, header, FULL_FORMAT, FULL_VERSION, what)
+    missing = [k for k in ("scene", "seed", "backend") if k not in header]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)}; not {what}")
     prims = make_primitives(**{k[5:]: d.pop(k) for k in list(d) if k.startswith("prim_")})
     d["primitives"] = prims
-    d["scene"], d["backend"], d["seed"] = str(d["scene"]), str(d["backend"]), int(d["seed"])
+    d["scene"], d["backend"], d["seed"] = (str(header["scene"]), str(header["backend"]),
+                                           int(header["seed"]))
     return d
 
 
@@ -374,7 +392,7 @@ def none_rows(n: int, pi, pj) -> np.ndarray:
 
 
 def run_from_full(full, geometry: GeometryConfig | None = None,
-                  cues: Sequence[str] = ALL_CUES, representative: str = "centre") -> ErgRun:
+                  cues: Sequence[str] = CUES, representative: str = "centre") -> ErgRun:
     """The `ErgRun` of a full-run archive (`save_full`) under (other) thresholds or another
     representative rule (`erg.cues.REPRESENTATIVES`), without physics: each cue combination's
     pairs are selected again on the archive's primitives and their hypotheses' outcomes looked
