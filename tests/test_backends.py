@@ -62,15 +62,17 @@ def test_physical_success_and_opening_agree(results):
 
 
 def test_c_early_exit_changes_no_code(results):
-    """Stopping the grasps decided by an early contact changes no code; the stopped ones ran
-    up to their first contact only (the step where MuJoCo's own `rollout` of the whole protocol
-    first shows a touch above f_contact) and lift nothing; every other grasp, resumed after the
-    settle phase from its state and warm start, is bit-identical to the full run."""
+    """The first-contact exit alone (`CRunner(early_exit=True)`; the engine's default adds
+    `stop_decided` and `sweep`, tests/test_c_fast.py): stopping the grasps decided by an early
+    contact changes no code; the stopped ones ran up to their first contact only (the step
+    where MuJoCo's own `rollout` of the whole protocol first shows a touch above f_contact) and
+    lift nothing; every other grasp, resumed after the settle phase from its state and warm
+    start, is bit-identical to the full run."""
     import mujoco
     from mujoco import rollout as mj_rollout
 
     sim, g, out_c, _ = results
-    fast = evaluate(make_runner(sim, "c", nthread=2, early_exit=True), g)
+    fast = evaluate(backend_c.CRunner(sim, nthread=2, early_exit=True), g)
     np.testing.assert_array_equal(fast.code, out_c.code)
     stopped = fast.steps < sim.cfg.n_steps
     assert stopped.sum() >= 5 and (fast.code[stopped] == R_FE).all()

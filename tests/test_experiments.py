@@ -249,10 +249,11 @@ def test_regroup_equals_a_direct_run(tables, old_tables, tmp_path):
             "success_held", "pairs_success_rg", "best_ega", "n_R_fe")
     got, want = _rows(tmp_path / "table1.csv"), _rows(tables / "table1.csv")
     assert [{k: r[k] for k in keys} for r in got] == [{k: r[k] for k in keys} for r in want]
-    # the object under the fingers too, except after an early contact: --regroup stops those
-    # grasps there (early exit, as the variation's runs did), the direct run goes on
+    # the object under the fingers too, except for the failures: --regroup stops those where
+    # their code is decided (the C engine's early exit: R_fe at the first contact, the closing
+    # failures at the dwell, before the lift), the direct run goes on
     cols = ("cues", "row", "pair_i", "pair_j", "ega", "code", "held", "object")
-    pick = lambda r: {k: r[k] for k in cols if k != "object" or r["code"] != "R_fe"}  # noqa: E731
+    pick = lambda r: {k: r[k] for k in cols if k != "object" or r["code"] == "R_g"}  # noqa: E731
     assert ([pick(r) for r in _rows(tmp_path / "outcomes.csv")]
             == [pick(r) for r in _rows(tables / "outcomes.csv")])
     old = _rows(tmp_path / "table1_old.csv")
