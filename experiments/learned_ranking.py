@@ -1,7 +1,7 @@
 """Learned ranking of grasp hypotheses vs the paper's cue filters vs random order, top-k success.
 
 The first paper's future work: learn, from the reinforcements of executed grasps, which feature
-relations predict success. `mjxgrasp.erg.ranking` holds the features and the model; this script
+relations predict success. `mjxgrasp.reflex.ranking` holds the features and the model; this script
 makes the training data, trains, evaluates on held-out scenes and ships the model.
 
 Scenes and split (`HELD_OUT_KINDS` = plate, tape: no training scene contains them):
@@ -275,7 +275,7 @@ def collect(seed: int, args, model=None) -> dict:
     (`args.active` rows) when `model` is given. Cached in `--data-dir` (rows, outcomes and
     features; the outcomes also in the executor's cache, so features of another
     `FEATURES_VERSION` are remade without physics); returns the arrays."""
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     path = Path(args.data_dir) / f"clutter.s{seed}.npz"
     have = {}
@@ -347,7 +347,7 @@ def t_interval(values) -> tuple[float, float, float]:
 def diversity(pool, prims, top, held, obj, unseen_obj) -> dict:
     """What the top rows `top` cover (module docstring): objects aimed at, objects held,
     position clusters, held grasps of an unseen kind (`unseen_obj`: (K,) bool per object)."""
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     aim = np.asarray(prims.object_id)[np.asarray(pool.grasps.pair_i)[top]]
     held_obj = obj[held & (obj >= 0)]
@@ -358,7 +358,7 @@ def diversity(pool, prims, top, held, obj, unseen_obj) -> dict:
 
 
 def evaluate_scene(scene: str, seed: int, models: list, args) -> list[dict]:
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     prims, full = perceive(scene, seed, Path(args.full_dir))
     pool = ranking.make_pool(prims)
@@ -506,7 +506,7 @@ def main(argv=None) -> int:
     ap.add_argument("--ship", action="store_true", help="write the seed-0 model to "
                     "mjxgrasp/data/ranking.npz")
     args = ap.parse_args(argv)
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     Path(args.data_dir).mkdir(parents=True, exist_ok=True)
     out = Path(args.out_dir)

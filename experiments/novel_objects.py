@@ -128,7 +128,8 @@ def scene_info(path: Path) -> dict:
 def cache_key(path: Path) -> str:
     """What a scene's cached rows depend on: the scene file and its meshes, the shipped model,
     the cue filters' code, `CACHE_VERSION`."""
-    from mjxgrasp.erg import cues, ranking
+    from mjxgrasp.erg import cues
+    from mjxgrasp.reflex import ranking
     from mjxgrasp.sim import scenefile
 
     h = hashlib.sha256(f"v{CACHE_VERSION}".encode())
@@ -161,7 +162,7 @@ def held_objects(held, obj, names) -> str:
 def cover(prims, grasps, rows, held, obj, names) -> dict:
     """Distinct objects aimed at (the gripper primitive's label) and held, position clusters,
     and which objects were held how often."""
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     rows = np.asarray(rows, np.int64)
     aim = np.asarray(prims.object_id)[np.asarray(grasps.pair_i)[rows]]
@@ -184,7 +185,8 @@ def _row(base: dict, method: str, k, code, held, extra: dict, ranked: bool) -> d
 def run_scene(path: Path, seed: int, model) -> list[dict]:
     """Every method's rows of one (scene, seed) (module docstring)."""
     from mjxgrasp import execute
-    from mjxgrasp.erg import pipeline, ranking
+    from mjxgrasp.erg import pipeline
+    from mjxgrasp.reflex import ranking
     from mjxgrasp.erg.cues import TABLE1_CUES
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import take
@@ -260,7 +262,7 @@ def ivc_rows(path: Path, seed: int, base: dict, runner, names) -> list[dict]:
     for k in IVC_KS:
         n = min(k, g.m)
         pos = np.asarray(g.position)[:n]
-        from mjxgrasp.erg import ranking
+        from mjxgrasp.reflex import ranking
 
         extra = dict(objects_aimed="", objects_held=ranking.distinct_objects(obj[:n][held[:n]]),
                      positions=ranking.position_clusters(pos),
@@ -454,7 +456,7 @@ def main(argv=None) -> int:
             say(f"{r['scene']:>14}: {r['primitives']:4d} primitives, on the objects "
                 + ", ".join(f"{k} {v}" for k, v in r["on_objects"].items()))
         return 0
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     model = ranking.load_default()
     out = Path(args.out_dir)

@@ -12,9 +12,9 @@ loop tries hypotheses):
   learned_online_lr10x  (only with --methods) learned_online at 10x the online rate.
   learned_nms     (only with --methods) the fixed model's order through non-maximum
                   suppression over poses, the grasps tried in the episode suppressing too
-                  (`mjxgrasp.reflex`, `erg.ranking.nms`: 3 cm, 45 deg); compared with
+                  (`mjxgrasp.reflex.loop`, `ranking.nms`: 3 cm, 45 deg); compared with
                   `learned` in reflex_paired.csv.
-All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.reflex`).
+All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.reflex.loop`).
 
 Scenes: the four ERG scenes (plate, cup, cup_knife, box_cup_bottle) and `--clutter` seeded
 clutter scenes (seeds 0..N-1, 3-5 objects each); `--seeds` run seeds each (image noise and the
@@ -95,8 +95,8 @@ def episode(job):
     """Run one (scene, scene_seed, method, seed, budget, model_path) job: (row, step rows)."""
     scene, scene_seed, method, seed, budget, model_path = job
     jax_cache()
-    from mjxgrasp import reflex
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.reflex import ranking
 
     model = ranking.load(model_path)[0] if model_path else None
     base = NMS if method == NMS else "learned" if method.startswith("learned") else method
@@ -334,7 +334,7 @@ def main(argv=None) -> int:
             if (scene_name(sc, sd), m, seed) not in done]
     say(f"{len(jobs)} episodes to run ({len(done)} done)")
     t0 = time.perf_counter()
-    from mjxgrasp import reflex
+    from mjxgrasp.reflex import loop as reflex
 
     step_cols = STEP_COLUMNS + list(reflex.STEP_COLUMNS)
 

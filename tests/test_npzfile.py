@@ -126,7 +126,7 @@ def test_every_committed_npz_reads_through_the_one_reader():
 
 
 def test_committed_files_read_by_their_own_loaders():
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
     from mjxgrasp.erg.pipeline import load_full
     from mjxgrasp.ivc import svm
 

@@ -45,7 +45,7 @@ def no_work(monkeypatch):
     def work(*a, **k):
         raise AssertionError("work started before the output check")
 
-    from mjxgrasp import reflex
+    from mjxgrasp.reflex import loop as reflex
     from mjxgrasp.erg import cues
     from mjxgrasp.ivc import pipeline, train
     from mjxgrasp.sim import model, scenes

@@ -1,10 +1,11 @@
-"""`mjxgrasp.erg.ranking`: the pool and its features, the baselines, training, online update."""
+"""`mjxgrasp.reflex.ranking`: the pool and its features, the baselines, training, online update."""
 
 import numpy as np
 import pytest
 
 from mjxgrasp.cli import main
-from mjxgrasp.erg import cues, ranking
+from mjxgrasp.erg import cues
+from mjxgrasp.reflex import ranking
 from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.types import take

@@ -1,12 +1,13 @@
-"""`mjxgrasp.reflex`: the loop ends, acts on the current state, removes what it lifted."""
+"""`mjxgrasp.reflex.loop`: the loop ends, acts on the current state, removes what it lifted."""
 
 import numpy as np
 import pytest
 
-from mjxgrasp import reflex
 from mjxgrasp.cli import main
-from mjxgrasp.erg import ranking
+from mjxgrasp.commands.reflex import RANKS
 from mjxgrasp.frames import make_grasps
+from mjxgrasp.reflex import loop as reflex
+from mjxgrasp.reflex import ranking
 from mjxgrasp.types import R_FE, R_G
 
 from conftest import grasps_of, hand_cases
@@ -201,6 +202,15 @@ def test_cli_refuses_bad_input(tmp_path, capsys):
     bad.write_bytes(b"x")
     assert main(["reflex", "--replay", str(bad), "--images", str(tmp_path / "f")]) == 2
     assert "not a reflex episode" in capsys.readouterr().err
+
+
+def test_cli_offers_every_method_and_runs_learned_nms(capsys):
+    """`--rank` offers each of the loop's methods; learned_nms loads the shipped model and acts."""
+    assert RANKS == reflex.METHODS
+    assert main(["reflex", "--scene", "cup", "--rank", "learned_nms", "--budget", "1",
+                 "--no-online"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[0] == ",".join(reflex.STEP_COLUMNS) and len(out) == 2
 
 
 def test_reflex_experiment_summary_and_plot(tmp_path):

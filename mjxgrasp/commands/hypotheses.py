@@ -6,7 +6,7 @@ Examples:
   mjxgrasp hypotheses --synthetic cup --count-only --set cop_min=0.95
   mjxgrasp hypotheses --primitives P.npz --cues none --rank learned --top 20 --out H.csv
 
-`--rank` orders the hypotheses of the cue filter (`mjxgrasp.erg.ranking`): `learned` by the
+`--rank` orders the hypotheses of the cue filter (`mjxgrasp.reflex.ranking`): `learned` by the
 shipped model's P(held) (a `score` column is added), `heuristic` by the paper's cue filters as
 a priority (gr+pl+col, gr+pl, gr+col, gr, the rest; ties in the `--rank-seed` order), `random`
 in the `--rank-seed` permutation; `none` (default) keeps the generation order.
@@ -89,7 +89,8 @@ def _ranked(args, prims, chosen, cfg, made_for) -> int:
     import numpy as np
 
     from mjxgrasp.commands._common import say
-    from mjxgrasp.erg import cues, ranking
+    from mjxgrasp.erg import cues
+    from mjxgrasp.reflex import ranking
     from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
     from mjxgrasp.results import atomic_output
     from mjxgrasp.types import take

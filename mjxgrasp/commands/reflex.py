@@ -1,4 +1,4 @@
-"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.reflex`).
+"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.reflex.loop`).
 
 Perceive the scene, trigger when enough primitives are visible, rank the hypotheses, execute
 one grasp from the current state, learn from its reinforcement, remove a lifted object, look
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 
+RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.reflex.loop.METHODS
 HELP = "the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table is clear"
 
 
@@ -27,8 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout)")
     parser.add_argument("--run-seed", type=int, default=0,
                         help="image noise and the heuristic/random permutations (default 0)")
-    parser.add_argument("--rank", default="learned", choices=("learned", "heuristic", "random"),
-                        help="hypothesis order (default learned)")
+    parser.add_argument("--rank", default="learned", choices=RANKS,
+                        help="hypothesis order (default learned; learned_nms: the same order "
+                             "with grasps near a better or an already tried one suppressed)")
     parser.add_argument("--no-online", action="store_true",
                         help="do not update the learned model from the reinforcements")
     parser.add_argument("--model", metavar="M.npz",
@@ -54,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         input_file("--replay", args.replay)
         if not args.images:
             raise ValueError("--replay needs --images DIR")
-        from mjxgrasp import reflex
+        from mjxgrasp.reflex import loop as reflex
 
         ep = reflex.load_episode(args.replay)
         paths = reflex.replay_images(ep, args.images, size)
@@ -70,10 +72,10 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         output_file("--record", args.record, (".npz",))
     model = None
-    from mjxgrasp import reflex
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.reflex import ranking
 
-    if args.rank == "learned":
+    if args.rank in ("learned", "learned_nms"):
         model = (ranking.load(input_file("--model", args.model))[0] if args.model
                  else ranking.load_default())
     cfg = reflex.ReflexConfig(budget=args.budget, min_primitives=args.min_primitives)

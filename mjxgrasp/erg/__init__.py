@@ -6,5 +6,5 @@ on any `Primitives3D` set and import neither the simulator nor the vision front 
 
 `erg/pipeline.py` is the one module of erg/ that executes: it wires the vision stage, these
 geometry stages and `mjxgrasp.execute` into the paper's experiment (scene -> Tables I and II,
-and the full-run archive). `erg/ranking.py` (the learned hypothesis order) computes features
-from the geometry and executes nothing."""
+and the full-run archive). The learned hypothesis order and the reactive loop built on these
+stages live one level up, in `mjxgrasp/reflex/`."""

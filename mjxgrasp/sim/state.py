@@ -14,7 +14,7 @@ exactly the steps of a fresh run from that state, in every engine.
 
 Removed objects. `removed[k]` puts object k in the store behind the cameras (`STORE`, 0.5 m
 apart along x, upright, at rest, on the table plane, which is infinite): out of reach and out
-of view, whatever its pose in the state says. `mjxgrasp.reflex` takes lifted objects off the
+of view, whatever its pose in the state says. `mjxgrasp.reflex.loop` takes lifted objects off the
 table the same way (`store_pose`).
 """
 

@@ -11,10 +11,10 @@ update its representation of the world." `run` is that loop on one simulated sce
                previous grasps left them, lifted ones gone) and extract 3D primitives;
   2. trigger   stop ('not_triggered') when fewer than `min_primitives` are seen;
   3. rank      every hypothesis of the ungrouped pool (8 per primitive pair) in the order of
-               the method: 'learned' (P(held), `erg.ranking.top_learned`), 'learned_nms' (the
-               same order through `erg.ranking.nms`, below), 'heuristic' (the paper's cue
+               the method: 'learned' (P(held), `ranking.top_learned`), 'learned_nms' (the
+               same order through `ranking.nms`, below), 'heuristic' (the paper's cue
                filters as a priority, seeded ties) or 'random' (seeded; both
-               `erg.ranking.baseline_candidates`); the first valid one that is not a repeat of
+               `ranking.baseline_candidates`); the first valid one that is not a repeat of
                a grasp already tried (below) is chosen ('not_triggered' if none is left);
   4. act       execute it from the current state (`World.attempt`: the world's
                `types.WorldState`, executed by `mjxgrasp.execute.replay`, MuJoCo C with the
@@ -55,7 +55,7 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   for every method (without it a fixed order retries a failed grasp on an unchanged scene for
   ever; the learned order with online updates learns to avoid it, and more: similar grasps).
 - 'learned_nms': the learned order's `_REPEAT_SCAN` best through non-maximum suppression over
-  poses (`erg.ranking.nms`: within `nms_dist` and `nms_angle` of a better one), with every
+  poses (`ranking.nms`: within `nms_dist` and `nms_angle` of a better one), with every
   grasp already tried in the episode as a suppressor ranked above all: after a failure the
   loop moves at least 3 cm (or 45 deg) away from it instead of to the next copy 1 cm beside
   it. The suppressed ones follow the kept ones (each in the learned order), so the loop
@@ -100,8 +100,8 @@ class ReflexConfig:
       noise: [grey levels of 255] std of the image noise of each view.
       repeat_dist: [m], repeat_angle: [deg] a hypothesis this close to a tried one (same EGA)
         is a repeat and skipped.
-      online_lr, online_steps: the online update (`erg.ranking.update`).
-      nms_dist: [m], nms_angle: [deg] the suppression of 'learned_nms' (`erg.ranking.nms`).
+      online_lr, online_steps: the online update (`ranking.update`).
+      nms_dist: [m], nms_angle: [deg] the suppression of 'learned_nms' (`ranking.nms`).
       multisamples: MSAA samples of the rendered views (as `vision.extract.scene_primitives`).
     """
 
@@ -461,12 +461,12 @@ def _tried_grasps(tried: list) -> Grasps | None:
 def candidate_order(method: str, cand: Grasps, tried: list, cfg: ReflexConfig) -> np.ndarray:
     """The order (indices into `cand`, the method's candidates best first) in which the loop
     scans for the first non-repeat: `cand` as it is, or for 'learned_nms' the rows that
-    `erg.ranking.nms` keeps (the `tried` (ega, position, approach, normal) suppressing too),
+    `ranking.nms` keeps (the `tried` (ega, position, approach, normal) suppressing too),
     then the suppressed ones, each in the learned order (module docstring)."""
     order = np.arange(cand.m)
     if method != "learned_nms":
         return order
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
 
     kept = ranking.nms(cand, order, dist=cfg.nms_dist, angle=cfg.nms_angle,
                        prior=_tried_grasps(tried))
@@ -482,7 +482,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
     Args:
       scene, seed: the scene (`mjxgrasp scenes`) and its seed (clutter layout).
       method: 'learned', 'learned_nms', 'heuristic' or 'random'.
-      model: `erg.ranking.RankModel` for 'learned' / 'learned_nms' (default: the shipped one).
+      model: `ranking.RankModel` for 'learned' / 'learned_nms' (default: the shipped one).
       online: update the learned model from each reinforcement ('learned' only).
       run_seed: image noise and the permutations of 'heuristic' and 'random'.
       cfg: `ReflexConfig`; geometry: `GeometryConfig`; sim_cfg: `SimConfig` of the World.
@@ -494,7 +494,7 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
       ValueError: unknown method.
     """
     from mjxgrasp.config import default_config
-    from mjxgrasp.erg import ranking
+    from mjxgrasp.reflex import ranking
     from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
 
     if method not in METHODS:

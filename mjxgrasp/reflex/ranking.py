@@ -109,7 +109,7 @@ FEATURES = ("cop", "col", "coc", "cop_g", "coc_g", "plane_ok", "group_i", "group
             "top_gap")
 # Priority of the heuristic order: the cue combinations by the paper's Table I precision.
 HEURISTIC_LEVELS = ("gr+pl+col", "gr+pl", "gr+col", "gr")
-FORMAT = "mjxgrasp.erg.ranking"
+FORMAT = "mjxgrasp.erg.ranking"  # the format name files carry (the module moved; files kept)
 VERSION = 1
 DEFAULT_MODEL_PATH = pathlib.Path(__file__).resolve().parent.parent / "data" / "ranking.npz"
 
