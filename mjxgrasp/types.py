@@ -53,6 +53,29 @@ CODE_NAMES = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
+class GripperDims:
+    """The parallel gripper's geometry [m], for the stages that reason about it without the
+    simulator (the learned ranking's clearance features); `mjxgrasp.sim.gripper` builds the
+    MuJoCo gripper from these same numbers.
+
+    Fields:
+      finger_half: half thickness (along the closing axis), half width (along a), half length
+        (along n) of a finger box.
+      tip_ext: the fingertips reach this far past the grasp centre p along +n.
+      max_opening: pad-to-pad distance when fully open.
+      palm_half: the palm box's half extents (closing axis, a, n); it spans both fingers.
+    """
+
+    finger_half: tuple = (0.005, 0.010, 0.025)
+    tip_ext: float = 0.010
+    max_opening: float = 0.100
+    palm_half: tuple = (0.065, 0.015, 0.010)
+
+
+GRIPPER = GripperDims()
+
+
 def _pytree(cls):
     """Frozen dataclass registered as a pytree; fields marked static=True are metadata."""
     cls = dataclasses.dataclass(frozen=True)(cls)

@@ -5,8 +5,8 @@ import pytest
 
 from mjxgrasp.cli import main
 from mjxgrasp.erg import cues
-from mjxgrasp.reflex import ranking
 from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
+from mjxgrasp.reflex import ranking
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.types import take
 from mjxgrasp.vision import synthetic
@@ -70,6 +70,40 @@ def test_gripper_low_point_top_down():
     low = ranking.gripper_low_point(p, np.array([[0.0, 0.0, -1.0]]), np.array([[0.0, 1.0, 0.0]]),
                                     np.array([0.04]))
     np.testing.assert_allclose(low, 0.05 - G.TIP_EXT)
+
+
+def test_gripper_low_point_is_the_built_gripper_lowest_corner():
+    """Against the MuJoCo model (the gripper `sim.gripper` builds from `types.GRIPPER`): random
+    frames and openings placed at their pre-grasp poses; the lowest corner of the gripper's
+    collision boxes after `mj_forward` is the ranking's low point there."""
+    import mujoco
+
+    from mjxgrasp.frames import make_grasps
+    from mjxgrasp.sim import backend_c
+    from mjxgrasp.sim.model import build_model
+
+    sim = build_model("cup")
+    m, d = sim.mj_model, mujoco.MjData(sim.mj_model)
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(12, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    a = np.cross(n, rng.normal(size=(12, 3)))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    g = make_grasps(rng.uniform(-0.05, 0.05, (12, 3)) + [0, 0, 0.3], n, a, [5] * 12,
+                    rng.uniform(0.0, 0.1, 12))
+    bodies = {m.body(b).id for b in G.GRIPPER_BODIES}
+    boxes = [i for i in range(m.ngeom) if m.geom_bodyid[i] in bodies
+             and m.geom_type[i] == mujoco.mjtGeom.mjGEOM_BOX and m.geom_contype[i]]
+    assert len(boxes) >= 3  # palm and two fingers
+    want = []
+    for x in backend_c.initial_states(sim, g):
+        mujoco.mj_setState(m, d, x, backend_c.STATE)
+        mujoco.mj_forward(m, d)
+        want.append(min(d.geom_xpos[i, 2] - np.abs(d.geom_xmat[i].reshape(3, 3)[2]) @ m.geom_size[i]
+                        for i in boxes))
+    pre = np.asarray(g.position) - sim.cfg.approach_dist * np.asarray(g.approach)
+    got = ranking.gripper_low_point(pre, g.approach, g.normal, g.delta)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
 
 
 def test_density_counts_match_brute_force():

@@ -388,17 +388,18 @@ def _kernel(xp, t: _Tables, gi, gj, ega, p, n, a, delta, approach_dist):
 
 def _low_point(xp, p, n, a, delta):
     """(M,) lowest z [m] of the gripper's palm and finger boxes with its centre at p (M, 3),
-    approach n, finger-plane normal a (M, 3) and opening delta (M,) (`sim.gripper`)."""
-    from mjxgrasp.sim import gripper as G
+    approach n, finger-plane normal a (M, 3) and opening delta (M,) (`types.GRIPPER`, the
+    dimensions `sim.gripper` builds)."""
+    from mjxgrasp.types import GRIPPER as G
 
     cz = a[:, 0] * n[:, 1] - a[:, 1] * n[:, 0]  # z of the closing axis a x n
     acz, az, nz = xp.abs(cz), xp.abs(a[:, 2]), xp.abs(n[:, 2])
-    fx, fy, fz = G.FINGER_HALF
-    finger_z = G.TIP_EXT - fz
-    palm_z = G.TIP_EXT - 2 * fz - G.PALM_HALF[2]
-    half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2
-    low = p[:, 2] + n[:, 2] * palm_z - (acz * G.PALM_HALF[0] + az * G.PALM_HALF[1]
-                                        + nz * G.PALM_HALF[2])
+    fx, fy, fz = G.finger_half
+    finger_z = G.tip_ext - fz
+    palm_z = G.tip_ext - 2 * fz - G.palm_half[2]
+    half0 = xp.clip(delta, 0.0, G.max_opening) / 2
+    low = p[:, 2] + n[:, 2] * palm_z - (acz * G.palm_half[0] + az * G.palm_half[1]
+                                        + nz * G.palm_half[2])
     for s in (-1.0, 1.0):
         centre = p[:, 2] + cz * s * (half0 + fx) + n[:, 2] * finger_z
         low = xp.minimum(low, centre - (acz * fx + az * fy + nz * fz))

@@ -51,12 +51,13 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim.objects import CT_GRIPPER, CT_OBJECT, CT_TABLE
+from mjxgrasp.types import GRIPPER
 
-# Geometry (metres).
-FINGER_HALF = (0.005, 0.010, 0.025)  # half thickness (along c), half width (a), half length (n)
-TIP_EXT = 0.010  # fingertips reach this far past the centre p along +n
-MAX_OPENING = 0.100  # pad-to-pad distance when fully open
-PALM_HALF = (0.065, 0.015, 0.010)  # palm spans both fingers at full opening
+# Geometry (metres), from `types.GRIPPER` (the stages without the simulator read it there).
+FINGER_HALF = GRIPPER.finger_half  # half thickness (along c), half width (a), half length (n)
+TIP_EXT = GRIPPER.tip_ext  # fingertips reach this far past the centre p along +n
+MAX_OPENING = GRIPPER.max_opening  # pad-to-pad distance when fully open
+PALM_HALF = GRIPPER.palm_half  # palm spans both fingers at full opening
 SENSOR_PAD = 0.002  # touch sites extend this far beyond the faces they cover
 
 FRICTION = 1.0  # sliding friction of the pads (rubber-like); MuJoCo takes the max of a pair
