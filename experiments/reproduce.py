@@ -20,9 +20,8 @@ Jobs (default: all but `agreement`):
                   opening), and the poses only to float32 rounding (a rerun generates the
                   grouped hypotheses directly, the archive tables look them up in the ungrouped
                   set: the same float32 EGA kernel on other batches).
-  threshold_fit   the fitted thresholds (the committed file's `ours_at_default` cells are
-                  the shares at the defaults before the fitted values became them: stale).
-  failure_causes, threshold_sweep, erg_variation, accuracy, real_pair   as committed.
+  threshold_fit, failure_causes, threshold_sweep, erg_variation, accuracy, real_pair
+                  as committed.
   agreement       MJX against C on the grouped hypotheses of results/erg/hypotheses (MJX on the
                   CPU: ~15 min).
 
@@ -108,10 +107,7 @@ JOBS = {
                      "archives; poses to float32 rounding (generated directly, not looked up "
                      "in the ungrouped set)"))),
     "threshold_fit": Job("experiments/threshold_fit.py", ("--out", "{out}/threshold_fit.csv"),
-                         (Compare("results/erg/threshold_fit.csv", "threshold_fit.csv",
-                                  why="committed before the fitted values became the defaults "
-                                      "(commit 3530fc2): its `ours_at_default` cells are the "
-                                      "shares at the defaults before; the rest must match"),)),
+                         (Compare("results/erg/threshold_fit.csv", "threshold_fit.csv"),)),
     "failure_causes": Job("experiments/failure_causes.py", ("--out", "{out}/failure_causes.csv"),
                           (Compare("results/erg/failure_causes.csv", "failure_causes.csv"),)),
     "threshold_sweep": Job("experiments/threshold_sweep.py",
