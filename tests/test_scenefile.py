@@ -248,6 +248,31 @@ def test_a_mesh_with_a_hole(tmp_path, capsys):
          "not watertight", extra={"holed.stl": trimesh.Trimesh(box.vertices, box.faces[:-2])})
 
 
+def test_a_mesh_with_a_hole_is_closed_by_repair(tmp_path, capsys):
+    """`repair: true` (MeshFix): the mug with its floor cut away is refused as it is, and
+    repaired it encloses the closed mug's volume (the oracle: the mesh before the cut) and
+    builds a model whose object weighs density x that volume; `scenes --check` says what was
+    repaired. A repair on a primitive is refused."""
+    closed = meshes.mug()
+    cut = closed.triangles_center[:, 2] < 1e-3
+    assert cut.sum() >= 16
+    holed = trimesh.Trimesh(closed.vertices, closed.faces[~cut])
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: open_mug.stl}\n", "not watertight",
+         "repair: true", extra={"open_mug.stl": holed})
+    d = tmp_path / "repaired"
+    d.mkdir()
+    holed.export(str(d / "open_mug.stl"))
+    f = _write(d, "scene.yaml", "objects:\n  - {mesh: open_mug.stl, repair: true, "
+                                "density: 1000, pose: [0, 0, 0]}\n")
+    assert cli.main(["scenes", "--check", str(f), "--preview", str(d / "p.png")]) == 0
+    assert "open_mug: repaired by MeshFix" in capsys.readouterr().out
+    m = scenes.build_scene(f).compile()
+    ids, _ = objects.object_bodies(m)
+    assert m.body_subtreemass[ids[0]] == pytest.approx(1000 * closed.volume, rel=1e-3)
+    _bad(tmp_path, capsys, "objects:\n  - {box: [0.1, 0.1, 0.1], repair: true}\n",
+         "objects[0].repair", "not a box")
+
+
 def test_a_mesh_in_millimetres(tmp_path, capsys):
     mm = trimesh.creation.box((50.0, 80.0, 95.0))
     _bad(tmp_path, capsys, "objects:\n  - {mesh: mm.ply}\n", "objects[0]", "95 m across",

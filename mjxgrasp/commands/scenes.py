@@ -83,6 +83,9 @@ def check(args: argparse.Namespace) -> int:
     print("  " + "  ".join(c.ljust(w) for c, w in zip(cols, widths)))
     for row in rows:
         print("  " + "  ".join(v.ljust(w) for v, w in zip(row, widths)))
+    for r in sf.reports:
+        if r.repaired:
+            print(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
     pairs = scenes.collision_pairs(model)
     print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     write_preview(model, out)

@@ -107,13 +107,44 @@ def check_mesh(mesh, where: str):
 
         open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
         raise ValueError(f"{where}: the mesh is not watertight ({open_edges} edges belong to one "
-                         "face only: holes); close it, e.g. in Blender or with trimesh.repair")
+                         "face only: holes); give the object `repair: true` (MeshFix closes "
+                         "it) or close it yourself, e.g. in Blender")
     if mesh.volume < 0:
         mesh = mesh.copy()
         mesh.invert()
     if not mesh.volume > 0:
         raise ValueError(f"{where}: the mesh encloses no volume")
     return mesh
+
+
+def repair_mesh(mesh, where: str):
+    """(mesh, note): a mesh that is not a closed, consistently wound surface (a scan with
+    holes, a model with flipped or non-manifold faces) closed by MeshFix (`pymeshfix`, Attene's
+    MeshFix: holes filled, non-manifold and self-intersecting faces removed and re-filled; its
+    largest connected component kept); `note` says what was done ('' where the mesh was
+    closed already and is returned as it is). The repaired surface is MeshFix's guess at the
+    missing one: its volume (and so a mass from a density) is the note's to check."""
+    import trimesh
+
+    if mesh.is_empty or len(mesh.faces) == 0:
+        raise ValueError(f"{where}: the mesh is empty (no faces)")
+    if mesh.is_watertight and mesh.is_winding_consistent:
+        return mesh, ""
+    try:
+        import pymeshfix
+    except ImportError:
+        raise ValueError(f"{where}: `repair: true` needs MeshFix: pip install pymeshfix") from None
+    open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+    mf = pymeshfix.MeshFix(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
+    mf.repair()
+    out = trimesh.Trimesh(np.asarray(mf.points, float), np.asarray(mf.faces, np.int64), process=True)
+    if out.is_empty or len(out.faces) == 0:
+        raise ValueError(f"{where}: MeshFix could not close the mesh (nothing was left)")
+    parts = len(mesh.split(only_watertight=False)) if len(mesh.faces) < 200_000 else 1
+    note = (f"repaired by MeshFix: {open_edges} open edges, {len(mesh.faces)} -> "
+            f"{len(out.faces)} faces" + (f", {parts - 1} smaller components dropped"
+                                          if parts > 1 else ""))
+    return out, note
 
 
 def check_size(extent: np.ndarray, where: str, scale: float) -> None:

@@ -38,6 +38,9 @@ masses in kg, angles in degrees; relative paths are relative to the YAML file):
                                        # texture: no texture coordinates needed)
         pose: [0.05, -0.02, 30]        # x, y, yaw; or {x:, y:, yaw:}; or drop (the default)
         max_parts: 16                  # this object's cap of convex parts
+        repair: false                  # mesh only: true closes an open or non-manifold mesh
+                                       # (a scan with holes) with MeshFix first
+                                       # (`meshes.repair_mesh`); `scenes --check` says so
     placement:                         # for the objects with pose: drop
       seed: 0                          # clutter seed (with the command's --seed)
       region: [0.4, 0.3]               # x, y size of the area they are dropped on
@@ -97,7 +100,7 @@ _PALETTE = ((0.16, 0.36, 0.72), (0.80, 0.12, 0.10), (0.12, 0.55, 0.28), (0.85, 0
             (0.55, 0.30, 0.65), (0.30, 0.70, 0.85), (0.86, 0.86, 0.83), (0.08, 0.08, 0.09))
 _SHAPES = ("mesh", "urdf", "mjcf", "box", "cylinder", "sphere", "capsule")
 _OBJECT_KEYS = (*_SHAPES, "name", "scale", "rotate", "mass", "density", "friction", "color",
-                "colour", "texture", "pose", "max_parts")
+                "colour", "texture", "pose", "max_parts", "repair")
 _TOP_KEYS = ("description", "max_parts", "table", "objects", "placement", "rig")
 _OVERLAP = 1e-4  # m, penetration of two objects' parts at their explicit poses that is an error
 _REST_LIN, _REST_ANG = 0.005, 0.05  # m/s, rad/s: at rest below these
@@ -345,7 +348,8 @@ class ObjectReport:
     parts (collision parts); convex (True: no decomposition needed); cached (parts read from
     the cache); volume_kept (hull volume kept by the vertex cap, 1.0 where none was cut);
     placement ('drop' or 'x, y, yaw'); faces: triangles of its meshes (0 for a primitive);
-    decompose_cpu_s: process CPU time of its decompositions [s] (CoACD is multi-threaded)."""
+    decompose_cpu_s: process CPU time of its decompositions [s] (CoACD is multi-threaded);
+    repaired: what `repair: true` did to the mesh ('' nothing)."""
 
     name: str
     source: str
@@ -359,6 +363,7 @@ class ObjectReport:
     placement: str
     faces: int = 0
     decompose_cpu_s: float = 0.0
+    repaired: str = ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -407,10 +412,17 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
     params = meshes.DecompositionParams(max_parts=parts_cap)
     sw = where(shape_key)
 
-    decs, file_mass = [], None
+    repair = d.get("repair", False)
+    if not isinstance(repair, bool):
+        raise where("repair").error(f"must be true or false, got {repair!r}")
+    if repair and shape_key != "mesh":
+        raise where("repair").error(f"repairs a mesh file, not a {shape_key}")
+    decs, file_mass, repaired = [], None, ""
     if shape_key == "mesh":
         path = _file(d["mesh"], sw, base)
         mesh = meshes.load_mesh(path, str(sw))
+        if repair:
+            mesh, repaired = meshes.repair_mesh(mesh, f"{sw}: {d['mesh']}")
         mesh = meshes.check_mesh(mesh, f"{sw}: {d['mesh']}")
         meshes.check_size(mesh.extents * scale, str(where), scale)
         mesh = meshes.frame_mesh(mesh, scale, rpy)
@@ -508,7 +520,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
                           float(volume), n_parts, all(dec.convex for dec in decs),
                           bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt,
                           faces=sum(len(sh.faces) for sh in shape_list if sh.faces is not None),
-                          decompose_cpu_s=sum(dec.seconds for dec in decs))
+                          decompose_cpu_s=sum(dec.seconds for dec in decs), repaired=repaired)
     return _Object(kind, pose, report)
 
 
