@@ -273,6 +273,29 @@ def test_a_mesh_with_a_hole_is_closed_by_repair(tmp_path, capsys):
          "objects[0].repair", "not a box")
 
 
+def test_a_textured_file_with_seams_builds_in_its_own_colour(tmp_path):
+    """A textured OBJ (its vertices repeated along every UV seam, as a scan's are) is one
+    closed surface: it builds without `repair`, collides as the closed box (mass = density x
+    the box's volume) and is drawn in its texture's colour, the scene file giving none."""
+    from PIL import Image
+
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    v = box.vertices[box.faces].reshape(-1, 3)  # every face its own three vertices
+    uv = np.random.default_rng(0).random((len(v), 2))
+    red = (200, 30, 30)
+    texture = trimesh.visual.TextureVisuals(uv=uv, image=Image.new("RGB", (8, 8), red))
+    seamed = trimesh.Trimesh(v, np.arange(len(v)).reshape(-1, 3), process=False, visual=texture)
+    seamed.export(str(tmp_path / "tin.obj"))
+    assert not trimesh.load(str(tmp_path / "tin.obj"), force="mesh").is_watertight
+    f = _write(tmp_path, "scene.yaml",
+               "objects:\n  - {mesh: tin.obj, density: 500, pose: [0, 0, 0]}\n")
+    m = scenes.build_scene(f).compile()
+    ids, _ = objects.object_bodies(m)
+    assert m.body_subtreemass[ids[0]] == pytest.approx(500 * 0.05 * 0.04 * 0.03, rel=1e-6)
+    rgba = m.geom_rgba[m.geom_bodyid == ids[0]]
+    assert len(rgba) and np.allclose(rgba, (*np.array(red) / 255, 1.0), atol=1e-6)
+
+
 def test_a_mesh_in_millimetres(tmp_path, capsys):
     mm = trimesh.creation.box((50.0, 80.0, 95.0))
     _bad(tmp_path, capsys, "objects:\n  - {mesh: mm.ply}\n", "objects[0]", "95 m across",

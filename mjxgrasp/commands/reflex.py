@@ -18,7 +18,8 @@ from __future__ import annotations
 import argparse
 
 RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.reflex.loop.METHODS
-HELP = "the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table is clear"
+HELP = ("the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table "
+        "is clear")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -91,7 +91,32 @@ def load_mesh(path, where: str = ""):
         raise ValueError(f"{where}{path}: cannot read the mesh ({type(e).__name__}: {e})") from None
     if not isinstance(mesh, trimesh.Trimesh):
         raise ValueError(f"{where}{path}: no triangle mesh in the file")
+    if not mesh.is_watertight:
+        # a textured file (a scan's OBJ, a GLB) repeats its vertices along the UV and normal
+        # seams: one surface to the eye, open along every seam to trimesh. Only the geometry
+        # collides, so the seams are joined (files closed as loaded are left as they are: their
+        # vertex order, and so their cached decompositions, stay)
+        joined = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+        joined.merge_vertices(merge_tex=True, merge_norm=True)
+        joined.metadata.update(mesh.metadata)
+        joined.metadata["file_rgba"] = file_color(mesh)
+        return joined
+    mesh.metadata["file_rgba"] = file_color(mesh)
     return mesh
+
+
+def file_color(mesh):
+    """The mesh file's own colour as RGBA in 0..1 (the most common of its vertex colours, a
+    texture sampled at the vertices' UVs, or its face colours), None where it has none."""
+    kind = getattr(mesh.visual, "kind", None)
+    if kind not in ("vertex", "face", "texture"):
+        return None
+    try:
+        visual = mesh.visual.to_color() if kind == "texture" else mesh.visual
+        c = np.asarray(visual.main_color, float)[:4] / 255.0
+    except Exception:  # a texture trimesh cannot sample (no image, no UVs): no colour
+        return None
+    return (*c[:3], 1.0) if c.size >= 3 else None
 
 
 def check_mesh(mesh, where: str):
@@ -137,7 +162,8 @@ def repair_mesh(mesh, where: str):
     open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
     mf = pymeshfix.MeshFix(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
     mf.repair()
-    out = trimesh.Trimesh(np.asarray(mf.points, float), np.asarray(mf.faces, np.int64), process=True)
+    out = trimesh.Trimesh(np.asarray(mf.points, float), np.asarray(mf.faces, np.int64),
+                          process=True)
     if out.is_empty or len(out.faces) == 0:
         raise ValueError(f"{where}: MeshFix could not close the mesh (nothing was left)")
     parts = len(mesh.split(only_watertight=False)) if len(mesh.faces) < 200_000 else 1

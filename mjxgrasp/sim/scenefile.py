@@ -35,7 +35,9 @@ masses in kg, angles in degrees; relative paths are relative to the YAML file):
         friction: 0.6                  # sliding, or [sliding, torsional, rolling]
                                        # (default [0.5, 0.005, 0.0001])
         color: [0.2, 0.4, 0.8]         # or texture: image.png (mapped by direction, a cube
-                                       # texture: no texture coordinates needed)
+                                       # texture: no texture coordinates needed); default:
+                                       # a mesh file's own colour (vertex colours, texture),
+                                       # else one of a palette
         pose: [0.05, -0.02, 30]        # x, y, yaw; or {x:, y:, yaw:}; or drop (the default)
         max_parts: 16                  # this object's cap of convex parts
         repair: false                  # mesh only: true closes an open or non-manifold mesh
@@ -421,6 +423,8 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
     if shape_key == "mesh":
         path = _file(d["mesh"], sw, base)
         mesh = meshes.load_mesh(path, str(sw))
+        if ckey not in d and "texture" not in d and mesh.metadata.get("file_rgba"):
+            rgba = tuple(mesh.metadata["file_rgba"])
         if repair:
             mesh, repaired = meshes.repair_mesh(mesh, f"{sw}: {d['mesh']}")
         mesh = meshes.check_mesh(mesh, f"{sw}: {d['mesh']}")
