@@ -32,8 +32,9 @@ through the whole pipeline (fixated at the object's innermost pixel in the rende
 segmentation: which object is evaluated is fixed here, not left to the attention), every
 wireframe point labelled by the tag of the object pixel nearest the camera within 3 px
 (points with none are left out). Columns: model, object, source, n_tagged, n_untagged,
-prob_tagged, prob_untagged (mean grasp-point probability), auc (ROC AUC of the probability
-against the tag labels: > 0.5 when the tagged parts score higher). Written with the scene runs
+prob_tagged, prob_untagged (mean grasp-point probability; empty without such points), auc
+(ROC AUC of the probability against the tag labels: > 0.5 when the tagged parts score higher;
+empty where one of the two is missing). Written with the scene runs
 (`--scene-runs` > 0); `--parts-only` writes only this file (no training).
 
     python experiments/ivc_grasp_points.py [--objects 48 --views 16 --per-view 32]
@@ -96,7 +97,9 @@ def _part_row(name, obj, source, prob, tagged) -> dict:
                 n_untagged=int((~tagged).sum()),
                 prob_tagged=round(float(prob[tagged].mean()), 4) if tagged.any() else "",
                 prob_untagged=round(float(prob[~tagged].mean()), 4) if (~tagged).any() else "",
-                auc=round(roc_auc(prob, tagged), 4))
+                # AUC is undefined without both classes (the magnifier's scene points are
+                # all tagged): left empty, as the missing mean is
+                auc=round(roc_auc(prob, tagged), 4) if tagged.any() and (~tagged).any() else "")
 
 
 def scene_tags(scene: str, kind: str):
