@@ -160,6 +160,43 @@ def test_urdf_and_mjcf_objects(tmp_path):
         scenefile.load(g)
 
 
+def test_urdf_package_uris(tmp_path, capsys, monkeypatch):
+    """A ROS package's URDF (urdf/x.urdf naming meshes/x.obj as package://x/meshes/x.obj):
+    the mesh is found from the file's parent folder, collides as the box it is (mass from the
+    file), and one found nowhere exits 2 naming the URI; `$ROS_PACKAGE_PATH` is searched."""
+    pkg = tmp_path / "ws" / "thing"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "meshes").mkdir()
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(str(pkg / "meshes" / "thing.obj"))
+
+    def urdf(uri):
+        return (f'<robot name="thing"><link name="base"><inertial><mass value="0.2"/><inertia '
+                f'ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+                f'<collision><geometry><mesh filename="{uri}"/></geometry></collision>'
+                f'</link></robot>')
+
+    _write(pkg / "urdf", "thing.urdf", urdf("package://thing/meshes/thing.obj"))
+    f = _write(tmp_path, "s.yaml",
+               "objects:\n  - {urdf: ws/thing/urdf/thing.urdf, pose: [0, 0, 0]}\n")
+    m = scenes.build_scene(f).compile()
+    ids, _ = objects.object_bodies(m)
+    assert m.body_subtreemass[ids[0]] == pytest.approx(0.2)
+    sizes = sorted(np.round(2 * m.geom_size[g], 4).tolist() for g in range(m.ngeom)
+                   if m.geom_bodyid[g] == ids[0] and m.geom_contype[g])
+    assert len(sizes) == 1  # one convex part: the box
+    # elsewhere: through $ROS_PACKAGE_PATH only
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    _write(other, "thing.urdf", urdf("package://thing/meshes/thing.obj"))
+    g = _write(tmp_path, "o.yaml",
+               "objects:\n  - {urdf: elsewhere/thing.urdf, pose: [0, 0, 0]}\n")
+    cli_fails(capsys, ["scenes", "--check", g, "--preview", tmp_path / "p.png"],
+              "objects[0].urdf", "package://thing/meshes/thing.obj", "ROS_PACKAGE_PATH")
+    assert not (tmp_path / "p.png").exists()
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
+    assert objects.object_bodies(scenes.build_scene(g).compile())[1] == ["thing"]
+
+
 def test_a_calibrated_rig_renders_from_the_calibrated_poses(tmp_path):
     from mjxgrasp.vision.rig import StereoRig
 

@@ -23,7 +23,9 @@ masses in kg, angles in degrees; relative paths are relative to the YAML file):
                                        # index; letters, digits, _ and -, unique
         mesh: meshes/mug.obj           # exactly one shape: mesh (OBJ, STL, PLY, GLB, glTF,
                                        # OFF: a closed manifold surface), urdf, mjcf (one rigid
-                                       # body; its geoms), box: [x, y, z] (full sizes),
+                                       # body; its geoms; a URDF's package:// mesh URIs are
+                                       # looked up beside it, in its parent folders and in
+                                       # $ROS_PACKAGE_PATH), box: [x, y, z] (full sizes),
                                        # cylinder: {radius, height}, sphere: {radius},
                                        # capsule: {radius, height} (height: end to end)
         scale: 1.0                     # > 0; a mesh in millimetres needs 0.001
@@ -258,20 +260,43 @@ def _mesh_shape(mesh, where: str, params: meshes.DecompositionParams):
     return shape, dec
 
 
+def _resolve_uris(text: str, path: Path, where: _Where) -> str:
+    """The URDF `text` with its `package://PKG/REST` and `file://` mesh URIs made file paths
+    (MuJoCo reads neither): REST is looked up beside the URDF and in its parent folders (a
+    package's urdf/ and meshes/ folders), then in `$ROS_PACKAGE_PATH`'s PKG folders; a URI
+    found nowhere is an error naming it and where it was looked for."""
+    def resolve(m):
+        uri = m.group(2)
+        if uri.startswith("file://"):
+            return f'{m.group(1)}"{uri[len("file://"):]}"'
+        pkg, _, rest = uri[len("package://"):].partition("/")
+        roots = [path.parent.resolve(), *path.parent.resolve().parents[:3]]
+        roots += [Path(p) / pkg for p in os.environ.get("ROS_PACKAGE_PATH", "").split(":") if p]
+        for root in roots:
+            if (root / rest).is_file():
+                return f'{m.group(1)}"{(root / rest).resolve()}"'
+        raise where.error(f"{path.name}: {uri}: no {rest} beside the file, in its parent "
+                          "folders or in $ROS_PACKAGE_PATH")
+
+    return re.sub(r'(filename\s*=\s*)"((?:package|file)://[^"]*)"', resolve, text)
+
+
 def _model_file_shapes(path: Path, where: _Where):
     """Geometry of a URDF / MJCF file holding one rigid object: a list of (kind, data) with
     kind 'mesh' (a trimesh, collision), 'visual' (a trimesh drawn only) or a collision
     primitive part, every item in the file's body frame at its rest pose; and its mass (kg)."""
     import trimesh
 
+    urdf_text = (_resolve_uris(path.read_text(), path, where) if path.suffix.lower() == ".urdf"
+                 else None)
     try:
-        if path.suffix.lower() == ".urdf":
+        if urdf_text is not None:
             # MuJoCo's URDF defaults drop the visual geoms and fuse a jointless root link
             # into the world: keep both, and find meshes beside the file
             folder = str(path.parent.resolve()).replace('"', "&quot;")
             text = re.sub(r"(<robot\b[^>]*>)", r'\1<mujoco><compiler discardvisual="false" '
                           rf'fusestatic="false" meshdir="{folder}"/></mujoco>',
-                          path.read_text(), count=1)
+                          urdf_text, count=1)
             spec = mujoco.MjSpec.from_string(text)
         else:
             spec = mujoco.MjSpec.from_file(str(path))
