@@ -14,6 +14,7 @@ import os
 import h5py
 import numpy as np
 import pytest
+import trimesh
 from conftest import cli_fails, grasps_of, hand_cases
 from scipy.spatial.transform import Rotation
 
@@ -21,6 +22,7 @@ from mjxgrasp import cli, io
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.sim import gripper as G
+from mjxgrasp.sim import scenefile
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA1, EGA5, R_FT, R_G, concat
 
@@ -238,3 +240,40 @@ def test_hdf5_without_h5py_is_one_clear_line(files, tmp_path, capsys, monkeypatc
     monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py -> ImportError
     cli_fails(capsys, _evaluate("--grasps", src, "--out", tmp_path / "E.h5"), "h5py", ".npz")
     assert not os.path.exists(tmp_path / "E.h5")
+
+
+def test_per_object_grasps_land_on_the_placed_object(tmp_path, capsys):
+    """`--object NAME`: ACRONYM-style grasps in a mesh's own frame. The box mesh (5 x 4 x 3 cm,
+    centred at (0.1, 0.2, 0.3) in its file, turned 90 deg by `rotate`) is placed at x 0.05,
+    y 0.02, yaw 30 deg; a top-down grasp 1 cm under its top face, closing along the file's y
+    (the 4 cm side), must land 2 cm above the table at (0.05, 0.02) closing along
+    yaw 30 + 90 + 90 deg (worked out by hand), and, executed, hold the box."""
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    box.apply_translation((0.1, 0.2, 0.3))
+    box.export(str(tmp_path / "box.stl"))
+    scene = tmp_path / "b.yaml"
+    scene.write_text("objects:\n  - {name: box, mesh: box.stl, rotate: [0, 0, 90], "
+                     "density: 300, friction: 1.0, pose: [0.05, 0.02, 30]}\n")
+    t = np.eye(4)
+    t[:3, :3] = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])  # x closing, z down
+    t[:3, 3] = (0.1, 0.2, 0.3 + 0.015 - 0.01 + export.FRANKA_TCP_DEPTH)  # base above the TCP
+    src = tmp_path / "box_grasps.npz"
+    np.savez(src, **{"grasps/transforms": t[None], "grasps/width": np.array([0.07])})
+    out = tmp_path / "E.npz"
+    args = ["evaluate", "--scene", str(scene), "--backend", "c", "--no-progress", "--grasps",
+            str(src), "--grasp-frame", "acronym", "--object", "box", "--out", str(out)]
+    frame = scenefile.object_frame(build_model(str(scene)), "box", str(scene))
+    imp = export.import_grasps(src, frame="acronym", world_from=frame)
+    np.testing.assert_allclose(imp.grasps.position[0][:2], (0.05, 0.02), atol=1e-9)
+    assert abs(imp.grasps.position[0][2] - 0.02) < 2e-3  # the box rests within 2 mm of z = 0
+    yaw = np.radians(30 + 90 + 90)  # closing: the file's y, turned by rotate and by the pose
+    closing = np.cross(imp.grasps.approach[0], imp.grasps.normal[0])
+    assert abs(abs(closing @ (np.cos(yaw), np.sin(yaw), 0)) - 1) < 1e-9
+    assert cli.main(args) == 0
+    z = export.read_arrays(out)
+    assert z["grasps/object_in_gripper"][0] and z[_Q + "reinforcement"][0] == R_G
+    np.testing.assert_array_equal(z["grasps/transforms"], t[None])  # kept as given
+    capsys.readouterr()
+    cli_fails(capsys, args[:-4] + ["--object", "nothing", "--out", str(tmp_path / "F.npz")],
+              "--object", "nothing", "box")
+    assert not (tmp_path / "F.npz").exists()

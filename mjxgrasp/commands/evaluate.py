@@ -5,6 +5,7 @@ Examples:
   mjxgrasp evaluate --scene cup --grasps H.csv --backend c --out R.csv     # MuJoCo C, all cores
   mjxgrasp evaluate --scene cup --grasps H.csv --out R.csv --limit 1000 --chunk 256
   mjxgrasp evaluate --scene cup --grasps G.h5 --grasp-frame acronym --out E.h5  # ACRONYM poses
+  mjxgrasp evaluate --scene my.yaml --grasps mug.h5 --object mug --out E.h5  # per-object grasps
 
 Grasp files. `--grasps` is this package's grasp CSV (`mjxgrasp.io`) or a grasp dataset in the
 ACRONYM/GraspGen layout, `.npz` or `.h5` (`mjxgrasp.report.grasp_dataset`: `grasps/transforms`
@@ -14,7 +15,11 @@ executes them, EGA5 by default). A dataset's results are written back in its own
 `grasps/qualities/mujoco/...` and `grasps/object_in_gripper`, as `mjxgrasp export` writes
 them); the rows go through `E.h5.rows.csv` (the result CSV below, resumable), removed once the
 dataset is written. Widths above the gripper's maximum opening are counted on stderr (they
-start fully open) and flagged in the dataset (`width_exceeds_max`).
+start fully open) and flagged in the dataset (`width_exceeds_max`). A dataset's poses are
+world poses, unless `--object NAME` says they are in that object's own frame (ACRONYM's and
+GraspGen's grasps are per object, in its mesh's frame): they are then moved onto the object
+where the scene places it at `--seed` (`sim.scenefile.object_frame`: for a scene file's mesh
+the file's frame after its `scale` and `rotate`); the written dataset keeps them as given.
 
 Scene check. A grasp file that records the scene it was made for (the CSV's `# scene=...
 seed=...` line, a dataset's `object/scene`) is refused on another `--scene` or `--seed`
@@ -81,6 +86,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="EGA that executes a dataset's grasps: 5 (default: close from the "
                              "width on anything) or 1/3 (the paper's pinch test, R_ft if halted "
                              "wider than Delta_min); default: the file's grasps/ega, else 5")
+    parser.add_argument("--object", metavar="NAME", default=None,
+                        help="a dataset's poses are in object NAME's own frame (ACRONYM's "
+                             "per-object grasps; for a scene file's mesh: the file's frame "
+                             "after its scale), not the world's: they are moved onto the "
+                             "object where the scene places it (at --seed)")
     parser.add_argument("--any-scene", action="store_true",
                         help="run grasps made for another scene or seed than --scene/--seed")
     from mjxgrasp.sim import engines
@@ -138,12 +148,19 @@ def run(args: argparse.Namespace) -> int:
     input_file("--grasps", args.grasps)
     kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
-    g, imported = load_grasps(args, kind)  # ValueError on NaN, bad frames, bad columns
+    world_from, sim = None, None
+    if args.object is not None:  # the object's pose first: the file's poses are relative to it
+        from mjxgrasp.sim import scenefile
+
+        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
+        world_from = scenefile.object_frame(sim, args.object, args.scene)
+    g, imported = load_grasps(args, kind, world_from)  # ValueError on NaN, bad frames, columns
     if imported is not None and args.early_exit is None:
         args.early_exit = False  # a dataset's lifted quality is measured for every grasp
     made_for = io.read_scene(args.grasps) if imported is None else imported.made_for
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
-    sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
+    if sim is None:
+        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
     if made_for is None:
         warn_other_scene(sim, g, args.grasps, args.scene)
     warn_wide(g, args.grasps)
@@ -179,7 +196,8 @@ def _check_out(args) -> str | None:
 
     kind = dataset_kind(args.grasps)
     if kind is None:
-        for flag, value in (("--grasp-frame", args.grasp_frame), ("--ega", args.ega)):
+        for flag, value in (("--grasp-frame", args.grasp_frame), ("--ega", args.ega),
+                            ("--object", args.object)):
             if value is not None:
                 raise ValueError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
                                  f"CSV {args.grasps} has its frames and EGA per row")
@@ -192,14 +210,16 @@ def _check_out(args) -> str | None:
     return kind
 
 
-def load_grasps(args, kind):
-    """(Grasps, the `ImportedGrasps` of a dataset or None for a grasp CSV)."""
+def load_grasps(args, kind, world_from=None):
+    """(Grasps, the `ImportedGrasps` of a dataset or None for a grasp CSV); `world_from`: the
+    pose a dataset's poses are relative to (`--object`), None: world poses."""
     from mjxgrasp import io
     from mjxgrasp.report import grasp_dataset as export
 
     if kind is None:
         return io.load_grasps_csv(args.grasps), None
-    imported = export.import_grasps(args.grasps, frame=args.grasp_frame or "auto", ega=args.ega)
+    imported = export.import_grasps(args.grasps, frame=args.grasp_frame or "auto", ega=args.ega,
+                                    world_from=world_from)
     return imported.grasps, imported
 
 

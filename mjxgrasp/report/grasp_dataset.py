@@ -569,13 +569,15 @@ def _column(name: str, d: dict, key: str, m: int) -> np.ndarray:
 
 
 def import_grasps(path: str | os.PathLike, frame: str = "auto",
-                  ega: int | None = None) -> ImportedGrasps:
+                  ega: int | None = None, world_from=None) -> ImportedGrasps:
     """Read the grasps of an `.npz`/`.h5` grasp dataset (ACRONYM, GraspGen, `mjxgrasp
     export`) as this package's `Grasps` (frames, widths and EGA: module docstring).
 
     Args:
       frame: 'auto', 'mjxgrasp' or 'acronym' (`--grasp-frame`).
       ega: EGA type for every grasp (1, 3 or 5), or None: the file's `grasps/ega`, else EGA5.
+      world_from: (4, 4) rigid pose the file's poses are given in (an object's own frame,
+        `sim.scenefile.object_frame`: ACRONYM's per-object grasps), or None: world poses.
 
     Raises:
       FileNotFoundError: no such file.
@@ -609,6 +611,9 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
     if bad.any():
         raise ValueError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
                          "(rotation orthonormal with det +1, last row 0 0 0 1)")
+    if world_from is not None:
+        t = np.asarray(world_from, np.float64) @ t
+        r = t[:, :3, :3]
     frame = _frame_of(name, d, frame)
     depth = FRANKA_TCP_DEPTH if frame == "acronym" else float(
         d.get("gripper/depth", gripper_depth()))

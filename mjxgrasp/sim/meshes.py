@@ -336,7 +336,10 @@ def frame_mesh(mesh, scale: float = 1.0, rpy_deg=(0.0, 0.0, 0.0)):
     T[:3, :3] = rpy_to_matrix(np.radians(np.asarray(rpy_deg, float)))
     m.apply_transform(T)
     lo, hi = m.bounds
-    m.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    c = np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    m.apply_translation(c)
+    T[:3, 3] = c
+    m.metadata["body_from_file"] = T  # the file's frame (scaled: metres) in the object frame
     return m
 
 

@@ -211,6 +211,35 @@ def _transform_part(part, R: np.ndarray, s: float, t: np.ndarray):
     return ("box", s * np.asarray(part[1], float), s * R @ np.asarray(part[2], float) + t, q)
 
 
+def _pose(R, t) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+def object_frame(sim, name: str, scene: str | None = None) -> np.ndarray:
+    """(4, 4) world pose of object `name`'s own frame in the built model `sim` (at qpos0: the
+    scene as placed, or settled from its drop): for a mesh the file's frame after `scale`
+    (so metres), for a URDF/MJCF its root body's frame, for a primitive its shape's frame (a
+    box's centre, a cylinder's or capsule's bottom centre...), after `rotate`; `scene`: the
+    scene file `sim` was built from (None or a built-in scene's name: the objects' own frame
+    is their body frame). Raises ValueError on an unknown name."""
+    names = list(sim.object_names)
+    if name not in names:
+        raise ValueError(f"--object {name!r}: scene {sim.scene!r} has the objects "
+                         f"{', '.join(names)}")
+    k = names.index(name)
+    d = mujoco.MjData(sim.mj_model)
+    mujoco.mj_forward(sim.mj_model, d)
+    b = int(sim.object_body[k])
+    world_body = _pose(d.xmat[b].reshape(3, 3), d.xpos[b])
+    body_from_file = np.eye(4)
+    if scene is not None and scenes.is_scene_file(scene):
+        by_name = {r.name: r for r in load(scene).reports}
+        body_from_file = np.asarray(by_name[name].body_from_file, float)
+    return world_body @ body_from_file
+
+
 def _transform_shape(shape: meshes.MeshShape, R, s, t) -> meshes.MeshShape:
     verts = None if shape.vertices is None else s * np.asarray(shape.vertices) @ R.T + t
     return dataclasses.replace(shape, vertices=verts,
@@ -376,7 +405,8 @@ class ObjectReport:
     the cache); volume_kept (hull volume kept by the vertex cap, 1.0 where none was cut);
     placement ('drop' or 'x, y, yaw'); faces: triangles of its meshes (0 for a primitive);
     decompose_cpu_s: process CPU time of its decompositions [s] (CoACD is multi-threaded);
-    repaired: what `repair: true` did to the mesh ('' nothing)."""
+    repaired: what `repair: true` did to the mesh ('' nothing); body_from_file: (4, 4) the
+    pose of the object's own frame in its body frame (`object_frame`), as nested tuples."""
 
     name: str
     source: str
@@ -391,6 +421,7 @@ class ObjectReport:
     faces: int = 0
     decompose_cpu_s: float = 0.0
     repaired: str = ""
+    body_from_file: tuple = ((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -455,6 +486,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         mesh = meshes.check_mesh(mesh, f"{sw}: {d['mesh']}")
         meshes.check_size(mesh.extents * scale, str(where), scale)
         mesh = meshes.frame_mesh(mesh, scale, rpy)
+        body_from_file = mesh.metadata["body_from_file"]
         shape, dec = _mesh_shape(mesh, str(sw), params)
         shape_list, volume, decs = [shape], float(mesh.volume), [dec]
         source = d["mesh"]
@@ -499,6 +531,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         meshes.check_size(hi - lo, str(where), scale)
         t = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
         shape_list = [_transform_shape(s, np.eye(3), 1.0, t) for s in shape_list]
+        body_from_file = _pose(R, t)
         source = d[shape_key]
     else:
         shape, volume = _primitive(shape_key, d[shape_key], sw)
@@ -506,8 +539,9 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         volume *= scale ** 3
         lo, hi = meshes.shape_extent([shape])
         meshes.check_size(hi - lo, str(where), scale)
-        shape = _transform_shape(shape, np.eye(3), 1.0,
-                                 -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]))
+        t = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+        shape = _transform_shape(shape, np.eye(3), 1.0, t)
+        body_from_file = _pose(_rpy_matrix(rpy), t)
         shape_list = [shape]
         source = f"{shape_key} {d[shape_key]}"
 
@@ -549,7 +583,8 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
                           float(volume), n_parts, all(dec.convex for dec in decs),
                           bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt,
                           faces=sum(len(sh.faces) for sh in shape_list if sh.faces is not None),
-                          decompose_cpu_s=sum(dec.seconds for dec in decs), repaired=repaired)
+                          decompose_cpu_s=sum(dec.seconds for dec in decs), repaired=repaired,
+                          body_from_file=tuple(map(tuple, np.asarray(body_from_file, float))))
     return _Object(kind, pose, report)
 
 
