@@ -15,7 +15,8 @@ starts) and, at its end, also lists its `/proc/self/maps`. The child
      Open3D, hypothesis), or with `--pytest ARGS` runs those tests (`--pytest -q`: all),
   3. renders the cup scene offscreen (`vision.render.render_scene`, MUJOCO_GL=egl), draws a
      matplotlib PNG, runs OpenCV on it, jit-compiles and runs a JAX function, steps MuJoCo C
-     through `mujoco.rollout` in threads, and fits a plane with Open3D (as the tests do),
+     through `mujoco.rollout` in threads, fits a plane with Open3D (as the tests do), repairs a
+     holed mesh with MeshFix and decomposes it with CoACD (a scene file's mesh),
   4. runs the report test's browser step: `_chrome` of tests/test_report.py (headless
      Chromium, --dump-dom and --screenshot) on a page with an image,
   5. runs `git` (the report's provenance; tests/test_report.py makes a repository).
@@ -116,6 +117,13 @@ def child(browser: bool, maps_out: str) -> None:
 
     pts = np.random.default_rng(0).normal(size=(200, 3)) * [1, 1, 0.01]
     o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)).segment_plane(0.02, 3, 100)
+    import trimesh  # a scene file's `repair: true` (MeshFix) and its CoACD decomposition
+
+    from mjxgrasp.sim import meshes
+
+    holed = trimesh.creation.box((0.05, 0.04, 0.03))
+    holed = trimesh.Trimesh(holed.vertices, holed.faces[:-2])
+    meshes.decompose(meshes.repair_mesh(holed, "check_deps")[0], cache=False)
     trace_dir = os.environ.get("CHECK_DEPS_TRACE")  # each program's processes: their own files
     if browser:
         import test_report
