@@ -199,8 +199,7 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
         if on_resume is not None:
             on_resume(0)
         parts = []
-        chunks = run_chunks(runner, todo) if state is None else run_chunks(runner, todo, state)
-        for s0, s1, out in chunks:
+        for s0, s1, out in run_chunks(runner, todo, state):
             parts.append(out)
             if progress:
                 progress(s1 - s0, todo.m)
@@ -337,7 +336,7 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     todo = rows[~have]
     n_resumed = int(have.sum())
     sub = take(g, todo)  # (a bad state is refused here, before the file is touched)
-    chunks = run_chunks(runner, sub) if state is None else run_chunks(runner, sub, state)
+    chunks = run_chunks(runner, sub, state)
     tmp = path + ".tmp"
     with open(tmp, "w", newline="") as f:
         f.write(",".join(row_header()) + "\n")

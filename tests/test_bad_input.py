@@ -225,8 +225,8 @@ def test_interrupted_evaluate_says_where_the_rows_are(files, capsys, monkeypatch
     out = d / "R_int.csv"
     real = execute.run_chunks
 
-    def one_chunk_then_stop(runner, grasps):
-        it = real(runner, grasps)
+    def one_chunk_then_stop(runner, grasps, state=None):
+        it = real(runner, grasps, state)
         yield next(it)
         raise KeyboardInterrupt
 
