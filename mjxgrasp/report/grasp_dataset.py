@@ -227,19 +227,6 @@ def nearest_object(position: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     return np.argmin(np.linalg.norm(gap, axis=-1), axis=1).astype(np.int64)
 
 
-def _object_transforms(sim) -> np.ndarray:
-    import mujoco
-
-    m = sim.mj_model
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    t = np.tile(np.eye(4), (sim.n_objects, 1, 1))
-    for k, b in enumerate(sim.object_body):
-        t[k, :3, :3] = d.xmat[b].reshape(3, 3)
-        t[k, :3, 3] = d.xpos[b]
-    return t
-
-
 def no_outcomes(m: int) -> Outcomes:
     """Outcomes of M grasps without results (code -1, nothing executed)."""
     z = np.zeros(m)
@@ -347,6 +334,7 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
     from mjxgrasp.io import validate_grasps
     from mjxgrasp.sim import gripper as G
     from mjxgrasp.sim.fixtures import object_boxes
+    from mjxgrasp.sim.state import object_poses
 
     g = to_numpy(grasps)
     validate_grasps(g)
@@ -371,7 +359,7 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/scene": np.str_(sim.scene),
         "object/seed": np.int64(seed),
         "object/names": np.array(sim.object_names, dtype=str),
-        "object/transforms": _object_transforms(sim),
+        "object/transforms": object_poses(sim),
         "format": np.str_(FORMAT),
     }
     npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header

@@ -91,6 +91,7 @@ def load_mesh(path, where: str = ""):
         raise ValueError(f"{where}{path}: cannot read the mesh ({type(e).__name__}: {e})") from None
     if not isinstance(mesh, trimesh.Trimesh):
         raise ValueError(f"{where}{path}: no triangle mesh in the file")
+    rgba = file_color(mesh)
     if not mesh.is_watertight:
         # a textured file (a scan's OBJ, a GLB) repeats its vertices along the UV and normal
         # seams: one surface to the eye, open along every seam to trimesh. Only the geometry
@@ -99,9 +100,8 @@ def load_mesh(path, where: str = ""):
         joined = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
         joined.merge_vertices(merge_tex=True, merge_norm=True)
         joined.metadata.update(mesh.metadata)
-        joined.metadata["file_rgba"] = file_color(mesh)
-        return joined
-    mesh.metadata["file_rgba"] = file_color(mesh)
+        mesh = joined
+    mesh.metadata["file_rgba"] = rgba
     return mesh
 
 
@@ -324,6 +324,12 @@ def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = 
 # ---------------------------------------------------------------- MjSpec objects
 
 
+def footprint_offset(lo, hi) -> np.ndarray:
+    """(3,) the translation that puts a shape with bounds lo, hi (3,) on its footprint: the
+    centre of its xy bounding box at the origin, its lowest point at z = 0."""
+    return np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+
+
 def frame_mesh(mesh, scale: float = 1.0, rpy_deg=(0.0, 0.0, 0.0)):
     """A copy of `mesh` scaled, rotated by R = Rz(yaw) Ry(pitch) Rx(roll) (degrees), and moved
     so that the centre of its xy bounding box is at the origin and its lowest point at z = 0:
@@ -335,8 +341,7 @@ def frame_mesh(mesh, scale: float = 1.0, rpy_deg=(0.0, 0.0, 0.0)):
     T = np.eye(4)
     T[:3, :3] = rpy_to_matrix(np.radians(np.asarray(rpy_deg, float)))
     m.apply_transform(T)
-    lo, hi = m.bounds
-    c = np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    c = footprint_offset(*m.bounds)
     m.apply_translation(c)
     T[:3, 3] = c
     m.metadata["body_from_file"] = T  # the file's frame (scaled: metres) in the object frame

@@ -228,11 +228,9 @@ def object_frame(sim, name: str, scene: str | None = None) -> np.ndarray:
     if name not in names:
         raise ValueError(f"--object {name!r}: scene {sim.scene!r} has the objects "
                          f"{', '.join(names)}")
-    k = names.index(name)
-    d = mujoco.MjData(sim.mj_model)
-    mujoco.mj_forward(sim.mj_model, d)
-    b = int(sim.object_body[k])
-    world_body = _pose(d.xmat[b].reshape(3, 3), d.xpos[b])
+    from mjxgrasp.sim.state import object_poses
+
+    world_body = object_poses(sim)[names.index(name)]
     body_from_file = np.eye(4)
     if scene is not None and scenes.is_scene_file(scene):
         by_name = {r.name: r for r in load(scene).reports}
@@ -352,8 +350,7 @@ def _model_file_shapes(path: Path, where: _Where):
         t = int(model.geom_type[g])
         size = model.geom_size[g]
         gw = where(f"geom {model.geom(g).name or g}")
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = mat, pos
+        T = _pose(mat, pos)
         if t == mujoco.mjtGeom.mjGEOM_MESH:
             mid = model.geom_dataid[g]
             v0, nv = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
@@ -503,9 +500,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
                 m = meshes.check_mesh(item, f"{sw}: {d[shape_key]}: a collision mesh")
                 m = m.copy()
                 m.apply_scale(scale)
-                T = np.eye(4)
-                T[:3, :3] = R
-                m.apply_transform(T)
+                m.apply_transform(_pose(R, np.zeros(3)))
                 volume += float(m.volume)
                 # visual: the file's visual geoms if it has any, else this mesh
                 sh, dec = _mesh_shape(m, str(sw), params)
@@ -520,28 +515,27 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         for v in visuals:
             v = v.copy()
             v.apply_scale(scale)
-            T = np.eye(4)
-            T[:3, :3] = R
-            v.apply_transform(T)
+            v.apply_transform(_pose(R, np.zeros(3)))
             shape_list.append(meshes.MeshShape(np.asarray(v.vertices), np.asarray(v.faces), ()))
         if visuals:  # the collision shapes of a file with visual geoms are not drawn
             shape_list = [s if s.vertices is not None else
                           dataclasses.replace(s, hidden=True) for s in shape_list]
         lo, hi = meshes.shape_extent(shape_list)
         meshes.check_size(hi - lo, str(where), scale)
-        t = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+        t = meshes.footprint_offset(lo, hi)
         shape_list = [_transform_shape(s, np.eye(3), 1.0, t) for s in shape_list]
         body_from_file = _pose(R, t)
         source = d[shape_key]
     else:
         shape, volume = _primitive(shape_key, d[shape_key], sw)
-        shape = _transform_shape(shape, _rpy_matrix(rpy), scale, np.zeros(3))
+        R = _rpy_matrix(rpy)
+        shape = _transform_shape(shape, R, scale, np.zeros(3))
         volume *= scale ** 3
         lo, hi = meshes.shape_extent([shape])
         meshes.check_size(hi - lo, str(where), scale)
-        t = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+        t = meshes.footprint_offset(lo, hi)
         shape = _transform_shape(shape, np.eye(3), 1.0, t)
-        body_from_file = _pose(_rpy_matrix(rpy), t)
+        body_from_file = _pose(R, t)
         shape_list = [shape]
         source = f"{shape_key} {d[shape_key]}"
 

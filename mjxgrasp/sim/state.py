@@ -49,6 +49,20 @@ def initial(sim: SimModel) -> WorldState:
                       obj_vel=np.zeros((k, 6)), removed=np.zeros(k, bool))
 
 
+def object_poses(sim: SimModel) -> np.ndarray:
+    """(K, 4, 4) world poses of the objects' bodies in the scene as built (`qpos0`)."""
+    import mujoco
+
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    t = np.tile(np.eye(4), (sim.n_objects, 1, 1))
+    for k, b in enumerate(sim.object_body):
+        t[k, :3, :3] = d.xmat[b].reshape(3, 3)
+        t[k, :3, 3] = d.xpos[b]
+    return t
+
+
 def of_qpos(sim: SimModel, qpos, qvel, removed=None) -> WorldState:
     """The objects' state in a full `qpos` (nq,) and `qvel` (nv,) (e.g. an `MjData`'s)."""
     qadr, dadr = free_joints(sim)
