@@ -80,15 +80,7 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import objects
-from mjxgrasp.sim.objects import (  # noqa: F401  (re-exported for the assembly code)
-    CT_GRIPPER,
-    CT_OBJECT,
-    CT_TABLE,
-    GROUP_COLLISION,
-    GROUP_OBJECT,
-    GROUP_TABLE,
-    GROUP_VISUAL,
-)
+from mjxgrasp.sim.objects import CT_TABLE, GROUP_TABLE, GROUP_VISUAL
 
 TIMESTEP = 0.002  # s
 TABLE_HALF = (1.0, 1.0)  # m, rendered half extents of the table plane (it collides infinitely)
