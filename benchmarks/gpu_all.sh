@@ -20,6 +20,12 @@
 #              CSCALE_MJX of the same grasps (default 0: none)      -> c_scaling.csv
 #   tuned      one batch (TUNED_BATCH) with cheaper MJX settings TUNED="name=value ..." against
 #              the default C reference                                -> rollouts_tuned.csv
+#   pool       benchmarks/warp_pool.py: MuJoCo Warp's pool of worlds on POOL_SAMPLE (default
+#              65536) hypotheses of each scene of POOL_SCENES, each variant of POOL_VARIANTS
+#              (default "pool: full:early_exit=0") at each pool size of POOL_NWORLD (default
+#              16384), codes against the archived C run; POOL_PROFILE worlds of an eager
+#              per-stage profile (default 0: none). Needs benchmarks/gpu_install.sh first.
+#                                                          -> rollouts_warp.csv (+.profile.csv)
 #   warp       benchmarks/rollouts.py --engines mjx,warp: MuJoCo Warp grasps/s beside MJX and C
 #              on the same grasps, with agreement, per batch in WARP_BATCHES (default "4096
 #              16384"). Needs mujoco-warp + warp-lang on the machine: warp-lang's ~150 MB wheel
@@ -83,6 +89,15 @@ if has tuned; then
   sets=(); for kv in ${TUNED:-max_contact_points=32 iterations=4 ls_iterations=4}; do sets+=(--mjx-set "$kv"); done
   timeout "${TUNED_TIMEOUT:-120}" python3 benchmarks/rollouts.py --batches "${TUNED_BATCH:-16384}" \
     --c-grasps "${C_GRASPS:-2048}" "${sets[@]}" --out "$OUT/rollouts_tuned.csv" 2>&1 | quiet
+fi
+if has pool; then
+  for s in ${POOL_SCENES:-cup box_cup_bottle plate cup_knife}; do
+    # shellcheck disable=SC2086
+    timeout "${POOL_TIMEOUT:-300}" python3 benchmarks/warp_pool.py --scenes "$s" \
+      --sample "${POOL_SAMPLE:-65536}" --nworld ${POOL_NWORLD:-16384} \
+      --variants ${POOL_VARIANTS:-pool: full:early_exit=0} --profile "${POOL_PROFILE:-0}" \
+      --out "$OUT/${POOL_CSV:-rollouts_warp}.csv" --append 2>&1 | grep -v "^Module "
+  done
 fi
 if has warp; then
   if ! python3 -c "import warp" 2>/dev/null; then

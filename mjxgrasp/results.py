@@ -31,8 +31,8 @@ import sys
 from pathlib import Path
 from typing import Iterator, Sequence
 
-PACKAGES = ("jax", "jaxlib", "numpy", "scipy", "mujoco", "mujoco-mjx", "opencv-python-headless",
-            "optax")
+PACKAGES = ("jax", "jaxlib", "numpy", "scipy", "mujoco", "mujoco-mjx", "mujoco-warp",
+            "warp-lang", "opencv-python-headless", "optax")
 
 
 def _versions() -> dict:

@@ -22,7 +22,7 @@ from mjxgrasp.execute import backend_name, evaluate, make_runner
 from mjxgrasp.sim import backend_warp, outcomes
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model
-from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_G, R_OVERFLOW, R_UNSTABLE
+from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_FT, R_G, R_OVERFLOW, R_UNSTABLE
 from mjxgrasp.types import concat, take
 
 N_MIXED = 22  # + 10 hand cases = one Data of 32 worlds
@@ -40,8 +40,8 @@ def sim():
 def results(sim):
     cases = hand_cases(sim)
     g = concat([grasps_of(cases), mixed_grasps(object_boxes(sim), N_MIXED, seed=0)])
-    out_c = evaluate(make_runner(sim, "c", nthread=2), g)
-    runner = make_runner(sim, "warp", chunk=32)
+    out_c = evaluate(make_runner(sim, "c", nthread=2, early_exit=False), g)
+    runner = make_runner(sim, "warp", chunk=32, early_exit=False)
     out_w = evaluate(runner, g)
     return cases, g, runner, out_c, out_w
 
@@ -50,8 +50,6 @@ def test_make_runner_refuses_warp_without_the_extra(sim, monkeypatch):
     monkeypatch.setattr(backend_warp, "available", lambda: False)
     with pytest.raises(ValueError, match=r"backend 'warp' needs MuJoCo Warp: pip install"):
         make_runner(sim, "warp")
-    with pytest.raises(ValueError, match="no early exit"):
-        make_runner(sim, "warp", early_exit=True)
 
 
 @pytest.mark.slow
@@ -84,21 +82,94 @@ def test_mixed_codes_and_physical_success_agree_with_c(results):
     assert (np.abs(out_w.rise - out_c.rise)[both] < 5e-3).mean() >= 0.9
 
 
+def _summary_fields(s):
+    return {f.name: np.asarray(getattr(s, f.name)) for f in dataclasses.fields(s)}
+
+
+@pytest.fixture(scope="module")
+def pool_runs(sim, results):
+    """The 32 grasps through pools of 8 worlds: uninterrupted (each world refilled at T) and
+    with the early exits (refilled the step its grasp is decided), against one pool of 32."""
+    _, g, one, _, _ = results
+    full = one.summaries(g)
+    small = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu")
+    fast = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
+    fe_only = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True,
+                                      stop_decided=False)
+    return g, full, small.summaries(g), fast, fast.summaries(g), fe_only.summaries(g)
+
+
 @pytest.mark.slow
 @needs_warp
-def test_eager_steps_over_padded_chunks_give_the_graph_replay(results):
-    """Every kernel launched from Python, over two chunks of 8 worlds (the second padded with
-    copies of its last grasp), gives the one-chunk run that replays one captured protocol step
-    T times (Warp's CPU graph, the default)."""
-    cases, g, runner, _, out_w = results
+def test_a_world_refilled_at_the_end_runs_its_next_grasp_as_a_fresh_one(pool_runs):
+    """Uninterrupted grasps through 8 worlds (three refills each) give the summaries of one
+    pool of 32 bit for bit (Warp's CPU device: kernels run in order, nothing races)."""
+    _, full, small, *_ = pool_runs
+    for k, v in _summary_fields(small).items():
+        np.testing.assert_array_equal(v, _summary_fields(full)[k], err_msg=k)
+
+
+@pytest.mark.slow
+@needs_warp
+def test_refilling_decided_worlds_gives_the_codes_of_the_uninterrupted_run(sim, pool_runs):
+    """Each world takes the next grasp the step its own is decided: R_fe at its first touch,
+    the closing failures at the end of the dwell; every code and `held` is the uninterrupted
+    run's, and every grasp that was not stopped has its summary bit for bit."""
+    g, full, _, fast, s_fast, s_fe = pool_runs
+    cfg = sim.cfg
+    o_full = outcomes.finalize(full, g.ega, cfg)
+    o_fast = outcomes.finalize(s_fast, g.ega, cfg)
+    o_fe = outcomes.finalize(s_fe, g.ega, cfg)
+    for o in (o_fast, o_fe):
+        np.testing.assert_array_equal(o.code, o_full.code)
+        np.testing.assert_array_equal(o.held, o_full.held)
+    fe = o_full.code == R_FE
+    closing = np.isin(o_full.code, [R_FL, R_FT, R_FH, R_FC])
+    assert fe.sum() >= 3 and closing.sum() >= 3
+    # where each stopped: its first touch (the uninterrupted run's fe_first), the dwell's end
+    np.testing.assert_array_equal(o_fast.steps[fe], np.asarray(full.fe_first)[fe] + 1)
+    assert (o_fast.steps[closing] == cfg.phases.dwell).all()
+    assert (o_fe.steps[closing] == cfg.n_steps).all()
+    ran = o_fast.steps == cfg.n_steps
+    assert ran.sum() >= 5 and not ran[fe | closing].any()
+    for k, v in _summary_fields(s_fast).items():
+        np.testing.assert_array_equal(v[ran], _summary_fields(full)[k][ran], err_msg=k)
+    # the pool was kept full: fewer pool steps than the 4 x 150 of the uninterrupted pool
+    st = fast.stats
+    assert st["grasp_steps"] == int(o_fast.steps.sum()) < 32 * cfg.n_steps
+    assert st["pool_steps"] < 4 * cfg.n_steps
+
+
+@pytest.mark.slow
+@needs_warp
+def test_eager_steps_give_the_graph_replay(sim, results):
+    """Every kernel launched from Python gives the replay of the captured protocol step."""
+    cases, g, runner, _, _ = results
     n = len(cases)
-    assert runner.graph and runner._captured is not None
-    eager = backend_warp.WarpRunner(runner.sim, chunk=8, device="cpu", graph=False)
-    out = evaluate(eager, take(g, np.arange(n)))
-    assert eager._captured is None
-    np.testing.assert_array_equal(out.code, out_w.code[:n])
-    np.testing.assert_array_equal(out.lifted, out_w.lifted[:n])
-    np.testing.assert_allclose(out.opening, out_w.opening[:n], atol=1e-3)
+    sub = take(g, np.arange(n))
+    graph = backend_warp.WarpRunner(sim, nworld=4, chunk=n, device="cpu", early_exit=True)
+    eager = backend_warp.WarpRunner(sim, nworld=4, chunk=n, device="cpu", early_exit=True,
+                                    graph=False)
+    a, b = graph.summaries(sub), eager.summaries(sub)
+    assert runner.graph and graph._captured is not None and eager._captured is None
+    for k, v in _summary_fields(a).items():
+        np.testing.assert_array_equal(v, _summary_fields(b)[k], err_msg=k)
+
+
+def test_auto_picks_warp_only_where_it_is_installed_and_a_gpu_exists(monkeypatch):
+    from mjxgrasp.sim import engines
+
+    monkeypatch.setattr(backend_warp, "available", lambda: True)
+    monkeypatch.setattr(backend_warp, "cuda_available", lambda: True)
+    assert engines.resolve("auto", "gpu") == "warp"
+    assert engines.resolve("auto", "cpu") == "c"  # Warp's CPU device is for tests
+    monkeypatch.setattr(backend_warp, "cuda_available", lambda: False)
+    assert engines.resolve("auto", "gpu") == "mjx"
+
+
+def test_cuda_available_needs_the_packages(monkeypatch):
+    monkeypatch.setattr(backend_warp, "available", lambda: False)
+    assert backend_warp.cuda_available() is False
 
 
 @pytest.mark.slow

@@ -221,3 +221,23 @@ def test_closing_failures(ega, opening, side, code):
     s.opening_grasp[:], s.side[:] = opening, side
     assert outcomes.finalize(s, np.array([ega]), cfg).code[0] == code
     assert bool(np.any(outcomes.closing_failures(ega, opening, side, cfg))) == (code != R_G)
+    lo, hi, side_min = outcomes.closing_bounds(np.array([ega]), cfg)[0]  # the Warp kernel's test
+    assert (opening < lo or opening > hi or side < side_min) == (code != R_G)
+
+
+def test_closing_bounds_are_the_closing_failures():
+    """Over random EGAs, openings and side touches (thresholds included): the three bounds
+    that the Warp engine's stop tests give exactly `closing_failures`."""
+    from mjxgrasp.sim.protocol import default_config
+
+    cfg = default_config()
+    rng = np.random.default_rng(0)
+    ega = rng.integers(1, 6, 4000)
+    edges = np.array([cfg.closed_max, cfg.delta_min, cfg.open_min])
+    opening = np.where(rng.random(4000) < 0.2, rng.choice(edges, 4000), rng.uniform(0, 0.1, 4000))
+    side = np.where(rng.random(4000) < 0.2, cfg.f_contact, rng.uniform(0, 1.0, 4000))
+    b = outcomes.closing_bounds(ega, cfg)
+    got = (opening < b[:, 0]) | (opening > b[:, 1]) | (side < b[:, 2])
+    want = np.any(outcomes.closing_failures(ega, opening, side, cfg), axis=0)
+    np.testing.assert_array_equal(got, want)
+    assert 0.2 < want.mean() < 0.8

@@ -15,19 +15,21 @@ attribute `backend` = its registered name, and `stream(grasps, state=None)` yiel
 stop, RolloutSummary)` over consecutive chunks of valid grasps, starting from the
 `types.WorldState` `state` (None: the scene as built) when the engine has `from_state`.
 
-'auto' (`resolve`): the first registered engine whose `auto` lists JAX's default platform
-(`jax.default_backend()`: 'cpu', 'gpu' or 'tpu'): MJX on an accelerator, MuJoCo C on a CPU
-(MJX on a CPU is ~50x slower than C threads; it is for tests). MuJoCo Warp is never picked by
-'auto' (an optional extra, not measured on a GPU yet).
+'auto' (`resolve`): among the engines whose `auto` lists JAX's default platform
+(`jax.default_backend()`: 'cpu', 'gpu' or 'tpu') and that may be picked here
+(`auto_available`), the one of highest `auto_rank`: MuJoCo Warp on a GPU where it is installed
+and Warp sees a CUDA device (measured fastest there: benchmarks/NOTES_speed.md), else MJX on an
+accelerator; MuJoCo C on a CPU (MJX on a CPU is ~50x slower than C threads; it is for tests).
 
 Early exit: stopping the grasps whose code is decided before the lift (R_fe at an early
-contact; with the C engine also the closing failures R_fl, R_ft, R_fh, R_fc at the end of the
-dwell, `early_exit_options`); they lift nothing, so `lifted`, `opening`, `rise` and `steps` of
-those grasps differ from a full run, no code and no `held` does. Each engine says whether it can (`early_exit`) and whether it does unless told
-(`early_exit_default`): the C engine does (it steps each grasp to its first contact and
-resumes the others bit for bit, 2.5x the grasps per second on the ungrouped sets), MJX does
-not (its early exit is one device only and gives up the overlap of dispatch and fetch;
-unmeasured on a GPU). A caller passes `early_exit=None` for the engine's choice, or True /
+contact; with the C and Warp engines also the closing failures R_fl, R_ft, R_fh, R_fc at the
+end of the dwell, `early_exit_options`); they lift nothing, so `lifted`, `opening`, `rise`
+and `steps` of those grasps differ from a full run, no code and no `held` does. Each engine
+says whether it can (`early_exit`) and whether it does unless told (`early_exit_default`):
+the C engine does (it steps each grasp to its first contact and resumes the others bit for
+bit), MuJoCo Warp does (each world of its pool takes the next grasp the step its own is
+decided), MJX does not (its early exit is one device only and gives up the overlap of
+dispatch and fetch). A caller passes `early_exit=None` for the engine's choice, or True /
 False where what it computes needs one (a comparison of `lifted` between engines needs
 False).
 """
@@ -63,6 +65,10 @@ class Engine:
         (Warp picks by its own device, which need not be JAX's).
       available: 'module:function' -> bool, whether its optional packages are installed
         (None: always).
+      auto_available: 'module:function' -> bool, whether 'auto' may pick it here (Warp: its
+        packages installed and a CUDA GPU seen; None: `available`).
+      auto_rank: among the engines 'auto' may pick on a platform, the highest rank wins (ties:
+        registration order).
       install: what it needs when it is not available ("<what>: pip install ...").
     """
 
@@ -81,6 +87,8 @@ class Engine:
     chunk_cpu: int | None = 256
     chunk_accelerator: int | None = 256
     available: str | None = None
+    auto_available: str | None = None
+    auto_rank: int = 1
     install: str = ""
 
     def load(self) -> type:
@@ -89,13 +97,21 @@ class Engine:
         return getattr(importlib.import_module(module), cls)
 
     def is_available(self) -> bool:
-        if self.available is None:
-            return True
-        module, fn = self.available.split(":")
-        try:
-            return bool(getattr(importlib.import_module(module), fn)())
-        except ImportError:
-            return False
+        return _call(self.available)
+
+    def is_auto_available(self) -> bool:
+        return _call(self.auto_available or self.available)
+
+
+def _call(spec: str | None) -> bool:
+    """'module:function' -> its bool (None: True; an ImportError: False)."""
+    if spec is None:
+        return True
+    module, fn = spec.split(":")
+    try:
+        return bool(getattr(importlib.import_module(module), fn)())
+    except ImportError:
+        return False
 
 
 ENGINES: dict[str, Engine] = {}
@@ -126,11 +142,15 @@ register(Engine(
     early_exit_options=("stop_decided", "sweep"), float64=True, from_state=True, threads=True, chunk_cpu=256, chunk_accelerator=256))
 register(Engine(
     name="warp", runner="mjxgrasp.sim.backend_warp:WarpRunner",
-    summary="MuJoCo Warp on a CUDA GPU or Warp's CPU device (the 'warp' extra; never auto)",
-    platforms=("cpu", "gpu"), auto=(), early_exit=False, float64=False, from_state=True,
-    # WarpRunner: 4096 worlds a chunk on a GPU, 64 on the CPU device, by its Warp device
+    summary="MuJoCo Warp, a pool of worlds refilled as grasps are decided, on a CUDA GPU or "
+            "Warp's CPU device (the 'warp' extra)",
+    platforms=("cpu", "gpu"), auto=("gpu",), auto_rank=2, early_exit=True,
+    early_exit_default=True, early_exit_options=("stop_decided",), float64=False,
+    from_state=True,
+    # WarpRunner: waves of 2^18 grasps through 16384 worlds on a GPU, 256 through 64 on the CPU
     chunk_cpu=None, chunk_accelerator=None,
     available="mjxgrasp.sim.backend_warp:available",
+    auto_available="mjxgrasp.sim.backend_warp:cuda_available",
     install="MuJoCo Warp: pip install 'mjxgrasp[warp]' (mujoco-warp, warp-lang)"))
 
 
@@ -175,8 +195,9 @@ def resolve(name: str, platform: str | None = None) -> str:
         return name
     if platform is None:
         platform = default_platform()
-    for e in ENGINES.values():
-        if platform in e.auto:
+    fits = [e for e in ENGINES.values() if platform in e.auto]
+    for e in sorted(fits, key=lambda e: -e.auto_rank):  # stable: registration order in a rank
+        if e.is_auto_available():
             return e.name
     raise ValueError(f"no engine runs on JAX platform {platform!r} (registered: "
                      f"{', '.join(ENGINES)}); give --backend")

@@ -178,6 +178,20 @@ def closing_failures(ega, opening_grasp, side, cfg: SimConfig):
     return fl, ft, fh, fc
 
 
+def closing_bounds(ega, cfg: SimConfig):
+    """(M, 3) float bounds of each grasp's closing failures: it fails closing exactly when its
+    opening at the end of the dwell is below column 0 or above column 1, or its outer-side
+    touch below column 2 (`closing_failures`, as three numbers a device kernel can test;
+    -inf / +inf where the EGA has no such failure)."""
+    ega = np.asarray(ega)
+    inf = np.inf
+    lo = np.where(closes(ega), cfg.closed_max, -inf)
+    hi = np.select([(ega == EGA1) | (ega == EGA3), ega == EGA2], [cfg.delta_min, cfg.open_min],
+                   inf)
+    side = np.where(ega == EGA4, cfg.f_contact, -inf)
+    return np.stack([lo, hi, side], axis=-1).astype(np.float64)
+
+
 def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcomes:
     """Codes and physical success (numpy) from summaries; grasps with valid False -> R_NOT_RUN."""
     s = RolloutSummary(**{f.name: np.asarray(getattr(summary, f.name))

@@ -166,6 +166,42 @@ def _ramp(t, start, end, xp):
     return u * u * (3.0 - 2.0 * u)
 
 
+def ramps(t, cfg: SimConfig, xp=np):
+    """The protocol's three smoothstep ramps at step(s) `t`: t.shape + (3,) = (approach, grasp,
+    lift), each 0 before its phase and 1 after it."""
+    ph = cfg.phases
+    t = xp.asarray(t)
+    return xp.stack([_ramp(t, 0, ph.approach, xp), _ramp(t, ph.settle, ph.grasp, xp),
+                     _ramp(t, ph.dwell, ph.lift, xp)], axis=-1)
+
+
+N_TERMS = 11  # control_terms' last axis
+
+
+def control_terms(position, approach, rpy, delta, ega, cfg: SimConfig, xp=np):
+    """What `controls` needs of each grasp, B + (11,): the pre-grasp position `p - L n` (3),
+    the approach displacement `p - pre` (3), the base angles (yaw, pitch, roll) (3), the
+    initial finger target `delta / 2` and the change of the finger target over the grasp ramp
+    (`combine` turns them and `ramps` into controls; the Warp engine does so on the device)."""
+    pre = position - cfg.approach_dist * approach
+    half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2.0
+    goal = xp.where(closes(ega), -G.FINGER_OVERDRIVE, G.MAX_OPENING / 2 + G.FINGER_OVERDRIVE)
+    return xp.concatenate([pre, position - pre, rpy[..., ::-1], half0[..., None],
+                           (goal - half0)[..., None]], axis=-1)
+
+
+def combine(terms, r, cfg: SimConfig, xp=np):
+    """Controls from `control_terms` (B + (11,)) and `ramps` (broadcastable + (3,)): the
+    base target moves from the pre-grasp position by the approach ramp and rises by the lift
+    ramp; the finger targets move by the grasp ramp."""
+    s_app, s_grasp, s_lift = r[..., 0:1], r[..., 1], r[..., 2]
+    pos = terms[..., 0:3] + s_app * terms[..., 3:6]
+    pos = pos + xp.stack([0.0 * s_lift, 0.0 * s_lift, cfg.lift_height * s_lift], axis=-1)
+    q = terms[..., 9] + s_grasp * terms[..., 10]
+    ang = xp.broadcast_to(terms[..., 6:9], pos.shape)
+    return xp.concatenate([pos, ang, q[..., None], q[..., None]], axis=-1)
+
+
 def controls(t, position, approach, rpy, delta, ega, cfg: SimConfig, xp=np):
     """Control vector(s) of the gripper at step(s) `t`, in `gripper.ACTUATORS` order.
 
@@ -177,19 +213,8 @@ def controls(t, position, approach, rpy, delta, ega, cfg: SimConfig, xp=np):
     Returns:
       broadcast(B, t.shape) + (8,) controls: base (x, y, z, yaw, pitch, roll), fingers (l, r).
     """
-    ph = cfg.phases
-    t = xp.asarray(t)
-    s_app = _ramp(t, 0, ph.approach, xp)[..., None]
-    s_grasp = _ramp(t, ph.settle, ph.grasp, xp)
-    s_lift = _ramp(t, ph.dwell, ph.lift, xp)
-    pre = position - cfg.approach_dist * approach
-    pos = pre + s_app * (position - pre)
-    pos = pos + xp.stack([0.0 * s_lift, 0.0 * s_lift, cfg.lift_height * s_lift], axis=-1)
-    half0 = xp.clip(delta, 0.0, G.MAX_OPENING) / 2.0
-    goal = xp.where(closes(ega), -G.FINGER_OVERDRIVE, G.MAX_OPENING / 2 + G.FINGER_OVERDRIVE)
-    q = half0 + s_grasp * (goal - half0)
-    ang = xp.broadcast_to(rpy[..., ::-1], pos.shape)  # (yaw, pitch, roll) joint order
-    return xp.concatenate([pos, ang, q[..., None], q[..., None]], axis=-1)
+    return combine(control_terms(position, approach, rpy, delta, ega, cfg, xp),
+                   ramps(t, cfg, xp), cfg, xp)
 
 
 def initial_base(position, approach, rpy, delta, cfg: SimConfig, xp=np):
