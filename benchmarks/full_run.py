@@ -1,11 +1,17 @@
-"""The whole first-paper experiment in MuJoCo C: every hypothesis of the four ERG scenes, timed.
+"""The whole first-paper experiment in one engine: every hypothesis of the four ERG scenes, timed.
 
 The hypotheses are those of the committed full-run archives `results/erg/full/<scene>.s0.npz`
 (regenerated from the archive's primitives, `erg.cues.generate(prims, 'none')`, and checked
-equal to the archive's pair / ega / valid), run in `--workers` single-threaded worker
-processes (spawned: each has its own MuJoCo and no GIL to share), each a `CRunner` with the
-chosen engine options, in tasks of `--chunk` grasps. Every outcome is compared with the
-archive's, which an uninterrupted run made (C backend, early exit v1, identical codes).
+equal to the archive's pair / ega / valid), run by `--engine`:
+- `c` (default): `--workers` single-threaded worker processes (spawned: each has its own
+  MuJoCo and no GIL to share), each a `CRunner` with the chosen engine options, in tasks of
+  `--chunk` grasps;
+- `warp`: one process, MuJoCo Warp on the GPU (`backend_warp.WarpRunner`, early exit on: a
+  pool of `--nworld` worlds per scene, each world refilled the step its grasp is decided;
+  `stop_decided` from `--options`), each scene one wave, the four scenes' pools stepped side
+  by side on their own CUDA streams (`run_concurrently`; `--sequential`: one after another).
+Every outcome is compared with the archive's, which an uninterrupted run made (C backend,
+early exit v1, identical codes).
 
 Written: `results/bench/full_run.csv` (appended, one row per scene and a `total` row per run):
   run (start time), scene, sample (hypotheses drawn per scene, or 'all'), grasps, wall_s
@@ -21,13 +27,15 @@ Written: `results/bench/full_run.csv` (appended, one row per scene and a `total`
   the full experiment on `workers` otherwise idle cores), load (1-minute load average at the
   start and the end) + .meta.json.
 
-Resumable: each finished task is written to `<out>.partial/<run key>/<scene>/<start>.npz`
-(the run key names the selection and the options), so an interrupted run started again with
-the same arguments skips what is done; a scene's row is written when all its tasks are in.
-Wall time and CPU of a resumed scene are summed over the sessions that ran it.
+Resumable: each finished task (Warp: each finished scene) is written to
+`<out>.partial/<run key>/<scene>/<start>.npz` (the run key names the engine, the selection
+and the options), so an interrupted run started again with the same arguments skips what is
+done; a scene's row is written when all its tasks are in. Wall time and CPU of a resumed
+scene are summed over the sessions that ran it.
 
     python benchmarks/full_run.py                    # the full experiment (950 960 grasps)
     python benchmarks/full_run.py --sample 20000     # 20k random hypotheses per scene
+    python benchmarks/full_run.py --engine warp      # on the GPU (MuJoCo Warp)
 """
 
 from __future__ import annotations
@@ -53,7 +61,8 @@ OPTIONS = ("sweep", "stop_decided")  # CRunner options on top of early_exit
 COLUMNS = ["run", "scene", "sample", "grasps", "wall_s", "elapsed_s", "grasps_per_s", "cpu_s",
            "cpu_ms_per_grasp", "workers", "cores", "options", "code_agree", "held_agree",
            "lifted_agree", "code_diff", "held_diff", "code_diff_ub", "held_diff_ub",
-           "archive_grasps", "projected_full_s", "load"]
+           "archive_grasps", "projected_full_s", "load", "engine", "device"]
+WARP_OPTIONS = ("stop_decided",)  # WarpRunner options on top of early_exit
 FIELDS = ("code", "held", "lifted", "steps", "object_index")
 
 
@@ -153,32 +162,135 @@ def run_scene(pool, scene, rows, g, full, args, options, part_dir: Path) -> dict
     res = {f: np.concatenate([p[f] for p, _ in parts]) for f in FIELDS}
     cpu = float(sum(float(h["cpu"]) for _, h in parts))
     paths = np.sum([p["paths"] for p, _ in parts], axis=0)
+    row = scene_row(scene, rows, res, full, args, options, wall, cpu)
+    say(f"{scene}: sweep paths {paths.tolist()}")
+    row["_paths"] = paths.tolist()
+    return row
+
+
+def scene_row(scene, rows, res, full, args, options, wall, cpu) -> dict:
+    """A scene's CSV row: its outcomes `res` (FIELDS arrays of `rows`) against the archive."""
     n = rows.size
     same = {f: res[f] == full[f][rows] for f in ("code", "held", "lifted")}
     diff = {f: int((~same[f]).sum()) for f in same}
     archive_n = int(full["valid"].sum())
-    row = dict(scene=scene, sample=args.sample or "all", grasps=n, wall_s=round(wall, 1),
+    workers = args.workers if args.engine == "c" else 1
+    per_grasp = cpu / n if args.engine == "c" else wall / n
+    row = dict(scene=scene, sample=args.sample or "all", grasps=n, wall_s=round(wall, 2),
                grasps_per_s=round(n / wall, 1) if wall > 0 else "", cpu_s=round(cpu, 1),
-               cpu_ms_per_grasp=round(cpu / n * 1e3, 4), workers=args.workers,
-               cores=os.cpu_count(), options=options_name(options),
+               cpu_ms_per_grasp=round(cpu / n * 1e3, 4), workers=workers,
+               cores=os.cpu_count(), options=options_name(options, args),
                code_agree=round(1 - diff["code"] / n, 6), held_agree=round(1 - diff["held"] / n, 6),
                lifted_agree=round(1 - diff["lifted"] / n, 6), code_diff=diff["code"],
                held_diff=diff["held"], code_diff_ub=round(upper_bound(diff["code"], n), 7),
                held_diff_ub=round(upper_bound(diff["held"], n), 7), archive_grasps=archive_n,
-               projected_full_s=round(archive_n * cpu / n / args.workers, 1))
+               projected_full_s=round(archive_n * per_grasp / workers, 1), engine=args.engine,
+               device=args.device_name)
     bad = np.flatnonzero(~same["code"] | ~same["held"])
-    say(f"{scene}: {n} grasps, {wall:.0f} s wall, {cpu / n * 1e3:.3f} ms CPU a grasp; codes "
+    say(f"{scene}: {n} grasps, {wall:.2f} s wall, {cpu / n * 1e3:.3f} ms CPU a grasp; codes "
         f"{row['code_agree']:.5f}, held {row['held_agree']:.5f}, lifted "
-        f"{row['lifted_agree']:.5f} equal to the archive; sweep paths {paths.tolist()}")
+        f"{row['lifted_agree']:.5f} equal to the archive")
     if bad.size:
         say(f"  differing rows (archive index): {rows[bad[:20]].tolist()}")
-    row["_paths"], row["_lifted_diff"] = paths.tolist(), diff["lifted"]
+    row["_lifted_diff"] = diff["lifted"]
     row["_wall"], row["_cpu"] = wall, cpu
     return row
 
 
-def options_name(options: dict) -> str:
+def options_name(options: dict, args) -> str:
+    if args.engine == "warp":
+        return (f"pool{args.nworld_used}+early_exit"
+                + "".join(f"+{k}" for k in WARP_OPTIONS if options.get(k))
+                + (f"+box_box_{args.box_box}" if args.box_box != "primitive" else "")
+                + (f"+njmax{args.njmax}" if args.njmax else "")
+                + (f"+nconmax{args.nconmax}" if args.nconmax else "")
+                + "".join(f"+{o}" for o in args.opt)
+                + ("+sequential" if args.sequential else ""))
     return "early_exit" + "".join(f"+{k}" for k in OPTIONS if options.get(k))
+
+
+def run_warp(scenes, args, options, part_root: Path, t_start: float) -> list[dict]:
+    """Every scene's hypotheses through MuJoCo Warp pools on the GPU (module docstring)."""
+    import warp as wp
+
+    from mjxgrasp.sim import backend_warp, outcomes
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.types import take
+
+    backend_warp.import_warp()
+    args.device_name = wp.get_device().name if wp.get_device().is_cuda else "cpu"
+    jobs, meta = [], []
+    for scene, g, full, rows in scenes:
+        part = part_root / scene / "0.npz"
+        if part.is_file():
+            say(f"{scene}: done in an earlier session ({part})")
+            meta.append((scene, g, full, rows, None))
+            continue
+        sim = build_model(scene)
+        kw = dict(early_exit=True, stop_decided=bool(options.get("stop_decided")),
+                  chunk=int(rows.size), box_box=args.box_box)
+        for k in ("nworld", "njmax", "nconmax"):
+            if getattr(args, k):
+                kw[k] = getattr(args, k)
+        if args.opt:
+            kw["opt"] = {k: int(v) for k, v in (o.split("=", 1) for o in args.opt)}
+        runner = backend_warp.WarpRunner(sim, **kw)
+        args.nworld_used = runner.nworld
+        jobs.append((runner, take(g, rows), None))
+        meta.append((scene, g, full, rows, runner))
+    say(f"warp: {len(jobs)} scenes on {args.device_name}, pools of "
+        f"{getattr(args, 'nworld_used', args.nworld)} worlds, ready after "
+        f"{time.perf_counter() - t_start:.1f} s")
+    live = [m for m in meta if m[4] is not None]
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+
+    def save(k, summary):
+        scene, g, full, rows, runner = live[k]
+        o = outcomes.finalize(summary, take(g, rows).ega, runner.sim.cfg)
+        arrays = {f: np.asarray(getattr(o, f)) for f in FIELDS}
+        (part_root / scene).mkdir(parents=True, exist_ok=True)
+        npzfile.write(part_root / scene / "0.npz", arrays,
+                      {"format": "mjxgrasp.bench.full_run_task", "version": 1,
+                       "cpu": float(time.process_time() - c0),
+                       "wall": float(time.perf_counter() - t0), "stats": runner.stats},
+                      compress=False)
+        say(f"  {scene}: {rows.size} grasps done at {time.perf_counter() - t0:.2f} s "
+            f"({runner.stats['pool_steps']} pool steps, "
+            f"{runner.stats['grasp_steps'] / rows.size:.1f} steps a grasp)")
+
+    if jobs:
+        if args.sequential:
+            for k, (runner, gk, state) in enumerate(jobs):
+                save(k, runner.summaries(gk, state))
+        else:
+            backend_warp.run_concurrently(jobs, done=save)
+    out = []
+    for scene, g, full, rows, runner in meta:
+        arrays, header = npzfile.read(part_root / scene / "0.npz", "a scene's results",
+                                      legacy=("cpu",))
+        res = {f: arrays[f] for f in FIELDS}
+        out.append(scene_row(scene, rows, res, full, args, options, float(header["wall"]),
+                             float(header["cpu"])))
+        out[-1]["_paths"] = []
+    return out
+
+
+def write_table(out: Path, rows: list[dict]) -> None:
+    """Append rows to the table, first rewriting one written before the engine and device
+    columns existed (its rows: engine c, device cpu)."""
+    import csv
+
+    if out.is_file():
+        with open(out, newline="") as f:
+            reader = csv.DictReader(f)
+            old_cols, old = reader.fieldnames or [], list(reader)
+        if old_cols != COLUMNS:
+            for r in old:
+                r.setdefault("engine", "c")
+                r.setdefault("device", "cpu")
+            write_csv(out, [{c: r.get(c, "") for c in COLUMNS} for r in old], COLUMNS)
+    write_csv(out, rows, COLUMNS, append=True)
 
 
 def main(argv=None) -> int:
@@ -187,34 +299,61 @@ def main(argv=None) -> int:
     ap.add_argument("--sample", type=int, default=0,
                     help="N random hypotheses per scene (seeded), 0: all")
     ap.add_argument("--seed", type=int, default=0, help="of the sample")
+    ap.add_argument("--engine", choices=("c", "warp"), default="c",
+                    help="c: worker processes of MuJoCo C; warp: MuJoCo Warp on the GPU")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                    help="worker processes, one thread each (default: all cores)")
-    ap.add_argument("--chunk", type=int, default=1024, help="grasps per task")
-    ap.add_argument("--options", default="sweep,stop_decided",
+                    help="c: worker processes, one thread each (default: all cores)")
+    ap.add_argument("--chunk", type=int, default=1024, help="c: grasps per task")
+    ap.add_argument("--nworld", type=int, default=0,
+                    help="warp: worlds per scene's pool (default: the engine's)")
+    ap.add_argument("--box-box", choices=("primitive", "convex"), default="primitive",
+                    help="warp: the box-box collider (backend_warp.WarpRunner)")
+    ap.add_argument("--njmax", type=int, default=0,
+                    help="warp: constraint rows a world (default: the engine's)")
+    ap.add_argument("--nconmax", type=int, default=0,
+                    help="warp: contacts a world (default: the engine's)")
+    ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
+                    help="warp: an MJWarp Model.opt field (repeatable; WarpRunner(opt=...))")
+    ap.add_argument("--sequential", action="store_true",
+                    help="warp: the scenes one after another instead of side by side")
+    ap.add_argument("--options", default=None,
                     help=f"engine options on top of the early exit, comma-separated, from "
-                         f"{', '.join(OPTIONS)}; 'none' for the early exit alone")
+                         f"{', '.join(OPTIONS)} (c; default both) or {', '.join(WARP_OPTIONS)} "
+                         "(warp; default it); 'none' for the early exit alone")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "full_run.csv"))
+    ap.add_argument("--partial-dir", default="",
+                    help="where finished tasks are kept (default: <out stem>.partial/ beside it)")
     args = ap.parse_args(argv)
+    valid_opts = OPTIONS if args.engine == "c" else WARP_OPTIONS
+    if args.options is None:
+        args.options = ",".join(valid_opts)
     try:
         unknown = sorted(set(args.scenes) - set(SCENES))
         if unknown:
             raise ValueError(f"--scenes: unknown {unknown}; valid: {', '.join(SCENES)}")
-        for name in ("sample", "workers", "chunk"):
-            if getattr(args, name) < (0 if name == "sample" else 1):
-                raise ValueError(f"--{name} must be >= {0 if name == 'sample' else 1}, "
-                                 f"got {getattr(args, name)}")
+        for name in ("sample", "workers", "chunk", "nworld", "njmax", "nconmax"):
+            low = 0 if name in ("sample", "nworld", "njmax", "nconmax") else 1
+            if getattr(args, name) < low:
+                raise ValueError(f"--{name} must be >= {low}, got {getattr(args, name)}")
         chosen = [] if args.options.strip() == "none" else \
             [o.strip() for o in args.options.split(",") if o.strip()]
-        if bad := sorted(set(chosen) - set(OPTIONS)):
-            raise ValueError(f"--options: unknown {bad}; valid: {', '.join(OPTIONS)} or none")
+        if bad := sorted(set(chosen) - set(valid_opts)):
+            raise ValueError(f"--options: unknown {bad} for --engine {args.engine}; valid: "
+                             f"{', '.join(valid_opts)} or none")
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    options = {k: k in chosen for k in OPTIONS}
+    options = {k: k in chosen for k in valid_opts}
+    args.device_name = "cpu"
+    args.nworld_used = args.nworld
     out = Path(args.out)
-    key = hashlib.sha1(json.dumps([args.sample, args.seed, args.chunk, sorted(chosen)])
-                       .encode()).hexdigest()[:10]
-    part_root = out.with_name(out.stem + ".partial") / key
+    keyed = [args.sample, args.seed, args.chunk, sorted(chosen)]
+    if args.engine == "warp":
+        keyed += ["warp", args.nworld, args.box_box, args.sequential, args.njmax, args.nconmax,
+                  sorted(args.opt)]
+    key = hashlib.sha1(json.dumps(keyed).encode()).hexdigest()[:10]
+    part_root = (Path(args.partial_dir) if args.partial_dir
+                 else out.with_name(out.stem + ".partial")) / key
     run_id = time.strftime("%Y-%m-%dT%H:%M:%S")
     load0, start = os.getloadavg()[0], time.perf_counter()
     for scene in args.scenes:
@@ -222,25 +361,45 @@ def main(argv=None) -> int:
         if not path.is_file():
             print(f"error: --scenes: no full-run archive {path}", file=sys.stderr)
             return 2
+
+    def selection(scene):
+        g, full = hypotheses(scene)
+        valid = np.flatnonzero(np.asarray(g.valid, bool))
+        if args.sample:
+            rng = np.random.default_rng([args.seed, SCENES.index(scene)])
+            return g, full, np.sort(rng.choice(valid, min(args.sample, valid.size),
+                                               replace=False))
+        return g, full, valid
+
     rows_out = []
-    # one pool for the run (spawned: the parent has JAX loaded); each worker builds a scene's
-    # runner on its first task of that scene
-    with mp.get_context("spawn").Pool(args.workers, initializer=_init,
-                                      initargs=(options, args.chunk)) as pool:
-        for scene in args.scenes:
-            g, full = hypotheses(scene)
-            valid = np.flatnonzero(np.asarray(g.valid, bool))
-            if args.sample:
-                rng = np.random.default_rng([args.seed, SCENES.index(scene)])
-                rows = np.sort(rng.choice(valid, min(args.sample, valid.size), replace=False))
-            else:
-                rows = valid
-            rows_out.append(run_scene(pool, scene, rows, g, full, args, options,
-                                      part_root / scene))
+    if args.engine == "warp":
+        scenes = [(scene, *selection(scene)) for scene in args.scenes]
+        rows_out = run_warp(scenes, args, options, part_root, start)
+    else:
+        # one pool for the run (spawned: the parent has JAX loaded); each worker builds a
+        # scene's runner on its first task of that scene
+        with mp.get_context("spawn").Pool(args.workers, initializer=_init,
+                                          initargs=(options, args.chunk)) as pool:
+            for scene in args.scenes:
+                g, full, rows = selection(scene)
+                rows_out.append(run_scene(pool, scene, rows, g, full, args, options,
+                                          part_root / scene))
     load1 = os.getloadavg()[0]
+    if args.engine == "c":  # the machine's cores, and the GPU beside them if there is one
+        import jax
+
+        dev = jax.devices()[0]
+        args.device_name = f"cpu ({os.cpu_count()} cores)" + (
+            f" beside {dev.device_kind}" if dev.platform == "gpu" else "")
+        for r in rows_out:
+            r["device"] = args.device_name
     n = sum(r["grasps"] for r in rows_out)
-    wall = sum(r.pop("_wall") for r in rows_out)
+    walls = [r.pop("_wall") for r in rows_out]
+    # Warp's scenes run side by side: the whole execution is the last scene's end
+    wall = max(walls) if args.engine == "warp" and not args.sequential else sum(walls)
     cpu = sum(r.pop("_cpu") for r in rows_out)
+    if args.engine == "warp" and not args.sequential:
+        cpu = max(r["cpu_s"] for r in rows_out)
     total_archive = sum(r["archive_grasps"] for r in rows_out)
     # a simultaneous 95 % bound on the whole experiment's disagreeing share: each scene's at
     # 1 - 0.05 / k, weighted by its share of all hypotheses
@@ -248,35 +407,38 @@ def main(argv=None) -> int:
     ub = {f: sum(r["archive_grasps"] / total_archive
                  * upper_bound(r[f"{f}_diff"], r["grasps"], conf) for r in rows_out)
           for f in ("code", "held")}
-    total = dict(scene="total", sample=args.sample or "all", grasps=n, wall_s=round(wall, 1),
+    workers = args.workers if args.engine == "c" else 1
+    projected = (sum(r["archive_grasps"] * r["cpu_ms_per_grasp"] * 1e-3 for r in rows_out)
+                 / workers if args.engine == "c" else total_archive * wall / n)
+    total = dict(scene="total", sample=args.sample or "all", grasps=n, wall_s=round(wall, 2),
                  grasps_per_s=round(n / wall, 1) if wall > 0 else "", cpu_s=round(cpu, 1),
-                 cpu_ms_per_grasp=round(cpu / n * 1e3, 4), workers=args.workers,
-                 cores=os.cpu_count(), options=options_name(options),
+                 cpu_ms_per_grasp=round(cpu / n * 1e3, 4), workers=workers,
+                 cores=os.cpu_count(), options=options_name(options, args),
                  code_agree=round(1 - sum(r["code_diff"] for r in rows_out) / n, 6),
                  held_agree=round(1 - sum(r["held_diff"] for r in rows_out) / n, 6),
                  lifted_agree=round(1 - sum(r.pop("_lifted_diff") for r in rows_out) / n, 6),
                  code_diff=sum(r["code_diff"] for r in rows_out),
                  held_diff=sum(r["held_diff"] for r in rows_out),
                  code_diff_ub=round(ub["code"], 7), held_diff_ub=round(ub["held"], 7),
-                 archive_grasps=total_archive,
-                 projected_full_s=round(sum(r["archive_grasps"] * r["cpu_ms_per_grasp"] * 1e-3
-                                            for r in rows_out) / args.workers, 1))
+                 archive_grasps=total_archive, projected_full_s=round(projected, 1),
+                 engine=args.engine, device=args.device_name)
     paths = {r["scene"]: r.pop("_paths") for r in rows_out}
     elapsed = time.perf_counter() - start
     for r in rows_out + [total]:
-        r.update(run=run_id, load=f"{load0:.2f}-{load1:.2f}", elapsed_s=round(elapsed, 1))
-    write_csv(out, rows_out + [total], COLUMNS, append=True)
-    write_meta(out, {"run": run_id, "scenes": args.scenes, "sample": args.sample,
-                     "seed": args.seed, "workers": args.workers, "chunk": args.chunk,
-                     "options": options_name(options), "sweep_paths": paths,
-                     "note": "sweep paths: not swept, exact, R_fe at a robust first touch, "
-                             "stepped from step 0"}, append=True)
-    say(f"total: {n} grasps, {wall:.0f} s wall in the tasks ({n / max(wall, 1e-9):.0f} "
-        f"grasps/s), {elapsed:.0f} s from start to end, "
-        f"{cpu / n * 1e3:.3f} ms CPU a grasp; the full experiment ({total_archive} grasps) on "
-        f"{args.workers} idle cores: {total['projected_full_s'] / 60:.1f} min; codes "
-        f"{total['code_agree']:.5f}, held {total['held_agree']:.5f} equal (95 % bound on the "
-        f"whole experiment's disagreeing share: codes {ub['code']:.2e}, held {ub['held']:.2e})")
+        r.update(run=run_id, load=f"{load0:.2f}-{load1:.2f}", elapsed_s=round(elapsed, 2))
+    write_table(out, rows_out + [total])
+    write_meta(out, {"run": run_id, "engine": args.engine, "device": args.device_name,
+                     "scenes": args.scenes, "sample": args.sample, "seed": args.seed,
+                     "workers": workers, "chunk": args.chunk, "nworld": args.nworld_used,
+                     "options": options_name(options, args), "sweep_paths": paths,
+                     "note": "sweep paths (c): not swept, exact, R_fe at a robust first "
+                             "touch, stepped from step 0"}, append=True)
+    say(f"total: {n} grasps, {wall:.2f} s wall in the execution ({n / max(wall, 1e-9):.0f} "
+        f"grasps/s), {elapsed:.1f} s from start to end ({args.engine}, {args.device_name}); "
+        f"the full experiment ({total_archive} grasps): {total['projected_full_s']:.1f} s "
+        f"projected; codes {total['code_agree']:.5f}, held {total['held_agree']:.5f} equal "
+        f"(95 % bound on the whole experiment's disagreeing share: codes {ub['code']:.2e}, "
+        f"held {ub['held']:.2e})")
     say(f"wrote {out}")
     return 0
 

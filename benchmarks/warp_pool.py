@@ -12,15 +12,14 @@ read from Warp's cache, the graph captured, the fold compiled) is timed apart, t
   pool_steps (protocol steps the pool took), grasp_steps (steps the grasps needed),
   occupancy (grasp_steps / (pool_steps * nworld)), ms_per_step (wall / pool_steps),
   world_steps_per_s, code_agree, held_agree (fractions equal to the archive), options.
-`--profile N` also steps N uninterrupted grasps of each scene eagerly under MJWarp's event
-tracer (CUDA only) and writes the time of each stage per step (`<out stem>.profile.csv`), with
-the most contacts and constraint rows a world needed.
+`--c-workers N` adds, per scene, the sample's first `--c-grasps` in N MuJoCo C worker processes
+(full_run.py's engine: early exit, sweep, stop_decided), timed on the same machine.
 
 Prints a table; writes `--out` (default results/bench/rollouts_warp.csv, appended with
 --append) and its .meta.json.
 
     python benchmarks/warp_pool.py --scenes cup --sample 256 --nworld 64     # CPU smoke
-    python benchmarks/warp_pool.py --sample 65536 --nworld 8192 16384 32768 --profile 8192
+    python benchmarks/warp_pool.py --sample 131072 --nworld 16384 32768 --c-workers 16
 """
 
 from __future__ import annotations
@@ -49,7 +48,8 @@ def say(msg: str) -> None:
 
 
 def parse_variant(text: str) -> tuple[str, dict]:
-    """'name:key=value,...' -> (name, WarpRunner keyword arguments; opt.* in kw['opt'])."""
+    """'name:key=value,...' -> (name, WarpRunner keyword arguments; opt.* in kw['opt'];
+    box_box=0 / 1: 'primitive' / 'convex'; nworld=N overrides --nworld)."""
     name, _, rest = text.partition(":")
     kw: dict = {"early_exit": True}
     opt: dict = {}
@@ -60,13 +60,22 @@ def parse_variant(text: str) -> tuple[str, dict]:
             opt[k[4:]] = val
         elif k in ("early_exit", "stop_decided", "graph"):
             kw[k] = bool(val)
-        elif k in ("nconmax", "njmax", "check_every", "chunk"):
+        elif k in ("nconmax", "njmax", "check_every", "chunk", "nworld"):
             kw[k] = int(val)
+        elif k == "box_box":
+            kw[k] = ("primitive", "convex")[int(val)]
         else:
             raise ValueError(f"--variants {text!r}: unknown option {k!r}")
     if opt:
         kw["opt"] = opt
     return name or "default", kw
+
+
+def options_text(kw: dict) -> str:
+    """'early_exit=True;njmax=256;opt.broadphase=1': a variant's options as one cell."""
+    items = [(k, v) for k, v in kw.items() if k != "opt"]
+    items += [(f"opt.{k}", v) for k, v in kw.get("opt", {}).items()]
+    return ";".join(f"{k}={v}" for k, v in items)
 
 
 def sample(scene: str, n: int, seed: int):
@@ -85,44 +94,40 @@ def sample(scene: str, n: int, seed: int):
     return take(g, rows), full["code"][rows], full["held"][rows]
 
 
-def profile(sim, g, n: int, out_rows: list, device_name: str) -> None:
-    """Step n uninterrupted grasps eagerly under MJWarp's event tracer; per-stage ms a step."""
-    import warp as wp
-    from mujoco_warp._src import warp_util
+def c_row(scene, g, code_c, held_c, args, device_name) -> dict:
+    """The sample's first `--c-grasps` in `--c-workers` MuJoCo C worker processes (early exit,
+    sweep, stop_decided: full_run.py's engine), timed from the pool's first task (workers
+    started and their models built beforehand)."""
+    import multiprocessing as mp
 
-    from mjxgrasp.sim.backend_warp import WarpRunner
+    from full_run import FIELDS, _init, _task
+
     from mjxgrasp.types import take
 
-    r = WarpRunner(sim, nworld=n, chunk=n, graph=False)
-    sub = take(g, np.arange(min(n, g.m)))
-    r.summaries(sub)  # load every module
-    T = sim.cfg.n_steps
-    ncon, nefc = [], []
-    with wp.ScopedDevice(r.device):
-        r._start(sub, None)
-        trace: dict = {}
-        with warp_util.EventTracer(enabled=True) as tracer:
-            for t in range(T):
-                r._mjw.step(r.m, r.d)  # the controls of step 0 are irrelevant to the cost
-                wp.synchronize_device(r.device)
-                step_trace = tracer.trace()
-                for k, (times, sub_trace) in step_trace.items():
-                    trace.setdefault(k, []).append(sum(times))
-                    for k2, (t2, _) in sub_trace.items():
-                        trace.setdefault(f"{k}.{k2}", []).append(sum(t2))
-                ncon.append(int(r.d.nacon.numpy()[0]))
-                nefc.append(int(r.d.nefc.numpy().max()))
-                # a fresh stack each step: EventTracer keeps appending otherwise
-                warp_util._STACK = {}
-        wp.synchronize_device(r.device)
-    for k, v in trace.items():
-        out_rows.append(dict(device=device_name, scene=sim.scene, nworld=n, stage=k,
-                             ms_per_step=round(float(np.mean(v)), 4),
-                             max_contacts_per_world=round(max(ncon) / n, 2),
-                             max_efc_rows=max(nefc)))
-    say(f"profile {sim.scene} ({n} worlds, {T} eager steps): "
-        + ", ".join(f"{k} {np.mean(v):.3f} ms" for k, v in trace.items() if "." not in k)
-        + f"; contacts <= {max(ncon) / n:.1f} a world (pool max), rows <= {max(nefc)}")
+    n = min(args.c_grasps or g.m, g.m)
+    sub = take(g, np.arange(n))
+    chunk = max(64, min(1024, -(-n // (4 * args.c_workers))))
+    opts = {"sweep": True, "stop_decided": True}
+    with mp.get_context("spawn").Pool(args.c_workers, initializer=_init,
+                                      initargs=(opts, chunk)) as pool:
+        warm = [(scene, 0, take(sub, np.arange(min(n, 8))))] * args.c_workers
+        list(pool.imap_unordered(_task, warm))  # every worker builds its model first
+        t0 = time.perf_counter()
+        jobs = ((scene, s, take(sub, np.arange(s, min(n, s + chunk)))) for s in range(0, n, chunk))
+        parts = sorted(pool.imap_unordered(_task, jobs), key=lambda p: p[0])
+        wall = time.perf_counter() - t0
+    res = {f: np.concatenate([p[1][f] for p in parts]) for f in FIELDS}
+    row = dict(device=f"cpu ({os.cpu_count()} cores) beside {device_name}", scene=scene,
+               variant=f"c{args.c_workers}", nworld="", chunk=chunk, grasps=n, first_s="",
+               wall_s=round(wall, 4), grasps_per_s=round(n / wall, 1), pool_steps="",
+               grasp_steps=int(res["steps"].sum()), occupancy="", ms_per_step="",
+               world_steps_per_s="",
+               code_agree=round(float(np.mean(res["code"] == code_c[:n])), 5),
+               held_agree=round(float(np.mean(res["held"] == held_c[:n])), 5),
+               options="workers=%d;early_exit+sweep+stop_decided" % args.c_workers)
+    say(f"  c{args.c_workers}: {n} grasps in {wall:.2f} s, {row['grasps_per_s']:.0f} grasps/s, "
+        f"codes {row['code_agree']:.4f}, held {row['held_agree']:.4f} equal to the archive")
+    return row
 
 
 def main(argv=None) -> int:
@@ -133,9 +138,14 @@ def main(argv=None) -> int:
     ap.add_argument("--nworld", type=int, nargs="+", default=[16384])
     ap.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS)
     ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--profile", type=int, default=0, help="worlds of the eager profile (0: none)")
+    ap.add_argument("--c-workers", type=int, default=0,
+                    help="also run the sample (its first --c-grasps) in MuJoCo C worker "
+                         "processes, full_run.py's (0: no C rows)")
+    ap.add_argument("--c-grasps", type=int, default=0, help="grasps of the C rows (0: all)")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "rollouts_warp.csv"))
     ap.add_argument("--append", action="store_true")
+    ap.add_argument("--tmp-copy", default="", help="also write the table here (a run's later "
+                    "steps read it: benchmarks/pick_levers.py)")
     args = ap.parse_args(argv)
     try:
         variants = [parse_variant(v) for v in args.variants]
@@ -151,14 +161,28 @@ def main(argv=None) -> int:
     dev = wp.get_device()
     device_name = dev.name if dev.is_cuda else "cpu"
     say(f"Warp device {dev} ({device_name}), {os.cpu_count()} CPU cores")
-    rows, prof = [], []
+    rows = []
+    out = Path(args.out)
+    write_meta(out, {"scenes": args.scenes, "sample": args.sample, "seed": args.seed,
+                     "nworld": args.nworld, "variants": args.variants, "repeat": args.repeat,
+                     "c_workers": args.c_workers, "c_grasps": args.c_grasps,
+                     "device": device_name, "warp_device": str(dev)}, append=args.append)
+    fresh = [not args.append]
+
+    def emit(row):
+        """Each row is written the moment it is measured (a run cut short keeps it)."""
+        write_csv(out, [row], COLUMNS, append=not fresh[0])
+        fresh[0] = False
+        if args.tmp_copy:
+            write_csv(Path(args.tmp_copy), [row], COLUMNS, append=True)
+
     for scene in args.scenes:
         sim = build_model(scene)
         g, code_c, held_c = sample(scene, args.sample, args.seed)
         say(f"{scene}: {g.m} hypotheses")
         for name, kw in variants:
-            for nw in args.nworld:
-                kw2 = dict(kw)
+            for nw in ([kw["nworld"]] if "nworld" in kw else args.nworld):
+                kw2 = {k: v for k, v in kw.items() if k != "nworld"}
                 chunk = kw2.pop("chunk", None) or max(g.m, nw)
                 t0 = time.perf_counter()
                 r = backend_warp.WarpRunner(sim, nworld=nw, chunk=chunk, **kw2)
@@ -182,28 +206,21 @@ def main(argv=None) -> int:
                            world_steps_per_s=round(stats["pool_steps"] * nw / best),
                            code_agree=round(float(np.mean(o.code == code_c)), 5),
                            held_agree=round(float(np.mean(o.held == held_c)), 5),
-                           options=";".join(f"{k}={v}" for k, v in kw.items()))
+                           options=options_text(kw))
                 rows.append(row)
+                emit(row)
                 say(f"  {name} nworld {nw}: first {first:.1f} s, {best:.3f} s, "
                     f"{row['grasps_per_s']:.0f} grasps/s, {row['ms_per_step']:.2f} ms a pool "
                     f"step, occupancy {row['occupancy']:.2f}, codes {row['code_agree']:.4f}, "
                     f"held {row['held_agree']:.4f} equal to C")
                 del r
-        if args.profile and dev.is_cuda:
-            profile(sim, g, args.profile, prof, device_name)
+        if args.c_workers:
+            rows.append(c_row(scene, g, code_c, held_c, args, device_name))
+            emit(rows[-1])
     say("")
     say(" | ".join(f"{c:>12}" for c in COLUMNS[:16]))
     for r in rows:
         say(" | ".join(f"{r[c]!s:>12}" for c in COLUMNS[:16]))
-    out = Path(args.out)
-    write_csv(out, rows, COLUMNS, append=args.append)
-    write_meta(out, {"scenes": args.scenes, "sample": args.sample, "seed": args.seed,
-                     "nworld": args.nworld, "variants": args.variants, "repeat": args.repeat,
-                     "device": device_name, "warp_device": str(dev)}, append=args.append)
-    if prof:
-        pout = out.with_name(out.stem + ".profile.csv")
-        write_csv(pout, prof, list(prof[0]), append=args.append)
-        say(f"wrote {pout}")
     say(f"wrote {out}")
     return 0
 

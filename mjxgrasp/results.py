@@ -9,7 +9,7 @@ Every command, experiment and benchmark writes its tables through this module:
 - `write_meta(csv_path, config, append=False)` writes `<csv stem>.meta.json` beside it: the
   run's config, the package versions (read from the installed distributions, so MuJoCo is
   not imported just to be named), the git commit with a dirty flag (`GIT_COMMIT` from the
-  environment where the tree has no `.git`, e.g. on the GPU machine's copy), the JAX devices
+  environment where it is set, e.g. on the GPU machine's copy of the tree), the JAX devices
   (only if JAX is already imported), the host and the command line. With `append=True` the
   run is added to the runs already recorded (tables appended to from several machines).
 - `atomic_output(path)` is a context manager giving a temporary path to write to; on success
@@ -46,6 +46,8 @@ def _versions() -> dict:
 
 
 def _git() -> dict:
+    if os.environ.get("GIT_COMMIT"):  # named by whoever copied the tree (the GPU machine's copy)
+        return {"commit": os.environ["GIT_COMMIT"], "dirty": None}
     here = Path(__file__).resolve().parent.parent
     for root in (Path.cwd(), here):
         try:

@@ -156,6 +156,22 @@ def test_eager_steps_give_the_graph_replay(sim, results):
         np.testing.assert_array_equal(v, _summary_fields(b)[k], err_msg=k)
 
 
+@pytest.mark.slow
+@needs_warp
+def test_runners_stepped_side_by_side_give_their_own_summaries(sim, pool_runs):
+    """Two pools stepped in turns (`run_concurrently`; on a GPU each on its own stream), one of
+    them over two waves, give what each gives alone."""
+    g, full, _, _, s_fast, _ = pool_runs
+    a = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
+    b = backend_warp.WarpRunner(sim, nworld=4, chunk=20, device="cpu")
+    sa, sb = backend_warp.run_concurrently([(a, g, None), (b, g, None)])
+    assert b.stats["waves"] == 2
+    for k, v in _summary_fields(sa).items():
+        np.testing.assert_array_equal(v, _summary_fields(s_fast)[k], err_msg=k)
+        np.testing.assert_array_equal(_summary_fields(sb)[k], _summary_fields(full)[k],
+                                      err_msg=k)
+
+
 def test_auto_picks_warp_only_where_it_is_installed_and_a_gpu_exists(monkeypatch):
     from mjxgrasp.sim import engines
 

@@ -152,6 +152,29 @@ def test_composed_state_is_the_rollouts(case):
     assert checked >= 1
 
 
+def test_worker_processes_give_the_threads_results(case):
+    """The early exit's chunks in spawned worker processes (`processes=True`: what a call of
+    PROCESS_MIN grasps or more on several cores gets) give the threaded runner's summaries bit
+    for bit, in order, over several chunks; and auto picks processes only where it pays."""
+    sim, g, *_ = case
+    opts = dict(chunk=8, early_exit=True, stop_decided=True, sweep=True)
+    threads = CRunner(sim, nthread=2, processes=False, **opts)
+    procs = CRunner(sim, nthread=2, processes=True, **opts)
+    try:
+        a, b = threads.summaries(g), procs.summaries(g)
+        for f in dataclasses.fields(a):
+            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+        np.testing.assert_array_equal(procs.sweep_paths, threads.sweep_paths)
+        assert procs._procs is not None and threads._procs is None
+    finally:
+        procs.close()
+    auto = CRunner(sim, nthread=2, early_exit=True)
+    assert auto._use_processes(backend_c.PROCESS_MIN)
+    assert not auto._use_processes(backend_c.PROCESS_MIN - 1)
+    assert not CRunner(sim, nthread=1, early_exit=True)._use_processes(10**6)
+    assert not CRunner(sim, nthread=2)._use_processes(10**6)  # no early exit: rollout's threads
+
+
 def test_sweep_steps_grasps_with_unusual_initial_states(monkeypatch):
     """An initial state whose objects are not at rest (here: a cup thrown at 1e12 m/s) is not
     swept but stepped from step 0: R_UNSTABLE as without the sweep; the healthy grasp beside

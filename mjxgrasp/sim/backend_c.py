@@ -73,6 +73,13 @@ was called during it; then each of its grasps is re-run alone (the handler muted
 messages again), and its own counters say which warning types it fired. `WARNINGS.rollouts`
 counts, per warning type, the grasp rollouts that fired it (the types other than the overflow
 and divergence ones, e.g. mjWARN_INERTIA, change no code).
+
+Many cores (`processes`). The early exit steps grasps one `mj_step` at a time from Python
+threads, which hold the GIL between steps: 16 threads ran no faster than 4. With more than
+one thread and at least PROCESS_MIN grasps in a call, the chunks go instead to `nthread`
+spawned worker processes, each a single-threaded runner with the same options (its own
+MuJoCo, nothing shared; started on first use, ~1 s each, kept for the runner's life, `close()`
+ends them). Results are those of one runner, bit for bit, in order (tested).
 """
 
 from __future__ import annotations
@@ -96,6 +103,7 @@ _OVERFLOW_WARNINGS = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mj
 _UNSTABLE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                       mujoco.mjtWarning.mjWARN_BADQVEL)
 _ALL_WARNINGS = tuple(w for k, w in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING")
+PROCESS_MIN = 2048  # grasps in a call from which the early exit runs in worker processes
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
@@ -462,12 +470,16 @@ class CRunner:
       sweep: find each grasp's first contact before the target pose by moving the gripper
         alone and colliding it with the resting objects (module docstring, "Sweep"); the
         scene is stepped from there only. Implies early_exit; same results.
+      processes: run the chunks in `nthread` spawned single-threaded worker processes
+        (module docstring, "Many cores"); None: where it pays, with the early exit on more
+        than one thread and at least PROCESS_MIN grasps in a call.
     """
 
     backend = "c"  # its name in the engine registry (`mjxgrasp.sim.engines`)
 
     def __init__(self, sim: SimModel, nthread: int | None = None, chunk: int = 256,
-                 early_exit: bool = False, *, stop_decided: bool = False, sweep: bool = False):
+                 early_exit: bool = False, *, stop_decided: bool = False, sweep: bool = False,
+                 processes: bool | None = None):
         self.sim = sim
         self.nthread = int(nthread or os.cpu_count() or 1)
         self.chunk = int(chunk)
@@ -482,13 +494,49 @@ class CRunner:
         self._sweep = _Sweep(sim) if self.sweep else None
         # grasps by sweep path so far: not swept, exact, R_fe at a robust touch, from step 0
         self.sweep_paths = np.zeros(4, int)
+        self.processes = processes
+        self._procs = None  # the worker processes, made on first use
         install_warning_log()
 
     def options(self) -> dict:
         """The engine options, for result files."""
         return dict(engine="c", nthread=self.nthread, chunk=self.chunk,
                     early_exit=self.early_exit, stop_decided=self.stop_decided,
-                    sweep=self.sweep)
+                    sweep=self.sweep, processes=self.processes)
+
+    def _use_processes(self, m: int) -> bool:
+        if self.processes is not None:
+            return bool(self.processes) and self.nthread > 1
+        return self.early_exit and self.nthread > 1 and m >= PROCESS_MIN
+
+    def close(self) -> None:
+        """End the worker processes (if any were started)."""
+        if self._procs is not None:
+            self._procs.terminate()
+            self._procs.join()
+            self._procs = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown
+            pass
+
+    def _stream_processes(self, g: Grasps, state):
+        """`stream` through the worker processes: chunk k of `g` runs in a worker's own
+        single-threaded CRunner (the same options), results in order."""
+        import multiprocessing as mp
+
+        if self._procs is None:
+            opts = dict(chunk=self.chunk, early_exit=self.early_exit,
+                        stop_decided=self.stop_decided, sweep=self.sweep)
+            self._procs = mp.get_context("spawn").Pool(
+                self.nthread, initializer=_worker_init, initargs=(self.sim, opts))
+        jobs = ((start, take(g, np.arange(start, min(g.m, start + self.chunk))), state)
+                for start in range(0, g.m, self.chunk))
+        for start, stop, acc, paths in self._procs.imap(_worker_task, jobs):
+            self.sweep_paths += paths
+            yield start, stop, acc
 
     def _map(self, work, m: int) -> None:
         """Run `work(k)` in min(nthread, m) threads (k: the thread's index)."""
@@ -656,6 +704,9 @@ class CRunner:
         settle, dwell = self.sim.cfg.phases.settle, self.sim.cfg.phases.dwell
         if state is not None:
             state = world_state.check(self.sim, state)
+        if self._use_processes(g.m):
+            yield from self._stream_processes(g, state)
+            return
         for start in range(0, g.m, self.chunk):
             idx = np.arange(start, min(g.m, start + self.chunk))
             sub = take(g, idx)
@@ -682,3 +733,22 @@ class CRunner:
                 acc = outcomes.scatter(first, on, self._summaries(
                     state1[on], ctrl[on, t1:], warm1[on], t0=t1, acc=take(first, on)))
             yield int(idx[0]), int(idx[-1]) + 1, acc
+
+
+# -- many cores: worker processes ---------------------------------------------------------------
+
+_WORKER: dict = {}
+
+
+def _worker_init(sim: SimModel, opts: dict) -> None:
+    """A worker process's single-threaded runner (spawned: its own MuJoCo, no GIL to share)."""
+    _WORKER["runner"] = CRunner(sim, nthread=1, processes=False, **opts)
+
+
+def _worker_task(job):
+    """(start, stop, summary, sweep paths) of one chunk in the worker's runner."""
+    start, g, state = job
+    r = _WORKER["runner"]
+    paths0 = r.sweep_paths.copy()
+    acc = concat([part for _, _, part in r.stream(g, state)])
+    return start, start + g.m, acc, r.sweep_paths - paths0

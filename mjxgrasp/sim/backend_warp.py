@@ -66,6 +66,9 @@ FLOAT64, THREADS say the same). Kernels compile on first use into Warp's kernel 
 
 # no `from __future__ import annotations`: Warp evaluates the kernels' annotations, which name
 # the locally imported `wp`
+import copy
+import time
+
 import numpy as np
 
 from mjxgrasp.sim import outcomes, protocol
@@ -83,6 +86,7 @@ NCONMAX = 128  # contacts per world (MJWarp pools nconmax * nworld)
 NJMAX = 400  # constraint rows per world
 CHECK_EVERY = 10  # protocol steps between two reads of the finished-grasp counter
 PARK_Z = 1.0  # m, height of an idle world's gripper above the table plane
+BOX_BOX = "primitive"  # the box-box collider (WarpRunner)
 MAXVAL = 1e10  # MuJoCo's mjMAXVAL (as `rollout.MAXVAL`)
 INSTALL = "pip install 'mjxgrasp[warp]' (mujoco-warp, warp-lang)"
 
@@ -320,6 +324,9 @@ class WarpRunner:
       check_every: protocol steps between two reads of the finished-grasp counter.
       opt: MJWarp `Model.opt` fields to set after `put_model` (e.g. {'broadphase': 1}): the
         speed levers of benchmarks/NOTES_speed.md; None: MJWarp's defaults.
+      box_box: 'primitive' (MJWarp's box-box collider, the algorithm of MuJoCo C's
+        `mjc_BoxBox`) or 'convex' (MJWarp's default for box pairs: GJK/EPA with a
+        multi-contact manifold; module docstring).
     Raises:
       ImportError: mujoco_warp / warp are not installed.
       ValueError: chunk, nworld, nconmax, njmax or check_every < 1, stop_decided without
@@ -332,7 +339,7 @@ class WarpRunner:
                  graph: bool = True, nconmax: int = NCONMAX, njmax: int = NJMAX,
                  early_exit: bool = False, stop_decided: bool | None = None,
                  nworld: int | None = None, check_every: int = CHECK_EVERY,
-                 opt: dict | None = None):
+                 opt: dict | None = None, box_box: str = BOX_BOX):
         import mujoco
 
         wp, mjw = import_warp()
@@ -349,6 +356,8 @@ class WarpRunner:
         if not (self.device.is_cpu or self.device.is_cuda):
             raise ValueError(f"the warp backend runs on {' or '.join(DEVICES)}, got {self.device}")
         m, cfg = sim.mj_model, sim.cfg
+        if box_box not in ("primitive", "convex"):
+            raise ValueError(f"box_box must be 'primitive' or 'convex', got {box_box!r}")
         if m.nu != 8:
             raise ValueError(f"the warp backend drives the 8 gripper actuators, model has {m.nu}")
         self.sim = sim
@@ -368,9 +377,14 @@ class WarpRunner:
         self._phase = (T, ph.settle, ph.grasp, ph.dwell)
         park = np.zeros(8)
         park[2] = PARK_Z
-        self.stats = {"waves": 0, "pool_steps": 0, "grasp_steps": 0, "grasps": 0}
+        self.stats = {"waves": 0, "pool_steps": 0, "grasp_steps": 0, "grasps": 0,
+                      "finished_at": 0.0}
         with wp.ScopedDevice(self.device):
-            self.m = mjw.put_model(m)
+            mw = m
+            if box_box == "primitive":  # in MJWarp this flag only selects the box-box collider
+                mw = copy.copy(m)
+                mw.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+            self.m = mjw.put_model(mw)
             # the overflow bits are read per step (`record`); MJWarp's own printf is noise
             self.m.opt.warn_overflow = 0
             for k, v in (opt or {}).items():
@@ -401,8 +415,13 @@ class WarpRunner:
             self._refill = wp.zeros(n, dtype=wp.bool)
             self._qpos_t = wp.zeros(m.nq, dtype=wp.float32)
             self._qvel_t = wp.zeros(m.nv, dtype=wp.float32)
+            cuda_stream = self.device.is_cuda
+            self._stream = wp.Stream(self.device) if cuda_stream else None
+            self._queue_host = (wp.zeros(2, dtype=wp.int32, device="cpu", pinned=True)
+                                if cuda_stream else None)
         self._captured = None
         self._fold = None
+        self._wave_grasps = self._wave_steps = 0
 
     # -- the protocol step -------------------------------------------------------------------
 
@@ -436,7 +455,7 @@ class WarpRunner:
         """Capture one protocol step as a graph (its first launch loads every module); the
         pool is started over by `_start` afterwards."""
         self._protocol_step()
-        with self._wp.ScopedCapture(device=self.device) as cap:
+        with self._wp.ScopedCapture(device=self.device, stream=self._stream) as cap:
             self._protocol_step()
         self._captured = cap.graph
 
@@ -470,37 +489,69 @@ class WarpRunner:
         self._refill.fill_(True)
         self._refill_worlds()
 
-    def _wave(self, g: Grasps, state=None) -> RolloutSummary:
-        """Summaries (numpy) of the g.m <= chunk grasps of `g`, from `state`."""
-        import jax
+    def _scope(self):
+        """The runner's device, and on a GPU its own stream (runners on other streams run
+        beside it: `run_concurrently`)."""
+        wp = self._wp
+        if self._stream is None:
+            return wp.ScopedDevice(self.device)
+        return wp.ScopedStream(self._stream)
 
-        wp, G = self._wp, g.m
-        with wp.ScopedDevice(self.device):
+    def _begin(self, g: Grasps, state=None) -> None:
+        """Start a wave of the g.m <= chunk grasps of `g` (nothing is waited for)."""
+        with self._scope():
             if self.graph and self._captured is None:
                 self._capture()  # on whatever state: `_start` starts the pool over
             self._start(g, state)
-            pool_steps = 0
-            while True:
-                for _ in range(self.check_every):
-                    if self.graph:
-                        wp.capture_launch(self._captured)
-                    else:
-                        self._protocol_step()
-                pool_steps += self.check_every
-                if int(self._queue.numpy()[1]) >= G:
-                    break
-            wp.synchronize_device(self.device)
+        self._wave_grasps, self._wave_steps = g.m, 0
+
+    def _advance(self) -> None:
+        """Queue `check_every` more protocol steps of the pool (returns at once on a GPU)."""
+        wp = self._wp
+        with self._scope():
+            for _ in range(self.check_every):
+                if self.graph:
+                    wp.capture_launch(self._captured, stream=self._stream)
+                else:
+                    self._protocol_step()
+        self._wave_steps += self.check_every
+
+    def _finished(self) -> bool:
+        """Whether every grasp of the wave is decided (waits for this runner's stream only)."""
+        wp = self._wp
+        if self._stream is None:
+            return int(self._queue.numpy()[1]) >= self._wave_grasps
+        wp.copy(self._queue_host, self._queue, stream=self._stream)
+        wp.synchronize_stream(self._stream)
+        return int(self._queue_host.numpy()[1]) >= self._wave_grasps
+
+    def _end(self) -> RolloutSummary:
+        """The wave's summaries (numpy): the record folded on its device."""
+        import jax
+
+        wp, G = self._wp, self._wave_grasps
+        with self._scope():
+            if self._stream is not None:
+                wp.synchronize_stream(self._stream)
             if self._fold is None:
                 self._fold = _fold_fn(self.sim, self.chunk)
             acc = self._fold(wp.to_jax(self._rec), wp.to_jax(self._steps),
                              wp.to_jax(self._over), wp.to_jax(self._unst))
             acc = jax.tree_util.tree_map(lambda a: np.asarray(a)[:G], acc)
-        steps = int(acc.steps.sum())
         self.stats["waves"] += 1
-        self.stats["pool_steps"] += pool_steps
-        self.stats["grasp_steps"] += steps
+        self.stats["finished_at"] = time.perf_counter()
+        self.stats["pool_steps"] += self._wave_steps
+        self.stats["grasp_steps"] += int(acc.steps.sum())
         self.stats["grasps"] += G
         return acc
+
+    def _wave(self, g: Grasps, state=None) -> RolloutSummary:
+        """Summaries (numpy) of the g.m <= chunk grasps of `g`, from `state`."""
+        self._begin(g, state)
+        while True:
+            self._advance()
+            if self._finished():
+                return self._end()
 
     def summaries(self, g: Grasps, state=None) -> RolloutSummary:
         """Summaries (numpy) of every grasp of `g` (assumed valid)."""
@@ -515,3 +566,45 @@ class WarpRunner:
         for start in range(0, g.m, self.chunk):
             stop = min(g.m, start + self.chunk)
             yield start, stop, self._wave(take(g, np.arange(start, stop)), state)
+
+
+def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
+    """Summaries of several `(runner, grasps, state)` jobs, their pools stepped side by side:
+    on a GPU each runner queues its steps on its own stream, so the kernels of several scenes
+    (or of one scene's several runners, or of runners on several GPUs) overlap and the tail of
+    one wave is hidden by the others' work; on Warp's CPU device they take turns. Each job's
+    summaries are those of `runner.summaries(grasps, state)`; `done(k, summaries)` is called
+    as job k finishes (e.g. to write its results before the others end).
+    """
+    from mjxgrasp.types import take
+
+    out: list[list] = [[] for _ in jobs]
+    todo = []  # (job index, runner, grasps, state, next start)
+    for k, (runner, g, state) in enumerate(jobs):
+        if g.m:
+            todo.append([k, runner, g, state, 0])
+    active = []
+    for job in todo:
+        k, runner, g, state, start = job
+        stop = min(g.m, start + runner.chunk)
+        runner._begin(take(g, np.arange(start, stop)), state)
+        job[4] = stop
+        active.append(job)
+    while active:
+        for job in active:
+            job[1]._advance()
+        for job in list(active):
+            k, runner, g, state, start = job
+            if not runner._finished():
+                continue
+            out[k].append(runner._end())
+            if start < g.m:
+                stop = min(g.m, start + runner.chunk)
+                runner._begin(take(g, np.arange(start, stop)), state)
+                job[4] = stop
+            else:
+                active.remove(job)
+                if done is not None:
+                    done(k, concat(out[k]))
+    return [concat(parts) if parts else outcomes.init((0,), jobs[k][0].sim.n_objects)
+            for k, parts in enumerate(out)]
