@@ -8,8 +8,9 @@ equal to the archive's pair / ega / valid), run by `--engine`:
   `--chunk` grasps;
 - `warp`: one process, MuJoCo Warp on the GPU (`backend_warp.WarpRunner`, early exit on: a
   pool of `--nworld` worlds per scene, each world refilled the step its grasp is decided;
-  `stop_decided` from `--options`), each scene one wave, the four scenes' pools stepped side
-  by side on their own CUDA streams (`run_concurrently`; `--sequential`: one after another).
+  `stop_decided` from `--options`), each scene one wave; by `--schedule` (`run_warp`): each
+  scene made while the previous one runs and started in its tail (default), all side by side
+  on their own CUDA streams, or one after another.
 Every outcome is compared with the archive's, which an uninterrupted run made (C backend,
 early exit v1, identical codes).
 
@@ -205,12 +206,18 @@ def options_name(options: dict, args) -> str:
                 + (f"+njmax{args.njmax}" if args.njmax else "")
                 + (f"+nconmax{args.nconmax}" if args.nconmax else "")
                 + "".join(f"+{o}" for o in args.opt)
-                + ("+sequential" if args.sequential else ""))
+                + (f"+{args.schedule}" if args.schedule != "in_turn" else ""))
     return "early_exit" + "".join(f"+{k}" for k in OPTIONS if options.get(k))
 
 
-def run_warp(scenes, args, options, part_root: Path, t_start: float) -> list[dict]:
-    """Every scene's hypotheses through MuJoCo Warp pools on the GPU (module docstring)."""
+def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[dict]:
+    """Every scene's hypotheses through MuJoCo Warp pools on the GPU (module docstring).
+
+    `selection(scene) -> (grasps, archive, rows)`. With `--schedule in_turn` (default) each
+    scene is made (hypotheses regenerated, model and runner built) while the previous
+    scene's pool runs, and starts when that pool is in its tail (`backend_warp.run_in_turn`);
+    `concurrent`: all pools side by side (`run_concurrently`); `sequential`: one after another.
+    """
     import warp as wp
 
     from mjxgrasp.sim import backend_warp, outcomes
@@ -219,56 +226,73 @@ def run_warp(scenes, args, options, part_root: Path, t_start: float) -> list[dic
 
     backend_warp.import_warp()
     args.device_name = wp.get_device().name if wp.get_device().is_cuda else "cpu"
-    jobs, meta = [], []
-    for scene, g, full, rows in scenes:
-        part = part_root / scene / "0.npz"
-        if part.is_file():
-            say(f"{scene}: done in an earlier session ({part})")
-            meta.append((scene, g, full, rows, None))
-            continue
-        sim = build_model(scene)
-        kw = dict(early_exit=True, stop_decided=bool(options.get("stop_decided")),
-                  chunk=int(rows.size), box_box=args.box_box)
-        for k in ("nworld", "njmax", "nconmax"):
-            if getattr(args, k):
-                kw[k] = getattr(args, k)
-        if args.opt:
-            kw["opt"] = {k: int(v) for k, v in (o.split("=", 1) for o in args.opt)}
-        runner = backend_warp.WarpRunner(sim, **kw)
-        args.nworld_used = runner.nworld
-        jobs.append((runner, take(g, rows), None))
-        meta.append((scene, g, full, rows, runner))
-    say(f"warp: {len(jobs)} scenes on {args.device_name}, pools of "
-        f"{getattr(args, 'nworld_used', args.nworld)} worlds, ready after "
-        f"{time.perf_counter() - t_start:.1f} s")
-    live = [m for m in meta if m[4] is not None]
-    t0 = time.perf_counter()
-    c0 = time.process_time()
+    say(f"warp: imports done at {time.perf_counter() - t_start:.2f} s")
+    todo = [s for s in args.scenes if not (part_root / s / "0.npz").is_file()]
+    for s in args.scenes:
+        if s not in todo:
+            say(f"{s}: done in an earlier session ({part_root / s / '0.npz'})")
+    info: dict = {}
+    clock = {"t0": None}
+
+    def maker(scene):
+        def make():
+            a = time.perf_counter()
+            g, full, rows = selection(scene)
+            b = time.perf_counter()
+            sim = build_model(scene)
+            kw = dict(early_exit=True, stop_decided=bool(options.get("stop_decided")),
+                      chunk=int(rows.size), box_box=args.box_box)
+            for k in ("nworld", "njmax", "nconmax"):
+                if getattr(args, k):
+                    kw[k] = getattr(args, k)
+            if args.opt:
+                kw["opt"] = {k: int(v) for k, v in (o.split("=", 1) for o in args.opt)}
+            runner = backend_warp.WarpRunner(sim, **kw)
+            args.nworld_used = runner.nworld
+            info[scene] = (g, full, rows, runner)
+            c = time.perf_counter()
+            if clock["t0"] is None:
+                runner.prepare()
+                clock["t0"] = time.perf_counter()  # the execution starts with the first pool
+            say(f"  {scene}: made at {c - t_start:.2f} s (hypotheses {b - a:.2f} s, model and "
+                f"runner {c - b:.2f} s)")
+            return runner, take(g, rows), None
+        return make
 
     def save(k, summary):
-        scene, g, full, rows, runner = live[k]
+        scene = todo[k]
+        g, full, rows, runner = info[scene]
         o = outcomes.finalize(summary, take(g, rows).ega, runner.sim.cfg)
         arrays = {f: np.asarray(getattr(o, f)) for f in FIELDS}
         (part_root / scene).mkdir(parents=True, exist_ok=True)
         npzfile.write(part_root / scene / "0.npz", arrays,
                       {"format": "mjxgrasp.bench.full_run_task", "version": 1,
-                       "cpu": float(time.process_time() - c0),
-                       "wall": float(time.perf_counter() - t0), "stats": runner.stats},
+                       "cpu": float(time.process_time()),
+                       "wall": float(time.perf_counter() - clock["t0"]), "stats": runner.stats},
                       compress=False)
-        say(f"  {scene}: {rows.size} grasps done at {time.perf_counter() - t0:.2f} s "
+        say(f"  {scene}: {rows.size} grasps done at {time.perf_counter() - t_start:.2f} s "
             f"({runner.stats['pool_steps']} pool steps, "
             f"{runner.stats['grasp_steps'] / rows.size:.1f} steps a grasp)")
 
-    if jobs:
-        if args.sequential:
+    makers = [maker(s) for s in todo]
+    if makers and args.schedule == "in_turn":
+        backend_warp.run_in_turn(makers, done=save)
+    elif makers:
+        jobs = []
+        for m in makers:
+            jobs.append(m())
+            jobs[-1][0].prepare()
+        clock["t0"] = time.perf_counter()
+        if args.schedule == "concurrent":
+            backend_warp.run_concurrently(jobs, done=save)
+        else:
             for k, (runner, gk, state) in enumerate(jobs):
                 save(k, runner.summaries(gk, state))
-        else:
-            backend_warp.run_concurrently(jobs, done=save)
     out = []
-    for scene, g, full, rows, runner in meta:
+    for scene in args.scenes:
         arrays, header = npzfile.read(part_root / scene / "0.npz", "a scene's results",
                                       legacy=("cpu",))
+        g, full, rows = info[scene][:3] if scene in info else selection(scene)
         res = {f: arrays[f] for f in FIELDS}
         out.append(scene_row(scene, rows, res, full, args, options, float(header["wall"]),
                              float(header["cpu"])))
@@ -314,8 +338,10 @@ def main(argv=None) -> int:
                     help="warp: contacts a world (default: the engine's)")
     ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
                     help="warp: an MJWarp Model.opt field (repeatable; WarpRunner(opt=...))")
-    ap.add_argument("--sequential", action="store_true",
-                    help="warp: the scenes one after another instead of side by side")
+    ap.add_argument("--schedule", choices=("in_turn", "concurrent", "sequential"),
+                    default="in_turn",
+                    help="warp: each scene made while the previous one runs and started in its "
+                         "tail (in_turn), all side by side, or one after another")
     ap.add_argument("--options", default=None,
                     help=f"engine options on top of the early exit, comma-separated, from "
                          f"{', '.join(OPTIONS)} (c; default both) or {', '.join(WARP_OPTIONS)} "
@@ -349,7 +375,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     keyed = [args.sample, args.seed, args.chunk, sorted(chosen)]
     if args.engine == "warp":
-        keyed += ["warp", args.nworld, args.box_box, args.sequential, args.njmax, args.nconmax,
+        keyed += ["warp", args.nworld, args.box_box, args.schedule, args.njmax, args.nconmax,
                   sorted(args.opt)]
     key = hashlib.sha1(json.dumps(keyed).encode()).hexdigest()[:10]
     part_root = (Path(args.partial_dir) if args.partial_dir
@@ -373,8 +399,7 @@ def main(argv=None) -> int:
 
     rows_out = []
     if args.engine == "warp":
-        scenes = [(scene, *selection(scene)) for scene in args.scenes]
-        rows_out = run_warp(scenes, args, options, part_root, start)
+        rows_out = run_warp(selection, args, options, part_root, start)
     else:
         # one pool for the run (spawned: the parent has JAX loaded); each worker builds a
         # scene's runner on its first task of that scene
@@ -395,10 +420,12 @@ def main(argv=None) -> int:
             r["device"] = args.device_name
     n = sum(r["grasps"] for r in rows_out)
     walls = [r.pop("_wall") for r in rows_out]
-    # Warp's scenes run side by side: the whole execution is the last scene's end
-    wall = max(walls) if args.engine == "warp" and not args.sequential else sum(walls)
+    # Warp: each scene's wall is counted from the start of the execution (the pools overlap);
+    # the whole execution is the last scene's end, its CPU the process's
+    warp = args.engine == "warp"
+    wall = max(walls) if warp else sum(walls)
     cpu = sum(r.pop("_cpu") for r in rows_out)
-    if args.engine == "warp" and not args.sequential:
+    if warp:
         cpu = max(r["cpu_s"] for r in rows_out)
     total_archive = sum(r["archive_grasps"] for r in rows_out)
     # a simultaneous 95 % bound on the whole experiment's disagreeing share: each scene's at

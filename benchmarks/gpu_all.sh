@@ -136,7 +136,7 @@ fi
 full_table() { [ -f "$RES/full_run.csv" ] || cp results/bench/full_run.csv results/bench/full_run.meta.json "$RES/"; }
 if has fullwarp; then
   full_table
-  for i in 1 2; do
+  for _ in $(seq "${FULLWARP_RUNS:-2}"); do
     rm -rf /tmp/fr_partial
     # shellcheck disable=SC2046
     timeout "${FULL_TIMEOUT:-120}" python3 benchmarks/full_run.py --engine warp \
@@ -184,7 +184,7 @@ if has warp; then
       # not through quiet(): its lines name warp
       timeout "${WARP_TIMEOUT:-300}" python3 benchmarks/rollouts.py --engines mjx,warp \
         --scene "${WARP_SCENE:-cup}" --batches "$b" --c-grasps "${C_GRASPS:-2048}" \
-        --out "$OUT/rollouts_warp.csv" "${extra[@]}" 2>&1 | grep -v "^Module "
+        --out "$OUT/rollouts_mixed_warp.csv" "${extra[@]}" 2>&1 | grep -v "^Module "
     done
   fi
 fi

@@ -28,7 +28,7 @@ iterations=... --set ls_iterations=...` on the GPU; agreement_vs_c shows the cos
   python benchmarks/rollouts.py                       # CPU: tiny defaults
   python benchmarks/rollouts.py --batches 1024,4096,16384,65536 --c-grasps 2048   # GPU
   python benchmarks/rollouts.py --engines mjx,warp --batches 64 --c-grasps 64 --nthread 1 \
-      --clock cpu --out results/bench/rollouts_warp.csv        # CPU: Warp vs C vs MJX
+      --clock cpu --out results/bench/rollouts_mixed_warp.csv   # CPU: Warp vs C vs MJX
 """
 
 from __future__ import annotations

@@ -160,16 +160,31 @@ def test_eager_steps_give_the_graph_replay(sim, results):
 @needs_warp
 def test_runners_stepped_side_by_side_give_their_own_summaries(sim, pool_runs):
     """Two pools stepped in turns (`run_concurrently`; on a GPU each on its own stream), one of
-    them over two waves, give what each gives alone."""
+    them over two waves, give what each gives alone; so do the same jobs made just in time and
+    run one after another with overlapping tails (`run_in_turn`)."""
     g, full, _, _, s_fast, _ = pool_runs
     a = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
     b = backend_warp.WarpRunner(sim, nworld=4, chunk=20, device="cpu")
     sa, sb = backend_warp.run_concurrently([(a, g, None), (b, g, None)])
     assert b.stats["waves"] == 2
+    made = []
+
+    def maker(runner):
+        def make():
+            made.append(runner)
+            return runner, g, None
+        return make
+
+    c = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
+    d = backend_warp.WarpRunner(sim, nworld=4, chunk=20, device="cpu")
+    finished = []
+    sc, sd = backend_warp.run_in_turn([maker(c), maker(d)],
+                                      done=lambda k, s: finished.append(k))
+    assert made == [c, d] and finished == [0, 1] and d.stats["waves"] == 2
     for k, v in _summary_fields(sa).items():
-        np.testing.assert_array_equal(v, _summary_fields(s_fast)[k], err_msg=k)
-        np.testing.assert_array_equal(_summary_fields(sb)[k], _summary_fields(full)[k],
-                                      err_msg=k)
+        for got, want in ((v, s_fast), (_summary_fields(sb)[k], full),
+                          (_summary_fields(sc)[k], s_fast), (_summary_fields(sd)[k], full)):
+            np.testing.assert_array_equal(got, _summary_fields(want)[k], err_msg=k)
 
 
 def test_auto_picks_warp_only_where_it_is_installed_and_a_gpu_exists(monkeypatch):

@@ -421,7 +421,7 @@ class WarpRunner:
                                 if cuda_stream else None)
         self._captured = None
         self._fold = None
-        self._wave_grasps = self._wave_steps = 0
+        self._wave_grasps = self._wave_steps = self._claimed = self._done = 0
 
     # -- the protocol step -------------------------------------------------------------------
 
@@ -504,26 +504,52 @@ class WarpRunner:
                 self._capture()  # on whatever state: `_start` starts the pool over
             self._start(g, state)
         self._wave_grasps, self._wave_steps = g.m, 0
+        self._claimed, self._done = min(g.m, self.nworld), 0
 
-    def _advance(self) -> None:
-        """Queue `check_every` more protocol steps of the pool (returns at once on a GPU)."""
-        wp = self._wp
+    def prepare(self) -> "WarpRunner":
+        """Capture the protocol step's graph and compile the record's fold now rather than at
+        the first wave (`run_in_turn` does it while another runner's steps run)."""
+        import jax.numpy as jnp
+
         with self._scope():
-            for _ in range(self.check_every):
+            if self.graph and self._captured is None:
+                self._capture()
+        if self._fold is None:
+            self._fold = _fold_fn(self.sim, self.chunk)
+            T, G, S = self._rec.shape
+            self._fold.lower(jnp.zeros((T, G, S), jnp.float32), jnp.zeros(G, jnp.int32),
+                             jnp.zeros(G, jnp.int32), jnp.zeros(G, jnp.int32)).compile()
+        return self
+
+    def _advance(self, steps: int | None = None) -> None:
+        """Queue `steps` (default `check_every`) more protocol steps of the pool (returns at
+        once on a GPU)."""
+        wp = self._wp
+        steps = self.check_every if steps is None else int(steps)
+        with self._scope():
+            for _ in range(steps):
                 if self.graph:
                     wp.capture_launch(self._captured, stream=self._stream)
                 else:
                     self._protocol_step()
-        self._wave_steps += self.check_every
+        self._wave_steps += steps
 
     def _finished(self) -> bool:
         """Whether every grasp of the wave is decided (waits for this runner's stream only)."""
         wp = self._wp
         if self._stream is None:
-            return int(self._queue.numpy()[1]) >= self._wave_grasps
-        wp.copy(self._queue_host, self._queue, stream=self._stream)
-        wp.synchronize_stream(self._stream)
-        return int(self._queue_host.numpy()[1]) >= self._wave_grasps
+            q = self._queue.numpy()
+        else:
+            wp.copy(self._queue_host, self._queue, stream=self._stream)
+            wp.synchronize_stream(self._stream)
+            q = self._queue_host.numpy()
+        self._claimed, self._done = int(q[0]), int(q[1])
+        return self._done >= self._wave_grasps
+
+    def _draining(self) -> bool:
+        """Whether, at the last `_finished`, every grasp of the wave had a world (the pool
+        is in its tail: worlds go idle as their grasps are decided)."""
+        return self._claimed >= self._wave_grasps
 
     def _end(self) -> RolloutSummary:
         """The wave's summaries (numpy): the record folded on its device."""
@@ -607,4 +633,71 @@ def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
                 if done is not None:
                     done(k, concat(out[k]))
     return [concat(parts) if parts else outcomes.init((0,), jobs[k][0].sim.n_objects)
+            for k, parts in enumerate(out)]
+
+
+def run_in_turn(makers, done=None, ahead: int = 50) -> list[RolloutSummary]:
+    """Summaries of jobs run one after another, each made just in time.
+
+    `makers`: callables `() -> (runner, grasps, state)` (build the hypotheses, the model, the
+    runner: host work). While job k's pool runs, the host makes job k+1 and `prepare`s its
+    runner, first queuing `ahead` more steps of job k so that the GPU stays busy meanwhile;
+    job k+1's pool starts the moment job k's last wave has handed every grasp to a world, so
+    the tail of one pool overlaps the first steps of the next. Each job's summaries are those
+    of `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes.
+    """
+    from mjxgrasp.types import take
+
+    makers = list(makers)
+    n = len(makers)
+    out: list[list] = [[] for _ in makers]
+    made: dict = {}
+    sims: dict = {}
+    active: list = []  # [k, runner, grasps, state, next wave start]
+    to_make = to_start = 0
+
+    def make(k):
+        runner, g, state = makers[k]()
+        made[k] = (runner.prepare(), g, state)
+        sims[k] = runner.sim
+
+    def begin_wave(job):
+        k, runner, g, state, start = job
+        stop = min(g.m, start + runner.chunk)
+        runner._begin(take(g, np.arange(start, stop)), state)
+        job[4] = stop
+
+    while to_start < n or active:
+        if to_make < n and to_make not in made and to_make <= to_start + 1:
+            for job in active:  # keep the GPU busy while the host makes the next job
+                r = job[1]
+                if job[2].m - r._done > 2 * r.nworld:
+                    r._advance(ahead)
+            make(to_make)
+            to_make += 1
+        if to_start < n and to_start in made and all(
+                j[4] >= j[2].m and j[1]._draining() for j in active):
+            runner, g, state = made.pop(to_start)
+            if g.m:
+                job = [to_start, runner, g, state, 0]
+                begin_wave(job)
+                active.append(job)
+            elif done is not None:
+                done(to_start, outcomes.init((0,), runner.sim.n_objects))
+            to_start += 1
+            continue
+        for job in active:
+            job[1]._advance()
+        for job in list(active):
+            k, runner, g, state, start = job
+            if not runner._finished():
+                continue
+            out[k].append(runner._end())
+            if start < g.m:
+                begin_wave(job)
+            else:
+                active.remove(job)
+                if done is not None:
+                    done(k, concat(out[k]))
+    return [concat(parts) if parts else outcomes.init((0,), sims[k].n_objects)
             for k, parts in enumerate(out)]
