@@ -45,7 +45,7 @@
 #              16384"). Needs mujoco-warp + warp-lang on the machine: warp-lang's ~150 MB wheel
 #              cannot be carried (64 MiB a call), so the part prints one line and skips unless
 #              the image has warp (SPEC section 9); mujoco-warp's 2.6 MB wheel can travel in
-#              .whl                                                       -> rollouts_warp.csv
+#              .whl                                                 -> rollouts_mixed_warp.csv
 set -u
 : "${OUT:?OUT must be set}"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
