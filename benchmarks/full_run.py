@@ -274,6 +274,10 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
             f"({runner.stats['pool_steps']} pool steps, "
             f"{runner.stats['grasp_steps'] / rows.size:.1f} steps a grasp)")
 
+    # the largest scene first: the others are made while it runs (run_in_turn)
+    size = {s: int(np.load(ROOT / "results" / "erg" / "full" / f"{s}.s0.npz")["valid"].sum())
+            for s in todo}
+    todo.sort(key=lambda s: -size[s])
     makers = [maker(s) for s in todo]
     if makers and args.schedule == "in_turn":
         backend_warp.run_in_turn(makers, done=save)

@@ -85,6 +85,7 @@ CHUNK_CUDA = 1 << 18  # grasps a wave on a GPU (the record: module docstring)
 NCONMAX = 128  # contacts per world (MJWarp pools nconmax * nworld)
 NJMAX = 400  # constraint rows per world
 CHECK_EVERY = 10  # protocol steps between two reads of the finished-grasp counter
+STEPS_PER_GRASP = 20  # run_in_turn: fewest steps an early-exit grasp takes on average (ERG: 23-45)
 PARK_Z = 1.0  # m, height of an idle world's gripper above the table plane
 BOX_BOX = "primitive"  # the box-box collider (WarpRunner)
 MAXVAL = 1e10  # MuJoCo's mjMAXVAL (as `rollout.MAXVAL`)
@@ -636,15 +637,17 @@ def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
             for k, parts in enumerate(out)]
 
 
-def run_in_turn(makers, done=None, ahead: int = 50) -> list[RolloutSummary]:
+def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
     """Summaries of jobs run one after another, each made just in time.
 
     `makers`: callables `() -> (runner, grasps, state)` (build the hypotheses, the model, the
-    runner: host work). While job k's pool runs, the host makes job k+1 and `prepare`s its
-    runner, first queuing `ahead` more steps of job k so that the GPU stays busy meanwhile;
-    job k+1's pool starts the moment job k's last wave has handed every grasp to a world, so
-    the tail of one pool overlaps the first steps of the next. Each job's summaries are those
-    of `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes.
+    runner: host work). While job k's pool runs, the host makes the later jobs and `prepare`s
+    their runners, before each first queuing up to `ahead` more steps of the running pools
+    (no more than their grasps can still use) so that the GPU stays busy meanwhile; job k+1's
+    pool starts the moment job k's last wave has handed every grasp to a world, so the tail
+    of one pool overlaps the first steps of the next. Put the longest job first: the others
+    are then made while it runs. Each job's summaries are those of
+    `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes.
     """
     from mjxgrasp.types import take
 
@@ -668,13 +671,19 @@ def run_in_turn(makers, done=None, ahead: int = 50) -> list[RolloutSummary]:
         job[4] = stop
 
     while to_start < n or active:
-        if to_make < n and to_make not in made and to_make <= to_start + 1:
-            for job in active:  # keep the GPU busy while the host makes the next job
+        if to_make < n and (active or to_make == to_start):
+            for job in active:  # keep the GPU busy while the host makes a later job
                 r = job[1]
-                if job[2].m - r._done > 2 * r.nworld:
-                    r._advance(ahead)
+                # fewest steps the pool will take from its wave's start: a protocol's length,
+                # and ~STEPS_PER_GRASP for each grasp of this wave and the later ones
+                todo = job[2].m - (job[4] - r._wave_grasps)
+                need = r.sim.cfg.n_steps + todo * STEPS_PER_GRASP // r.nworld
+                more = min(ahead, need - r._wave_steps)
+                if more > 0:
+                    r._advance(more)
             make(to_make)
             to_make += 1
+            continue
         if to_start < n and to_start in made and all(
                 j[4] >= j[2].m and j[1]._draining() for j in active):
             runner, g, state = made.pop(to_start)
