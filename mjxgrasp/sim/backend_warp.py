@@ -82,8 +82,14 @@ THREADS = 1  # Warp's CPU device: one thread
 NWORLD_CUDA = 16384  # worlds in the pool on a GPU
 NWORLD_CPU = 64
 CHUNK_CUDA = 1 << 18  # grasps a wave on a GPU (the record: module docstring)
-NCONMAX = 128  # contacts per world (MJWarp pools nconmax * nworld)
-NJMAX = 400  # constraint rows per world
+# Capacities (module docstring, "Contact overflow"): the C engine needs at most 75 contacts and
+# 225 constraint rows in a world of the mixed cup, cup_knife and box_cup_bottle sets; MJWarp
+# pools contacts over all worlds, so 64 a world on average leaves room for the few that touch
+# most. Measured on an H100 (benchmarks/NOTES_speed.md): 256 / 64 instead of 400 / 128 is
+# 7-11 % more grasps/s on the ERG scenes with the same codes. A world that would need more is
+# R_OVERFLOW, never silently truncated.
+NCONMAX = 64  # contacts per world (MJWarp pools nconmax * nworld)
+NJMAX = 256  # constraint rows per world
 CHECK_EVERY = 10  # protocol steps between two reads of the finished-grasp counter
 STEPS_PER_GRASP = 20  # run_in_turn: fewest steps an early-exit grasp takes on average (ERG: 23-45)
 PARK_Z = 1.0  # m, height of an idle world's gripper above the table plane
