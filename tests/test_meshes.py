@@ -55,15 +55,18 @@ def test_check_mesh_says_what_is_wrong():
     with pytest.raises(ValueError, match="empty"):
         meshes.check_mesh(trimesh.Trimesh(), "m")
     holed = trimesh.Trimesh(box.vertices, box.faces[:-1])
-    with pytest.raises(ValueError, match="not watertight .1 edges|not watertight"):
+    with pytest.raises(ValueError, match=r"1 hole \(3 open edges"):
         meshes.check_mesh(holed, "m")
     flipped = box.copy()
     flipped.faces[0] = flipped.faces[0][::-1]
-    with pytest.raises(ValueError, match="not consistently"):
+    with pytest.raises(ValueError, match=r"1 flipped face \(wound against their neighbours: "
+                                         r"3 edges"):
         meshes.check_mesh(flipped, "m")
     inside_out = box.copy()
     inside_out.invert()
-    assert meshes.check_mesh(inside_out, "m").volume == pytest.approx(1e-3)
+    notes = []
+    assert meshes.check_mesh(inside_out, "m", notes).volume == pytest.approx(1e-3)
+    assert notes == ["turned outward: every face was wound inward (an inside-out file)"]
 
 
 def test_reduce_hull_keeps_a_subset_inside_the_hull_and_most_of_its_volume():
@@ -103,9 +106,9 @@ def test_the_second_decomposition_comes_from_the_cache(tmp_path, monkeypatch):
     calls = []
     real = meshes._run_coacd
 
-    def counted(mesh, params):
+    def counted(mesh, params, seconds):
         calls.append(params)
-        return real(mesh, params)
+        return real(mesh, params, seconds)
 
     monkeypatch.setattr(meshes, "_run_coacd", counted)
     m = meshes.frame_mesh(meshes.bowl(radius=0.05, height=0.03, n=16, k=5))

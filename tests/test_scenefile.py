@@ -282,7 +282,7 @@ def test_an_empty_mesh(tmp_path, capsys):
 def test_a_mesh_with_a_hole(tmp_path, capsys):
     box = trimesh.creation.box((0.05, 0.05, 0.05))
     _bad(tmp_path, capsys, "objects:\n  - {mesh: holed.stl}\n", "objects[0].mesh: holed.stl",
-         "not watertight", extra={"holed.stl": trimesh.Trimesh(box.vertices, box.faces[:-2])})
+         "1 hole (4 open edges", extra={"holed.stl": trimesh.Trimesh(box.vertices, box.faces[:-2])})
 
 
 def test_a_mesh_with_a_hole_is_closed_by_repair(tmp_path, capsys):
@@ -294,7 +294,7 @@ def test_a_mesh_with_a_hole_is_closed_by_repair(tmp_path, capsys):
     cut = closed.triangles_center[:, 2] < 1e-3
     assert cut.sum() >= 16
     holed = trimesh.Trimesh(closed.vertices, closed.faces[~cut])
-    _bad(tmp_path, capsys, "objects:\n  - {mesh: open_mug.stl}\n", "not watertight",
+    _bad(tmp_path, capsys, "objects:\n  - {mesh: open_mug.stl}\n", "1 hole",
          "repair: true", extra={"open_mug.stl": holed})
     d = tmp_path / "repaired"
     d.mkdir()

@@ -8,8 +8,10 @@ check a scene file.
   mjxgrasp scenes --check my_scene.yaml --preview p.png --max-parts 8
 
 `--check` prints, per object, its size, mass, volume and convex part count (and whether the
-parts came from the decomposition cache), then renders a preview beside the file (or to
---preview): the left camera's view as the vision stage sees it, and beside it the same view
+parts came from the decomposition cache), what was done to it beyond the file's words (a
+repair, meshes joined, turned outward, several components, a decomposition that ran out of
+time and collides as its hull: `scenefile.ObjectReport`), then renders a preview beside
+the file (or to --preview): the left camera's view as the vision stage sees it, and beside it the same view
 of what collides, each convex part in its own colour. Every check runs before anything is
 written: a bad file writes nothing.
 """
@@ -86,6 +88,8 @@ def check(args: argparse.Namespace) -> int:
     for r in sf.reports:
         if r.repaired:
             print(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
+        for note in r.notes:
+            print(f"  {r.name}: {note}")
     pairs = scenes.collision_pairs(model)
     print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     write_preview(model, out)

@@ -6,10 +6,39 @@ gap under its handle. A concave mesh is therefore split into convex parts with C
 geom and the parts collide (`mesh_kind`, following `objects`' conventions).
 
 Choices (none of them is given by the papers, which use no meshes):
-- Checks (`check_mesh`): a mesh must be non-empty, watertight (every edge shared by exactly
-  two faces) and consistently wound, so that its volume (and mass from a density) is
-  defined; an inside-out mesh (negative volume) is turned outward. Anything else is refused
-  with what is wrong: CoACD and MuJoCo's inertia both need a closed surface.
+- Checks (`check_mesh`, `diagnose`): a mesh must be non-empty, closed (every edge shared by
+  exactly two faces) and consistently wound, so that its volume (and mass from a density) is
+  defined: CoACD and MuJoCo's inertia both need a closed surface. Anything else is refused
+  with what is wrong and how much: holes (open edges, of one face only, and the loops they
+  make), non-manifold edges (shared by more than two faces), faces wound against their
+  neighbours (the smaller side of each component), and the number of components (pieces
+  connected through edges). A mesh wholly inside out (negative volume: every face wound
+  inward, as a mirrored export is) is turned outward and `scenes --check` says so: its
+  surface is unambiguous, only its winding is reversed. A closed component inside out among
+  outward ones is a cavity where it lies inside another component (kept), an error elsewhere.
+  Several closed components are one rigid body (said so); overlapping components count
+  their overlap twice in the volume.
+- Repairs (`repair_mesh`, `repair: true`): MeshFix keeps only the largest connected piece of
+  what it is given, so each component that is not closed is repaired on its own and the
+  closed ones are kept as they are (a mug's separate handle survives). A repair is judged
+  against the component before it: its bounding box must stay within `REPAIR_BOX` (5 %) of
+  the component's size on every side, the volume of its convex hull within `REPAIR_HULL`
+  (10 %; an open surface encloses no volume, its hull's is defined) and at least
+  `REPAIR_FACES` (half) of its distinct faces must remain (hole filling adds faces, MeshFix
+  discarding a surface removes them). A component MeshFix empties or changes beyond these is
+  refused, naming it, its size and the numbers before and after: a 956-face can MeshFix made
+  4 faces is an error, not a 0 g object.
+- Time limits (`tools`): CoACD and MeshFix run in a child process that is killed after
+  `COACD_SECONDS` + `COACD_SECONDS_PER_FACE` x faces (60 s + 3 ms a face: 2.5 x the slowest
+  measured run, 101 s for 65 792 faces) and `MESHFIX_SECONDS` + 1 ms a face;
+  `$MJXGRASP_COACD_TIMEOUT` / `$MJXGRASP_MESHFIX_TIMEOUT` (seconds) override them. CoACD that
+  does not finish (or crashes) is run once more on the mesh perturbed by at most `JITTER`
+  (1e-6) of its size (0.1 um on 10 cm: degenerate exact alignments, as of a low-poly mesh
+  turned by exactly 90 deg, become generic) with seed + 1; if that fails too the object
+  collides as its convex hull (as MuJoCo would collide it undecomposed), `scenes --check`
+  says so, and the failure is cached like a result, so the next build does not wait again
+  (a timed-out one is retried only under a longer limit). MeshFix has no fallback: a repair
+  that does not finish is an error.
 - Convex already: a mesh whose volume is at least `CONVEX_RATIO` (99 %) of its hull's is one
   part, its hull (no CoACD call). `max_parts` 1 is the hull of any mesh (how MuJoCo would
   collide the mesh undecomposed: the comparison the tests make).
@@ -32,6 +61,10 @@ Choices (none of them is given by the papers, which use no meshes):
   float64 vertices and int faces, after scale and rotation) and every decomposition
   parameter, so a second build of the same scene runs no CoACD. Files are written under a
   temporary name and renamed (two processes at once both write the same file).
+- Sizes (`check_size`): an object must be `MIN_SIZE` (5 mm) to `MAX_SIZE` (1.5 m) across;
+  outside, the error gives the scale that makes it a plausible object (1 to 50 cm) if its
+  file is in millimetres, centimetres or inches read as metres (or 1000 x too small: a file
+  in metres given `scale: 0.001`), else the power of ten nearest 10 cm.
 - Mass: `mass`, or density times the mesh's exact volume; spread over the parts by their
   hull volume (parts overlap a little, so the inertia MuJoCo computes from the parts is an
   approximation; the mass is exact).
@@ -58,6 +91,16 @@ from mjxgrasp.sim import objects
 MAX_PARTS = 16  # default cap of convex parts per object
 CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one part
 MAX_SIZE = 1.5  # m, largest extent of an object (bigger: a mesh in millimetres?)
+MIN_SIZE = 0.005  # m, smallest largest extent (smaller: a scale given twice?)
+HINT_SIZES = (0.01, 0.5)  # m, a scale hint makes the object this size across
+REPAIR_BOX = 0.05  # a repaired component's bounding box moves by at most this of its size
+REPAIR_HULL = 0.10  # ... its hull volume by at most this fraction
+REPAIR_FACES = 0.5  # ... and it keeps at least this fraction of its distinct faces
+COACD_SECONDS, COACD_SECONDS_PER_FACE = 60.0, 0.003  # CoACD's time limit
+MESHFIX_SECONDS, MESHFIX_SECONDS_PER_FACE = 60.0, 0.001  # MeshFix's
+JITTER = 1e-6  # of the size: the perturbation of CoACD's retry
+_COACD = ("mjxgrasp.sim.tools", "coacd_parts")  # (module, function) run under the time limit
+_MESHFIX = ("mjxgrasp.sim.tools", "meshfix")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 _CACHE_VERSION = 1  # bump when the cached layout or the reduction changes
 _CACHE_KEYS = ("n_parts", "convex", "volume_kept")  # 0-d arrays of a file from before its header
@@ -72,10 +115,11 @@ def cache_dir() -> Path:
 # ---------------------------------------------------------------- loading and checks
 
 
-def load_mesh(path, where: str = ""):
+def load_mesh(path, where: str = "", notes: list | None = None):
     """A trimesh.Trimesh from a mesh file (OBJ, STL, PLY, GLB/glTF, OFF); a file holding a
-    scene (GLB) is flattened into one mesh with its node transforms. ValueError naming
-    `where` (e.g. 'scene.yaml: objects[2].mesh') and the file on anything unreadable."""
+    scene (GLB) is flattened into one mesh with its node transforms (appended to `notes`
+    when it held several meshes). ValueError naming `where` (e.g. 'scene.yaml:
+    objects[2].mesh') and the file on anything unreadable."""
     import trimesh
 
     where = f"{where}: " if where else ""
@@ -86,11 +130,19 @@ def load_mesh(path, where: str = ""):
         raise ValueError(f"{where}{path}: unknown mesh type {path.suffix!r}; use one of "
                          f"{', '.join(MESH_SUFFIXES)}")
     try:
-        mesh = trimesh.load(str(path), force="mesh", process=True)
+        # as trimesh.load(force="mesh"), keeping the count of the meshes it joins
+        pieces = [g for g in trimesh.load_scene(str(path), process=True).dump()
+                  if isinstance(g, trimesh.Trimesh)]
+        mesh = trimesh.util.concatenate(pieces)
     except Exception as e:  # trimesh raises many kinds for a broken file
         raise ValueError(f"{where}{path}: cannot read the mesh ({type(e).__name__}: {e})") from None
-    if not isinstance(mesh, trimesh.Trimesh):
+    if not isinstance(mesh, trimesh.Trimesh) or not pieces:
         raise ValueError(f"{where}{path}: no triangle mesh in the file")
+    if len(pieces) > 1 and notes is not None:
+        names = [str(g.metadata.get("name", "?")) for g in pieces]
+        shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
+        notes.append(f"the file holds {len(pieces)} meshes ({shown}): joined into one rigid "
+                     "body")
     rgba = file_color(mesh)
     if not mesh.is_watertight:
         # a textured file (a scan's OBJ, a GLB) repeats its vertices along the UV and normal
@@ -119,68 +171,326 @@ def file_color(mesh):
     return (*c[:3], 1.0) if c.size >= 3 else None
 
 
-def check_mesh(mesh, where: str):
+@dataclasses.dataclass(frozen=True)
+class Diagnosis:
+    """What is wrong with a mesh's surface (`diagnose`).
+
+    Fields:
+      faces: triangles; open_edges: edges of one face only; holes: the loops the open edges
+      make; nonmanifold_edges: edges shared by more than two faces; misoriented_edges: edges
+      of two faces that run along them the same way; flipped_faces: faces wound against
+      their neighbours (per component, the smaller of the two orientations); components:
+      pieces connected through edges; labels: (F,) each face's component.
+    """
+
+    faces: int
+    open_edges: int
+    holes: int
+    nonmanifold_edges: int
+    misoriented_edges: int
+    flipped_faces: int
+    components: int
+    labels: np.ndarray = dataclasses.field(repr=False, compare=False)
+
+    @property
+    def closed(self) -> bool:
+        """A closed, consistently wound surface."""
+        return not (self.open_edges or self.nonmanifold_edges or self.misoriented_edges)
+
+    def problems(self) -> str:
+        """The problems in words with their counts ('' where it is closed)."""
+        out = []
+        if self.open_edges:
+            out.append(f"{_n(self.holes, 'hole')} ({_n(self.open_edges, 'open edge')}, of "
+                       "one face only)")
+        if self.nonmanifold_edges:
+            out.append(f"{_n(self.nonmanifold_edges, 'non-manifold edge')} (each shared by "
+                       "more than two faces)")
+        if self.misoriented_edges:
+            out.append(f"{_n(self.flipped_faces, 'flipped face')} (wound against their "
+                       f"neighbours: {_n(self.misoriented_edges, 'edge')})")
+        if out and self.components > 1:
+            out.append(f"in {self.components} components")
+        return ", ".join(out)
+
+
+def _n(k: int, what: str) -> str:
+    return f"{k} {what}{'s' * (k != 1)}"
+
+
+def _edge_groups(faces: np.ndarray):
+    """(directed edges (3F, 2), the group of each (its undirected edge), group sizes)."""
+    e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, inv, counts = np.unique(np.sort(e, axis=1), axis=0, return_inverse=True,
+                               return_counts=True)
+    return e, inv.ravel(), counts
+
+
+def diagnose(mesh) -> Diagnosis:
+    """Holes, non-manifold edges, flipped faces and components of `mesh` (`Diagnosis`)."""
+    import scipy.sparse
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    faces = np.asarray(mesh.faces, np.int64)
+    nf = len(faces)
+    if nf == 0:
+        return Diagnosis(0, 0, 0, 0, 0, 0, 0, np.zeros(0, np.int64))
+    e, inv, counts = _edge_groups(faces)
+    ng = len(counts)
+    face_of = np.repeat(np.arange(nf), 3)
+    # components: faces joined through any shared edge (manifold or not)
+    g = scipy.sparse.coo_matrix((np.ones(3 * nf), (face_of, nf + inv)), shape=(nf + ng,) * 2)
+    _, lab = connected_components(g, directed=False)
+    labels = np.unique(lab[:nf], return_inverse=True)[1].ravel()
+    n_comp = int(labels.max()) + 1
+    # holes: loops of the open edges (connected sets of them)
+    open_rows = np.flatnonzero(counts[inv] == 1)
+    holes = 0
+    if len(open_rows):
+        oe = e[open_rows]
+        verts, idx = np.unique(oe, return_inverse=True)
+        idx = idx.reshape(-1, 2)
+        hg = scipy.sparse.coo_matrix((np.ones(len(idx)), (idx[:, 0], idx[:, 1])),
+                                     shape=(len(verts),) * 2)
+        holes = int(connected_components(hg, directed=False)[0])
+    # manifold edges: its two directed edges run opposite ways when the faces agree
+    order = np.argsort(inv, kind="stable")
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pair = np.flatnonzero(counts == 2)
+    a, b = order[start[pair]], order[start[pair] + 1]
+    same = e[a, 0] == e[b, 0]
+    flipped = 0
+    if same.any():
+        # 2-colour each component by orientation: across an edge the faces agree (0) or not
+        fa, fb = face_of[a], face_of[b]
+        par = scipy.sparse.coo_matrix((same.astype(np.int8) + 1, (fa, fb)), shape=(nf, nf))
+        par = (par + par.T).tocsr()  # 1: the faces agree, 2: they do not
+        parity = np.full(nf, -1, np.int8)
+        # patch by patch (faces joined through manifold edges)
+        while (parity < 0).any():
+            seed = int(np.argmax(parity < 0))
+            bfs, pred = breadth_first_order(par, seed, directed=False)
+            w = np.clip(np.asarray(par[pred[bfs[1:]], bfs[1:]]).ravel() - 1, 0, 1)
+            parity[seed] = 0
+            for node, p, flip in zip(bfs[1:].tolist(), pred[bfs[1:]].tolist(), w.tolist()):
+                parity[node] = parity[p] ^ flip
+            side = parity[bfs]
+            flipped += int(min((side == 1).sum(), (side == 0).sum()))
+    return Diagnosis(nf, len(open_rows), holes, int((counts > 2).sum()), int(same.sum()),
+                     flipped, n_comp, labels)
+
+
+def _signed_volumes(mesh, labels: np.ndarray, n: int) -> np.ndarray:
+    """(n,) the signed volume each component encloses (closed components)."""
+    t = np.asarray(mesh.vertices, float)[np.asarray(mesh.faces)]
+    v = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])) / 6.0
+    return np.bincount(labels, weights=v, minlength=n)
+
+
+def _winding_number(point, triangles: np.ndarray) -> float:
+    """The winding number of the closed surface `triangles` (F, 3, 3) about `point`
+    (van Oosterom and Strackee's solid angles): 1 inside an outward surface, 0 outside."""
+    r = np.asarray(triangles, float) - np.asarray(point, float)
+    a, b, c = r[:, 0], r[:, 1], r[:, 2]
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+           + np.einsum("ij,ij->i", c, a) * lb)
+    return float(np.sum(2.0 * np.arctan2(num, den)) / (4.0 * np.pi))
+
+
+def _cm(extent) -> str:
+    return " x ".join(f"{100 * v:.1f}" for v in extent) + " cm"
+
+
+def _component_name(sub, i: int, n: int) -> str:
+    return f"component {i + 1} of {n} ({_n(len(sub.faces), 'face')}, {_cm(sub.extents)})"
+
+
+def check_mesh(mesh, where: str, notes: list | None = None):
     """`mesh` if it is a closed, consistently wound, non-empty surface (turned outward if it
-    was inside out); ValueError saying what is wrong otherwise."""
+    was wholly inside out, which is appended to `notes`, as several components are);
+    ValueError saying what is wrong, with counts, otherwise (module docstring)."""
     if mesh.is_empty or len(mesh.faces) == 0:
         raise ValueError(f"{where}: the mesh is empty (no faces)")
-    if not mesh.is_winding_consistent:
-        raise ValueError(f"{where}: the mesh is not manifold: its faces are not consistently "
-                         "wound (a non-manifold edge or flipped faces)")
-    if not mesh.is_watertight:
-        import trimesh
-
-        open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
-        raise ValueError(f"{where}: the mesh is not watertight ({open_edges} edges belong to one "
-                         "face only: holes); give the object `repair: true` (MeshFix closes "
-                         "it) or close it yourself, e.g. in Blender")
-    if mesh.volume < 0:
+    d = diagnose(mesh)
+    if not d.closed:
+        raise ValueError(f"{where}: the mesh is not a closed, consistently wound surface: "
+                         f"{d.problems()}; give the object `repair: true` (MeshFix closes "
+                         "it) or fix it yourself, e.g. in Blender")
+    vols = _signed_volumes(mesh, d.labels, d.components)
+    if np.all(vols < 0):
         mesh = mesh.copy()
         mesh.invert()
+        vols = -vols
+        if notes is not None:
+            notes.append("turned outward: every face was wound inward (an inside-out file)")
+    elif np.any(vols < 0):
+        tris = np.asarray(mesh.triangles)
+        for c in np.flatnonzero(vols < 0):
+            first = np.asarray(mesh.faces)[d.labels == c][0, 0]
+            others = tris[(d.labels != c) & (vols[d.labels] > 0)]
+            if _winding_number(mesh.vertices[first], others) < 0.5:  # not a cavity
+                sub = mesh.submesh([np.flatnonzero(d.labels == c)], append=True)
+                raise ValueError(f"{where}: {_component_name(sub, c, d.components)} is inside "
+                                 "out (wound inward, and no cavity of another component); give "
+                                 "the object `repair: true` or fix it, e.g. in Blender")
     if not mesh.volume > 0:
         raise ValueError(f"{where}: the mesh encloses no volume")
+    if d.components > 1 and notes is not None:
+        notes.append(f"{d.components} separate closed components: one rigid body")
     return mesh
+
+
+def time_limit(tool: str, faces: int) -> float:
+    """Seconds `tool` ('coacd' or 'meshfix') may take on a mesh of `faces` triangles
+    (module docstring); `$MJXGRASP_COACD_TIMEOUT` / `$MJXGRASP_MESHFIX_TIMEOUT` override."""
+    var = f"MJXGRASP_{tool.upper()}_TIMEOUT"
+    if os.environ.get(var):
+        try:
+            v = float(os.environ[var])
+        except ValueError:
+            v = float("nan")
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"${var} must be a number of seconds > 0, got "
+                             f"{os.environ[var]!r}")
+        return v
+    base, per = {"coacd": (COACD_SECONDS, COACD_SECONDS_PER_FACE),
+                 "meshfix": (MESHFIX_SECONDS, MESHFIX_SECONDS_PER_FACE)}[tool]
+    return base + per * faces
+
+
+def _hull_volume(points) -> float:
+    try:
+        return _volume(np.asarray(points, float))
+    except (scipy.spatial.QhullError, ValueError):  # flat or too few points
+        return 0.0
+
+
+def _distinct_faces(mesh) -> int:
+    return len(np.unique(np.sort(np.asarray(mesh.faces), axis=1), axis=0))
+
+
+def judge_repair(before, after) -> str:
+    """'' where `after` (MeshFix's result) is a closed surface that keeps `before`'s bounding
+    box, hull volume and faces within the tolerances (module docstring); else what moved,
+    with the numbers before and after."""
+    if after is None or len(after.faces) == 0:
+        return "MeshFix left nothing of it"
+    d = diagnose(after)
+    if not d.closed:
+        return f"MeshFix left it open ({d.problems()})"
+    size = float(np.max(before.extents))
+    box = max(np.abs(after.bounds - before.bounds).max() / size, 0.0) if size > 0 else 0.0
+    h0, h1 = _hull_volume(before.vertices), _hull_volume(after.vertices)
+    f0, f1 = _distinct_faces(before), _distinct_faces(after)
+    bad = (box > REPAIR_BOX or f1 < REPAIR_FACES * f0
+           or not (h0 > 0 and abs(h1 / h0 - 1) <= REPAIR_HULL))
+    if not bad:
+        return ""
+    return (f"MeshFix changed it beyond the tolerances (bounding box within "
+            f"{100 * REPAIR_BOX:g} % of its size, hull volume within {100 * REPAIR_HULL:g} %, "
+            f"at least {100 * REPAIR_FACES:g} % of the faces): bounding box "
+            f"{_cm(before.extents)} -> {_cm(after.extents)}, faces {f0} -> {f1}, hull volume "
+            f"{1e6 * h0:.1f} -> {1e6 * h1:.1f} cm3")
 
 
 def repair_mesh(mesh, where: str):
     """(mesh, note): a mesh that is not a closed, consistently wound surface (a scan with
-    holes, a model with flipped or non-manifold faces) closed by MeshFix (`pymeshfix`, Attene's
-    MeshFix: holes filled, non-manifold and self-intersecting faces removed and re-filled; its
-    largest connected component kept); `note` says what was done ('' where the mesh was
-    closed already and is returned as it is). The repaired surface is MeshFix's guess at the
-    missing one: its volume (and so a mass from a density) is the note's to check."""
+    holes, a model with flipped or non-manifold faces) closed by MeshFix (`pymeshfix`,
+    Attene's MeshFix: holes filled, non-manifold and self-intersecting faces removed and
+    re-filled), each component on its own, the closed components kept as they are; each
+    repair judged (`judge_repair`; module docstring). `note` says what was done ('' where
+    the mesh was closed already and is returned as it is). ValueError naming every component
+    that would be lost or changed beyond the tolerances, and on MeshFix's time limit."""
+    import importlib.util
+
     import trimesh
+
+    from mjxgrasp.sim import tools
 
     if mesh.is_empty or len(mesh.faces) == 0:
         raise ValueError(f"{where}: the mesh is empty (no faces)")
-    if mesh.is_watertight and mesh.is_winding_consistent:
+    d = diagnose(mesh)
+    if d.closed:
         return mesh, ""
+    if importlib.util.find_spec("pymeshfix") is None:
+        raise ValueError(f"{where}: `repair: true` needs MeshFix: pip install pymeshfix")
+    n = d.components
+    if n == 1:
+        subs = [mesh]
+    else:
+        subs = mesh.submesh([np.flatnonzero(d.labels == c) for c in range(n)], append=False,
+                            only_watertight=False)
+    open_ = [i for i, s in enumerate(subs) if not diagnose(s).closed]
+    limit = time_limit("meshfix", len(mesh.faces))
     try:
-        import pymeshfix
-    except ImportError:
-        raise ValueError(f"{where}: `repair: true` needs MeshFix: pip install pymeshfix") from None
-    open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
-    mf = pymeshfix.MeshFix(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
-    mf.repair()
-    out = trimesh.Trimesh(np.asarray(mf.points, float), np.asarray(mf.faces, np.int64),
-                          process=True)
-    if out.is_empty or len(out.faces) == 0:
-        raise ValueError(f"{where}: MeshFix could not close the mesh (nothing was left)")
-    parts = len(mesh.split(only_watertight=False)) if len(mesh.faces) < 200_000 else 1
-    note = (f"repaired by MeshFix: {open_edges} open edges, {len(mesh.faces)} -> "
-            f"{len(out.faces)} faces" + (f", {parts - 1} smaller components dropped"
-                                          if parts > 1 else ""))
-    return out, note
+        fixed = tools.run(*_MESHFIX, ([(np.asarray(subs[i].vertices, float),
+                                        np.asarray(subs[i].faces, np.int64)) for i in open_],),
+                          limit, "MeshFix")
+    except tools.TimeLimit:
+        raise ValueError(f"{where}: MeshFix did not finish in {limit:g} s "
+                         "($MJXGRASP_MESHFIX_TIMEOUT); fix the mesh yourself, e.g. in "
+                         "Blender") from None
+    except tools.ToolError as e:
+        raise ValueError(f"{where}: {e}; fix the mesh yourself, e.g. in Blender") from None
+    out, refused = list(subs), []
+    for i, (v, f) in zip(open_, fixed):
+        rep = trimesh.Trimesh(v, f, process=True) if len(f) else None
+        why = judge_repair(subs[i], rep)
+        if why:
+            refused.append((_component_name(subs[i], i, n) if n > 1 else "the mesh") + ": " + why)
+        out[i] = rep
+    if refused:
+        shown = "; ".join(refused[:3]) + (f"; and {len(refused) - 3} more components"
+                                          if len(refused) > 3 else "")
+        lost = (f" ({len(refused)} of its {n} components would be lost or changed)"
+                if n > 1 else "")
+        soup = (" (its faces share no edges: an unwelded triangle soup? merge its vertices "
+                "first, e.g. Blender's Merge by Distance)"
+                if n > 1 and np.median([len(x.faces) for x in subs]) <= 2 else "")
+        raise ValueError(f"{where}: `repair: true` refused{lost}{soup}: {shown}; fix the "
+                         "mesh yourself, e.g. in Blender")
+    # flipped, open or inside-out pieces are oriented by MeshFix; a closed piece inside out
+    # is turned by `check_mesh` (where all are) or refused there
+    result = out[0] if n == 1 else trimesh.util.concatenate(out)
+    note = (f"repaired by MeshFix: {d.problems()}; {len(mesh.faces)} -> {len(result.faces)} "
+            "faces")
+    if n > 1:
+        note += (f"; each of the {n} components on its own ({len(open_)} repaired, "
+                 f"{n - len(open_)} closed already and kept as they are)")
+    return result, note
+
+
+_UNITS = ((1e-3, "a file in millimetres? "), (1e-2, "a file in centimetres? "),
+          (0.0254, "a file in inches? "), (1e3, "1000 x too small? "))
+
+
+def _factor(f: float) -> str:
+    return f"{1 / f:.4g} x too large? " if f < 1 else f"{f:.4g} x too small? "
+
+
+def _metres(x: float) -> str:
+    t = f"{x:.3g}"
+    return f"{x:.0f}" if "e+" in t else t
 
 
 def check_size(extent: np.ndarray, where: str, scale: float) -> None:
-    """Refuse an object larger than `MAX_SIZE` (most often a mesh in millimetres)."""
+    """Refuse an object smaller than `MIN_SIZE` or larger than `MAX_SIZE` across, with the
+    scales that would make it a plausible object (module docstring)."""
     big = float(np.max(extent))
-    if big > MAX_SIZE:
-        hint = (f"; a mesh in millimetres needs scale: {0.001 * scale:g}" if big > 10 * MAX_SIZE
-                else "")
-        raise ValueError(f"{where}: the object is {big:.3g} m across (scale {scale:g}), larger "
-                         f"than {MAX_SIZE} m{hint}")
+    if MIN_SIZE <= big <= MAX_SIZE:
+        return
+    lo, hi = HINT_SIZES
+    units = [(f, name) for f, name in _UNITS if lo <= big * f <= hi]
+    if not units and big > 0:
+        units = [(10.0 ** round(math.log10(0.1 / big)), "")]
+    # the unit's name where the file's numbers are taken as they are (scale 1), else the factor
+    hints = [f"{name if scale == 1 or not name else _factor(f)}scale: {scale * f:g} makes it "
+             f"{100 * big * f:.3g} cm across" for f, name in units]
+    what = f"larger than {MAX_SIZE:g} m" if big > MAX_SIZE else f"smaller than {MIN_SIZE:g} m"
+    raise ValueError(f"{where}: the object is {_metres(big)} m across (scale {scale:g}), "
+                     f"{what}" + "".join(f"; {h}" for h in hints))
 
 
 # ---------------------------------------------------------------- convex parts
@@ -196,8 +506,11 @@ class Decomposition:
         mesh's frame, metres.
       convex: True when the mesh was convex already (one part, no CoACD).
       from_cache: True when the parts were read from the cache.
-      seconds: process CPU time of this call [s] (CoACD is multi-threaded: see the benchmark).
+      seconds: CPU time of this call and its CoACD process [s] (CoACD is multi-threaded:
+        see the benchmark).
       volume_kept: sum of the reduced parts' hull volumes / sum of CoACD's hull volumes.
+      note: '' where CoACD finished (or was not needed), else what its time limit or crash
+        made of the parts (module docstring: time limits).
     """
 
     parts: tuple
@@ -205,6 +518,7 @@ class Decomposition:
     from_cache: bool
     seconds: float
     volume_kept: float
+    note: str = ""
 
     @property
     def n_parts(self) -> int:
@@ -272,18 +586,57 @@ def mesh_digest(mesh, params: DecompositionParams) -> str:
     return h.hexdigest()
 
 
-def _run_coacd(mesh, params: DecompositionParams) -> list[np.ndarray]:
-    """CoACD's convex parts of `mesh`: a list of (n, 3) vertex arrays (one call, uncached)."""
-    import coacd
+def _coacd_kw(params: DecompositionParams) -> dict:
+    return dict(threshold=params.threshold, max_convex_hull=params.max_parts,
+                preprocess_mode="off", resolution=params.resolution,
+                mcts_iterations=params.mcts_iterations, mcts_nodes=params.mcts_nodes,
+                mcts_max_depth=params.mcts_max_depth, seed=params.seed)
 
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(
-        coacd.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)),
-        threshold=params.threshold, max_convex_hull=params.max_parts, preprocess_mode="off",
-        resolution=params.resolution, mcts_iterations=params.mcts_iterations,
-        mcts_nodes=params.mcts_nodes, mcts_max_depth=params.mcts_max_depth,
-        seed=params.seed)
-    return [np.asarray(v, float) for v, _ in parts]
+
+def _run_coacd(mesh, params: DecompositionParams, seconds: float):
+    """(parts, note, failed) of CoACD on `mesh` under the time limit `seconds`, with the
+    fallbacks (module docstring): parts a list of (n, 3) vertex arrays; note '' where the
+    first run finished, else what happened; failed '' or 'timeout' / 'error' where the parts
+    are the mesh's hull."""
+    import importlib.util
+
+    from mjxgrasp.sim import tools
+
+    if _COACD[0] == "mjxgrasp.sim.tools" and importlib.util.find_spec("coacd") is None:
+        raise ValueError("a concave mesh is decomposed with CoACD: pip install coacd")
+    v = np.asarray(mesh.vertices, float)
+    f = np.asarray(mesh.faces, np.int64)
+    jitter = (np.random.default_rng(0).uniform(-1, 1, v.shape)
+              * JITTER * float(np.max(np.ptp(v, axis=0))))
+    tries = ((v, params), (v + jitter, dataclasses.replace(params, seed=params.seed + 1)))
+    why, timed_out = [], False
+    for verts, p in tries:
+        try:
+            parts = tools.run(*_COACD, (verts, f, _coacd_kw(p)), seconds, "CoACD")
+            if parts:
+                return ([np.asarray(x, float) for x in parts],
+                        "" if not why else f"CoACD {why[0]}; its retry on the mesh perturbed "
+                        f"by {JITTER:g} of its size finished", "")
+            why.append("gave no parts")
+        except tools.TimeLimit:
+            why.append(f"did not finish in {seconds:g} s")
+            timed_out = True
+        except tools.ToolError as e:
+            why.append(str(e).removeprefix("CoACD "))
+    retry = (f"; a longer limit ($MJXGRASP_COACD_TIMEOUT > {seconds:g}) tries again"
+             if timed_out else "")
+    return ([v], f"CoACD {why[0]}, nor on the mesh perturbed ({why[1]}): collides as its "
+            f"convex hull (remembered in the cache{retry})", "timeout" if timed_out else "error")
+
+
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished child processes (the tools')."""
+    try:
+        import resource
+    except ImportError:  # not on a POSIX system
+        return 0.0
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def is_convex(mesh) -> bool:
@@ -291,34 +644,47 @@ def is_convex(mesh) -> bool:
     return bool(mesh.volume >= CONVEX_RATIO * mesh.convex_hull.volume)
 
 
-def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = True
-              ) -> Decomposition:
+def decompose(mesh, params: DecompositionParams | None = None, *, cache: bool = True,
+              timeout: float | None = None) -> Decomposition:
     """Convex parts of a checked mesh (`check_mesh`): one part if it is convex, else CoACD's
     parts, each reduced to `params.max_vertices` (module docstring), read from and written to
-    the cache (`cache_dir()`) unless `cache` is False."""
+    the cache (`cache_dir()`) unless `cache` is False. `timeout`: CoACD's time limit in
+    seconds (default `time_limit('coacd', faces)`); a run past it falls back (module
+    docstring) and the fallback is cached as well."""
     params = params or DecompositionParams()
-    t0 = time.process_time()
+    limit = float(timeout) if timeout is not None else time_limit("coacd", len(mesh.faces))
+    t0, c0 = time.process_time(), _children_cpu()
+
+    def cpu() -> float:
+        return time.process_time() - t0 + _children_cpu() - c0
+
     path = cache_dir() / f"{mesh_digest(mesh, params)}.npz"
     if cache and path.is_file():
         try:
             z, head = npzfile.read(path, "a decomposition", legacy=_CACHE_KEYS)
-            parts = tuple(z[f"part{i}"] for i in range(int(head["n_parts"])))
-            return Decomposition(parts, bool(head["convex"]), True, time.process_time() - t0,
-                                 float(head["volume_kept"]))
+            # a CoACD run that timed out is tried again only under a longer limit
+            if not (head.get("failed") == "timeout" and limit > float(head["limit"])):
+                parts = tuple(z[f"part{i}"] for i in range(int(head["n_parts"])))
+                return Decomposition(parts, bool(head["convex"]), True, cpu(),
+                                     float(head["volume_kept"]), str(head.get("note", "")))
         except (KeyError, ValueError):
             pass  # a damaged file: decompose again and overwrite it
     convex = is_convex(mesh)
+    note, failed = "", ""
     # max_parts 1 is the mesh's hull, as MuJoCo would collide it undecomposed
-    raw = ([np.asarray(mesh.vertices, float)] if convex or params.max_parts == 1
-           else _run_coacd(mesh, params))
+    if convex or params.max_parts == 1:
+        raw = [np.asarray(mesh.vertices, float)]
+    else:
+        raw, note, failed = _run_coacd(mesh, params, limit)
     parts = tuple(reduce_hull(p, params.max_vertices) for p in raw)
     kept = sum(_volume(p) for p in parts) / sum(_volume(p) for p in raw)
     if cache:
         npzfile.write(path, {f"part{i}": p for i, p in enumerate(parts)},
                       {"format": "mjxgrasp.sim.meshes.decomposition", "version": 1,
                        "n_parts": len(parts), "convex": bool(convex),
-                       "volume_kept": float(kept)}, compress=False)
-    return Decomposition(parts, convex, False, time.process_time() - t0, float(kept))
+                       "volume_kept": float(kept), "note": note, "failed": failed,
+                       "limit": limit}, compress=False)
+    return Decomposition(parts, convex, False, cpu(), float(kept), note)
 
 
 # ---------------------------------------------------------------- MjSpec objects

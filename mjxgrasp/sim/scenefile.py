@@ -43,8 +43,10 @@ masses in kg, angles in degrees; relative paths are relative to the YAML file):
         pose: [0.05, -0.02, 30]        # x, y, yaw; or {x:, y:, yaw:}; or drop (the default)
         max_parts: 16                  # this object's cap of convex parts
         repair: false                  # mesh only: true closes an open or non-manifold mesh
-                                       # (a scan with holes) with MeshFix first
-                                       # (`meshes.repair_mesh`); `scenes --check` says so
+                                       # (a scan with holes) with MeshFix first, each
+                                       # component on its own, and refuses a repair that
+                                       # changes the mesh (`meshes.repair_mesh`);
+                                       # `scenes --check` says what was done
     placement:                         # for the objects with pose: drop
       seed: 0                          # clutter seed (with the command's --seed)
       region: [0.4, 0.3]               # x, y size of the area they are dropped on
@@ -62,8 +64,11 @@ Choices made here:
   becomes a 16-gon prism mesh (MJX has no cylinder-box collider, SPEC section 9); boxes,
   spheres and capsules stay primitives.
 - Explicit poses put an object upright (after `rotate`) on the table, 1 mm above it as in the
-  built-in scenes. Two objects whose collision parts intersect there are an error (MuJoCo C's
-  collision at the initial state: concave objects may interleave, as a spoon in a handle).
+  built-in scenes; its footprint (xy bounding box at its yaw) must lie on the drawn table
+  top (`table.size`), else it is an error (the table collides as an infinite plane: an
+  object beside it would stand in the air). Two objects whose collision parts intersect
+  there are an error (MuJoCo C's collision at the initial state: concave objects may
+  interleave, as a spoon in a handle).
 - `drop`: objects are put at random (x, y, yaw) in `placement.region`, their footprint
   rectangles 1 cm apart and clear of the placed objects (rejection sampling as
   `scenes.clutter`, 100 candidates an object, largest first), `placement.height` above the
@@ -79,6 +84,11 @@ Choices made here:
   distortion, fx = fy (0.1 %) and its principal point within 2 px of the centre; each
   camera's fovy is 2 atan(h / 2 fy). Renders use the command's image size (640 x 480 by
   default): render at the calibration's size where it differs (`primitives --width/--height`).
+- Numbers may be written as text: YAML 1.1 (PyYAML) reads `1e-9` (an exponent without a dot)
+  as a string, which is taken as the number it spells.
+- `scenes --check` prints what was done to make each object beyond the file's words (a
+  repair, meshes of one file joined, an inside-out mesh turned outward, several components,
+  a decomposition that fell back to the hull: `ObjectReport.notes`).
 - Mass: `mass`, or density times the shape's exact volume (a mesh's enclosed volume, a
   primitive's formula), spread over the collision parts by their volume.
 """
@@ -139,7 +149,12 @@ def _mapping(value, where: _Where, keys) -> dict:
     return value
 
 
+_NUMERIC = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*")
+
+
 def _number(value, where: _Where, *, positive=False, minimum=None) -> float:
+    if isinstance(value, str) and _NUMERIC.fullmatch(value):
+        value = float(value)  # YAML 1.1 reads 1e-9 (no dot) as text
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise where.error(f"must be a number, got {value!r}")
     if positive and not value > 0:
@@ -403,7 +418,9 @@ class ObjectReport:
     placement ('drop' or 'x, y, yaw'); faces: triangles of its meshes (0 for a primitive);
     decompose_cpu_s: process CPU time of its decompositions [s] (CoACD is multi-threaded);
     repaired: what `repair: true` did to the mesh ('' nothing); body_from_file: (4, 4) the
-    pose of the object's own frame in its body frame (`object_frame`), as nested tuples."""
+    pose of the object's own frame in its body frame (`object_frame`), as nested tuples;
+    notes: what else was done to make it (meshes joined, turned outward, components, a
+    decomposition's fallback), one line each."""
 
     name: str
     source: str
@@ -419,6 +436,7 @@ class ObjectReport:
     decompose_cpu_s: float = 0.0
     repaired: str = ""
     body_from_file: tuple = ((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0))
+    notes: tuple = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -428,7 +446,8 @@ class _Object:
     report: ObjectReport
 
 
-def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object:
+def _object(d, where: _Where, base: Path, index: int, max_parts: int,
+            table_half=scenes.TABLE_HALF) -> _Object:
     d = _mapping(d, where, _OBJECT_KEYS)
     shapes = [k for k in _SHAPES if k in d]
     if len(shapes) != 1:
@@ -472,15 +491,15 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         raise where("repair").error(f"must be true or false, got {repair!r}")
     if repair and shape_key != "mesh":
         raise where("repair").error(f"repairs a mesh file, not a {shape_key}")
-    decs, file_mass, repaired = [], None, ""
+    decs, file_mass, repaired, notes = [], None, "", []
     if shape_key == "mesh":
         path = _file(d["mesh"], sw, base)
-        mesh = meshes.load_mesh(path, str(sw))
+        mesh = meshes.load_mesh(path, str(sw), notes)
         if ckey not in d and "texture" not in d and mesh.metadata.get("file_rgba"):
             rgba = tuple(mesh.metadata["file_rgba"])
         if repair:
             mesh, repaired = meshes.repair_mesh(mesh, f"{sw}: {d['mesh']}")
-        mesh = meshes.check_mesh(mesh, f"{sw}: {d['mesh']}")
+        mesh = meshes.check_mesh(mesh, f"{sw}: {d['mesh']}", notes)
         meshes.check_size(mesh.extents * scale, str(where), scale)
         mesh = meshes.frame_mesh(mesh, scale, rpy)
         body_from_file = mesh.metadata["body_from_file"]
@@ -497,7 +516,7 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
         prim_parts = []
         for kind, item in items:
             if kind == "mesh":
-                m = meshes.check_mesh(item, f"{sw}: {d[shape_key]}: a collision mesh")
+                m = meshes.check_mesh(item, f"{sw}: {d[shape_key]}: a collision mesh", notes)
                 m = m.copy()
                 m.apply_scale(scale)
                 m.apply_transform(_pose(R, np.zeros(3)))
@@ -573,13 +592,34 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int) -> _Object
             raise pw.error(f"must be [x, y, yaw], {{x, y, yaw}} or drop, got {pose_val!r}")
         ptxt = f"x {pose[0]:+.3f} y {pose[1]:+.3f} yaw {pose[2]:+.0f} deg"
         pose = (pose[0], pose[1], math.radians(pose[2]))
+        _on_table(pose, lo, hi, table_half, pw)
     report = ObjectReport(name, str(source), tuple(float(x) for x in hi - lo), float(mass),
                           float(volume), n_parts, all(dec.convex for dec in decs),
                           bool(decs) and all(dec.from_cache for dec in decs), float(kept), ptxt,
                           faces=sum(len(sh.faces) for sh in shape_list if sh.faces is not None),
                           decompose_cpu_s=sum(dec.seconds for dec in decs), repaired=repaired,
-                          body_from_file=tuple(map(tuple, np.asarray(body_from_file, float))))
+                          body_from_file=tuple(map(tuple, np.asarray(body_from_file, float))),
+                          notes=tuple(notes) + tuple(dict.fromkeys(dec.note for dec in decs
+                                                                   if dec.note)))
     return _Object(kind, pose, report)
+
+
+def _on_table(pose, lo, hi, table_half, where: _Where) -> None:
+    """Refuse an explicit pose whose footprint (the object's xy bounding box turned by its
+    yaw) is not wholly on the drawn table top (the table collides as an infinite plane, so
+    nothing else would stop an object standing beside it in the air)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = np.array([[a, b] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])])
+    xy = corners @ np.array([[c, s], [-s, c]]) + [x, y]
+    reach = np.abs(xy).max(0)
+    if np.any(reach > np.asarray(table_half) + 1e-9):
+        raise where.error(f"x {x:g}, y {y:g}: the object ({100 * (hi[0] - lo[0]):.1f} x "
+                          f"{100 * (hi[1] - lo[1]):.1f} cm) reaches |x| {reach[0]:.3g}, |y| "
+                          f"{reach[1]:.3g} m, off the table top ({2 * table_half[0]:g} x "
+                          f"{2 * table_half[1]:g} m, centred on the origin: |x| <= "
+                          f"{table_half[0]:g}, |y| <= {table_half[1]:g}; `table.size` "
+                          "makes it larger)")
 
 
 def _textured(kind: objects.ObjectKind, material: str, image: Path) -> objects.ObjectKind:
@@ -797,7 +837,7 @@ def _load(resolved: str, label: str, digest: str, max_parts: int | None) -> Scen
     objs = d.get("objects")
     if not isinstance(objs, list) or not objs:
         raise ow.error("missing: a list of at least one object")
-    built = [_object(o, ow(i), base, i, cap) for i, o in enumerate(objs)]
+    built = [_object(o, ow(i), base, i, cap, table.half) for i, o in enumerate(objs)]
     seen = {}
     for i, b in enumerate(built):
         n = b.report.name
