@@ -139,7 +139,7 @@ def load_mesh(path, where: str = "", notes: list | None = None):
     if not isinstance(mesh, trimesh.Trimesh) or not pieces:
         raise ValueError(f"{where}{path}: no triangle mesh in the file")
     if len(pieces) > 1 and notes is not None:
-        names = [str(g.metadata.get("name", "?")) for g in pieces]
+        names = sorted(str(g.metadata.get("name", "?")) for g in pieces)
         shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
         notes.append(f"the file holds {len(pieces)} meshes ({shown}): joined into one rigid "
                      "body")
@@ -371,24 +371,24 @@ def _distinct_faces(mesh) -> int:
     return len(np.unique(np.sort(np.asarray(mesh.faces), axis=1), axis=0))
 
 
-def judge_repair(before, after) -> str:
+def judge_repair(before, after, what: str = "it") -> str:
     """'' where `after` (MeshFix's result) is a closed surface that keeps `before`'s bounding
     box, hull volume and faces within the tolerances (module docstring); else what moved,
-    with the numbers before and after."""
+    with the numbers before and after (`what`: how to name the mesh)."""
     if after is None or len(after.faces) == 0:
-        return "MeshFix left nothing of it"
+        return f"MeshFix left nothing of {what}"
     d = diagnose(after)
     if not d.closed:
-        return f"MeshFix left it open ({d.problems()})"
+        return f"MeshFix left {what} open ({d.problems()})"
     size = float(np.max(before.extents))
-    box = max(np.abs(after.bounds - before.bounds).max() / size, 0.0) if size > 0 else 0.0
+    box = np.abs(after.bounds - before.bounds).max() / size if size > 0 else 0.0
     h0, h1 = _hull_volume(before.vertices), _hull_volume(after.vertices)
     f0, f1 = _distinct_faces(before), _distinct_faces(after)
     bad = (box > REPAIR_BOX or f1 < REPAIR_FACES * f0
            or not (h0 > 0 and abs(h1 / h0 - 1) <= REPAIR_HULL))
     if not bad:
         return ""
-    return (f"MeshFix changed it beyond the tolerances (bounding box within "
+    return (f"MeshFix changed {what} beyond the tolerances (bounding box within "
             f"{100 * REPAIR_BOX:g} % of its size, hull volume within {100 * REPAIR_HULL:g} %, "
             f"at least {100 * REPAIR_FACES:g} % of the faces): bounding box "
             f"{_cm(before.extents)} -> {_cm(after.extents)}, faces {f0} -> {f1}, hull volume "
@@ -437,9 +437,13 @@ def repair_mesh(mesh, where: str):
     out, refused = list(subs), []
     for i, (v, f) in zip(open_, fixed):
         rep = trimesh.Trimesh(v, f, process=True) if len(f) else None
-        why = judge_repair(subs[i], rep)
+        if n == 1:
+            why = judge_repair(subs[i], rep, "the mesh")
+        else:
+            why = judge_repair(subs[i], rep)
+            why = f"{_component_name(subs[i], i, n)}: {why}" if why else ""
         if why:
-            refused.append((_component_name(subs[i], i, n) if n > 1 else "the mesh") + ": " + why)
+            refused.append(why)
         out[i] = rep
     if refused:
         shown = "; ".join(refused[:3]) + (f"; and {len(refused) - 3} more components"
@@ -458,7 +462,7 @@ def repair_mesh(mesh, where: str):
             "faces")
     if n > 1:
         note += (f"; each of the {n} components on its own ({len(open_)} repaired, "
-                 f"{n - len(open_)} closed already and kept as they are)")
+                 f"{n - len(open_)} closed already and kept)")
     return result, note
 
 
