@@ -1,6 +1,10 @@
 """Mesh objects (`mjxgrasp.sim.meshes`): checks, hull reduction, CoACD parts and their cache,
 and that a decomposed mug collides as itself (MuJoCo C's distance between a finger and the
-mug's parts) and can be grasped with one finger inside it (the execution stage)."""
+mug's parts) and can be grasped with one finger inside it (the execution stage). Meshes as
+found: each diagnosis against its construction, CoACD past its time limit (a tool that
+never returns, killed in its real child process; the real CoACD under a tiny limit through
+`scenes --check`), a degenerate repair refused with its numbers, scale hints
+(tests/test_mesh_corpus.py: the corpus of such meshes)."""
 
 import os
 import tempfile
@@ -234,3 +238,166 @@ def test_mjx_accepts_a_scene_of_meshes_and_primitives(tmp_path, mug):
     assert all(model.geom_group[g] == objects.GROUP_COLLISION and model.geom_contype[g]
                == objects.CT_OBJECT for g in mug_geoms if g not in drawn)
     assert len(scenefile.load(f).reports) == 5
+
+
+# -------------------------------------------------------------------- meshes as found
+
+
+def _box(size=0.04, at=(0.0, 0.0, 0.0)):
+    b = trimesh.creation.box((size, size, size))
+    b.apply_translation(at)
+    return b
+
+
+def test_each_diagnosis_is_named_with_its_count():
+    """`diagnose` against the constructions (and trimesh's own counts where it has them):
+    holes and their open edges, edges of more than two faces, flipped faces, components."""
+    box = _box()
+    c = box.triangles_center
+    two_holes = trimesh.Trimesh(box.vertices, box.faces[np.abs(c[:, 0]) < 0.019], process=False)
+    d = meshes.diagnose(two_holes)  # the +x and -x sides cut away: two square holes
+    assert (d.holes, d.open_edges, d.nonmanifold_edges, d.flipped_faces) == (2, 8, 0, 0)
+    assert d.open_edges == len(trimesh.grouping.group_rows(two_holes.edges_sorted,
+                                                           require_count=1))
+    assert "2 holes (8 open edges, of one face only)" in d.problems()
+    # a fin: a triangle on one of the box's edges (3 faces on it), its other two edges open
+    a, b = box.faces[0][:2]
+    fin = trimesh.Trimesh(np.vstack([box.vertices, [[0.0, 0.0, 0.1]]]),
+                          np.vstack([box.faces, [[a, b, 8]]]), process=False)
+    d = meshes.diagnose(fin)
+    assert (d.nonmanifold_edges, d.open_edges, d.holes, d.components) == (1, 2, 1, 1)
+    # flipped faces: two triangles sharing no edge
+    f = box.faces.copy()
+    adjacent = {tuple(sorted(p)) for p in box.face_adjacency.tolist()}
+    i, j = next((i, j) for i in range(12) for j in range(i + 1, 12) if (i, j) not in adjacent)
+    f[[i, j]] = f[[i, j]][:, ::-1]
+    d = meshes.diagnose(trimesh.Trimesh(box.vertices, f, process=False))
+    assert (d.flipped_faces, d.misoriented_edges, d.open_edges, d.nonmanifold_edges) == (2, 6, 0, 0)
+    assert "2 flipped faces (wound against their neighbours: 6 edges)" in d.problems()
+    # components: three separate closed boxes (trimesh's split agrees), nothing wrong
+    three = trimesh.util.concatenate([_box(at=(0.1 * k, 0, 0)) for k in range(3)])
+    d = meshes.diagnose(three)
+    assert d.closed and d.components == 3 == len(three.split(only_watertight=False))
+    # the issue's case: 6 edges shared by more than two faces in 3 components, no hole
+    chains = []
+    for k in range(3):  # each a row of three cubes glued along two vertical edges
+        chains += [_box(at=(0.04 * i, 0.04 * i + 0.3 * k, 0)) for i in range(3)]
+    glued = trimesh.util.concatenate(chains)
+    glued.merge_vertices()
+    with pytest.raises(ValueError, match=r"^m: the mesh is not a closed, consistently wound "
+                       r"surface: 6 non-manifold edges \(each shared by more than two faces\), "
+                       r"in 3 components; give the object `repair: true`"):
+        meshes.check_mesh(glued, "m")
+
+
+def test_an_inside_out_component_is_refused_unless_it_is_a_cavity():
+    outer, inner = _box(0.06), _box(0.02)
+    inner.invert()
+    hollow = trimesh.util.concatenate([outer, inner])  # a box with a cubic cavity
+    assert meshes.check_mesh(hollow, "m").volume == pytest.approx(0.06 ** 3 - 0.02 ** 3)
+    beside = _box(0.02, at=(0.1, 0, 0))
+    beside.invert()
+    with pytest.raises(ValueError, match=r"component 2 of 2 \(12 faces, 2.0 x 2.0 x 2.0 cm\) "
+                                         r"is inside out"):
+        meshes.check_mesh(trimesh.util.concatenate([outer, beside]), "m")
+
+
+def test_a_coacd_run_past_its_time_limit_is_killed_falls_back_and_is_remembered(
+        tmp_path, monkeypatch):
+    """CoACD replaced by a function that never returns, run in the real child process: after
+    the limit the child is killed (both tries: as given and perturbed), the object is its
+    hull with a note saying so; the fallback is cached (no child the second time) and tried
+    again under a longer limit, where the real CoACD decomposes it."""
+    import mesh_corpus
+
+    monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path))
+    pids = tmp_path / "pids.txt"
+    monkeypatch.setenv("MESH_CORPUS_PIDS", str(pids))
+    m = meshes.frame_mesh(mesh_corpus.low_poly_bracket())
+    assert not meshes.is_convex(m)
+    real = meshes._COACD
+    monkeypatch.setattr(meshes, "_COACD", ("mesh_corpus", "hang"))
+    dec = meshes.decompose(m, timeout=1.5)
+    assert dec.n_parts == 1 and not dec.from_cache and not dec.convex
+    np.testing.assert_allclose(scipy.spatial.ConvexHull(dec.parts[0]).volume,
+                               m.convex_hull.volume, rtol=1e-9)
+    assert dec.note.startswith("CoACD did not finish in 1.5 s, nor on the mesh perturbed "
+                               "(did not finish in 1.5 s): collides as its convex hull"), dec.note
+    started = [int(p) for p in pids.read_text().split()]
+    assert len(started) == 2
+    for pid in started:  # killed and reaped
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    monkeypatch.setattr(meshes, "_run_coacd", lambda *a: pytest.fail("CoACD ran again"))
+    again = meshes.decompose(m, timeout=1.5)
+    assert again.from_cache and again.n_parts == 1 and again.note == dec.note
+    monkeypatch.undo()
+    monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path))
+    assert meshes._COACD == real
+    longer = meshes.decompose(m, timeout=60)
+    assert not longer.from_cache and longer.n_parts >= 2 and longer.note == ""
+    assert meshes.decompose(m, timeout=60).from_cache
+
+
+def test_scenes_check_says_when_coacd_ran_out_of_time(tmp_path, capsys, monkeypatch):
+    """$MJXGRASP_COACD_TIMEOUT far below CoACD's time (the real CoACD killed): the scene
+    builds, `--check` says the object collides as its hull, and the next check reads that
+    from the cache."""
+    import mesh_corpus
+
+    from mjxgrasp import cli
+
+    monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("MJXGRASP_COACD_TIMEOUT", "0.01")
+    mesh_corpus.low_poly_bracket().export(str(tmp_path / "bracket.obj"))
+    f = tmp_path / "s.yaml"
+    f.write_text("objects:\n  - {mesh: bracket.obj, pose: [0, 0, 0]}\n")
+    assert cli.main(["scenes", "--check", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert ("bracket: CoACD did not finish in 0.01 s, nor on the mesh perturbed (did not "
+            "finish in 0.01 s): collides as its convex hull (remembered in the cache") in out, out
+    scenefile._load.cache_clear()
+    r, = scenefile.load(f).reports
+    assert r.cached and r.parts == 1 and "collides as its convex hull" in r.notes[0]
+
+
+def test_a_degenerate_repair_is_refused_with_its_numbers(tmp_path, capsys, monkeypatch):
+    """MeshFix replaced (in its child process) by what it made of a 956-face can in the
+    wild, a 4-face sliver: `repair: true` is refused, naming the numbers before and after."""
+    from conftest import cli_fails
+
+    can = trimesh.creation.cylinder(radius=0.033, height=0.122, sections=40)
+    open_can = trimesh.Trimesh(can.vertices, can.faces[can.triangles_center[:, 2] < 0.06])
+    open_can.export(str(tmp_path / "can.stl"))
+    f = tmp_path / "s.yaml"
+    f.write_text("objects:\n  - {mesh: can.stl, repair: true}\n")
+    monkeypatch.setattr(meshes, "_MESHFIX", ("mesh_corpus", "degenerate_meshfix"))
+    cli_fails(capsys, ["scenes", "--check", f, "--preview", tmp_path / "p.png"],
+              "objects[0].mesh: can.stl: `repair: true` refused: MeshFix changed the mesh",
+              "bounding box 6.6 x 6.6 x 12.2 cm -> 0.2 x 0.1 x 0.1 cm",
+              f"faces {len(open_can.faces)} -> 4", "hull volume")
+    assert not (tmp_path / "p.png").exists()
+
+
+@pytest.mark.parametrize("size,scale,hints", [
+    (95.0, 1, ["larger than 1.5 m", "a file in millimetres? scale: 0.001 makes it 9.5 cm"]),
+    (5.0, 1, ["a file in centimetres? scale: 0.01 makes it 5 cm",
+              "a file in inches? scale: 0.0254 makes it 12.7 cm"]),
+    (2.4, 1, ["a file in centimetres? scale: 0.01 makes it 2.4 cm",
+              "a file in inches? scale: 0.0254 makes it 6.1 cm"]),
+    (95.0, 1000, ["1000 x too large? scale: 1 makes it 9.5 cm"]),
+    (1e-4, 0.001, ["smaller than 0.005 m", "1000 x too small? scale: 1 makes it 10 cm"]),
+    (2000.0, 1, ["2000 m across", "scale: 0.0001 makes it 20 cm"]),
+])
+def test_an_implausible_size_gets_the_scale_that_fixes_it(size, scale, hints):
+    with pytest.raises(ValueError) as e:
+        meshes.check_size(np.array([size, size / 2, size / 3]), "o", scale)
+    for h in hints:
+        assert h in str(e.value), str(e.value)
+    # and the hinted scale makes it plausible: the check passes
+    for h in hints:
+        if "scale: " in h:
+            new = float(h.split("scale: ")[1].split()[0])
+            meshes.check_size(np.array([size, size / 2, size / 3]) / scale * new, "o", new)
+    for ok in (0.005, 0.1, 1.5):
+        meshes.check_size(np.array([ok, 0.001, 0.001]), "o", 1.0)

@@ -1,7 +1,8 @@
 """Scene files (`mjxgrasp.sim.scenefile`): the schema's errors (one line, exit 2, no files),
 masses against trimesh and the primitives' volumes, drops that come to rest without overlap
 (MuJoCo C), seeds, a calibrated rig read back against the rig it was written from (OpenCV),
-the scene's name in results, and `scenes --check`'s preview."""
+the scene's name in results, `scenes --check`'s preview, numbers YAML reads as text and
+explicit poses off the table."""
 
 import os
 import tempfile
@@ -354,3 +355,33 @@ def test_commands_take_a_scene_file_and_refuse_a_missing_one(tmp_path, capsys):
     cli_fails(capsys, ["run", "--scene", tmp_path / "none.yaml"], "none.yaml", "no such file")
     cli_fails(capsys, ["run", "--scene", "nosuchscene"], "unknown scene", "FILE.yaml")
     cli_fails(capsys, ["reflex", "--scene", tmp_path / "none.yaml"], "no such file")
+
+
+def test_numbers_written_as_yaml_reads_text(tmp_path, capsys):
+    """PyYAML (YAML 1.1) reads `1e-9` as a string: such numbers are taken as numbers; text
+    that is no number is still refused."""
+    import yaml
+
+    assert yaml.safe_load("mass: 1e-9")["mass"] == "1e-9"  # the trap
+    f = _write(tmp_path, "s.yaml", "objects:\n  - {box: [0.05, 0.05, 0.05], mass: 1e-9, "
+               "friction: 5E-1, pose: [0, 0, 0]}\n")
+    r, = scenefile.load(f).reports
+    assert r.mass == 1e-9
+    _bad(tmp_path, capsys, "objects:\n  - {box: [0.05, 0.05, 0.05], mass: 1e-9kg}\n",
+         "objects[0].mass: must be a number, got '1e-9kg'")
+
+
+def test_an_explicit_pose_must_keep_the_object_on_the_table(tmp_path, capsys):
+    """The table top is `table.size` (default 2 x 2 m) centred on the origin: a box at x = 5 m
+    is refused; a 16 x 2 cm box at x = 0.93 m reaches 1.01 m along x (refused) but 0.94 m
+    turned by 90 deg (accepted); a larger table takes it."""
+    box = "{name: bar, box: [0.16, 0.02, 0.02], pose: [%s]}"
+    _bad(tmp_path, capsys, "objects:\n  - " + box % "5, 0, 0" + "\n",
+         "objects[0].pose: x 5, y 0", "off the table top (2 x 2 m", "|x| <= 1")
+    _bad(tmp_path, capsys, "objects:\n  - " + box % "0.93, 0, 0" + "\n",
+         "reaches |x| 1.01")
+    f = _write(tmp_path, "turned.yaml", "objects:\n  - " + box % "0.93, 0, 90" + "\n")
+    assert scenefile.load(f).reports[0].placement.startswith("x +0.930")
+    g = _write(tmp_path, "wide.yaml", "table: {size: [10.5, 2]}\nobjects:\n  - "
+               + box % "5, 0, 0" + "\n")
+    assert len(scenefile.load(g).reports) == 1
