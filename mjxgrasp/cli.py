@@ -3,6 +3,10 @@
 Each subcommand lives in `mjxgrasp/commands/<name>.py` and exposes `HELP` (one line),
 `add_arguments(parser)` and `run(args) -> int`. Command modules import the heavy libraries
 (JAX, MuJoCo, OpenCV) inside `run`, so `mjxgrasp --help` stays fast.
+
+Exit status: 0 done; 2 bad input (`mjxgrasp.errors.InputError`: one line on stderr naming the
+argument or file and the problem, no traceback); 130 interrupted (Ctrl-C); 1 anything else, a
+bug of the package, shown with its traceback.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 
 # Order is the order of the pipeline, and the order shown by --help.
 COMMANDS = ("run", "scenes", "primitives", "hypotheses", "evaluate", "show", "report", "export",
@@ -46,12 +51,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     from mjxgrasp.commands._common import Interrupted
+    from mjxgrasp.errors import InputError
 
     try:
         return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-            PermissionError) as e:
-        # Bad input is reported as one clear line, not a traceback.
+    except InputError as e:
+        # Bad input is reported as one clear line, not a traceback. Only `InputError`: any
+        # other exception is the package's own bug, shown with its traceback (exit 1).
         print(f"mjxgrasp {args.command}: error: {e}", file=sys.stderr)
         return 2
     except Interrupted as e:
@@ -60,6 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"mjxgrasp {args.command}: interrupted; nothing was written", file=sys.stderr)
         return 130
+    except Exception:
+        traceback.print_exc()
+        print(f"mjxgrasp {args.command}: internal error: the traceback above is a bug in "
+              "mjxgrasp, not a problem with your input; please report it", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

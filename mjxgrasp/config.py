@@ -29,6 +29,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
+from mjxgrasp.errors import InputError, user_input
+
 
 @dataclasses.dataclass(frozen=True)
 class GeometryConfig:
@@ -98,16 +100,17 @@ def replace(cfg, overrides: Mapping[str, Any]):
     of the field's current value, and the result is validated by the class itself.
 
     Raises:
-      ValueError: unknown field (the message lists the valid ones), a value that does not parse,
-        or a value the class refuses.
+      InputError: unknown field (the message lists the valid ones), a value that does not
+        parse, or a value the class refuses (the overrides are the user's).
     """
     fields = {f.name for f in dataclasses.fields(cfg)}
     unknown = sorted(set(overrides) - fields)
     if unknown:
-        raise ValueError(f"unknown setting(s) {unknown}; valid: {sorted(fields)}")
+        raise InputError(f"unknown setting(s) {unknown}; valid: {sorted(fields)}")
     parsed = {name: _parse(name, value, type(getattr(cfg, name)))
               for name, value in overrides.items()}
-    return dataclasses.replace(cfg, **parsed)
+    with user_input():  # the class's own checks of the values given
+        return dataclasses.replace(cfg, **parsed)
 
 
 def _parse(name: str, value, typ):
@@ -131,7 +134,7 @@ def _parse(name: str, value, typ):
             return f
         return typ(value)
     except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"setting {name} expects {typ.__name__}, got {value!r}") from None
+        raise InputError(f"setting {name} expects {typ.__name__}, got {value!r}") from None
 
 
 def parse_sets(items: list[str] | None) -> dict[str, str]:
@@ -145,8 +148,8 @@ def parse_sets(items: list[str] | None) -> dict[str, str]:
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
+            raise InputError(f"--set expects NAME=VALUE, got {item!r}")
         if key in out:
-            raise ValueError(f"--set {key} given twice")
+            raise InputError(f"--set {key} given twice")
         out[key] = value.strip()
     return out

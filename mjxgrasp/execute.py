@@ -38,6 +38,7 @@ from typing import Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
+from mjxgrasp.errors import InputError, user_input
 from mjxgrasp.sim import engines, outcomes
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.types import (CODE_NAMES, R_NOT_RUN, Grasps, Outcomes, RolloutSummary, concat,
@@ -59,8 +60,9 @@ class Runner(Protocol):
 
 def resolve_backend(backend: str) -> str:
     """'auto' -> the registry's engine for JAX's default platform; a registered name unchanged
-    (`mjxgrasp.sim.engines.resolve`). Raises ValueError for an unknown name."""
-    return engines.resolve(backend)
+    (`mjxgrasp.sim.engines.resolve`). Raises InputError for an unknown name."""
+    with user_input():  # the user's --backend
+        return engines.resolve(backend)
 
 
 def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
@@ -80,23 +82,25 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         the settle phase (`backend_c`). MJX (one device): every grasp runs to the end of the
         settle phase (`steps` = its end), then only the undecided ones go on (`backend_mjx`).
     Raises:
-      ValueError: unknown or uninstalled backend, chunk < 1, nthread < 1, an option the
-        engine does not take, or early_exit on an engine without one.
+      InputError: unknown or uninstalled backend, an option the engine does not take, or
+        early_exit on an engine without one (the user's choices).
+      ValueError: chunk < 1, nthread < 1 (the commands check those first).
     """
-    engine = engines.ENGINES[engines.resolve(backend)]
+    engine = engines.ENGINES[resolve_backend(backend)]
     if chunk is not None and chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     if nthread is not None and nthread < 1:
         raise ValueError(f"nthread must be >= 1, got {nthread}")
     if nthread is not None and not engine.threads:
-        raise ValueError(f"nthread: backend {engine.name!r} takes no CPU threads")
+        raise InputError(f"nthread: backend {engine.name!r} takes no CPU threads")
     if devices is not None and not engine.devices_option:
-        raise ValueError(f"devices: backend {engine.name!r} takes no JAX devices")
+        raise InputError(f"devices: backend {engine.name!r} takes no JAX devices")
     if early_exit is None:
         early_exit = engine.early_exit_default
     if early_exit and not engine.early_exit:
-        raise ValueError(f"backend {engine.name!r} has no early exit")
-    engines.get(engine.name)  # installed? (after the options: those errors need nothing)
+        raise InputError(f"backend {engine.name!r} has no early exit")
+    with user_input():  # installed? (after the options: those errors need nothing)
+        engines.get(engine.name)
     if chunk is None:  # the engine's default for JAX's platform (None: the runner's own)
         chunk = engine.chunk_cpu
         if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":
@@ -271,7 +275,7 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
         text = ""
     lines = text.split("\n")
     if not lines or lines[0].strip() != ",".join(cols):
-        raise ValueError(f"{os.fspath(path)} is not a result file of this format (header "
+        raise InputError(f"{os.fspath(path)} is not a result file of this format (header "
                          "differs); remove it or choose another file")
     body = lines[1:]
     if body and body[-1] == "":
@@ -285,7 +289,7 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
             continue  # torn line: redo that row
         row = int(cells[0])
         if row >= g.m or cells[1:n_in] != grasp_cells(g, row):
-            raise ValueError(f"{os.fspath(path)} row {row} was computed for other grasps; "
+            raise InputError(f"{os.fspath(path)} row {row} was computed for other grasps; "
                              "remove it or choose another file")
         done[row] = line
     return done
@@ -391,7 +395,7 @@ def grasps_of_rows(rows: Sequence[dict]) -> Grasps:
 
     need = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "ega")
     if rows and (missing := [c for c in need if c not in rows[0] or rows[0][c] in ("", None)]):
-        raise ValueError(f"result rows without the grasp pose columns {missing}: written "
+        raise InputError(f"result rows without the grasp pose columns {missing}: written "
                          "before result rows carried the grasp; run the experiment again")
     f = lambda c: np.array([float(r[c]) for r in rows], np.float64)  # noqa: E731
     pos = np.stack([f("x"), f("y"), f("z")], -1).reshape(-1, 3)

@@ -46,6 +46,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mjxgrasp import npzfile
+from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.frames import frame_matrix, make_grasps, rpy_to_matrix, to_numpy
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import Grasps, Primitives3D
@@ -169,41 +170,41 @@ def load_primitives(path: str | os.PathLike, unit_tol: float = _UNIT_TOL) -> Pri
     """Read and validate a `.npz` primitive set.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: not a readable `.npz`, a required key missing, or invalid contents.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: not a readable `.npz`, a required key missing, or invalid contents.
     """
     name = os.fspath(path)
     if not os.path.exists(path):
-        raise FileNotFoundError(f"no primitives file {name!r}")
+        raise MissingInput(f"no primitives file {name!r}")
     if os.path.isdir(path):
-        raise ValueError(f"primitives file {name!r} is a directory")
+        raise InputError(f"primitives file {name!r} is a directory")
     with open(path, "rb") as f:
         magic = f.read(6)
     if magic.startswith(b"\x93NUMPY"):
-        raise ValueError(f"malformed .npz {name!r}: a single .npy array, not a primitive set "
+        raise InputError(f"malformed .npz {name!r}: a single .npy array, not a primitive set "
                          f"(one array per key: {', '.join(PRIMITIVE_REQUIRED)})")
     if not magic.startswith((b"PK\x03\x04", b"PK\x05\x06")):
-        raise ValueError(f"malformed .npz {name!r}: not a zip archive of arrays")
+        raise InputError(f"malformed .npz {name!r}: not a zip archive of arrays")
     try:
         data = npzfile.load(path)
     except ValueError as e:
-        raise ValueError(f"malformed .npz {name!r}: {e}") from None
+        raise InputError(f"malformed .npz {name!r}: {e}") from None
     missing = [k for k in PRIMITIVE_REQUIRED if k not in data]
     if missing:
-        raise ValueError(f"malformed .npz {name!r}: missing keys {missing}")
+        raise InputError(f"malformed .npz {name!r}: missing keys {missing}")
     for k in ("neighbors", "object_id"):  # checked before the int cast would truncate them
         if k in data and data[k].size and data[k].dtype.kind not in "iu":
-            raise ValueError(f"malformed .npz {os.fspath(path)!r}: {k} must be integer, "
+            raise InputError(f"malformed .npz {os.fspath(path)!r}: {k} must be integer, "
                              f"got dtype {data[k].dtype}")
     try:
         prims = make_primitives(**{k: data[k] for k in PRIMITIVE_REQUIRED + PRIMITIVE_OPTIONAL
                                    if k in data})
     except (TypeError, ValueError) as e:
-        raise ValueError(f"malformed .npz {os.fspath(path)!r}: {e}") from None
+        raise InputError(f"malformed .npz {os.fspath(path)!r}: {e}") from None
     try:
         validate_primitives(prims, unit_tol)
     except ValueError as e:
-        raise ValueError(f"{name}: {e}") from None
+        raise InputError(f"{name}: {e}") from None
     return prims
 
 
@@ -272,27 +273,27 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
     are comments (the scene line: `read_scene`).
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: missing columns, non-numeric cells, ragged rows, or invalid grasps.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: missing columns, non-numeric cells, ragged rows, or invalid grasps.
     """
     name = os.fspath(path)
     if not os.path.exists(path):
-        raise FileNotFoundError(f"no grasp CSV {name!r}")
+        raise MissingInput(f"no grasp CSV {name!r}")
     if os.path.isdir(path):
-        raise ValueError(f"grasp CSV {name!r} is a directory")
+        raise InputError(f"grasp CSV {name!r} is a directory")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             text = f.read()
     except UnicodeDecodeError:
-        raise ValueError(f"malformed grasp CSV {name!r}: not a text file") from None
+        raise InputError(f"malformed grasp CSV {name!r}: not a text file") from None
     lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]  # scene line
     header = lines[0].strip() if lines else ""
     if not header:
-        raise ValueError(f"malformed grasp CSV {name!r}: empty file, no header")
+        raise InputError(f"malformed grasp CSV {name!r}: empty file, no header")
     names = [h.strip() for h in header.split(",")]
     missing = [c for c in GRASP_COLUMNS if c not in names]
     if missing:
-        raise ValueError(f"malformed grasp CSV {name!r}: missing columns {missing}")
+        raise InputError(f"malformed grasp CSV {name!r}: missing columns {missing}")
     body = [ln for ln in lines[1:] if ln.strip()]
     try:  # the fast path; on any failure the loop below names the row
         table = np.loadtxt(body, delimiter=",", ndmin=2, dtype=np.float64) if body else \
@@ -305,23 +306,23 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
     for r, line in enumerate(body):
         cells = line.split(",")
         if len(cells) != len(names):
-            raise ValueError(f"malformed grasp CSV {name!r}: row {r} has {len(cells)} values, "
+            raise InputError(f"malformed grasp CSV {name!r}: row {r} has {len(cells)} values, "
                              f"the header {len(names)} (torn or edited line?)")
         try:
             table[r] = [float(c) for c in cells]
         except ValueError:
-            raise ValueError(f"malformed grasp CSV {name!r}: row {r} has a non-numeric "
+            raise InputError(f"malformed grasp CSV {name!r}: row {r} has a non-numeric "
                              "value") from None
     col = {c: table[:, names.index(c)] for c in GRASP_COLUMNS}
     for c in ("pair_i", "pair_j", "ega", "valid"):
         v = col[c]
         bad = ~np.isfinite(v) | (v != np.round(v))
         if bad.any():
-            raise ValueError(f"malformed grasp CSV {name!r}: column {c} is not "
+            raise InputError(f"malformed grasp CSV {name!r}: column {c} is not "
                              f"integer at rows {_rows(bad)}")
     bad = (col["valid"] != 0) & (col["valid"] != 1)
     if bad.any():
-        raise ValueError(f"malformed grasp CSV {name!r}: valid not 0/1 at rows {_rows(bad)}")
+        raise InputError(f"malformed grasp CSV {name!r}: valid not 0/1 at rows {_rows(bad)}")
     grasps = make_grasps(
         position=np.stack([col["x"], col["y"], col["z"]], axis=1),
         approach=np.stack([col["nx"], col["ny"], col["nz"]], axis=1),
@@ -333,7 +334,7 @@ def load_grasps_csv(path: str | os.PathLike) -> Grasps:
     try:
         validate_grasps(grasps)
     except ValueError as e:
-        raise ValueError(f"{name}: {e}") from None
+        raise InputError(f"{name}: {e}") from None
     return grasps
 
 
@@ -417,6 +418,6 @@ def check_scene(path: str | os.PathLike, made_for: GraspScene | None, scene: str
     if scene_key(made_for.scene) == scene_key(scene) and made_for.seed == seed:
         return
     flag = "--scene" if scene_key(made_for.scene) != scene_key(scene) else "--seed"
-    raise ValueError(f"{flag}: {os.fspath(path)} was made for {made_for}, not for "
+    raise InputError(f"{flag}: {os.fspath(path)} was made for {made_for}, not for "
                      f"{GraspScene(os.fspath(scene), seed)} (pass --any-scene to run it there "
                      "anyway)")

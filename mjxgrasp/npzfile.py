@@ -38,6 +38,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from mjxgrasp.errors import InputError
+
 HEADER = "header"  # the key of the JSON header
 
 
@@ -119,14 +121,14 @@ def read(path: str | os.PathLike, what: str, *, legacy: Sequence[str] = ()
     try:
         arrays = load(path)
     except ValueError as e:
-        raise ValueError(f"{path}: not {what} ({e})") from None
+        raise InputError(f"{path}: not {what} ({e})") from None
     if HEADER in arrays:
         try:
             header = json.loads(str(arrays.pop(HEADER)))
         except (json.JSONDecodeError, TypeError):
             header = None
         if not isinstance(header, dict):
-            raise ValueError(f"{path}: its header is not a JSON object; not {what}")
+            raise InputError(f"{path}: its header is not a JSON object; not {what}")
         return arrays, header
     header = {k: arrays.pop(k).item() for k in legacy if k in arrays and arrays[k].ndim == 0}
     return arrays, header
@@ -141,9 +143,9 @@ def check(path: str | os.PathLike, header: Mapping, fmt: str, versions, what: st
     """
     versions = (versions,) if isinstance(versions, int) else tuple(versions)
     if "format" not in header:
-        raise ValueError(f"{path}: no header (format, version); not {what}")
+        raise InputError(f"{path}: no header (format, version); not {what}")
     got, ver = header.get("format"), header.get("version")
     if got != fmt or ver not in versions:
         want = " or ".join(map(str, versions))
-        raise ValueError(f"{path}: format {got!r} version {ver!r}; {what} is format {fmt!r} "
+        raise InputError(f"{path}: format {got!r} version {ver!r}; {what} is format {fmt!r} "
                          f"version {want}")

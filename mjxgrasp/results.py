@@ -31,6 +31,8 @@ import sys
 from pathlib import Path
 from typing import Iterator, Sequence
 
+from mjxgrasp.errors import InputError
+
 PACKAGES = ("jax", "jaxlib", "numpy", "scipy", "mujoco", "mujoco-mjx", "mujoco-warp",
             "warp-lang", "opencv-python-headless", "optax")
 
@@ -113,11 +115,11 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     """
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"output {os.fspath(p)!r} is a directory, not a file name")
+        raise InputError(f"output {os.fspath(p)!r} is a directory, not a file name")
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
-        raise ValueError(f"cannot create the folder of {os.fspath(p)!r}: a file is in the "
+        raise InputError(f"cannot create the folder of {os.fspath(p)!r}: a file is in the "
                          "way") from None
     tmp = p.with_name(f".{p.name}.tmp{os.getpid()}")
     try:
@@ -135,7 +137,7 @@ def write_csv(path: str | os.PathLike, rows: Sequence[dict], columns=None,
     (header only if the file is new); `columns` defaults to the first row's keys."""
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"output {os.fspath(p)!r} is a directory, not a file name")
+        raise InputError(f"output {os.fspath(p)!r} is a directory, not a file name")
     if append and not rows:  # nothing to add: leave the file (and its header) as it is
         return p
     fields = list(columns or (rows[0] if rows else []))

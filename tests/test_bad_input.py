@@ -252,3 +252,49 @@ def test_grasps_of_another_scene_are_flagged(files, capsys):
                               str(d / "R_far.csv"))) == 0
     err = capsys.readouterr().err
     assert "2 of 2 grasps" in err and "another scene" in err
+
+
+# ---------------------------------------------------------------- bad input vs the package's bugs
+
+def test_dataset_without_grasps(files, capsys, tmp_path):
+    """An empty grasp dataset is one line naming the file and what is missing (it was numpy's
+    "cannot reshape array of size 0"), and nothing is written."""
+    empty = tmp_path / "G0.npz"
+    np.savez(empty, **{"grasps/transforms": np.zeros((0, 4, 4))})
+    out = tmp_path / "E0.npz"
+    cli_fails(capsys, ["evaluate", "--scene", "cup", "--grasps", empty, "--grasp-frame",
+                       "acronym", "--out", out, "--backend", "c", "--no-progress"],
+              "G0.npz", "no grasps")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["G0.npz"]
+
+
+def test_a_bug_is_not_reported_as_bad_input(files, capsys, monkeypatch):
+    """Only `InputError` is "bad input" (exit 2, one line): a ValueError from the package's own
+    code (here a reader made to fail) shows its traceback and exits 1."""
+    d, _ = files
+
+    def broken(path):
+        raise ValueError("cannot reshape array of size 0 into shape (0,newaxis)")
+
+    monkeypatch.setattr(io, "load_grasps_csv", broken)
+    rc = cli.main(_evaluate(d, "--grasps", str(d / "H.csv"), "--out", str(d / "R_bug.csv")))
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "Traceback" in err and "in broken" in err and "internal error" in err
+    assert "error: cannot reshape" not in err
+    assert not (d / "R_bug.csv").exists()
+
+
+def test_user_input_errors_keep_their_kind():
+    from mjxgrasp.errors import InputError, MissingInput, user_input
+
+    with pytest.raises(InputError, match="^f.yaml: objects.0.: bad$"):
+        with user_input("f.yaml: "):
+            raise ValueError("objects[0]: bad")
+    with pytest.raises(MissingInput) as e:
+        with user_input():
+            raise FileNotFoundError("mesh.obj: no such file")
+    assert isinstance(e.value, FileNotFoundError) and isinstance(e.value, ValueError)
+    with pytest.raises(KeyError):  # not about input: passes through unchanged
+        with user_input():
+            raise KeyError("x")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 
+from mjxgrasp.errors import InputError
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("cluster (Dask distributed; MuJoCo C on the workers)")
@@ -28,29 +30,29 @@ def wanted(args) -> bool:
 
 
 def check(args, backend: str) -> None:
-    """The cluster flags make sense together and `distributed` is there (ValueError)."""
+    """The cluster flags make sense together and `distributed` is there (InputError)."""
     if args.cluster is not None and args.workers is not None:
-        raise ValueError("give --cluster ADDRESS or --workers N, not both")
+        raise InputError("give --cluster ADDRESS or --workers N, not both")
     flag = "--cluster" if args.cluster is not None else "--workers"
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
     if not args.cluster_timeout > 0:
-        raise ValueError(f"--cluster-timeout must be > 0 s, got {args.cluster_timeout}")
+        raise InputError(f"--cluster-timeout must be > 0 s, got {args.cluster_timeout}")
     if backend not in ("auto", "c"):
-        raise ValueError(f"{flag} runs MuJoCo C on the workers: use --backend c or auto, "
+        raise InputError(f"{flag} runs MuJoCo C on the workers: use --backend c or auto, "
                          f"not {backend}")
     if getattr(args, "distributed", False):
-        raise ValueError(f"{flag} and --distributed are two ways to spread the work: give one")
+        raise InputError(f"{flag} and --distributed are two ways to spread the work: give one")
     try:
         import distributed  # noqa: F401
     except ImportError:
-        raise ValueError(f"{flag} needs Dask's 'distributed' package: "
+        raise InputError(f"{flag} needs Dask's 'distributed' package: "
                          "pip install 'mjxgrasp[cluster]'") from None
 
 
 @contextlib.contextmanager
 def client(args):
-    """The `distributed.Client` of --cluster or --workers (ValueError naming the flag when no
+    """The `distributed.Client` of --cluster or --workers (InputError naming the flag when no
     scheduler or worker answers within --cluster-timeout)."""
     from mjxgrasp import cluster
     from mjxgrasp.commands._common import say
@@ -63,7 +65,7 @@ def client(args):
             c = stack.enter_context(cluster.connect(args.cluster, workers=args.workers,
                                                     timeout=args.cluster_timeout))
         except (ConnectionError, ValueError) as e:
-            raise ValueError(f"{flag}: {e}") from None
+            raise InputError(f"{flag}: {e}") from None
         say(f"Dask cluster at {c.scheduler.address}: {len(c.nthreads())} worker(s)")
         yield c
 

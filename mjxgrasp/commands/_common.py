@@ -1,7 +1,8 @@
 """Argument checks shared by the commands: every check runs before any work is done.
 
-Each raises `ValueError` (or `FileNotFoundError`) with one line naming the argument, the file
-and the problem; `mjxgrasp.cli` prints it and exits with status 2.
+Each raises `mjxgrasp.errors.InputError` (`MissingInput` for a missing file) with one line
+naming the argument, the file and the problem; `mjxgrasp.cli` prints it and exits with status
+2 (and only for that error type: anything else is a bug, shown with its traceback).
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+
+from mjxgrasp.errors import InputError, MissingInput
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
 
@@ -21,9 +24,9 @@ def say(message: str) -> None:
 def input_file(flag: str, path: str) -> str:
     """`path` must be an existing regular file."""
     if not os.path.exists(path):
-        raise FileNotFoundError(f"{flag} {path!r}: no such file")
+        raise MissingInput(f"{flag} {path!r}: no such file")
     if os.path.isdir(path):
-        raise ValueError(f"{flag} {path!r} is a directory, not a file")
+        raise InputError(f"{flag} {path!r} is a directory, not a file")
     return path
 
 
@@ -35,7 +38,7 @@ def _writable_folder(flag: str, path: str, folder: Path) -> None:
     try:
         fd, probe = tempfile.mkstemp(prefix=".mjxgrasp-probe-", dir=folder)
     except OSError as e:
-        raise ValueError(f"{flag} {path!r}: cannot write in folder {str(folder)!r} "
+        raise InputError(f"{flag} {path!r}: cannot write in folder {str(folder)!r} "
                          f"({e.strerror or e})") from None
     os.close(fd)
     os.remove(probe)
@@ -47,15 +50,15 @@ def output_file(flag: str, path: str, suffixes: tuple[str, ...] | None = None) -
     those file types. Call it before any work, for every output flag."""
     p = Path(path)
     if not str(path):
-        raise ValueError(f"{flag}: empty file name")
+        raise InputError(f"{flag}: empty file name")
     if p.is_dir():
-        raise ValueError(f"{flag} {path!r} is a directory, not a file name")
+        raise InputError(f"{flag} {path!r} is a directory, not a file name")
     if suffixes is not None and p.suffix.lower() not in suffixes:
-        raise ValueError(f"{flag} {path!r}: the file type must be one of {', '.join(suffixes)}")
+        raise InputError(f"{flag} {path!r}: the file type must be one of {', '.join(suffixes)}")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         what = "is a file" if parent.exists() else "does not exist"
-        raise ValueError(f"{flag} {path!r}: folder {str(parent)!r} {what}")
+        raise InputError(f"{flag} {path!r}: folder {str(parent)!r} {what}")
     _writable_folder(flag, path, parent)
     return path
 
@@ -65,14 +68,14 @@ def output_dir(flag: str, path: str) -> Path:
     nearest existing ancestor a directory in which a file can be created (tried, as in
     `output_file`). Nothing is created; call it before any work."""
     if not str(path):
-        raise ValueError(f"{flag}: empty folder name")
+        raise InputError(f"{flag}: empty folder name")
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise ValueError(f"{flag} {path!r} is an existing file, not a directory")
+        raise InputError(f"{flag} {path!r} is an existing file, not a directory")
     for folder in (p, *p.parents):
         if folder.exists():
             if not folder.is_dir():
-                raise ValueError(f"{flag} {path!r}: {str(folder)!r} is a file, not a directory")
+                raise InputError(f"{flag} {path!r}: {str(folder)!r} is a file, not a directory")
             _writable_folder(flag, path, folder)
             break
     return p
@@ -92,11 +95,11 @@ def check_source(args) -> None:
     """Exactly one source: --scene, or all of --left, --right, --calib (existing files)."""
     own = [a for a in ("left", "right", "calib") if getattr(args, a)]
     if args.scene and own:
-        raise ValueError("give either --scene or --left/--right/--calib, not both")
+        raise InputError("give either --scene or --left/--right/--calib, not both")
     if not args.scene:
         if len(own) != 3:
             missing = [f"--{a}" for a in ("left", "right", "calib") if not getattr(args, a)]
-            raise ValueError(f"own images need --left, --right and --calib (missing "
+            raise InputError(f"own images need --left, --right and --calib (missing "
                              f"{', '.join(missing)}), or use --scene")
         for a in ("left", "right", "calib"):
             input_file(f"--{a}", getattr(args, a))
@@ -105,7 +108,7 @@ def check_source(args) -> None:
 def at_least(flag: str, value, minimum):
     """`value` (may be None: the default) must be >= `minimum`."""
     if value is not None and value < minimum:
-        raise ValueError(f"{flag} must be >= {minimum}, got {value}")
+        raise InputError(f"{flag} must be >= {minimum}, got {value}")
     return value
 
 
@@ -114,9 +117,9 @@ def image_size(flag: str, text: str, largest: int = 4096) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise ValueError(f"{flag} must be WxH, e.g. 640x480, got {text!r}") from None
+        raise InputError(f"{flag} must be WxH, e.g. 640x480, got {text!r}") from None
     if not (16 <= w <= largest and 16 <= h <= largest):
-        raise ValueError(f"{flag} {text!r}: width and height must be in 16..{largest} px")
+        raise InputError(f"{flag} {text!r}: width and height must be in 16..{largest} px")
     return w, h
 
 

@@ -9,7 +9,7 @@ coordinator's port before JAX's service binds it:
   (retrying until the timeout) and sends its process id;
 - when all have come, process 0 answers each "go", waits until each has hung up (so the port is
   free again for JAX's service), and all call `jax.distributed.initialize`;
-- when the timeout passes first, process 0 raises ValueError naming the missing process ids and
+- when the timeout passes first, process 0 raises InputError naming the missing process ids and
   tells the waiting ones, which raise the same line; a process that cannot reach process 0 says
   so. `mjxgrasp.cli` prints the line and exits with status 2.
 
@@ -26,13 +26,15 @@ import sys
 import threading
 import time
 
+from mjxgrasp.errors import InputError
+
 GO, MISSING = b"go\n", b"missing "
 
 
 def _address(coordinator: str) -> tuple[str, int]:
     host, sep, port = coordinator.rpartition(":")
     if not sep or not port.isdigit():
-        raise ValueError(f"--distributed: JAX_COORDINATOR_ADDRESS must be host:port, got "
+        raise InputError(f"--distributed: JAX_COORDINATOR_ADDRESS must be host:port, got "
                          f"{coordinator!r}")
     return host.strip("[]") or "127.0.0.1", int(port)
 
@@ -45,7 +47,7 @@ def _missing_line(missing: list[int], n: int, timeout: float) -> str:
 
 def rendezvous(coordinator: str, n: int, rank: int, timeout: float) -> None:
     """Meet the other `n - 1` processes at `coordinator` (host:port) within `timeout` seconds
-    (module docstring). Raises ValueError naming the processes that did not join."""
+    (module docstring). Raises InputError naming the processes that did not join."""
     if n == 1:
         return
     host, port = _address(coordinator)
@@ -62,7 +64,7 @@ def _host(port: int, n: int, timeout: float, deadline: float) -> None:
         server = socket.create_server(("", port), family=family, reuse_port=False,
                                       dualstack_ipv6=family == socket.AF_INET6)
     except OSError as e:
-        raise ValueError(f"--distributed: process 0 cannot listen on port {port} of "
+        raise InputError(f"--distributed: process 0 cannot listen on port {port} of "
                          f"JAX_COORDINATOR_ADDRESS ({e.strerror or e})") from None
     joined: dict[int, socket.socket] = {}
     try:
@@ -98,7 +100,7 @@ def _host(port: int, n: int, timeout: float, deadline: float) -> None:
             conn.close()
         server.close()
     if missing:
-        raise ValueError(_missing_line(missing, n, timeout))
+        raise InputError(_missing_line(missing, n, timeout))
 
 
 def _join(host: str, port: int, n: int, rank: int, timeout: float, deadline: float) -> None:
@@ -109,7 +111,7 @@ def _join(host: str, port: int, n: int, rank: int, timeout: float, deadline: flo
             break
         except OSError:
             if time.monotonic() >= deadline:
-                raise ValueError(f"--distributed: process {rank} of {n}: process 0 (the "
+                raise InputError(f"--distributed: process {rank} of {n}: process 0 (the "
                                  f"coordinator, {host}:{port}) did not answer within "
                                  f"{timeout:g} s (--join-timeout)") from None
             time.sleep(0.2)
@@ -125,9 +127,9 @@ def _join(host: str, port: int, n: int, rank: int, timeout: float, deadline: flo
         return
     if reply.startswith(MISSING):
         missing = [int(k) for k in reply[len(MISSING):].decode().split(",")]
-        raise ValueError(_missing_line(missing, n, timeout))
+        raise InputError(_missing_line(missing, n, timeout))
     text = reply.decode(errors="replace").strip() or "no answer"
-    raise ValueError(f"--distributed: process {rank} of {n}: process 0 refused the join ({text})")
+    raise InputError(f"--distributed: process {rank} of {n}: process 0 refused the join ({text})")
 
 
 def watchdog(timeout: float, what: str) -> threading.Event:

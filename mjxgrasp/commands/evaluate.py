@@ -65,6 +65,8 @@ import argparse
 import os
 import sys
 
+from mjxgrasp.errors import InputError
+
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
 RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")  # = execute's
 GRASP_FRAMES = ("mjxgrasp", "acronym")  # = report.grasp_dataset.FRAMES (not imported at start-up)
@@ -144,23 +146,25 @@ def run(args: argparse.Namespace) -> int:
     at_least("--chunk", args.chunk, 1)
     at_least("--nthread", args.nthread, 1)
     if not args.join_timeout > 0:
-        raise ValueError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
+        raise InputError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
     input_file("--grasps", args.grasps)
     kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     world_from, sim = None, None
     if args.object is not None:  # the object's pose first: the file's poses are relative to it
+        from mjxgrasp.errors import user_input
         from mjxgrasp.sim import scenefile
 
-        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
-        world_from = scenefile.object_frame(sim, args.object, args.scene)
-    g, imported = load_grasps(args, kind, world_from)  # ValueError on NaN, bad frames, columns
+        sim = build_model(args.scene, cfg, seed=args.seed)  # InputError on an unknown scene
+        with user_input():  # an --object the scene does not have
+            world_from = scenefile.object_frame(sim, args.object, args.scene)
+    g, imported = load_grasps(args, kind, world_from)  # InputError on NaN, bad frames, columns
     if imported is not None and args.early_exit is None:
         args.early_exit = False  # a dataset's lifted quality is measured for every grasp
     made_for = io.read_scene(args.grasps) if imported is None else imported.made_for
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     if sim is None:
-        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
+        sim = build_model(args.scene, cfg, seed=args.seed)  # InputError on an unknown scene
     if made_for is None:
         warn_other_scene(sim, g, args.grasps, args.scene)
     warn_wide(g, args.grasps)
@@ -199,13 +203,13 @@ def _check_out(args) -> str | None:
         for flag, value in (("--grasp-frame", args.grasp_frame), ("--ega", args.ega),
                             ("--object", args.object)):
             if value is not None:
-                raise ValueError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
+                raise InputError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
                                  f"CSV {args.grasps} has its frames and EGA per row")
         output_file("--out", args.out, (".csv",))
         return None
     output_file("--out", args.out, DATASET_SUFFIXES)
     if dataset_kind(args.out) != kind:
-        raise ValueError(f"--out {args.out!r}: the results of {args.grasps} are written in its "
+        raise InputError(f"--out {args.out!r}: the results of {args.grasps} are written in its "
                          f"own file type, .{kind}")
     return kind
 
@@ -268,12 +272,12 @@ def init_distributed(timeout: float = 60.0):
             try:
                 kw[name] = int(os.environ[key])
             except ValueError:
-                raise ValueError(f"{key} must be an integer, got {os.environ[key]!r}") from None
+                raise InputError(f"{key} must be an integer, got {os.environ[key]!r}") from None
     coordinator = os.environ.get("JAX_COORDINATOR_ADDRESS")
     if coordinator and len(kw) == 2:
         n, rank = kw["num_processes"], kw["process_id"]
         if not 0 <= rank < n:
-            raise ValueError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
+            raise InputError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
         _distributed.rendezvous(coordinator, n, rank, timeout)
         what = "jax.distributed.initialize did not return (all processes had joined)"
     else:
@@ -282,7 +286,7 @@ def init_distributed(timeout: float = 60.0):
     try:
         jax.distributed.initialize(**kw, initialization_timeout=int(timeout) + 30)
     except (RuntimeError, ValueError) as e:
-        raise ValueError(f"--distributed: cannot initialise jax.distributed ({e}); set "
+        raise InputError(f"--distributed: cannot initialise jax.distributed ({e}); set "
                          "JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID") from None
     finally:
         done.set()

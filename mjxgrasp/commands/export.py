@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style .npz grasp dataset"
 
 
@@ -51,11 +53,11 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.sim.model import build_model
 
     if args.require_all and args.results is None:
-        raise ValueError("--require-all needs --results R.csv")
+        raise InputError("--require-all needs --results R.csv")
     g = io.load_grasps_csv(args.grasps)
     made_for = io.read_scene(args.grasps)
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
-    sim = build_model(args.scene, seed=args.seed)  # ValueError on an unknown scene
+    sim = build_model(args.scene, seed=args.seed)  # InputError on an unknown scene
     if made_for is None:
         warn_other_scene(sim, g, args.grasps, args.scene)
     o = None
@@ -66,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
             what = (f"{int(missing.sum())} of {int(np.sum(g.valid))} valid grasps in "
                     f"{args.grasps} have no result in {args.results}")
             if args.require_all:
-                raise ValueError(f"--require-all: {what} (run `mjxgrasp evaluate` on all rows)")
+                raise InputError(f"--require-all: {what} (run `mjxgrasp evaluate` on all rows)")
             say(f"note: {what}; they are exported without one (code -1, score nan)")
     export.export_grasps(args.out, g, sim, o, seed=args.seed)
     n_ex = 0 if o is None else int(np.sum(o.executed))

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = "grasp hypotheses (EGAs) from a primitive set, or the Table II counts of all cue filters"
 
 
@@ -56,12 +58,12 @@ def run(args: argparse.Namespace) -> int:
     chosen = cues.parse_cues(args.cues)
     at_least("--top", args.top, 1)
     if args.top is not None and args.rank == "none":
-        raise ValueError("--top needs --rank learned, heuristic or random")
+        raise InputError("--top needs --rank learned, heuristic or random")
     if args.model:
         input_file("--model", args.model)
     if not args.count_only:
         if not args.out:
-            raise ValueError("--out H.csv is required unless --count-only is given")
+            raise InputError("--out H.csv is required unless --count-only is given")
         output_file("--out", args.out, (".csv",))
     made_for = None
     if args.primitives:

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = "build the grasp-point database (tags or executed-grasp labels), train the SVM, write the model"
 LABELS = ("tags", "outcomes", "both", "either")
 KERNELS = ("linear", "rff")
@@ -74,22 +76,22 @@ def _check(args) -> None:
     at_least("--max-train-rows", args.max_train_rows, 2)
     at_least("--nthread", args.nthread, 1)
     if args.C is not None and not (math.isfinite(args.C) and args.C > 0):
-        raise ValueError(f"--C must be a finite number > 0, got {args.C}")
+        raise InputError(f"--C must be a finite number > 0, got {args.C}")
     if args.kernel == "linear" and (args.components is not None or args.gamma is not None):
-        raise ValueError("--components and --gamma are for --kernel rff")
+        raise InputError("--components and --gamma are for --kernel rff")
     at_least("--components", args.components, 1)
     if args.gamma is not None and not (math.isfinite(args.gamma) and args.gamma > 0):
-        raise ValueError(f"--gamma must be a finite number > 0, got {args.gamma}")
+        raise InputError(f"--gamma must be a finite number > 0, got {args.gamma}")
     if args.labels == "tags" and args.outcomes_file:
-        raise ValueError("--outcomes-file is for --labels outcomes, both or either")
+        raise InputError("--outcomes-file is for --labels outcomes, both or either")
     output_file("--out", args.out, (".npz",))
     if os.path.exists(args.out) and not args.force:
-        raise ValueError(f"--out {args.out!r} exists; pass --force to overwrite it")
+        raise InputError(f"--out {args.out!r} exists; pass --force to overwrite it")
     for flag, path in (("--dataset", args.dataset), ("--outcomes-file", args.outcomes_file)):
         if path is not None:
             output_file(flag, path, (".npz",))
             if os.path.abspath(path) == os.path.abspath(args.out):
-                raise ValueError(f"{flag} and --out name the same file {path!r}")
+                raise InputError(f"{flag} and --out name the same file {path!r}")
 
 
 def recipe(kernel: str, C: float | None, components: int | None, gamma: float | None,

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError, MissingInput
+
 HELP = "3D spatial primitives from a rendered scene or a calibrated stereo pair (.npz, optional Fig. 1 plot)"
 
 
@@ -35,18 +37,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def read_rgb(path: str):
-    """Read an image file as RGB; ValueError for unreadable or grayscale files."""
+    """Read an image file as RGB; InputError for unreadable or grayscale files."""
     import os
 
     import cv2
 
     if not os.path.exists(path):
-        raise FileNotFoundError(f"no image file {path!r}")
+        raise MissingInput(f"no image file {path!r}")
     img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
-        raise ValueError(f"cannot read image {path!r} (empty or not an image)")
+        raise InputError(f"cannot read image {path!r} (empty or not an image)")
     if img.ndim == 2 or img.shape[2] == 1:
-        raise ValueError(f"image {path!r} is grayscale: a colour image is needed for the colour modality")
+        raise InputError(f"image {path!r} is grayscale: a colour image is needed for the colour modality")
     return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
 
 
@@ -59,11 +61,11 @@ def run(args: argparse.Namespace) -> int:
     check_source(args)
     for name in ("width", "height"):
         if getattr(args, name) < MIN_IMAGE_PX:
-            raise ValueError(f"--{name} must be >= {MIN_IMAGE_PX} px, got {getattr(args, name)}")
+            raise InputError(f"--{name} must be >= {MIN_IMAGE_PX} px, got {getattr(args, name)}")
     for name in ("min_depth", "max_depth"):
         v = getattr(args, name)
         if v is not None and not v > 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be > 0 m, got {v}")
+            raise InputError(f"--{name.replace('_', '-')} must be > 0 m, got {v}")
     output_file("--out", args.out, (".npz",))
     if args.plot:
         output_file("--plot", args.plot, IMAGE_SUFFIXES)
@@ -74,10 +76,13 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.vision.stereo import StereoParams
 
     base = extract.SCENE_STEREO if args.scene else StereoParams()
-    stereo = StereoParams(
-        min_depth=base.min_depth if args.min_depth is None else args.min_depth,
-        max_depth=base.max_depth if args.max_depth is None else args.max_depth,
-    )
+    from mjxgrasp.errors import user_input
+
+    with user_input():  # the class's check of --min-depth < --max-depth
+        stereo = StereoParams(
+            min_depth=base.min_depth if args.min_depth is None else args.min_depth,
+            max_depth=base.max_depth if args.max_depth is None else args.max_depth,
+        )
     if args.scene:
         prims, ex = extract.scene_primitives(args.scene, seed=args.seed, width=args.width,
                                              height=args.height, stereo=stereo)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.reflex.loop.METHODS
 HELP = ("the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table "
         "is clear")
@@ -56,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if args.replay:
         input_file("--replay", args.replay)
         if not args.images:
-            raise ValueError("--replay needs --images DIR")
+            raise InputError("--replay needs --images DIR")
         from mjxgrasp.reflex import loop as reflex
 
         ep = reflex.load_episode(args.replay)

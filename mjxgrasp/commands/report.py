@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = "HTML report of an ERG results folder: Tables I/II against the paper, plots, grasps"
 
 
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.force:
         tracked = tracked_files([out, *(fig_dir.glob("*") if fig_dir.is_dir() else ())])
         if tracked:
-            raise ValueError(
+            raise InputError(
                 f"--out {out!r}: {len(tracked)} file(s) there are tracked by git "
                 f"({', '.join(str(p) for p in tracked[:2])}{', ...' if len(tracked) > 2 else ''}): "
                 "pass --force to overwrite them, or --out another page")

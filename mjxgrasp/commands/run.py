@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = "the main job: scene -> stereo primitives -> hypotheses -> grasps executed in physics -> Tables I, II"
 
 
@@ -55,7 +57,7 @@ def parse_cue_list(text: str) -> list[str]:
 
     items = [c.strip() for c in text.split(",")]
     if not text.strip() or any(not c for c in items):
-        raise ValueError(f"--cues {text!r}: give comma-separated cue combinations, e.g. gr,gr+pl "
+        raise InputError(f"--cues {text!r}: give comma-separated cue combinations, e.g. gr,gr+pl "
                          "(use 'none' for no cue)")
     return [parse_cues(c).name for c in items]
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = ("list the scenes, show one scene's objects, masses and collision pairs (--xml saves "
         "it), or check a scene file (--check FILE.yaml)")
 
@@ -50,13 +52,16 @@ def check(args: argparse.Namespace) -> int:
 
     input_file("--check", args.check)
     if not scenes.is_scene_file(args.check):
-        raise ValueError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
+        raise InputError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
     at_least("--max-parts", args.max_parts, 1)
     out = output_file("--preview", args.preview or preview_path(args.check), (".png",))
     if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    sf = scenefile.load(args.check, max_parts=args.max_parts)
-    s = scenefile.layout(args.check, seed=args.seed, max_parts=args.max_parts)
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    from mjxgrasp.errors import user_input
+
+    with user_input():  # what is wrong in the scene file (or its meshes) is the user's to fix
+        sf = scenefile.load(args.check, max_parts=args.max_parts)
+        s = scenefile.layout(args.check, seed=args.seed, max_parts=args.max_parts)
     spec = scenes.build_layout(s)
     model = spec.compile()
     from mjxgrasp.sim import import_mjx
@@ -141,15 +146,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.check:
         if args.name or args.xml:
-            raise ValueError("--check FILE.yaml takes no scene name and no --xml")
+            raise InputError("--check FILE.yaml takes no scene name and no --xml")
         return check(args)
     if args.preview or args.max_parts is not None:
-        raise ValueError("--preview and --max-parts go with --check FILE.yaml")
+        raise InputError("--preview and --max-parts go with --check FILE.yaml")
     if args.name is None:
         for name in scenes.list_scenes():
             print(scenes.describe(name))
         if args.xml:
-            raise ValueError("--xml needs a scene name")
+            raise InputError("--xml needs a scene name")
         return 0
     scenes.check_scene(args.name)
     if args.xml:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import os
 
+from mjxgrasp.errors import InputError
+
 HELP = "render one grasp before and after execution (PNG)"
 
 
@@ -67,11 +69,11 @@ def run(args: argparse.Namespace) -> int:
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     g, recorded = load(args.grasps)
     if not 0 <= args.row < g.m:  # checked here too, to name the file before any physics
-        raise ValueError(f"--row {args.row} out of range: {args.grasps} has {g.m} grasps")
+        raise InputError(f"--row {args.row} out of range: {args.grasps} has {g.m} grasps")
     if recorded is not None and recorded[args.row] is None:
-        raise ValueError(f"--row {args.row}: {args.grasps} has no result for it yet")
+        raise InputError(f"--row {args.row}: {args.grasps} has no result for it yet")
     if not g.valid[args.row]:
-        raise ValueError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
+        raise InputError(f"row {args.row} has valid == 0: its frame is undefined, nothing to show")
     made_for = io.read_scene(args.grasps)
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     sim = build_model(args.scene, cfg, seed=args.seed)
@@ -135,7 +137,7 @@ def load(path: str):
         order = [by_row[k] for k in sorted(by_row)]
         g = grasps_of_rows(order)
     except (KeyError, TypeError, ValueError) as e:
-        raise ValueError(f"--grasps {path!r}: not a grasp CSV or a result file ({e})") from None
+        raise InputError(f"--grasps {path!r}: not a grasp CSV or a result file ({e})") from None
     if g.m and sorted(by_row) != list(range(g.m)):  # rows 0 .. n-1 as in the grasp file
         n = max(by_row) + 1
         pad = [order[0]] * n

@@ -50,6 +50,7 @@ from mjxgrasp.config import GeometryConfig, default_config
 from mjxgrasp.erg import egas as ega_mod
 from mjxgrasp.erg import grouping
 from mjxgrasp.erg.relations import relations, to_numpy
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import Grasps, Groups, Primitives3D, Relations
 
 CUES = ("none", "pl", "col", "pl+col", "gr", "gr+pl", "gr+col", "gr+pl+col")  # Table II's order
@@ -74,10 +75,10 @@ def parse_cues(text: str) -> Cues:
     """'gr+pl+col' -> Cues(gr=True, pl=True, col=True). Unknown -> ValueError listing CUES."""
     raw = str(text).strip().lower()
     if not raw:
-        raise ValueError(f"empty cues; valid: {', '.join(CUES)}")
+        raise InputError(f"empty cues; valid: {', '.join(CUES)}")
     parts = [p.strip() for p in raw.split("+")] if raw != "none" else []
     if any(p not in _PARTS for p in parts) or len(set(parts)) != len(parts):
-        raise ValueError(f"unknown cues {text!r}; valid: {', '.join(CUES)}")
+        raise InputError(f"unknown cues {text!r}; valid: {', '.join(CUES)}")
     return Cues(gr="gr" in parts, pl="pl" in parts, col="col" in parts)
 
 

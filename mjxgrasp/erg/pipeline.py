@@ -44,6 +44,7 @@ import numpy as np
 
 from mjxgrasp.config import GeometryConfig, default_config
 from mjxgrasp.erg.cues import CUES, TABLE1_CUES
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import (CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_G, Grasps, Outcomes,
                             Primitives3D)
 
@@ -361,7 +362,7 @@ def load_full(path) -> dict:
         npzfile.check(path, header, FULL_FORMAT, FULL_VERSION, what)
     missing = [k for k in ("scene", "seed", "backend") if k not in header]
     if missing:
-        raise ValueError(f"{path}: no {', '.join(missing)}; not {what}")
+        raise InputError(f"{path}: no {', '.join(missing)}; not {what}")
     prims = make_primitives(**{k[5:]: d.pop(k) for k in list(d) if k.startswith("prim_")})
     d["primitives"] = prims
     d["scene"], d["backend"], d["seed"] = (str(header["scene"]), str(header["backend"]),

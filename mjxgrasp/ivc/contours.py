@@ -46,6 +46,7 @@ import dataclasses
 
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import _pytree
 
 
@@ -377,7 +378,7 @@ def contours_from_edges(edges: np.ndarray, gx: np.ndarray, gy: np.ndarray,
             curv = -curv[::-1]
         kept.append((pts, tang, curv, g, closed, total, energy))
     if not kept:
-        raise ValueError(f"no contours: none of {len(chains)} edge chains passed the length "
+        raise InputError(f"no contours: none of {len(chains)} edge chains passed the length "
                          f"(>= {p.min_length_px} px) and curvature energy (<= {p.max_energy:.4g} /px^2) filters")
     kept.sort(key=lambda k: (-k[5], k[0][0, 1], k[0][0, 0]))
     pieces = []

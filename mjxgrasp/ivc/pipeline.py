@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc import contours as contours_mod
 from mjxgrasp.ivc import grasps as grasps_mod
 from mjxgrasp.ivc import planes as planes_mod
@@ -156,15 +157,15 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
     def contours(image, mask, side):
         try:
             return contours_mod.extract_contours(image, mask, p.contours)
-        except ValueError as e:
-            raise ValueError(f"{side} image, inside the object's {side} mask: {e}") from None
+        except InputError as e:  # the image has no contour there
+            raise InputError(f"{side} image, inside the object's {side} mask: {e}") from None
 
     lc = timed("contours", contours, left, seg.mask, "left")
     rc = timed("contours", contours, right, seg.right_mask, "right")
     wf = timed("wireframe", wireframe_mod.match_contours, lc, rc, rig, p.wireframe,
                disparity_range=seg.disparity_range)
     if wf.n < p.min_points:
-        raise ValueError(f"the stereo wireframe has {wf.n} points, fewer than the {p.min_points} "
+        raise InputError(f"the stereo wireframe has {wf.n} points, fewer than the {p.min_points} "
                          "a plane search needs (no contour matches?)")
 
     def grasp_points():

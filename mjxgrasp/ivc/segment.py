@@ -55,6 +55,7 @@ import dataclasses
 
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import _pytree
 from mjxgrasp.vision.rig import StereoRig
 
@@ -219,7 +220,7 @@ def _check_image(img, name: str, size: tuple[int, int]) -> np.ndarray:
         else:
             raise ValueError(f"{name} must be uint8 or float in [0, 1], got {a.dtype}")
     if (a.shape[1], a.shape[0]) != tuple(size):
-        raise ValueError(f"{name} is {a.shape[1]}x{a.shape[0]} but the calibration is for {size[0]}x{size[1]}")
+        raise InputError(f"{name} is {a.shape[1]}x{a.shape[0]} but the calibration is for {size[0]}x{size[1]}")
     return a
 
 
@@ -330,10 +331,10 @@ def check_fixation(fixation, size: tuple[int, int], name: str = "fixation") -> n
     left image")."""
     fix = np.asarray(fixation, dtype=np.float64).reshape(-1)
     if fix.shape != (2,) or not np.all(np.isfinite(fix)):
-        raise ValueError(f"{name} must be a finite pixel X Y, got {fixation!r}")
+        raise InputError(f"{name} must be a finite pixel X Y, got {fixation!r}")
     w, h = size
     if not (0 <= fix[0] <= w - 1 and 0 <= fix[1] <= h - 1):
-        raise ValueError(f"{name} {float(fix[0]):g} {float(fix[1]):g}: outside the {w}x{h} "
+        raise InputError(f"{name} {float(fix[0]):g} {float(fix[1]):g}: outside the {w}x{h} "
                          "left image")
     return fix
 
@@ -377,12 +378,12 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     w, h = rig.image_size
     fix = None if fixation is None else check_fixation(fixation, (w, h))
     if min(w, h) <= 2 * p.border_px + 2:
-        raise ValueError(f"image {w}x{h} is too small for border_px={p.border_px}")
+        raise InputError(f"image {w}x{h} is too small for border_px={p.border_px}")
 
     rect = rig.rectification
     fb = -rect["P2"][0, 3]
     if fb <= 0:
-        raise ValueError("the right camera must be to the right of the left one (T[0] < 0 in OpenCV's convention)")
+        raise InputError("the right camera must be to the right of the left one (T[0] < 0 in OpenCV's convention)")
     identity = _is_identity_rectification(rig)
 
     # cue 1: colour (left image, own grid)
@@ -439,7 +440,7 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
     n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), connectivity=8)
     big = [k for k in range(1, n_lab) if stats[k, cv2.CC_STAT_AREA] >= p.min_area_px]
     if not big:
-        raise ValueError("segmentation found no object above the table plane "
+        raise InputError("segmentation found no object above the table plane "
                          f"(no foreground component of >= {p.min_area_px} px)")
     regions = np.zeros((h, w), np.int32)
     for r, k in enumerate(big, 1):
@@ -459,7 +460,7 @@ def segment(left, right, rig: StereoRig, fixation=None, params: SegmentParams | 
         sal[stands] = att.region_saliency(lab_img, regions, ids[stands], table_lab, w * h)[:, 0]
     if fix is None:
         if not stands.any():
-            raise ValueError("segmentation found no object above the table plane (no foreground "
+            raise InputError("segmentation found no object above the table plane (no foreground "
                              f"region of >= {p.min_area_px} px stands {ap.min_height * 1e3:g} mm "
                              "above it)")
         k_fix = int(ids[np.flatnonzero(stands)[np.argmax(sal[stands])]])

@@ -49,6 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.types import Array, _pytree, static
 
@@ -438,11 +439,11 @@ def load_model(path) -> tuple[SVMModel, dict]:
     npzfile.check(path, header, FORMAT, VERSION, "an SVM model file")
     missing = [k for k in _ARRAYS if k not in files]
     if missing:
-        raise ValueError(f"{path}: missing arrays {', '.join(missing)}")
+        raise InputError(f"{path}: missing arrays {', '.join(missing)}")
     try:
         config = SVMConfig(**header["config"])  # a class-weight list becomes a tuple there
     except (TypeError, ValueError, KeyError) as e:
-        raise ValueError(f"{path}: bad SVM config in header ({e})") from None
+        raise InputError(f"{path}: bad SVM config in header ({e})") from None
     a = {k: files[k] for k in _ARRAYS}
     f = a["mean"].shape[0] if a["mean"].ndim == 1 else -1
     d = f if config.kernel == "linear" else config.n_components
@@ -451,9 +452,9 @@ def load_model(path) -> tuple[SVMModel, dict]:
             "platt_a": (), "platt_b": ()}
     bad = [f"{k} {a[k].shape} != {want[k]}" for k in _ARRAYS if a[k].shape != want[k]]
     if f < 1 or bad:
-        raise ValueError(f"{path}: array shapes do not fit a {config.kernel} SVM: {'; '.join(bad)}")
+        raise InputError(f"{path}: array shapes do not fit a {config.kernel} SVM: {'; '.join(bad)}")
     if not all(np.all(np.isfinite(v)) for v in a.values()):
-        raise ValueError(f"{path}: non-finite model values")
+        raise InputError(f"{path}: non-finite model values")
     model = SVMModel(**{k: jnp.asarray(v) for k, v in a.items()}, config=config)
     return model, dict(header.get("meta", {}))
 
@@ -491,12 +492,12 @@ def load_grasp_model(path) -> GraspPointModel:
     """Read a file of `save_grasp_model`; ValueError naming the file if it does not fit."""
     svm, meta = load_model(path)
     if "shape_context" not in meta:
-        raise ValueError(f"{path}: no shape_context settings in the header")
+        raise InputError(f"{path}: no shape_context settings in the header")
     try:
         features = scm.ShapeContextConfig.from_dict(meta.pop("shape_context"))
         return GraspPointModel(svm, features, meta)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{path}: incompatible grasp-point model ({e})") from None
+        raise InputError(f"{path}: incompatible grasp-point model ({e})") from None
 
 
 @functools.lru_cache(maxsize=1)

@@ -60,6 +60,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc.contours import Contours
 from mjxgrasp.ivc.dtw import cyclic_index, dtw
 from mjxgrasp.types import _pytree
@@ -398,9 +399,9 @@ def match_contours(left: Contours, right: Contours, rig: StereoRig,
     rect = rig.rectification
     fb = -rect["P2"][0, 3]
     if fb <= 0:
-        raise ValueError("the right camera must be to the right of the left one (T[0] < 0 in OpenCV's convention)")
+        raise InputError("the right camera must be to the right of the left one (T[0] < 0 in OpenCV's convention)")
     if left.n == 0 or right.n == 0:
-        raise ValueError("no contour matches: one image has no contours")
+        raise InputError("no contour matches: one image has no contours")
     disp_range = np.array([fb / p.max_depth, fb / p.min_depth], np.float32)
     if disparity_range is not None:
         lo, hi = (float(x) for x in np.asarray(disparity_range, np.float64).reshape(2))
@@ -408,7 +409,7 @@ def match_contours(left: Contours, right: Contours, rig: StereoRig,
             raise ValueError(f"disparity_range must be (lo, hi) with lo <= hi, got {(lo, hi)}")
         disp_range = np.array([max(lo, disp_range[0]), min(hi, disp_range[1])], np.float32)
         if disp_range[0] > disp_range[1]:
-            raise ValueError("no contour matches: disparity_range lies outside the depth range")
+            raise InputError("no contour matches: disparity_range lies outside the depth range")
     fl = contour_features(left, rig, "left")
     fr = contour_features(right, rig, "right")
     C1 = left.n
@@ -416,7 +417,7 @@ def match_contours(left: Contours, right: Contours, rig: StereoRig,
     contour_cost = np.full(C1, np.inf)
     cand = _candidates(fl, fr, disp_range, p)
     if len(cand) == 0:
-        raise ValueError("no contour matches: no left-right pair has enough samples on common rows "
+        raise InputError("no contour matches: no left-right pair has enough samples on common rows "
                          "within the depth range")
     closed_r = np.asarray(right.closed, bool)
     m = _run_pairs(fl, fr, cand, closed_r, disp_range, p, True)
@@ -448,7 +449,7 @@ def match_contours(left: Contours, right: Contours, rig: StereoRig,
         claimed[b][partner[k, keep]] = True
         chosen.append((a, b, keep, float(score[k])))
     if not chosen:
-        raise ValueError(f"no contour matches: none of {P} candidate pairs passed the "
+        raise InputError(f"no contour matches: none of {P} candidate pairs passed the "
                          f"correspondence test (>= {p.min_matched_points} samples below cost {p.point_cost})")
     # point-to-point alignment by the epipolar dissimilarity
     pairs2 = np.array([(a, b) for a, b, _, _ in chosen], np.int32)
@@ -480,7 +481,7 @@ def match_contours(left: Contours, right: Contours, rig: StereoRig,
             out["b"].append(b)
             out["cost"].append(ci)
     if not out["c"]:
-        raise ValueError("no contour matches: the matched contours gave no point off the epipolar direction "
+        raise InputError("no contour matches: the matched contours gave no point off the epipolar direction "
                          "within the depth range")
     xl = np.array(out["xl"])
     xr = np.array(out["xr"])

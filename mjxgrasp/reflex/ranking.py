@@ -101,6 +101,7 @@ import optax
 from mjxgrasp.config import GeometryConfig, default_config
 from mjxgrasp.erg import cues as cue_mod
 from mjxgrasp.erg.egas import HYPOTHESES_PER_PAIR
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import EGA1, EGA2, EGA3, EGA4, EGA5, Grasps, Primitives3D
 
 FEATURES = ("cop", "col", "coc", "cop_g", "coc_g", "plane_ok", "group_i", "group_j",
@@ -822,18 +823,18 @@ def load(path) -> tuple[RankModel, dict]:
     files, header = npzfile.read(path, "a ranking model")
     npzfile.check(path, header, FORMAT, VERSION, "a ranking model")
     if header.get("features") != list(FEATURES):
-        raise ValueError(f"{path}: trained on other features than this code computes")
+        raise InputError(f"{path}: trained on other features than this code computes")
     missing = [k for k in _ARRAYS if k not in files]
     if missing:
-        raise ValueError(f"{path}: missing arrays {', '.join(missing)}")
+        raise InputError(f"{path}: missing arrays {', '.join(missing)}")
     f, h = len(FEATURES), files["b1"].shape[0] if files["b1"].ndim == 1 else -1
     want = {"mean": (f,), "scale": (f,), "w1": (f, h), "b1": (h,), "w2": (h, h), "b2": (h,),
             "w3": (h, 2), "b3": (2,)}
     bad = [f"{k} {files[k].shape} != {want[k]}" for k in _ARRAYS if files[k].shape != want[k]]
     if h < 1 or bad:
-        raise ValueError(f"{path}: array shapes do not fit: {'; '.join(bad)}")
+        raise InputError(f"{path}: array shapes do not fit: {'; '.join(bad)}")
     if not all(np.all(np.isfinite(files[k])) for k in _ARRAYS):
-        raise ValueError(f"{path}: non-finite model values")
+        raise InputError(f"{path}: non-finite model values")
     return RankModel(**{k: jnp.asarray(files[k]) for k in _ARRAYS}), dict(header.get("meta", {}))
 
 

@@ -137,6 +137,7 @@ import os
 import numpy as np
 
 from mjxgrasp import npzfile
+from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
@@ -242,21 +243,21 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
     rows missing from the file (e.g. `--limit`) have no result (code -1, executed False).
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: missing columns, a row index out of range or repeated, an unknown code or
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: missing columns, a row index out of range or repeated, an unknown code or
         object, or a row whose input columns differ from `grasps` (results of other grasps).
     """
     from mjxgrasp.io import GRASP_COLUMNS
 
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no results CSV {name!r}")
+        raise MissingInput(f"no results CSV {name!r}")
     need = ("row", *GRASP_COLUMNS, "code", "held", "lifted", "opening", "rise", "object")
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         missing = [c for c in need if c not in (reader.fieldnames or [])]
         if missing:
-            raise ValueError(f"{name}: missing columns {missing} (not an `mjxgrasp evaluate` "
+            raise InputError(f"{name}: missing columns {missing} (not an `mjxgrasp evaluate` "
                              "result file?)")
         rows = list(reader)
     out = no_outcomes(grasps.m)
@@ -274,20 +275,20 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
             held, lifted = bool(int(r["held"])), bool(int(r["lifted"]))
             opening, rise = float(r["opening"]), float(r["rise"])
         except (TypeError, ValueError):
-            raise ValueError(f"{name}: line {n + 2} has a non-numeric value") from None
+            raise InputError(f"{name}: line {n + 2} has a non-numeric value") from None
         if not 0 <= i < grasps.m:
-            raise ValueError(f"{name}: row {i} out of range: the grasps have {grasps.m} rows")
+            raise InputError(f"{name}: row {i} out of range: the grasps have {grasps.m} rows")
         if i in seen:
-            raise ValueError(f"{name}: row {i} appears twice")
+            raise InputError(f"{name}: row {i} appears twice")
         seen.add(i)
         if np.abs(cells - ref[i]).max() > tol * (1 + np.abs(ref[i]).max()):
-            raise ValueError(f"{name}: row {i} was computed for other grasps than the "
+            raise InputError(f"{name}: row {i} was computed for other grasps than the "
                              "grasp file (its input columns differ)")
         code = r["code"]
         if code not in names:
-            raise ValueError(f"{name}: row {i} has unknown code {code!r}")
+            raise InputError(f"{name}: row {i} has unknown code {code!r}")
         if r["object"] and r["object"] not in objects:
-            raise ValueError(f"{name}: row {i} names object {r['object']!r}, not in the "
+            raise InputError(f"{name}: row {i} names object {r['object']!r}, not in the "
                              f"scene's {list(object_names)}")
         out.code[i] = names[code]
         run = out.code[i] != R_NOT_RUN
@@ -380,36 +381,36 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
     """Read and check a file written by `export_grasps`.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: not an `.npz`, another format, keys missing, inconsistent shapes, or poses
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: not an `.npz`, another format, keys missing, inconsistent shapes, or poses
         that are not proper rigid transforms.
     """
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no grasp dataset {name!r}")
+        raise MissingInput(f"no grasp dataset {name!r}")
     try:
         d = npzfile.load(path)
     except ValueError as e:
-        raise ValueError(f"{name}: not a readable .npz ({e})") from None
+        raise InputError(f"{name}: not a readable .npz ({e})") from None
     if str(d.get("format", "")) != FORMAT:
-        raise ValueError(f"{name}: not an mjxgrasp grasp dataset (format "
+        raise InputError(f"{name}: not an mjxgrasp grasp dataset (format "
                          f"{str(d.get('format', 'missing'))!r}, expected {FORMAT!r})")
     missing = [k for k in KEYS if k not in d]
     if missing:
-        raise ValueError(f"{name}: missing keys {missing}")
+        raise InputError(f"{name}: missing keys {missing}")
     t = d["grasps/transforms"].astype(np.float64)
     m = t.shape[0] if t.ndim == 3 else -1
     if t.shape != (m, 4, 4):
-        raise ValueError(f"{name}: grasps/transforms must have shape (M, 4, 4), got {t.shape}")
+        raise InputError(f"{name}: grasps/transforms must have shape (M, 4, 4), got {t.shape}")
     for k in KEYS:
         if k.startswith("grasps/") and k != _Q + "reinforcement_names" and \
                 d[k].shape[0] != m:
-            raise ValueError(f"{name}: {k} has {d[k].shape[0]} rows, grasps/transforms {m}")
+            raise InputError(f"{name}: {k} has {d[k].shape[0]} rows, grasps/transforms {m}")
     if not np.isfinite(t).all():
-        raise ValueError(f"{name}: grasps/transforms contain NaN or inf")
+        raise InputError(f"{name}: grasps/transforms contain NaN or inf")
     _check_rotations(name, t)
     if not np.array_equal(d["grasps/object_in_gripper"], d[_Q + "object_in_gripper"]):
-        raise ValueError(f"{name}: grasps/object_in_gripper and {_Q}object_in_gripper differ")
+        raise InputError(f"{name}: grasps/object_in_gripper and {_Q}object_in_gripper differ")
     depth = float(d["gripper/depth"])
     names = tuple(str(s) for s in d["object/names"])
     return GraspDataset(
@@ -479,7 +480,7 @@ def _h5py(name: str):
     try:
         import h5py
     except ImportError:
-        raise ValueError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
+        raise InputError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
                          "mjxgrasp[hdf5]); or give the grasps as .npz") from None
     return h5py
 
@@ -499,20 +500,20 @@ def read_arrays(path: str | os.PathLike) -> dict:
     str arrays.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
     """
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no grasp dataset {name!r}")
+        raise MissingInput(f"no grasp dataset {name!r}")
     kind = dataset_kind(path)
     if kind == "npz":
         try:
             return npzfile.load(path)
         except ValueError as e:
-            raise ValueError(f"{name}: not a readable .npz ({e})") from None
+            raise InputError(f"{name}: not a readable .npz ({e})") from None
     if kind != "h5":
-        raise ValueError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
+        raise InputError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
     h5py = _h5py(name)
     out = {}
     try:
@@ -520,7 +521,7 @@ def read_arrays(path: str | os.PathLike) -> dict:
             f.visititems(lambda k, obj: out.__setitem__(k, _from_h5(obj[()]))
                          if isinstance(obj, h5py.Dataset) else None)
     except OSError as e:
-        raise ValueError(f"{name}: not a readable HDF5 file ({e})") from None
+        raise InputError(f"{name}: not a readable HDF5 file ({e})") from None
     return out
 
 
@@ -535,15 +536,15 @@ def _frame_of(name: str, d: dict, frame: str) -> str:
     own = ("mjxgrasp" if str(d.get("format", "")) == FORMAT else
            "acronym" if str(d.get("gripper/type", "")).lower() == "panda" else None)
     if frame not in ("auto", *FRAMES):
-        raise ValueError(f"--grasp-frame {frame!r}: one of auto, {', '.join(FRAMES)}")
+        raise InputError(f"--grasp-frame {frame!r}: one of auto, {', '.join(FRAMES)}")
     if frame == "auto":
         if own is None:
-            raise ValueError(f"--grasp-frame: {name} does not say its gripper frame (no "
+            raise InputError(f"--grasp-frame: {name} does not say its gripper frame (no "
                              f"'format' {FORMAT!r} nor gripper/type 'panda'); give "
                              f"--grasp-frame {' or '.join(FRAMES)}")
         return own
     if own is not None and own != frame:
-        raise ValueError(f"--grasp-frame {frame}: {name} is in the {own} frame (its "
+        raise InputError(f"--grasp-frame {frame}: {name} is in the {own} frame (its "
                          f"{'format' if own == 'mjxgrasp' else 'gripper/type'} key)")
     return frame
 
@@ -551,7 +552,7 @@ def _frame_of(name: str, d: dict, frame: str) -> str:
 def _column(name: str, d: dict, key: str, m: int) -> np.ndarray:
     v = np.asarray(d[key])
     if v.shape not in ((m,), ()) or not (np.issubdtype(v.dtype, np.number) or v.dtype == bool):
-        raise ValueError(f"{name}: {key} must be numeric of shape ({m},), got {v.dtype} "
+        raise InputError(f"{name}: {key} must be numeric of shape ({m},), got {v.dtype} "
                          f"{v.shape}")
     return np.broadcast_to(v, (m,))
 
@@ -568,10 +569,10 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
         `sim.scenefile.object_frame`: ACRONYM's per-object grasps), or None: world poses.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: unreadable, grasps/transforms missing or of another shape, rows with NaN or
-        inf or not rigid (named), widths negative or not finite (named), a frame the file
-        does not have.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: unreadable, grasps/transforms missing, empty or of another shape, rows
+        with NaN or inf or not rigid (named), widths negative or not finite (named), a frame
+        the file does not have.
     """
     from mjxgrasp.io import GraspScene
     from mjxgrasp.sim import gripper as G
@@ -581,23 +582,25 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
     d = read_arrays(path)
     key = "grasps/transforms"
     if key not in d:
-        raise ValueError(f"{name}: no {key} key (an ACRONYM/GraspGen grasp file has (M, 4, 4) "
+        raise InputError(f"{name}: no {key} key (an ACRONYM/GraspGen grasp file has (M, 4, 4) "
                          "gripper poses there)")
     t = np.asarray(d[key])
     if t.ndim != 3 or t.shape[1:] != (4, 4) or not np.issubdtype(t.dtype, np.number):
-        raise ValueError(f"{name}: {key} must be numeric (M, 4, 4), got {t.dtype} {t.shape}")
+        raise InputError(f"{name}: {key} must be numeric (M, 4, 4), got {t.dtype} {t.shape}")
     t = t.astype(np.float64)
     m = t.shape[0]
+    if m == 0:
+        raise InputError(f"{name}: {key} holds no grasps (shape {t.shape}): nothing to evaluate")
     bad = ~np.isfinite(t).reshape(m, -1).all(axis=1)
     if bad.any():
-        raise ValueError(f"{name}: {key} has NaN or inf at rows {_rows(bad)}")
+        raise InputError(f"{name}: {key} has NaN or inf at rows {_rows(bad)}")
     r = t[:, :3, :3]
     err = np.abs(np.swapaxes(r, 1, 2) @ r - np.eye(3)).max(axis=(1, 2)) if m else np.zeros(0)
     det = np.linalg.det(r) if m else np.zeros(0)
     bad = (err > _ROT_TOL) | (np.abs(det - 1) > _ROT_TOL) | \
         (np.abs(t[:, 3] - [0, 0, 0, 1]).max(axis=1) > _ROT_TOL)
     if bad.any():
-        raise ValueError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
+        raise InputError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
                          "(rotation orthonormal with det +1, last row 0 0 0 1)")
     if world_from is not None:
         t = np.asarray(world_from, np.float64) @ t
@@ -616,25 +619,25 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
         width, width_from = np.full(m, G.MAX_OPENING), "open"
     bad = ~np.isfinite(width) | (width < 0)
     if bad.any():
-        raise ValueError(f"{name}: {width_from} is negative or not finite at rows {_rows(bad)}")
+        raise InputError(f"{name}: {width_from} is negative or not finite at rows {_rows(bad)}")
 
     if ega is not None:
         if ega not in (EGA1, EGA3, EGA5):
-            raise ValueError(f"--ega {ega}: an external grasp closing from its width is EGA "
+            raise InputError(f"--ega {ega}: an external grasp closing from its width is EGA "
                              f"{EGA1}, {EGA3} or {EGA5}")
         egas, ega_from = np.full(m, ega, np.int64), "--ega"
     elif "grasps/ega" in d:
         egas, ega_from = _column(name, d, "grasps/ega", m), "grasps/ega"
         bad = (egas != np.round(egas)) | (egas < 1) | (egas > 5)
         if bad.any():
-            raise ValueError(f"{name}: grasps/ega outside 1..5 at rows {_rows(bad)}")
+            raise InputError(f"{name}: grasps/ega outside 1..5 at rows {_rows(bad)}")
         egas = egas.astype(np.int64)
     else:
         egas, ega_from = np.full(m, EGA5, np.int64), "default"
 
     pair = np.asarray(d.get("grasps/pair", np.stack([np.arange(m)] * 2, 1)))
     if pair.shape != (m, 2) or pair.dtype.kind not in "iu":
-        raise ValueError(f"{name}: grasps/pair must be integer ({m}, 2), got {pair.dtype} "
+        raise InputError(f"{name}: grasps/pair must be integer ({m}, 2), got {pair.dtype} "
                          f"{pair.shape}")
     valid = (np.asarray(_column(name, d, "grasps/valid", m)) != 0) if "grasps/valid" in d \
         else np.ones(m, bool)

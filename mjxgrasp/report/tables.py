@@ -36,6 +36,7 @@ import numpy as np
 
 from mjxgrasp.erg.cues import CUES
 from mjxgrasp.erg.pipeline import wilson
+from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_NOT_RUN
 
 REQUIRED_FILES = ("table1.csv", "table2.csv", "outcomes.csv")
@@ -79,13 +80,13 @@ def read_table(path: Path, required: Sequence[str]) -> list[dict]:
     """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+        raise MissingInput(f"{path}: no such file")
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         header = reader.fieldnames or []
         missing = [c for c in required if c not in header]
         if missing:
-            raise ValueError(f"{path} lacks columns {missing} (written by an older "
+            raise InputError(f"{path} lacks columns {missing} (written by an older "
                              "experiments/erg_tables.py? rerun it)")
         return [{k: _value(k, v if v is not None else "") for k, v in r.items()}
                 for r in reader]
@@ -95,10 +96,10 @@ def check_dir(d: str | os.PathLike) -> Path:
     """`d` must be a folder holding the three tables; raises naming every missing file."""
     d = Path(d)
     if not d.is_dir():
-        raise FileNotFoundError(f"results folder {str(d)!r}: no such directory")
+        raise MissingInput(f"results folder {str(d)!r}: no such directory")
     missing = [name for name in REQUIRED_FILES if not (d / name).is_file()]
     if missing:
-        raise FileNotFoundError(f"{d}: missing {', '.join(missing)} (run "
+        raise MissingInput(f"{d}: missing {', '.join(missing)} (run "
                                 "experiments/erg_tables.py --out-dir DIR first)")
     return d
 
@@ -138,7 +139,7 @@ def load_results(d: str | os.PathLike, backend: str | None = None) -> Results:
     if backend is not None:
         t1 = [r for r in t1 if r["backend"] == backend]
     if not t1:
-        raise ValueError(f"{d / 'table1.csv'} has no rows"
+        raise InputError(f"{d / 'table1.csv'} has no rows"
                          + (f" of backend {backend!r}" if backend else ""))
     runs: dict = {}
     for r in t1:
@@ -147,7 +148,7 @@ def load_results(d: str | os.PathLike, backend: str | None = None) -> Results:
     if twice:
         (scene, seed, cues), b = next(iter(twice.items()))
         hint = "pass --backend" if len(set(b)) > 1 else "a run appended twice?"
-        raise ValueError(f"{d / 'table1.csv'} has ({scene}, seed {seed}, {cues}) {len(b)} "
+        raise InputError(f"{d / 'table1.csv'} has ({scene}, seed {seed}, {cues}) {len(b)} "
                          f"times (backends {', '.join(b)}; {len(twice)} such cells): {hint}")
     first: dict = {}  # table2.csv gets a row per run of either backend: the same counts
     for r in t2:

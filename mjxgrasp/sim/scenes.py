@@ -79,6 +79,7 @@ import zlib
 import mujoco
 import numpy as np
 
+from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.sim import objects
 from mjxgrasp.sim.objects import CT_TABLE, GROUP_TABLE, GROUP_VISUAL
 
@@ -244,9 +245,9 @@ def check_scene(name) -> None:
     if is_scene_file(name):
         p = pathlib.Path(name)
         if not p.exists():
-            raise FileNotFoundError(f"scene file {os.fspath(name)!r}: no such file")
+            raise MissingInput(f"scene file {os.fspath(name)!r}: no such file")
         if p.is_dir():
-            raise ValueError(f"scene file {os.fspath(name)!r} is a directory")
+            raise InputError(f"scene file {os.fspath(name)!r} is a directory")
         return
     _check_name(name)
 
@@ -264,13 +265,13 @@ def find_scene(name, folders=()):
             if p.is_file():
                 return str(p)
     where = ", ".join(map(str, (*folders, *env))) or "no folder"
-    raise ValueError(f"unknown scene {name!r}: not built in, and no {name}.yaml in {where} "
+    raise InputError(f"unknown scene {name!r}: not built in, and no {name}.yaml in {where} "
                      "(a scene file's folder can be put on MJXGRASP_SCENES)")
 
 
 def _check_name(name: str) -> None:
     if name not in _SCENE_NAMES:
-        raise ValueError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)} "
+        raise InputError(f"unknown scene {name!r}; known scenes: {', '.join(_SCENE_NAMES)} "
                          "(or a scene file FILE.yaml)")
 
 
@@ -365,11 +366,13 @@ def layout(name, *, seed: int = 0) -> Scene:
     is the scene as designed and seed > 0 the same objects re-placed by hand (`jitter`); for a
     scene file, where its dropped objects fall (and the jitter of its placed ones)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"scene seed must be an int >= 0, got {seed!r}")
+        raise InputError(f"scene seed must be an int >= 0, got {seed!r}")
     if is_scene_file(name):
+        from mjxgrasp.errors import user_input
         from mjxgrasp.sim import scenefile
 
-        return scenefile.layout(name, seed=int(seed))
+        with user_input():  # what is wrong in a scene file is the user's to fix
+            return scenefile.layout(name, seed=int(seed))
     _check_name(name)
     return clutter_layout(seed) if name == "clutter" else jitter(_FIXED[name], int(seed))
 

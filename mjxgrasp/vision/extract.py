@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.types import Primitives2D, Primitives3D
 from mjxgrasp.vision.primitives import PrimitiveParams, as_rgb_float, extract_primitives
 from mjxgrasp.vision.rig import StereoRig
@@ -47,9 +48,9 @@ def _check_pair(left, right, rig: StereoRig):
     a = as_rgb_float(left, "left image")
     b = as_rgb_float(right, "right image")
     if a.shape != b.shape:
-        raise ValueError(f"left and right images differ in size: {a.shape[1]}x{a.shape[0]} vs {b.shape[1]}x{b.shape[0]}")
+        raise InputError(f"left and right images differ in size: {a.shape[1]}x{a.shape[0]} vs {b.shape[1]}x{b.shape[0]}")
     if (a.shape[1], a.shape[0]) != tuple(rig.image_size):
-        raise ValueError(
+        raise InputError(
             f"images are {a.shape[1]}x{a.shape[0]} but the calibration is for "
             f"{rig.image_size[0]}x{rig.image_size[1]}"
         )

@@ -29,6 +29,8 @@ import os
 
 import numpy as np
 
+from mjxgrasp.errors import InputError, MissingInput, user_input
+
 _FLIP = np.diag([1.0, -1.0, -1.0])  # MuJoCo camera frame (-z forward, y up) <-> OpenCV frame
 
 
@@ -259,16 +261,16 @@ class StereoRig:
         import cv2
 
         if not os.path.exists(path):
-            raise FileNotFoundError(f"calibration file not found: {path}")
+            raise MissingInput(f"calibration file not found: {path}")
         if os.path.isdir(path):
-            raise ValueError(f"calibration {path} is a directory, not a file")
+            raise InputError(f"calibration {path} is a directory, not a file")
         bad = f"cannot parse calibration file {path} (OpenCV FileStorage YAML expected)"
         try:
             fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
         except (cv2.error, SystemError):  # OpenCV raises these for text it cannot parse
-            raise ValueError(bad) from None
+            raise InputError(bad) from None
         if not fs.isOpened():
-            raise ValueError(bad)
+            raise InputError(bad)
         try:
             def mat(*names, required=True):
                 for n in names:
@@ -279,7 +281,7 @@ class StereoRig:
                             m = np.array([node.at(i).real() for i in range(node.size())])
                         return m
                 if required:
-                    raise ValueError(f"calibration {path} is missing field {names[0]}")
+                    raise InputError(f"calibration {path} is missing field {names[0]}")
                 return None
 
             def integer(name):
@@ -291,15 +293,15 @@ class StereoRig:
                 size = mat("image_size", required=False)
                 if size is None:
                     missing = "image_width" if w is None else "image_height"
-                    raise ValueError(f"calibration {path} is missing field {missing} (or image_size)")
+                    raise InputError(f"calibration {path} is missing field {missing} (or image_size)")
                 w, h = (int(v) for v in np.ravel(size)[:2])
             twl = mat("T_world_left", required=False)
-            return cls(
-                K1=mat("K1", "M1"), D1=mat("D1"), K2=mat("K2", "M2"), D2=mat("D2"),
-                R=mat("R"), T=mat("T"), image_size=(w, h),
-                T_world_left=np.eye(4) if twl is None else twl,
-            )
+            fields = dict(K1=mat("K1", "M1"), D1=mat("D1"), K2=mat("K2", "M2"), D2=mat("D2"),
+                          R=mat("R"), T=mat("T"), image_size=(w, h),
+                          T_world_left=np.eye(4) if twl is None else twl)
+            with user_input(f"calibration {path}: "):  # the rig's checks of the file's fields
+                return cls(**fields)
         except (cv2.error, SystemError, TypeError):
-            raise ValueError(bad) from None
+            raise InputError(bad) from None
         finally:
             fs.release()
