@@ -16,7 +16,10 @@ and benchmarks.
   of several hypothesis sets once.
 - Result rows. One row format for every result file: `row`, the grasp's columns
   (`io.GRASP_COLUMNS`: pair, EGA, pose, opening, frame, valid) and `RESULT_COLUMNS` (code,
-  held, lifted, opening, rise, object, steps; floats written exactly, `repr`). `execute_rows`
+  held, lifted, opening, rise, object, steps; floats written exactly, `repr`; lifted, opening
+  and rise empty where not measured: a grasp the early exit stopped before the lift,
+  `sim.outcomes.as_recorded`). What `execute_rows` and `execute_unique` return is recorded so
+  too, so a resumed run returns what an uninterrupted one does. `execute_rows`
   is the one resumable execution: it appends each finished chunk's rows to a file (flushed,
   fsynced) and, run again on the same file, does only the rows not in it. `mjxgrasp
   evaluate`'s `R.csv.partial` and `execute_unique`'s checkpoint (`mjxgrasp run --full`) are
@@ -76,8 +79,9 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         the engine's for JAX's default platform.
       nthread: CPU threads, for engines with threads (C; default: all cores).
       devices: JAX devices to shard over, for engines that take them (MJX; default: all local).
-      early_exit: stop grasps decided by an early contact (R_fe; they lift nothing, no code
-        changes); None: the engine's default (`engines` module docstring). C: each grasp stops
+      early_exit: stop grasps decided by an early contact (R_fe) or at the dwell (no code
+        changes; their lift is not measured: `outcomes.as_recorded`); None: the engine's
+        default (`engines` module docstring). C: each grasp stops
         at its first contact (`steps` = that step + 1), the others resume bit-identically after
         the settle phase (`backend_c`). MJX (one device): every grasp runs to the end of the
         settle phase (`steps` = its end), then only the undecided ones go on (`backend_mjx`).
@@ -204,7 +208,7 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
             on_resume(0)
         parts = []
         for s0, s1, out in run_chunks(runner, todo, state):
-            parts.append(out)
+            parts.append(outcomes.as_recorded(out, runner.sim.cfg.n_steps))  # as execute_rows
             if progress:
                 progress(s1 - s0, todo.m)
         done = concat(parts)
@@ -243,11 +247,16 @@ def exact(v) -> str:
 
 
 def result_cells(o: Outcomes, k: int, object_names: Sequence[str]) -> list[str]:
-    """The `RESULT_COLUMNS` cells of outcome row `k`."""
+    """The `RESULT_COLUMNS` cells of outcome row `k` of `as_recorded` outcomes: `lifted`,
+    `opening` and `rise` empty where not measured (`outcomes.measured`: a rollout stopped
+    early, or a state with no finite opening)."""
     code = CODE_NAMES[int(o.code[k])]  # 'not_run' for a row with valid == 0
     obj = object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
-    return [code, str(int(bool(o.held[k]))), str(int(bool(o.lifted[k]))), exact(o.opening[k]),
-            exact(o.rise[k]), obj, str(int(o.steps[k]))]
+    if bool(o.executed[k]) and not np.isfinite(o.opening[k]):  # not measured
+        lifted = opening = rise = ""
+    else:
+        lifted, opening, rise = str(int(bool(o.lifted[k]))), exact(o.opening[k]), exact(o.rise[k])
+    return [code, str(int(bool(o.held[k]))), lifted, opening, rise, obj, str(int(o.steps[k]))]
 
 
 def result_lines(g: Grasps, rows: np.ndarray, o: Outcomes, object_names) -> list[str]:
@@ -296,17 +305,19 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
 
 
 def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np.ndarray, Outcomes]:
-    """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written."""
+    """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written (empty
+    cells, not measured: lifted False, opening and rise NaN, as `outcomes.as_recorded`)."""
     codes = {v: k for k, v in CODE_NAMES.items()}
     objects = {n: k for k, n in enumerate(object_names)}
     objects[""] = -1
     k0 = len(row_header()) - len(RESULT_COLUMNS)
     table = [line.split(",") for line in lines]
     col = lambda j, f, dt: np.array([f(c[k0 + j]) for c in table], dt).reshape(-1)  # noqa: E731
+    num = lambda v: float(v) if v else np.nan  # noqa: E731  (empty: not measured)
     code = col(0, codes.__getitem__, np.int64)
     o = Outcomes(code=code, held=col(1, lambda v: v == "1", bool),
-                 lifted=col(2, lambda v: v == "1", bool), opening=col(3, float, np.float64),
-                 rise=col(4, float, np.float64), object_index=col(5, objects.__getitem__, np.int64),
+                 lifted=col(2, lambda v: v == "1", bool), opening=col(3, num, np.float64),
+                 rise=col(4, num, np.float64), object_index=col(5, objects.__getitem__, np.int64),
                  executed=code != R_NOT_RUN, steps=col(6, int, np.int64))
     return np.array([int(c[0]) for c in table], np.int64).reshape(-1), o
 
@@ -353,8 +364,10 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     parts = []
     if n_resumed:
         parts.append(parse_results([done[int(r)] for r in rows[have]], names))
+    n_steps = runner.sim.cfg.n_steps
     with open(path, "a", newline="") as f:
         for start, stop, o in chunks:
+            o = outcomes.as_recorded(o, n_steps)  # as a resumed row reads back
             idx = todo[start:stop]
             f.write("\n".join(result_lines(g, idx, o, names)) + "\n")
             f.flush()

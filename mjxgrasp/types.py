@@ -242,8 +242,9 @@ class Outcomes:
     """Result of executing grasps in simulation (SPEC section 6).
 
     Fields:
-      code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC, or R_OVERFLOW when the
-        contact buffer overflowed, or R_UNSTABLE when the simulation diverged (NaN/huge
+      code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC (the paper's, decided by
+        the end of the dwell: R_g is "no failure fired", not a lift; `sim.outcomes`), or
+        R_OVERFLOW when the contact buffer overflowed, or R_UNSTABLE when the simulation diverged (NaN/huge
         accelerations; outcome not trusted either way), or R_NOT_RUN (-1) for a grasp not
         executed.
       held: (M,) bool, the stricter physical success, a subset of R_g: code R_g AND an object
@@ -251,9 +252,13 @@ class Outcomes:
       lifted: (M,) bool, an object ended lifted and held between the fingers, whatever the
         code (an open-loop approach may go on after an early contact and still lift the
         object: such a grasp is R_fe and `lifted`, never `held`). False for a grasp whose
-        rollout was stopped early (`steps` < the protocol's steps).
-      rise: (M,) float, height gained by the lifted object [m] (0 if none).
-      opening: (M,) float, final finger opening [m] (the opening after the last simulated step).
+        rollout was stopped early (`steps` < the protocol's steps): not measured there
+        (`sim.outcomes.as_recorded` / `measured`; outputs leave it empty).
+      rise: (M,) float, height gained by the lifted object [m] (0 if none; NaN where not
+        measured, after `as_recorded`).
+      opening: (M,) float, final pad-to-pad opening [m] (after the last simulated step; the
+        finger joints' sum clipped to 0 .. the maximum opening; NaN where not measured, after
+        `as_recorded`).
       object_index: (M,) int, which scene object ended between the fingers, -1 if none.
       executed: (M,) bool, False for grasps not run (valid == False; code is then -1).
       steps: (M,) int, protocol steps simulated: all of them, or fewer where the engine stopped

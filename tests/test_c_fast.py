@@ -26,6 +26,7 @@ from mujoco import rollout as mj_rollout
 from mjxgrasp.execute import evaluate
 from mjxgrasp.sim import backend_c, outcomes
 from mjxgrasp.sim.backend_c import CRunner
+from mjxgrasp.sim.gripper import MAX_OPENING
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import (EGA1, EGA2, EGA3, EGA4, EGA5, R_FC, R_FE, R_FH, R_FL, R_FT, R_G,
                             R_OVERFLOW, R_UNSTABLE, concat, take)
@@ -114,8 +115,10 @@ def test_sweep_matches_the_full_run(case):
     for f in ("lifted", "object_index", "opening", "rise"):
         np.testing.assert_array_equal(getattr(fast, f)[~fe], getattr(full, f)[~fe])
     # a first touch decided from a gripper state off by rounding (a finger at its limit): the
-    # same step, an opening equal to rounding (<= 1e-8 m seen on 16 000 grasps)
-    np.testing.assert_allclose(fast.opening[fe], at_first[fe], rtol=0, atol=1e-7)
+    # same step, an opening equal to rounding (<= 1e-8 m seen on 16 000 grasps); the reported
+    # opening is the joints' sum clipped to their range (a width of 10 cm starts 0.2 um past it)
+    np.testing.assert_allclose(fast.opening[fe], np.clip(at_first[fe], 0.0, MAX_OPENING),
+                               rtol=0, atol=1e-7)
     _, exact, approx, restepped = runner.sweep_paths
     assert exact >= 5 and approx >= 1, runner.sweep_paths
 

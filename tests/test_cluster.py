@@ -111,8 +111,8 @@ def test_run_full_on_cluster_writes_the_same_archive(client, prims, tmp_path, mo
     assert cli.main([*run, str(tmp_path / "two"), "--cluster", client.scheduler.address]) == 0
     a, b = np.load(tmp_path / "one" / "cup.s0.npz"), np.load(tmp_path / "two" / "cup.s0.npz")
     assert a.files == b.files and a["code"].shape == (224,)
-    for k in a.files:
-        assert np.array_equal(a[k], b[k]), k
+    for k in a.files:  # (NaN: an opening not measured, the early exit stopped the grasp)
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
     for name in ("table1.csv", "table2.csv", "outcomes.csv"):
         assert (tmp_path / "one" / name).read_text() == (tmp_path / "two" / name).read_text()
     assert not list((tmp_path / "two").glob("*.partial"))
@@ -147,8 +147,8 @@ def test_full_run_archive_survives_interrupt_and_killed_worker(client, prims, tm
     pipeline.save_full(tmp_path / "two.npz", run)
     a, b = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")
     assert a.files == b.files
-    for k in a.files:
-        assert np.array_equal(a[k], b[k]), k
+    for k in a.files:  # (NaN: an opening not measured, the early exit stopped the grasp)
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
     assert len(set(a["code"].tolist())) > 1
     # the checkpoint holds every distinct grasp once, in order: the one-process run's bytes
     assert ckpt.read_bytes() == ref_ckpt.read_bytes()

@@ -8,6 +8,7 @@ import pytest
 from conftest import grasps_of, hand_cases
 
 from mjxgrasp import execute
+from mjxgrasp.sim import outcomes
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import concat, take
 
@@ -81,8 +82,9 @@ def test_checkpoint_resumes_after_an_interruption(setup, tmp_path):
     res = execute.execute_unique(runner, {"all": g}, lambda n, t: resumed.append(n),
                                  checkpoint=ck, on_resume=from_ck.append)
     assert resumed[0] == 3 and sum(resumed) == g.m and from_ck == [3]
+    recorded = outcomes.as_recorded(ref, sim.cfg.n_steps)  # stopped rows: not measured
     for f in dataclasses.fields(ref):  # the rows read back are the rows run, exactly
-        np.testing.assert_array_equal(getattr(res["all"], f.name), getattr(ref, f.name))
+        np.testing.assert_array_equal(getattr(res["all"], f.name), getattr(recorded, f.name))
     # the checkpoint is a result file of the one row format, every row once, in order
     lines = open(ck).read().splitlines()
     assert lines[0] == ",".join(execute.row_header()) and len(lines) == g.m + 1
@@ -113,3 +115,83 @@ def test_result_rows_carry_their_grasps(setup):
     np.testing.assert_array_equal(rows_out, np.arange(g.m))
     for f in dataclasses.fields(ref):
         np.testing.assert_array_equal(getattr(parsed, f.name), getattr(ref, f.name))
+
+
+# -- what the outputs say: lifted measured or not, the physical opening ------------------------
+
+
+@pytest.fixture(scope="module")
+def on_off(setup):
+    """The hand-made cup grasps in MuJoCo C, early exit on and off, written as result rows."""
+    sim, g, _, _ = setup
+    runs = {}
+    for ee in (True, False):
+        runner = execute.make_runner(sim, "c", nthread=1, early_exit=ee)
+        runs[ee] = execute.evaluate(runner, g)
+    return sim, g, runs
+
+
+def _rows(tmp_path, sim, g, early_exit):
+    import csv
+
+    path = tmp_path / f"R_{early_exit}.csv"
+    runner = execute.make_runner(sim, "c", nthread=1, early_exit=early_exit)
+    done, _ = execute.execute_rows(runner, g, np.arange(g.m), str(path))
+    with open(path, newline="") as f:
+        return done, list(csv.DictReader(f))
+
+
+def test_early_exit_leaves_lifted_and_opening_unmeasured_not_false(on_off, tmp_path):
+    """With the early exit the stopped failures never reach the lift: their rows say "not
+    measured" (empty lifted/opening/rise) instead of lifted 0 and the width at the stop. Every
+    row that ran through says what the run without the early exit says (the engine resumes
+    bit-identically), and the pinch across the whole cup, R_ft either way, is lifted when run
+    through: the value the early exit would have hidden."""
+    sim, g, runs = on_off
+    n = sim.cfg.n_steps
+    on, off = runs[True], runs[False]
+    np.testing.assert_array_equal(on.code, off.code)
+    np.testing.assert_array_equal(on.held, off.held)
+    stopped = on.steps < n
+    assert (off.steps == n).all() and stopped.sum() >= 5
+    done_on, rows_on = _rows(tmp_path, sim, g, True)
+    done_off, rows_off = _rows(tmp_path, sim, g, False)
+    for k, (a, b) in enumerate(zip(rows_on, rows_off)):
+        assert (a["code"], a["held"]) == (b["code"], b["held"])
+        if stopped[k]:
+            assert (a["lifted"], a["opening"], a["rise"]) == ("", "", ""), a
+            assert int(a["steps"]) < n and b["lifted"] in ("0", "1") and b["opening"] != ""
+        else:
+            for c in ("lifted", "opening", "rise", "object", "steps"):
+                assert a[c] == b[c], (k, c)
+    np.testing.assert_array_equal(outcomes.measured(done_on), ~stopped)
+    assert outcomes.measured(done_off).all()
+    across = [k for k, c in enumerate(hand_cases(sim)) if c[0] == "EGA1 across the whole cup"]
+    k = across[0]
+    assert rows_off[k]["code"] == rows_on[k]["code"] == "R_ft"
+    assert rows_off[k]["lifted"] == "1" and rows_on[k]["lifted"] == ""
+    # in memory (`evaluate`) the engine's raw values stay: the stopped ones lifted nothing
+    assert not on.lifted[stopped].any() and np.isfinite(on.opening).all()
+
+
+def test_reported_opening_is_physical(on_off):
+    """Closing on nothing, the finger joints' sum goes below 0 (MuJoCo's soft joint limits give
+    way to the grip force) and fully open past the maximum; the reported opening is clipped to
+    the joints' range 0 .. max, and the codes (decided at the dwell) stay the paper's."""
+    from mjxgrasp.sim.gripper import MAX_OPENING
+    from mjxgrasp.types import R_FH, R_FL
+
+    sim, g, runs = on_off
+    off = runs[False]
+    assert off.opening.min() >= 0.0 and off.opening.max() <= MAX_OPENING
+    cases = hand_cases(sim)
+    for k, c in enumerate(cases):
+        if c[6] not in (R_FL, R_FH):
+            continue
+        end = execute.replay(sim, g, k).end  # the state after the last step, from MuJoCo
+        raw = float(end.qpos[sim.finger_qadr].sum())
+        assert off.code[k] == c[6], c[0]
+        if c[6] == R_FL:  # closed on nothing: squeezed past zero, reported as closed
+            assert raw < -1e-3 and off.opening[k] == 0.0, (c[0], raw)
+        else:  # fully open: past the maximum, reported as the maximum
+            assert raw > MAX_OPENING + 1e-3 and off.opening[k] == MAX_OPENING, (c[0], raw)

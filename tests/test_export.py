@@ -64,12 +64,19 @@ def test_round_trip(files, capsys):
             assert not ds.held[i] and np.isnan(ds.final_width[i])
             continue
         assert ds.executed[i] and CODE_NAMES[int(ds.code[i])] == x["code"]
-        assert ds.held[i] == bool(int(x["held"])) and ds.lifted[i] == bool(int(x["lifted"]))
+        assert ds.held[i] == bool(int(x["held"]))
+        if x["lifted"] == "":  # stopped by the early exit: not measured, not shown as measured
+            assert x["opening"] == "" and int(x["steps"]) < sim.cfg.n_steps
+            assert not ds.measured[i] and not ds.lifted[i] and np.isnan(ds.final_width[i])
+            continue
+        assert ds.measured[i] and ds.lifted[i] == bool(int(x["lifted"]))
         np.testing.assert_allclose(ds.final_width[i], float(x["opening"]), atol=1e-6)
         assert ds.lifted_object[i] == (0 if x["object"] else -1)
         want = 1.0 if x["held"] == "1" else 0.5 if x["code"] == "R_g" else 0.0
         assert ds.score[i] == want
     assert ds.held[0] and ds.score[0] == 1.0  # the rim pinch
+    # evaluate's early exit (C's default for a CSV) stopped some failures before the lift
+    assert (ds.executed & ~ds.measured).sum() >= 2 and ds.measured[0]
     assert not ds.executed[1] and ds.valid[1] == 0
     assert (ds.object == 0).all()
 

@@ -85,14 +85,36 @@ def test_round_trip_through_export(files, capsys):
 
     out = d / "E.npz"
     assert cli.main(_evaluate("--grasps", d / "G.npz", "--out", out)) == 0
-    assert "frame mjxgrasp" in capsys.readouterr().err
-    assert not os.path.exists(str(out) + ".rows.csv")
+    err = capsys.readouterr().err
+    assert "frame mjxgrasp" in err and f"wrote {out}:" in err
+    # the rows file is gone when the dataset is written: never announced as written
+    assert not os.path.exists(str(out) + ".rows.csv") and ".rows.csv" not in err, err
     want, got = export.read_arrays(d / "GR.npz"), export.read_arrays(out)
     assert set(got) == set(want)
     differ = [k for k in want if not _same(want[k], got[k])]
     assert differ == [], differ
     ds = export.load_grasps_npz(out)  # and the file is a valid export
     assert ds.held[0] and not ds.executed[1] and ds.executed[2:].all()
+    assert (ds.measured == ds.executed).all()  # no early exit: every lift measured
+
+
+def test_early_exit_on_a_dataset_flags_what_it_did_not_measure(files):
+    """`--early-exit` on a dataset: the same codes and held as without it, but the stopped
+    grasps are `measured` False with final_width NaN (not their width at the stop), and every
+    measured grasp has the lifted and final_width of the run without it."""
+    sim, d, g, h = files
+    out = d / "E_early.npz"
+    assert cli.main(_evaluate("--grasps", d / "G.npz", "--out", out, "--early-exit")) == 0
+    early, full = export.load_grasps_npz(out), export.load_grasps_npz(d / "GR.npz")
+    np.testing.assert_array_equal(early.code, full.code)
+    np.testing.assert_array_equal(early.held, full.held)
+    assert full.measured[full.executed].all()
+    stopped = early.executed & ~early.measured
+    assert stopped.sum() >= 3 and np.isnan(early.final_width[stopped]).all()
+    assert not early.lifted[stopped].any() and full.lifted[stopped].any()  # the R_ft across the cup
+    m = early.measured
+    np.testing.assert_array_equal(early.lifted[m], full.lifted[m])
+    np.testing.assert_allclose(early.final_width[m], full.final_width[m], rtol=0, atol=1e-7)
 
 
 def test_hdf5_keeps_the_input_keys(files):

@@ -28,16 +28,24 @@ about when most grasps are far from every object.
 
 Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the input row
 index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
-valid == 0), `held` (0/1: R_g and the object lifted and still held after the hold), `lifted` (0/1:
-an object ended lifted in the gripper, whatever the code), `opening` [m], `rise` [m, height the
-lifted object gained; both written exactly], `object` (the object that rose with the gripper,
-empty if none) and `steps` (protocol steps simulated; fewer for the failures the early exit
-stopped where their code was decided: R_fe at the first contact, the closing failures R_fl,
-R_ft, R_fh, R_fc at the dwell; on by default in C for a CSV, `--no-early-exit` runs every
-grasp through, and then a failure that still lifts the object is `lifted`). The row format
-of every result file (`mjxgrasp.execute.row_header`). A dataset (`--grasps G.npz|.h5`) is run
-without the early exit unless `--early-exit` is given, since its `lifted` quality is written
-for every grasp; with it, the stopped failures' `lifted` is False (not measured).
+valid == 0; the paper's codes, decided by the end of the dwell: R_g means no failure fired
+there, not that the object was lifted), `held` (0/1: R_g and the object lifted and still held
+after the hold: the physical success), `lifted` (0/1: an object ended lifted in the gripper,
+whatever the code), `opening` [m, the final pad-to-pad opening, 0 .. 0.100: the finger
+joints clipped to their range], `rise` [m, height the lifted object gained; both written
+exactly], `object` (the object that rose with the gripper, empty if none) and `steps`
+(protocol steps simulated). The row format of every result file
+(`mjxgrasp.execute.row_header`).
+
+Early exit. The engine may stop a failure where its code is decided (R_fe at the first
+contact, the closing failures R_fl, R_ft, R_fh, R_fc at the dwell): no code and no `held`
+changes, but the grasp never reaches the lift, so its `lifted`, `opening` and `rise` are not
+measured and their cells are left empty (`steps` says where it stopped; run through, some such
+failures do lift the object). On by default in C for a CSV; `--no-early-exit` runs every grasp
+through and measures every row. A dataset (`--grasps G.npz|.h5`) is run without it unless
+`--early-exit` is given, since its `lifted` and `final_width` qualities are written for every
+grasp; with it, the stopped grasps are flagged `grasps/qualities/mujoco/measured` False, with
+`lifted` False and `final_width` NaN (`mjxgrasp.sim.outcomes`, "Measured or not").
 
 Distributed (`--distributed`). Started once per process (host) with the same arguments,
 each process takes a contiguous block of the rows, runs it on its local devices into its own
@@ -105,11 +113,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
     parser.add_argument("--early-exit", action=argparse.BooleanOptionalAction, default=None,
-                        help="stop the failures where their code is decided (they lift "
-                             "nothing, no code changes): C at the first contact (R_fe) or the "
-                             "dwell (closing failures), MJX (one device) R_fe at the end of "
-                             "the settle phase; default: the engine's (C on, MJX off) for a "
-                             "CSV, off for a dataset (its lifted quality is written)")
+                        help="stop the failures where their code is decided (no code "
+                             "changes; their lifted, opening and rise are then not measured: "
+                             "empty cells): C at the first contact (R_fe) or the dwell "
+                             "(closing failures), MJX (one device) R_fe at the end of the "
+                             "settle phase; default: the engine's (C on, MJX off) for a CSV, "
+                             "off for a dataset (its lifted quality is written)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

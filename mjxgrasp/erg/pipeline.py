@@ -18,10 +18,15 @@ units of SPEC section 4, each rate with its Wilson 95 % interval and the paper's
   best EGA        per pair, if only one EGA type were tried: the type with the most successful
                   pairs (`best_ega`) and its rate.
 
-Two success measures (SPEC section 6): `R_g`, the paper's reinforcement (no failure code fired),
-and `held`, the stricter physical one and a subset of R_g (R_g and the object lifted and still
-held after the hold). `lifted` counts grasps that ended with an object in the gripper whatever
-the code (e.g. an R_fe whose open-loop approach went on and still lifted it).
+Two success measures (SPEC section 6): `R_g`, the paper's reinforcement (no failure code fired
+by the end of the dwell: decided before the lift, so an R_g may still drop the object and end
+closed on nothing), and `held`, the stricter physical one and a subset of R_g (R_g and the
+object lifted and still held after the hold). `lifted` counts grasps that ended with an object
+in the gripper whatever the code (e.g. an R_fe whose open-loop approach went on and still
+lifted it), among those whose lift was measured: a failure the engine's early exit stopped
+before the lift (`run --full`; the tables without it run every grasp through) counts as not
+lifted, and its outcomes.csv row leaves `lifted` and `opening` empty (`sim.outcomes`,
+"Measured or not").
 
 The paper's Tables I and II are read from `mjxgrasp/data/erg_paper.csv` (`paper_reference`).
 
@@ -304,7 +309,9 @@ def outcome_rows(run: ErgRun, cues: Sequence[str] = TABLE1_CUES) -> list[dict]:
                              row=k, pair_i=int(g.pair_i[k]),
                              pair_j=int(g.pair_j[k]), ega=EGA_NAMES[int(g.ega[k])],
                              code=CODE_NAMES[int(o.code[k])],
-                             held=bool(o.held[k]), lifted=bool(o.lifted[k]),
+                             held=bool(o.held[k]),
+                             # empty: not measured (stopped by the early exit before the lift)
+                             lifted=bool(o.lifted[k]) if np.isfinite(o.opening[k]) else "",
                              opening=(round(float(o.opening[k]), 6)
                                       if np.isfinite(o.opening[k]) else ""),
                              object=int(o.object_index[k]),

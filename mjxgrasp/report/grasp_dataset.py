@@ -20,9 +20,15 @@ the '/' in the names mirrors the HDF5 paths) are:
                                            4 R_fh, 5 R_fc, 6 overflow, 7 unstable, -1 no result
   grasps/qualities/mujoco/reinforcement_names (8,) str  the names of codes 0..7
   grasps/qualities/mujoco/lifted              (M,) bool  an object ended lifted, any code
+                                           (False where not measured: see measured)
   grasps/qualities/mujoco/lifted_object       (M,) int64 index into object/names, -1 none
   grasps/qualities/mujoco/final_width         (M,) float64 pad-to-pad opening at the end [m]
-                                           (nan: no result)
+                                           (nan: no result, or not measured)
+  grasps/qualities/mujoco/measured            (M,) bool  the grasp ran the whole protocol, so
+                                           lifted and final_width are measured; False where
+                                           an early exit stopped it before the lift (a
+                                           failure, its code decided: `sim.outcomes`) and
+                                           where it has no result
   grasps/qualities/mujoco/width_exceeds_max   (M,) bool  grasps/width > gripper/max_width:
                                            executed from fully open (the protocol clips)
   grasps/qualities/mujoco/object_names        (K,) str   the objects lifted_object indexes
@@ -151,7 +157,7 @@ _Q = "grasps/qualities/mujoco/"
 KEYS = (
     "grasps/transforms", "grasps/object_in_gripper", _Q + "object_in_gripper",
     _Q + "reinforcement", _Q + "reinforcement_names", _Q + "lifted", _Q + "lifted_object",
-    _Q + "final_width", "grasps/score", "grasps/executed", "grasps/width", "grasps/ega",
+    _Q + "final_width", _Q + "measured", "grasps/score", "grasps/executed", "grasps/width", "grasps/ega",
     "grasps/pair", "grasps/valid", "grasps/object", "gripper/depth", "gripper/max_width",
     "gripper/name", "object/scene", "object/seed", "object/names", "object/transforms",
     "format")
@@ -181,6 +187,7 @@ class GraspDataset:
         `frames.pose_matrix` of the exported grasps.
       width: (M,) initial opening delta [m]; ega: (M,) 1..5; pair: (M, 2); valid: (M,) bool.
       code: (M,) reinforcement code (-1 no result); held, lifted, executed: (M,) bool;
+      measured: (M,) bool, lifted and final_width measured (the whole protocol ran);
       lifted_object, object: (M,) object indices (-1 none); final_width: (M,) [m]; score: (M,).
       depth: base -> p [m]; max_width [m]; scene, seed; object_names: (K,);
       object_transforms: (K, 4, 4).
@@ -196,6 +203,7 @@ class GraspDataset:
     held: np.ndarray
     lifted: np.ndarray
     executed: np.ndarray
+    measured: np.ndarray
     lifted_object: np.ndarray
     object: np.ndarray
     final_width: np.ndarray
@@ -241,6 +249,8 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
                      tol: float = 1e-6) -> Outcomes:
     """The outcomes of `mjxgrasp evaluate`'s result CSV (`R.csv`) for `grasps`, in row order;
     rows missing from the file (e.g. `--limit`) have no result (code -1, executed False).
+    Empty lifted / opening / rise cells (a grasp the early exit stopped before the lift) are
+    not measured: lifted False, opening and rise NaN (`sim.outcomes.measured`).
 
     Raises:
       MissingInput (a FileNotFoundError): no such file.
@@ -272,8 +282,11 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
         try:
             i = int(r["row"])
             cells = np.array([float(r[c]) for c in GRASP_COLUMNS])
-            held, lifted = bool(int(r["held"])), bool(int(r["lifted"]))
-            opening, rise = float(r["opening"]), float(r["rise"])
+            held = bool(int(r["held"]))
+            # empty lifted / opening / rise: not measured (a grasp stopped by the early exit)
+            lifted = bool(int(r["lifted"])) if r["lifted"] else False
+            opening = float(r["opening"]) if r["opening"] else np.nan
+            rise = float(r["rise"]) if r["rise"] else np.nan
         except (TypeError, ValueError):
             raise InputError(f"{name}: line {n + 2} has a non-numeric value") from None
         if not 0 <= i < grasps.m:
@@ -304,6 +317,7 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
     (M,) executed in `sim` (scene `seed`): what `export_grasps` writes beside the poses and
     `write_evaluated` adds to another planner's file."""
     from mjxgrasp.sim import gripper as G
+    from mjxgrasp.sim.outcomes import measured
 
     o = outcomes
     executed = np.asarray(o.executed, bool)
@@ -317,6 +331,7 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
         _Q + "lifted": np.asarray(o.lifted, bool) & executed,
         _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
         _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),
+        _Q + "measured": measured(o),
         _Q + "width_exceeds_max": np.asarray(grasps.delta, float) > G.MAX_OPENING,
         _Q + "object_names": np.array(sim.object_names, dtype=str),
         _Q + "scene": np.str_(sim.scene),
@@ -395,6 +410,9 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
     if str(d.get("format", "")) != FORMAT:
         raise InputError(f"{name}: not an mjxgrasp grasp dataset (format "
                          f"{str(d.get('format', 'missing'))!r}, expected {FORMAT!r})")
+    if _Q + "measured" not in d and _Q + "final_width" in d:  # a file written before the key
+        d[_Q + "measured"] = np.asarray(d.get("grasps/executed", False), bool) & \
+            np.isfinite(np.asarray(d[_Q + "final_width"], float))
     missing = [k for k in KEYS if k not in d]
     if missing:
         raise InputError(f"{name}: missing keys {missing}")
@@ -418,7 +436,7 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
         ega=d["grasps/ega"].astype(np.int64), pair=d["grasps/pair"].astype(np.int64),
         valid=d["grasps/valid"].astype(bool), code=d[_Q + "reinforcement"].astype(np.int64),
         held=d["grasps/object_in_gripper"].astype(bool), lifted=d[_Q + "lifted"].astype(bool),
-        executed=d["grasps/executed"].astype(bool),
+        executed=d["grasps/executed"].astype(bool), measured=d[_Q + "measured"].astype(bool),
         lifted_object=d[_Q + "lifted_object"].astype(np.int64),
         object=d["grasps/object"].astype(np.int64),
         final_width=d[_Q + "final_width"].astype(np.float64),

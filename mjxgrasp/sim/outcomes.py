@@ -24,7 +24,11 @@ Codes, checked in this order (ERG sec. V, SPEC section 6):
   R_ft        EGA1/3: opening after closing above `delta_min` (halted too early);
   R_fh        EGA2: opening after opening above `open_min` (fully opened);
   R_fc        EGA4: the outer-side touch stayed below `f_contact` after opening;
-  R_g         otherwise.
+  R_g         otherwise: no failure fired up to the end of the dwell (the paper's code, decided
+              at the grasp, before any lift). It is not a physical success: the object may
+              still slip out in the lift, and such an R_g ends neither `lifted` nor `held`,
+              often fully closed (the cup's Table I run: 60 of 323 R_g end closed on nothing).
+              `held` is the physical success.
 R_fe is decided at its first touching step and the closing failures R_fl, R_ft, R_fh, R_fc
 (`closing_failures`) at the end of the dwell; R_g and `lifted` need the whole protocol (the
 C backend's early exits stop there).
@@ -34,8 +38,25 @@ of the hold while the grasp point (the gripper centre in the object's frame) mov
 `slip_max` during the hold, whatever the code. That object is `object_index` (-1 if none rose
 with the gripper). MJX's JAX backend has no body-level contact sensors, so the object is
 identified by its motion, not by contacts. `held` is the stricter physical success of SPEC
-section 6, a subset of R_g: `lifted` and code R_g. A rollout stopped early (`steps` below the
-protocol's) lifted nothing.
+section 6, a subset of R_g: `lifted` and code R_g.
+
+Measured or not. A rollout stopped early (`steps` below the protocol's: an engine's early exit
+stops R_fe at the first contact and the closing failures at the dwell, where their code is
+decided) never reached the lift: its `lifted` is False because nothing was lifted in the steps
+run, not because the grasp would not lift (run through, some such failures do: the cup's 344
+Table I grasps lift 76 objects without the early exit, 61 of them in the grasps that run
+through with it), and its `opening` is the one at the stop (the start width for an R_fe).
+`as_recorded` marks those rows as not measured (opening and rise NaN) before anything writes
+them; `measured` tells them apart: result files leave their lifted, opening and rise cells
+empty, grasp datasets flag them (`grasps/qualities/mujoco/measured`). Codes and `held` are
+decided either way (a stopped grasp is a failure, never held).
+
+`opening` is the finger joints' sum clipped to the joints' range 0 .. `GRIPPER.max_opening`
+(what is physical: the pads meet at 0). The fingers' position actuators command targets past
+the joint limits with the grip force, and MuJoCo's soft joint limits give way under it: closed
+on nothing the sum reaches -1.9 mm, fully open 101.9 mm; those report 0 and 0.100 m. The codes
+are decided on the unclipped opening at the dwell (`closed_max`, `open_min`), which the clip
+would not change.
 Thresholds sit between the values physical cases produce (closed on nothing ~0 m vs a
 3 mm wall; fully open 0.100 m vs 0.095 m), so small engine differences do not flip codes.
 """
@@ -52,6 +73,7 @@ from mjxgrasp.types import (
     EGA2,
     EGA3,
     EGA4,
+    GRIPPER,
     R_FC,
     R_FE,
     R_FH,
@@ -223,6 +245,26 @@ def finalize(summary: RolloutSummary, ega, cfg: SimConfig, valid=None) -> Outcom
     lifted &= executed
     return Outcomes(code=code, held=lifted & (code == R_G), lifted=lifted,
                     rise=np.where(executed, rise, 0.0),
-                    opening=np.where(executed, s.opening_end, 0.0),
+                    opening=np.where(executed, np.clip(s.opening_end, 0.0, GRIPPER.max_opening),
+                                     0.0),
                     object_index=np.where(executed, obj, -1), executed=executed,
                     steps=np.where(executed, s.steps, 0))
+
+
+def as_recorded(o: Outcomes, n_steps: int) -> Outcomes:
+    """`o` as the outputs record it: where a grasp was executed but its rollout stopped before
+    the protocol's `n_steps` (an early exit), what the lift would have shown is not measured:
+    opening and rise NaN (lifted stays False, the object -1; code and held are decided).
+    Module docstring, "Measured or not"."""
+    stopped = np.asarray(o.executed, bool) & (np.asarray(o.steps) < n_steps)
+    if not stopped.any():
+        return o
+    return dataclasses.replace(o, opening=np.where(stopped, np.nan, np.asarray(o.opening, float)),
+                               rise=np.where(stopped, np.nan, np.asarray(o.rise, float)))
+
+
+def measured(o: Outcomes) -> np.ndarray:
+    """(M,) bool: the grasp was executed and its lift measured (`lifted`, `opening`, `rise`
+    mean what they say) in outcomes of `as_recorded` (or read back from a result file): False
+    for rows not run and for rollouts stopped early."""
+    return np.asarray(o.executed, bool) & np.isfinite(np.asarray(o.opening, float))
