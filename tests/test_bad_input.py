@@ -298,3 +298,34 @@ def test_user_input_errors_keep_their_kind():
     with pytest.raises(KeyError):  # not about input: passes through unchanged
         with user_input():
             raise KeyError("x")
+
+
+def test_run_writes_each_scene_in_its_own_folder_with_meta(tmp_path, capsys, monkeypatch):
+    """`run` without --out-dir: out/run/<scene>/ (seed > 0: <scene>.s<seed>), so a second
+    scene leaves the first one's tables alone; every output has its .meta.json naming the
+    run (scene, seed, backend) and the commit."""
+    import json
+
+    import mjxgrasp.vision.extract as extract
+
+    monkeypatch.setattr(extract, "scene_primitives", lambda *a, **k: (_prims(), {}))
+    monkeypatch.chdir(tmp_path)
+    for scene, seed in (("cup", 0), ("plate", 0), ("cup", 2)):
+        assert cli.main(["run", "--scene", scene, "--seed", str(seed), "--cues", "none",
+                         "--backend", "c"]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    base = tmp_path / "out" / "run"
+    assert sorted(p.name for p in base.iterdir()) == ["cup", "cup.s2", "plate"]
+    names = ["outcomes", "primitives", "table1", "table2"]
+    for label, scene, seed in (("cup", "cup", 0), ("plate", "plate", 0), ("cup.s2", "cup", 2)):
+        d = base / label
+        assert sorted(p.name for p in d.iterdir()) == sorted(
+            [f"{n}.csv" for n in names if n != "primitives"] + ["primitives.npz"]
+            + [f"{n}.meta.json" for n in names])
+        for n in names:
+            meta = json.loads((d / f"{n}.meta.json").read_text())
+            run = meta["runs"][-1]
+            assert run["config"]["scene"] == scene and run["config"]["seed"] == seed
+            assert run["config"]["backend"] == "c" and run["git"]["commit"]
+        rows = (d / "table1.csv").read_text().splitlines()
+        assert rows[1].startswith(f"{scene},{seed},none,")  # its own scene's table

@@ -199,3 +199,25 @@ def test_scene_and_partial_results(files, tmp_path, capsys):
     assert export.load_grasps_npz(dest).scene == "cup"
     assert cli.main(["export", "--scene", "plate", "--grasps", str(stamped), "--out",
                      str(tmp_path / "P.npz"), "--any-scene"]) == 0
+
+
+def test_hdf5_export_holds_the_npz_keys(files, tmp_path):
+    """`export --out G.h5` (the README's flow: export, then `evaluate --grasps G.h5`): the
+    same keys and values as the `.npz`, read back by the same loader."""
+    pytest.importorskip("h5py")
+    sim, d, g, h, r, out = files
+    h5 = tmp_path / "G.h5"
+    assert cli.main(["export", "--grasps", str(h), "--results", str(r), "--scene", "cup",
+                     "--out", str(h5)]) == 0
+    want, got = export.read_arrays(out), export.read_arrays(h5)
+    assert set(got) == set(want)
+    for k in want:
+        if want[k].dtype.kind == "f":
+            np.testing.assert_array_equal(got[k], want[k], err_msg=k)  # nan where nan
+        else:
+            assert np.array_equal(got[k], want[k]), k
+    a, b = export.load_grasps_npz(h5), export.load_grasps_npz(out)
+    np.testing.assert_array_equal(a.transforms, b.transforms)
+    np.testing.assert_array_equal(a.measured, b.measured)
+    assert a.scene == b.scene == "cup" and a.object_names == b.object_names
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["G.h5"]  # no temporary left

@@ -245,6 +245,25 @@ def test_out_elsewhere_leaves_the_results_folder_alone(results, tmp_path, capsys
               "--out", ".html")
 
 
+def test_an_earlier_report_is_replaced_with_a_note(results, tmp_path, capsys):
+    """The first report says nothing of replacing; a second one at the same --out names the
+    page and the figures' folder it replaces, before any work; a file of the user's own in
+    that folder is left as it was."""
+    d = results
+    src = tmp_path / "erg"
+    shutil.copytree(d, src, ignore=shutil.ignore_patterns("report*"))
+    page = tmp_path / "mine.html"
+    assert cli.main(["report", str(src), "--no-images", "--out", str(page)]) == 0
+    assert "replac" not in capsys.readouterr().err
+    figs = sorted(p.name for p in (tmp_path / "mine").iterdir())
+    (tmp_path / "mine" / "notes.txt").write_text("mine")
+    assert cli.main(["report", str(src), "--no-images", "--out", str(page)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("note: replacing an earlier report: ") and str(page) in err[0]
+    assert f"{tmp_path / 'mine'}" in err[0] and f"({len(figs) + 1} file(s) there now" in err[0]
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "mine"
+
+
 def test_tracked_report_is_kept_unless_forced_and_says_where_it_comes_from(results, tmp_path,
                                                                            capsys):
     """In a git repository: the default page over a committed report.html is refused (exit 2,

@@ -1,8 +1,13 @@
-"""`mjxgrasp export`: grasp hypotheses (and their outcomes) as an ACRONYM/GraspGen-style `.npz`.
+"""`mjxgrasp export`: grasp hypotheses (and their outcomes) as an ACRONYM/GraspGen-style
+grasp dataset, `.npz` or HDF5 `.h5`.
 
 Examples:
   mjxgrasp export --grasps H.csv --results R.csv --scene cup --out G.npz
+  mjxgrasp export --grasps H.csv --results R.csv --scene cup --out G.h5   # HDF5 (h5py)
   mjxgrasp export --grasps H.csv --scene cup --out G.npz          # poses only, no labels
+
+`--out G.h5` (or `.hdf5`) writes the same keys as HDF5 datasets (needs h5py, `pip install
+mjxgrasp[hdf5]`); `mjxgrasp evaluate --grasps G.h5` reads either.
 
 Writes `grasps/transforms` (M, 4, 4 world poses of the gripper base frame: z approach,
 x closing, origin `gripper/depth` behind the grasp centre), `grasps/object_in_gripper`
@@ -21,7 +26,7 @@ import argparse
 
 from mjxgrasp.errors import InputError
 
-HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style .npz grasp dataset"
+HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style grasp dataset (.npz or .h5)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="result CSV of `mjxgrasp evaluate` for these grasps")
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
-    parser.add_argument("--out", required=True, metavar="G.npz")
+    parser.add_argument("--out", required=True, metavar="G.npz|G.h5",
+                        help="the dataset: .npz, or .h5/.hdf5 (HDF5, needs h5py)")
     parser.add_argument("--require-all", action="store_true",
                         help="refuse (exit 2, nothing written) unless R.csv has a result for "
                              "every valid grasp")
@@ -44,7 +50,11 @@ def run(args: argparse.Namespace) -> int:
     input_file("--grasps", args.grasps)
     if args.results is not None:
         input_file("--results", args.results)
-    output_file("--out", args.out, (".npz",))
+    from mjxgrasp.report.grasp_dataset import DATASET_SUFFIXES, _h5py, dataset_kind
+
+    output_file("--out", args.out, DATASET_SUFFIXES)
+    if dataset_kind(args.out) == "h5":
+        _h5py(f"--out {args.out}")  # h5py there? (before any work)
     import numpy as np
 
     from mjxgrasp import io

@@ -11,7 +11,9 @@ threshold_sweep.png/.csv and table1.meta.json if present) and writes --out (defa
 DIR/report.html) with its figures in the folder of the same name beside it (DIR/report/; see
 `mjxgrasp.report` for what is on the page, its provenance lines, and how the pictured grasps
 are chosen). Files that git tracks are not overwritten unless --force is given
-(`scripts/erg_report.sh` regenerates the committed results/erg/report.html). A pictured grasp
+(`scripts/erg_report.sh` regenerates the committed results/erg/report.html); other files of an
+earlier report (the page, its figures) are replaced, and a line says so before any work
+(files in the figures' folder that the report does not write are left as they are). A pictured grasp
 is rebuilt from its outcome row, which carries its pose, and replayed in MuJoCo C: no
 hypothesis is regenerated.
 """
@@ -19,6 +21,8 @@ hypothesis is regenerated.
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 from mjxgrasp.errors import InputError
 
@@ -43,9 +47,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="no grasp pictures (no physics, no rendering)")
 
 
-def run(args: argparse.Namespace) -> int:
-    import os
+def _what(files, page, fig_dir) -> str:
+    """What of an earlier report is there: the page, and how many files its figures' folder
+    holds."""
+    figs = [p for p in files if p != page]
+    parts = [str(page)] if page in files else []
+    if figs:
+        parts.append(f"the figures in {fig_dir}{os.sep} ({len(figs)} file(s) there now; "
+                     "those this report draws are overwritten)")
+    return " and ".join(parts)
 
+
+def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands._common import image_size, output_dir, output_file, say
 
     out = args.out if args.out is not None else os.path.join(args.dir, "report.html")
@@ -65,6 +78,10 @@ def run(args: argparse.Namespace) -> int:
                 f"--out {out!r}: {len(tracked)} file(s) there are tracked by git "
                 f"({', '.join(str(p) for p in tracked[:2])}{', ...' if len(tracked) > 2 else ''}): "
                 "pass --force to overwrite them, or --out another page")
+    earlier = [p for p in (Path(out), *(sorted(fig_dir.glob("*")) if fig_dir.is_dir() else ()))
+               if p.is_file()]
+    if earlier:
+        say(f"note: replacing an earlier report: {_what(earlier, Path(out), fig_dir)}")
     out = write_report(args.dir, out=out, size=size, images=not args.no_images,
                        backend=args.backend, log=say)
     say(f"wrote {out}")

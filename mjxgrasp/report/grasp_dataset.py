@@ -9,7 +9,8 @@ simulator's success label); GraspGen (NVlabs/GraspGen) reads one JSON per object
 closing axis (the fingers at +-x), the origin at the gripper base (the wrist side of the palm),
 the point between the fingertips at `depth` along +z (Franka hand 0.1034 m, Robotiq 2F-85
 0.130 m in GraspGen's gripper configs). Here the keys of one `.npz` (numpy, no HDF5 needed;
-the '/' in the names mirrors the HDF5 paths) are:
+the '/' in the names mirrors the HDF5 paths; `export_grasps` writes the same keys as HDF5
+datasets for a `.h5` path) are:
 
   grasps/transforms            (M, 4, 4) float64  world pose of the gripper BASE frame [m]
   grasps/object_in_gripper     (M,) bool   GraspGen's mask: `held` (R_g, lifted, still held
@@ -344,8 +345,9 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
 def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcomes | None = None,
                   seed: int = 0) -> None:
     """Write `grasps` (M,) and their `outcomes` (M,; None: no results) as a grasp dataset
-    `.npz` (module docstring); `sim` is the `SimModel` of the scene (object names, poses and
-    boxes, the scene name) and `seed` its seed."""
+    (module docstring), `.npz`, or HDF5 for a path ending in `.h5`/`.hdf5` (the same keys as
+    datasets, strings as UTF-8 strings; needs h5py), atomically; `sim` is the `SimModel` of
+    the scene (object names, poses and boxes, the scene name) and `seed` its seed."""
     from mjxgrasp.frames import to_numpy
     from mjxgrasp.io import validate_grasps
     from mjxgrasp.sim import gripper as G
@@ -378,7 +380,10 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/transforms": object_poses(sim),
         "format": np.str_(FORMAT),
     }
-    npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
+    if dataset_kind(path) == "h5":
+        _write_h5(path, arrays)
+    else:
+        npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
 
 
 def _check_rotations(name: str, t: np.ndarray) -> None:
@@ -393,7 +398,7 @@ def _check_rotations(name: str, t: np.ndarray) -> None:
 
 
 def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
-    """Read and check a file written by `export_grasps`.
+    """Read and check a file written by `export_grasps` (`.npz`, or `.h5` through h5py).
 
     Raises:
       MissingInput (a FileNotFoundError): no such file.
@@ -403,10 +408,13 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
     name = os.fspath(path)
     if not os.path.isfile(path):
         raise MissingInput(f"no grasp dataset {name!r}")
-    try:
-        d = npzfile.load(path)
-    except ValueError as e:
-        raise InputError(f"{name}: not a readable .npz ({e})") from None
+    if dataset_kind(path) == "h5":
+        d = read_arrays(path)
+    else:
+        try:
+            d = npzfile.load(path)
+        except ValueError as e:
+            raise InputError(f"{name}: not a readable .npz ({e})") from None
     if str(d.get("format", "")) != FORMAT:
         raise InputError(f"{name}: not an mjxgrasp grasp dataset (format "
                          f"{str(d.get('format', 'missing'))!r}, expected {FORMAT!r})")
@@ -682,14 +690,23 @@ def write_evaluated(path: str | os.PathLike, imported: ImportedGrasps, outcomes:
     if imported.kind == "npz":
         npzfile.write(path, {**imported.arrays, **new}, None)
         return
+    _write_h5(path, new, copy_from=imported.path)
+
+
+def _write_h5(path: str | os.PathLike, arrays: dict, copy_from=None) -> None:
+    """Write `arrays` ({'/'-joined key: array}, str arrays as UTF-8 strings) as an HDF5 file,
+    atomically; with `copy_from`, into a copy of that file (its datasets and attributes),
+    replacing the keys it has."""
     h5py = _h5py(os.fspath(path))
     with atomic_output(path) as tmp:
-        with h5py.File(imported.path, "r") as src, h5py.File(tmp, "w") as dst:
-            for k, v in src.attrs.items():
-                dst.attrs[k] = v
-            for k in src:
-                src.copy(src[k], dst, name=k)
-            for k, v in new.items():
+        with h5py.File(tmp, "w") as dst:
+            if copy_from is not None:
+                with h5py.File(copy_from, "r") as src:
+                    for k, v in src.attrs.items():
+                        dst.attrs[k] = v
+                    for k in src:
+                        src.copy(src[k], dst, name=k)
+            for k, v in arrays.items():
                 if k in dst:
                     del dst[k]
                 v = np.asarray(v)

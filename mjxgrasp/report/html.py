@@ -231,8 +231,9 @@ def write_report(d: str | os.PathLike, *, out: str | os.PathLike | None = None,
         f"{_e(origin)} Drawn by mjxgrasp report, {_e(drawn)}. "
         f"Paper: Kraft et al., <i>Early Reactive Grasping with Second Order 3D Feature "
         f"Relations</i>, sec. VI, Tables I and II, Figs. 9-11.</p>\n"
-        "<p>R_g: the paper's success (no failure code fired); held: R_g and the object lifted "
-        "and still in the gripper after the hold. Per pair: a primitive pair succeeds if one "
+        "<p>R_g: the paper's success (no failure code fired by the end of the dwell, before the "
+        "lift: an R_g may still lose the object and end closed on nothing); held: R_g and the "
+        "object lifted and still in the gripper after the hold. Per pair: a primitive pair succeeds if one "
         "of its 8 grasps does (the paper's Table I counts pairs). Intervals: Wilson 95 %.</p>\n")
     parts.append("<h2>Table I: success</h2>\n" + _table1_html(t1, several))
     parts.append(_img(rel("rates.png"), "R_g success per cue combination",
