@@ -44,6 +44,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc.families import TrainingObject, object_spec
 from mjxgrasp.ivc.render_views import PatchDataset, _quat
 from mjxgrasp.types import Array, _pytree, concat
@@ -270,7 +271,8 @@ def outcome_labels(ds: PatchDataset, objects_list: Sequence[TrainingObject], *, 
             out["code"][rows] = np.asarray(o.code).reshape(n_ap, k).T
             n_done += int(ran.sum())
         if log is not None:
-            log(f"{obj.name}: {n_done} grasps, {time.perf_counter() - t0:.1f} s")
+            log(f"object {oi + 1}/{len(objs)} {obj.name}: {n_done} grasps, "
+                f"{time.perf_counter() - t0:.1f} s")
     return OutcomeLabels(held=out["held_by"].any(axis=1), **out, settle_motion=motion)
 
 
@@ -371,10 +373,10 @@ def load_outcomes(path, ds: PatchDataset, config: OutcomeConfig, seed: int) -> O
     try:
         labels = OutcomeLabels(**{f.name: files[f.name] for f in dataclasses.fields(OutcomeLabels)})
     except (KeyError, TypeError) as e:
-        raise ValueError(f"{path}: not an outcome-label file (missing {e})") from None
+        raise InputError(f"{path}: not an outcome-label file (missing {e})") from None
     want = _outcome_header(config, seed, ds)
     diff = sorted(k for k in want if header.get(k) != want[k])
     if diff:
-        raise ValueError(f"{path}: outcome labels of another dataset or setting (differs in "
+        raise InputError(f"{path}: outcome labels of another dataset or setting (differs in "
                          f"{', '.join(diff)})")
     return labels

@@ -42,6 +42,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc import contours as contours_mod
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc.families import (
@@ -422,7 +423,7 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
         finally:
             scene.close()
         if log is not None:
-            log(f"{obj.name}: {time.perf_counter() - t0:.1f} s")
+            log(f"object {oi + 1}/{len(objs)} {obj.name}: {time.perf_counter() - t0:.1f} s")
     if not cols["features"]:
         raise ValueError("no view produced contours")
     views = Views(**{k: np.asarray(v) for k, v in vrec.items()})
@@ -475,4 +476,4 @@ def load_dataset(path) -> PatchDataset:
                             contours=contours_mod.ContourParams(**header["contours"]),
                             source=tuple(tuple(kv) for kv in header.get("source", ())))
     except (KeyError, ValueError, TypeError) as e:
-        raise ValueError(f"{path}: not {what} ({e})") from None
+        raise InputError(f"{path}: not {what} ({e})") from None

@@ -43,6 +43,7 @@ from collections.abc import Callable
 import jax
 import numpy as np
 
+from mjxgrasp.errors import InputError
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc import svm as svmm
 from mjxgrasp.ivc.families import training_objects
@@ -203,7 +204,7 @@ def training_set(seed: int = 0, *, n_procedural: int = 48, views_per_object: int
     if dataset_path is not None and pathlib.Path(dataset_path).exists():
         ds = load_dataset(dataset_path)
         if ds.source != want:
-            raise ValueError(f"{dataset_path}: a dataset of {dict(ds.source) or 'other objects'}, "
+            raise InputError(f"{dataset_path}: a dataset of {dict(ds.source) or 'other objects'}, "
                              f"not of {dict(want)}; remove it or choose another file")
         say(f"read {dataset_path}: {len(ds.view)} rows")
     else:
