@@ -91,8 +91,29 @@ def built(tmp_path_factory):
     d = tmp_path_factory.mktemp("ivct")
     cfg = ivc_labels.OutcomeConfig(per_view=16)
     ds, ol, _ = ivc_training.training_set(0, n_procedural=8, views_per_object=1, outcomes=cfg,
-                               dataset_path=d / "ds.npz", outcomes_path=d / "ol.npz")
+                               dataset_path=d / "ds.npz", outcomes_path=d / "ol.npz",
+                               log=BUILD_LOG.append)
     return d, ds, ol, cfg
+
+
+BUILD_LOG = []  # the fixture's progress lines
+
+
+def test_progress_lines_count_against_the_totals(built):
+    """Each object's line says which of how many (`ivc-train` passes them to stderr): the
+    dataset's objects 1..N in order, then the outcome labels' training objects."""
+    import re
+
+    _, ds, _, _ = built
+    lines = [line for line in BUILD_LOG if line.startswith("object ")]  # (and the summaries)
+    parsed = [(re.match(r"object (\d+)/(\d+) (.+?): ", line), line) for line in lines]
+    assert lines and all(m for m, _ in parsed), BUILD_LOG
+    views = [(int(m[1]), int(m[2]), m[3]) for m, line in parsed if " grasps, " not in line]
+    labels = [(int(m[1]), int(m[2])) for m, line in parsed if " grasps, " in line]
+    n = len(ds.objects)
+    assert views == [(k + 1, n, name) for k, name in enumerate(ds.objects)]
+    n_train = len(families.training_objects(0, 8))
+    assert labels and all(t == n_train for _, t in labels) and labels == sorted(labels)
 
 
 def test_outcome_labels_are_seeded(built):

@@ -204,13 +204,19 @@ def test_cli_refuses_bad_input(tmp_path, capsys):
     assert "not a reflex episode" in capsys.readouterr().err
 
 
-def test_cli_offers_every_method_and_runs_learned_nms(capsys):
-    """`--rank` offers each of the loop's methods; learned_nms loads the shipped model and acts."""
+def test_cli_offers_every_method_and_runs_learned_nms(capsys, monkeypatch):
+    """`--rank` offers each of the loop's methods; learned_nms loads the shipped model and acts;
+    the attempt's progress (perceive, rank, execute, counted against --budget) is on stderr."""
     assert RANKS == reflex.METHODS
+    monkeypatch.setenv("MJXGRASP_PROGRESS", "1")  # the progress bar, as on a terminal
     assert main(["reflex", "--scene", "cup", "--rank", "learned_nms", "--budget", "1",
                  "--no-online"]) == 0
-    out = capsys.readouterr().out.strip().splitlines()
+    captured = capsys.readouterr()
+    out = captured.out.strip().splitlines()
     assert out[0] == ",".join(reflex.STEP_COLUMNS) and len(out) == 2
+    hypotheses = out[1].split(",")[reflex.STEP_COLUMNS.index("hypotheses")]
+    for what in ("perceiving", f"ranking {hypotheses} hypotheses", "executing"):
+        assert f"attempt 1/1: {what}" in captured.err, captured.err
 
 
 def test_reflex_experiment_summary_and_plot(tmp_path):

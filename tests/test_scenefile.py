@@ -220,12 +220,19 @@ def test_a_calibrated_rig_renders_from_the_calibrated_poses(tmp_path):
         scenefile.load(g)
 
 
-def test_scenes_check_prints_the_objects_and_renders_a_preview(tmp_path, capsys):
+def test_scenes_check_prints_the_objects_and_renders_a_preview(tmp_path, capsys, monkeypatch):
     f = _write(tmp_path, "prims.yaml", PRIMS)
+    monkeypatch.setenv("MJXGRASP_PROGRESS", "1")  # the stage bar, as on a terminal
     assert cli.main(["scenes", "--check", str(f)]) == 0
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     for name in ("can", "ball", "pill", "brick", "dropped ->", "1 (convex)"):
         assert name in out, out
+    # its stages, counted, the imports first (they take seconds); the bar leaves stdout alone
+    for k, what in ((1, "importing MuJoCo"), (2, "reading the scene file"), (3, "compiling"),
+                    (4, "checking that MJX takes it"), (5, "rendering the preview")):
+        assert f"[{k}/5] {what}" in captured.err, captured.err
+    assert "[" not in out.splitlines()[0] and f"wrote {tmp_path / 'prims.preview.png'}" in captured.err
     img = matplotlib.image.imread(tmp_path / "prims.preview.png")
     assert img.shape[:2] == (480, 2 * 640 + 6)
     left, parts = img[:, :640, :3], img[:, 646:, :3]

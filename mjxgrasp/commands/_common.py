@@ -17,8 +17,15 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
 
 
 def say(message: str) -> None:
-    """A status line ("wrote ...", progress notes): always on stderr, so stdout carries data."""
-    print(message, file=sys.stderr, flush=True)
+    """A status line ("wrote ...", progress notes): always on stderr, so stdout carries data
+    (above a progress bar, if one is shown: tqdm's write)."""
+    if "tqdm" in sys.modules:
+        from tqdm import tqdm
+
+        tqdm.write(message, file=sys.stderr)
+        sys.stderr.flush()
+    else:
+        print(message, file=sys.stderr, flush=True)
 
 
 def input_file(flag: str, path: str) -> str:
@@ -121,6 +128,55 @@ def image_size(flag: str, text: str, largest: int = 4096) -> tuple[int, int]:
     if not (16 <= w <= largest and 16 <= h <= largest):
         raise InputError(f"{flag} {text!r}: width and height must be in 16..{largest} px")
     return w, h
+
+
+PROGRESS_ENV = "MJXGRASP_PROGRESS"  # 1: always show the stage bars, 0: never; unset: a terminal
+
+
+class Stages:
+    """A long command's progress through its stages: one tqdm bar on stderr whose text names
+    the stage running and how many there are ("[3/7] stereo contour matching", or
+    "attempt 2/10: executing" with `unit`), with the time elapsed.
+
+    Shown on a terminal only (tqdm's own rule), and cleared when done (or on an error, so a
+    failing command still ends with its one error line); `MJXGRASP_PROGRESS=1` shows it
+    everywhere (a log), `=0` nowhere. Use as a context manager; `stage(text)` starts the next
+    stage (the previous one is done), `write(line)` prints a line to stdout above the bar.
+    """
+
+    def __init__(self, total: int, unit: str = ""):
+        from tqdm import tqdm
+
+        self.total, self.n, self.unit = int(total), 0, unit
+        disable = {"1": False, "0": True}.get(os.environ.get(PROGRESS_ENV, "").strip())
+        self._bar = tqdm(total=self.total, file=sys.stderr, disable=disable, leave=False,
+                         bar_format="{desc} [{elapsed}]")
+
+    def stage(self, text: str, k: int | None = None) -> None:
+        """Start stage `k` (1-based; default: the next one) described by `text`."""
+        k = self.n + 1 if k is None else int(k)
+        self._bar.update(max(0, k - 1 - self._bar.n))
+        self.n = k
+        head = f"{self.unit} {k}/{self.total}:" if self.unit else f"[{k}/{self.total}]"
+        self._bar.set_description_str(f"{head} {text}")
+
+    def note(self, text: str) -> None:
+        """Say what runs between stages (imports, loading), without counting a stage."""
+        self._bar.set_description_str(text)
+
+    def write(self, line: str) -> None:
+        """`line` on stdout, flushed, without tearing the bar."""
+        self._bar.write(line, file=sys.stdout)
+        sys.stdout.flush()
+
+    def close(self) -> None:
+        self._bar.close()
+
+    def __enter__(self) -> "Stages":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 class Interrupted(KeyboardInterrupt):

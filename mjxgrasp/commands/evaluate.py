@@ -184,14 +184,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.distributed or _cluster.wanted(args):
         # --cluster/--workers: the chunks run in MuJoCo C on Dask workers (else runner None)
         with _cluster.runner(args, cfg) as runner:
-            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner)
+            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner,
+                          keep=imported is None)
         if imported is not None:
             write_dataset(args, sim, imported, rows_out)
         return 0
     rank, size, client = init_distributed(args.join_timeout)
     lo, hi = rank * n_req // size, (rank + 1) * n_req // size
     part = f"{rows_out}.part{rank}of{size}"
-    evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
+    evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ",
+                  keep=False)
     client.wait_at_barrier("mjxgrasp-evaluate-parts", 24 * 3600 * 1000)
     if rank == 0:
         merge_parts(rows_out, [f"{rows_out}.part{k}of{size}" for k in range(size)])
@@ -319,10 +321,12 @@ def merge_parts(out: str, parts: list[str]) -> None:
     say(f"merged {len(parts)} parts -> {out}")
 
 
-def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None,
+                  keep: bool = True) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
     `out.partial`: `execute.execute_rows`), the work of one process (with `runner`, default:
-    `execute.make_runner`)."""
+    `execute.make_runner`). `keep` False: `out` is an intermediate file (a dataset's rows, a
+    process's part), removed once the output is written: not announced as written."""
     import numpy as np
 
     from mjxgrasp import execute
@@ -335,7 +339,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) ->
     if not os.path.exists(partial) and os.path.exists(out):
         done = execute.read_results(out, g)
         if all(int(r) in done for r in rows):
-            say(f"{label}{out}: all {n_req} rows already done")
+            say(f"{label}{out}: all {n_req} rows already done" if keep
+                else f"{label}all {n_req} rows already done")
             return 0
     if runner is None:
         runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
@@ -383,7 +388,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) ->
                 f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
             line += f" -> {log}"
         say(label + line)
-    say(f"{label}wrote {out}: {n_req} rows ({n_todo[0]} simulated, {backend})")
+    done = f"{n_req} rows ({n_todo[0]} simulated, {backend})"
+    say(f"{label}wrote {out}: {done}" if keep else f"{label}executed {done}")
     return 0
 
 

@@ -45,9 +45,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import check_source, input_file, output_dir, say
+    from mjxgrasp.commands._common import Stages, check_source, input_file, output_dir
 
-    check_source(args)
+    check_source(args)  # (before the bar: bad arguments are one line)
+    with Stages(9 if args.scene else 7) as bar:
+        return _run(args, bar)
+
+
+STAGE_TEXT = {"render": "rendering the scene", "segment": "attention and figure-ground "
+              "segmentation", "contours": "contours", "wireframe": "stereo contour matching "
+              "(DTW)", "grasp_points": "grasp-point probabilities (shape context, SVM)",
+              "planes": "plane search (RANSAC)", "grasps": "grasps of the best planes",
+              "execute": "executing the grasps", "figure": "drawing Fig. 4"}
+
+
+def _run(args: argparse.Namespace, bar) -> int:
+    from mjxgrasp.commands._common import input_file, output_dir, say
+
+    bar.note("loading JAX, OpenCV and the grasp-point model ...")
     if args.model:
         input_file("--model", args.model)
     out = output_dir("--out", args.out)
@@ -77,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
     if args.scene:
         say(f"rendering {args.scene} and running the second paper's stages ...")
         res, ex = pipeline.ivc_scene(args.scene, seed=args.seed, model=model, params=params,
-                                     run_seed=args.run_seed, fixation=args.fixation)
+                                     run_seed=args.run_seed, fixation=args.fixation,
+                                     on_stage=lambda s: bar.stage(STAGE_TEXT[s]))
         left = ex["frame"].left
         false = false_matches(res.wireframe, ex["rig"], ex["frame"].depth_left)
     else:
@@ -85,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
         left, right = read_rgb(args.left), read_rgb(args.right)
         res = pipeline.ivc_frame(left, right, rig, model=model, fixation=args.fixation,
-                                 params=params, seed=args.run_seed)
+                                 params=params, seed=args.run_seed,
+                                 on_stage=lambda s: bar.stage(STAGE_TEXT[s]))
         false = None
     out.mkdir(parents=True, exist_ok=True)
     pl = res.planes
@@ -100,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         from mjxgrasp.sim.model import build_model
         from mjxgrasp.types import CODE_NAMES
 
+        bar.stage(STAGE_TEXT["execute"], 8)
         runner = execute.make_runner(build_model(args.scene, seed=args.seed), args.backend)
         o = execute.evaluate(runner, res.grasps)
         rank = res.grasps.pair_i
@@ -111,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
             for k in range(res.grasps.m)])
         say("grasps: " + ", ".join(f"plane #{int(rank[k])} {CODE_NAMES[int(c)]}"
                                    for k, c in enumerate(o.code)))
+    bar.stage(STAGE_TEXT["figure"], bar.total)
     figure_4(out / "fig4.png", left, res, false_match=false,
              title=args.scene or args.left)
     ms = ", ".join(f"{s} {1e3 * v:.0f} ms" for s, v in res.seconds.items())

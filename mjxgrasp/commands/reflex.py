@@ -82,13 +82,18 @@ def run(args: argparse.Namespace) -> int:
         model = (ranking.load(input_file("--model", args.model))[0] if args.model
                  else ranking.load_default())
     cfg = reflex.ReflexConfig(budget=args.budget, min_primitives=args.min_primitives)
-    print(",".join(reflex.STEP_COLUMNS), flush=True)
+    from mjxgrasp.commands._common import Stages
 
-    def show(step):
-        print(",".join(str(v) for v in step.row().values()), flush=True)
+    with Stages(args.budget, unit="attempt") as bar:  # at most --budget attempts
+        bar.write(",".join(reflex.STEP_COLUMNS))
+        bar.note("building the scene ...")
 
-    ep = reflex.run(args.scene, args.seed, method=args.rank, model=model,
-                    online=not args.no_online, run_seed=args.run_seed, cfg=cfg, on_step=show)
+        def show(step):
+            bar.write(",".join(str(v) for v in step.row().values()))
+
+        ep = reflex.run(args.scene, args.seed, method=args.rank, model=model,
+                        online=not args.no_online, run_seed=args.run_seed, cfg=cfg, on_step=show,
+                        on_stage=lambda k, what: bar.stage(what, k + 1))
     say(reflex.summary_line(ep))
     if args.log:
         from mjxgrasp.results import write_csv

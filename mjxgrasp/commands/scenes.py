@@ -47,31 +47,41 @@ def preview_path(scene_file: str) -> str:
 
 
 def check(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import at_least, input_file, output_file, say
-    from mjxgrasp.sim import scenefile, scenes
+    from mjxgrasp.commands._common import Stages, at_least, input_file, output_file
 
     input_file("--check", args.check)
-    if not scenes.is_scene_file(args.check):
+    if not args.check.lower().endswith((".yaml", ".yml")):  # = sim.scenes.SCENE_FILE_SUFFIXES
         raise InputError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
     at_least("--max-parts", args.max_parts, 1)
     out = output_file("--preview", args.preview or preview_path(args.check), (".png",))
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
-    from mjxgrasp.errors import user_input
+    with Stages(5) as bar:  # the imports alone take seconds: the bar is up before them
+        return _check(args, out, bar)
 
+
+def _check(args, out: str, bar) -> int:
+    from mjxgrasp.commands._common import say
+
+    bar.stage("importing MuJoCo, MJX and the mesh tools")
+    from mjxgrasp.errors import user_input
+    from mjxgrasp.sim import import_mjx, scenefile, scenes
+
+    mjx = import_mjx()
+    bar.stage("reading the scene file and its meshes (convex parts: decomposed or cached)")
     with user_input():  # what is wrong in the scene file (or its meshes) is the user's to fix
         sf = scenefile.load(args.check, max_parts=args.max_parts)
         s = scenefile.layout(args.check, seed=args.seed, max_parts=args.max_parts)
+    bar.stage("compiling the scene")
     spec = scenes.build_layout(s)
     model = spec.compile()
-    from mjxgrasp.sim import import_mjx
-
-    import_mjx().put_model(model)  # MJX accepts it (raises on a collision it cannot do)
-    print(f"{sf.name}: {sf.description} ({sf.path}, sha256 {sf.digest[:12]})")
+    bar.stage("checking that MJX takes it")
+    mjx.put_model(model)  # MJX accepts it (raises on a collision it cannot do)
+    bar.write(f"{sf.name}: {sf.description} ({sf.path}, sha256 {sf.digest[:12]})")
     rig = "calibrated (fixed cameras)" if s.cameras else (
         f"built-in design, distance {scenes.rig_poses(s)['distance']:.3f} m")
-    print(f"  table {2 * s.table.half[0]:g} x {2 * s.table.half[1]:g} m; rig {rig}; "
-          f"geoms {model.ngeom}, meshes {model.nmesh}")
+    bar.write(f"  table {2 * s.table.half[0]:g} x {2 * s.table.half[1]:g} m; rig {rig}; "
+              f"geoms {model.ngeom}, meshes {model.nmesh}")
     cols = ("object", "size x y z [cm]", "mass [g]", "volume [cm3]", "parts", "pose", "source")
     rows = []
     for r, p in zip(sf.reports, s.placements):
@@ -85,14 +95,15 @@ def check(args: argparse.Namespace) -> int:
         rows.append((r.name, " x ".join(f"{100 * v:.1f}" for v in r.size), f"{1000 * r.mass:.0f}",
                      f"{1e6 * r.volume:.1f}", parts, pose, r.source))
     widths = [max(len(c), *(len(row[i]) for row in rows)) for i, c in enumerate(cols)]
-    print("  " + "  ".join(c.ljust(w) for c, w in zip(cols, widths)))
+    bar.write("  " + "  ".join(c.ljust(w) for c, w in zip(cols, widths)))
     for row in rows:
-        print("  " + "  ".join(v.ljust(w) for v, w in zip(row, widths)))
+        bar.write("  " + "  ".join(v.ljust(w) for v, w in zip(row, widths)))
     for r in sf.reports:
         if r.repaired:
-            print(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
+            bar.write(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
     pairs = scenes.collision_pairs(model)
-    print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
+    bar.write("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
+    bar.stage("rendering the preview")
     write_preview(model, out)
     say(f"wrote {out}")
     return 0

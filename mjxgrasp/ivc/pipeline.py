@@ -120,8 +120,12 @@ def up_of(seg, rig: StereoRig, up=None):
     return None
 
 
+STAGES = ("segment", "contours", "wireframe", "grasp_points", "planes", "grasps")  # in order
+
+
 def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
-              params: IvcParams | None = None, seed: int = 0, up=None) -> IvcResult:
+              params: IvcParams | None = None, seed: int = 0, up=None,
+              on_stage=None) -> IvcResult:
     """Run the second paper on one calibrated stereo pair (module docstring).
 
     Args:
@@ -136,8 +140,10 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
         measured along it (`ivc.attention`) and it rules out planes reachable only from below
         (`ivc.grasps`); default: unknown (the table plane is then fitted to dense
         disparities, which needs a textured table, and its normal is used as up).
+      on_stage: called with each stage's name (`STAGES`) as it starts (progress).
     Raises:
-      ValueError: no object, no contours, no contour matches, or too few wireframe points.
+      InputError: no object, no contours, no contour matches, or too few wireframe points
+        (what the images hold).
     """
     from mjxgrasp.ivc import svm
 
@@ -146,6 +152,8 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
     t, cpu = {}, {}
 
     def timed(stage, fn, *a, **k):
+        if on_stage is not None and stage not in t:
+            on_stage(stage)
         t0, c0 = time.perf_counter(), time.process_time()
         out = fn(*a, **k)
         t[stage] = t.get(stage, 0.0) + time.perf_counter() - t0
@@ -214,7 +222,8 @@ def noisy_frame(frame, sigma: float, seed: int, run_seed: int):
 
 
 def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None = None,
-              run_seed: int = 0, fixation=None, noise: float | None = None, rendered=None):
+              run_seed: int = 0, fixation=None, noise: float | None = None, rendered=None,
+              on_stage=None):
     """Render `scene` and run `ivc_frame` on it (module docstring).
 
     Args:
@@ -225,6 +234,7 @@ def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None
       noise: image noise std in grey levels (default `vision.extract.SEED_NOISE`).
       rendered: (frame, rig, MjModel, MjData) of `vision.render.render_scene(scene, seed)`,
         to render a scene once for many runs.
+      on_stage: as `ivc_frame`'s, and first with 'render' (unless `rendered` is given).
     Returns:
       (IvcResult, extras) with extras `frame` (the StereoFrame the pipeline saw, noise
       included; its depth and segmentation are ground truth for evaluation), `rig`, `model`,
@@ -234,10 +244,13 @@ def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None
     from mjxgrasp.vision.extract import SEED_NOISE
     from mjxgrasp.vision.render import render_scene
 
+    if rendered is None and on_stage is not None:
+        on_stage("render")
     frame, rig, mj_model, data = rendered if rendered is not None else render_scene(scene, seed)
     frame = noisy_frame(frame, SEED_NOISE if noise is None else float(noise), seed, run_seed)
     res = ivc_frame(frame.left, frame.right, rig, model=model, fixation=fixation, params=params,
-                    seed=run_seed, up=(0.0, 0.0, 1.0))  # the scenes' world: z up
+                    seed=run_seed, up=(0.0, 0.0, 1.0),  # the scenes' world: z up
+                    on_stage=on_stage)
     return res, {"frame": frame, "rig": rig, "model": mj_model, "data": data,
                  "target": target_of(frame, res.segmentation.mask)}
 

@@ -476,7 +476,7 @@ def candidate_order(method: str, cand: Grasps, tried: list, cfg: ReflexConfig) -
 def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, online: bool = True,
         run_seed: int = 0, cfg: ReflexConfig | None = None, geometry=None, sim_cfg=None,
         on_step: Callable | None = None, world: World | None = None,
-        on_update: Callable | None = None) -> Episode:
+        on_update: Callable | None = None, on_stage: Callable | None = None) -> Episode:
     """One episode of the reflex loop (module docstring).
 
     Args:
@@ -490,6 +490,8 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
       world: a `World` to run in (default: a fresh one of scene/seed).
       on_update: with `online`, called after each update as on_update(model after it, the
         features (R, F) and the outcomes R_g (R,), held (R,) it was fitted to).
+      on_stage: progress: called as on_stage(k, what) when attempt k (0-based) starts to
+        perceive ('perceiving'), rank ('ranking N hypotheses') and execute ('executing').
     Raises:
       ValueError: unknown method.
     """
@@ -518,11 +520,15 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
                 end = "clear"
                 break
             t0 = time.perf_counter()
+            if on_stage is not None:
+                on_stage(k, "perceiving")
             prims, _ = world.perceive(key=(run_seed, k), noise=cfg.noise)
             if prims.n < cfg.min_primitives:
                 end = "not_triggered"
                 break
             n_pool = HYPOTHESES_PER_PAIR * (prims.n * (prims.n - 1) // 2)
+            if on_stage is not None:
+                on_stage(k, f"ranking {n_pool} hypotheses")
             # only the first candidates of each order leave the ranking (`_REPEAT_SCAN`)
             if learned:
                 rows, cand, feats, scores = ranking.top_learned(
@@ -548,6 +554,8 @@ def run(scene: str, seed: int = 0, *, method: str = "learned", model=None, onlin
             before = world.state()
             states.append(before)
             removed.append(world.removed.copy())
+            if on_stage is not None:
+                on_stage(k, "executing")
             att = world.attempt(g)
             out = att.outcome
             code, held = int(out.code[0]), bool(out.held[0])
