@@ -45,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import Stages, check_source, input_file, output_dir
+    from mjxgrasp.commands._common import Stages, check_source
 
     check_source(args)  # (before the bar: bad arguments are one line)
     with Stages(9 if args.scene else 7) as bar:

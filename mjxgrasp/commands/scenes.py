@@ -63,11 +63,10 @@ def check(args: argparse.Namespace) -> int:
 def _check(args, out: str, bar) -> int:
     from mjxgrasp.commands._common import say
 
-    bar.stage("importing MuJoCo, MJX and the mesh tools")
+    bar.stage("importing MuJoCo and the mesh tools")
     from mjxgrasp.errors import user_input
     from mjxgrasp.sim import import_mjx, scenefile, scenes
 
-    mjx = import_mjx()
     bar.stage("reading the scene file and its meshes (convex parts: decomposed or cached)")
     with user_input():  # what is wrong in the scene file (or its meshes) is the user's to fix
         sf = scenefile.load(args.check, max_parts=args.max_parts)
@@ -75,8 +74,8 @@ def _check(args, out: str, bar) -> int:
     bar.stage("compiling the scene")
     spec = scenes.build_layout(s)
     model = spec.compile()
-    bar.stage("checking that MJX takes it")
-    mjx.put_model(model)  # MJX accepts it (raises on a collision it cannot do)
+    bar.stage("checking that MJX takes it (importing JAX)")
+    import_mjx().put_model(model)  # MJX accepts it (raises on a collision it cannot do)
     bar.write(f"{sf.name}: {sf.description} ({sf.path}, sha256 {sf.digest[:12]})")
     rig = "calibrated (fixed cameras)" if s.cameras else (
         f"built-in design, distance {scenes.rig_poses(s)['distance']:.3f} m")
