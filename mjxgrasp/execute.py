@@ -16,7 +16,10 @@ and benchmarks.
   of several hypothesis sets once.
 - Result rows. One row format for every result file: `row`, the grasp's columns
   (`io.GRASP_COLUMNS`: pair, EGA, pose, opening, frame, valid) and `RESULT_COLUMNS` (code,
-  held, lifted, opening, rise, object, steps; floats written exactly, `repr`). `execute_rows`
+  held, lifted, opening, rise, object, steps; floats written exactly, `repr`; lifted, opening
+  and rise empty where not measured: a grasp the early exit stopped before the lift,
+  `sim.outcomes.as_recorded`). What `execute_rows` and `execute_unique` return is recorded so
+  too, so a resumed run returns what an uninterrupted one does. `execute_rows`
   is the one resumable execution: it appends each finished chunk's rows to a file (flushed,
   fsynced) and, run again on the same file, does only the rows not in it. `mjxgrasp
   evaluate`'s `R.csv.partial` and `execute_unique`'s checkpoint (`mjxgrasp run --full`) are
@@ -38,6 +41,7 @@ from typing import Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
+from mjxgrasp.errors import InputError, user_input
 from mjxgrasp.sim import engines, outcomes
 from mjxgrasp.sim.model import SimModel
 from mjxgrasp.types import (CODE_NAMES, R_NOT_RUN, Grasps, Outcomes, RolloutSummary, concat,
@@ -59,8 +63,9 @@ class Runner(Protocol):
 
 def resolve_backend(backend: str) -> str:
     """'auto' -> the registry's engine for JAX's default platform; a registered name unchanged
-    (`mjxgrasp.sim.engines.resolve`). Raises ValueError for an unknown name."""
-    return engines.resolve(backend)
+    (`mjxgrasp.sim.engines.resolve`). Raises InputError for an unknown name."""
+    with user_input():  # the user's --backend
+        return engines.resolve(backend)
 
 
 def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = None,
@@ -74,29 +79,32 @@ def make_runner(sim: SimModel, backend: str = "auto", *, chunk: int | None = Non
         the engine's for JAX's default platform.
       nthread: CPU threads, for engines with threads (C; default: all cores).
       devices: JAX devices to shard over, for engines that take them (MJX; default: all local).
-      early_exit: stop grasps decided by an early contact (R_fe; they lift nothing, no code
-        changes); None: the engine's default (`engines` module docstring). C: each grasp stops
+      early_exit: stop grasps decided by an early contact (R_fe) or at the dwell (no code
+        changes; their lift is not measured: `outcomes.as_recorded`); None: the engine's
+        default (`engines` module docstring). C: each grasp stops
         at its first contact (`steps` = that step + 1), the others resume bit-identically after
         the settle phase (`backend_c`). MJX (one device): every grasp runs to the end of the
         settle phase (`steps` = its end), then only the undecided ones go on (`backend_mjx`).
     Raises:
-      ValueError: unknown or uninstalled backend, chunk < 1, nthread < 1, an option the
-        engine does not take, or early_exit on an engine without one.
+      InputError: unknown or uninstalled backend, an option the engine does not take, or
+        early_exit on an engine without one (the user's choices).
+      ValueError: chunk < 1, nthread < 1 (the commands check those first).
     """
-    engine = engines.ENGINES[engines.resolve(backend)]
+    engine = engines.ENGINES[resolve_backend(backend)]
     if chunk is not None and chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     if nthread is not None and nthread < 1:
         raise ValueError(f"nthread must be >= 1, got {nthread}")
     if nthread is not None and not engine.threads:
-        raise ValueError(f"nthread: backend {engine.name!r} takes no CPU threads")
+        raise InputError(f"nthread: backend {engine.name!r} takes no CPU threads")
     if devices is not None and not engine.devices_option:
-        raise ValueError(f"devices: backend {engine.name!r} takes no JAX devices")
+        raise InputError(f"devices: backend {engine.name!r} takes no JAX devices")
     if early_exit is None:
         early_exit = engine.early_exit_default
     if early_exit and not engine.early_exit:
-        raise ValueError(f"backend {engine.name!r} has no early exit")
-    engines.get(engine.name)  # installed? (after the options: those errors need nothing)
+        raise InputError(f"backend {engine.name!r} has no early exit")
+    with user_input():  # installed? (after the options: those errors need nothing)
+        engines.get(engine.name)
     if chunk is None:  # the engine's default for JAX's platform (None: the runner's own)
         chunk = engine.chunk_cpu
         if engine.chunk_accelerator != engine.chunk_cpu and engines.default_platform() != "cpu":
@@ -200,7 +208,7 @@ def execute_unique(runner: Runner, grasp_sets: dict, progress: Callable | None =
             on_resume(0)
         parts = []
         for s0, s1, out in run_chunks(runner, todo, state):
-            parts.append(out)
+            parts.append(outcomes.as_recorded(out, runner.sim.cfg.n_steps))  # as execute_rows
             if progress:
                 progress(s1 - s0, todo.m)
         done = concat(parts)
@@ -239,11 +247,16 @@ def exact(v) -> str:
 
 
 def result_cells(o: Outcomes, k: int, object_names: Sequence[str]) -> list[str]:
-    """The `RESULT_COLUMNS` cells of outcome row `k`."""
+    """The `RESULT_COLUMNS` cells of outcome row `k` of `as_recorded` outcomes: `lifted`,
+    `opening` and `rise` empty where not measured (`outcomes.measured`: a rollout stopped
+    early, or a state with no finite opening)."""
     code = CODE_NAMES[int(o.code[k])]  # 'not_run' for a row with valid == 0
     obj = object_names[o.object_index[k]] if o.object_index[k] >= 0 else ""
-    return [code, str(int(bool(o.held[k]))), str(int(bool(o.lifted[k]))), exact(o.opening[k]),
-            exact(o.rise[k]), obj, str(int(o.steps[k]))]
+    if bool(o.executed[k]) and not np.isfinite(o.opening[k]):  # not measured
+        lifted = opening = rise = ""
+    else:
+        lifted, opening, rise = str(int(bool(o.lifted[k]))), exact(o.opening[k]), exact(o.rise[k])
+    return [code, str(int(bool(o.held[k]))), lifted, opening, rise, obj, str(int(o.steps[k]))]
 
 
 def result_lines(g: Grasps, rows: np.ndarray, o: Outcomes, object_names) -> list[str]:
@@ -271,7 +284,7 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
         text = ""
     lines = text.split("\n")
     if not lines or lines[0].strip() != ",".join(cols):
-        raise ValueError(f"{os.fspath(path)} is not a result file of this format (header "
+        raise InputError(f"{os.fspath(path)} is not a result file of this format (header "
                          "differs); remove it or choose another file")
     body = lines[1:]
     if body and body[-1] == "":
@@ -285,24 +298,26 @@ def read_results(path: str | os.PathLike, g: Grasps) -> dict[int, str]:
             continue  # torn line: redo that row
         row = int(cells[0])
         if row >= g.m or cells[1:n_in] != grasp_cells(g, row):
-            raise ValueError(f"{os.fspath(path)} row {row} was computed for other grasps; "
+            raise InputError(f"{os.fspath(path)} row {row} was computed for other grasps; "
                              "remove it or choose another file")
         done[row] = line
     return done
 
 
 def parse_results(lines: Sequence[str], object_names: Sequence[str]) -> tuple[np.ndarray, Outcomes]:
-    """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written."""
+    """(rows (n,), Outcomes (n,)) of result lines (`result_lines`), exactly as written (empty
+    cells, not measured: lifted False, opening and rise NaN, as `outcomes.as_recorded`)."""
     codes = {v: k for k, v in CODE_NAMES.items()}
     objects = {n: k for k, n in enumerate(object_names)}
     objects[""] = -1
     k0 = len(row_header()) - len(RESULT_COLUMNS)
     table = [line.split(",") for line in lines]
     col = lambda j, f, dt: np.array([f(c[k0 + j]) for c in table], dt).reshape(-1)  # noqa: E731
+    num = lambda v: float(v) if v else np.nan  # noqa: E731  (empty: not measured)
     code = col(0, codes.__getitem__, np.int64)
     o = Outcomes(code=code, held=col(1, lambda v: v == "1", bool),
-                 lifted=col(2, lambda v: v == "1", bool), opening=col(3, float, np.float64),
-                 rise=col(4, float, np.float64), object_index=col(5, objects.__getitem__, np.int64),
+                 lifted=col(2, lambda v: v == "1", bool), opening=col(3, num, np.float64),
+                 rise=col(4, num, np.float64), object_index=col(5, objects.__getitem__, np.int64),
                  executed=code != R_NOT_RUN, steps=col(6, int, np.int64))
     return np.array([int(c[0]) for c in table], np.int64).reshape(-1), o
 
@@ -349,8 +364,10 @@ def execute_rows(runner: Runner, g: Grasps, rows, path: str, *, state=None,
     parts = []
     if n_resumed:
         parts.append(parse_results([done[int(r)] for r in rows[have]], names))
+    n_steps = runner.sim.cfg.n_steps
     with open(path, "a", newline="") as f:
         for start, stop, o in chunks:
+            o = outcomes.as_recorded(o, n_steps)  # as a resumed row reads back
             idx = todo[start:stop]
             f.write("\n".join(result_lines(g, idx, o, names)) + "\n")
             f.flush()
@@ -391,7 +408,7 @@ def grasps_of_rows(rows: Sequence[dict]) -> Grasps:
 
     need = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "ega")
     if rows and (missing := [c for c in need if c not in rows[0] or rows[0][c] in ("", None)]):
-        raise ValueError(f"result rows without the grasp pose columns {missing}: written "
+        raise InputError(f"result rows without the grasp pose columns {missing}: written "
                          "before result rows carried the grasp; run the experiment again")
     f = lambda c: np.array([float(r[c]) for r in rows], np.float64)  # noqa: E731
     pos = np.stack([f("x"), f("y"), f("z")], -1).reshape(-1, 3)

@@ -28,16 +28,24 @@ about when most grasps are far from every object.
 
 Output: the input columns (`mjxgrasp.io.GRASP_COLUMNS`) preceded by `row` (the input row
 index) and followed by `code` (R_g, R_fe, R_fl, R_ft, R_fh, R_fc, overflow, unstable, or not_run for
-valid == 0), `held` (0/1: R_g and the object lifted and still held after the hold), `lifted` (0/1:
-an object ended lifted in the gripper, whatever the code), `opening` [m], `rise` [m, height the
-lifted object gained; both written exactly], `object` (the object that rose with the gripper,
-empty if none) and `steps` (protocol steps simulated; fewer for the failures the early exit
-stopped where their code was decided: R_fe at the first contact, the closing failures R_fl,
-R_ft, R_fh, R_fc at the dwell; on by default in C for a CSV, `--no-early-exit` runs every
-grasp through, and then a failure that still lifts the object is `lifted`). The row format
-of every result file (`mjxgrasp.execute.row_header`). A dataset (`--grasps G.npz|.h5`) is run
-without the early exit unless `--early-exit` is given, since its `lifted` quality is written
-for every grasp; with it, the stopped failures' `lifted` is False (not measured).
+valid == 0; the paper's codes, decided by the end of the dwell: R_g means no failure fired
+there, not that the object was lifted), `held` (0/1: R_g and the object lifted and still held
+after the hold: the physical success), `lifted` (0/1: an object ended lifted in the gripper,
+whatever the code), `opening` [m, the final pad-to-pad opening, 0 .. 0.100: the finger
+joints clipped to their range], `rise` [m, height the lifted object gained; both written
+exactly], `object` (the object that rose with the gripper, empty if none) and `steps`
+(protocol steps simulated). The row format of every result file
+(`mjxgrasp.execute.row_header`).
+
+Early exit. The engine may stop a failure where its code is decided (R_fe at the first
+contact, the closing failures R_fl, R_ft, R_fh, R_fc at the dwell): no code and no `held`
+changes, but the grasp never reaches the lift, so its `lifted`, `opening` and `rise` are not
+measured and their cells are left empty (`steps` says where it stopped; run through, some such
+failures do lift the object). On by default in C for a CSV; `--no-early-exit` runs every grasp
+through and measures every row. A dataset (`--grasps G.npz|.h5`) is run without it unless
+`--early-exit` is given, since its `lifted` and `final_width` qualities are written for every
+grasp; with it, the stopped grasps are flagged `grasps/qualities/mujoco/measured` False, with
+`lifted` False and `final_width` NaN (`mjxgrasp.sim.outcomes`, "Measured or not").
 
 Distributed (`--distributed`). Started once per process (host) with the same arguments,
 each process takes a contiguous block of the rows, runs it on its local devices into its own
@@ -64,6 +72,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+
+from mjxgrasp.errors import InputError
 
 HELP = "execute grasps in simulation (MJX or MuJoCo C): reinforcement codes, held, opening"
 RESULT_COLUMNS = ("code", "held", "lifted", "opening", "rise", "object", "steps")  # = execute's
@@ -103,11 +113,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "accelerator, 128 on a CPU; C: 256)")
     parser.add_argument("--nthread", type=int, default=None, help="C backend threads (default: all)")
     parser.add_argument("--early-exit", action=argparse.BooleanOptionalAction, default=None,
-                        help="stop the failures where their code is decided (they lift "
-                             "nothing, no code changes): C at the first contact (R_fe) or the "
-                             "dwell (closing failures), MJX (one device) R_fe at the end of "
-                             "the settle phase; default: the engine's (C on, MJX off) for a "
-                             "CSV, off for a dataset (its lifted quality is written)")
+                        help="stop the failures where their code is decided (no code "
+                             "changes; their lifted, opening and rise are then not measured: "
+                             "empty cells): C at the first contact (R_fe) or the dwell "
+                             "(closing failures), MJX (one device) R_fe at the end of the "
+                             "settle phase; default: the engine's (C on, MJX off) for a CSV, "
+                             "off for a dataset (its lifted quality is written)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -144,23 +155,25 @@ def run(args: argparse.Namespace) -> int:
     at_least("--chunk", args.chunk, 1)
     at_least("--nthread", args.nthread, 1)
     if not args.join_timeout > 0:
-        raise ValueError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
+        raise InputError(f"--join-timeout must be > 0 s, got {args.join_timeout}")
     input_file("--grasps", args.grasps)
     kind = _check_out(args)
     cfg = config.replace(protocol.default_config(), config.parse_sets(args.set))
     world_from, sim = None, None
     if args.object is not None:  # the object's pose first: the file's poses are relative to it
+        from mjxgrasp.errors import user_input
         from mjxgrasp.sim import scenefile
 
-        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
-        world_from = scenefile.object_frame(sim, args.object, args.scene)
-    g, imported = load_grasps(args, kind, world_from)  # ValueError on NaN, bad frames, columns
+        sim = build_model(args.scene, cfg, seed=args.seed)  # InputError on an unknown scene
+        with user_input():  # an --object the scene does not have
+            world_from = scenefile.object_frame(sim, args.object, args.scene)
+    g, imported = load_grasps(args, kind, world_from)  # InputError on NaN, bad frames, columns
     if imported is not None and args.early_exit is None:
         args.early_exit = False  # a dataset's lifted quality is measured for every grasp
     made_for = io.read_scene(args.grasps) if imported is None else imported.made_for
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
     if sim is None:
-        sim = build_model(args.scene, cfg, seed=args.seed)  # ValueError on an unknown scene
+        sim = build_model(args.scene, cfg, seed=args.seed)  # InputError on an unknown scene
     if made_for is None:
         warn_other_scene(sim, g, args.grasps, args.scene)
     warn_wide(g, args.grasps)
@@ -171,14 +184,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.distributed or _cluster.wanted(args):
         # --cluster/--workers: the chunks run in MuJoCo C on Dask workers (else runner None)
         with _cluster.runner(args, cfg) as runner:
-            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner)
+            evaluate_rows(args, sim, g, np.arange(n_req), rows_out, runner=runner,
+                          keep=imported is None)
         if imported is not None:
             write_dataset(args, sim, imported, rows_out)
         return 0
     rank, size, client = init_distributed(args.join_timeout)
     lo, hi = rank * n_req // size, (rank + 1) * n_req // size
     part = f"{rows_out}.part{rank}of{size}"
-    evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ")
+    evaluate_rows(args, sim, g, np.arange(lo, hi), part, label=f"process {rank}/{size}: ",
+                  keep=False)
     client.wait_at_barrier("mjxgrasp-evaluate-parts", 24 * 3600 * 1000)
     if rank == 0:
         merge_parts(rows_out, [f"{rows_out}.part{k}of{size}" for k in range(size)])
@@ -199,13 +214,13 @@ def _check_out(args) -> str | None:
         for flag, value in (("--grasp-frame", args.grasp_frame), ("--ega", args.ega),
                             ("--object", args.object)):
             if value is not None:
-                raise ValueError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
+                raise InputError(f"{flag} applies to grasp datasets (.npz, .h5); the grasp "
                                  f"CSV {args.grasps} has its frames and EGA per row")
         output_file("--out", args.out, (".csv",))
         return None
     output_file("--out", args.out, DATASET_SUFFIXES)
     if dataset_kind(args.out) != kind:
-        raise ValueError(f"--out {args.out!r}: the results of {args.grasps} are written in its "
+        raise InputError(f"--out {args.out!r}: the results of {args.grasps} are written in its "
                          f"own file type, .{kind}")
     return kind
 
@@ -268,12 +283,12 @@ def init_distributed(timeout: float = 60.0):
             try:
                 kw[name] = int(os.environ[key])
             except ValueError:
-                raise ValueError(f"{key} must be an integer, got {os.environ[key]!r}") from None
+                raise InputError(f"{key} must be an integer, got {os.environ[key]!r}") from None
     coordinator = os.environ.get("JAX_COORDINATOR_ADDRESS")
     if coordinator and len(kw) == 2:
         n, rank = kw["num_processes"], kw["process_id"]
         if not 0 <= rank < n:
-            raise ValueError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
+            raise InputError(f"--distributed: JAX_PROCESS_ID must be in 0..{n - 1}, got {rank}")
         _distributed.rendezvous(coordinator, n, rank, timeout)
         what = "jax.distributed.initialize did not return (all processes had joined)"
     else:
@@ -282,7 +297,7 @@ def init_distributed(timeout: float = 60.0):
     try:
         jax.distributed.initialize(**kw, initialization_timeout=int(timeout) + 30)
     except (RuntimeError, ValueError) as e:
-        raise ValueError(f"--distributed: cannot initialise jax.distributed ({e}); set "
+        raise InputError(f"--distributed: cannot initialise jax.distributed ({e}); set "
                          "JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID") from None
     finally:
         done.set()
@@ -306,10 +321,12 @@ def merge_parts(out: str, parts: list[str]) -> None:
     say(f"merged {len(parts)} parts -> {out}")
 
 
-def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) -> int:
+def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None,
+                  keep: bool = True) -> int:
     """Execute rows `rows` of `g` into the result file `out` (resumable through
     `out.partial`: `execute.execute_rows`), the work of one process (with `runner`, default:
-    `execute.make_runner`)."""
+    `execute.make_runner`). `keep` False: `out` is an intermediate file (a dataset's rows, a
+    process's part), removed once the output is written: not announced as written."""
     import numpy as np
 
     from mjxgrasp import execute
@@ -322,7 +339,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) ->
     if not os.path.exists(partial) and os.path.exists(out):
         done = execute.read_results(out, g)
         if all(int(r) in done for r in rows):
-            say(f"{label}{out}: all {n_req} rows already done")
+            say(f"{label}{out}: all {n_req} rows already done" if keep
+                else f"{label}all {n_req} rows already done")
             return 0
     if runner is None:
         runner = execute.make_runner(sim, args.backend, chunk=args.chunk, nthread=args.nthread,
@@ -370,7 +388,8 @@ def evaluate_rows(args, sim, g, rows, out: str, label: str = "", runner=None) ->
                 f.write("".join(m + "\n" for m in list(WARNINGS.messages)[-n_warn:]))
             line += f" -> {log}"
         say(label + line)
-    say(f"{label}wrote {out}: {n_req} rows ({n_todo[0]} simulated, {backend})")
+    done = f"{n_req} rows ({n_todo[0]} simulated, {backend})"
+    say(f"{label}wrote {out}: {done}" if keep else f"{label}executed {done}")
     return 0
 
 

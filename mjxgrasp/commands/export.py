@@ -1,8 +1,13 @@
-"""`mjxgrasp export`: grasp hypotheses (and their outcomes) as an ACRONYM/GraspGen-style `.npz`.
+"""`mjxgrasp export`: grasp hypotheses (and their outcomes) as an ACRONYM/GraspGen-style
+grasp dataset, `.npz` or HDF5 `.h5`.
 
 Examples:
   mjxgrasp export --grasps H.csv --results R.csv --scene cup --out G.npz
+  mjxgrasp export --grasps H.csv --results R.csv --scene cup --out G.h5   # HDF5 (h5py)
   mjxgrasp export --grasps H.csv --scene cup --out G.npz          # poses only, no labels
+
+`--out G.h5` (or `.hdf5`) writes the same keys as HDF5 datasets (needs h5py, `pip install
+mjxgrasp[hdf5]`); `mjxgrasp evaluate --grasps G.h5` reads either.
 
 Writes `grasps/transforms` (M, 4, 4 world poses of the gripper base frame: z approach,
 x closing, origin `gripper/depth` behind the grasp centre), `grasps/object_in_gripper`
@@ -19,7 +24,9 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style .npz grasp dataset"
+from mjxgrasp.errors import InputError
+
+HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style grasp dataset (.npz or .h5)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="result CSV of `mjxgrasp evaluate` for these grasps")
     parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
-    parser.add_argument("--out", required=True, metavar="G.npz")
+    parser.add_argument("--out", required=True, metavar="G.npz|G.h5",
+                        help="the dataset: .npz, or .h5/.hdf5 (HDF5, needs h5py)")
     parser.add_argument("--require-all", action="store_true",
                         help="refuse (exit 2, nothing written) unless R.csv has a result for "
                              "every valid grasp")
@@ -42,7 +50,11 @@ def run(args: argparse.Namespace) -> int:
     input_file("--grasps", args.grasps)
     if args.results is not None:
         input_file("--results", args.results)
-    output_file("--out", args.out, (".npz",))
+    from mjxgrasp.report.grasp_dataset import DATASET_SUFFIXES, _h5py, dataset_kind
+
+    output_file("--out", args.out, DATASET_SUFFIXES)
+    if dataset_kind(args.out) == "h5":
+        _h5py(f"--out {args.out}")  # h5py there? (before any work)
     import numpy as np
 
     from mjxgrasp import io
@@ -51,11 +63,11 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.sim.model import build_model
 
     if args.require_all and args.results is None:
-        raise ValueError("--require-all needs --results R.csv")
+        raise InputError("--require-all needs --results R.csv")
     g = io.load_grasps_csv(args.grasps)
     made_for = io.read_scene(args.grasps)
     io.check_scene(args.grasps, made_for, args.scene, args.seed, args.any_scene)
-    sim = build_model(args.scene, seed=args.seed)  # ValueError on an unknown scene
+    sim = build_model(args.scene, seed=args.seed)  # InputError on an unknown scene
     if made_for is None:
         warn_other_scene(sim, g, args.grasps, args.scene)
     o = None
@@ -66,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             what = (f"{int(missing.sum())} of {int(np.sum(g.valid))} valid grasps in "
                     f"{args.grasps} have no result in {args.results}")
             if args.require_all:
-                raise ValueError(f"--require-all: {what} (run `mjxgrasp evaluate` on all rows)")
+                raise InputError(f"--require-all: {what} (run `mjxgrasp evaluate` on all rows)")
             say(f"note: {what}; they are exported without one (code -1, score nan)")
     export.export_grasps(args.out, g, sim, o, seed=args.seed)
     n_ex = 0 if o is None else int(np.sum(o.executed))

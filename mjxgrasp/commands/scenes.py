@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 
+from mjxgrasp.errors import InputError
+
 HELP = ("list the scenes, show one scene's objects, masses and collision pairs (--xml saves "
         "it), or check a scene file (--check FILE.yaml)")
 
@@ -47,28 +49,40 @@ def preview_path(scene_file: str) -> str:
 
 
 def check(args: argparse.Namespace) -> int:
-    from mjxgrasp.commands._common import at_least, input_file, output_file, say
-    from mjxgrasp.sim import scenefile, scenes
+    from mjxgrasp.commands._common import Stages, at_least, input_file, output_file
 
     input_file("--check", args.check)
-    if not scenes.is_scene_file(args.check):
-        raise ValueError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
+    if not args.check.lower().endswith((".yaml", ".yml")):  # = sim.scenes.SCENE_FILE_SUFFIXES
+        raise InputError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
     at_least("--max-parts", args.max_parts, 1)
     out = output_file("--preview", args.preview or preview_path(args.check), (".png",))
     if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    sf = scenefile.load(args.check, max_parts=args.max_parts)
-    s = scenefile.layout(args.check, seed=args.seed, max_parts=args.max_parts)
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    with Stages(5) as bar:  # the imports alone take seconds: the bar is up before them
+        return _check(args, out, bar)
+
+
+def _check(args, out: str, bar) -> int:
+    from mjxgrasp.commands._common import say
+
+    bar.stage("importing MuJoCo and the mesh tools")
+    from mjxgrasp.errors import user_input
+    from mjxgrasp.sim import import_mjx, scenefile, scenes
+
+    bar.stage("reading the scene file and its meshes (convex parts: decomposed or cached)")
+    with user_input():  # what is wrong in the scene file (or its meshes) is the user's to fix
+        sf = scenefile.load(args.check, max_parts=args.max_parts)
+        s = scenefile.layout(args.check, seed=args.seed, max_parts=args.max_parts)
+    bar.stage("compiling the scene")
     spec = scenes.build_layout(s)
     model = spec.compile()
-    from mjxgrasp.sim import import_mjx
-
+    bar.stage("checking that MJX takes it (importing JAX)")
     import_mjx().put_model(model)  # MJX accepts it (raises on a collision it cannot do)
-    print(f"{sf.name}: {sf.description} ({sf.path}, sha256 {sf.digest[:12]})")
+    bar.write(f"{sf.name}: {sf.description} ({sf.path}, sha256 {sf.digest[:12]})")
     rig = "calibrated (fixed cameras)" if s.cameras else (
         f"built-in design, distance {scenes.rig_poses(s)['distance']:.3f} m")
-    print(f"  table {2 * s.table.half[0]:g} x {2 * s.table.half[1]:g} m; rig {rig}; "
-          f"geoms {model.ngeom}, meshes {model.nmesh}")
+    bar.write(f"  table {2 * s.table.half[0]:g} x {2 * s.table.half[1]:g} m; rig {rig}; "
+              f"geoms {model.ngeom}, meshes {model.nmesh}")
     cols = ("object", "size x y z [cm]", "mass [g]", "volume [cm3]", "parts", "pose", "source")
     rows = []
     for r, p in zip(sf.reports, s.placements):
@@ -82,16 +96,17 @@ def check(args: argparse.Namespace) -> int:
         rows.append((r.name, " x ".join(f"{100 * v:.1f}" for v in r.size), f"{1000 * r.mass:.0f}",
                      f"{1e6 * r.volume:.1f}", parts, pose, r.source))
     widths = [max(len(c), *(len(row[i]) for row in rows)) for i, c in enumerate(cols)]
-    print("  " + "  ".join(c.ljust(w) for c, w in zip(cols, widths)))
+    bar.write("  " + "  ".join(c.ljust(w) for c, w in zip(cols, widths)))
     for row in rows:
-        print("  " + "  ".join(v.ljust(w) for v, w in zip(row, widths)))
+        bar.write("  " + "  ".join(v.ljust(w) for v, w in zip(row, widths)))
     for r in sf.reports:
         if r.repaired:
-            print(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
+            bar.write(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
         for note in r.notes:
-            print(f"  {r.name}: {note}")
+            bar.write(f"  {r.name}: {note}")
     pairs = scenes.collision_pairs(model)
-    print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
+    bar.write("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
+    bar.stage("rendering the preview")
     write_preview(model, out)
     say(f"wrote {out}")
     return 0
@@ -145,15 +160,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.check:
         if args.name or args.xml:
-            raise ValueError("--check FILE.yaml takes no scene name and no --xml")
+            raise InputError("--check FILE.yaml takes no scene name and no --xml")
         return check(args)
     if args.preview or args.max_parts is not None:
-        raise ValueError("--preview and --max-parts go with --check FILE.yaml")
+        raise InputError("--preview and --max-parts go with --check FILE.yaml")
     if args.name is None:
         for name in scenes.list_scenes():
             print(scenes.describe(name))
         if args.xml:
-            raise ValueError("--xml needs a scene name")
+            raise InputError("--xml needs a scene name")
         return 0
     scenes.check_scene(args.name)
     if args.xml:

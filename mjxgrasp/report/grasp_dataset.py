@@ -9,7 +9,8 @@ simulator's success label); GraspGen (NVlabs/GraspGen) reads one JSON per object
 closing axis (the fingers at +-x), the origin at the gripper base (the wrist side of the palm),
 the point between the fingertips at `depth` along +z (Franka hand 0.1034 m, Robotiq 2F-85
 0.130 m in GraspGen's gripper configs). Here the keys of one `.npz` (numpy, no HDF5 needed;
-the '/' in the names mirrors the HDF5 paths) are:
+the '/' in the names mirrors the HDF5 paths; `export_grasps` writes the same keys as HDF5
+datasets for a `.h5` path) are:
 
   grasps/transforms            (M, 4, 4) float64  world pose of the gripper BASE frame [m]
   grasps/object_in_gripper     (M,) bool   GraspGen's mask: `held` (R_g, lifted, still held
@@ -20,9 +21,15 @@ the '/' in the names mirrors the HDF5 paths) are:
                                            4 R_fh, 5 R_fc, 6 overflow, 7 unstable, -1 no result
   grasps/qualities/mujoco/reinforcement_names (8,) str  the names of codes 0..7
   grasps/qualities/mujoco/lifted              (M,) bool  an object ended lifted, any code
+                                           (False where not measured: see measured)
   grasps/qualities/mujoco/lifted_object       (M,) int64 index into object/names, -1 none
   grasps/qualities/mujoco/final_width         (M,) float64 pad-to-pad opening at the end [m]
-                                           (nan: no result)
+                                           (nan: no result, or not measured)
+  grasps/qualities/mujoco/measured            (M,) bool  the grasp ran the whole protocol, so
+                                           lifted and final_width are measured; False where
+                                           an early exit stopped it before the lift (a
+                                           failure, its code decided: `sim.outcomes`) and
+                                           where it has no result
   grasps/qualities/mujoco/width_exceeds_max   (M,) bool  grasps/width > gripper/max_width:
                                            executed from fully open (the protocol clips)
   grasps/qualities/mujoco/object_names        (K,) str   the objects lifted_object indexes
@@ -137,6 +144,7 @@ import os
 import numpy as np
 
 from mjxgrasp import npzfile
+from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
@@ -150,7 +158,7 @@ _Q = "grasps/qualities/mujoco/"
 KEYS = (
     "grasps/transforms", "grasps/object_in_gripper", _Q + "object_in_gripper",
     _Q + "reinforcement", _Q + "reinforcement_names", _Q + "lifted", _Q + "lifted_object",
-    _Q + "final_width", "grasps/score", "grasps/executed", "grasps/width", "grasps/ega",
+    _Q + "final_width", _Q + "measured", "grasps/score", "grasps/executed", "grasps/width", "grasps/ega",
     "grasps/pair", "grasps/valid", "grasps/object", "gripper/depth", "gripper/max_width",
     "gripper/name", "object/scene", "object/seed", "object/names", "object/transforms",
     "format")
@@ -180,6 +188,7 @@ class GraspDataset:
         `frames.pose_matrix` of the exported grasps.
       width: (M,) initial opening delta [m]; ega: (M,) 1..5; pair: (M, 2); valid: (M,) bool.
       code: (M,) reinforcement code (-1 no result); held, lifted, executed: (M,) bool;
+      measured: (M,) bool, lifted and final_width measured (the whole protocol ran);
       lifted_object, object: (M,) object indices (-1 none); final_width: (M,) [m]; score: (M,).
       depth: base -> p [m]; max_width [m]; scene, seed; object_names: (K,);
       object_transforms: (K, 4, 4).
@@ -195,6 +204,7 @@ class GraspDataset:
     held: np.ndarray
     lifted: np.ndarray
     executed: np.ndarray
+    measured: np.ndarray
     lifted_object: np.ndarray
     object: np.ndarray
     final_width: np.ndarray
@@ -240,23 +250,25 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
                      tol: float = 1e-6) -> Outcomes:
     """The outcomes of `mjxgrasp evaluate`'s result CSV (`R.csv`) for `grasps`, in row order;
     rows missing from the file (e.g. `--limit`) have no result (code -1, executed False).
+    Empty lifted / opening / rise cells (a grasp the early exit stopped before the lift) are
+    not measured: lifted False, opening and rise NaN (`sim.outcomes.measured`).
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: missing columns, a row index out of range or repeated, an unknown code or
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: missing columns, a row index out of range or repeated, an unknown code or
         object, or a row whose input columns differ from `grasps` (results of other grasps).
     """
     from mjxgrasp.io import GRASP_COLUMNS
 
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no results CSV {name!r}")
+        raise MissingInput(f"no results CSV {name!r}")
     need = ("row", *GRASP_COLUMNS, "code", "held", "lifted", "opening", "rise", "object")
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         missing = [c for c in need if c not in (reader.fieldnames or [])]
         if missing:
-            raise ValueError(f"{name}: missing columns {missing} (not an `mjxgrasp evaluate` "
+            raise InputError(f"{name}: missing columns {missing} (not an `mjxgrasp evaluate` "
                              "result file?)")
         rows = list(reader)
     out = no_outcomes(grasps.m)
@@ -271,23 +283,26 @@ def read_results_csv(path: str | os.PathLike, grasps: Grasps, object_names: tupl
         try:
             i = int(r["row"])
             cells = np.array([float(r[c]) for c in GRASP_COLUMNS])
-            held, lifted = bool(int(r["held"])), bool(int(r["lifted"]))
-            opening, rise = float(r["opening"]), float(r["rise"])
+            held = bool(int(r["held"]))
+            # empty lifted / opening / rise: not measured (a grasp stopped by the early exit)
+            lifted = bool(int(r["lifted"])) if r["lifted"] else False
+            opening = float(r["opening"]) if r["opening"] else np.nan
+            rise = float(r["rise"]) if r["rise"] else np.nan
         except (TypeError, ValueError):
-            raise ValueError(f"{name}: line {n + 2} has a non-numeric value") from None
+            raise InputError(f"{name}: line {n + 2} has a non-numeric value") from None
         if not 0 <= i < grasps.m:
-            raise ValueError(f"{name}: row {i} out of range: the grasps have {grasps.m} rows")
+            raise InputError(f"{name}: row {i} out of range: the grasps have {grasps.m} rows")
         if i in seen:
-            raise ValueError(f"{name}: row {i} appears twice")
+            raise InputError(f"{name}: row {i} appears twice")
         seen.add(i)
         if np.abs(cells - ref[i]).max() > tol * (1 + np.abs(ref[i]).max()):
-            raise ValueError(f"{name}: row {i} was computed for other grasps than the "
+            raise InputError(f"{name}: row {i} was computed for other grasps than the "
                              "grasp file (its input columns differ)")
         code = r["code"]
         if code not in names:
-            raise ValueError(f"{name}: row {i} has unknown code {code!r}")
+            raise InputError(f"{name}: row {i} has unknown code {code!r}")
         if r["object"] and r["object"] not in objects:
-            raise ValueError(f"{name}: row {i} names object {r['object']!r}, not in the "
+            raise InputError(f"{name}: row {i} names object {r['object']!r}, not in the "
                              f"scene's {list(object_names)}")
         out.code[i] = names[code]
         run = out.code[i] != R_NOT_RUN
@@ -303,6 +318,7 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
     (M,) executed in `sim` (scene `seed`): what `export_grasps` writes beside the poses and
     `write_evaluated` adds to another planner's file."""
     from mjxgrasp.sim import gripper as G
+    from mjxgrasp.sim.outcomes import measured
 
     o = outcomes
     executed = np.asarray(o.executed, bool)
@@ -316,6 +332,7 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
         _Q + "lifted": np.asarray(o.lifted, bool) & executed,
         _Q + "lifted_object": np.where(executed, np.asarray(o.object_index), -1).astype(np.int64),
         _Q + "final_width": np.where(executed, np.asarray(o.opening, float), np.nan),
+        _Q + "measured": measured(o),
         _Q + "width_exceeds_max": np.asarray(grasps.delta, float) > G.MAX_OPENING,
         _Q + "object_names": np.array(sim.object_names, dtype=str),
         _Q + "scene": np.str_(sim.scene),
@@ -328,8 +345,9 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
 def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcomes | None = None,
                   seed: int = 0) -> None:
     """Write `grasps` (M,) and their `outcomes` (M,; None: no results) as a grasp dataset
-    `.npz` (module docstring); `sim` is the `SimModel` of the scene (object names, poses and
-    boxes, the scene name) and `seed` its seed."""
+    (module docstring), `.npz`, or HDF5 for a path ending in `.h5`/`.hdf5` (the same keys as
+    datasets, strings as UTF-8 strings; needs h5py), atomically; `sim` is the `SimModel` of
+    the scene (object names, poses and boxes, the scene name) and `seed` its seed."""
     from mjxgrasp.frames import to_numpy
     from mjxgrasp.io import validate_grasps
     from mjxgrasp.sim import gripper as G
@@ -362,7 +380,10 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/transforms": object_poses(sim),
         "format": np.str_(FORMAT),
     }
-    npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
+    if dataset_kind(path) == "h5":
+        _write_h5(path, arrays)
+    else:
+        npzfile.write(path, arrays, None)  # an interchange file: its own `format` key, no header
 
 
 def _check_rotations(name: str, t: np.ndarray) -> None:
@@ -377,39 +398,45 @@ def _check_rotations(name: str, t: np.ndarray) -> None:
 
 
 def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
-    """Read and check a file written by `export_grasps`.
+    """Read and check a file written by `export_grasps` (`.npz`, or `.h5` through h5py).
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: not an `.npz`, another format, keys missing, inconsistent shapes, or poses
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: not an `.npz`, another format, keys missing, inconsistent shapes, or poses
         that are not proper rigid transforms.
     """
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no grasp dataset {name!r}")
-    try:
-        d = npzfile.load(path)
-    except ValueError as e:
-        raise ValueError(f"{name}: not a readable .npz ({e})") from None
+        raise MissingInput(f"no grasp dataset {name!r}")
+    if dataset_kind(path) == "h5":
+        d = read_arrays(path)
+    else:
+        try:
+            d = npzfile.load(path)
+        except ValueError as e:
+            raise InputError(f"{name}: not a readable .npz ({e})") from None
     if str(d.get("format", "")) != FORMAT:
-        raise ValueError(f"{name}: not an mjxgrasp grasp dataset (format "
+        raise InputError(f"{name}: not an mjxgrasp grasp dataset (format "
                          f"{str(d.get('format', 'missing'))!r}, expected {FORMAT!r})")
+    if _Q + "measured" not in d and _Q + "final_width" in d:  # a file written before the key
+        d[_Q + "measured"] = np.asarray(d.get("grasps/executed", False), bool) & \
+            np.isfinite(np.asarray(d[_Q + "final_width"], float))
     missing = [k for k in KEYS if k not in d]
     if missing:
-        raise ValueError(f"{name}: missing keys {missing}")
+        raise InputError(f"{name}: missing keys {missing}")
     t = d["grasps/transforms"].astype(np.float64)
     m = t.shape[0] if t.ndim == 3 else -1
     if t.shape != (m, 4, 4):
-        raise ValueError(f"{name}: grasps/transforms must have shape (M, 4, 4), got {t.shape}")
+        raise InputError(f"{name}: grasps/transforms must have shape (M, 4, 4), got {t.shape}")
     for k in KEYS:
         if k.startswith("grasps/") and k != _Q + "reinforcement_names" and \
                 d[k].shape[0] != m:
-            raise ValueError(f"{name}: {k} has {d[k].shape[0]} rows, grasps/transforms {m}")
+            raise InputError(f"{name}: {k} has {d[k].shape[0]} rows, grasps/transforms {m}")
     if not np.isfinite(t).all():
-        raise ValueError(f"{name}: grasps/transforms contain NaN or inf")
+        raise InputError(f"{name}: grasps/transforms contain NaN or inf")
     _check_rotations(name, t)
     if not np.array_equal(d["grasps/object_in_gripper"], d[_Q + "object_in_gripper"]):
-        raise ValueError(f"{name}: grasps/object_in_gripper and {_Q}object_in_gripper differ")
+        raise InputError(f"{name}: grasps/object_in_gripper and {_Q}object_in_gripper differ")
     depth = float(d["gripper/depth"])
     names = tuple(str(s) for s in d["object/names"])
     return GraspDataset(
@@ -417,7 +444,7 @@ def load_grasps_npz(path: str | os.PathLike) -> GraspDataset:
         ega=d["grasps/ega"].astype(np.int64), pair=d["grasps/pair"].astype(np.int64),
         valid=d["grasps/valid"].astype(bool), code=d[_Q + "reinforcement"].astype(np.int64),
         held=d["grasps/object_in_gripper"].astype(bool), lifted=d[_Q + "lifted"].astype(bool),
-        executed=d["grasps/executed"].astype(bool),
+        executed=d["grasps/executed"].astype(bool), measured=d[_Q + "measured"].astype(bool),
         lifted_object=d[_Q + "lifted_object"].astype(np.int64),
         object=d["grasps/object"].astype(np.int64),
         final_width=d[_Q + "final_width"].astype(np.float64),
@@ -479,7 +506,7 @@ def _h5py(name: str):
     try:
         import h5py
     except ImportError:
-        raise ValueError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
+        raise InputError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
                          "mjxgrasp[hdf5]); or give the grasps as .npz") from None
     return h5py
 
@@ -499,20 +526,20 @@ def read_arrays(path: str | os.PathLike) -> dict:
     str arrays.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
     """
     name = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no grasp dataset {name!r}")
+        raise MissingInput(f"no grasp dataset {name!r}")
     kind = dataset_kind(path)
     if kind == "npz":
         try:
             return npzfile.load(path)
         except ValueError as e:
-            raise ValueError(f"{name}: not a readable .npz ({e})") from None
+            raise InputError(f"{name}: not a readable .npz ({e})") from None
     if kind != "h5":
-        raise ValueError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
+        raise InputError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
     h5py = _h5py(name)
     out = {}
     try:
@@ -520,7 +547,7 @@ def read_arrays(path: str | os.PathLike) -> dict:
             f.visititems(lambda k, obj: out.__setitem__(k, _from_h5(obj[()]))
                          if isinstance(obj, h5py.Dataset) else None)
     except OSError as e:
-        raise ValueError(f"{name}: not a readable HDF5 file ({e})") from None
+        raise InputError(f"{name}: not a readable HDF5 file ({e})") from None
     return out
 
 
@@ -535,15 +562,15 @@ def _frame_of(name: str, d: dict, frame: str) -> str:
     own = ("mjxgrasp" if str(d.get("format", "")) == FORMAT else
            "acronym" if str(d.get("gripper/type", "")).lower() == "panda" else None)
     if frame not in ("auto", *FRAMES):
-        raise ValueError(f"--grasp-frame {frame!r}: one of auto, {', '.join(FRAMES)}")
+        raise InputError(f"--grasp-frame {frame!r}: one of auto, {', '.join(FRAMES)}")
     if frame == "auto":
         if own is None:
-            raise ValueError(f"--grasp-frame: {name} does not say its gripper frame (no "
+            raise InputError(f"--grasp-frame: {name} does not say its gripper frame (no "
                              f"'format' {FORMAT!r} nor gripper/type 'panda'); give "
                              f"--grasp-frame {' or '.join(FRAMES)}")
         return own
     if own is not None and own != frame:
-        raise ValueError(f"--grasp-frame {frame}: {name} is in the {own} frame (its "
+        raise InputError(f"--grasp-frame {frame}: {name} is in the {own} frame (its "
                          f"{'format' if own == 'mjxgrasp' else 'gripper/type'} key)")
     return frame
 
@@ -551,7 +578,7 @@ def _frame_of(name: str, d: dict, frame: str) -> str:
 def _column(name: str, d: dict, key: str, m: int) -> np.ndarray:
     v = np.asarray(d[key])
     if v.shape not in ((m,), ()) or not (np.issubdtype(v.dtype, np.number) or v.dtype == bool):
-        raise ValueError(f"{name}: {key} must be numeric of shape ({m},), got {v.dtype} "
+        raise InputError(f"{name}: {key} must be numeric of shape ({m},), got {v.dtype} "
                          f"{v.shape}")
     return np.broadcast_to(v, (m,))
 
@@ -568,10 +595,10 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
         `sim.scenefile.object_frame`: ACRONYM's per-object grasps), or None: world poses.
 
     Raises:
-      FileNotFoundError: no such file.
-      ValueError: unreadable, grasps/transforms missing or of another shape, rows with NaN or
-        inf or not rigid (named), widths negative or not finite (named), a frame the file
-        does not have.
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: unreadable, grasps/transforms missing, empty or of another shape, rows
+        with NaN or inf or not rigid (named), widths negative or not finite (named), a frame
+        the file does not have.
     """
     from mjxgrasp.io import GraspScene
     from mjxgrasp.sim import gripper as G
@@ -581,23 +608,25 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
     d = read_arrays(path)
     key = "grasps/transforms"
     if key not in d:
-        raise ValueError(f"{name}: no {key} key (an ACRONYM/GraspGen grasp file has (M, 4, 4) "
+        raise InputError(f"{name}: no {key} key (an ACRONYM/GraspGen grasp file has (M, 4, 4) "
                          "gripper poses there)")
     t = np.asarray(d[key])
     if t.ndim != 3 or t.shape[1:] != (4, 4) or not np.issubdtype(t.dtype, np.number):
-        raise ValueError(f"{name}: {key} must be numeric (M, 4, 4), got {t.dtype} {t.shape}")
+        raise InputError(f"{name}: {key} must be numeric (M, 4, 4), got {t.dtype} {t.shape}")
     t = t.astype(np.float64)
     m = t.shape[0]
+    if m == 0:
+        raise InputError(f"{name}: {key} holds no grasps (shape {t.shape}): nothing to evaluate")
     bad = ~np.isfinite(t).reshape(m, -1).all(axis=1)
     if bad.any():
-        raise ValueError(f"{name}: {key} has NaN or inf at rows {_rows(bad)}")
+        raise InputError(f"{name}: {key} has NaN or inf at rows {_rows(bad)}")
     r = t[:, :3, :3]
     err = np.abs(np.swapaxes(r, 1, 2) @ r - np.eye(3)).max(axis=(1, 2)) if m else np.zeros(0)
     det = np.linalg.det(r) if m else np.zeros(0)
     bad = (err > _ROT_TOL) | (np.abs(det - 1) > _ROT_TOL) | \
         (np.abs(t[:, 3] - [0, 0, 0, 1]).max(axis=1) > _ROT_TOL)
     if bad.any():
-        raise ValueError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
+        raise InputError(f"{name}: {key} rows {_rows(bad)} are not rigid transforms "
                          "(rotation orthonormal with det +1, last row 0 0 0 1)")
     if world_from is not None:
         t = np.asarray(world_from, np.float64) @ t
@@ -616,25 +645,25 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
         width, width_from = np.full(m, G.MAX_OPENING), "open"
     bad = ~np.isfinite(width) | (width < 0)
     if bad.any():
-        raise ValueError(f"{name}: {width_from} is negative or not finite at rows {_rows(bad)}")
+        raise InputError(f"{name}: {width_from} is negative or not finite at rows {_rows(bad)}")
 
     if ega is not None:
         if ega not in (EGA1, EGA3, EGA5):
-            raise ValueError(f"--ega {ega}: an external grasp closing from its width is EGA "
+            raise InputError(f"--ega {ega}: an external grasp closing from its width is EGA "
                              f"{EGA1}, {EGA3} or {EGA5}")
         egas, ega_from = np.full(m, ega, np.int64), "--ega"
     elif "grasps/ega" in d:
         egas, ega_from = _column(name, d, "grasps/ega", m), "grasps/ega"
         bad = (egas != np.round(egas)) | (egas < 1) | (egas > 5)
         if bad.any():
-            raise ValueError(f"{name}: grasps/ega outside 1..5 at rows {_rows(bad)}")
+            raise InputError(f"{name}: grasps/ega outside 1..5 at rows {_rows(bad)}")
         egas = egas.astype(np.int64)
     else:
         egas, ega_from = np.full(m, EGA5, np.int64), "default"
 
     pair = np.asarray(d.get("grasps/pair", np.stack([np.arange(m)] * 2, 1)))
     if pair.shape != (m, 2) or pair.dtype.kind not in "iu":
-        raise ValueError(f"{name}: grasps/pair must be integer ({m}, 2), got {pair.dtype} "
+        raise InputError(f"{name}: grasps/pair must be integer ({m}, 2), got {pair.dtype} "
                          f"{pair.shape}")
     valid = (np.asarray(_column(name, d, "grasps/valid", m)) != 0) if "grasps/valid" in d \
         else np.ones(m, bool)
@@ -661,14 +690,23 @@ def write_evaluated(path: str | os.PathLike, imported: ImportedGrasps, outcomes:
     if imported.kind == "npz":
         npzfile.write(path, {**imported.arrays, **new}, None)
         return
+    _write_h5(path, new, copy_from=imported.path)
+
+
+def _write_h5(path: str | os.PathLike, arrays: dict, copy_from=None) -> None:
+    """Write `arrays` ({'/'-joined key: array}, str arrays as UTF-8 strings) as an HDF5 file,
+    atomically; with `copy_from`, into a copy of that file (its datasets and attributes),
+    replacing the keys it has."""
     h5py = _h5py(os.fspath(path))
     with atomic_output(path) as tmp:
-        with h5py.File(imported.path, "r") as src, h5py.File(tmp, "w") as dst:
-            for k, v in src.attrs.items():
-                dst.attrs[k] = v
-            for k in src:
-                src.copy(src[k], dst, name=k)
-            for k, v in new.items():
+        with h5py.File(tmp, "w") as dst:
+            if copy_from is not None:
+                with h5py.File(copy_from, "r") as src:
+                    for k, v in src.attrs.items():
+                        dst.attrs[k] = v
+                    for k in src:
+                        src.copy(src[k], dst, name=k)
+            for k, v in arrays.items():
                 if k in dst:
                     del dst[k]
                 v = np.asarray(v)
