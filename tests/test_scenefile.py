@@ -282,6 +282,13 @@ def test_a_missing_mesh_file(tmp_path, capsys):
          "scene.yaml: objects[0].mesh: nothere.obj: no such file")
 
 
+def test_a_mesh_path_that_is_a_folder(tmp_path, capsys):
+    folder = tmp_path.parent / f"{tmp_path.name}_meshes"
+    folder.mkdir()
+    _bad(tmp_path, capsys, f"objects:\n  - {{mesh: {folder}}}\n",
+         f"scene.yaml: objects[0].mesh: {folder}: is a folder, not a file")
+
+
 def test_an_empty_mesh(tmp_path, capsys):
     _bad(tmp_path, capsys, "objects:\n  - {mesh: empty.obj}\n", "objects[0].mesh", "empty",
          extra={"empty.obj": "# nothing\n"})

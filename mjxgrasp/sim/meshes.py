@@ -124,6 +124,8 @@ def load_mesh(path, where: str = "", notes: list | None = None):
 
     where = f"{where}: " if where else ""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{where}{path}: is a folder, not a mesh file")
     if not path.is_file():
         raise FileNotFoundError(f"{where}{path}: no such file")
     if path.suffix.lower() not in MESH_SUFFIXES:

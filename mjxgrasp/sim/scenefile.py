@@ -183,6 +183,8 @@ def _file(value, where: _Where, base: Path, suffixes=None) -> Path:
         raise where.error(f"must be a file name, got {value!r}")
     p = Path(value)
     p = p if p.is_absolute() else base / p
+    if p.is_dir():
+        raise where.error(f"{value}: is a folder, not a file ({p})")
     if not p.is_file():
         raise FileNotFoundError(f"{where}: {value}: no such file (looked for {p})")
     if suffixes and p.suffix.lower() not in suffixes:
