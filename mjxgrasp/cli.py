@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import traceback
 
@@ -73,5 +74,26 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+def entry() -> None:
+    """The console script (and `python -m mjxgrasp.cli`): `main`, then the exit.
+
+    After an interrupt the process ends at once (`os._exit(130)`, streams flushed, worker
+    processes terminated), without the interpreter's teardown: with JAX's compiler threads,
+    MuJoCo's rollout threads or an EGL context still alive, that teardown crashed (SIGSEGV) in
+    about one Ctrl-C out of ten. By then every output is complete or absent (`atomic_output`,
+    the resumable files' fsynced rows), so nothing is lost by skipping it.
+    """
+    code = main()
+    if code == 130:
+        import multiprocessing
+
+        for child in multiprocessing.active_children():
+            child.terminate()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

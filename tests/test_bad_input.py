@@ -329,3 +329,31 @@ def test_run_writes_each_scene_in_its_own_folder_with_meta(tmp_path, capsys, mon
             assert run["config"]["backend"] == "c" and run["git"]["commit"]
         rows = (d / "table1.csv").read_text().splitlines()
         assert rows[1].startswith(f"{scene},{seed},none,")  # its own scene's table
+
+
+def test_an_interrupt_ends_the_process_at_once(monkeypatch):
+    """After Ctrl-C (`main` returns 130) the console script leaves without the interpreter's
+    teardown (which crashed with SIGSEGV ~1 in 10 with JAX, MuJoCo or EGL threads alive): the
+    worker processes it started are terminated, then `os._exit(130)`; any other status goes
+    through `sys.exit` as usual."""
+    import multiprocessing
+    import time
+
+    child = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(60,))
+    child.start()
+    exits = []
+
+    def fake_exit(code):
+        exits.append(code)
+        raise SystemExit(code)
+
+    monkeypatch.setattr(cli.os, "_exit", fake_exit)
+    monkeypatch.setattr(cli, "main", lambda: 130)
+    with pytest.raises(SystemExit):
+        cli.entry()
+    child.join(10)
+    assert exits == [130] and not child.is_alive()
+    monkeypatch.setattr(cli, "main", lambda: 2)
+    with pytest.raises(SystemExit) as e:
+        cli.entry()
+    assert e.value.code == 2 and exits == [130]
