@@ -73,7 +73,7 @@ import numpy as np
 
 from mjxgrasp.sim import outcomes, protocol
 from mjxgrasp.sim.model import SimModel
-from mjxgrasp.types import Grasps, RolloutSummary, concat
+from mjxgrasp.types import Grasps, RolloutSummary, concat, take
 
 DEVICES = ("cpu", "cuda")
 EARLY_EXIT = True
@@ -594,11 +594,35 @@ class WarpRunner:
     def stream(self, g: Grasps, state=None):
         """Yield `(start, stop, RolloutSummary)` for consecutive waves of `g` (assumed valid),
         each grasp from the `types.WorldState` `state` (None: the scene as built)."""
-        from mjxgrasp.types import take
-
         for start in range(0, g.m, self.chunk):
             stop = min(g.m, start + self.chunk)
             yield start, stop, self._wave(take(g, np.arange(start, stop)), state)
+
+
+def _begin_wave(job) -> None:
+    """Start the next wave of a scheduler's job `[k, runner, grasps, state, next start]`."""
+    k, runner, g, state, start = job
+    stop = min(g.m, start + runner.chunk)
+    runner._begin(take(g, np.arange(start, stop)), state)
+    job[4] = stop
+
+
+def _step_jobs(active: list, out: list, done) -> None:
+    """One round of a scheduler: queue steps of every active pool, then end each finished wave
+    (the job's next wave begins, or the job leaves `active` and `done(k, summaries)` is told)."""
+    for job in active:
+        job[1]._advance()
+    for job in list(active):
+        k, runner, g, _, start = job
+        if not runner._finished():
+            continue
+        out[k].append(runner._end())
+        if start < g.m:
+            _begin_wave(job)
+        else:
+            active.remove(job)
+            if done is not None:
+                done(k, concat(out[k]))
 
 
 def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
@@ -609,36 +633,12 @@ def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
     summaries are those of `runner.summaries(grasps, state)`; `done(k, summaries)` is called
     as job k finishes (e.g. to write its results before the others end).
     """
-    from mjxgrasp.types import take
-
     out: list[list] = [[] for _ in jobs]
-    todo = []  # (job index, runner, grasps, state, next start)
-    for k, (runner, g, state) in enumerate(jobs):
-        if g.m:
-            todo.append([k, runner, g, state, 0])
-    active = []
-    for job in todo:
-        k, runner, g, state, start = job
-        stop = min(g.m, start + runner.chunk)
-        runner._begin(take(g, np.arange(start, stop)), state)
-        job[4] = stop
-        active.append(job)
+    active = [[k, runner, g, state, 0] for k, (runner, g, state) in enumerate(jobs) if g.m]
+    for job in active:
+        _begin_wave(job)
     while active:
-        for job in active:
-            job[1]._advance()
-        for job in list(active):
-            k, runner, g, state, start = job
-            if not runner._finished():
-                continue
-            out[k].append(runner._end())
-            if start < g.m:
-                stop = min(g.m, start + runner.chunk)
-                runner._begin(take(g, np.arange(start, stop)), state)
-                job[4] = stop
-            else:
-                active.remove(job)
-                if done is not None:
-                    done(k, concat(out[k]))
+        _step_jobs(active, out, done)
     return [concat(parts) if parts else outcomes.init((0,), jobs[k][0].sim.n_objects)
             for k, parts in enumerate(out)]
 
@@ -655,8 +655,6 @@ def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
     are then made while it runs. Each job's summaries are those of
     `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes.
     """
-    from mjxgrasp.types import take
-
     makers = list(makers)
     n = len(makers)
     out: list[list] = [[] for _ in makers]
@@ -669,12 +667,6 @@ def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
         runner, g, state = makers[k]()
         made[k] = (runner.prepare(), g, state)
         sims[k] = runner.sim
-
-    def begin_wave(job):
-        k, runner, g, state, start = job
-        stop = min(g.m, start + runner.chunk)
-        runner._begin(take(g, np.arange(start, stop)), state)
-        job[4] = stop
 
     while to_start < n or active:
         if to_make < n and (active or to_make == to_start):
@@ -695,24 +687,12 @@ def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
             runner, g, state = made.pop(to_start)
             if g.m:
                 job = [to_start, runner, g, state, 0]
-                begin_wave(job)
+                _begin_wave(job)
                 active.append(job)
             elif done is not None:
                 done(to_start, outcomes.init((0,), runner.sim.n_objects))
             to_start += 1
             continue
-        for job in active:
-            job[1]._advance()
-        for job in list(active):
-            k, runner, g, state, start = job
-            if not runner._finished():
-                continue
-            out[k].append(runner._end())
-            if start < g.m:
-                begin_wave(job)
-            else:
-                active.remove(job)
-                if done is not None:
-                    done(k, concat(out[k]))
+        _step_jobs(active, out, done)
     return [concat(parts) if parts else outcomes.init((0,), sims[k].n_objects)
             for k, parts in enumerate(out)]
