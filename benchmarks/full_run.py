@@ -251,8 +251,8 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
             args.nworld_used = runner.nworld
             info[scene] = (g, full, rows, runner)
             c = time.perf_counter()
+            runner.prepare()  # graph captured, fold compiled (run_in_turn's call then is free)
             if clock["t0"] is None:
-                runner.prepare()
                 clock["t0"] = time.perf_counter()  # the execution starts with the first pool
             say(f"  {scene}: made at {c - t_start:.2f} s (hypotheses {b - a:.2f} s, model and "
                 f"runner {c - b:.2f} s)")
@@ -282,11 +282,8 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
     if makers and args.schedule == "in_turn":
         backend_warp.run_in_turn(makers, done=save)
     elif makers:
-        jobs = []
-        for m in makers:
-            jobs.append(m())
-            jobs[-1][0].prepare()
-        clock["t0"] = time.perf_counter()
+        jobs = [m() for m in makers]
+        clock["t0"] = time.perf_counter()  # every scene made first: execution from here
         if args.schedule == "concurrent":
             backend_warp.run_concurrently(jobs, done=save)
         else:

@@ -67,7 +67,6 @@ FLOAT64, THREADS say the same). Kernels compile on first use into Warp's kernel 
 # no `from __future__ import annotations`: Warp evaluates the kernels' annotations, which name
 # the locally imported `wp`
 import copy
-import time
 
 import numpy as np
 
@@ -384,8 +383,7 @@ class WarpRunner:
         self._phase = (T, ph.settle, ph.grasp, ph.dwell)
         park = np.zeros(8)
         park[2] = PARK_Z
-        self.stats = {"waves": 0, "pool_steps": 0, "grasp_steps": 0, "grasps": 0,
-                      "finished_at": 0.0}
+        self.stats = {"waves": 0, "pool_steps": 0, "grasp_steps": 0, "grasps": 0}
         with wp.ScopedDevice(self.device):
             mw = m
             if box_box == "primitive":  # in MJWarp this flag only selects the box-box collider
@@ -433,8 +431,8 @@ class WarpRunner:
     # -- the protocol step -------------------------------------------------------------------
 
     def _protocol_step(self):
-        wp, d, m, n = self._wp, self.d, self.sim.mj_model, self.nworld
-        set_ctrl, record, init_worlds = self._kernels
+        wp, d, n = self._wp, self.d, self.nworld
+        set_ctrl, record, _ = self._kernels
         T, settle, grasp, dwell = self._phase
         cfg = self.sim.cfg
         wp.launch(set_ctrl, dim=n, inputs=[self._gid, self._tw, self._terms, self._ramps,
@@ -448,7 +446,6 @@ class WarpRunner:
                           self._n_grasps, self._rec, self._steps, self._over, self._unst,
                           self._queue, self._refill])
         self._refill_worlds()
-        del m
 
     def _refill_worlds(self):
         wp, d = self._wp, self.d
@@ -572,7 +569,6 @@ class WarpRunner:
                              wp.to_jax(self._over), wp.to_jax(self._unst))
             acc = jax.tree_util.tree_map(lambda a: np.asarray(a)[:G], acc)
         self.stats["waves"] += 1
-        self.stats["finished_at"] = time.perf_counter()
         self.stats["pool_steps"] += self._wave_steps
         self.stats["grasp_steps"] += int(acc.steps.sum())
         self.stats["grasps"] += G
