@@ -95,6 +95,32 @@ def hypotheses(scene: str, seed: int = 0):
     return g, full
 
 
+def select_rows(g, scene: str, sample: int, seed: int) -> np.ndarray:
+    """The hypotheses of `g` the run executes: every valid one, or `sample` of them (seeded)."""
+    valid = np.flatnonzero(np.asarray(g.valid, bool))
+    if sample:
+        rng = np.random.default_rng([seed, SCENES.index(scene)])
+        return np.sort(rng.choice(valid, min(sample, valid.size), replace=False))
+    return valid
+
+
+def _host_init() -> None:
+    # the hypotheses on the host's cores: the GPU is MuJoCo Warp's (and JAX's of the parent)
+    os.environ["JAX_PLATFORMS"] = "cpu"
+
+
+def _host_scene(scene: str, sample: int, seed: int):
+    """A scene's host work for the Warp engine, in a worker process: (rows, the grasps of
+    those rows, the archive's outcome arrays, seconds it took)."""
+    from mjxgrasp.types import take
+
+    t0 = time.perf_counter()
+    g, full = hypotheses(scene)
+    rows = select_rows(g, scene, sample, seed)
+    return (rows, take(g, rows), {f: full[f] for f in ("code", "held", "lifted", "valid")},
+            time.perf_counter() - t0)
+
+
 # -- worker processes --------------------------------------------------------------------------
 
 _OPTIONS: dict = {}
@@ -210,38 +236,72 @@ def options_name(options: dict, args) -> str:
     return "early_exit" + "".join(f"+{k}" for k in OPTIONS if options.get(k))
 
 
-def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[dict]:
+def run_warp(args, options, part_root: Path, t_start: float) -> list[dict]:
     """Every scene's hypotheses through MuJoCo Warp pools on the GPU (module docstring).
 
-    `selection(scene) -> (grasps, archive, rows)`. With `--schedule in_turn` (default) each
-    scene is made (hypotheses regenerated, model and runner built) while the previous
-    scene's pool runs, and starts when that pool is in its tail (`backend_warp.run_in_turn`);
-    `concurrent`: all pools side by side (`run_concurrently`); `sequential`: one after another.
+    The host work is spread so that the GPU starts early and stays busy: each scene's
+    hypotheses are regenerated in its own spawned worker process (JAX on the CPU) from the
+    start, while this process imports Warp and JAX and brings up CUDA (JAX's in a thread
+    beside Warp's); here each scene's model and runner are built and prepared (graph captured,
+    fold compiled). With `--schedule in_turn` (default) the largest scene starts first and the
+    others are made while it runs, each starting in the previous one's tail
+    (`backend_warp.run_in_turn`); `concurrent`: all pools side by side (`run_concurrently`);
+    `sequential`: one after another. `timeline` (written to the meta) gets each step's time
+    from the start.
     """
-    import warp as wp
+    import concurrent.futures as cf
+    import threading
 
-    from mjxgrasp.sim import backend_warp, outcomes
-    from mjxgrasp.sim.model import build_model
-    from mjxgrasp.types import take
-
-    backend_warp.import_warp()
-    args.device_name = wp.get_device().name if wp.get_device().is_cuda else "cpu"
-    say(f"warp: imports done at {time.perf_counter() - t_start:.2f} s")
     todo = [s for s in args.scenes if not (part_root / s / "0.npz").is_file()]
     for s in args.scenes:
         if s not in todo:
             say(f"{s}: done in an earlier session ({part_root / s / '0.npz'})")
+    # the largest scene first: the others are made while it runs (run_in_turn)
+    size = {s: int(np.load(ROOT / "results" / "erg" / "full" / f"{s}.s0.npz")["valid"].sum())
+            for s in args.scenes}
+    todo.sort(key=lambda s: -size[s])
+    timeline: dict = {}
+    args.timeline = timeline
+    mark = lambda key: timeline.__setitem__(key, round(time.perf_counter() - t_start, 3))  # noqa: E731
+    hosts = cf.ProcessPoolExecutor(max(1, len(args.scenes)), mp.get_context("spawn"),
+                                   initializer=_host_init)
+    futures = {s: hosts.submit(_host_scene, s, args.sample, args.seed)
+               for s in todo + [s for s in args.scenes if s not in todo]}
+
+    def jax_up():
+        import jax
+
+        jax.devices()
+        mark("jax_ready")
+
+    jax_thread = threading.Thread(target=jax_up)
+    jax_thread.start()
+    import warp as wp
+
+    from mjxgrasp.sim import backend_warp, outcomes
+    from mjxgrasp.sim.model import build_model
+
+    backend_warp.import_warp()
+    mark("warp_ready")
+    jax_thread.join()
+    args.device_name = wp.get_device().name if wp.get_device().is_cuda else "cpu"
+    say(f"warp: imports done at {time.perf_counter() - t_start:.2f} s")
     info: dict = {}
     clock = {"t0": None}
+
+    def host(scene):
+        rows, gk, full, took = futures[scene].result()
+        timeline[f"{scene}:hypotheses_s"] = round(took, 3)
+        mark(f"{scene}:hypotheses_here")
+        return rows, gk, full
 
     def maker(scene):
         def make():
             a = time.perf_counter()
-            g, full, rows = selection(scene)
-            b = time.perf_counter()
             sim = build_model(scene)
             kw = dict(early_exit=True, stop_decided=bool(options.get("stop_decided")),
-                      chunk=int(rows.size), box_box=args.box_box)
+                      chunk=size[scene] if not args.sample else min(args.sample, size[scene]),
+                      box_box=args.box_box)
             for k in ("nworld", "njmax", "nconmax"):
                 if getattr(args, k):
                     kw[k] = getattr(args, k)
@@ -249,20 +309,27 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
                 kw["opt"] = {k: int(v) for k, v in (o.split("=", 1) for o in args.opt)}
             runner = backend_warp.WarpRunner(sim, **kw)
             args.nworld_used = runner.nworld
-            info[scene] = (g, full, rows, runner)
-            c = time.perf_counter()
+            b = time.perf_counter()
             runner.prepare()  # graph captured, fold compiled (run_in_turn's call then is free)
+            c = time.perf_counter()
+            mark(f"{scene}:prepared")
+            rows, gk, full = host(scene)
+            info[scene] = (rows, full, runner, gk.ega)
             if clock["t0"] is None:
                 clock["t0"] = time.perf_counter()  # the execution starts with the first pool
-            say(f"  {scene}: made at {c - t_start:.2f} s (hypotheses {b - a:.2f} s, model and "
-                f"runner {c - b:.2f} s)")
-            return runner, take(g, rows), None
+            say(f"  {scene}: made at {c - t_start:.2f} s (model and runner {b - a:.2f} s, "
+                f"graph and fold {c - b:.2f} s)")
+            return runner, gk, None
         return make
+
+    def started(k):
+        mark(f"{todo[k]}:started")
 
     def save(k, summary):
         scene = todo[k]
-        g, full, rows, runner = info[scene]
-        o = outcomes.finalize(summary, take(g, rows).ega, runner.sim.cfg)
+        mark(f"{scene}:done")
+        rows, full, runner, ega = info[scene]
+        o = outcomes.finalize(summary, ega, runner.sim.cfg)
         arrays = {f: np.asarray(getattr(o, f)) for f in FIELDS}
         (part_root / scene).mkdir(parents=True, exist_ok=True)
         npzfile.write(part_root / scene / "0.npz", arrays,
@@ -274,13 +341,9 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
             f"({runner.stats['pool_steps']} pool steps, "
             f"{runner.stats['grasp_steps'] / rows.size:.1f} steps a grasp)")
 
-    # the largest scene first: the others are made while it runs (run_in_turn)
-    size = {s: int(np.load(ROOT / "results" / "erg" / "full" / f"{s}.s0.npz")["valid"].sum())
-            for s in todo}
-    todo.sort(key=lambda s: -size[s])
     makers = [maker(s) for s in todo]
     if makers and args.schedule == "in_turn":
-        backend_warp.run_in_turn(makers, done=save)
+        backend_warp.run_in_turn(makers, done=save, started=started, ahead=args.ahead)
     elif makers:
         jobs = [m() for m in makers]
         clock["t0"] = time.perf_counter()  # every scene made first: execution from here
@@ -288,16 +351,19 @@ def run_warp(selection, args, options, part_root: Path, t_start: float) -> list[
             backend_warp.run_concurrently(jobs, done=save)
         else:
             for k, (runner, gk, state) in enumerate(jobs):
+                started(k)
                 save(k, runner.summaries(gk, state))
+    mark("executed")
     out = []
     for scene in args.scenes:
         arrays, header = npzfile.read(part_root / scene / "0.npz", "a scene's results",
                                       legacy=("cpu",))
-        g, full, rows = info[scene][:3] if scene in info else selection(scene)
+        rows, full = info[scene][:2] if scene in info else host(scene)[::2]
         res = {f: arrays[f] for f in FIELDS}
         out.append(scene_row(scene, rows, res, full, args, options, float(header["wall"]),
                              float(header["cpu"])))
         out[-1]["_paths"] = []
+    hosts.shutdown()
     return out
 
 
@@ -343,6 +409,9 @@ def main(argv=None) -> int:
                     default="in_turn",
                     help="warp: each scene made while the previous one runs and started in its "
                          "tail (in_turn), all side by side, or one after another")
+    ap.add_argument("--ahead", type=int, default=2000,
+                    help="warp, in_turn: protocol steps queued at most before making the next "
+                         "scene (backend_warp.run_in_turn)")
     ap.add_argument("--options", default=None,
                     help=f"engine options on top of the early exit, comma-separated, from "
                          f"{', '.join(OPTIONS)} (c; default both) or {', '.join(WARP_OPTIONS)} "
@@ -391,16 +460,11 @@ def main(argv=None) -> int:
 
     def selection(scene):
         g, full = hypotheses(scene)
-        valid = np.flatnonzero(np.asarray(g.valid, bool))
-        if args.sample:
-            rng = np.random.default_rng([args.seed, SCENES.index(scene)])
-            return g, full, np.sort(rng.choice(valid, min(args.sample, valid.size),
-                                               replace=False))
-        return g, full, valid
+        return g, full, select_rows(g, scene, args.sample, args.seed)
 
     rows_out = []
     if args.engine == "warp":
-        rows_out = run_warp(selection, args, options, part_root, start)
+        rows_out = run_warp(args, options, part_root, start)
     else:
         # one pool for the run (spawned: the parent has JAX loaded); each worker builds a
         # scene's runner on its first task of that scene
@@ -459,6 +523,7 @@ def main(argv=None) -> int:
                      "scenes": args.scenes, "sample": args.sample, "seed": args.seed,
                      "workers": workers, "chunk": args.chunk, "nworld": args.nworld_used,
                      "options": options_name(options, args), "sweep_paths": paths,
+                     "timeline": getattr(args, "timeline", {}),
                      "note": "sweep paths (c): not swept, exact, R_fe at a robust first "
                              "touch, stepped from step 0"}, append=True)
     say(f"total: {n} grasps, {wall:.2f} s wall in the execution ({n / max(wall, 1e-9):.0f} "

@@ -639,7 +639,7 @@ def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
             for k, parts in enumerate(out)]
 
 
-def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
+def run_in_turn(makers, done=None, ahead: int = 400, started=None) -> list[RolloutSummary]:
     """Summaries of jobs run one after another, each made just in time.
 
     `makers`: callables `() -> (runner, grasps, state)` (build the hypotheses, the model, the
@@ -649,7 +649,8 @@ def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
     pool starts the moment job k's last wave has handed every grasp to a world, so the tail
     of one pool overlaps the first steps of the next. Put the longest job first: the others
     are then made while it runs. Each job's summaries are those of
-    `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes.
+    `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes,
+    `started(k)` (if given) as its pool starts.
     """
     makers = list(makers)
     n = len(makers)
@@ -681,6 +682,8 @@ def run_in_turn(makers, done=None, ahead: int = 400) -> list[RolloutSummary]:
         if to_start < n and to_start in made and all(
                 j[4] >= j[2].m and j[1]._draining() for j in active):
             runner, g, state = made.pop(to_start)
+            if started is not None:
+                started(to_start)
             if g.m:
                 job = [to_start, runner, g, state, 0]
                 _begin_wave(job)
