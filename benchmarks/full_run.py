@@ -8,9 +8,10 @@ equal to the archive's pair / ega / valid), run by `--engine`:
   `--chunk` grasps;
 - `warp`: one process, MuJoCo Warp on the GPU (`backend_warp.WarpRunner`, early exit on: a
   pool of `--nworld` worlds per scene, each world refilled the step its grasp is decided;
-  `stop_decided` from `--options`), each scene one wave; by `--schedule` (`run_warp`): each
-  scene made while the previous one runs and started in its tail (default), all side by side
-  on their own CUDA streams, or one after another.
+  `stop_decided` from `--options`), each scene one wave, its hypotheses regenerated in a worker
+  process; by `--schedule` (`run_warp`): each scene started the moment it is made, its pool
+  beside those running on their own CUDA streams (default), started in the previous one's
+  tail, all made first and then run side by side, or one after another.
 Every outcome is compared with the archive's, which an uninterrupted run made (C backend,
 early exit v1, identical codes).
 
@@ -232,7 +233,7 @@ def options_name(options: dict, args) -> str:
                 + (f"+njmax{args.njmax}" if args.njmax else "")
                 + (f"+nconmax{args.nconmax}" if args.nconmax else "")
                 + "".join(f"+{o}" for o in args.opt)
-                + (f"+{args.schedule}" if args.schedule != "in_turn" else ""))
+                + f"+{args.schedule}")  # (rows before the schedule was named: in_turn)
     return "early_exit" + "".join(f"+{k}" for k in OPTIONS if options.get(k))
 
 
@@ -243,10 +244,11 @@ def run_warp(args, options, part_root: Path, t_start: float) -> list[dict]:
     hypotheses are regenerated in its own spawned worker process (JAX on the CPU) from the
     start, while this process imports Warp and JAX and brings up CUDA (JAX's in a thread
     beside Warp's); here each scene's model and runner are built and prepared (graph captured,
-    fold compiled). With `--schedule in_turn` (default) the largest scene starts first and the
-    others are made while it runs, each starting in the previous one's tail
-    (`backend_warp.run_in_turn`); `concurrent`: all pools side by side (`run_concurrently`);
-    `sequential`: one after another. `timeline` (written to the meta) gets each step's time
+    fold compiled). With `--schedule side_by_side` (default) the largest scene starts first
+    and each other one starts the moment it is made, its pool beside those running on its own
+    CUDA stream (`backend_warp.run_in_turn(side_by_side=True)`); `in_turn`: each starts in
+    the previous one's tail; `concurrent`: all made first, then all side by side
+    (`run_concurrently`); `sequential`: one after another. `timeline` (written to the meta) gets each step's time
     from the start.
     """
     import concurrent.futures as cf
@@ -342,8 +344,9 @@ def run_warp(args, options, part_root: Path, t_start: float) -> list[dict]:
             f"{runner.stats['grasp_steps'] / rows.size:.1f} steps a grasp)")
 
     makers = [maker(s) for s in todo]
-    if makers and args.schedule == "in_turn":
-        backend_warp.run_in_turn(makers, done=save, started=started, ahead=args.ahead)
+    if makers and args.schedule in ("side_by_side", "in_turn"):
+        backend_warp.run_in_turn(makers, done=save, started=started, ahead=args.ahead,
+                                 side_by_side=args.schedule == "side_by_side")
     elif makers:
         jobs = [m() for m in makers]
         clock["t0"] = time.perf_counter()  # every scene made first: execution from here
@@ -405,10 +408,12 @@ def main(argv=None) -> int:
                     help="warp: contacts a world (default: the engine's)")
     ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
                     help="warp: an MJWarp Model.opt field (repeatable; WarpRunner(opt=...))")
-    ap.add_argument("--schedule", choices=("in_turn", "concurrent", "sequential"),
-                    default="in_turn",
-                    help="warp: each scene made while the previous one runs and started in its "
-                         "tail (in_turn), all side by side, or one after another")
+    ap.add_argument("--schedule", choices=("side_by_side", "in_turn", "concurrent", "sequential"),
+                    default="side_by_side",
+                    help="warp: each scene started the moment it is made, beside those running "
+                         "(side_by_side); made while the previous one runs and started in its "
+                         "tail (in_turn); all made, then all side by side (concurrent); one "
+                         "after another (sequential)")
     ap.add_argument("--ahead", type=int, default=2000,
                     help="warp, in_turn: protocol steps queued at most before making the next "
                          "scene (backend_warp.run_in_turn)")

@@ -161,7 +161,8 @@ def test_eager_steps_give_the_graph_replay(sim, results):
 def test_runners_stepped_side_by_side_give_their_own_summaries(sim, pool_runs):
     """Two pools stepped in turns (`run_concurrently`; on a GPU each on its own stream), one of
     them over two waves, give what each gives alone; so do the same jobs made just in time and
-    run one after another with overlapping tails (`run_in_turn`)."""
+    run one after another with overlapping tails (`run_in_turn`), or each started the moment
+    it is made (`side_by_side`)."""
     g, full, _, _, s_fast, _ = pool_runs
     a = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
     b = backend_warp.WarpRunner(sim, nworld=4, chunk=20, device="cpu")
@@ -181,9 +182,17 @@ def test_runners_stepped_side_by_side_give_their_own_summaries(sim, pool_runs):
     sc, sd = backend_warp.run_in_turn([maker(c), maker(d)],
                                       done=lambda k, s: finished.append(k))
     assert made == [c, d] and finished == [0, 1] and d.stats["waves"] == 2
+    # side by side: the second pool starts the moment it is made, beside the first
+    e = backend_warp.WarpRunner(sim, nworld=8, chunk=32, device="cpu", early_exit=True)
+    f = backend_warp.WarpRunner(sim, nworld=4, chunk=20, device="cpu")
+    starts, made = [], []
+    se, sf = backend_warp.run_in_turn([maker(e), maker(f)], side_by_side=True,
+                                      started=lambda k: starts.append((k, len(made))))
+    assert starts == [(0, 1), (1, 2)] and e.stats["pool_steps"] > 0
     for k, v in _summary_fields(sa).items():
         for got, want in ((v, s_fast), (_summary_fields(sb)[k], full),
-                          (_summary_fields(sc)[k], s_fast), (_summary_fields(sd)[k], full)):
+                          (_summary_fields(sc)[k], s_fast), (_summary_fields(sd)[k], full),
+                          (_summary_fields(se)[k], s_fast), (_summary_fields(sf)[k], full)):
             np.testing.assert_array_equal(got, _summary_fields(want)[k], err_msg=k)
 
 

@@ -513,16 +513,22 @@ class WarpRunner:
     def prepare(self) -> "WarpRunner":
         """Capture the protocol step's graph and compile the record's fold now rather than at
         the first wave (`run_in_turn` does it while another runner's steps run)."""
+        import time
+
         import jax.numpy as jnp
 
-        with self._scope():
-            if self.graph and self._captured is None:
+        t0 = time.perf_counter()
+        if self.graph and self._captured is None:
+            with self._scope():
                 self._capture()
+            self.stats["capture_s"] = round(time.perf_counter() - t0, 3)
         if self._fold is None:
+            t0 = time.perf_counter()
             self._fold = _fold_fn(self.sim, self.chunk)
             T, G, S = self._rec.shape
             self._fold.lower(jnp.zeros((T, G, S), jnp.float32), jnp.zeros(G, jnp.int32),
                              jnp.zeros(G, jnp.int32), jnp.zeros(G, jnp.int32)).compile()
+            self.stats["fold_compile_s"] = round(time.perf_counter() - t0, 3)
         return self
 
     def _advance(self, steps: int | None = None) -> None:
@@ -639,18 +645,21 @@ def run_concurrently(jobs, done=None) -> list[RolloutSummary]:
             for k, parts in enumerate(out)]
 
 
-def run_in_turn(makers, done=None, ahead: int = 400, started=None) -> list[RolloutSummary]:
-    """Summaries of jobs run one after another, each made just in time.
+def run_in_turn(makers, done=None, ahead: int = 400, started=None,
+                side_by_side: bool = False) -> list[RolloutSummary]:
+    """Summaries of jobs run one after another (or side by side), each made just in time.
 
     `makers`: callables `() -> (runner, grasps, state)` (build the hypotheses, the model, the
     runner: host work). While job k's pool runs, the host makes the later jobs and `prepare`s
     their runners, before each first queuing up to `ahead` more steps of the running pools
     (no more than their grasps can still use) so that the GPU stays busy meanwhile; job k+1's
     pool starts the moment job k's last wave has handed every grasp to a world, so the tail
-    of one pool overlaps the first steps of the next. Put the longest job first: the others
-    are then made while it runs. Each job's summaries are those of
-    `runner.summaries(grasps, state)`; `done(k, summaries)` is called as job k finishes,
-    `started(k)` (if given) as its pool starts.
+    of one pool overlaps the first steps of the next; with `side_by_side`, the moment it is
+    made (the pools then run together on their own streams, as in `run_concurrently`, and the
+    first starts before the others are made). Put the longest job first: the others are then
+    made while it runs. Each job's summaries are those of `runner.summaries(grasps, state)`;
+    `done(k, summaries)` is called as job k finishes, `started(k)` (if given) as its pool
+    starts.
     """
     makers = list(makers)
     n = len(makers)
@@ -666,6 +675,19 @@ def run_in_turn(makers, done=None, ahead: int = 400, started=None) -> list[Rollo
         sims[k] = runner.sim
 
     while to_start < n or active:
+        if to_start < n and to_start in made and (side_by_side or all(
+                j[4] >= j[2].m and j[1]._draining() for j in active)):
+            runner, g, state = made.pop(to_start)
+            if started is not None:
+                started(to_start)
+            if g.m:
+                job = [to_start, runner, g, state, 0]
+                _begin_wave(job)
+                active.append(job)
+            elif done is not None:
+                done(to_start, outcomes.init((0,), runner.sim.n_objects))
+            to_start += 1
+            continue
         if to_make < n and (active or to_make == to_start):
             for job in active:  # keep the GPU busy while the host makes a later job
                 r = job[1]
@@ -678,19 +700,6 @@ def run_in_turn(makers, done=None, ahead: int = 400, started=None) -> list[Rollo
                     r._advance(more)
             make(to_make)
             to_make += 1
-            continue
-        if to_start < n and to_start in made and all(
-                j[4] >= j[2].m and j[1]._draining() for j in active):
-            runner, g, state = made.pop(to_start)
-            if started is not None:
-                started(to_start)
-            if g.m:
-                job = [to_start, runner, g, state, 0]
-                _begin_wave(job)
-                active.append(job)
-            elif done is not None:
-                done(to_start, outcomes.init((0,), runner.sim.n_objects))
-            to_start += 1
             continue
         _step_jobs(active, out, done)
     return [concat(parts) if parts else outcomes.init((0,), sims[k].n_objects)
