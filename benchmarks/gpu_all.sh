@@ -44,7 +44,7 @@
 #              on the same grasps, with agreement, per batch in WARP_BATCHES (default "4096
 #              16384"). Needs mujoco-warp + warp-lang on the machine: warp-lang's ~150 MB wheel
 #              cannot be carried (64 MiB a call), so the part prints one line and skips unless
-#              the image has warp (SPEC section 9); mujoco-warp's 2.6 MB wheel can travel in
+#              the image has warp (docs/readings.md sec. 9); mujoco-warp's 2.6 MB wheel can travel in
 #              .whl                                                 -> rollouts_mixed_warp.csv
 set -u
 : "${OUT:?OUT must be set}"

@@ -1,6 +1,6 @@
 """Which plate is ERG's 'Plane'? Candidate plates through vision, hypotheses and physics.
 
-The paper's plate fitted its gripper (SPEC section 7): Fig. 9 shows a successful EGA5, a wide
+The paper's plate fitted its gripper (docs/readings.md sec. 7): Fig. 9 shows a successful EGA5, a wide
 grasp on two edges of the outer contour, and Table I has 7/10 of its grouped pairs succeed.
 This script measures, for candidate plates alone on the table (the `plate` scene's layout with
 another plate in it), what the stereo front end sees and what the `gr` hypotheses achieve in

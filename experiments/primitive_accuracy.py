@@ -29,7 +29,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parent.parent
 
-PAPER_COUNTS = {"plate": 108, "cup": 208, "cup_knife": 260, "box_cup_bottle": 482}  # ERG Table II via SPEC s. 4
+PAPER_COUNTS = {"plate": 108, "cup": 208, "cup_knife": 260, "box_cup_bottle": 482}  # ERG Table II via docs/readings.md sec. 4
 
 COLUMNS = ("scene", "seed", "n_2d_left", "n_2d_right", "n_3d", "paper_n", "median_pos_mm", "p90_pos_mm",
            "median_surface_mm", "median_dir_deg", "p90_dir_deg", "median_dir_deg_steep", "dir_defined_share", "outlier_1cm_share",

@@ -1,6 +1,6 @@
 """The relation thresholds examined: hypothesis counts AND success against each threshold.
 
-The paper gives no thresholds (SPEC section 2: a relation holds when its value is at least a
+The paper gives no thresholds (docs/readings.md sec. 2: a relation holds when its value is at least a
 threshold, swept in ablations). Every hypothesis of a scene has been executed once by
 `experiments/erg_tables.py --full`, whose archive (`results/erg/full/<scene>.s0.npz`) holds
 the outcome of every pair's 8 grasps and the primitives. A grasp's pose does not depend on the

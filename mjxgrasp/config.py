@@ -17,7 +17,7 @@ Choices where the paper is silent:
   on the plate, 36 vs 45 cup/knife, 91 vs 434 three objects). cop 0.38 admits planes up to ~38
   deg apart: the paper's co-planarity was that permissive. Success against every threshold is
   in `results/erg/threshold_sweep.csv` (executed, not assumed).
-- Grouping radius: 2D primitives are ~5 px apart (SPEC section 1); 7.5 px reaches the next
+- Grouping radius: 2D primitives are ~5 px apart (docs/readings.md sec. 1); 7.5 px reaches the next
   primitive along a contour but not the one after it.
 - Openings: EGA1/EGA3 (pinch) start at 4 cm, EGA2/EGA4 start closed and open, EGA5 starts at
   the gripper's maximum opening of 10 cm.

@@ -6,7 +6,7 @@ Every bundle is a frozen dataclass registered as a JAX pytree, so it can cross `
 `K` for neighbour slots, `G` for groups and `M` for grasps. Units are SI (metres, radians) and
 pixels for image coordinates.
 
-Conventions fixed here (SPEC sections 1 and 5):
+Conventions fixed here (docs/readings.md secs. 1 and 5):
 - A 2D orientation `theta` is in [0, pi): an edge has no direction in the image.
 - Colours are RGB in [0, 1]; `color[:, 0]` is the left side of the primitive, `color[:, 1]`
   the middle, `color[:, 2]` the right. "Left" is the side of the image normal
@@ -35,7 +35,7 @@ Array = Any  # numpy.ndarray or jax.Array
 EGA1, EGA2, EGA3, EGA4, EGA5 = 1, 2, 3, 4, 5
 EGA_NAMES = {EGA1: "EGA1", EGA2: "EGA2", EGA3: "EGA3", EGA4: "EGA4", EGA5: "EGA5"}
 
-# Reinforcement codes (ERG sec. V, SPEC section 6). Integer codes used in every table.
+# Reinforcement codes (ERG sec. V, docs/readings.md sec. 6). Integer codes used in every table.
 R_G, R_FE, R_FL, R_FT, R_FH, R_FC, R_OVERFLOW, R_UNSTABLE = 0, 1, 2, 3, 4, 5, 6, 7
 R_NOT_RUN = -1  # a grasp never executed (valid == 0: its pair defines no frame)
 # the codes an executed grasp gets, in the order of every table's code columns
@@ -169,7 +169,7 @@ class Primitives3D:
 
 @_pytree
 class Relations:
-    """Second-order relations over all primitive pairs (ERG sec. IV, SPEC section 2).
+    """Second-order relations over all primitive pairs (ERG sec. IV, docs/readings.md sec. 2).
 
     Fields:
       cop: (N, N) float in [0, 1], co-planarity (1 = coplanar), computed in 3D.
@@ -187,7 +187,7 @@ class Relations:
 
 @_pytree
 class Groups:
-    """Collinear grouping (ERG sec. V.B.1, SPEC section 3).
+    """Collinear grouping (ERG sec. V.B.1, docs/readings.md sec. 3).
 
     Fields:
       small: (N, K+1) int, small group of each primitive: itself first, then its collinear
@@ -239,7 +239,7 @@ class Grasps:
 
 @_pytree
 class Outcomes:
-    """Result of executing grasps in simulation (SPEC section 6).
+    """Result of executing grasps in simulation (docs/readings.md sec. 6).
 
     Fields:
       code: (M,) int, reinforcement code R_G/R_FE/R_FL/R_FT/R_FH/R_FC (the paper's, decided by
@@ -277,7 +277,7 @@ class Outcomes:
 
 @_pytree
 class RolloutSummary:
-    """What a rollout keeps of its trajectory: a few values per grasp (SPEC section 6).
+    """What a rollout keeps of its trajectory: a few values per grasp (docs/readings.md sec. 6).
 
     Folded step by step by `mjxgrasp.sim.outcomes.update` (the MJX scan carries it; the C
     backend folds its recorded sensordata) and turned into codes by `outcomes.finalize`.

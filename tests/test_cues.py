@@ -1,4 +1,4 @@
-"""Cue filters and counts (SPEC sections 3, 4) against independent brute-force counts, and
+"""Cue filters and counts (docs/readings.md secs. 3, 4) against independent brute-force counts, and
 the grouped representative against a float64 loop reference of its rule."""
 
 import dataclasses

@@ -202,7 +202,7 @@ def test_scene_and_partial_results(files, tmp_path, capsys):
 
 
 def test_hdf5_export_holds_the_npz_keys(files, tmp_path):
-    """`export --out G.h5` (the README's flow: export, then `evaluate --grasps G.h5`): the
+    """`export --out G.h5` (the flow of docs/datasets.md: export, then `evaluate --grasps G.h5`): the
     same keys and values as the `.npz`, read back by the same loader."""
     pytest.importorskip("h5py")
     sim, d, g, h, r, out = files

@@ -55,7 +55,7 @@ def _bracket_is_decomposed(r):
 
 
 CASES = [
-    # Y-up: lies on its side as stored; `rotate: [90, 0, 0]` stands it up (README)
+    # Y-up: lies on its side as stored; `rotate: [90, 0, 0]` stands it up (docs/scenes.md)
     ("y_up_mug.obj", mc.y_up_mug, "max_parts: 1",
      Builds(size=MUG.extents[[0, 2, 1]], volume=MUG.volume)),
     ("y_up_mug.obj", mc.y_up_mug, "max_parts: 1, rotate: [90, 0, 0]",

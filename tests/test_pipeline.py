@@ -88,7 +88,7 @@ def test_wilson_interval_matches_scipy(k, n):
 
 
 def test_paper_reference_follows_spec_counting():
-    """The paper's Table I 'tested' is its Table II grouped count / 8 (SPEC section 4) and its
+    """The paper's Table I 'tested' is its Table II grouped count / 8 (docs/readings.md sec. 4) and its
     'no gr' count is 8 C(N, 2) of its primitive counts (plate 108, cup 208, ...)."""
     ref = pipeline.paper_reference()
     for (scene, cues), r in ref.items():

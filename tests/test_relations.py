@@ -32,7 +32,7 @@ def _len(a):
 
 
 def loop_reference(p, cfg=CFG):
-    """Per-pair python floats, written from SPEC section 2 by another route: the sine between the
+    """Per-pair python floats, written from docs/readings.md sec. 2 by another route: the sine between the
     normals from the paper's projection (|proj_{n_j} n_i| / |n_i| = |cos|), alpha by acos."""
     n = p.position.shape[0]
     cop = np.zeros((n, n)); col = np.zeros((n, n)); coc = np.zeros((n, n))

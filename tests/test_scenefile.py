@@ -57,7 +57,7 @@ def test_primitives_masses_and_shapes(tmp_path):
     assert mass["pill"] == pytest.approx(1000 * (np.pi * r**2 * 0.05 + 4 / 3 * np.pi * r**3))
     types = {n: {int(m.geom_type[g]) for g in range(m.ngeom) if m.geom_bodyid[g] == b}
              for b, n in zip(ids, names)}
-    assert types["can"] == {int(mujoco.mjtGeom.mjGEOM_MESH)}  # no cylinder (SPEC section 9)
+    assert types["can"] == {int(mujoco.mjtGeom.mjGEOM_MESH)}  # no cylinder (docs/readings.md sec. 9)
     can_mesh = m.geom_dataid[[g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[0]][0]]
     assert m.mesh_vertnum[can_mesh] == 32
     brick = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ids[names.index("brick")]][0]

@@ -104,7 +104,7 @@ def test_neighbours_are_collinear_adjacent_primitives_of_one_contour():
     j = nb[i, k]
     assert np.all(p.contour_id[i] == p.contour_id[j])
     assert np.all(np.linalg.norm(p.xy[i] - p.xy[j], axis=1) < 8)
-    # SPEC section 2 collinearity, recomputed here, passes the threshold for every link
+    # docs/readings.md sec. 2 collinearity, recomputed here, passes the threshold for every link
     ang = np.arctan2(*(p.xy[j] - p.xy[i]).T[::-1])
     col = 1 - np.abs(np.sin((_ang_err(p.theta[i], ang) + _ang_err(p.theta[j], ang)) / 2))
     assert np.all(col >= PrimitiveParams().col_min - 1e-9)

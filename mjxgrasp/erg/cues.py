@@ -4,7 +4,7 @@ Cue combinations (paper notation: "pl" co-planarity, "col" CO-COLORITY, "gr" col
 grouping): none, pl, col, pl+col, gr, gr+pl, gr+col, gr+pl+col. `parse_cues` accepts any order
 of the parts ("col+pl" = "pl+col").
 
-Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.erg.egas`):
+Counting (docs/readings.md sec. 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.erg.egas`):
 - Without grouping, the pairs are the unordered primitive pairs i < j that pass the active
   relations: "pl" = cop >= cop_min AND plane_ok (a pair without a plane can give no grasp
   plane, so it is not co-planar evidence); "col" = coc >= coc_min. `none` takes every pair,
@@ -15,7 +15,7 @@ Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.
   needs plane_ok(i, j)). A pair of large groups qualifies when one of its primitive pairs does;
   it yields one representative primitive pair (so one hypothesis of each EGA kind per group
   pair), and Table I's "tested" column is the number of qualifying group pairs.
-- Representative (SPEC section 3: chosen by no relation the cue combination leaves out). Among
+- Representative (docs/readings.md sec. 3: chosen by no relation the cue combination leaves out). Among
   the qualifying primitive pairs (i, j) of the group pair (A, B), i in A, j in B, the rule is
   the same for every combination and is geometry only, so a combination's filters are the only
   thing that changes it:
@@ -26,7 +26,7 @@ Counting (SPEC section 4); every qualifying pair yields 8 hypotheses (`mjxgrasp.
     3. ties to the smallest (i, j) (i < j) in row-major order. Reported with i < j.
   Why `plane_ok` may come first under `gr` alone: it is not the co-planarity relation (the value
   cop compared with cop_min) but whether the pair has a plane at all (both primitives on the
-  line joining them: no plane, SPEC section 2); such a pair gives 8 hypotheses with no frame
+  line joining them: no plane, docs/readings.md sec. 2); such a pair gives 8 hypotheses with no frame
   (`valid` False, `egas`), i.e. no grasp. So the representative is a pair that is a grasp
   whenever the group pair has one. Consequences, tested in tests/test_cues.py: permuting the
   cop and coc values (plane_ok kept) leaves `gr` unchanged, shuffling the primitives' colours

@@ -10,7 +10,7 @@ nothing (the plane is the other's, as in `relations`); n_1 and n_2 are zeroed ex
 Sign of the plane normal (the paper leaves it free): grad(p) is oriented toward the viewer,
 grad(p) . (viewpoint - P_p) >= 0, with `Primitives3D.viewpoint` (zeros = the left camera centre
 when the positions are in the left camera frame, which is then consistent). Only this one sign
-is used: no extra hypotheses are invented (SPEC section 5).
+is used: no extra hypotheses are invented (docs/readings.md sec. 5).
 
 The 8 hypotheses of a pair, in this fixed order (index k = 0..7 within the pair):
   k  EGA   at         approach n       finger-plane normal a             opening delta

@@ -5,8 +5,8 @@ NumPy + scipy on the host (the group structure is ragged; it is small next to N 
 - Small groups. g_i = {i} + the collinear neighbours of i. When the primitive set carries
   `neighbors` (K > 0) they are the candidates (the 2D extraction knows the contours: its
   neighbours are the adjacent samples of the same contour), kept where col(i, j) >= col_min, so
-  that the collinearity threshold means the same with and without contour knowledge (SPEC
-  section 3). Otherwise the radius rule: j != i is a neighbour of i when |x_i - x_j| <=
+  that the collinearity threshold means the same with and without contour knowledge (docs/readings.md
+  sec. 3). Otherwise the radius rule: j != i is a neighbour of i when |x_i - x_j| <=
   group_radius_px in the left image and col(i, j) >= col_min. Neighbour lists need not be
   symmetric.
 - Large groups. Small groups overlapping (sharing a primitive) are merged transitively: the

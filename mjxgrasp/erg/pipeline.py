@@ -11,14 +11,14 @@ With `cluster=` (a Dask client) the grasps run in MuJoCo C on its workers
 (`mjxgrasp.cluster`), through the same de-duplication and the same checkpoint.
 
 `table1_rows` and `table2_rows` turn the result into the rows of the paper's tables, in both
-units of SPEC section 4, each rate with its Wilson 95 % interval and the paper's rate beside it:
+units of docs/readings.md sec. 4, each rate with its Wilson 95 % interval and the paper's rate beside it:
   per hypothesis  R_g (or held) over executed grasps;
   per pair        a primitive pair succeeds if one of its 8 grasps does (the paper's Table I
                   counts pairs: its "tested" is its Table II count / 8);
   best EGA        per pair, if only one EGA type were tried: the type with the most successful
                   pairs (`best_ega`) and its rate.
 
-Two success measures (SPEC section 6): `R_g`, the paper's reinforcement (no failure code fired
+Two success measures (docs/readings.md sec. 6): `R_g`, the paper's reinforcement (no failure code fired
 by the end of the dwell: decided before the lift, so an R_g may still drop the object and end
 closed on nothing), and `held`, the stricter physical one and a subset of R_g (R_g and the
 object lifted and still held after the hold). `lifted` counts grasps that ended with an object

@@ -6,7 +6,7 @@
 reference of the benchmark). Both come from one kernel `_block`, written once against an
 array module `xp`; the tests check both against an independent python-loop reference.
 
-Definitions (SPEC section 2), for a pair (i, j):
+Definitions (docs/readings.md sec. 2), for a pair (i, j):
 - Co-planarity, in 3D. u = (Lambda_i - Lambda_j) / |.|, n_i = Theta_i x u, n_j = Theta_j x u
   (|n_i| = sine of the angle between Theta_i and the joining line).
   cop = 1 - |sin angle(n_i, n_j)| = 1 - |n_i^ x n_j^|.

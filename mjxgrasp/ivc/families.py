@@ -1,7 +1,7 @@
 """The objects of the grasp-point database: catalog kinds, procedural families, graspable tags.
 
 The paper trains on the synthetic database of Saxena et al., which is not public; the project
-makes one (SPEC section 8, `ivc.render_views`, `ivc.labels`, `ivc.train`). This module says
+makes one (docs/readings.md sec. 8, `ivc.render_views`, `ivc.labels`, `ivc.train`). This module says
 which objects it shows and which of their parts are graspable: `training_objects(seed, n)`
 draws them, `object_spec(obj)` builds one on the table with a camera.
 

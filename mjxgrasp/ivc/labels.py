@@ -19,7 +19,7 @@ Choices where the paper is silent:
   above (world -z, how a pinch of an object on a table is made, and ERG's EGA1 on a
   horizontal face) and along the camera's viewing ray (reaches parts seen from the side,
   e.g. the rim of a cup lying down). The row is positive when one of them is `held` (R_g,
-  lifted and still held after the hold; SPEC sec. 6). A pilot on ten objects: from above
+  lifted and still held after the hold; docs/readings.md sec. 6). A pilot on ten objects: from above
   alone 28 % positives, the ray alone 10 %, both 29 %; placing the centre 5 mm short of or
   10 mm past the point changed little or lost grasps. Rows without a surface point have no
   label; a pinch undefined at a row (tangent along the approach) counts as failed.

@@ -48,7 +48,7 @@ order in which p1 is tried):
      m^2. Degenerate planes are dropped before they can claim points: fewer than `min_inliers`
      inliers, or lambda2 / lambda1 < `min_ratio` (a single straight edge, extent in one
      direction only). So is a plane that coincides with the support plane (the table, given
-     as `support`; SPEC sec. 8: the table is the support, never a graspable face): its normal
+     as `support`; docs/readings.md sec. 8: the table is the support, never a graspable face): its normal
      within `support_angle_deg` of the table's and its centre within `support_dist` of it, or
      at least `support_frac` of its inliers within `support_dist` of the table (a plane
      through an object's contact line, tilted about it, is made of table points all the

@@ -14,7 +14,7 @@ datasets for a `.h5` path) are:
 
   grasps/transforms            (M, 4, 4) float64  world pose of the gripper BASE frame [m]
   grasps/object_in_gripper     (M,) bool   GraspGen's mask: `held` (R_g, lifted, still held
-                                           after the hold: SPEC section 6)
+                                           after the hold: docs/readings.md sec. 6)
   grasps/qualities/mujoco/object_in_gripper   (M,) bool  the same, in ACRONYM's layout
                                            qualities/<simulator>/<measure> (MuJoCo, not FleX)
   grasps/qualities/mujoco/reinforcement       (M,) int8  code: 0 R_g, 1 R_fe, 2 R_fl, 3 R_ft,

@@ -4,8 +4,8 @@
 def import_mjx():
     """`mujoco.mjx`, imported without the notice it prints on stdout when warp is absent.
 
-    mjxgrasp uses MJX's JAX backend (warp-lang is too large for the GPU machine's carry, SPEC
-    section 9), so the notice is noise in every command's output.
+    mjxgrasp uses MJX's JAX backend (warp-lang is too large for the GPU machine's carry, docs/readings.md
+    sec. 9), so the notice is noise in every command's output.
     """
     import contextlib
     import io

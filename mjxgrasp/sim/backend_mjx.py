@@ -9,7 +9,7 @@ protocol of `mjxgrasp.execute`, which owns the chunk loop, de-duplication and ou
 - Devices: the chunk is split over a 1-D mesh of `jax.local_devices()` with `jax.shard_map`
   (inputs placed with a `NamedSharding`); each device runs its own shard.
 - On CPU, a vmapped rollout can hang in XLA:CPU (every thread parked, 0 % CPU, forever) at a
-  model-dependent batch: ~240 for the cup (SPEC section 9), 128 for cup_knife, and once 64
+  model-dependent batch: ~240 for the cup (docs/readings.md sec. 9), 128 for cup_knife, and once 64
   for box_cup_bottle (seen 2026-12-14 with jax 0.10.2; `--xla_cpu_multi_thread_eigen=false`
   did not help). Each device processes its shard in sub-batches of <= 32 through
   `jax.lax.map` over vmapped sub-batches (`_batched`): every run so far at <= 64 per step

@@ -17,7 +17,7 @@ it; the origin is the gripper centre p):
   `q_left + q_right`, 0 .. `MAX_OPENING`. Each finger is a position actuator whose force is
   clipped at `GRIP_FORCE`: the protocol commands a target past the joint limit, so a blocked
   finger squeezes with the clipped force whatever the object's thickness.
-- Geometry is boxes only (MJX has no cylinder-box collision, SPEC section 9): a palm and two
+- Geometry is boxes only (MJX has no cylinder-box collision, docs/readings.md sec. 9): a palm and two
   fingers. The fingertips reach `TIP_EXT` past p along +n, so a pinch at an edge point grips
   the edge with the last centimetre of the pads.
 - Where p is. ERG: "the gripper 'center' is placed in the 'middle' of the gripper" (Fig. 6).

@@ -945,6 +945,6 @@ def bowl(radius: float = 0.07, height: float = 0.05, wall: float = 0.004, foot: 
 
 def cylinder_points(radius: float, height: float, n: int = 16) -> np.ndarray:
     """(2 n, 3) vertices of an n-gon prism circumscribing a cylinder standing on z = 0 (MJX has
-    no cylinder-box collider, SPEC section 9: a cylinder collides as this convex mesh)."""
+    no cylinder-box collider, docs/readings.md sec. 9: a cylinder collides as this convex mesh)."""
     ring = objects.ngon(radius, n)
     return np.vstack([np.column_stack([ring, np.full(n, z)]) for z in (0.0, height)])

@@ -5,7 +5,7 @@ adds the gripper, per-object sensors and the physics options of `SimConfig`, com
 returns a `SimModel`: the `MjModel` plus numpy index arrays into `qpos` and `sensordata`.
 Nothing is looked up by name inside jit.
 
-Physics options chosen here (SPEC section 9):
+Physics options chosen here (docs/readings.md sec. 9):
 - `implicitfast` integration (stiff position servos), Newton solver with few iterations;
 - elliptic friction cones with a high `impratio` (pinched objects creep less);
 - every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a

@@ -1,4 +1,4 @@
-"""Reinforcement codes from the few signals a rollout records (both engines, SPEC section 6).
+"""Reinforcement codes from the few signals a rollout records (both engines, docs/readings.md sec. 6).
 
 A rollout never stores its trajectory. Each step it folds the step's `sensordata` into a
 small `RolloutSummary` (types.py) (per grasp: a handful of scalars and K-object vectors) with `update`; the MJX
@@ -10,7 +10,7 @@ Signals (all from MuJoCo sensors, so both engines compute them the same way):
   the finger joint positions (opening = their sum) [m]; the gripper centre and the object
   positions [m]; per object and finger the number of contacts (contact sensor "found").
 
-Codes, checked in this order (ERG sec. V, SPEC section 6):
+Codes, checked in this order (ERG sec. V, docs/readings.md sec. 6):
   R_UNSTABLE  the simulation diverged at some step (non-finite or huge qacc: MuJoCo C resets
               the state then, MJX propagates NaN); nothing after it is physics, unless an
               early contact (R_fe) was seen at a strictly earlier step: the code was decided
@@ -37,8 +37,8 @@ and some object rose at least `lift_frac * lift_height` between the end of the d
 of the hold while the grasp point (the gripper centre in the object's frame) moved less than
 `slip_max` during the hold, whatever the code. That object is `object_index` (-1 if none rose
 with the gripper). MJX's JAX backend has no body-level contact sensors, so the object is
-identified by its motion, not by contacts. `held` is the stricter physical success of SPEC
-section 6, a subset of R_g: `lifted` and code R_g.
+identified by its motion, not by contacts. `held` is the stricter physical success of docs/readings.md
+sec. 6, a subset of R_g: `lifted` and code R_g.
 
 Measured or not. A rollout stopped early (`steps` below the protocol's: an engine's early exit
 stops R_fe at the first contact and the closing failures at the dwell, where their code is

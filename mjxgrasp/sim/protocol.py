@@ -18,7 +18,7 @@ Phases (step counts from `SimConfig`, dt = `SimConfig.dt`):
 Choices where the paper is silent (the robot of the paper is not modelled):
 - pre-grasp distance L = 0.10 m, lift 0.10 m (the brief); approach, closing and lift take
   0.12 s each (smoothstep), settle and dwell 0.06 s, hold 0.12 s: 0.60 s in all;
-- timestep 4 ms with `solref` = 2 dt (SPEC section 9: contacts must be stiff for a pinch),
+- timestep 4 ms with `solref` = 2 dt (docs/readings.md sec. 9: contacts must be stiff for a pinch),
   Newton with 6 iterations and 6 line-search steps: 150 steps a grasp. In the C engine, on
   180 mixed cup grasps, 99.4% of the codes agree with a fine reference (dt 2 ms, 30
   iterations, slower 0.72 s phases). At 5 ms (120 steps) C still agrees 97.8%, but MJX's

@@ -61,7 +61,7 @@ Choices made here:
 - Concave objects collide as themselves: a mesh (or a urdf/mjcf collision mesh) that is not
   convex is decomposed into at most `max_parts` convex parts with CoACD, cached on disk
   (`meshes`); the mesh as given is drawn (visual-only geom), its parts collide. A cylinder
-  becomes a 16-gon prism mesh (MJX has no cylinder-box collider, SPEC section 9); boxes,
+  becomes a 16-gon prism mesh (MJX has no cylinder-box collider, docs/readings.md sec. 9); boxes,
   spheres and capsules stay primitives.
 - Explicit poses put an object upright (after `rotate`) on the table, 1 mm above it as in the
   built-in scenes; its footprint (xy bounding box at its yaw) must lie on the drawn table

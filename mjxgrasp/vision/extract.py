@@ -15,7 +15,7 @@ jagged edges cost ~3 deg of median direction error on the cup) and adds
 of its position, the one whose depth is closest to the primitive's depth gives the object
 (an edge pixel borders two surfaces; the reconstructed depth says which one it lies on).
 
-`ground_truth_errors` compares primitives with the rendered depth (SPEC: the simulator's
+`ground_truth_errors` compares primitives with the rendered depth (the simulator's
 ground truth), per primitive:
 - `position`: distance to the reference point, the left viewing ray through the primitive's
   pixel at the nearest depth within its 3x3 pixel neighbourhood (at an occluding contour the

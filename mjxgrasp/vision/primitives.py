@@ -31,7 +31,7 @@ Choices made here, where the papers give no numbers:
 - Colour: RGB in [0, 1] of the image smoothed with `sigma`, bilinear at `color_offset` px
   (default 3) on the left (+nl) and right (-nl) side and at the primitive itself (middle).
 - Neighbours: the previous and next primitive on the same contour piece (K = 2) when their
-  collinearity `1 - |sin((|a_i| + |a_j|) / 2)|` (SPEC section 2) is at least `col_min`
+  collinearity `1 - |sin((|a_i| + |a_j|) / 2)|` (docs/readings.md sec. 2) is at least `col_min`
   (default 0.85, about 8.6 deg mean angle to the joining line); -1 otherwise.
 - Flow: cv2.calcOpticalFlowPyrLK from this image to `next_image` (px/frame); zeros without a
   second frame or where tracking fails (LK's status 0: often on straight edges far from
@@ -224,7 +224,7 @@ def _trace(mask: np.ndarray, p: PrimitiveParams):
 
 
 def _collinearity(xy_i, th_i, xy_j, th_j):
-    """SPEC section 2: 1 - |sin((|a_i| + |a_j|) / 2)|, a = angle to the joining line."""
+    """docs/readings.md sec. 2: 1 - |sin((|a_i| + |a_j|) / 2)|, a = angle to the joining line."""
     d = xy_j - xy_i
     ang = np.arctan2(d[:, 1], d[:, 0])
 

@@ -1,7 +1,7 @@
 """Offscreen stereo rendering of a MuJoCo scene: RGB, depth and object segmentation.
 
 Choices where the papers are silent:
-- Shadows, reflections and multisampling are switched off (SPEC section 9: ~14 ms a 640x480
+- Shadows, reflections and multisampling are switched off (docs/readings.md sec. 9: ~14 ms a 640x480
   frame instead of ~100 ms); object boundaries then are the image contours, not shadow edges.
 - Only geom groups 0, 1 and 2 are drawn by default (MuJoCo's default visible groups). A gripper
   must not appear in the images: put its geoms in group 3 or higher, or render the scene spec
