@@ -320,7 +320,11 @@ def run_warp(args, options, part_root: Path, t_start: float) -> list[dict]:
             if clock["t0"] is None:
                 clock["t0"] = time.perf_counter()  # the execution starts with the first pool
             say(f"  {scene}: made at {c - t_start:.2f} s (model and runner {b - a:.2f} s, "
-                f"graph and fold {c - b:.2f} s)")
+                f"graph {runner.stats.get('capture_s', 0):.2f} s, fold compiled "
+                f"{runner.stats.get('fold_compile_s', 0):.2f} s)")
+            timeline[f"{scene}:runner_s"] = round(b - a, 3)
+            for k in ("capture_s", "fold_compile_s"):
+                timeline[f"{scene}:{k}"] = runner.stats.get(k)
             return runner, gk, None
         return make
 
