@@ -312,7 +312,10 @@ def run_warp(args, options, part_root: Path, t_start: float) -> list[dict]:
             runner = backend_warp.WarpRunner(sim, **kw)
             args.nworld_used = runner.nworld
             b = time.perf_counter()
-            runner.prepare()  # graph captured, fold compiled (run_in_turn's call then is free)
+            # graph captured, fold compiled (run_in_turn's call then is free); the first
+            # scene's fold once its pool runs
+            runner.prepare(fold=clock["t0"] is not None or args.schedule not in (
+                "side_by_side", "in_turn"))
             c = time.perf_counter()
             mark(f"{scene}:prepared")
             rows, gk, full = host(scene)

@@ -510,9 +510,10 @@ class WarpRunner:
         self._wave_grasps, self._wave_steps = g.m, 0
         self._claimed, self._done = min(g.m, self.nworld), 0
 
-    def prepare(self) -> "WarpRunner":
-        """Capture the protocol step's graph and compile the record's fold now rather than at
-        the first wave (`run_in_turn` does it while another runner's steps run)."""
+    def prepare(self, fold: bool = True) -> "WarpRunner":
+        """Capture the protocol step's graph and (with `fold`) compile the record's fold now
+        rather than at the first wave (`run_in_turn` does it while another runner's steps
+        run; the first job's fold once it runs)."""
         import time
 
         import jax.numpy as jnp
@@ -522,7 +523,7 @@ class WarpRunner:
             with self._scope():
                 self._capture()
             self.stats["capture_s"] = round(time.perf_counter() - t0, 3)
-        if self._fold is None:
+        if fold and self._fold is None:
             t0 = time.perf_counter()
             self._fold = _fold_fn(self.sim, self.chunk)
             T, G, S = self._rec.shape
@@ -671,7 +672,8 @@ def run_in_turn(makers, done=None, ahead: int = 400, started=None,
 
     def make(k):
         runner, g, state = makers[k]()
-        made[k] = (runner.prepare(), g, state)
+        # the first job's fold is compiled once its pool runs (below): it starts sooner
+        made[k] = (runner.prepare(fold=bool(active) or k > 0), g, state)
         sims[k] = runner.sim
 
     while to_start < n or active:
@@ -698,6 +700,8 @@ def run_in_turn(makers, done=None, ahead: int = 400, started=None,
                 more = min(ahead, need - r._wave_steps)
                 if more > 0:
                     r._advance(more)
+            for job in active:
+                job[1].prepare()  # no-op once done
             make(to_make)
             to_make += 1
             continue
