@@ -67,7 +67,7 @@ COLUMNS = ["device", "scene", "config", "threads", "processes", "chunk", "grasps
 def sample(scene: str, n: int, seed: int):
     """(grasps, archive codes, archive held, archive hypothesis count) of a seeded sample."""
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import primitives_for
+    from mjxgrasp.pipelines.erg import primitives_for
     from mjxgrasp.types import take
 
     prims, full = primitives_for(scene, 0, ROOT / "results" / "erg" / "full")

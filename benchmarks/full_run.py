@@ -83,7 +83,7 @@ def hypotheses(scene: str, seed: int = 0):
     """(grasps, archive) of a scene: every hypothesis, regenerated from the archive's
     primitives and checked against it."""
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import load_full
+    from mjxgrasp.pipelines.erg import load_full
 
     path = ROOT / "results" / "erg" / "full" / f"{scene}.s{seed}.npz"
     if not path.is_file():

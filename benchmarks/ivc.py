@@ -1,7 +1,7 @@
 """One frame of the second paper, stage by stage: images -> ranked planes (CPU).
 
 For each IVC scene the rendered pair, with the pipeline's image noise (run 0), goes through
-`mjxgrasp.ivc.pipeline.ivc_frame` (the attention's own fixation, the scenes' up direction)
+`mjxgrasp.pipelines.ivc.ivc_frame` (the attention's own fixation, the scenes' up direction)
 `--repeats` + 1 times; the first call compiles the JAX stages (DTW, shape context, SVM) and
 is reported apart (`compile_s`), the others give the median of each stage: wall time (`ms`)
 and the process's CPU time (`cpu_ms`, all its threads: on a machine shared with others the
@@ -35,7 +35,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import os
 
-    from mjxgrasp.ivc import pipeline, svm
+    from mjxgrasp.ivc import svm
+    from mjxgrasp.pipelines import ivc as pipeline
     from mjxgrasp.vision.extract import SEED_NOISE
     from mjxgrasp.vision.render import render_scene
 

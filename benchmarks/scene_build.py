@@ -3,7 +3,7 @@ cache) and warm (cached), with the convex parts per object (CPU).
 
 Usage: python benchmarks/scene_build.py [--repeats 3] [--drop] [--out results/bench/scene_build.csv]
 
-The scene (written to a temporary folder): four concave meshes made by `mjxgrasp.sim.meshes`
+The scene (written to a temporary folder): four concave meshes made by `mjxgrasp.scene.meshes`
 (the example mug and bowl, a smaller mug, a deep bowl) and one convex mesh (a 64-sided
 trimesh cylinder), placed explicitly (`--drop`: all dropped and settled in physics instead).
 A build is `scenes.build_scene(FILE.yaml).compile()` in a fresh state: the in-process caches
@@ -39,7 +39,7 @@ GOAL_S = 5.0
 def write_scene(folder: Path, drop: bool) -> Path:
     import trimesh
 
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     shapes = {
         "mug": meshes.mug(),
@@ -62,7 +62,7 @@ def write_scene(folder: Path, drop: bool) -> Path:
 
 
 def build(path: Path) -> tuple[float, float, object]:
-    from mjxgrasp.sim import objects, scenefile, scenes
+    from mjxgrasp.scene import objects, scenefile, catalogue as scenes
 
     scenefile._load.cache_clear()
     scenefile._layout.cache_clear()
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
     from mjxgrasp.results import write_csv, write_meta
-    from mjxgrasp.sim import scenefile
+    from mjxgrasp.scene import scenefile
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     import mujoco
 
     from mjxgrasp.results import write_meta
-    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.scene.catalogue import build_scene
     from mjxgrasp.vision.extract import SCENE_STEREO, assemble
     from mjxgrasp.vision.primitives import extract_primitives
     from mjxgrasp.vision.render import StereoRenderer

@@ -44,7 +44,10 @@ DEFAULT_VARIANTS = ["pool:", "full:early_exit=0"]
 
 
 def say(msg: str) -> None:
-    print(msg, flush=True)
+    """`mjxgrasp.log.say` on stdout (this benchmark's log is its stdout)."""
+    from mjxgrasp.log import say as log
+
+    log(msg, file=sys.stdout)
 
 
 def parse_variant(text: str) -> tuple[str, dict]:

@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     from mjxgrasp.sim.backend_mjx import MATMUL_PRECISION, grasp_arrays
     from mjxgrasp.sim.contacts import pair_counts
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.sim.objects import body_name
+    from mjxgrasp.scene.objects import body_name
     from mjxgrasp.sim.rollout import make_state_at
 
     jax.config.update("jax_default_matmul_precision", MATMUL_PRECISION)

@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxgrasp import config, execute, npzfile
-from mjxgrasp.erg import pipeline
+from mjxgrasp.pipelines import erg as pipeline
 from mjxgrasp.erg.cues import CUES, TABLE1_CUES
 from mjxgrasp.results import devices, write_csv, write_meta
 from mjxgrasp.sim import engines

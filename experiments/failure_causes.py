@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
     from mjxgrasp.execute import replay
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import EGA_NAMES, R_FE

@@ -142,7 +142,8 @@ def scene_tags(scene: str, kind: str):
 def part_rows(models: dict, seed: int, pairs=PART_SCENES, views: int = 16) -> list[dict]:
     """The labelled parts of the IVC objects under each model (module docstring); `pairs`:
     (scene, object) of each object."""
-    from mjxgrasp.ivc import attention, families, pipeline, render_views, svm
+    from mjxgrasp.ivc import attention, families, render_views, svm
+    from mjxgrasp.pipelines import ivc as pipeline
     from mjxgrasp.ivc import labels as ivc_labels
 
     objs = {o.name: o for o in families.training_objects(seed, 0)}
@@ -182,7 +183,7 @@ def part_rows(models: dict, seed: int, pairs=PART_SCENES, views: int = 16) -> li
 def scene_rows(models: dict, scenes, runs: int) -> list[dict]:
     """The IVC scenes through the whole pipeline with each model (module docstring)."""
     from mjxgrasp import execute
-    from mjxgrasp.ivc import pipeline
+    from mjxgrasp.pipelines import ivc as pipeline
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.types import R_G, concat
     from mjxgrasp.vision.render import render_scene
@@ -265,11 +266,11 @@ def main(argv=None) -> int:
 
     import jax
 
-    from mjxgrasp.commands._common import say
-    from mjxgrasp.commands.ivc_train import recipe
     from mjxgrasp.ivc import families
     from mjxgrasp.ivc import labels as ivc_labels
     from mjxgrasp.ivc import train as ivc_training
+    from mjxgrasp.ivc.train import recipe
+    from mjxgrasp.log import say
 
     ocfg = ivc_labels.OutcomeConfig(per_view=args.per_view)
     ds, ol, seconds = ivc_training.training_set(args.seed, n_procedural=args.objects,

@@ -108,7 +108,7 @@ def run_rows(spec: str, run: int, rendered, runner, args) -> list[dict]:
     """The three strategies on one noisy frame of a scene (module docstring)."""
     from mjxgrasp import execute
     from mjxgrasp.ivc import grasps as grasps_mod
-    from mjxgrasp.ivc import pipeline
+    from mjxgrasp.pipelines import ivc as pipeline
     from mjxgrasp.ivc import planes as planes_mod
     from mjxgrasp.types import R_G
 
@@ -147,11 +147,9 @@ def run_rows(spec: str, run: int, rendered, runner, args) -> list[dict]:
 
 def _bootstrap(values_by_scene: list[np.ndarray], rng: np.random.Generator, n: int = 2000):
     """95 % interval of the mean of all values, resampling runs within each scene."""
-    means = np.empty(n)
-    total = sum(len(v) for v in values_by_scene)
-    for b in range(n):
-        means[b] = sum(v[rng.integers(0, len(v), len(v))].sum() for v in values_by_scene) / total
-    return np.percentile(means, [2.5, 97.5])
+    from mjxgrasp.stats import within_bootstrap
+
+    return within_bootstrap(values_by_scene, rng, n)
 
 
 def _value(row: dict, metric: str) -> float:
@@ -203,7 +201,7 @@ def main(argv=None) -> int:
     ap.add_argument("--face-frac", type=float, default=0.6)
     ap.add_argument("--out", default=str(ROOT / "results" / "ivc" / "seeding.csv"))
     args = ap.parse_args(argv)
-    from mjxgrasp.sim.scenes import list_scenes
+    from mjxgrasp.scene.catalogue import list_scenes
 
     for spec in args.scenes:
         name, _ = parse_scene(spec)

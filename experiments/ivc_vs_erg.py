@@ -66,8 +66,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from mjxgrasp import execute
-    from mjxgrasp.erg import pipeline as erg
-    from mjxgrasp.ivc import pipeline as ivc
+    from mjxgrasp.pipelines import erg
+    from mjxgrasp.pipelines import ivc
     from mjxgrasp.sim.model import build_model
 
     rows = []

@@ -83,6 +83,7 @@ import numpy as np
 
 from mjxgrasp import npzfile
 from mjxgrasp.results import write_csv, write_meta
+from mjxgrasp.log import say
 
 ROOT = Path(__file__).resolve().parent.parent
 ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
@@ -114,21 +115,17 @@ SUMMARY_COLUMNS = ["split", "method", "k", "scenes", "seeds"] + [
                                                                       "held_unseen_total"]
 
 
-def say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 def scene_kinds(scene: str, seed: int) -> list[str]:
     """The kind of each object, in object index order (a scene file's object: its name)."""
-    from mjxgrasp.sim import objects
-    from mjxgrasp.sim.scenes import layout
+    from mjxgrasp.scene import objects
+    from mjxgrasp.scene.catalogue import layout
 
     return [objects.info(p.kind).kind for p in layout(scene, seed=seed).placements]
 
 
 def unseen(kind: str) -> bool:
     """Whether the model never trained on `kind`: a held-out kind or one outside the catalog."""
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene.objects import CATALOG
 
     return kind in HELD_OUT_KINDS or kind not in CATALOG
 
@@ -136,7 +133,7 @@ def unseen(kind: str) -> bool:
 def scene_id(scene: str, seed: int) -> str:
     """'cup' for a fixed scene (or a scene file's stem) at seed 0, else '<name>.s<seed>' (the
     archives' naming)."""
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
 
     name = scene_label(scene)
     return name if scene != "clutter" and seed == 0 else f"{name}.s{seed}"
@@ -154,7 +151,7 @@ def train_seeds(n: int) -> list[int]:
 
 def split_of(scene: str, seed: int) -> str:
     """'novel', 'object' or 'scene' (module docstring)."""
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene.objects import CATALOG
 
     kinds = scene_kinds(scene, seed)
     if not any(k in CATALOG for k in kinds):
@@ -171,7 +168,7 @@ def digest(prims) -> str:
 
 def perceive(scene: str, seed: int, full_dir: Path):
     """(primitives, archive or None): the full archive's primitives where there is one."""
-    from mjxgrasp.erg.pipeline import primitives_for
+    from mjxgrasp.pipelines.erg import primitives_for
 
     return primitives_for(scene, seed, full_dir)
 

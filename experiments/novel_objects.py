@@ -64,6 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxgrasp.results import write_csv, write_meta
+from mjxgrasp.log import say
 
 ROOT = Path(__file__).resolve().parent.parent
 NOVEL_DIR = ROOT / "examples" / "novel"
@@ -80,10 +81,6 @@ SUMMARY_COLUMNS = ["group", "method", "k", "scenes", "seeds", "tested", "held", 
                    "success_hi", "objects_aimed_mean", "positions_mean", "held_objects",
                    "interval"]
 BOOT = 2000
-
-
-def say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def _make_objects():
@@ -116,7 +113,7 @@ def kind_of(name: str) -> str:
 def scene_info(path: Path) -> dict:
     """The scene's object names (file order), their kind (one kind, or 'clutter') and the
     training kind the nearest resembles ('' for none)."""
-    from mjxgrasp.sim import scenefile
+    from mjxgrasp.scene import scenefile
 
     names = [k.info.kind for k, _ in scenefile.load(str(path)).objects]
     near = _make_objects().NEAR_TRAINING
@@ -130,7 +127,7 @@ def cache_key(path: Path) -> str:
     the cue filters' code, `CACHE_VERSION`."""
     from mjxgrasp.erg import cues
     from mjxgrasp.reflex import ranking
-    from mjxgrasp.sim import scenefile
+    from mjxgrasp.scene import scenefile
 
     h = hashlib.sha256(f"v{CACHE_VERSION}".encode())
     h.update(path.read_bytes())
@@ -185,7 +182,7 @@ def _row(base: dict, method: str, k, code, held, extra: dict, ranked: bool) -> d
 def run_scene(path: Path, seed: int, model) -> list[dict]:
     """Every method's rows of one (scene, seed) (module docstring)."""
     from mjxgrasp import execute
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
     from mjxgrasp.reflex import ranking
     from mjxgrasp.erg.cues import TABLE1_CUES
     from mjxgrasp.sim.model import build_model
@@ -243,7 +240,7 @@ def ivc_rows(path: Path, seed: int, base: dict, runner, names) -> list[dict]:
     """IVC's plane grasps of the scene, executed (k = 1, 5); one empty row with the reason
     where its pipeline finds no grasp."""
     from mjxgrasp import execute
-    from mjxgrasp.ivc import pipeline as ivc
+    from mjxgrasp.pipelines import ivc
     from mjxgrasp.types import take
 
     try:
@@ -287,7 +284,7 @@ def groups_of(rows: list[dict]) -> dict:
 
 
 def _wilson(k: int, n: int):
-    from mjxgrasp.erg.pipeline import wilson
+    from mjxgrasp.stats import wilson
 
     return wilson(k, n)
 
@@ -296,14 +293,10 @@ def _bootstrap(per_scene: list[tuple[int, int]], seed_key: str):
     """95 % percentile interval of sum(k) / sum(n) resampling scenes (k, n) with replacement."""
     import zlib
 
-    k = np.array([a for a, _ in per_scene], float)
-    n = np.array([b for _, b in per_scene], float)
-    rng = np.random.default_rng([0, zlib.crc32(seed_key.encode())])
-    pick = rng.integers(0, len(per_scene), size=(BOOT, len(per_scene)))
-    nn = n[pick].sum(1)
-    rate = np.where(nn > 0, k[pick].sum(1) / np.maximum(nn, 1), np.nan)
-    lo, hi = np.nanpercentile(rate, [2.5, 97.5])
-    return float(lo), float(hi)
+    from mjxgrasp.stats import pooled_bootstrap
+
+    return pooled_bootstrap(per_scene, np.random.default_rng([0, zlib.crc32(seed_key.encode())]),
+                            BOOT)
 
 
 def summarise(rows: list[dict]) -> list[dict]:

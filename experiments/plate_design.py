@@ -44,7 +44,7 @@ def candidates(diameters, rims, distance):
     then the `dinner_plate` scene itself."""
     import dataclasses
 
-    from mjxgrasp.sim import objects, scenes
+    from mjxgrasp.scene import objects, catalogue as scenes
 
     plate = scenes.layout("plate")
     designs = [(f"saucer_{100 * d:g}", objects.saucer(d)) for d in diameters]
@@ -88,9 +88,9 @@ def measure(base, seed: int) -> dict:
     import numpy as np
 
     from mjxgrasp import execute
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
     from mjxgrasp.erg import cues
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
     from mjxgrasp.sim.model import build_model
     from mjxgrasp.sim.protocol import default_config
     from mjxgrasp.types import EGA5, R_FE, R_G
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from mjxgrasp.results import write_csv, write_meta
-    from mjxgrasp.sim import objects, scenes
+    from mjxgrasp.scene import objects, catalogue as scenes
 
     distance = args.distance or scenes.layout("plate").distance
     rows = []

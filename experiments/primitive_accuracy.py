@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np
 
     from mjxgrasp.results import write_meta
-    from mjxgrasp.sim.scenes import list_scenes
+    from mjxgrasp.scene.catalogue import list_scenes
     from mjxgrasp.vision import extract as pipeline
     from mjxgrasp.vision.plot import figure_1
     from mjxgrasp.vision.primitives import PrimitiveParams

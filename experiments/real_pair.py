@@ -42,7 +42,7 @@ COLUMNS = ("reference", "n_2d_left", "n_2d_right", "n_3d", "n_with_gt", "median_
 def motorcycle_rig():
     import numpy as np
 
-    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.rig import StereoRig
 
     K1 = np.array([[F_PX, 0, CX], [0, F_PX, CY], [0, 0, 1.0]])
     K2 = K1.copy()

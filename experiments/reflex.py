@@ -12,9 +12,9 @@ loop tries hypotheses):
   learned_online_lr10x  (only with --methods) learned_online at 10x the online rate.
   learned_nms     (only with --methods) the fixed model's order through non-maximum
                   suppression over poses, the grasps tried in the episode suppressing too
-                  (`mjxgrasp.reflex.loop`, `ranking.nms`: 3 cm, 45 deg); compared with
+                  (`mjxgrasp.pipelines.reflex`, `ranking.nms`: 3 cm, 45 deg); compared with
                   `learned` in reflex_paired.csv.
-All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.reflex.loop`).
+All of them skip repeats of a grasp already tried in the episode (`mjxgrasp.pipelines.reflex`).
 
 Scenes: the four ERG scenes (plate, cup, cup_knife, box_cup_bottle) and `--clutter` seeded
 clutter scenes (seeds 0..N-1, 3-5 objects each); `--seeds` run seeds each (image noise and the
@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxgrasp.results import write_csv, write_meta
+from mjxgrasp.log import say
 
 ROOT = Path(__file__).resolve().parent.parent
 ERG_SCENES = ("plate", "cup", "cup_knife", "box_cup_bottle")
@@ -68,10 +69,6 @@ SUMMARY_COLUMNS = ["group", "method", "episodes", "scenes", "object_share_mean",
                    "attempts_to_clear_lo", "attempts_to_clear_hi"]
 PAIRED_COLUMNS = ["group", "method_a", "method_b", "pairs", "object_share_diff_mean",
                   "object_share_diff_lo", "object_share_diff_hi", "a_better", "b_better", "ties"]
-
-
-def say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def scene_name(scene: str, seed: int) -> str:
@@ -95,7 +92,7 @@ def episode(job):
     """Run one (scene, scene_seed, method, seed, budget, model_path) job: (row, step rows)."""
     scene, scene_seed, method, seed, budget, model_path = job
     jax_cache()
-    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.pipelines import reflex
     from mjxgrasp.reflex import ranking
 
     model = ranking.load(model_path)[0] if model_path else None
@@ -137,19 +134,10 @@ GROUPS = {"erg": lambda s: not s.startswith("clutter"),
 
 
 def scene_bootstrap(per_scene: dict, rng, boot: int = BOOT):
-    """Mean of the values of all scenes (`per_scene`: scene -> list of values, one per episode)
-    and a 95 % percentile interval from resampling whole scenes with replacement (a scene's
-    seeds stay together: they share its objects). (None, None, None) without values."""
-    scenes = [k for k, v in per_scene.items() if len(v)]
-    if not scenes:
-        return None, None, None
-    sums = np.array([np.sum(per_scene[k]) for k in scenes], float)
-    counts = np.array([len(per_scene[k]) for k in scenes], float)
-    mean = float(sums.sum() / counts.sum())
-    pick = rng.integers(0, len(scenes), size=(boot, len(scenes)))
-    means = sums[pick].sum(1) / counts[pick].sum(1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return mean, float(lo), float(hi)
+    """`mjxgrasp.stats.scene_bootstrap` (mean, 95 % interval resampling whole scenes)."""
+    from mjxgrasp.stats import scene_bootstrap as bootstrap
+
+    return bootstrap(per_scene, rng, boot)
 
 
 def _by_scene(rows, value) -> dict:
@@ -334,7 +322,7 @@ def main(argv=None) -> int:
             if (scene_name(sc, sd), m, seed) not in done]
     say(f"{len(jobs)} episodes to run ({len(done)} done)")
     t0 = time.perf_counter()
-    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.pipelines import reflex
 
     step_cols = STEP_COLUMNS + list(reflex.STEP_COLUMNS)
 

@@ -22,8 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.image
 
     from mjxgrasp.results import write_meta
-    from mjxgrasp.sim import scenes
-    from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.scene import catalogue as scenes
+    from mjxgrasp.scene.objects import object_bodies
+    from mjxgrasp.sim.contacts import collision_pairs
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="*", default=scenes.list_scenes())
@@ -52,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             "ngeom": int(model.ngeom),
             "objects": {model.body(b).name: round(float(model.body_subtreemass[b]), 4)
                         for b in object_bodies(model)[0]},
-            "collision_pairs": dict(scenes.collision_pairs(model)),
+            "collision_pairs": dict(collision_pairs(model)),
         }
     write_meta(out / "render_scenes", meta)
     return 0

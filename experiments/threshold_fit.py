@@ -55,7 +55,7 @@ def main(argv=None) -> int:
 
     from mjxgrasp import config
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import paper_reference
+    from mjxgrasp.pipelines.erg import paper_reference
     from mjxgrasp.erg.relations import relations, to_numpy
     from mjxgrasp.vision.extract import scene_primitives
 

@@ -46,7 +46,7 @@ def sweep_scene(full: dict, params, values, paper: dict) -> list[dict]:
     from mjxgrasp import config
     from mjxgrasp.erg import cues as cue_filters
     from mjxgrasp.erg.cues import CUES
-    from mjxgrasp.erg.pipeline import none_rows
+    from mjxgrasp.pipelines.erg import none_rows
     from mjxgrasp.erg.relations import relations, to_numpy
 
     prims = full["primitives"]
@@ -137,7 +137,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "results" / "erg" / "threshold_sweep.csv"))
     args = ap.parse_args(argv)
 
-    from mjxgrasp.erg.pipeline import load_full, paper_reference
+    from mjxgrasp.pipelines.erg import load_full, paper_reference
 
     params = args.param or list(SWEEPS)
     values = {p: ([int(v) for v in args.values] if p == "min_group_size" else args.values)

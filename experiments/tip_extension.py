@@ -55,7 +55,7 @@ CHOICE_COLUMNS = ["split", "tip_ext", "cues", "scenes", "hypotheses", "executed"
 
 
 def _row_of(split, scene, seed, tip, n_prims, cues, g, o) -> dict:
-    from mjxgrasp.erg.pipeline import success_by_pair
+    from mjxgrasp.pipelines.erg import success_by_pair
     from mjxgrasp.types import CODE_NAMES, R_G
 
     code, ex = np.asarray(o.code), np.asarray(o.executed, bool)
@@ -103,7 +103,7 @@ def run_one(split: str, scene: str, seed: int, tip: float, prims) -> list[dict]:
 
 def choose(rows: list[dict], default: float) -> list[dict]:
     """Pooled counts per (split, tip, cues) and the rule's pick (module docstring)."""
-    from mjxgrasp.erg.pipeline import wilson
+    from mjxgrasp.stats import wilson
 
     pooled: dict = {}
     for r in rows:
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
 
 
 def _run(args) -> int:
-    from mjxgrasp.erg.pipeline import load_full
+    from mjxgrasp.pipelines.erg import load_full
     from mjxgrasp.sim import gripper
     from mjxgrasp.vision.extract import scene_primitives
 

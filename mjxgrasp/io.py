@@ -395,8 +395,6 @@ def read_scene(path: str | os.PathLike) -> GraspScene | None:
                         header = True
             return None
         if suffix in (".h5", ".hdf5"):
-            from mjxgrasp.report.grasp_dataset import read_arrays
-
             keys = read_arrays(path)
         else:
             keys = {k: v for k, v in npzfile.load(path).items() if k.endswith(("scene", "seed"))}
@@ -421,3 +419,60 @@ def check_scene(path: str | os.PathLike, made_for: GraspScene | None, scene: str
     raise InputError(f"{flag}: {os.fspath(path)} was made for {made_for}, not for "
                      f"{GraspScene(os.fspath(scene), seed)} (pass --any-scene to run it there "
                      "anyway)")
+
+
+# ---------------------------------------------------------------- grasp datasets (.npz, HDF5)
+
+def dataset_kind(path: str | os.PathLike) -> str | None:
+    """'npz' or 'h5' by the file name's suffix, None for anything else (a grasp CSV)."""
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    return {".npz": "npz", ".h5": "h5", ".hdf5": "h5"}.get(suffix)
+
+
+def _h5py(name: str):
+    try:
+        import h5py
+    except ImportError:
+        raise InputError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
+                         "mjxgrasp[hdf5]); or give the grasps as .npz") from None
+    return h5py
+
+
+def _from_h5(v):
+    if isinstance(v, bytes):
+        return np.str_(v.decode("utf-8", "replace"))
+    v = np.asarray(v)
+    if v.dtype == object or v.dtype.kind == "S":
+        return np.array([x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x)
+                         for x in v.ravel()]).reshape(v.shape)
+    return v
+
+
+def read_arrays(path: str | os.PathLike) -> dict:
+    """Every dataset of an `.npz` or HDF5 file: {key ('/'-joined path): array}; strings as
+    str arrays.
+
+    Raises:
+      MissingInput (a FileNotFoundError): no such file.
+      InputError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
+    """
+    name = os.fspath(path)
+    if not os.path.isfile(path):
+        raise MissingInput(f"no grasp dataset {name!r}")
+    kind = dataset_kind(path)
+    if kind == "npz":
+        try:
+            return npzfile.load(path)
+        except ValueError as e:
+            raise InputError(f"{name}: not a readable .npz ({e})") from None
+    if kind != "h5":
+        raise InputError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
+    h5py = _h5py(name)
+    out = {}
+    try:
+        with h5py.File(path, "r") as f:
+            f.visititems(lambda k, obj: out.__setitem__(k, _from_h5(obj[()]))
+                         if isinstance(obj, h5py.Dataset) else None)
+    except OSError as e:
+        raise InputError(f"{name}: not a readable HDF5 file ({e})") from None
+    return out

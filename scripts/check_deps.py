@@ -119,7 +119,7 @@ def child(browser: bool, maps_out: str) -> None:
     o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)).segment_plane(0.02, 3, 100)
     import trimesh  # a scene file's `repair: true` (MeshFix) and its CoACD decomposition
 
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     holed = trimesh.creation.box((0.05, 0.04, 0.03))
     holed = trimesh.Trimesh(holed.vertices, holed.faces[:-2])

@@ -7,7 +7,7 @@ triangle soup, a low-poly solid turned by exactly 90 deg, a textured GLB of two 
 tests/test_mesh_corpus.py gives each its expected outcome.
 
 Imports of trimesh are inside the makers: `hang` and `degenerate_meshfix` run in the child
-process of `mjxgrasp.sim.tools`, which imports this module and should start quickly.
+process of `mjxgrasp.scene.tools`, which imports this module and should start quickly.
 """
 
 import os
@@ -24,7 +24,7 @@ def _trimesh():
 
 def cup(radius=0.04, height=0.09, wall=0.004, floor=0.006, n=24):
     """A closed cup (a lathe of the wall profile), without a handle."""
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     profile = [(0, 0.0), (radius, 0.0), (radius, height), (radius - wall, height),
                (radius - wall, floor), (0, floor)]
@@ -40,7 +40,7 @@ def cut(mesh, keep):
 
 def y_up_mug():
     """The test mug as a Y-up file stores it: its axis along +y (glTF's and many tools' up)."""
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     m = meshes.mug()
     m.apply_transform(_trimesh().transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))
@@ -130,7 +130,7 @@ def low_poly_bracket():
     """An L bracket as a low-poly CAD export: an extruded L (12 vertices, 20 faces), a foot
     along x and an upright, both `L_BAR` thick. Y-up as exported: the L in xy (the upright
     along +y), the depth along z (`rotate: [90, 0, 0]` stands it up)."""
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     x, depth, z = L_SIZE
     t = L_BAR

@@ -197,7 +197,7 @@ def test_interrupted_hypotheses_leave_the_previous_file(files, capsys, monkeypat
 
 
 def test_interrupted_run_keeps_previous_outputs(files, capsys, monkeypatch):
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
 
     d, _ = files
     out = d / "run_prev"

@@ -40,7 +40,7 @@ def real_grasps(scene: str):
     from mjxgrasp import frames
     from mjxgrasp.config import default_config
     from mjxgrasp.erg.egas import egas
-    from mjxgrasp.erg.pipeline import load_full
+    from mjxgrasp.pipelines.erg import load_full
 
     d = load_full(ROOT / "results" / "erg" / "full" / f"{scene}.s0.npz")
     pairs = set()
@@ -199,7 +199,7 @@ def test_sweep_reports_contact_overflow():
     """With an 8 kB arena the resting objects already overflow: no sweep, every grasp stepped
     from step 0 and reported R_OVERFLOW."""
     from mjxgrasp.sim import model as M
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
 
     sim = build_model("cup")
     spec = scenes.build_scene("cup", table_contacts=sim.cfg.table_contacts)

@@ -18,7 +18,7 @@ from conftest import cli_fails, grasps_of, hand_cases
 
 from mjxgrasp import cli, cluster, execute, io
 from mjxgrasp.cluster import ClusterRunner
-from mjxgrasp.erg import pipeline
+from mjxgrasp.pipelines import erg as pipeline
 from mjxgrasp.erg.cues import CUES
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model

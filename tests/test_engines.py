@@ -23,7 +23,7 @@ import pytest
 from conftest import grasps_of, hand_cases
 
 from mjxgrasp import execute
-from mjxgrasp.reflex import loop as reflex
+from mjxgrasp.pipelines import reflex
 from mjxgrasp.sim import engines
 from mjxgrasp.sim import state as world_state
 from mjxgrasp.types import R_FE, R_FH, R_FC, R_FL, R_FT, R_G, concat, take

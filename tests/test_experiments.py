@@ -59,7 +59,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
 
     from mjxgrasp.erg import cues
     from mjxgrasp.erg.cues import CUES
-    from mjxgrasp.erg.pipeline import ErgRun, load_full, save_full
+    from mjxgrasp.pipelines.erg import ErgRun, load_full, save_full
     from mjxgrasp.types import Outcomes
     from mjxgrasp.vision import synthetic
 
@@ -94,7 +94,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     pl = {float(r["value"]): int(r["pairs"]) for r in rows if r["cues"] == "pl"}
     assert pl[0.5] >= pl[0.95]  # a stricter co-planarity threshold keeps fewer pairs
     # the tables of the archive under other thresholds (erg_tables --from-full) count the same
-    from mjxgrasp.erg.pipeline import run_from_full, table1_rows
+    from mjxgrasp.pipelines.erg import run_from_full, table1_rows
 
     cfg = cues.default_config().replace(cop_min=0.95)
     t1 = {r["cues"]: r for r in table1_rows(run_from_full(tmp_path / "cup.s0.npz", cfg))}
@@ -161,7 +161,7 @@ def _synthetic_archive(path, seed=0):
     import numpy as np
 
     from mjxgrasp.erg import cues
-    from mjxgrasp.erg.pipeline import ErgRun, save_full
+    from mjxgrasp.pipelines.erg import ErgRun, save_full
     from mjxgrasp.types import Outcomes
     from mjxgrasp.vision import synthetic
 
@@ -186,7 +186,7 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
 
     from mjxgrasp.erg import cues
     from mjxgrasp.erg.cues import TABLE1_CUES
-    from mjxgrasp.erg.pipeline import load_full
+    from mjxgrasp.pipelines.erg import load_full
 
     (tmp_path / "full").mkdir()
     path = tmp_path / "full" / "cup.s0.npz"

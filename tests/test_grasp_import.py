@@ -22,8 +22,8 @@ from mjxgrasp import cli, io
 from mjxgrasp.frames import make_grasps, pose_matrix
 from mjxgrasp.report import grasp_dataset as export
 from mjxgrasp.sim import gripper as G
-from mjxgrasp.sim import scenefile
 from mjxgrasp.sim.model import build_model
+from mjxgrasp.sim.state import object_frame
 from mjxgrasp.types import EGA1, EGA5, R_FT, R_G, concat
 
 _Q = "grasps/qualities/mujoco/"
@@ -284,7 +284,7 @@ def test_per_object_grasps_land_on_the_placed_object(tmp_path, capsys):
     out = tmp_path / "E.npz"
     args = ["evaluate", "--scene", str(scene), "--backend", "c", "--no-progress", "--grasps",
             str(src), "--grasp-frame", "acronym", "--object", "box", "--out", str(out)]
-    frame = scenefile.object_frame(build_model(str(scene)), "box", str(scene))
+    frame = object_frame(build_model(str(scene)), "box", str(scene))
     imp = export.import_grasps(src, frame="acronym", world_from=frame)
     np.testing.assert_allclose(imp.grasps.position[0][:2], (0.05, 0.02), atol=1e-9)
     assert abs(imp.grasps.position[0][2] - 0.02) < 2e-3  # the box rests within 2 mm of z = 0

@@ -9,7 +9,7 @@ from mjxgrasp.sim import gripper as G
 from mjxgrasp.sim import protocol as P
 from mjxgrasp.sim.fixtures import object_boxes
 from mjxgrasp.sim.model import build_model
-from mjxgrasp.sim.objects import object_bodies
+from mjxgrasp.scene.objects import object_bodies
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,7 @@ def test_config_overrides():
 def test_every_scene_assembles_for_both_engines():
     """Contract over all registered scenes: gripper + sensors compile, MJX accepts the model
     (no unsupported collider or sensor), the object ids match the scene's own list."""
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
     from mjxgrasp.sim.rollout import put_model
 
     for name in scenes.list_scenes():

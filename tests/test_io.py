@@ -52,7 +52,8 @@ def test_layering_geometry_and_physics_need_no_file_formats_nor_opencv():
                 "mjxgrasp.erg.cues, mjxgrasp.frames, mjxgrasp.config, mjxgrasp.results")
     assert _imported(geometry) == set()
     physics = ("mjxgrasp.execute, mjxgrasp.sim.backend_c, mjxgrasp.sim.backend_mjx, "
-               "mjxgrasp.sim.rollout, mjxgrasp.sim.fixtures, mjxgrasp.sim.contacts")
+               "mjxgrasp.sim.rollout, mjxgrasp.sim.fixtures, mjxgrasp.sim.contacts, "
+               "mjxgrasp.sim.state")
     assert _imported(physics) == {"mujoco"}
     assert _imported("mjxgrasp.io") == {"mjxgrasp.io"}  # numpy only
 

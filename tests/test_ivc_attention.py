@@ -13,9 +13,9 @@ import pytest
 from conftest import textured_table
 
 from mjxgrasp.ivc import attention as att
-from mjxgrasp.ivc import pipeline
+from mjxgrasp.pipelines import ivc as pipeline
 from mjxgrasp.ivc.segment import check_fixation, segment
-from mjxgrasp.sim.scenes import build_scene
+from mjxgrasp.scene.catalogue import build_scene
 from mjxgrasp.vision.render import StereoRenderer
 
 IVC_SCENES = ("puncher", "tape", "canister", "magnifier_clutter")

@@ -14,7 +14,7 @@ import pytest
 from conftest import cli_fails
 
 from mjxgrasp import cli
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 W, H = 320, 240
 

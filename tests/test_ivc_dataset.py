@@ -11,7 +11,7 @@ from mjxgrasp.ivc import families, render_views, svm
 from mjxgrasp.ivc import labels as ivc_labels
 from mjxgrasp.ivc import shape_context as scm
 from mjxgrasp.ivc import train as ivc_training
-from mjxgrasp.sim import objects
+from mjxgrasp.scene import objects
 
 
 def _objs(*names):
@@ -162,7 +162,7 @@ def test_shipped_model_on_a_scene_frame():
     assert model.svm.n_features == 180 and model.features == scm.DEFAULT_CONFIG
     assert model.meta["report"]["held_out"]["n"] > 0
     assert svm.DEFAULT_MODEL_PATH.stat().st_size < 1_000_000
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
     from mjxgrasp.vision.render import StereoRenderer
 
     m = scenes.build_scene("puncher").compile()

@@ -19,7 +19,7 @@ def _render(name: str, textured: bool = False):
     truth (the pipeline's own fixation is the attention's: tests/test_ivc_attention.py)."""
     import mujoco
 
-    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.scene.catalogue import build_scene
     from mjxgrasp.vision.render import StereoRenderer
 
     spec = build_scene(name)

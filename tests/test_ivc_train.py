@@ -15,7 +15,7 @@ from mjxgrasp.ivc import train as ivc_training
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# The catalog cup (mjxgrasp.sim.objects._cup): 16-gon wall of apothem 4 cm, 4 mm thick, 9.5 cm
+# The catalog cup (mjxgrasp.scene.objects._cup): 16-gon wall of apothem 4 cm, 4 mm thick, 9.5 cm
 # high, handle along +x; upright at the origin.
 _RIM = (-0.038, 0.0, 0.095)  # on the rim, opposite the handle
 _TABLE = (0.25, 0.0, 0.0)  # table, 20 cm from the cup

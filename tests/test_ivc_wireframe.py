@@ -23,7 +23,7 @@ from mjxgrasp.ivc.wireframe import (
     pair_cost,
 )
 from mjxgrasp.vision.extract import reference_points
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 F, BASE, W, H = 300.0, 0.1, 320, 240  # px, m, image size of the synthetic rig
 
@@ -107,7 +107,7 @@ def test_batched_matcher_equals_a_per_pair_loop():
 def test_rendered_tape_against_depth():
     import mujoco
 
-    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.scene.catalogue import build_scene
     from mjxgrasp.vision.render import StereoRenderer
 
     model = build_scene("tape").compile()

@@ -16,7 +16,7 @@ import trimesh
 from conftest import cli_fails
 
 import mesh_corpus as mc
-from mjxgrasp.sim import meshes, scenefile, scenes
+from mjxgrasp.scene import meshes, scenefile, catalogue as scenes
 
 SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
 
@@ -179,7 +179,7 @@ def test_a_textured_glb_of_two_meshes_is_one_body_and_says_so(tmp_path):
                for n in r.notes), r.notes
     assert r.volume == pytest.approx(volume, rel=1e-6)
     m = scenes.build_scene(f).compile()
-    from mjxgrasp.sim import objects
+    from mjxgrasp.scene import objects
 
     ids, _ = objects.object_bodies(m)
     assert m.body_subtreemass[ids[0]] == pytest.approx(1000 * volume, rel=1e-6)

@@ -1,4 +1,4 @@
-"""Mesh objects (`mjxgrasp.sim.meshes`): checks, hull reduction, CoACD parts and their cache,
+"""Mesh objects (`mjxgrasp.scene.meshes`): checks, hull reduction, CoACD parts and their cache,
 and that a decomposed mug collides as itself (MuJoCo C's distance between a finger and the
 mug's parts) and can be grasped with one finger inside it (the execution stage). Meshes as
 found: each diagnosis against its construction, CoACD past its time limit (a tool that
@@ -17,7 +17,7 @@ import trimesh
 
 from mjxgrasp import execute
 from mjxgrasp.frames import make_grasps
-from mjxgrasp.sim import meshes, objects, scenefile
+from mjxgrasp.scene import meshes, objects, scenefile
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA3, R_FE, R_G
 
@@ -215,7 +215,8 @@ def test_a_pinch_with_one_finger_inside_lifts_the_decomposed_mug_not_its_hull(tm
 
 
 def test_mjx_accepts_a_scene_of_meshes_and_primitives(tmp_path, mug):
-    from mjxgrasp.sim import import_mjx, scenes
+    from mjxgrasp.sim import import_mjx
+    from mjxgrasp.scene import catalogue as scenes
 
     m, _ = mug
     m.export(str(tmp_path / "mug.obj"))

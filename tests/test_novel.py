@@ -48,7 +48,7 @@ def test_committed_meshes_are_the_generators(gen, objs):
 def test_meshes_are_closed_and_of_unseen_kinds(gen, objs):
     import trimesh
 
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene.objects import CATALOG
 
     assert {k for k, _, _ in objs.values()} == set(gen.KINDS)
     for name, (kind, mesh, _) in objs.items():
@@ -80,8 +80,8 @@ def test_prism_and_torus_against_closed_forms(gen):
 
 
 def test_scene_files_hold_only_novel_objects(gen, objs):
-    from mjxgrasp.sim import scenefile
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene import scenefile
+    from mjxgrasp.scene.objects import CATALOG
 
     files = sorted(NOVEL.glob("*.yaml"))
     assert len(files) == len(objs) + gen.CLUTTER_SCENES
@@ -99,7 +99,7 @@ def _report():
 
 
 def test_report_summary_intervals_and_first_held(tmp_path):
-    from mjxgrasp.erg.pipeline import wilson
+    from mjxgrasp.stats import wilson
 
     mod = _report()
     assert mod["first_held"](np.array([False, False, True, True]), True) == 3

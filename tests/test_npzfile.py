@@ -127,7 +127,7 @@ def test_every_committed_npz_reads_through_the_one_reader():
 
 def test_committed_files_read_by_their_own_loaders():
     from mjxgrasp.reflex import ranking
-    from mjxgrasp.erg.pipeline import load_full
+    from mjxgrasp.pipelines.erg import load_full
     from mjxgrasp.ivc import svm
 
     full = sorted((ROOT / "results" / "erg" / "full").glob("*.s0.npz"))

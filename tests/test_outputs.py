@@ -45,10 +45,12 @@ def no_work(monkeypatch):
     def work(*a, **k):
         raise AssertionError("work started before the output check")
 
-    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.pipelines import reflex
     from mjxgrasp.erg import cues
-    from mjxgrasp.ivc import pipeline, train
-    from mjxgrasp.sim import model, scenes
+    from mjxgrasp.ivc import train
+    from mjxgrasp.pipelines import ivc as pipeline
+    from mjxgrasp.sim import model
+    from mjxgrasp.scene import catalogue as scenes
     from mjxgrasp.vision import extract, synthetic
 
     for mod, name in ((model, "build_model"), (extract, "scene_primitives"),
@@ -108,7 +110,7 @@ def test_messages_name_the_flag_and_print_plain_numbers(tmp_path, capsys, no_wor
     `np.float64(5000.0)`), before any stage (a --scene's own image size: test_ivc_cli)."""
     import cv2
 
-    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.rig import StereoRig
 
     w, h = 320, 240
     k = np.array([[300.0, 0, (w - 1) / 2], [0, 300.0, (h - 1) / 2], [0, 0, 1]])

@@ -1,4 +1,4 @@
-"""The main job (`mjxgrasp run`) and the first-paper orchestration (`mjxgrasp.erg.pipeline`).
+"""The main job (`mjxgrasp run`) and the first-paper orchestration (`mjxgrasp.pipelines.erg`).
 
 Oracles: the Table II count of `none` is 8 C(N, 2) of the primitives it saved; the outcomes of
 the deduplicated execution equal a direct, independent execution of each cue set's grasps;
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mjxgrasp import cli, execute, io
-from mjxgrasp.erg import pipeline
+from mjxgrasp.pipelines import erg as pipeline
 from mjxgrasp.erg import cues as hypotheses
 from mjxgrasp.frames import make_grasps
 from mjxgrasp.sim.model import build_model

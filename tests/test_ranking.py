@@ -219,7 +219,7 @@ def executed_cup():
     from pathlib import Path
 
     from mjxgrasp import io
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
 
     root = Path(__file__).resolve().parent.parent / "results" / "erg"
     full = pipeline.load_full(root / "full" / "cup.s0.npz")
@@ -339,7 +339,7 @@ def test_learned_ranking_splits_by_kind():
     a held-out kind is in the scene."""
     from pathlib import Path
 
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene.objects import CATALOG
 
     mod = _experiment()
     root = Path(__file__).resolve().parent.parent

@@ -1,4 +1,4 @@
-"""`mjxgrasp.reflex.loop`: the loop ends, acts on the current state, removes what it lifted."""
+"""`mjxgrasp.pipelines.reflex`: the loop ends, acts on the current state, removes what it lifted."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 from mjxgrasp.cli import main
 from mjxgrasp.commands.reflex import RANKS
 from mjxgrasp.frames import make_grasps
-from mjxgrasp.reflex import loop as reflex
+from mjxgrasp.pipelines import reflex
 from mjxgrasp.reflex import ranking
 from mjxgrasp.types import R_FE, R_G
 

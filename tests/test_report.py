@@ -20,7 +20,8 @@ from conftest import cli_fails, hand_cases
 
 from mjxgrasp import cli
 from mjxgrasp.erg.cues import CUES
-from mjxgrasp.erg.pipeline import paper_reference, wilson
+from mjxgrasp.pipelines.erg import paper_reference
+from mjxgrasp.stats import wilson
 from mjxgrasp.frames import make_grasps
 from mjxgrasp.report import pictures, tables
 from mjxgrasp.sim.model import build_model

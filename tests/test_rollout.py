@@ -93,7 +93,7 @@ def test_contact_overflow_is_reported_c(sim, early_exit):
     R_OVERFLOW, never a silent code, also when the early exit steps the grasps one by one.
     (MuJoCo 4 ignores `nconmax`; the arena is the limit.)"""
     from mjxgrasp.sim import model as M
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
 
     g = grasps_of(hand_cases(sim)[:2])
     spec = scenes.build_scene("cup", table_contacts=sim.cfg.table_contacts)

@@ -1,4 +1,4 @@
-"""Scene files (`mjxgrasp.sim.scenefile`): the schema's errors (one line, exit 2, no files),
+"""Scene files (`mjxgrasp.scene.scenefile`): the schema's errors (one line, exit 2, no files),
 masses against trimesh and the primitives' volumes, drops that come to rest without overlap
 (MuJoCo C), seeds, a calibrated rig read back against the rig it was written from (OpenCV),
 the scene's name in results, `scenes --check`'s preview, numbers YAML reads as text and
@@ -16,7 +16,7 @@ import trimesh
 from conftest import cli_fails
 
 from mjxgrasp import cli
-from mjxgrasp.sim import meshes, objects, scenefile, scenes
+from mjxgrasp.scene import meshes, objects, scenefile, catalogue as scenes
 from mjxgrasp.sim.model import build_model
 
 SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
@@ -199,7 +199,7 @@ def test_urdf_package_uris(tmp_path, capsys, monkeypatch):
 
 
 def test_a_calibrated_rig_renders_from_the_calibrated_poses(tmp_path):
-    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.rig import StereoRig
 
     cup = scenes.build_scene("cup").compile()
     ref = StereoRig.from_mujoco(cup)  # the built-in cup rig, world = table at z = 0
@@ -399,3 +399,27 @@ def test_an_explicit_pose_must_keep_the_object_on_the_table(tmp_path, capsys):
     g = _write(tmp_path, "wide.yaml", "table: {size: [10.5, 2]}\nobjects:\n  - "
                + box % "5, 0, 0" + "\n")
     assert len(scenefile.load(g).reports) == 1
+
+
+def test_the_drop_settles_under_the_physics_options():
+    """A scene file's drop simulation sets its MuJoCo options itself (the world description
+    imports no simulator); they are the physics' defaults, `configure(spec, SimConfig())`."""
+    import mujoco
+
+    from mjxgrasp.scene import catalogue, scenefile
+    from mjxgrasp.sim.model import configure
+    from mjxgrasp.sim.protocol import SimConfig
+
+    a, b = catalogue.build_scene("cup"), catalogue.build_scene("cup")
+    scenefile._settle_options(a)
+    configure(b, SimConfig())
+    ma, mb = a.compile(), b.compile()
+    for field in ("timestep", "integrator", "cone", "impratio", "solver", "iterations",
+                  "ls_iterations"):
+        assert getattr(ma.opt, field) == getattr(mb.opt, field), field
+    np.testing.assert_array_equal(ma.geom_solref, mb.geom_solref)
+    np.testing.assert_array_equal(ma.jnt_solref, mb.jnt_solref)
+    assert [ma.numeric(i).name for i in range(ma.nnumeric)] == \
+        [mb.numeric(i).name for i in range(mb.nnumeric)]
+    np.testing.assert_array_equal(ma.numeric_data, mb.numeric_data)
+    assert isinstance(ma, mujoco.MjModel)

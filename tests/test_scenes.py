@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from mjxgrasp import cli
-from mjxgrasp.sim import objects, scenes
+from mjxgrasp.scene import objects, catalogue as scenes
+from mjxgrasp.sim.contacts import collision_pairs
 
 EXPECTED_SCENES = ["plate", "cup", "cup_knife", "box_cup_bottle", "dinner_plate", "puncher", "tape",
                    "canister", "magnifier_clutter", "clutter"]
@@ -29,7 +30,7 @@ _MODELS: dict = {}
 
 def _bodies(m):
     """Body names of the movable objects."""
-    from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.scene.objects import object_bodies
 
     return [m.body(i).name for i in object_bodies(m)[0]]
 
@@ -456,7 +457,7 @@ def test_docstring_pair_table_matches_mjx_pairs():
         for cell in (obj_table, obj_obj):
             for item in re.findall(r"([A-Z]-[A-Z]) (\d+)", cell):
                 want[item[0]] = want.get(item[0], 0) + int(item[1])
-        assert dict(scenes.collision_pairs(_model(name))) == want, name
+        assert dict(collision_pairs(_model(name))) == want, name
 
 
 def test_cli_lists_and_shows(capsys, tmp_path):

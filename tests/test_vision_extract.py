@@ -9,7 +9,7 @@ import pytest
 from mjxgrasp import io
 from mjxgrasp.cli import main
 from mjxgrasp.vision.extract import SCENE_STEREO, extract_3d, ground_truth_errors, scene_primitives
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 
 @pytest.fixture(scope="module")

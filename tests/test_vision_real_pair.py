@@ -12,7 +12,7 @@ import skimage.data
 
 from mjxgrasp.cli import main
 from mjxgrasp.io import load_primitives
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 F_PX, CX, CY, DOFFS_PX, BASELINE_M = 994.978, 311.193, 254.877, 31.086, 0.193001
 

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 # A box and a hollow-looking cup (ring of boxes) on a table, two cameras 10 cm apart; the right
 # camera is rolled by 2 deg about its optical axis so that R is not the identity.

@@ -7,7 +7,7 @@ import numpy as np
 
 from mjxgrasp.types import Primitives2D
 from mjxgrasp.vision.extract import assemble
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 from mjxgrasp.vision.stereo import StereoParams, match, reconstruct, triangulate
 
 

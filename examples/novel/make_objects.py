@@ -1,11 +1,11 @@
 """Novel objects: kinds the shipped models never saw, their meshes and their scene files.
 
 The shipped ranking model (`mjxgrasp/data/ranking.npz`) was trained on seeded clutter of the
-built-in catalog (`mjxgrasp.sim.objects.CATALOG`: cup, knife, cereal box, bottle, puncher,
+built-in catalog (`mjxgrasp.scene.objects.CATALOG`: cup, knife, cereal box, bottle, puncher,
 canister, magnifier box; plates and tape rolls held out), the IVC grasp-point SVM on the
 `ivc/` families. None of the kinds below is in that catalog (`KINDS`, `tests/test_novel.py`):
 
-  mug      three mugs with handles (`mjxgrasp.sim.meshes.mug`): an espresso cup (6.4 cm across,
+  mug      three mugs with handles (`mjxgrasp.scene.meshes.mug`): an espresso cup (6.4 cm across,
            6.5 cm high, small D handle), a tall mug (9 x 12 cm, long D handle) and a wide low
            one (9 x 7 cm, a short loop high on the wall). The nearest to a training kind: the
            catalog's cup is a hollow 8 x 9.5 cm cylinder with a handle too (`NEAR_TRAINING`).
@@ -27,7 +27,7 @@ Every mesh is a closed, consistently wound surface built face by face (no boolea
 hundred faces with visible facets (their shading edges are what the stereo primitives see),
 written as OBJ without trimesh's header comment: the same `--seed`, the same bytes.
 
-Scene files (YAML, `mjxgrasp.sim.scenefile`): `<name>.yaml`, one object dropped near the
+Scene files (YAML, `mjxgrasp.scene.scenefile`): `<name>.yaml`, one object dropped near the
 table's centre, and `clutter_<i>.yaml` (i < `--clutter`), 3-5 objects drawn without
 replacement from the set by `numpy.random.default_rng([seed, i])` (again until their bounding
 boxes cover at most 30 % of the region, and again until every object comes to rest for scene
@@ -159,7 +159,7 @@ DRILL_SILHOUETTE = (  # (x, z) [m], counter-clockwise: battery, handle, housing,
 def objects(seed: int = 0) -> dict:
     """{name: (kind, trimesh.Trimesh, scene-file keys)} of the novel set (module docstring).
     `seed` draws the blobs."""
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     rng = np.random.default_rng([seed, 17])
     ceramic = dict(density=2400, friction=0.6)
@@ -242,7 +242,7 @@ def clutter_draws(footprint: dict, seed: int, i: int):
 def drops_ok(path: Path, seeds: int) -> bool:
     """Whether every object of the scene file comes to rest on the table for scene seeds
     0..seeds-1 (`scenefile.layout`: the drop finds room and the simulation settles)."""
-    from mjxgrasp.sim import scenefile
+    from mjxgrasp.scene import scenefile
 
     try:
         for s in range(seeds):

@@ -3,7 +3,7 @@ to make them again, the same bytes each time).
 
     python examples/scenes/make_meshes.py [--out examples/scenes/meshes]
 
-- `mug.obj`: a mug with a handle (`mjxgrasp.sim.meshes.mug`: 8 cm across, 9.5 cm high, 4 mm
+- `mug.obj`: a mug with a handle (`mjxgrasp.scene.meshes.mug`: 8 cm across, 9.5 cm high, 4 mm
   wall, a D-shaped handle with a 4.5 cm gap), OBJ;
 - `bowl.stl`: a bowl (`meshes.bowl`: 14 cm across, 5 cm high, 4 mm wall), binary STL;
 - `speckle.png`: a 64 x 64 speckled glaze for the bowl, drawn from a seeded numpy Generator
@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import matplotlib.image
 
-    from mjxgrasp.sim import meshes
+    from mjxgrasp.scene import meshes
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -12,20 +12,9 @@ import sys
 from pathlib import Path
 
 from mjxgrasp.errors import InputError, MissingInput
+from mjxgrasp.log import say  # noqa: F401  (the commands' status line)
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
-
-
-def say(message: str) -> None:
-    """A status line ("wrote ...", progress notes): always on stderr, so stdout carries data
-    (above a progress bar, if one is shown: tqdm's write)."""
-    if "tqdm" in sys.modules:
-        from tqdm import tqdm
-
-        tqdm.write(message, file=sys.stderr)
-        sys.stderr.flush()
-    else:
-        print(message, file=sys.stderr, flush=True)
 
 
 def input_file(flag: str, path: str) -> str:

@@ -18,7 +18,7 @@ dataset is written. Widths above the gripper's maximum opening are counted on st
 start fully open) and flagged in the dataset (`width_exceeds_max`). A dataset's poses are
 world poses, unless `--object NAME` says they are in that object's own frame (ACRONYM's and
 GraspGen's grasps are per object, in its mesh's frame): they are then moved onto the object
-where the scene places it at `--seed` (`sim.scenefile.object_frame`: for a scene file's mesh
+where the scene places it at `--seed` (`sim.state.object_frame`: for a scene file's mesh
 the file's frame after its `scale` and `rotate`); the written dataset keeps them as given.
 
 Scene check. A grasp file that records the scene it was made for (the CSV's `# scene=...
@@ -162,11 +162,11 @@ def run(args: argparse.Namespace) -> int:
     world_from, sim = None, None
     if args.object is not None:  # the object's pose first: the file's poses are relative to it
         from mjxgrasp.errors import user_input
-        from mjxgrasp.sim import scenefile
+        from mjxgrasp.sim.state import object_frame
 
         sim = build_model(args.scene, cfg, seed=args.seed)  # InputError on an unknown scene
         with user_input():  # an --object the scene does not have
-            world_from = scenefile.object_frame(sim, args.object, args.scene)
+            world_from = object_frame(sim, args.object, args.scene)
     g, imported = load_grasps(args, kind, world_from)  # InputError on NaN, bad frames, columns
     if imported is not None and args.early_exit is None:
         args.early_exit = False  # a dataset's lifted quality is measured for every grasp

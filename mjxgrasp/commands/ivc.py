@@ -7,7 +7,7 @@ Examples:
 
 The object to grasp is the attention's most salient region standing above the table plane
 (`mjxgrasp.ivc.attention`), or the one at `--fixation X Y` (a left-image pixel). A scene's
-images get sensor noise seeded by --seed and --run-seed (`mjxgrasp.ivc.pipeline`).
+images get sensor noise seeded by --seed and --run-seed (`mjxgrasp.pipelines.ivc`).
 
 Writes under --out (a folder): `planes.csv` (rank, support, normal, centre, eigenvalues, inliers),
 `grasps.csv` (the grasp CSV of `mjxgrasp.io`, one per plane, best first), `outcomes.csv` (for a
@@ -68,23 +68,24 @@ def _run(args: argparse.Namespace, bar) -> int:
     out = output_dir("--out", args.out)
     rig = None
     if args.scene is None:
-        from mjxgrasp.vision.rig import StereoRig
+        from mjxgrasp.rig import StereoRig
 
         rig = StereoRig.from_yaml(args.calib)
     if args.fixation is not None:
         from mjxgrasp.ivc.segment import check_fixation
-        from mjxgrasp.sim.scenes import STEREO
+        from mjxgrasp.scene.catalogue import STEREO
 
         size = rig.image_size if rig is not None else (STEREO.width, STEREO.height)
         check_fixation(args.fixation, size, "--fixation")
 
     from mjxgrasp import execute, io
-    from mjxgrasp.ivc import pipeline, svm
+    from mjxgrasp.ivc import svm
+    from mjxgrasp.pipelines import ivc as pipeline
     from mjxgrasp.ivc.figure import figure_4, false_matches
     from mjxgrasp.results import write_csv
 
     if args.scene:
-        from mjxgrasp.sim.scenes import check_scene
+        from mjxgrasp.scene.catalogue import check_scene
 
         check_scene(args.scene)
     model = svm.load_grasp_model(args.model) if args.model else svm.load_default_model()

@@ -94,19 +94,6 @@ def _check(args) -> None:
                 raise InputError(f"{flag} and --out name the same file {path!r}")
 
 
-def recipe(kernel: str, C: float | None, components: int | None, gamma: float | None,
-           steps: int = 300):
-    """The SVM of the command's flags (`mjxgrasp.ivc.svm`); None: the defaults (linear C 0.1;
-    rff C 1, 1024 components, gamma 0.5 / F: `dataset.default_svm`)."""
-    from mjxgrasp.ivc import shape_context as scm
-    from mjxgrasp.ivc import svm
-
-    if kernel == "linear":
-        return svm.make_linear_svm(C=0.1 if C is None else C, steps=steps)
-    return svm.make_rff_svm(C=1.0 if C is None else C, n_components=components or 1024, steps=steps,
-                            gamma=gamma if gamma is not None else 0.5 / scm.DEFAULT_CONFIG.n_features)
-
-
 def run(args: argparse.Namespace) -> int:
     from mjxgrasp.ivc import svm
 
@@ -120,8 +107,9 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands._common import say
     from mjxgrasp.ivc import labels as L
     from mjxgrasp.ivc import train as T
+    from mjxgrasp.ivc.train import recipe
     from mjxgrasp.results import atomic_output
-    from mjxgrasp.sim.objects import CATALOG
+    from mjxgrasp.scene.objects import CATALOG
 
     need = args.labels != "tags"
     ocfg = L.OutcomeConfig(per_view=args.per_view) if need else None

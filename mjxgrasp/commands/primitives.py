@@ -10,7 +10,7 @@ the left camera frame (OpenCV: x right, y down, z forward, metres), viewpoint ze
 object_id -1. A rendered scene's P.npz also records `scene` and `seed` (`mjxgrasp.io`), so
 that `mjxgrasp hypotheses` can stamp its grasp CSV with them. The calibration is OpenCV
 FileStorage YAML with K1, D1, K2, D2, R, T, image_width, image_height (see
-mjxgrasp.vision.rig).
+mjxgrasp.rig).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mjxgrasp import io
     from mjxgrasp.vision import extract
-    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.rig import StereoRig
     from mjxgrasp.vision.stereo import StereoParams
 
     base = extract.SCENE_STEREO if args.scene else StereoParams()

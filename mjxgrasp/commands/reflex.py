@@ -1,4 +1,4 @@
-"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.reflex.loop`).
+"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.pipelines.reflex`).
 
 Perceive the scene, trigger when enough primitives are visible, rank the hypotheses, execute
 one grasp from the current state, learn from its reinforcement, remove a lifted object, look
@@ -19,7 +19,7 @@ import argparse
 
 from mjxgrasp.errors import InputError
 
-RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.reflex.loop.METHODS
+RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.pipelines.reflex.METHODS
 HELP = ("the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table "
         "is clear")
 
@@ -59,13 +59,13 @@ def run(args: argparse.Namespace) -> int:
         input_file("--replay", args.replay)
         if not args.images:
             raise InputError("--replay needs --images DIR")
-        from mjxgrasp.reflex import loop as reflex
+        from mjxgrasp.pipelines import reflex
 
         ep = reflex.load_episode(args.replay)
         paths = reflex.replay_images(ep, args.images, size)
         say(f"wrote {len(paths)} pictures to {args.images}")
         return 0
-    from mjxgrasp.sim.scenes import check_scene
+    from mjxgrasp.scene.catalogue import check_scene
 
     check_scene(args.scene)
     at_least("--budget", args.budget, 1)
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         output_file("--record", args.record, (".npz",))
     model = None
-    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.pipelines import reflex
     from mjxgrasp.reflex import ranking
 
     if args.rank in ("learned", "learned_nms"):

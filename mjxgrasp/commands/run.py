@@ -72,7 +72,7 @@ def default_out_dir(scene, seed: int) -> str:
     """`out/run/<scene>` (`<scene>.s<seed>` for seed > 0): one folder per scene and seed."""
     import os
 
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
 
     label = scene_label(scene) + (f".s{seed}" if seed else "")
     return os.path.join("out", "run", label)
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands import _cluster
     from mjxgrasp.commands._common import output_dir
     from mjxgrasp.erg.cues import CUES, TABLE1_CUES
-    from mjxgrasp.sim.scenes import check_scene
+    from mjxgrasp.scene.catalogue import check_scene
 
     check_scene(args.scene)
     cues = (CUES if args.full else TABLE1_CUES if args.cues is None
@@ -104,9 +104,9 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
 
     from mjxgrasp import io
     from mjxgrasp.commands._common import say
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
     from mjxgrasp.results import atomic_output, write_csv, write_meta
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
     from mjxgrasp.vision.extract import scene_primitives
 
     label = scene_label(args.scene)  # a scene file's stem names its outputs

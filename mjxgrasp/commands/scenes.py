@@ -67,7 +67,9 @@ def _check(args, out: str, bar) -> int:
 
     bar.stage("importing MuJoCo and the mesh tools")
     from mjxgrasp.errors import user_input
-    from mjxgrasp.sim import import_mjx, scenefile, scenes
+    from mjxgrasp.sim import import_mjx
+    from mjxgrasp.sim.contacts import collision_pairs
+    from mjxgrasp.scene import scenefile, catalogue as scenes
 
     bar.stage("reading the scene file and its meshes (convex parts: decomposed or cached)")
     with user_input():  # what is wrong in the scene file (or its meshes) is the user's to fix
@@ -104,7 +106,7 @@ def _check(args, out: str, bar) -> int:
             bar.write(f"  {r.name}: {r.repaired}; volume {1e6 * r.volume:.1f} cm3 after")
         for note in r.notes:
             bar.write(f"  {r.name}: {note}")
-    pairs = scenes.collision_pairs(model)
+    pairs = collision_pairs(model)
     bar.write("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     bar.stage("rendering the preview")
     write_preview(model, out)
@@ -123,7 +125,7 @@ def write_preview(model, path: str, size=(640, 480)) -> None:
     import numpy as np
 
     from mjxgrasp.results import atomic_output
-    from mjxgrasp.sim.objects import GROUP_COLLISION, object_bodies
+    from mjxgrasp.scene.objects import GROUP_COLLISION, object_bodies
     from mjxgrasp.vision.render import StereoRenderer
 
     data = mujoco.MjData(model)
@@ -155,8 +157,9 @@ def write_preview(model, path: str, size=(640, 480)) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands._common import output_file
-    from mjxgrasp.sim import scenes
-    from mjxgrasp.sim.objects import object_bodies
+    from mjxgrasp.scene import catalogue as scenes
+    from mjxgrasp.scene.objects import object_bodies
+    from mjxgrasp.sim.contacts import collision_pairs
 
     if args.check:
         if args.name or args.xml:
@@ -182,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
     for bid in object_bodies(model)[0]:
         ng = int(model.body_geomnum[bid])
         print(f"  {model.body(bid).name:<20s} mass {model.body_subtreemass[bid]:.3f} kg, {ng} geoms")
-    pairs = scenes.collision_pairs(model)
+    pairs = collision_pairs(model)
     print("  collision pairs: " + ", ".join(f"{k} {v}" for k, v in sorted(pairs.items())))
     if args.xml:
         for path in scenes.save_xml(spec, args.xml):

@@ -6,7 +6,7 @@ which objects it shows and which of their parts are graspable: `training_objects
 draws them, `object_spec(obj)` builds one on the table with a camera.
 
 Choices where the paper is silent:
-- Objects: the catalog kinds of `mjxgrasp.sim.objects` and procedural ones built with
+- Objects: the catalog kinds of `mjxgrasp.scene.objects` and procedural ones built with
   the same `_Builder` parts: mugs (scaled cups, with or without a handle), boxes of random
   sizes, bottles of other radii and necks, rods (pens, handles), bowls and open rings, and
   knife-like utensils, and lidded tins (a cylinder with a lid of another colour over its top,
@@ -46,7 +46,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from mjxgrasp.sim import objects, scenes
+from mjxgrasp.scene import objects, catalogue as scenes
 
 _FOVY = scenes.STEREO.fovy  # deg
 _SPAN = 0.08  # m, a box face is graspable across a side up to this (gripper opens 0.10 m)

@@ -54,7 +54,7 @@ from mjxgrasp.ivc.families import (
     object_spec,
     training_objects,
 )
-from mjxgrasp.sim import scenes
+from mjxgrasp.scene import catalogue as scenes
 from mjxgrasp.types import Array, _pytree, static
 
 IMAGE_SIZE = (480, 640)  # (height, width) px, the stereo rig's images

@@ -57,7 +57,7 @@ import numpy as np
 
 from mjxgrasp.errors import InputError
 from mjxgrasp.types import _pytree
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 
 @dataclasses.dataclass(frozen=True)

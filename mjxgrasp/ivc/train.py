@@ -286,3 +286,16 @@ def make_default_model(path=svmm.DEFAULT_MODEL_PATH, *, seed: int = 0, n_procedu
                                     max_train_rows=max_train_rows, outcome_config=ocfg)
     svmm.save_grasp_model(path, model)
     return model, report
+
+
+def recipe(kernel: str, C: float | None, components: int | None, gamma: float | None,
+           steps: int = 300):
+    """The SVM of `mjxgrasp ivc-train`'s flags (`mjxgrasp.ivc.svm`); None: the defaults (linear C 0.1;
+    rff C 1, 1024 components, gamma 0.5 / F: `dataset.default_svm`)."""
+    from mjxgrasp.ivc import shape_context as scm
+    from mjxgrasp.ivc import svm
+
+    if kernel == "linear":
+        return svm.make_linear_svm(C=0.1 if C is None else C, steps=steps)
+    return svm.make_rff_svm(C=1.0 if C is None else C, n_components=components or 1024, steps=steps,
+                            gamma=gamma if gamma is not None else 0.5 / scm.DEFAULT_CONFIG.n_features)

@@ -64,7 +64,7 @@ from mjxgrasp.errors import InputError
 from mjxgrasp.ivc.contours import Contours
 from mjxgrasp.ivc.dtw import cyclic_index, dtw
 from mjxgrasp.types import _pytree
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 from mjxgrasp.vision.stereo import triangulate
 
 

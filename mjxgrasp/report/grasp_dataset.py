@@ -146,6 +146,7 @@ import numpy as np
 from mjxgrasp import npzfile
 from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.frames import make_grasps, pose_matrix
+from mjxgrasp.io import _h5py, dataset_kind, read_arrays
 from mjxgrasp.results import atomic_output
 from mjxgrasp.types import CODE_NAMES, EXECUTED_CODES, R_NOT_RUN, Grasps, Outcomes
 
@@ -496,61 +497,6 @@ class ImportedGrasps:
     made_for: object
 
 
-def dataset_kind(path: str | os.PathLike) -> str | None:
-    """'npz' or 'h5' by the file name's suffix, None for anything else (a grasp CSV)."""
-    suffix = os.path.splitext(os.fspath(path))[1].lower()
-    return {".npz": "npz", ".h5": "h5", ".hdf5": "h5"}.get(suffix)
-
-
-def _h5py(name: str):
-    try:
-        import h5py
-    except ImportError:
-        raise InputError(f"{name}: reading or writing HDF5 needs h5py (pip install h5py, or "
-                         "mjxgrasp[hdf5]); or give the grasps as .npz") from None
-    return h5py
-
-
-def _from_h5(v):
-    if isinstance(v, bytes):
-        return np.str_(v.decode("utf-8", "replace"))
-    v = np.asarray(v)
-    if v.dtype == object or v.dtype.kind == "S":
-        return np.array([x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x)
-                         for x in v.ravel()]).reshape(v.shape)
-    return v
-
-
-def read_arrays(path: str | os.PathLike) -> dict:
-    """Every dataset of an `.npz` or HDF5 file: {key ('/'-joined path): array}; strings as
-    str arrays.
-
-    Raises:
-      MissingInput (a FileNotFoundError): no such file.
-      InputError: another suffix, an unreadable file, object arrays, or HDF5 without h5py.
-    """
-    name = os.fspath(path)
-    if not os.path.isfile(path):
-        raise MissingInput(f"no grasp dataset {name!r}")
-    kind = dataset_kind(path)
-    if kind == "npz":
-        try:
-            return npzfile.load(path)
-        except ValueError as e:
-            raise InputError(f"{name}: not a readable .npz ({e})") from None
-    if kind != "h5":
-        raise InputError(f"{name}: a grasp dataset is .npz, .h5 or .hdf5")
-    h5py = _h5py(name)
-    out = {}
-    try:
-        with h5py.File(path, "r") as f:
-            f.visititems(lambda k, obj: out.__setitem__(k, _from_h5(obj[()]))
-                         if isinstance(obj, h5py.Dataset) else None)
-    except OSError as e:
-        raise InputError(f"{name}: not a readable HDF5 file ({e})") from None
-    return out
-
-
 def _rows(mask) -> str:
     from mjxgrasp.io import _rows as rows
 
@@ -592,7 +538,7 @@ def import_grasps(path: str | os.PathLike, frame: str = "auto",
       frame: 'auto', 'mjxgrasp' or 'acronym' (`--grasp-frame`).
       ega: EGA type for every grasp (1, 3 or 5), or None: the file's `grasps/ega`, else EGA5.
       world_from: (4, 4) rigid pose the file's poses are given in (an object's own frame,
-        `sim.scenefile.object_frame`: ACRONYM's per-object grasps), or None: world poses.
+        `sim.state.object_frame`: ACRONYM's per-object grasps), or None: world poses.
 
     Raises:
       MissingInput (a FileNotFoundError): no such file.

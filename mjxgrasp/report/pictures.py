@@ -219,7 +219,7 @@ def grasp_figures(res: Results, size=IMAGE_SIZE,
     """
     from mjxgrasp.execute import grasps_of_rows
     from mjxgrasp.sim.model import build_model
-    from mjxgrasp.sim.scenes import find_scene
+    from mjxgrasp.scene.catalogue import find_scene
 
     fig_dir = Path(fig_dir) if fig_dir is not None else res.root / FIGURE_DIR
     blocks, unresolved = outcome_blocks(res.outcomes, res.table1)

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxgrasp.erg.cues import CUES
-from mjxgrasp.erg.pipeline import wilson
+from mjxgrasp.stats import wilson
 from mjxgrasp.errors import InputError, MissingInput
 from mjxgrasp.types import CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_NOT_RUN
 

@@ -16,12 +16,14 @@ Touched: `table` (the world body) or the object's name without its `obj_` prefix
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 
 import mujoco
 import numpy as np
 
-from mjxgrasp.sim.objects import object_label
+from mjxgrasp.scene.objects import object_label
+from mjxgrasp.sim import import_mjx
 
 GRIPPER_BODIES = ("gripper", "finger_l", "finger_r")
 _FACE = 0.95  # |local coordinate| / half size above which a point lies on a box face
@@ -108,3 +110,27 @@ def pair_counts(m: mujoco.MjModel, geom_pairs) -> dict[str, int]:
         key = "-".join(sorted((geom_label(m, g1), geom_label(m, g2))))
         out[key] = out.get(key, 0) + 1
     return dict(sorted(out.items()))
+
+
+_TYPE_LETTER = {
+    int(mujoco.mjtGeom.mjGEOM_PLANE): "P",
+    int(mujoco.mjtGeom.mjGEOM_SPHERE): "S",
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "C",
+    int(mujoco.mjtGeom.mjGEOM_BOX): "B",
+    int(mujoco.mjtGeom.mjGEOM_MESH): "M",
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "Y",
+    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "E",
+}
+
+
+def collision_pairs(model: mujoco.MjModel) -> collections.Counter:
+    """Counter {'P-B': n, ...} of the geom pairs MJX's collision driver evaluates each step."""
+    import_mjx()  # quietly, before its submodule
+    from mujoco.mjx._src import collision_driver
+
+    out: collections.Counter = collections.Counter()
+    for g1, g2, _ in collision_driver.geom_pairs(model):
+        a, b = sorted((_TYPE_LETTER[int(model.geom_type[g1])], _TYPE_LETTER[int(model.geom_type[g2])]),
+                      key="PSCEYBM".index)
+        out[f"{a}-{b}"] += 1
+    return out

@@ -50,7 +50,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from mjxgrasp.sim.objects import CT_GRIPPER, CT_OBJECT, CT_TABLE
+from mjxgrasp.scene.objects import CT_GRIPPER, CT_OBJECT, CT_TABLE
 from mjxgrasp.types import GRIPPER
 
 # Geometry (metres), from `types.GRIPPER` (the stages without the simulator read it there).

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import gripper as G
-from mjxgrasp.sim.objects import OBJECT_PREFIX, object_bodies, object_label
+from mjxgrasp.scene.objects import OBJECT_PREFIX, object_bodies, object_label
 from mjxgrasp.sim.protocol import SimConfig
 
 
@@ -121,7 +121,7 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     cfg = cfg or SimConfig()
     name = ""
     if isinstance(scene, (str, os.PathLike)):
-        from mjxgrasp.sim import scenes
+        from mjxgrasp.scene import catalogue as scenes
 
         name = scenes.scene_label(scene)
         spec = scenes.build_scene(scene, seed=seed, table_contacts=cfg.table_contacts)

@@ -63,7 +63,7 @@ class SimConfig:
         contact point deeper than the boxes' overlap along the contact normal, as MuJoCo C
         reports it; `mjxgrasp.sim.mjx_box_depth`). The C engine is unchanged by either.
       table_contacts: 'base' (only object parts touching the table at rest collide with it,
-        fewer MJX contacts) or 'all' (see `mjxgrasp.sim.objects`).
+        fewer MJX contacts) or 'all' (see `mjxgrasp.scene.objects`).
       approach_dist: [m] pre-grasp distance L back along n.
       t_approach, t_settle, t_grasp, t_dwell, t_lift, t_hold: [s] phase durations.
       lift_height: [m] lift along world +z.

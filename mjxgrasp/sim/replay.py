@@ -7,7 +7,7 @@ warning counters as `backend_c` does, so its outcome is the C runner's, bit for 
 without the early exit (tests/test_engines.py). What it adds to the runner: copies of the
 state after chosen steps, the first gripper contact before the target pose
 (`sim.contacts`), and the `MjData` where the grasp ended, from which a world goes on
-(`mjxgrasp.reflex.loop`).
+(`mjxgrasp.pipelines.reflex`).
 
 The one replay path of the package: `mjxgrasp.execute.replay` (pictures in `report.pictures`, `show`,
 the report; the failure-cause and contact-comparison experiments) and the reflex loop's

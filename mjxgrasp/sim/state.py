@@ -14,7 +14,7 @@ exactly the steps of a fresh run from that state, in every engine.
 
 Removed objects. `removed[k]` puts object k in the store behind the cameras (`STORE`, 0.5 m
 apart along x, upright, at rest, on the table plane, which is infinite): out of reach and out
-of view, whatever its pose in the state says. `mjxgrasp.reflex.loop` takes lifted objects off the
+of view, whatever its pose in the state says. `mjxgrasp.pipelines.reflex` takes lifted objects off the
 table the same way (`store_pose`).
 """
 
@@ -134,3 +134,24 @@ def joints(sim: SimModel, state: WorldState | None = None) -> tuple[np.ndarray, 
             continue
         qpos[a:a + 3], qpos[a + 3:a + 7], qvel[v:v + 6] = s.obj_pos[k], s.obj_quat[k], s.obj_vel[k]
     return qpos, qvel
+
+
+def object_frame(sim, name: str, scene: str | None = None) -> np.ndarray:
+    """(4, 4) world pose of object `name`'s own frame in the built model `sim` (at qpos0: the
+    scene as placed, or settled from its drop): for a mesh the file's frame after `scale`
+    (so metres), for a URDF/MJCF its root body's frame, for a primitive its shape's frame (a
+    box's centre, a cylinder's or capsule's bottom centre...), after `rotate`; `scene`: the
+    scene file `sim` was built from (None or a built-in scene's name: the objects' own frame
+    is their body frame). Raises ValueError on an unknown name."""
+    names = list(sim.object_names)
+    if name not in names:
+        raise ValueError(f"--object {name!r}: scene {sim.scene!r} has the objects "
+                         f"{', '.join(names)}")
+    from mjxgrasp.scene import catalogue, scenefile  # scene files only here: engines start light
+
+    world_body = object_poses(sim)[names.index(name)]
+    body_from_file = np.eye(4)
+    if scene is not None and catalogue.is_scene_file(scene):
+        by_name = {r.name: r for r in scenefile.load(scene).reports}
+        body_from_file = np.asarray(by_name[name].body_from_file, float)
+    return world_body @ body_from_file

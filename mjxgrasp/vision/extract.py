@@ -8,7 +8,7 @@ match). Positions are in the rig's world frame: the left camera frame (OpenCV: x
 z forward; viewpoint zeros) for a rig read from a calibration file, the MuJoCo world (viewpoint
 = left camera centre) for a rendered scene.
 
-`scene_primitives(name)` renders a scene of `mjxgrasp.sim.scenes` (no gripper; 4x multisample
+`scene_primitives(name)` renders a scene of `mjxgrasp.scene.catalogue` (no gripper; 4x multisample
 anti-aliasing by default, as a real camera integrates light over each pixel: without it the
 jagged edges cost ~3 deg of median direction error on the cup) and adds
 `object_id` from the segmentation: for each primitive, among the left-image pixels within 2 px
@@ -35,7 +35,7 @@ import numpy as np
 from mjxgrasp.errors import InputError
 from mjxgrasp.types import Primitives2D, Primitives3D
 from mjxgrasp.vision.primitives import PrimitiveParams, as_rgb_float, extract_primitives
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 from mjxgrasp.vision.stereo import StereoMatches, StereoParams, match, reconstruct
 
 # The scenes' rig looks at the table from 0.6-0.8 m: every visible surface is within 0.2-2 m.

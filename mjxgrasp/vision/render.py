@@ -20,8 +20,8 @@ import dataclasses
 
 import numpy as np
 
-from mjxgrasp.sim.objects import object_bodies
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.scene.objects import object_bodies
+from mjxgrasp.rig import StereoRig
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -142,14 +142,14 @@ class StereoRenderer:
 
 def render_scene(scene: str, seed: int = 0, width: int = 640, height: int = 480,
                  multisamples: int = 4):
-    """Render a scene of `mjxgrasp.sim.scenes` (no gripper) at rest from its stereo rig.
+    """Render a scene of `mjxgrasp.scene.catalogue` (no gripper) at rest from its stereo rig.
 
     Returns:
       (StereoFrame, StereoRig, MjModel, MjData) of the compiled scene.
     """
     import mujoco
 
-    from mjxgrasp.sim.scenes import build_scene
+    from mjxgrasp.scene.catalogue import build_scene
 
     model = build_scene(scene, seed=seed).compile()
     data = mujoco.MjData(model)

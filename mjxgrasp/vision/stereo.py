@@ -47,7 +47,7 @@ import dataclasses
 import numpy as np
 
 from mjxgrasp.types import Primitives2D
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 
 @dataclasses.dataclass(frozen=True)

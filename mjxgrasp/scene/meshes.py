@@ -86,7 +86,7 @@ import numpy as np
 import scipy.spatial
 
 from mjxgrasp import npzfile
-from mjxgrasp.sim import objects
+from mjxgrasp.scene import objects
 
 MAX_PARTS = 16  # default cap of convex parts per object
 CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one part
@@ -99,8 +99,8 @@ REPAIR_FACES = 0.5  # ... and it keeps at least this fraction of its distinct fa
 COACD_SECONDS, COACD_SECONDS_PER_FACE = 60.0, 0.003  # CoACD's time limit
 MESHFIX_SECONDS, MESHFIX_SECONDS_PER_FACE = 60.0, 0.001  # MeshFix's
 JITTER = 1e-6  # of the size: the perturbation of CoACD's retry
-_COACD = ("mjxgrasp.sim.tools", "coacd_parts")  # (module, function) run under the time limit
-_MESHFIX = ("mjxgrasp.sim.tools", "meshfix")
+_COACD = ("mjxgrasp.scene.tools", "coacd_parts")  # (module, function) run under the time limit
+_MESHFIX = ("mjxgrasp.scene.tools", "meshfix")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 _CACHE_VERSION = 1  # bump when the cached layout or the reduction changes
 _CACHE_KEYS = ("n_parts", "convex", "volume_kept")  # 0-d arrays of a file from before its header
@@ -409,7 +409,7 @@ def repair_mesh(mesh, where: str):
 
     import trimesh
 
-    from mjxgrasp.sim import tools
+    from mjxgrasp.scene import tools
 
     if mesh.is_empty or len(mesh.faces) == 0:
         raise ValueError(f"{where}: the mesh is empty (no faces)")
@@ -606,9 +606,9 @@ def _run_coacd(mesh, params: DecompositionParams, seconds: float):
     are the mesh's hull."""
     import importlib.util
 
-    from mjxgrasp.sim import tools
+    from mjxgrasp.scene import tools
 
-    if _COACD[0] == "mjxgrasp.sim.tools" and importlib.util.find_spec("coacd") is None:
+    if _COACD[0] == "mjxgrasp.scene.tools" and importlib.util.find_spec("coacd") is None:
         raise ValueError("a concave mesh is decomposed with CoACD: pip install coacd")
     v = np.asarray(mesh.vertices, float)
     f = np.asarray(mesh.faces, np.int64)

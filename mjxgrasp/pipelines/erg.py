@@ -41,7 +41,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import functools
-import math
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -50,6 +49,7 @@ import numpy as np
 from mjxgrasp.config import GeometryConfig, default_config
 from mjxgrasp.erg.cues import CUES, TABLE1_CUES
 from mjxgrasp.errors import InputError
+from mjxgrasp.stats import wilson
 from mjxgrasp.types import (CODE_NAMES, EGA_NAMES, EXECUTED_CODES, R_G, Grasps, Outcomes,
                             Primitives3D)
 
@@ -99,7 +99,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     Args:
       scene: a scene name (`mjxgrasp scenes`) or scene file (its stem names the run).
       seed: scene seed (clutter layout; small pose jitter and image noise of the fixed scenes
-        for seed > 0, see `mjxgrasp.sim.scenes` and `mjxgrasp.vision.extract`).
+        for seed > 0, see `mjxgrasp.scene.catalogue` and `mjxgrasp.vision.extract`).
       cues: the cue combinations whose hypotheses are executed.
       backend: 'auto' or a registered engine (`mjxgrasp.sim.engines`).
       geometry: thresholds and EGA constants (`mjxgrasp.config`).
@@ -167,7 +167,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     t0 = time.perf_counter()
     outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint,
                                   on_resume=resumed.append)
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
 
     return ErgRun(scene=scene_label(scene), seed=seed, primitives=primitives, counts=counts,
                   grasps=grasps, outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
@@ -175,17 +175,6 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
 
 
 # -- tables ----------------------------------------------------------------------------------
-
-
-def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """Wilson score interval (95 % by default) of a proportion k / n; (nan, nan) for n = 0."""
-    if n <= 0:
-        return float("nan"), float("nan")
-    p = k / n
-    den = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 @functools.lru_cache(maxsize=None)

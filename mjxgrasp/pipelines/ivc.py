@@ -13,7 +13,7 @@ module, and returns every intermediate result with the time each stage took:
                coincide with the table dropped (`ivc.planes`)
   grasps       the best planes as EGA-type grasps (`ivc.grasps`)
 
-`ivc_scene(scene)` renders a scene of `mjxgrasp.sim.scenes` and runs `ivc_frame` on it. What
+`ivc_scene(scene)` renders a scene of `mjxgrasp.scene.catalogue` and runs `ivc_frame` on it. What
 the pipeline perceives comes from the two images only: the object is the attention's most
 salient region standing above the table (`ivc.attention`), unless a fixation pixel is given;
 nothing reads the simulator's object poses (the rendered depth and segmentation are for
@@ -44,7 +44,7 @@ from mjxgrasp.ivc import grasps as grasps_mod
 from mjxgrasp.ivc import planes as planes_mod
 from mjxgrasp.ivc import segment as segment_mod
 from mjxgrasp.ivc import wireframe as wireframe_mod
-from mjxgrasp.vision.rig import StereoRig
+from mjxgrasp.rig import StereoRig
 
 STAGES = ("segment", "contours", "wireframe", "grasp_points", "planes", "grasps")
 
@@ -130,7 +130,7 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
 
     Args:
       left, right: (H, W, 3) uint8 RGB images of `rig`.
-      rig: the calibrated stereo rig (`mjxgrasp.vision.rig.StereoRig`).
+      rig: the calibrated stereo rig (`mjxgrasp.rig.StereoRig`).
       model: grasp-point model (`ivc.svm.GraspPointModel`; default: the shipped one).
       fixation: (2,) left-image pixel of the object to grasp (default: the attention's
         fixation, `ivc.attention`).
@@ -227,7 +227,7 @@ def ivc_scene(scene: str, *, seed: int = 0, model=None, params: IvcParams | None
     """Render `scene` and run `ivc_frame` on it (module docstring).
 
     Args:
-      scene, seed: the scene of `mjxgrasp.sim.scenes` and its seed.
+      scene, seed: the scene of `mjxgrasp.scene.catalogue` and its seed.
       model, params: as `ivc_frame`.
       run_seed: seeds the image noise (with `seed`) and the plane search.
       fixation: (2,) left-image pixel of the object (default: the attention's).

@@ -106,7 +106,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjxgrasp.sim import meshes, objects, scenes
+from mjxgrasp.scene import layout as scenes
+from mjxgrasp.scene import meshes, objects
 
 _DEFAULT_FRICTION = (0.5, 0.005, 0.0001)
 _DEFAULT_DENSITY = 1000.0  # kg/m^3
@@ -232,27 +233,6 @@ def _pose(R, t) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t
     return T
-
-
-def object_frame(sim, name: str, scene: str | None = None) -> np.ndarray:
-    """(4, 4) world pose of object `name`'s own frame in the built model `sim` (at qpos0: the
-    scene as placed, or settled from its drop): for a mesh the file's frame after `scale`
-    (so metres), for a URDF/MJCF its root body's frame, for a primitive its shape's frame (a
-    box's centre, a cylinder's or capsule's bottom centre...), after `rotate`; `scene`: the
-    scene file `sim` was built from (None or a built-in scene's name: the objects' own frame
-    is their body frame). Raises ValueError on an unknown name."""
-    names = list(sim.object_names)
-    if name not in names:
-        raise ValueError(f"--object {name!r}: scene {sim.scene!r} has the objects "
-                         f"{', '.join(names)}")
-    from mjxgrasp.sim.state import object_poses
-
-    world_body = object_poses(sim)[names.index(name)]
-    body_from_file = np.eye(4)
-    if scene is not None and scenes.is_scene_file(scene):
-        by_name = {r.name: r for r in load(scene).reports}
-        body_from_file = np.asarray(by_name[name].body_from_file, float)
-    return world_body @ body_from_file
 
 
 def _transform_shape(shape: meshes.MeshShape, R, s, t) -> meshes.MeshShape:
@@ -673,7 +653,7 @@ def _opencv_yaml(path: Path, where: _Where) -> dict:
 
 def _calibrated_cameras(path: Path, where: _Where, table_height: float) -> dict:
     """{'left': (pos, quat, fovy), 'right': ...} of a calibrated rig (module docstring)."""
-    from mjxgrasp.vision.rig import StereoRig
+    from mjxgrasp.rig import StereoRig
 
     d = _opencv_yaml(path, where)
     get = lambda *names: next((d[n] for n in names if n in d), None)  # noqa: E731
@@ -900,11 +880,34 @@ def _check_overlap(scene: scenes.Scene, where: _Where, when: str) -> None:
                               f"({-1000 * c.dist:.1f} mm deep): move them apart")
 
 
+# The drop of a scene file settles under these MuJoCo options: the physics' defaults
+# (`mjxgrasp.sim.model.configure(spec, SimConfig())`, tests/scene/test_scenefile.py holds them
+# equal), written here so that the world description imports no simulator.
+_SETTLE_DT = 0.004  # s
+_SETTLE_ITERATIONS = 6
+_SETTLE_IMPRATIO = 1.0
+_SETTLE_MAX_CONTACT_POINTS = 48
+
+
+def _settle_options(spec: mujoco.MjSpec) -> None:
+    """The physics options of the drop simulation on `spec` (in place)."""
+    o = spec.option
+    o.timestep = _SETTLE_DT
+    o.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    o.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    o.impratio = _SETTLE_IMPRATIO
+    o.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    o.iterations = _SETTLE_ITERATIONS
+    o.ls_iterations = _SETTLE_ITERATIONS
+    for g in spec.geoms:
+        g.solref = [2 * _SETTLE_DT, 1.0]
+    for j in spec.joints:
+        j.solref_limit = [2 * _SETTLE_DT, 1.0]
+    spec.add_numeric(name="max_contact_points", data=[float(_SETTLE_MAX_CONTACT_POINTS)])
+
+
 def _drop(sf: SceneFile, kinds, placed, seed: int, where: _Where) -> list:
     """Placements of the dropped `kinds` at rest (module docstring)."""
-    from mjxgrasp.sim.model import configure
-    from mjxgrasp.sim.protocol import SimConfig
-
     dseed, region, centre, height = sf.drop
     rng = np.random.default_rng([dseed, seed])
     half, centre = np.array(region) / 2, np.array(centre)
@@ -942,7 +945,7 @@ def _drop(sf: SceneFile, kinds, placed, seed: int, where: _Where) -> list:
     scene = scenes.Scene(sf.name, tuple(placed) + tuple(falling), sf.rig.distance, "",
                          table=sf.table)
     spec = scenes.build_layout(scene)
-    configure(spec, SimConfig())
+    _settle_options(spec)
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
