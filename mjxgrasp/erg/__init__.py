@@ -4,7 +4,6 @@ grouping, the five Elementary Grasping Actions, and the cue filters of Tables I 
 These stages (`relations`, `grouping`, `egas`, `cues`) know no physics and no images: they work
 on any `Primitives3D` set and import neither the simulator nor the vision front end.
 
-`erg/pipeline.py` is the one module of erg/ that executes: it wires the vision stage, these
-geometry stages and `mjxgrasp.execute` into the paper's experiment (scene -> Tables I and II,
-and the full-run archive). The learned hypothesis order and the reactive loop built on these
+`mjxgrasp.pipelines.erg` wires the vision stage, these geometry stages and `mjxgrasp.execute`
+into the paper's experiment (scene -> Tables I and II, and the full-run archive). The learned hypothesis order and the reactive loop built on these
 stages live one level up, in `mjxgrasp/reflex/`."""
