@@ -77,11 +77,36 @@ def output_dir(flag: str, path: str) -> Path:
     return p
 
 
+SEED_HELP = "scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)"
+
+
+def add_scene_arguments(parser, *, required: bool = False, default: str | None = None,
+                        help: str | None = "scene name (see `mjxgrasp scenes`)",
+                        seed_help: str = SEED_HELP, scene: bool = True) -> None:
+    """--scene (unless `scene` is False) and --seed, the same in every command."""
+    if scene:
+        kw = {"required": True} if required else {"default": default}
+        parser.add_argument("--scene", help=help, **kw)
+    parser.add_argument("--seed", type=int, default=0, help=seed_help)
+
+
+def add_engine_argument(parser, *, help_prefix: str = "physics engine: ") -> None:
+    """--backend: a registered engine or 'auto' (`mjxgrasp.sim.engines`), default auto."""
+    from mjxgrasp.sim import engines
+
+    parser.add_argument("--backend", choices=engines.choices(), default="auto",
+                        help=help_prefix + engines.help_text())
+
+
+def add_override_argument(parser, help: str) -> None:
+    """--set NAME=VALUE (repeatable): overrides of a config's fields (`config.parse_sets`)."""
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[], help=help)
+
+
 def add_source_arguments(parser, what: str = "") -> None:
     """--scene/--seed or --left/--right/--calib: a rendered scene or a user's calibrated pair."""
-    parser.add_argument("--scene", help=f"render this scene (see `mjxgrasp scenes`; or a scene "
-                        f"file FILE.yaml){what}")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    add_scene_arguments(parser, help=f"render this scene (see `mjxgrasp scenes`; or a scene "
+                        f"file FILE.yaml){what}", seed_help="scene seed (default 0)")
     parser.add_argument("--left", metavar="L.png", help="left image of your own stereo pair")
     parser.add_argument("--right", metavar="R.png", help="right image of your own stereo pair")
     parser.add_argument("--calib", metavar="C.yaml", help="OpenCV YAML calibration of the pair")

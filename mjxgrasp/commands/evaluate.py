@@ -81,8 +81,9 @@ GRASP_FRAMES = ("mjxgrasp", "acronym")  # = report.grasp_dataset.FRAMES (not imp
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
+    from mjxgrasp.commands._common import add_engine_argument, add_override_argument, add_scene_arguments
+
+    add_scene_arguments(parser, required=True)
     parser.add_argument("--grasps", required=True, metavar="H.csv|G.npz|G.h5",
                         help="grasp CSV (mjxgrasp.io) or an ACRONYM/GraspGen-layout grasp "
                              "dataset (.npz, .h5; mjxgrasp.report.grasp_dataset)")
@@ -103,10 +104,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "object where the scene places it (at --seed)")
     parser.add_argument("--any-scene", action="store_true",
                         help="run grasps made for another scene or seed than --scene/--seed")
-    from mjxgrasp.sim import engines
-
-    parser.add_argument("--backend", choices=engines.choices(), default="auto",
-                        help=engines.help_text())
+    add_engine_argument(parser, help_prefix="")
     parser.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     parser.add_argument("--chunk", type=int, default=None,
                         help="grasps per chunk (MJX: compiled batch; default 4096 on an "
@@ -119,8 +117,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(closing failures), MJX (one device) R_fe at the end of the "
                              "settle phase; default: the engine's (C on, MJX off) for a CSV, "
                              "off for a dataset (its lifted quality is written)")
-    parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
-                        help="override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
+    add_override_argument(parser, "override a SimConfig field, e.g. --set dt=0.002 (repeatable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--distributed", action="store_true",
                         help="one of several processes (hosts) sharing the grasps through "

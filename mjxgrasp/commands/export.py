@@ -30,11 +30,12 @@ HELP = "export grasps with outcomes as an ACRONYM/GraspGen-style grasp dataset (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mjxgrasp.commands._common import add_scene_arguments
+
     parser.add_argument("--grasps", required=True, metavar="H.csv", help="grasp CSV (mjxgrasp.io)")
     parser.add_argument("--results", metavar="R.csv", default=None,
                         help="result CSV of `mjxgrasp evaluate` for these grasps")
-    parser.add_argument("--scene", required=True, help="scene name (see `mjxgrasp scenes`)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
+    add_scene_arguments(parser, required=True)
     parser.add_argument("--out", required=True, metavar="G.npz|G.h5",
                         help="the dataset: .npz, or .h5/.hdf5 (HDF5, needs h5py)")
     parser.add_argument("--require-all", action="store_true",

@@ -26,6 +26,8 @@ HELP = "grasp hypotheses (EGAs) from a primitive set, or the Table II counts of 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mjxgrasp.commands._common import add_override_argument
+
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--primitives", metavar="P.npz", help="primitive set (.npz, see mjxgrasp.io)")
     src.add_argument("--synthetic", metavar="SCENE",
@@ -37,8 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="H.csv", help="write one row per hypothesis here")
     parser.add_argument("--count-only", action="store_true",
                         help="print the counts of all 8 cue filters as CSV cues,pairs,hypotheses")
-    parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
-                        help="override a GeometryConfig field, e.g. --set cop_min=0.9 (repeatable)")
+    add_override_argument(parser, "override a GeometryConfig field, e.g. --set cop_min=0.9 (repeatable)")
     parser.add_argument("--rank", default="none", choices=("none", "learned", "heuristic", "random"),
                         help="order of the hypotheses written (default none: generation order)")
     parser.add_argument("--rank-seed", type=int, default=0,

@@ -25,7 +25,7 @@ HELP = "the second paper: contours -> DTW stereo -> grasp points -> ranked plane
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from mjxgrasp.commands._common import add_source_arguments
+    from mjxgrasp.commands._common import add_engine_argument, add_source_arguments
 
     add_source_arguments(p, ", e.g. canister")
     p.add_argument("--fixation", type=float, nargs=2, metavar=("X", "Y"),
@@ -37,10 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run-seed", type=int, default=0,
                    help="seed of this run: the plane search's RANSAC and, for a scene, the image "
                         "noise (default 0)")
-    from mjxgrasp.sim import engines
-
-    p.add_argument("--backend", default="auto", choices=engines.choices(),
-                   help="physics engine of the executed grasps: " + engines.help_text())
+    add_engine_argument(p, help_prefix="physics engine of the executed grasps: ")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
 

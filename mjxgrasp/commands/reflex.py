@@ -25,10 +25,12 @@ HELP = ("the reflex loop: perceive, rank, grasp, learn from the reinforcement, u
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mjxgrasp.commands._common import add_scene_arguments
+
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--scene", help="scene to clear (mjxgrasp scenes)")
     src.add_argument("--replay", metavar="EP.npz", help="render a recorded episode (--images)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout)")
+    add_scene_arguments(parser, scene=False, seed_help="scene seed (clutter layout)")
     parser.add_argument("--run-seed", type=int, default=0,
                         help="image noise and the heuristic/random permutations (default 0)")
     parser.add_argument("--rank", default="learned", choices=RANKS,

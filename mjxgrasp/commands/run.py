@@ -26,18 +26,15 @@ HELP = "the main job: scene -> stereo primitives -> hypotheses -> grasps execute
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
-                   "file FILE.yaml (default cup)")
-    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    from mjxgrasp.commands._common import add_engine_argument, add_override_argument, add_scene_arguments
+
+    add_scene_arguments(p, default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
+                        "file FILE.yaml (default cup)", seed_help="scene seed (default 0)")
     p.add_argument("--cues", default=None,
                    help="comma-separated cue combinations to execute (default: Table I's four, "
                         "the grouped ones)")
-    from mjxgrasp.sim import engines
-
-    p.add_argument("--backend", default="auto", choices=engines.choices(),
-                   help="physics engine: " + engines.help_text())
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
+    add_engine_argument(p)
+    add_override_argument(p, "override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
     p.add_argument("--full", action="store_true",
                    help="execute every hypothesis of all eight cue combinations (the ungrouped "
                         "ones too: ~120 000 grasps on the cup; resumable; the engine's "

@@ -27,9 +27,11 @@ HELP = ("list the scenes, show one scene's objects, masses and collision pairs (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mjxgrasp.commands._common import add_scene_arguments
+
     parser.add_argument("name", nargs="?", help="a scene to show: a name or FILE.yaml (default: "
                         "list all scenes)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
+    add_scene_arguments(parser, scene=False)
     parser.add_argument("--xml", metavar="PATH", help="write the scene's MJCF to PATH")
     parser.add_argument("--check", metavar="FILE.yaml",
                         help="validate a scene file, list its objects and render a preview")

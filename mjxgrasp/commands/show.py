@@ -26,15 +26,15 @@ HELP = "render one grasp before and after execution (PNG)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", required=True)
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout; pose jitter of the fixed scenes for seed > 0)")
+    from mjxgrasp.commands._common import add_override_argument, add_scene_arguments
+
+    add_scene_arguments(parser, required=True, help=None)
     parser.add_argument("--grasps", required=True, metavar="H.csv|R.csv",
                         help="grasp CSV, or a result file of `mjxgrasp evaluate`")
     parser.add_argument("--row", type=int, required=True, help="row index (0-based) in H.csv")
     parser.add_argument("--out", required=True, metavar="grasp.png")
     parser.add_argument("--size", default="640x480", help="size of each view, WxH (default 640x480)")
-    parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
-                        help="override a SimConfig field (repeatable)")
+    add_override_argument(parser, "override a SimConfig field (repeatable)")
     parser.add_argument("--any-scene", action="store_true",
                         help="show a grasp made for another scene or seed than --scene/--seed")
 
