@@ -1,4 +1,4 @@
-"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.reflex.loop`).
+"""`mjxgrasp reflex`: the first paper's reflex loop on a simulated scene (`mjxgrasp.pipelines.reflex`).
 
 Perceive the scene, trigger when enough primitives are visible, rank the hypotheses, execute
 one grasp from the current state, learn from its reinforcement, remove a lifted object, look
@@ -19,16 +19,18 @@ import argparse
 
 from mjxgrasp.errors import InputError
 
-RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.reflex.loop.METHODS
+RANKS = ("learned", "learned_nms", "heuristic", "random")  # mjxgrasp.pipelines.reflex.METHODS
 HELP = ("the reflex loop: perceive, rank, grasp, learn from the reinforcement, until the table "
         "is clear")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mjxgrasp.commands._common import add_scene_arguments
+
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--scene", help="scene to clear (mjxgrasp scenes)")
     src.add_argument("--replay", metavar="EP.npz", help="render a recorded episode (--images)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (clutter layout)")
+    add_scene_arguments(parser, scene=False, seed_help="scene seed (clutter layout)")
     parser.add_argument("--run-seed", type=int, default=0,
                         help="image noise and the heuristic/random permutations (default 0)")
     parser.add_argument("--rank", default="learned", choices=RANKS,
@@ -59,13 +61,13 @@ def run(args: argparse.Namespace) -> int:
         input_file("--replay", args.replay)
         if not args.images:
             raise InputError("--replay needs --images DIR")
-        from mjxgrasp.reflex import loop as reflex
+        from mjxgrasp.pipelines import reflex
 
         ep = reflex.load_episode(args.replay)
         paths = reflex.replay_images(ep, args.images, size)
         say(f"wrote {len(paths)} pictures to {args.images}")
         return 0
-    from mjxgrasp.sim.scenes import check_scene
+    from mjxgrasp.scene.catalogue import check_scene
 
     check_scene(args.scene)
     at_least("--budget", args.budget, 1)
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         output_file("--record", args.record, (".npz",))
     model = None
-    from mjxgrasp.reflex import loop as reflex
+    from mjxgrasp.pipelines import reflex
     from mjxgrasp.reflex import ranking
 
     if args.rank in ("learned", "learned_nms"):

@@ -26,18 +26,15 @@ HELP = "the main job: scene -> stereo primitives -> hypotheses -> grasps execute
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
-                   "file FILE.yaml (default cup)")
-    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    from mjxgrasp.commands._common import add_engine_argument, add_override_argument, add_scene_arguments
+
+    add_scene_arguments(p, default="cup", help="scene name (see `mjxgrasp scenes`) or a scene "
+                        "file FILE.yaml (default cup)", seed_help="scene seed (default 0)")
     p.add_argument("--cues", default=None,
                    help="comma-separated cue combinations to execute (default: Table I's four, "
                         "the grouped ones)")
-    from mjxgrasp.sim import engines
-
-    p.add_argument("--backend", default="auto", choices=engines.choices(),
-                   help="physics engine: " + engines.help_text())
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
+    add_engine_argument(p)
+    add_override_argument(p, "override a geometry threshold, e.g. --set cop_min=0.9 (repeatable)")
     p.add_argument("--full", action="store_true",
                    help="execute every hypothesis of all eight cue combinations (the ungrouped "
                         "ones too: ~120 000 grasps on the cup; resumable; the engine's "
@@ -72,7 +69,7 @@ def default_out_dir(scene, seed: int) -> str:
     """`out/run/<scene>` (`<scene>.s<seed>` for seed > 0): one folder per scene and seed."""
     import os
 
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
 
     label = scene_label(scene) + (f".s{seed}" if seed else "")
     return os.path.join("out", "run", label)
@@ -83,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from mjxgrasp.commands import _cluster
     from mjxgrasp.commands._common import output_dir
     from mjxgrasp.erg.cues import CUES, TABLE1_CUES
-    from mjxgrasp.sim.scenes import check_scene
+    from mjxgrasp.scene.catalogue import check_scene
 
     check_scene(args.scene)
     cues = (CUES if args.full else TABLE1_CUES if args.cues is None
@@ -104,9 +101,9 @@ def _run(args, cues, cfg, out, backend: str, client) -> int:
 
     from mjxgrasp import io
     from mjxgrasp.commands._common import say
-    from mjxgrasp.erg import pipeline
+    from mjxgrasp.pipelines import erg as pipeline
     from mjxgrasp.results import atomic_output, write_csv, write_meta
-    from mjxgrasp.sim.scenes import scene_label
+    from mjxgrasp.scene.catalogue import scene_label
     from mjxgrasp.vision.extract import scene_primitives
 
     label = scene_label(args.scene)  # a scene file's stem names its outputs
