@@ -17,7 +17,7 @@ with its .meta.json.
 Then (`--scene-runs` > 0) the RFF model of each label source, and the models given by
 `--models NAME=M.npz` (e.g. the shipped one), are run through the whole second paper on the
 four IVC scenes: per scene, model and run 0..runs-1 the whole pipeline on a frame with that
-run's image noise and RANSAC seed (`ivc.pipeline.ivc_scene(run_seed=run)`, the attention's
+run's image noise and RANSAC seed (`pipelines.ivc.ivc_scene(run_seed=run)`, the attention's
 fixation), and the grasps of the five best reachable planes executed in MuJoCo C.
 results/ivc/grasp_points_scenes.csv: scene, model, runs, grasps, held (share of the grasps),
 r_g (share coded R_g), best_held (share of runs whose best plane's grasp is held), planes

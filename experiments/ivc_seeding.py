@@ -4,7 +4,7 @@ by the paper's face test and by executing each strategy's best planes.
 Scenes: the four IVC scenes and seeded random clutter (`clutter:S` is `clutter` with seed S;
 default seeds 1-4), i.e. single objects and scenes of several object kinds. Per scene `--runs`
 runs; run r is one noisy frame: the rendered pair gets its own image noise (2 grey levels,
-`ivc.pipeline.noisy_frame`, seeded by (scene seed, r)), and the pipeline finds its object by
+`pipelines.ivc.noisy_frame`, seeded by (scene seed, r)), and the pipeline finds its object by
 itself (the attention's fixation, `ivc.attention`), segments, matches and scores the grasp
 points once; then each strategy searches planes on that same input with its own RANSAC
 Generator (seeded by (r, strategy)), as the paper runs its three methods on the same data

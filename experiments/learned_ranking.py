@@ -13,7 +13,7 @@ Scenes and split (`HELD_OUT_KINDS` = plate, tape: no training scene contains the
           clutter scenes of them, scene seed 0; `examples/novel/make_objects.py`). A test
           scene's `split` is
             'novel'   every object of a kind outside the catalog the model trained on
-                      (`sim.objects.CATALOG`): mugs, bowls, tori, brackets, blobs, a drill;
+                      (`scene.objects.CATALOG`): mugs, bowls, tori, brackets, blobs, a drill;
             'object'  some object of an unseen kind: a held-out one (plate; clutter with a
                       tape roll) or one outside the catalog;
             'scene'   only kinds seen in training, in layouts never seen.

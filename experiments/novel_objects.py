@@ -16,10 +16,10 @@ Per (scene, seed): the vision stage (`vision.extract.scene_primitives`) gives th
   random       the top k of the seed's random order (`ranking.random_order`);
   erg_<cues>   every hypothesis of each of the paper's grouped cue combinations (gr, gr+pl,
                gr+col, gr+pl+col: Table I), as `mjxgrasp run --scene FILE` runs them
-               (`erg.pipeline.erg_scene` on the same primitives; `erg.cues` as it is when the
+               (`pipelines.erg.erg_scene` on the same primitives; `erg.cues` as it is when the
                script runs: the results were made with main's grouped representative, the
                'centre' rule);
-  ivc          IVC's plane grasps, best first (`ivc.pipeline.ivc_scene`: the second paper on
+  ivc          IVC's plane grasps, best first (`pipelines.ivc.ivc_scene`: the second paper on
                the same render, fixating the scene's first object, its current fixation
                model), k = 1, 5 (it gives at most `ivc.grasps.GraspConfig.max_grasps`).
 Per row: grasps tested, R_g and held counts and rates; what the grasps cover (distinct objects

@@ -1,6 +1,6 @@
 """`mjxgrasp report`: a tiny results folder -> report.html, opened in headless Chromium.
 
-The folder is written here with the columns of `erg.pipeline.table1_rows`, `table2_rows` and
+The folder is written here with the columns of `pipelines.erg.table1_rows`, `table2_rows` and
 `outcome_rows`: the cup scene, two seeds, two cue combinations. Its pictured run (seed 0, gr)
 holds two hand-made cup grasps of known outcome (a rim pinch, R_g; an EGA3 into the wall,
 R_fe), whose poses its outcome rows carry, so two small images are rendered from the rows
@@ -57,7 +57,7 @@ POSE = ("x", "y", "z", "roll", "pitch", "yaw", "delta", "nx", "ny", "nz", "ax", 
 
 
 def _outcome(cues, i, j, ega, code, held, g=None, k=0):
-    """An outcome row as `erg.pipeline.outcome_rows` writes it; the pose that of grasp k of g (the
+    """An outcome row as `pipelines.erg.outcome_rows` writes it; the pose that of grasp k of g (the
     pictured run's), else a placeholder."""
     pose = (dict(zip(POSE, (*g.position[k], *g.rpy[k], g.delta[k], *g.approach[k],
                             *g.normal[k]))) if g is not None else

@@ -54,7 +54,7 @@ def check(args: argparse.Namespace) -> int:
     from mjxgrasp.commands._common import Stages, at_least, input_file, output_file
 
     input_file("--check", args.check)
-    if not args.check.lower().endswith((".yaml", ".yml")):  # = sim.scenes.SCENE_FILE_SUFFIXES
+    if not args.check.lower().endswith((".yaml", ".yml")):  # = scene.catalogue.SCENE_FILE_SUFFIXES
         raise InputError(f"--check {args.check!r}: a scene file must end in .yaml or .yml")
     at_least("--max-parts", args.max_parts, 1)
     out = output_file("--preview", args.preview or preview_path(args.check), (".png",))

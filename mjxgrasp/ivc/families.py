@@ -222,7 +222,7 @@ TEXTURED_SHARE = 1.0 / 3.0  # share of the procedural objects that get a printed
 def print_texture(seed: int, px: int = 128) -> np.ndarray:
     """(6 px, px, 3) uint8 cube-texture faces of a printed surface: a random base colour with
     many small marks in four random colours and two bands across every face, drawn as the tea
-    canister's (`sim.objects.tea_tin_texture`) but with colours of its own (seeded)."""
+    canister's (`scene.objects.tea_tin_texture`) but with colours of its own (seeded)."""
     rng = np.random.default_rng([int(seed), 11])
     base = rng.integers(20, 236, 3)
     palette = rng.integers(0, 256, (4, 3))

@@ -14,7 +14,7 @@ Choices where the paper is silent:
   for the images.
 - Cameras: one camera with the stereo rig's intrinsics (fovy 30 deg, 640 x 480) at a
   uniform azimuth, elevation 25-75 deg, distance 0.45-0.9 m (the scenes use 0.55-0.8 m),
-  looking at the object's centre moved by up to 2 cm. Lights as in `sim.scenes`. Every view
+  looking at the object's centre moved by up to 2 cm. Lights as in `scene.catalogue`. Every view
   gets the sensor noise that the pipeline adds to a rendered scene (`noise`, 2 grey levels),
   so that training and inference contours come from images alike.
 - Contours: the pipeline's own contour stage, `ivc.contours.extract_contours` with its
@@ -23,7 +23,7 @@ Choices where the paper is silent:
   by the stage), so that training and inference features come from one extraction. The
   padded contours go to the shape context with their lengths and closed flags. What still
   differs at inference: the pipeline's mask comes from its segmentation, and only the
-  samples of stereo-matched contours vote (`ivc.pipeline`); there is no stereo here.
+  samples of stereo-matched contours vote (`pipelines.ivc`); there is no stereo here.
 - Where a patch is (for other label sources): its anchor, the shape-context sample in the
   patch nearest the patch centre, with its image tangent; and its surface point, of the
   object pixels within 4 px of the anchor the one nearest the camera, back-projected
@@ -235,7 +235,7 @@ class _Scene:
 
     def world_points(self, depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """(K, 3) world points seen at pixel (row, col) with z-depth `depth` (pixel centres at
-        integer coordinates, principal point at ((W - 1) / 2, (H - 1) / 2): `vision.rig`)."""
+        integer coordinates, principal point at ((W - 1) / 2, (H - 1) / 2): `mjxgrasp.rig`)."""
         h, w = IMAGE_SIZE
         f = 0.5 * h / math.tan(math.radians(_FOVY) / 2)
         z = depth[rows, cols]
@@ -363,7 +363,7 @@ def build_dataset(seed: int = 0, *, n_procedural: int = 48, views_per_object: in
         `ivc.contours.ContourParams()`).
       objects_list: use these objects instead of `training_objects(seed, n_procedural)`.
       noise: image noise std in grey levels added to every view (default
-        `vision.extract.SEED_NOISE`, what `ivc.pipeline` adds to a rendered scene), from a
+        `vision.extract.SEED_NOISE`, what `pipelines.ivc` adds to a rendered scene), from a
         Generator seeded by (seed, 4, object, view).
       log: called with one progress line per object.
 

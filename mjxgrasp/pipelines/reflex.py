@@ -62,7 +62,7 @@ Choices where the paper is silent (its robot and its cognitive system are not mo
   falls back to them only where every kept one is a repeat. It never updates the model online.
 - Perception noise: each view gets Gaussian image noise (`noise` grey levels, the scenes'
   `SEED_NOISE`) from a generator seeded by (seed, attempt), so seeds differ in what is seen.
-- A clutter scene's seed picks its layout (`sim.scenes`); the episode's `run_seed` picks the
+- A clutter scene's seed picks its layout (`scene.catalogue`); the episode's `run_seed` picks the
   image noise and the heuristic's and random order's permutations.
 
 The episode (`Episode`) keeps every step (chosen grasp, code, objects left) and, for replay,

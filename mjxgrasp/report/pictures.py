@@ -22,7 +22,7 @@ and the grouped cue combination whose outcome rows hold the most distinct codes 
 order gr, gr+pl, gr+col, gr+pl+col). From its rows (`choose_examples`): the first R_g grasp
 that is also held (else the first R_g) and the first grasp of every failure code present, in
 code order. Each outcome row carries its grasp's pose (x, y, z, roll, pitch, yaw, delta and
-the frame nx..az, written exactly by `erg.pipeline.outcome_rows`), so the grasp is rebuilt
+the frame nx..az, written exactly by `pipelines.erg.outcome_rows`), so the grasp is rebuilt
 from its row alone (`execute.grasps_of_rows`) and replayed as above (0.2-0.5 s a grasp at
 320 x 240); the caption gives the replayed code and, where it differs, the recorded one (an
 MJX run can differ from the C replay on a few grasps in a hundred, see

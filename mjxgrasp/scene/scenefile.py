@@ -1,6 +1,6 @@
 """Scene files: your own objects, table and stereo rig in one YAML file.
 
-Wherever a scene name is taken (`scenes.layout`, `scenes.build_scene`, `model.build_model`,
+Wherever a scene name is taken (`catalogue.layout`, `catalogue.build_scene`, `model.build_model`,
 `vision.render.render_scene`, every command's `--scene`), a path `FILE.yaml` works too. The
 scene's name in results is the file's stem; `Scene.digest` is the SHA-256 of the file's text.
 `mjxgrasp scenes --check FILE.yaml` validates a file, lists its objects and renders a preview.
@@ -54,7 +54,7 @@ masses in kg, angles in degrees; relative paths are relative to the YAML file):
       height: 0.02                     # their lowest point starts this high above the table
     rig:                               # one of (default: the built-in design):
       design: {baseline: 0.11, fovy: 30, distance: 0.7, elevation: 50, azimuth: 90}
-      calibration: rig.yaml            # OpenCV YAML (vision.rig.StereoRig.from_yaml's
+      calibration: rig.yaml            # OpenCV YAML (mjxgrasp.rig.StereoRig.from_yaml's
                                        # layout) with T_world_left
 
 Choices made here:

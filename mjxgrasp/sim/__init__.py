@@ -1,4 +1,5 @@
-"""Physics: scenes and objects (MJCF), the gripper, grasp rollouts in MJX and MuJoCo C, outcomes."""
+"""Physics: the gripper, the scene compiled with it (`model`), grasp rollouts in MJX, MuJoCo C and
+MuJoCo Warp, outcomes. The world description it builds on is `mjxgrasp.scene`."""
 
 
 def import_mjx():
