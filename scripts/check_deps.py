@@ -17,9 +17,9 @@ starts) and, at its end, also lists its `/proc/self/maps`. The child
      matplotlib PNG, runs OpenCV on it, jit-compiles and runs a JAX function, steps MuJoCo C
      through `mujoco.rollout` in threads, fits a plane with Open3D (as the tests do), repairs a
      holed mesh with MeshFix and decomposes it with CoACD (a scene file's mesh),
-  4. runs the report test's browser step: `_chrome` of tests/test_report.py (headless
+  4. runs the report test's browser step: `_chrome` of tests/report/test_report.py (headless
      Chromium, --dump-dom and --screenshot) on a page with an image,
-  5. runs `git` (the report's provenance; tests/test_report.py makes a repository).
+  5. runs `git` (the report's provenance; tests/report/test_report.py makes a repository).
 
 Where each library comes from (column `source`):
   venv      under the virtual environment: a wheel that `pip install -e ".[test]"` installed;

@@ -3,7 +3,8 @@
 The shipped ranking model (`mjxgrasp/data/ranking.npz`) was trained on seeded clutter of the
 built-in catalog (`mjxgrasp.scene.objects.CATALOG`: cup, knife, cereal box, bottle, puncher,
 canister, magnifier box; plates and tape rolls held out), the IVC grasp-point SVM on the
-`ivc/` families. None of the kinds below is in that catalog (`KINDS`, `tests/test_novel.py`):
+`ivc/` families. None of the kinds below is in that catalog (`KINDS`,
+`tests/scripts/test_novel.py`):
 
   mug      three mugs with handles (`mjxgrasp.scene.meshes.mug`): an espresso cup (6.4 cm across,
            6.5 cm high, small D handle), a tall mug (9 x 12 cm, long D handle) and a wide low

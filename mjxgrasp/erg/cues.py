@@ -28,7 +28,7 @@ Counting (docs/readings.md sec. 4); every qualifying pair yields 8 hypotheses (`
   cop compared with cop_min) but whether the pair has a plane at all (both primitives on the
   line joining them: no plane, docs/readings.md sec. 2); such a pair gives 8 hypotheses with no frame
   (`valid` False, `egas`), i.e. no grasp. So the representative is a pair that is a grasp
-  whenever the group pair has one. Consequences, tested in tests/test_cues.py: permuting the
+  whenever the group pair has one. Consequences, tested in tests/erg/test_cues.py: permuting the
   cop and coc values (plane_ok kept) leaves `gr` unchanged, shuffling the primitives' colours
   leaves `gr` and `gr+pl` unchanged, and where `gr`'s representative passes a richer
   combination's filters it is that combination's representative too, so `gr -> gr+pl ->

@@ -56,7 +56,7 @@ observed (the reinforcements of the current episode), on the output layer only: 
 regression on the frozen hidden features, so an outcome moves every hypothesis's logit by an
 amount proportional to (1 + h(x') . h(x)), its similarity to the tried one x in the model's
 own hidden space (the shared bias term shifts all and changes no order). A failure lowers the
-hypothesis tried and those like it; a success raises them (`tests/test_ranking.py` checks the
+hypothesis tried and those like it; a success raises them (`tests/reflex/test_ranking.py` checks the
 direction). Updating every layer instead wrecked the model: one failure at the same rate sent
 the tried grasp's P(held) from 0.999 to 0.000 and raised the mean of all the others 2.5 times.
 The rate, 0.1 for 5 steps, was set from score shifts on a training scene (clutter seed 1001,

@@ -5,7 +5,7 @@ An engine is a `Runner` class (`mjxgrasp.execute.Runner`) in its own module plus
 else reads this table: `execute.make_runner` (defaults, option checks, the early exit),
 `resolve` (the one place where 'auto' becomes an engine), every `--backend` choice list and
 help text (`choices`, `help_text`), and the contract test over all engines
-(tests/test_engines.py). Nothing here imports the engines (or JAX, or MuJoCo): a class is
+(tests/sim/test_engines.py). Nothing here imports the engines (or JAX, or MuJoCo): a class is
 imported when a runner is made, so `mjxgrasp --help` stays fast and an engine whose optional
 package is missing costs nothing until it is asked for.
 

@@ -33,7 +33,7 @@ it; the origin is the gripper centre p):
       2.5 cm (mid-pad)           86    79   633     2                         0     0   728
   At 0 the pads barely reach an edge at p (84 closed fully on the cup, R_fl); at mid-pad
   every plate grasp is an early failure on the table and the cup loses a quarter of its
-  R_g (its side pinches EGA3 46 -> 28). `tests/test_gripper.py` checks this geometry on the
+  R_g (its side pinches EGA3 46 -> 28). `tests/sim/test_gripper.py` checks this geometry on the
   compiled model (p between the pads, in their fingertip half; the open gripper straddles
   the plate with the tips between table and rim).
 - All gripper bodies have gravity compensation, so the controllers only fight contacts.

@@ -4,7 +4,7 @@
 `sim.state`) with the C engine's own initial state and controls (`backend_c.initial_states`,
 `backend_c.controls`), folds each step's sensordata with `outcomes.update` and checks MuJoCo's
 warning counters as `backend_c` does, so its outcome is the C runner's, bit for bit, with or
-without the early exit (tests/test_engines.py). What it adds to the runner: copies of the
+without the early exit (tests/sim/test_engines.py). What it adds to the runner: copies of the
 state after chosen steps, the first gripper contact before the target pose
 (`sim.contacts`), and the `MjData` where the grasp ended, from which a world goes on
 (`mjxgrasp.pipelines.reflex`).
