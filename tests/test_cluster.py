@@ -14,7 +14,7 @@ import cloudpickle
 import distributed
 import numpy as np
 import pytest
-from conftest import cli_fails, grasps_of, hand_cases
+from tests.helpers import cli_fails, grasps_of, hand_cases
 
 from mjxgrasp import cli, cluster, execute, io
 from mjxgrasp.cluster import ClusterRunner

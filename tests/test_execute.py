@@ -5,7 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp import execute
 from mjxgrasp.sim import outcomes

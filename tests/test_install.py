@@ -4,9 +4,8 @@ results/deps/shared_libraries.csv)."""
 
 import importlib.util
 import re
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers import ROOT
 
 
 def _check_deps():

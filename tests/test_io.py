@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import random_primitives
+from tests.helpers import random_primitives
 
 from mjxgrasp import io
 from mjxgrasp.frames import frame_to_rpy, make_grasps

@@ -29,7 +29,8 @@ import textwrap
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+from tests.helpers import ROOT
+
 TREES = ("mjxgrasp", "experiments", "benchmarks")
 
 LAYERS = {

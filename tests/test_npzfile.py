@@ -6,14 +6,12 @@ Every committed `.npz` of the repository is read through `npzfile.read` and comp
 `np.load`'s arrays, and each kind through its own loader."""
 
 import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from mjxgrasp import npzfile
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = sorted(p for d in ("mjxgrasp", "results", "tests") for p in (ROOT / d).rglob("*.npz"))
 
 

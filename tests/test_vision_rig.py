@@ -1,18 +1,17 @@
 """StereoRig: OpenCV YAML round trip (read back by plain cv2.FileStorage), MuJoCo cameras
 against the rendered depth and segmentation, epipolar geometry, bad calibrations."""
 
-from pathlib import Path
-
 import cv2
 import mujoco
 import numpy as np
 import pytest
 
 from mjxgrasp.rig import StereoRig
+from tests.helpers import DATA
 
 # A box and a hollow-looking cup (ring of boxes) on a table, two cameras 10 cm apart; the right
 # camera is rolled by 2 deg about its optical axis so that R is not the identity.
-SCENE = (Path(__file__).parent / "data" / "vision_box_cup.xml").read_text()
+SCENE = (DATA / "vision_box_cup.xml").read_text()
 
 
 def _rig(width=320, height=240):

@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import cli_fails, grasps_of, hand_cases
+from tests.helpers import cli_fails, grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.model import build_model
@@ -23,7 +23,7 @@ def files(tmp_path_factory):
 
 
 def _prims():
-    from conftest import random_primitives
+    from tests.helpers import random_primitives
 
     return random_primitives(np.random.default_rng(0), 12)
 

@@ -6,7 +6,7 @@ import socket
 import subprocess
 import sys
 
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes

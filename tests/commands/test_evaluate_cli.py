@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import MJX_CHUNK, grasps_of, hand_cases
+from tests.helpers import MJX_CHUNK, grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
@@ -152,7 +152,7 @@ def test_show_writes_png(files, capsys):
 def test_grasps_of_another_scene_refused(files, capsys):
     """A grasp CSV that records its scene runs only there (and at its seed), unless
     --any-scene; the refusal is one line naming both scenes, and nothing is written."""
-    from conftest import cli_fails
+    from tests.helpers import cli_fails
 
     sim, d, h, g, _ = files
     stamped = d / "H_cup.csv"

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import cli_fails
+from tests.helpers import cli_fails
 
 from mjxgrasp import cli
 from mjxgrasp.rig import StereoRig

@@ -13,7 +13,7 @@ import tempfile
 
 import numpy as np
 import pytest
-from conftest import cli_fails, grasps_of, hand_cases
+from tests.helpers import cli_fails, grasps_of, hand_cases
 
 from mjxgrasp import io
 from mjxgrasp.sim.model import build_model

@@ -4,7 +4,7 @@ nothing of it is left where the output is a log or a pipe."""
 
 import numpy as np
 import pytest
-from conftest import random_primitives
+from tests.helpers import random_primitives
 
 from mjxgrasp import cli
 from mjxgrasp.commands._common import PROGRESS_ENV, Stages
@@ -77,7 +77,7 @@ def test_ivc_shows_its_stages_and_still_ends_with_one_error_line(tmp_path, capsy
     (7 for a pair: no rendering, no execution), and the bar is cleared, so the error is the
     last line; elsewhere the error is the only line."""
     import cv2
-    from test_ivc_cli import _pair, _rig, _table
+    from .test_ivc_cli import _pair, _rig, _table
 
     if progress is None:
         monkeypatch.delenv(PROGRESS_ENV, raising=False)

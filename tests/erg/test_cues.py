@@ -8,7 +8,7 @@ from math import comb
 import numpy as np
 import pytest
 
-from conftest import random_primitives
+from tests.helpers import random_primitives
 from mjxgrasp.config import default_config, parse_sets, replace
 from mjxgrasp.erg import cues as H, egas as ega, grouping
 from mjxgrasp.erg.relations import relations, to_numpy

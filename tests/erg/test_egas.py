@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-from conftest import random_primitives
+from tests.helpers import random_primitives
 from mjxgrasp.erg import egas as ega
 from mjxgrasp.config import default_config
 from mjxgrasp.frames import frame_matrix, rpy_to_matrix, to_numpy

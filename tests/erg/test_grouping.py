@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import random_primitives
+from tests.helpers import random_primitives
 from mjxgrasp.erg import grouping
 from mjxgrasp.config import default_config
 from mjxgrasp.io import make_primitives

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-from conftest import random_primitives
+from tests.helpers import random_primitives
 from mjxgrasp.erg import relations as R
 from mjxgrasp.config import default_config
 from mjxgrasp.io import make_primitives

@@ -10,7 +10,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from conftest import textured_table
+from tests.helpers import textured_table
 
 from mjxgrasp.ivc import attention as att
 from mjxgrasp.pipelines import ivc as pipeline

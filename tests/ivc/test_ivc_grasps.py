@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from test_ivc_planes import BOX, box_edges, box_faces, cues, matches, wireframe
+from .test_ivc_planes import BOX, box_edges, box_faces, cues, matches, wireframe
 
 from mjxgrasp.frames import rpy_to_matrix
 from mjxgrasp.io import validate_grasps

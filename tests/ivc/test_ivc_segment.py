@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import textured_table
+from tests.helpers import textured_table
 
 from mjxgrasp.ivc.segment import Segmentation, SegmentParams, _sweep, fit_plane, segment
 
@@ -16,7 +16,7 @@ MIN_IOU_TEXTURED = 0.93
 def _render(name: str, textured: bool = False):
     """(frame, rig, fixation) of an IVC scene; the fixation is the first object's body origin
     projected into the left image: a user's pick (`--fixation`), here taken from the ground
-    truth (the pipeline's own fixation is the attention's: tests/test_ivc_attention.py)."""
+    truth (the pipeline's own fixation is the attention's: tests/ivc/test_ivc_attention.py)."""
     import mujoco
 
     from mjxgrasp.scene.catalogue import build_scene

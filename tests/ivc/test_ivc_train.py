@@ -4,7 +4,6 @@ the grasp-point table script."""
 import csv
 import math
 import runpy
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,8 @@ import pytest
 from mjxgrasp.ivc import families, render_views, svm
 from mjxgrasp.ivc import labels as ivc_labels
 from mjxgrasp.ivc import train as ivc_training
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 
 # The catalog cup (mjxgrasp.scene.objects._cup): 16-gon wall of apothem 4 cm, 4 mm thick, 9.5 cm
 # high, handle along +x; upright at the origin.

@@ -102,7 +102,7 @@ def test_run_full_executes_every_hypothesis_of_all_eight(tmp_path, capsys, monke
     """`mjxgrasp run --full` on a small primitive set (the vision stage replaced): all 8 cue
     combinations, executed == hypotheses == Table II in each, and the archive written."""
     import mjxgrasp.vision.extract as extract
-    from conftest import random_primitives
+    from tests.helpers import random_primitives
 
     prims = random_primitives(np.random.default_rng(3), 14, extent=0.06, k=2,
                               viewpoint=(0.0, -0.5, 0.6))

@@ -10,7 +10,7 @@ from mjxgrasp.pipelines import reflex
 from mjxgrasp.reflex import ranking
 from mjxgrasp.types import R_FE, R_G
 
-from conftest import grasps_of, hand_cases
+from tests.helpers import ROOT, grasps_of, hand_cases
 
 
 @pytest.fixture(scope="module")
@@ -221,10 +221,8 @@ def test_cli_offers_every_method_and_runs_learned_nms(capsys, monkeypatch):
 
 def test_reflex_experiment_summary_and_plot(tmp_path):
     import runpy
-    from pathlib import Path
 
-    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
-                             / "reflex.py"))
+    mod = runpy.run_path(str(ROOT / "experiments" / "reflex.py"))
     rows, steps = [], []
     for scene, total in (("cup", 1), ("clutter.s0", 4)):
         for seed in range(2):
@@ -264,10 +262,8 @@ def test_reflex_scene_bootstrap_against_numpy():
     """The interval resamples whole scenes (all their seeds): checked against a direct NumPy
     computation with the same generator, and the paired rows against per-episode differences."""
     import runpy
-    from pathlib import Path
 
-    mod = runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
-                             / "reflex.py"))
+    mod = runpy.run_path(str(ROOT / "experiments" / "reflex.py"))
     rng = np.random.default_rng(5)
     per_scene = {f"s{i}": list(rng.uniform(size=rng.integers(1, 4))) for i in range(6)}
     mean, lo, hi = mod["scene_bootstrap"](per_scene, np.random.default_rng(1), boot=500)

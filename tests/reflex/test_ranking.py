@@ -10,6 +10,7 @@ from mjxgrasp.reflex import ranking
 from mjxgrasp.sim import gripper as G
 from mjxgrasp.types import take
 from mjxgrasp.vision import synthetic
+from tests.helpers import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +108,7 @@ def test_gripper_low_point_is_the_built_gripper_lowest_corner():
 
 
 def test_density_counts_match_brute_force():
-    from conftest import random_primitives
+    from tests.helpers import random_primitives
 
     rng = np.random.default_rng(3)
     prims = random_primitives(rng, 300, extent=0.1)
@@ -216,12 +217,10 @@ def executed_cup():
     in MuJoCo C (the full-run archive results/erg/full/cup.s0.npz: every hypothesis of the
     scene executed) and their features on the archive's primitives. The cup is not among the
     shipped model's training scenes (`experiments/learned_ranking.py`)."""
-    from pathlib import Path
-
     from mjxgrasp import io
     from mjxgrasp.pipelines import erg as pipeline
 
-    root = Path(__file__).resolve().parent.parent / "results" / "erg"
+    root = ROOT / "results" / "erg"
     full = pipeline.load_full(root / "full" / "cup.s0.npz")
     prims = full["primitives"]
     g = io.load_grasps_csv(root / "hypotheses" / "cup.gr.csv")
@@ -295,10 +294,8 @@ def test_cli_hypotheses_rank_learned(tmp_path, pool):
 
 def _experiment():
     import runpy
-    from pathlib import Path
 
-    return runpy.run_path(str(Path(__file__).resolve().parent.parent / "experiments"
-                              / "learned_ranking.py"))
+    return runpy.run_path(str(ROOT / "experiments" / "learned_ranking.py"))
 
 
 def test_learned_ranking_summary_and_plot(tmp_path):
@@ -337,13 +334,10 @@ def test_learned_ranking_summary_and_plot(tmp_path):
 def test_learned_ranking_splits_by_kind():
     """'novel' only where every object's kind is outside the training catalog; 'object' where
     a held-out kind is in the scene."""
-    from pathlib import Path
-
     from mjxgrasp.scene.objects import CATALOG
 
     mod = _experiment()
-    root = Path(__file__).resolve().parent.parent
-    novel = str(root / "examples" / "novel" / "clutter_0.yaml")
+    novel = str(ROOT / "examples" / "novel" / "clutter_0.yaml")
     assert mod["split_of"](novel, 0) == "novel"
     assert not set(mod["scene_kinds"](novel, 0)) & set(CATALOG)
     assert mod["split_of"]("cup", 0) == "scene" and mod["split_of"]("plate", 0) == "object"
@@ -440,7 +434,7 @@ def test_learned_ranking_cache_of_another_digest_is_verified(tmp_path):
     again for the rows whose object is asked for."""
     import types
 
-    from conftest import grasps_of, hand_cases
+    from tests.helpers import grasps_of, hand_cases
 
     from mjxgrasp import npzfile
     from mjxgrasp.sim.model import build_model

@@ -1,7 +1,7 @@
 """`mjxgrasp export` / `mjxgrasp.report.grasp_dataset`: grasps + outcomes -> an ACRONYM /
 GraspGen-style .npz.
 
-Hand-made cup grasps (conftest) plus one with valid == 0 are executed in C for the first 8
+Hand-made cup grasps (tests/helpers.py) plus one with valid == 0 are executed in C for the first 8
 rows only (`evaluate --limit 8`), so the file holds results, rows without one and a not-run
 row. Round trip: the loaded poses equal `frames.pose_matrix`, the labels equal R.csv.
 """
@@ -10,7 +10,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.frames import pose_matrix, rpy_to_matrix
@@ -178,7 +178,7 @@ def test_library_round_trip_exact(files, tmp_path):
 def test_scene_and_partial_results(files, tmp_path, capsys):
     """The grasp CSV's scene must be --scene's; partial results are counted on stderr and
     refused with --require-all (exit 2, nothing written)."""
-    from conftest import cli_fails
+    from tests.helpers import cli_fails
 
     sim, d, g, h, r, out = files
     stamped = tmp_path / "H.csv"

@@ -1,7 +1,7 @@
 """`mjxgrasp evaluate --grasps G.npz|G.h5`: grasps of other planners in the ACRONYM/GraspGen
 layout (`mjxgrasp.report.grasp_dataset.import_grasps`, `write_evaluated`).
 
-Round trip against `export`: the hand-made cup grasps (conftest) and one not-run row are
+Round trip against `export`: the hand-made cup grasps (tests/helpers.py) and one not-run row are
 exported without results (G.npz), read back through `evaluate --grasps G.npz` in the C engine,
 and the file written must equal, key by key, what `export --results` writes from the grasp
 CSV's own evaluation. The same file as HDF5, with a foreign key and an attribute, keeps both.
@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import pytest
 import trimesh
-from conftest import cli_fails, grasps_of, hand_cases
+from tests.helpers import cli_fails, grasps_of, hand_cases
 from scipy.spatial.transform import Rotation
 
 from mjxgrasp import cli, io

@@ -16,7 +16,7 @@ from html.parser import HTMLParser
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-from conftest import cli_fails, hand_cases
+from tests.helpers import cli_fails, hand_cases
 
 from mjxgrasp import cli
 from mjxgrasp.erg.cues import CUES

@@ -4,7 +4,7 @@ Each maker returns a trimesh object (or writes a file) with one of the traits th
 "No surprises: meshes as people find them" met in the wild: Y-up, millimetres, inches, holes,
 non-manifold edges, flipped or inside-out faces, several components, thin walls, an unwelded
 triangle soup, a low-poly solid turned by exactly 90 deg, a textured GLB of two meshes.
-tests/test_mesh_corpus.py gives each its expected outcome.
+tests/scene/test_mesh_corpus.py gives each its expected outcome.
 
 Imports of trimesh are inside the makers: `hang` and `degenerate_meshfix` run in the child
 process of `mjxgrasp.scene.tools`, which imports this module and should start quickly.

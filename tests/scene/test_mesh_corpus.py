@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import scipy.spatial
 import trimesh
-from conftest import cli_fails
+from tests.helpers import cli_fails
 
-import mesh_corpus as mc
+from tests.scene import mesh_corpus as mc
 from mjxgrasp.scene import meshes, scenefile, catalogue as scenes
 
 SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")

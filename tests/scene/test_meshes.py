@@ -4,7 +4,7 @@ mug's parts) and can be grasped with one finger inside it (the execution stage).
 found: each diagnosis against its construction, CoACD past its time limit (a tool that
 never returns, killed in its real child process; the real CoACD under a tiny limit through
 `scenes --check`), a degenerate repair refused with its numbers, scale hints
-(tests/test_mesh_corpus.py: the corpus of such meshes)."""
+(tests/scene/test_mesh_corpus.py: the corpus of such meshes)."""
 
 import os
 import tempfile
@@ -309,7 +309,7 @@ def test_a_coacd_run_past_its_time_limit_is_killed_falls_back_and_is_remembered(
     the limit the child is killed (both tries: as given and perturbed), the object is its
     hull with a note saying so; the fallback is cached (no child the second time) and tried
     again under a longer limit, where the real CoACD decomposes it."""
-    import mesh_corpus
+    from tests.scene import mesh_corpus
 
     monkeypatch.setenv("MJXGRASP_CACHE", str(tmp_path))
     pids = tmp_path / "pids.txt"
@@ -317,7 +317,7 @@ def test_a_coacd_run_past_its_time_limit_is_killed_falls_back_and_is_remembered(
     m = meshes.frame_mesh(mesh_corpus.low_poly_bracket())
     assert not meshes.is_convex(m)
     real = meshes._COACD
-    monkeypatch.setattr(meshes, "_COACD", ("mesh_corpus", "hang"))
+    monkeypatch.setattr(meshes, "_COACD", ("tests.scene.mesh_corpus", "hang"))
     dec = meshes.decompose(m, timeout=1.5)
     assert dec.n_parts == 1 and not dec.from_cache and not dec.convex
     np.testing.assert_allclose(scipy.spatial.ConvexHull(dec.parts[0]).volume,
@@ -344,7 +344,7 @@ def test_scenes_check_says_when_coacd_ran_out_of_time(tmp_path, capsys, monkeypa
     """$MJXGRASP_COACD_TIMEOUT far below CoACD's time (the real CoACD killed): the scene
     builds, `--check` says the object collides as its hull, and the next check reads that
     from the cache."""
-    import mesh_corpus
+    from tests.scene import mesh_corpus
 
     from mjxgrasp import cli
 
@@ -365,14 +365,14 @@ def test_scenes_check_says_when_coacd_ran_out_of_time(tmp_path, capsys, monkeypa
 def test_a_degenerate_repair_is_refused_with_its_numbers(tmp_path, capsys, monkeypatch):
     """MeshFix replaced (in its child process) by what it made of a 956-face can in the
     wild, a 4-face sliver: `repair: true` is refused, naming the numbers before and after."""
-    from conftest import cli_fails
+    from tests.helpers import cli_fails
 
     can = trimesh.creation.cylinder(radius=0.033, height=0.122, sections=40)
     open_can = trimesh.Trimesh(can.vertices, can.faces[can.triangles_center[:, 2] < 0.06])
     open_can.export(str(tmp_path / "can.stl"))
     f = tmp_path / "s.yaml"
     f.write_text("objects:\n  - {mesh: can.stl, repair: true}\n")
-    monkeypatch.setattr(meshes, "_MESHFIX", ("mesh_corpus", "degenerate_meshfix"))
+    monkeypatch.setattr(meshes, "_MESHFIX", ("tests.scene.mesh_corpus", "degenerate_meshfix"))
     cli_fails(capsys, ["scenes", "--check", f, "--preview", tmp_path / "p.png"],
               "objects[0].mesh: can.stl: `repair: true` refused: MeshFix changed the mesh",
               "bounding box 6.6 x 6.6 x 12.2 cm -> 0.2 x 0.1 x 0.1 cm",

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import scipy.spatial
 import trimesh
-from conftest import cli_fails
+from tests.helpers import cli_fails
 
 from mjxgrasp import cli
 from mjxgrasp.scene import meshes, objects, scenefile, catalogue as scenes

@@ -4,11 +4,10 @@ library computed, a rerun resumes instead of duplicating, and a meta file sits b
 import csv
 import json
 import runpy
-from pathlib import Path
 
 import pytest
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def _main(script):

@@ -2,12 +2,11 @@
 the face test, and the ground-truth tags of a rendered scene (experiments/ivc_*.py)."""
 
 import runpy
-from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 SEEDING = runpy.run_path(str(ROOT / "experiments" / "ivc_seeding.py"))
 POINTS = runpy.run_path(str(ROOT / "experiments" / "ivc_grasp_points.py"))
 

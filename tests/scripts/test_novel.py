@@ -3,12 +3,11 @@
 
 import importlib.util
 import runpy
-from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 NOVEL = ROOT / "examples" / "novel"
 
 

@@ -1,7 +1,7 @@
 """MuJoCo Warp (`sim.backend_warp`) on Warp's CPU device against MuJoCo's C engine.
 
 The same protocol and outcome fold as the other engines, on the hand-built cup grasps of
-tests/conftest.py (codes known from the physics of each case, far from any threshold) and a
+tests/helpers.py (codes known from the physics of each case, far from any threshold) and a
 few grasps of the fixed mixed set; the C engine is the oracle. Overflow and divergence are
 forced (too few constraint rows; a NaN pose) on cases whose row counts and states are far
 apart.
@@ -16,7 +16,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp.execute import backend_name, evaluate, make_runner
 from mjxgrasp.sim import backend_warp, outcomes

@@ -2,19 +2,19 @@
 
 The grasp set is the fixed mixed set of `mjxgrasp.sim.fixtures.mixed_grasps` on the cup (rim pinches,
 inverted and wide grasps, side grasps, grasps inside the object's box, each EGA in empty air),
-plus the hand-built cases of tests/conftest.py. The C engine is the oracle.
+plus the hand-built cases of tests/helpers.py. The C engine is the oracle.
 
 Margins. MJX runs in float32 and some of these grasps are marginal (an object that tilts in the
 fingers), so the agreement is asserted as fractions with room for a few grasps that rounding
 decides: with and without FMA (`XLA_FLAGS=--xla_cpu_max_isa=SSE4_2`) all 58 codes agreed and,
 where both engines held, 17 of 19 final openings were within 0.8 mm (the other two 1.1-1.6 and
 2.9-3.3 mm) and every lift within 4.3 mm.
-(What every registered engine must do on its own is the contract test, tests/test_engines.py.)
+(What every registered engine must do on its own is the contract test, tests/sim/test_engines.py.)
 """
 
 import numpy as np
 import pytest
-from conftest import MJX_CHUNK, grasps_of, hand_cases
+from tests.helpers import MJX_CHUNK, grasps_of, hand_cases
 
 
 from mjxgrasp.execute import evaluate, make_runner
@@ -63,7 +63,7 @@ def test_physical_success_and_opening_agree(results):
 
 def test_c_early_exit_changes_no_code(results):
     """The first-contact exit alone (`CRunner(early_exit=True)`; the engine's default adds
-    `stop_decided` and `sweep`, tests/test_c_fast.py): stopping the grasps decided by an early
+    `stop_decided` and `sweep`, tests/sim/test_c_fast.py): stopping the grasps decided by an early
     contact changes no code; the stopped ones ran up to their first contact only (the step
     where MuJoCo's own `rollout` of the whole protocol first shows a touch above f_contact) and
     lift nothing; every other grasp, resumed after the settle phase from its state and warm

@@ -2,7 +2,7 @@
 
 Grasps: real hypotheses of the committed full-run archives (every pair of a cup and a
 box-cup-bottle archive row of each code, regenerated from the archive's primitives; the
-archive only chooses them) plus the hand-built cup cases of conftest. The oracle is the
+archive only chooses them) plus the hand-built cup cases of tests/helpers.py. The oracle is the
 uninterrupted C run: one `mujoco.rollout` of all 150 steps (`CRunner`, no early exit), and its
 raw sensordata for the first touching step.
 
@@ -15,12 +15,11 @@ raw sensordata for the first touching step.
 """
 
 import dataclasses
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from tests.helpers import ROOT, grasps_of, hand_cases
 from mujoco import rollout as mj_rollout
 
 from mjxgrasp.execute import evaluate
@@ -31,7 +30,6 @@ from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import (EGA1, EGA2, EGA3, EGA4, EGA5, R_FC, R_FE, R_FH, R_FL, R_FT, R_G,
                             R_OVERFLOW, R_UNSTABLE, concat, take)
 
-ROOT = Path(__file__).resolve().parent.parent
 CLOSING = (R_FL, R_FT, R_FH, R_FC)
 
 

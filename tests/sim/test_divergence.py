@@ -7,7 +7,7 @@ propagates NaN. The oracle is MuJoCo C's own warning (C) and a NaN state (MJX).
 import numpy as np
 import pytest
 
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp.execute import evaluate, make_runner
 from mjxgrasp.sim import backend_c, outcomes

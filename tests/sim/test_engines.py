@@ -2,7 +2,7 @@
 
 Each engine, on the cup scene of the reflex loop's world (table contacts 'all') with a chunk of
 `CHUNK` grasps (MJX on the CPU: one small compile per runner):
-- the reinforcement taxonomy on the hand-built grasps of tests/conftest.py, whose codes are
+- the reinforcement taxonomy on the hand-built grasps of tests/helpers.py, whose codes are
   the physics of the case and far from every threshold (a rim pinch holds the cup, closing on
   air ends fully closed, a grasp into the wall touches it long before the target pose), so
   float32 cannot flip them;
@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import grasps_of, hand_cases
+from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp import execute
 from mjxgrasp.pipelines import reflex

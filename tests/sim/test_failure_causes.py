@@ -50,7 +50,7 @@ def test_a_grasp_in_empty_air_has_no_first_contact(ega):
 def test_replay_equals_the_threaded_backend():
     """The step-by-step replay is the same physics as `mujoco.rollout` in the C backend: the
     same outcome for every hand-built case, and states at the kept steps."""
-    from conftest import grasps_of, hand_cases
+    from tests.helpers import grasps_of, hand_cases
 
     sim = build_model("cup")
     g = grasps_of(hand_cases(sim))

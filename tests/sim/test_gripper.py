@@ -12,11 +12,6 @@ from mjxgrasp.sim.model import build_model
 from mjxgrasp.scene.objects import object_bodies
 
 
-@pytest.fixture(scope="module")
-def sim():
-    return build_model("cup")
-
-
 def _place(sim, position, rpy, opening):
     m = sim.mj_model
     d = mujoco.MjData(m)

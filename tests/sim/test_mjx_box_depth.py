@@ -6,7 +6,6 @@ collider reports those contacts 0.5-0.8 mm deeper than C (the cause of MJX losin
 benchmarks/NOTES_mjx_held.md); with `mjx_box_depth='sat'` the depths are C's.
 """
 
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -19,8 +18,8 @@ from mjxgrasp.execute import replay
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.sim.mjx_box_depth import sat_depth
 from mjxgrasp.sim.protocol import SimConfig
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 GRASPS = ROOT / "results" / "erg" / "hypotheses" / "box_cup_bottle.gr.csv"
 ROWS_STEPS = {72: (61, 62, 63, 64), 96: (61, 62, 63, 64)}
 

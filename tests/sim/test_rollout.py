@@ -2,13 +2,13 @@
 
 Expected codes are the physics of the case (a rim pinch must hold the cup, closing on air
 must end fully closed, ...), checked in MJX and in MuJoCo's C engine.
-One MJX compile for the module (chunk `conftest.MJX_CHUNK`, shared through JAX's persistent cache with
-tests/test_backends.py and tests/test_evaluate_cli.py).
+One MJX compile for the module (chunk `helpers.MJX_CHUNK`, shared through JAX's persistent cache with
+tests/sim/test_backends.py and tests/commands/test_evaluate_cli.py).
 """
 
 import numpy as np
 import pytest
-from conftest import DOWN, MJX_CHUNK, grasps_of, hand_cases
+from tests.helpers import DOWN, MJX_CHUNK, grasps_of, hand_cases
 
 
 from mjxgrasp.execute import evaluate, make_runner
@@ -57,7 +57,7 @@ def test_hand_built_cases(sim, hand, engine):
 
 def test_solid_box_is_early_failure():
     """A grasp centred inside the solid cereal box: contact long before the target (C engine;
-    MJX agreement on such cases is tests/test_backends.py)."""
+    MJX agreement on such cases is tests/sim/test_backends.py)."""
     sim = build_model("box_cup_bottle")
     k = sim.object_names.index("cereal_box")
     (lo, hi) = object_boxes(sim)[k]

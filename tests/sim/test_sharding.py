@@ -10,9 +10,8 @@ import os
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 
 SCRIPT = textwrap.dedent("""
     import json, os, sys, tempfile

@@ -10,7 +10,6 @@ thread's last grasp, which is how 29 warnings once came with 0 unstable rows).
 """
 
 import csv
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -21,8 +20,8 @@ from mjxgrasp import cli, config, io
 from mjxgrasp.sim import backend_c, protocol
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import take
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 GRASPS = ROOT / "results" / "erg" / "hypotheses" / "cup.gr.csv"
 N = 40
 DT = ["--set", "dt=0.05"]

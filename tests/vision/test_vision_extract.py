@@ -10,6 +10,7 @@ from mjxgrasp import io
 from mjxgrasp.cli import main
 from mjxgrasp.vision.extract import SCENE_STEREO, extract_3d, ground_truth_errors, scene_primitives
 from mjxgrasp.rig import StereoRig
+from tests.helpers import DATA
 
 
 @pytest.fixture(scope="module")
@@ -129,11 +130,9 @@ def test_unrectified_pair_with_rotated_right_camera():
     """The right camera is rolled by 2 deg (R != I): matching goes through rectification."""
     import mujoco
 
-    from pathlib import Path
-
     from mjxgrasp.vision.render import StereoRenderer
 
-    m = mujoco.MjModel.from_xml_path(str(Path(__file__).parent / "data" / "vision_box_cup.xml"))
+    m = mujoco.MjModel.from_xml_path(str(DATA / "vision_box_cup.xml"))
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     with StereoRenderer(m, 640, 480, multisamples=4) as r:
