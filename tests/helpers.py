@@ -6,9 +6,14 @@ compiled scene, a spec) and assertion helpers. Fixtures are in the `conftest.py`
   the case (a rim pinch holds the cup, closing on air ends fully closed, ...).
 - `cli_fails`: a command fails as a user's mistake should (exit 2, one line, no traceback).
 - `textured_table`: a scene spec whose table has a wood-grain texture.
+- `read_rows`: a CSV file's rows as dicts; `free_port`: a free TCP port on localhost.
 - `ROOT`: the repository's root; `DATA`: tests/data/ (the tests' own input files).
 """
 
+import csv
+import os
+import socket
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -109,3 +114,20 @@ def textured_table(spec):
             g.material, g.rgba = "table_mat", [1, 1, 1, 1]
     return spec
 
+
+def read_rows(path) -> list[dict]:
+    """The rows of the CSV file `path`, as dicts of strings."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+# the mesh tests' decomposition cache, shared by the test files and their worker processes
+# (tests/scene/conftest.py points MJXGRASP_CACHE at it)
+SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")

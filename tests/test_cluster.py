@@ -7,14 +7,13 @@ was killed (SIGKILL) at the start of a chosen chunk.
 
 import os
 import signal
-import socket
 import sys
 
 import cloudpickle
 import distributed
 import numpy as np
 import pytest
-from tests.helpers import cli_fails, grasps_of, hand_cases
+from tests.helpers import cli_fails, free_port, grasps_of, hand_cases
 
 from mjxgrasp import cli, cluster, execute, io
 from mjxgrasp.cluster import ClusterRunner
@@ -46,12 +45,6 @@ def grasp_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("cluster") / "H.csv"
     io.save_grasps_csv(path, g)
     return path
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class KillOnce(distributed.WorkerPlugin):
@@ -163,7 +156,7 @@ def test_full_run_archive_survives_interrupt_and_killed_worker(client, prims, tm
     (["--workers", "1", "--cluster-timeout", "0"], "--cluster-timeout"),
 ])
 def test_bad_cluster_flags(capsys, grasp_file, tmp_path, extra, fragment):
-    port = _free_port()  # nothing listens there
+    port = free_port()  # nothing listens there
     extra = [e.format(port=port) for e in extra]
     out = tmp_path / "R.csv"
     cli_fails(capsys, ["evaluate", "--scene", "cup", "--grasps", grasp_file, "--out", out,
@@ -182,7 +175,7 @@ def test_without_distributed_the_flags_say_what_to_install(capsys, grasp_file, t
 def test_run_full_unreachable_cluster_fails_before_vision(capsys, tmp_path):
     out = tmp_path / "run"
     err = cli_fails(capsys, ["run", "--scene", "cup", "--full", "--out-dir", out, "--cluster",
-                             f"tcp://127.0.0.1:{_free_port()}", "--cluster-timeout", "1"],
+                             f"tcp://127.0.0.1:{free_port()}", "--cluster-timeout", "1"],
                     "--cluster", "1 s")
     assert "rendering" not in err and not out.exists()
 

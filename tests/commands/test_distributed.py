@@ -2,22 +2,15 @@
 the grasps and one merged result comes out, identical to a one-process run."""
 
 import os
-import socket
 import subprocess
 import sys
 
-from tests.helpers import grasps_of, hand_cases
+from tests.helpers import free_port, grasps_of, hand_cases
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import concat
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_two_processes_equal_one(tmp_path):
@@ -28,7 +21,7 @@ def test_two_processes_equal_one(tmp_path):
     args = ["evaluate", "--scene", "cup", "--grasps", str(h), "--backend", "c", "--nthread", "1",
             "--chunk", "4", "--no-progress"]
     assert cli.main([*args, "--out", str(tmp_path / "one.csv")]) == 0
-    port = _free_port()
+    port = free_port()
     procs = []
     for k in range(2):
         env = {**os.environ, "JAX_COORDINATOR_ADDRESS": f"127.0.0.1:{port}",
@@ -66,7 +59,7 @@ def test_a_process_that_never_comes_is_named(tmp_path):
     both name it. Nothing is written."""
     sim = build_model("cup")
     io.save_grasps_csv(tmp_path / "H.csv", grasps_of(hand_cases(sim)[:2]))
-    ports = [_free_port() for _ in range(3)]  # all four started at once: one wait in all
+    ports = [free_port() for _ in range(3)]  # all four started at once: one wait in all
     procs = [_start(tmp_path, ports[0], 2, 0), _start(tmp_path, ports[1], 3, 0),
              _start(tmp_path, ports[1], 3, 2), _start(tmp_path, ports[2], 2, 1, timeout="1")]
     err, *errs, alone = [_one_line(p) for p in procs]

@@ -1,11 +1,10 @@
 """`mjxgrasp evaluate`: rows, resumability (limit then full, torn partial file), bad input."""
 
-import csv
 import os
 
 import numpy as np
 import pytest
-from tests.helpers import MJX_CHUNK, grasps_of, hand_cases
+from tests.helpers import MJX_CHUNK, grasps_of, hand_cases, read_rows
 
 from mjxgrasp import cli, io
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
@@ -24,11 +23,6 @@ def files(tmp_path_factory):
     return sim, d, path, g, hand_cases(sim)
 
 
-def _rows(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def _evaluate(*extra):
     return cli.main(["evaluate", "--scene", "cup", "--no-progress", *map(str, extra)])
 
@@ -37,11 +31,11 @@ def test_limit_then_full_no_duplicates(files):
     sim, d, h, g, _ = files
     out = d / "R_c.csv"
     assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--limit", 7, "--chunk", 4) == 0
-    first = _rows(out)
+    first = read_rows(out)
     assert [int(r["row"]) for r in first] == list(range(7))
     assert not os.path.exists(str(out) + ".partial")
     assert _evaluate("--grasps", h, "--out", out, "--backend", "c", "--chunk", 4) == 0
-    full = _rows(out)
+    full = read_rows(out)
     assert [int(r["row"]) for r in full] == list(range(g.m))
     assert full[:7] == first
     assert full[12]["code"] == "not_run" and full[12]["held"] == "0"
@@ -84,7 +78,7 @@ def test_mjx_backend_matches_expected_codes(files):
     out = d / "R_mjx.csv"
     assert _evaluate("--grasps", h, "--out", out, "--backend", "mjx", "--chunk", MJX_CHUNK,
                      "--limit", len(cases)) == 0
-    rows = _rows(out)
+    rows = read_rows(out)
     for r, (name, *_, code, held) in zip(rows, cases):
         if code is not None:
             assert r["code"] == CODE_NAMES[code], name
@@ -169,8 +163,8 @@ def test_grasps_of_another_scene_refused(files, capsys):
     out = d / "R_any.csv"
     assert cli.main(["evaluate", "--scene", "plate", "--grasps", str(stamped), "--out", str(out),
                      "--backend", "c", "--no-progress", "--limit", "2", "--any-scene"]) == 0
-    assert len(_rows(out)) == 2
+    assert len(read_rows(out)) == 2
     # the scene line changes nothing else: the same rows as from the file without it
     for path, name in ((stamped, "R_stamped.csv"), (h, "R_plain.csv")):
         assert _evaluate("--grasps", path, "--out", d / name, "--backend", "c", "--limit", 3) == 0
-    assert _rows(d / "R_stamped.csv") == _rows(d / "R_plain.csv")
+    assert read_rows(d / "R_stamped.csv") == read_rows(d / "R_plain.csv")

@@ -13,13 +13,6 @@ from mjxgrasp.types import R_FE, R_G
 from tests.helpers import ROOT, grasps_of, hand_cases
 
 
-@pytest.fixture(scope="module")
-def cup_world():
-    w = reflex.World("cup")
-    yield w
-    w.close()
-
-
 def _case(sim, name):
     cases = [c for c in hand_cases(sim) if c[0] == name]
     return grasps_of(cases)

@@ -7,7 +7,6 @@ Most objects say `max_parts: 1` (their hull: no CoACD call; the decomposition is
 they test); the low-poly bracket is decomposed by CoACD."""
 
 import os
-import tempfile
 
 import numpy as np
 import pytest
@@ -17,13 +16,6 @@ from tests.helpers import cli_fails
 
 from tests.scene import mesh_corpus as mc
 from mjxgrasp.scene import meshes, scenefile, catalogue as scenes
-
-SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
-
-
-@pytest.fixture(autouse=True)
-def shared_cache(monkeypatch):
-    monkeypatch.setenv("MJXGRASP_CACHE", SHARED_CACHE)
 
 
 class Refused:

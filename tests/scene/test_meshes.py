@@ -7,7 +7,6 @@ never returns, killed in its real child process; the real CoACD under a tiny lim
 (tests/scene/test_mesh_corpus.py: the corpus of such meshes)."""
 
 import os
-import tempfile
 
 import mujoco
 import numpy as np
@@ -20,14 +19,7 @@ from mjxgrasp.frames import make_grasps
 from mjxgrasp.scene import meshes, objects, scenefile
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA3, R_FE, R_G
-
-# Shared by the test files: CoACD on the mug costs a few seconds once, not once per test.
-SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
-
-
-@pytest.fixture(autouse=True)
-def shared_cache(monkeypatch):
-    monkeypatch.setenv("MJXGRASP_CACHE", SHARED_CACHE)
+from tests.helpers import SHARED_CACHE
 
 
 @pytest.fixture(scope="module")

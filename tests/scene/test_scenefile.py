@@ -5,7 +5,6 @@ the scene's name in results, `scenes --check`'s preview, numbers YAML reads as t
 explicit poses off the table."""
 
 import os
-import tempfile
 
 import matplotlib.image
 import mujoco
@@ -18,14 +17,6 @@ from tests.helpers import cli_fails
 from mjxgrasp import cli
 from mjxgrasp.scene import meshes, objects, scenefile, catalogue as scenes
 from mjxgrasp.sim.model import build_model
-
-SHARED_CACHE = os.path.join(tempfile.gettempdir(), "mjxgrasp_test_cache")
-
-
-@pytest.fixture(autouse=True)
-def shared_cache(monkeypatch):
-    monkeypatch.setenv("MJXGRASP_CACHE", SHARED_CACHE)
-
 
 PRIMS = """\
 objects:

@@ -6,17 +6,12 @@ import json
 import runpy
 
 import pytest
-from tests.helpers import ROOT
+from tests.helpers import ROOT, read_rows
 
 
 
 def _main(script):
     return runpy.run_path(str(ROOT / "experiments" / script))["main"]
-
-
-def _rows(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +24,7 @@ def tables(tmp_path_factory):
 def test_erg_tables_rows_match_their_outcomes(tables):
     from mjxgrasp.erg.cues import TABLE1_CUES
 
-    t1, t2, oc = (_rows(tables / f) for f in ("table1.csv", "table2.csv", "outcomes.csv"))
+    t1, t2, oc = (read_rows(tables / f) for f in ("table1.csv", "table2.csv", "outcomes.csv"))
     assert {r["cues"] for r in t1} == set(TABLE1_CUES)
     assert len(t2) == 8 and all(r["scene"] == "cup" for r in t1 + t2)
     for r in t1:
@@ -78,7 +73,7 @@ def test_threshold_sweep_looks_up_the_right_grasps(tmp_path):
     sweep = _main("threshold_sweep.py")
     assert sweep(["--scenes", "cup", "--param", "cop_min", "--values", "0.5", "0.95",
                   "--full-dir", str(tmp_path), "--out", str(csv_out)]) == 0
-    rows = _rows(csv_out)
+    rows = read_rows(csv_out)
     assert len(rows) == 2 * len(CUES) and (tmp_path / "sweep.png").exists()
     key = {(int(a), int(b), int(e), tuple(np.round(p, 7))): k for k, (a, b, e, p) in
            enumerate(zip(none.pair_i, none.pair_j, none.ega, none.position))}
@@ -125,13 +120,13 @@ def test_erg_variation_summary_and_paired_steps(tmp_path):
     write(tmp_path / "t1.csv", [1, 2])
     assert _main("erg_variation.py")(["--seed0", str(tmp_path / "t0.csv"), "--seeds-table",
                                       str(tmp_path / "t1.csv"), "--out-dir", str(tmp_path)]) == 0
-    summary = {r["cues"]: r for r in _rows(tmp_path / "summary.csv")}
+    summary = {r["cues"]: r for r in read_rows(tmp_path / "summary.csv")}
     assert set(summary) == {"gr", "gr+pl+col"}
     gr = np.array([rates[s][0] for s in range(3)])
     assert float(summary["gr"]["rate_rg_mean"]) == pytest.approx(gr.mean(), abs=1e-4)
     assert float(summary["gr"]["rate_rg_sd"]) == pytest.approx(gr.std(ddof=1), abs=1e-4)
     assert float(summary["gr"]["rate_pairs_rg_max"]) == pytest.approx(2 * gr.max(), abs=1e-4)
-    (step,) = [r for r in _rows(tmp_path / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
+    (step,) = [r for r in read_rows(tmp_path / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
     d = np.array([b - a for a, b in rates.values()])
     assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
     assert int(step["positive_seeds"]) == int((d > 0).sum()) == 2
@@ -146,11 +141,11 @@ def test_erg_variation_summary_and_paired_steps(tmp_path):
     assert _main("erg_variation.py")(["--seed0", str(tmp_path / "a" / "table1.csv"),
                                       "--seeds-table", str(tmp_path / "b" / "table1.csv"),
                                       "--out-dir", str(tmp_path / "b")]) == 0
-    (step,) = [r for r in _rows(tmp_path / "b" / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
+    (step,) = [r for r in read_rows(tmp_path / "b" / "steps.csv") if r["step"] == "gr -> gr+pl+col"]
     assert float(step["diff_rg_mean"]) == pytest.approx(d.mean(), abs=1e-4)
     assert float(step["diff_rg_mean_old"]) == pytest.approx((-0.2 - 0.1 + 0.1) / 3, abs=1e-4)
     assert int(step["positive_seeds_old"]) == 1
-    gr = {r["cues"]: r for r in _rows(tmp_path / "b" / "summary.csv")}["gr"]
+    gr = {r["cues"]: r for r in read_rows(tmp_path / "b" / "summary.csv")}["gr"]
     assert float(gr["rate_rg_mean_old"]) == pytest.approx(0.30, abs=1e-4)
     assert _main("erg_variation.py")(["--seed0", str(tmp_path / "missing.csv")]) == 2
 
@@ -195,7 +190,7 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
     args = ["--from-full", "--scenes", "cup", "--out-dir", str(tmp_path)]
     assert _main("erg_tables.py")(args) == 0
     for name, rule in (("table1.csv", "centre"), ("table1_old.csv", "cue_score")):
-        rows = {r["cues"]: r for r in _rows(tmp_path / name)}
+        rows = {r["cues"]: r for r in read_rows(tmp_path / name)}
         assert set(TABLE1_CUES) <= set(rows)
         for c in TABLE1_CUES:
             g = cues.generate(prims, c, representative=rule)
@@ -204,8 +199,8 @@ def test_from_full_tables_of_both_rules_and_loud_gaps(tmp_path, capsys):
             assert int(rows[c]["hypotheses"]) == g.m > 0
             assert int(rows[c]["success_rg"]) == int((code[idx] == 0).sum())
             assert int(rows[c]["success_held"]) == int(held[idx].sum())
-    new = {r["cues"]: r for r in _rows(tmp_path / "table1.csv")}
-    old = {r["cues"]: r for r in _rows(tmp_path / "table1_old.csv")}
+    new = {r["cues"]: r for r in read_rows(tmp_path / "table1.csv")}
+    old = {r["cues"]: r for r in read_rows(tmp_path / "table1_old.csv")}
     assert any(new[c]["success_rg"] != old[c]["success_rg"] for c in TABLE1_CUES)
     # a hole in the archive where the gr representative sits
     d = load_full(path)
@@ -246,17 +241,18 @@ def test_regroup_equals_a_direct_run(tables, old_tables, tmp_path):
     assert _main("erg_tables.py")(args) == 0
     keys = ("cues", "representative", "pairs", "hypotheses", "executed", "success_rg",
             "success_held", "pairs_success_rg", "best_ega", "n_R_fe")
-    got, want = _rows(tmp_path / "table1.csv"), _rows(tables / "table1.csv")
+    got, want = read_rows(tmp_path / "table1.csv"), read_rows(tables / "table1.csv")
     assert [{k: r[k] for k in keys} for r in got] == [{k: r[k] for k in keys} for r in want]
     # the object under the fingers too, except for the failures: --regroup stops those where
     # their code is decided (the C engine's early exit: R_fe at the first contact, the closing
     # failures at the dwell, before the lift), the direct run goes on
     cols = ("cues", "row", "pair_i", "pair_j", "ega", "code", "held", "object")
     pick = lambda r: {k: r[k] for k in cols if k != "object" or r["code"] == "R_g"}  # noqa: E731
-    assert ([pick(r) for r in _rows(tmp_path / "outcomes.csv")]
-            == [pick(r) for r in _rows(tables / "outcomes.csv")])
-    old = _rows(tmp_path / "table1_old.csv")
-    assert [r["success_rg"] for r in old] == [r["success_rg"] for r in _rows(old_tables / "table1.csv")]
+    assert ([pick(r) for r in read_rows(tmp_path / "outcomes.csv")]
+            == [pick(r) for r in read_rows(tables / "outcomes.csv")])
+    old = read_rows(tmp_path / "table1_old.csv")
+    assert ([r["success_rg"] for r in old]
+            == [r["success_rg"] for r in read_rows(old_tables / "table1.csv")])
     assert {r["representative"] for r in old} == {"cue_score"}
     meta = json.loads((tmp_path / "table1.meta.json").read_text())["runs"][-1]["config"]
     assert meta["regroup"][0]["verified"] == 16 and meta["regroup"][0]["executed"] > 0

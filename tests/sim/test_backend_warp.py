@@ -21,7 +21,6 @@ from tests.helpers import grasps_of, hand_cases
 from mjxgrasp.execute import backend_name, evaluate, make_runner
 from mjxgrasp.sim import backend_warp, outcomes
 from mjxgrasp.sim.fixtures import mixed_grasps, object_boxes
-from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import CODE_NAMES, R_FC, R_FE, R_FH, R_FL, R_FT, R_G, R_OVERFLOW, R_UNSTABLE
 from mjxgrasp.types import concat, take
 
@@ -29,11 +28,6 @@ N_MIXED = 22  # + 10 hand cases = one Data of 32 worlds
 
 needs_warp = pytest.mark.skipif(not backend_warp.available(),
                                 reason="MuJoCo Warp not installed (the `warp` extra)")
-
-
-@pytest.fixture(scope="module")
-def sim():
-    return build_model("cup")
 
 
 @pytest.fixture(scope="module")

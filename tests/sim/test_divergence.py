@@ -5,19 +5,12 @@ propagates NaN. The oracle is MuJoCo C's own warning (C) and a NaN state (MJX).
 """
 
 import numpy as np
-import pytest
 
 from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp.execute import evaluate, make_runner
 from mjxgrasp.sim import backend_c, outcomes
-from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import R_G, R_UNSTABLE
-
-
-@pytest.fixture(scope="module")
-def sim():
-    return build_model("cup")
 
 
 def _pinches(sim, n=2):

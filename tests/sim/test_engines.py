@@ -23,7 +23,6 @@ import pytest
 from tests.helpers import grasps_of, hand_cases
 
 from mjxgrasp import execute
-from mjxgrasp.pipelines import reflex
 from mjxgrasp.sim import engines
 from mjxgrasp.sim import state as world_state
 from mjxgrasp.types import R_FE, R_FH, R_FC, R_FL, R_FT, R_G, concat, take
@@ -52,10 +51,9 @@ SHIFT = np.array([0.06, -0.04, 0.0])  # m, the cup moved along the table
 
 
 @pytest.fixture(scope="module")
-def world():
-    w = reflex.World("cup")
-    yield w
-    w.close()
+def world(cup_world):
+    """The reflex loop's world of the cup scene (conftest's `cup_world`)."""
+    return cup_world
 
 
 @pytest.fixture(scope="module")

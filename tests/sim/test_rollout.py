@@ -18,11 +18,6 @@ from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA1, EGA3, R_FE, R_G, R_OVERFLOW, take
 
 @pytest.fixture(scope="module")
-def sim():
-    return build_model("cup")
-
-
-@pytest.fixture(scope="module")
 def mjx_runner(sim):
     return make_runner(sim, "mjx", chunk=MJX_CHUNK)
 
