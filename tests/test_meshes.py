@@ -401,3 +401,63 @@ def test_an_implausible_size_gets_the_scale_that_fixes_it(size, scale, hints):
             meshes.check_size(np.array([size, size / 2, size / 3]) / scale * new, "o", new)
     for ok in (0.005, 0.1, 1.5):
         meshes.check_size(np.array([ok, 0.001, 0.001]), "o", 1.0)
+
+
+# -------------------------------------------------------------------- MJX's flat-face cap
+
+
+def _mjx_face_warnings(model) -> list[str]:
+    """The meshes of `model` for which MJX's own convex-mesh conversion warns of a flat face
+    with more than its `_MAX_HULL_FACE_VERTICES` vertices."""
+    import warnings
+
+    from mujoco.mjx._src import mesh as mjx_mesh
+
+    bad = []
+    for i in range(model.nmesh):
+        if model.mesh_graphadr[i] < 0:
+            continue
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            mjx_mesh.convex(model, i)
+        if any("coplanar face" in str(x.message) for x in w):
+            bad.append(model.mesh(i).name)
+    return bad
+
+
+def _cone(n=24, radius=0.03, height=0.05):
+    verts, rings = meshes.lathe([(0, 0.0), (radius, 0.0), (0, height)], n)
+    return meshes._closed(verts, meshes._ring_faces(rings, n))
+
+
+def test_no_part_has_a_flat_face_over_mjx_s_vertex_cap(tmp_path):
+    from mujoco.mjx._src import mesh as mjx_mesh
+
+    assert meshes.MAX_FACE_VERTICES == mjx_mesh._MAX_HULL_FACE_VERTICES
+    cone = _cone()
+    hull = cone.vertices[scipy.spatial.ConvexHull(cone.vertices).vertices]
+    assert len(hull) == 25 and meshes.hull_face_sizes(hull).max() == 24
+    # the cone as MuJoCo would collide it: MJX warns
+    spec = mujoco.MjSpec()
+    spec.add_mesh(name="raw", uservert=hull.ravel())
+    spec.worldbody.add_body().add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="raw")
+    assert _mjx_face_warnings(spec.compile()) == ["raw"]
+    # capped: a subset of its vertices, inside its hull, most of its volume, no warning
+    capped = meshes.cap_face_vertices(hull)
+    assert meshes.hull_face_sizes(capped).max() <= 20
+    assert np.linalg.norm(capped[:, None] - hull[None], axis=-1).min(1).max() == 0.0
+    assert 0.9 * cone.volume < scipy.spatial.ConvexHull(capped).volume < cone.volume
+    # a part with no face over the cap is returned as it is
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    assert meshes.cap_face_vertices(cube) is cube
+    # and a scene file's cone (convex: one part, its hull) compiles to a part MJX takes as is
+    cone.export(str(tmp_path / "cone.obj"))
+    f = tmp_path / "cone.yaml"
+    f.write_text("objects:\n  - {name: cone, mesh: cone.obj, density: 1000, pose: [0, 0, 0]}\n")
+    from mjxgrasp.sim import scenes
+
+    model = scenes.build_scene(f).compile()
+    assert _mjx_face_warnings(model) == []
+    body = objects.object_bodies(model)[0][0]
+    # the mass is the mesh's (density x volume) whatever the cap took from the part
+    assert model.body_mass[body] == pytest.approx(1000 * cone.volume, rel=1e-6)

@@ -56,6 +56,16 @@ Choices (none of them is given by the papers, which use no meshes):
   so the reduced part is a subset of the original hull's vertices and lies inside it (a
   finger is never blocked by more than the exact part). The volume kept is reported
   (`Decomposition.volume_kept`; `mjxgrasp scenes --check` prints it).
+- Vertices per flat face: MJX merges a hull's coplanar triangles into polygons of at most
+  `MAX_FACE_VERTICES` (20, its `_MAX_HULL_FACE_VERTICES`) vertices; a longer one is warned
+  of ("a coplanar face with more than 20 vertices") and cut to every k-th vertex, so MJX and
+  C would collide different shapes. Every mesh part of `mesh_kind` (CoACD's, a convex mesh's
+  hull, a scene file's cylinder, an object file's mesh) goes through `cap_face_vertices`:
+  where a face is over the cap, its vertex whose removal loses the least hull volume goes,
+  one a face a round, until none is (a 24-gon cone keeps 98.9 % of its volume); the mass stays
+  the object's, spread by the parts' volumes after the cap. A part with no such face is
+  passed on as it is (none of `examples/` has one: their models are unchanged), so the cap
+  lives outside the cached decomposition (`volume_kept` does not count it).
 - Cache: parts are stored on disk as `.npz` under `cache_dir()` (`$MJXGRASP_CACHE/coacd`,
   default `~/.cache/mjxgrasp/coacd`), keyed by the SHA-256 of the mesh as decomposed (its
   float64 vertices and int faces, after scale and rotation) and every decomposition
@@ -89,6 +99,7 @@ from mjxgrasp import npzfile
 from mjxgrasp.sim import objects
 
 MAX_PARTS = 16  # default cap of convex parts per object
+MAX_FACE_VERTICES = 20  # vertices of one flat face of a part (MJX's _MAX_HULL_FACE_VERTICES)
 CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one part
 MAX_SIZE = 1.5  # m, largest extent of an object (bigger: a mesh in millimetres?)
 MIN_SIZE = 0.005  # m, smallest largest extent (smaller: a scale given twice?)
@@ -583,6 +594,47 @@ def reduce_hull(points: np.ndarray, max_vertices: int) -> np.ndarray:
     return v
 
 
+def hull_face_sizes(points: np.ndarray) -> np.ndarray:
+    """(F,) the number of vertices of each flat face of the convex hull of `points` (n, 3):
+    coplanar triangles merged into one face as MJX merges them (trimesh's facets of the
+    hull), a face that no neighbour shares a plane with counting 3."""
+    import trimesh
+
+    tm = trimesh.Trimesh(vertices=np.asarray(points, float),
+                         faces=scipy.spatial.ConvexHull(points).simplices)
+    tm.fix_normals()
+    merged = set(np.concatenate(tm.facets)) if len(tm.facets) else set()
+    sizes = [len(np.unique(tm.faces[f])) for f in tm.facets]
+    return np.array(sizes + [3] * (len(tm.faces) - len(merged)), int)
+
+
+def cap_face_vertices(points: np.ndarray, max_face: int = MAX_FACE_VERTICES) -> np.ndarray:
+    """`points` (n, 3) as they are where no flat face of their hull has more than `max_face`
+    vertices; else the hull's vertices less, one a round from each face over the cap, the
+    face's vertex whose removal loses the least hull volume, until none is over (module
+    docstring: MJX's `_MAX_HULL_FACE_VERTICES`). The result lies inside the hull."""
+    import trimesh
+
+    pts = np.asarray(points, float)
+    if hull_face_sizes(pts).max(initial=0) <= max_face:
+        return pts
+    v = pts[scipy.spatial.ConvexHull(pts).vertices]
+    while True:
+        tm = trimesh.Trimesh(vertices=v, faces=scipy.spatial.ConvexHull(v).simplices)
+        tm.fix_normals()
+        over = [np.unique(tm.faces[f]) for f in tm.facets
+                if len(np.unique(tm.faces[f])) > max_face]
+        if not over:
+            return v
+        vol = tm.volume
+        drop = set()
+        for face in over:
+            loss = [vol - _volume(np.delete(v, i, axis=0)) for i in face]
+            drop.add(int(face[int(np.argmin(loss))]))
+        v = np.delete(v, sorted(drop), axis=0)
+        v = v[scipy.spatial.ConvexHull(v).vertices]
+
+
 def mesh_digest(mesh, params: DecompositionParams) -> str:
     """SHA-256 (hex) of the mesh geometry and every decomposition parameter: the cache key."""
     h = hashlib.sha256()
@@ -805,6 +857,8 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
             if drawn:
                 b.surface(f"visual{si}", s.vertices, s.faces, rgba=rgba, material=material)
             for p in s.parts:
+                if p[0] == "mesh":  # no flat face over MJX's vertex cap (module docstring)
+                    p = ("mesh", cap_face_vertices(p[1]))
                 kw = dict(rgba=rgba, material=None if drawn else material,
                           base=bool(_part_points(p)[:, 2].min() < 1e-3), volume=_part_volume(p))
                 if p[0] == "mesh":
