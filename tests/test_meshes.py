@@ -461,3 +461,85 @@ def test_no_part_has_a_flat_face_over_mjx_s_vertex_cap(tmp_path):
     body = objects.object_bodies(model)[0][0]
     # the mass is the mesh's (density x volume) whatever the cap took from the part
     assert model.body_mass[body] == pytest.approx(1000 * cone.volume, rel=1e-6)
+
+
+# -------------------------------------------------------------------- physics of mesh objects
+
+# blob_2 (examples/novel: 110 g, one 32-vertex hull) as it was one step before it landed
+# spinning on the table in grasp 1948 of clutter_3's mixed set (10 000, seed 0), step 60:
+# freejoint qpos (x, y moved to the blob's own scene) and qvel
+_BLOB_QPOS = [0.0, 0.0, 0.00534788286654797, 0.200885622913311, -0.0878549706257202,
+              -0.02668910029567859, 0.9753020878520111]
+_BLOB_QVEL = [0.17673500417772867, 0.4259625669184599, -0.15988770130662283,
+              -1.1646821323850751, 5.007450763201988, 4.882747655536091]
+_BLOB = os.path.join(os.path.dirname(__file__), "..", "examples", "novel", "blob_2.yaml")
+
+
+def _blob_energy_after_landing(cfg=None, steps=4):
+    """(energy before, energies after each step [J], warnings) of blob_2 landing from the
+    state above, the gripper 40 cm up: its kinetic energy (principal inertia, COM
+    velocity) plus its potential energy."""
+    from mjxgrasp.sim.protocol import SimConfig
+
+    sim = build_model(_BLOB, cfg or SimConfig())
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    b = int(sim.object_body[0])
+    qa, va = m.jnt_qposadr[m.body_jntadr[b]], m.jnt_dofadr[m.body_jntadr[b]]
+    d.qpos[qa:qa + 7], d.qvel[va:va + 6] = _BLOB_QPOS, _BLOB_QVEL
+    d.qpos[sim.base_qadr[2]] = d.ctrl[2] = 0.4  # the gripper far above
+    mujoco.mj_forward(m, d)
+
+    def energy():
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 1)
+        return (0.5 * m.body_mass[b] * vel[3:] @ vel[3:] + 0.5 * m.body_inertia[b] @ vel[:3] ** 2
+                + m.body_mass[b] * -m.opt.gravity[2] * d.xipos[b, 2])
+
+    e0, out = energy(), []
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+        out.append(energy())
+    return e0, np.array(out), int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+
+
+def test_a_light_mesh_body_landing_spinning_on_the_table_loses_energy():
+    from mjxgrasp.sim.protocol import SimConfig
+
+    e0, e, warned = _blob_energy_after_landing()
+    # a frictional contact only dissipates: no step adds energy (1 uJ of rounding)
+    assert np.all(np.diff(np.concatenate([[e0], e])) < 1e-6) and not warned
+    # the regression: at the built-in scenes' 6 line-search steps the first contact step's
+    # Newton solve stops unconverged and throws the blob (40x its energy; it diverged at its
+    # next landing in the clutter)
+    e0, e, _ = _blob_energy_after_landing(SimConfig(mesh_ls_iterations=6))
+    assert e[1] > 10 * e0
+
+
+def test_mesh_scenes_get_the_mesh_line_search_and_built_in_scenes_keep_theirs():
+    from mjxgrasp.sim.protocol import SimConfig
+
+    cfg = SimConfig()
+    blob = build_model(_BLOB).mj_model
+    assert blob.opt.ls_iterations == cfg.mesh_ls_iterations == 10
+    assert blob.numeric(meshes.MESH_SCENE).data[0] == 1  # one mesh object
+    for scene in ("plate", "cup", "cup_knife", "box_cup_bottle"):
+        m = build_model(scene).mj_model
+        assert m.opt.ls_iterations == cfg.ls_iterations == 6, scene
+        names = [m.numeric(i).name for i in range(m.nnumeric)]
+        assert meshes.MESH_SCENE not in names, scene
+
+
+def test_a_mesh_body_s_inertia_is_its_collision_part_s_not_the_drawn_mesh_s():
+    sim = build_model(_BLOB)
+    m, b = sim.mj_model, int(sim.object_body[0])
+    geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
+    parts = [g for g in geoms if m.geom_contype[g]]
+    assert len(parts) == 1 and all(m.geom_contype[g] == 0 for g in geoms if g not in parts)
+    # the hull of the part's vertices, as trimesh computes its inertia (an independent oracle)
+    mid = m.geom_dataid[parts[0]]
+    v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+    hull = trimesh.convex.convex_hull(v)
+    hull.density = m.body_mass[b] / hull.volume
+    np.testing.assert_allclose(np.sort(m.body_inertia[b]),
+                               np.sort(np.linalg.eigvalsh(hull.moment_inertia)), rtol=1e-6)

@@ -99,6 +99,7 @@ from mjxgrasp import npzfile
 from mjxgrasp.sim import objects
 
 MAX_PARTS = 16  # default cap of convex parts per object
+MESH_SCENE = "mjxgrasp_mesh_objects"  # numeric of a spec holding a mesh object (`mesh_kind`)
 MAX_FACE_VERTICES = 20  # vertices of one flat face of a part (MJX's _MAX_HULL_FACE_VERTICES)
 CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one part
 MAX_SIZE = 1.5  # m, largest extent of an object (bigger: a mesh in millimetres?)
@@ -842,7 +843,10 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
     Each shape's surface is a visual-only mesh in `GROUP_OBJECT` (contype = conaffinity = 0,
     no mass); its parts collide in `GROUP_COLLISION` with the object's friction, condim 3,
     margin 0, the collision bits of `objects` and `mass` spread over them by volume. A shape
-    without a surface is drawn by its parts (`GROUP_OBJECT`)."""
+    without a surface is drawn by its parts (`GROUP_OBJECT`). Mesh parts are capped at
+    `MAX_FACE_VERTICES` a flat face (`cap_face_vertices`). The scene is marked
+    (`mark_mesh_scene`): it gets `SimConfig.mesh_ls_iterations` line-search steps (every
+    object of a scene file is made here: a mesh, an object file, a primitive)."""
     lo, hi = shape_extent(shapes)
     corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
     info = objects.ObjectInfo(name, float(mass), float(hi[2]),
@@ -851,6 +855,7 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
     rgba = None if rgba is None else tuple(float(c) for c in rgba)
 
     def build(b) -> None:
+        mark_mesh_scene(b.spec)
         k = 0
         for si, s in enumerate(shapes):
             drawn = s.vertices is not None
@@ -878,6 +883,21 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
                 k += 1
 
     return objects.ObjectKind(info, build)
+
+
+def mark_mesh_scene(spec) -> None:
+    """Mark `spec` as holding a mesh object: the numeric `MESH_SCENE` (its data: how many),
+    which `model.configure` reads to give the scene `SimConfig.mesh_ls_iterations`."""
+    n = spec.numeric(MESH_SCENE)
+    if n is None:
+        spec.add_numeric(name=MESH_SCENE, data=[1.0])
+    else:
+        n.data = [float(n.data[0]) + 1.0]
+
+
+def is_mesh_scene(spec) -> bool:
+    """True when `spec` holds an object made by `mesh_kind` (`mark_mesh_scene`)."""
+    return spec.numeric(MESH_SCENE) is not None
 
 
 # ---------------------------------------------------------------- test and example meshes

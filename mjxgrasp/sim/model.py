@@ -10,6 +10,9 @@ Physics options chosen here (SPEC section 9):
 - elliptic friction cones with a high `impratio` (pinched objects creep less);
 - every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a
   15 N pinch does not sink into a thin wall. This overrides the scene's own solref.
+- a scene holding a mesh object (`meshes.mesh_kind` marks its spec with the numeric
+  `meshes.MESH_SCENE`) gets max(`ls_iterations`, `mesh_ls_iterations`) line-search steps
+  (`protocol` module docstring: why); any other scene gets `ls_iterations`.
 
 Per-object sensors (K objects, bodies named `obj_<name>`): body position and orientation.
 (MJX's JAX backend has contact sensors with geom matching only, so which object is held is
@@ -96,7 +99,10 @@ def configure(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     o.impratio = cfg.impratio
     o.solver = mujoco.mjtSolver.mjSOL_NEWTON
     o.iterations = cfg.iterations
-    o.ls_iterations = cfg.ls_iterations
+    from mjxgrasp.sim.meshes import is_mesh_scene
+
+    o.ls_iterations = (max(cfg.ls_iterations, cfg.mesh_ls_iterations) if is_mesh_scene(spec)
+                       else cfg.ls_iterations)
     for g in spec.geoms:
         g.solref = [2 * cfg.dt, 1.0]
     for j in spec.joints:

@@ -24,6 +24,16 @@ Choices where the paper is silent (the robot of the paper is not modelled):
   iterations, slower 0.72 s phases). At 5 ms (120 steps) C still agrees 97.8%, but MJX's
   fingers squeeze through the 4 mm cup wall in 2 of 58 rim pinches (R_fl where C holds);
   shorter lifts or holds drop rim pinches (the cup slips); fewer iterations lose 1-2%.
+- a scene holding a mesh object gets at least `mesh_ls_iterations` (10) line-search steps.
+  With 6, the Newton solver of a light mesh body (a 110 g blob, one 32-vertex hull) that
+  lands spinning on the table ran out of line-search steps on the first contact step and
+  stopped after its first iteration (gradient 260 where it converges to 1e-13): the step
+  injected energy (7 -> 249 rad/s), and the body diverged at a later contact (mjWARN_BADQACC).
+  Line searches need more steps when many vertex contacts at once change state; on the mesh
+  clutter of `examples/novel/` this gave 5 divergences in 60 000 grasps (0 in 40 000 on the
+  built-in scenes); 8 steps fixed each of the 5, and 10 gave 0 in 60 000
+  (benchmarks/mesh_stability.py). The cap costs nothing where the line search converges
+  sooner; scenes of the built-in objects keep 6 (their models and results are unchanged).
 - `impratio` 1: with elliptic cones, impratio >= 3 made the Newton solver blow up pinched
   cups at < 20 line-search iterations (cup thrown metres away); at 1 the hold slip of a rim
   pinch is 2-7 mm, so `slip_max` (2 cm) separates held from slipping out.
@@ -48,6 +58,9 @@ class SimConfig:
     Fields (units in brackets):
       dt: [s] timestep.
       iterations, ls_iterations: [1] constraint solver (Newton) and line-search iterations.
+      mesh_ls_iterations: [1] line-search iterations of a scene holding a mesh object
+        (`mjxgrasp.sim.meshes.mesh_kind`): it gets max(ls_iterations, mesh_ls_iterations);
+        scenes of the built-in objects get ls_iterations (module docstring).
       impratio: [1] friction-to-normal impedance ratio (elliptic cones; against creep).
       max_geom_pairs: [pairs] MJX broadphase: at most this many closest geom pairs per
         collision function are tested (-1 = all). Dropped pairs that might touch are
@@ -78,6 +91,7 @@ class SimConfig:
     dt: float = 0.004
     iterations: int = 6
     ls_iterations: int = 6
+    mesh_ls_iterations: int = 10
     impratio: float = 1.0
     max_geom_pairs: int = -1
     max_contact_points: int = 48
@@ -107,7 +121,7 @@ class SimConfig:
         for name in ("dt", "t_approach", "t_settle", "t_grasp", "t_dwell", "t_lift", "t_hold"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 s, got {getattr(self, name)}")
-        for name in ("iterations", "ls_iterations"):
+        for name in ("iterations", "ls_iterations", "mesh_ls_iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         for name in ("max_geom_pairs", "max_contact_points"):
