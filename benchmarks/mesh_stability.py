@@ -9,8 +9,10 @@ of a divergence (`R_UNSTABLE`); overflow (`R_OVERFLOW`) is counted apart;
 `unstable_early_exit` counts the unstable grasps of the same set run with the engine's default
 early exit (what `mjxgrasp run` and `evaluate` report: a grasp stopped at its first touch
 before the target pose is R_fe, whatever the protocol would have done after it).
-Columns: scene, kind (built-in / mesh), objects, grasps, unstable, unstable_per_10k,
-overflow, unstable_early_exit, seconds. Prints the table; writes `--out` (default
+Columns: scene, kind (built-in / mesh), objects, ls_iterations (the line-search steps the
+scene's model got: `SimConfig.mesh_ls_iterations` where it holds a scene-file object, see
+`mjxgrasp.sim.protocol`), grasps, unstable, unstable_per_10k, overflow, unstable_early_exit,
+seconds. Prints the table; writes `--out` (default
 results/bench/mesh_stability.csv) and its .meta.json.
 
     python benchmarks/mesh_stability.py                 # all scenes, 10 000 grasps each
@@ -28,7 +30,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILTIN = ("plate", "cup", "cup_knife", "box_cup_bottle")
-COLUMNS = ["scene", "kind", "objects", "grasps", "unstable", "unstable_per_10k", "overflow",
+COLUMNS = ["scene", "kind", "objects", "ls_iterations", "grasps", "unstable", "unstable_per_10k", "overflow",
            "unstable_early_exit", "seconds"]
 
 
@@ -62,7 +64,8 @@ def main(argv=None) -> int:
         n = int(out.executed.sum())
         unstable = int((out.code == R_UNSTABLE).sum())
         rows.append(dict(scene=scene, kind="built-in" if scene in BUILTIN else "mesh",
-                         objects=sim.n_objects, grasps=n, unstable=unstable,
+                         objects=sim.n_objects,
+                         ls_iterations=int(sim.mj_model.opt.ls_iterations), grasps=n, unstable=unstable,
                          unstable_per_10k=round(1e4 * unstable / max(n, 1), 2),
                          overflow=int((out.code == R_OVERFLOW).sum()),
                          unstable_early_exit=int((fast.code == R_UNSTABLE).sum()),
