@@ -10,8 +10,8 @@ Physics options chosen here (SPEC section 9):
 - elliptic friction cones with a high `impratio` (pinched objects creep less);
 - every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a
   15 N pinch does not sink into a thin wall. This overrides the scene's own solref.
-- a scene holding a mesh object (`meshes.mesh_kind` marks its spec with the numeric
-  `meshes.MESH_SCENE`) gets max(`ls_iterations`, `mesh_ls_iterations`) line-search steps
+- a scene holding a scene-file object (a mesh, an object file or a scene file's primitive:
+  `meshes.mesh_kind` marks its spec with the numeric `meshes.MESH_SCENE`) gets max(`ls_iterations`, `mesh_ls_iterations`) line-search steps
   (`protocol` module docstring: why); any other scene gets `ls_iterations`.
 
 Per-object sensors (K objects, bodies named `obj_<name>`): body position and orientation.

@@ -24,16 +24,17 @@ Choices where the paper is silent (the robot of the paper is not modelled):
   iterations, slower 0.72 s phases). At 5 ms (120 steps) C still agrees 97.8%, but MJX's
   fingers squeeze through the 4 mm cup wall in 2 of 58 rim pinches (R_fl where C holds);
   shorter lifts or holds drop rim pinches (the cup slips); fewer iterations lose 1-2%.
-- a scene holding a mesh object gets at least `mesh_ls_iterations` (10) line-search steps.
-  With 6, the Newton solver of a light mesh body (a 110 g blob, one 32-vertex hull) that
-  lands spinning on the table ran out of line-search steps on the first contact step and
-  stopped after its first iteration (gradient 260 where it converges to 1e-13): the step
-  injected energy (7 -> 249 rad/s), and the body diverged at a later contact (mjWARN_BADQACC).
-  Line searches need more steps when many vertex contacts at once change state; on the mesh
-  clutter of `examples/novel/` this gave 5 divergences in 60 000 grasps (0 in 40 000 on the
-  built-in scenes); 8 steps fixed each of the 5, and 10 gave 0 in 60 000
-  (benchmarks/mesh_stability.py). The cap costs nothing where the line search converges
-  sooner; scenes of the built-in objects keep 6 (their models and results are unchanged).
+- a scene holding a scene-file object (a mesh: `meshes.mesh_kind`) gets at least
+  `mesh_ls_iterations` (10) line-search steps. With 6, the Newton solve of a light mesh body
+  (blob_2: 110 g, one 32-vertex hull) landing spinning on the table on one vertex contact
+  ran out of line-search steps (it needed 7) and stopped after its first iteration,
+  gradient 260 where a second iteration reaches 1e-13: the step multiplied the body's energy
+  by 43 (7 -> 249 rad/s) and it diverged (mjWARN_BADQACC) at a later landing. Each of the 5
+  divergences in 60 000 grasps on the mesh clutter of `examples/novel/` (0 in 40 000 on the
+  built-in scenes) began at the first step where a line search hit the cap (the body thrown
+  at once: 13-48 m/s, or 249 rad/s); 8 steps removed each of the 5 and 10 gave 0 in
+  60 000 (benchmarks/mesh_stability.py). The cap costs nothing where a line search
+  converges sooner; scenes of the built-in objects keep 6 (models and results unchanged).
 - `impratio` 1: with elliptic cones, impratio >= 3 made the Newton solver blow up pinched
   cups at < 20 line-search iterations (cup thrown metres away); at 1 the hold slip of a rim
   pinch is 2-7 mm, so `slip_max` (2 cm) separates held from slipping out.
