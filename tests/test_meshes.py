@@ -455,7 +455,7 @@ def test_no_part_has_a_flat_face_over_mjx_s_vertex_cap(tmp_path):
     cone.export(str(tmp_path / "cone.obj"))
     f = tmp_path / "cone.yaml"
     f.write_text("objects:\n  - {name: cone, mesh: cone.obj, density: 1000, pose: [0, 0, 0]}\n")
-    from mjxgrasp.sim import scenes
+    from mjxgrasp.scene import catalogue as scenes
 
     model = scenes.build_scene(f).compile()
     assert _mjx_face_warnings(model) == []

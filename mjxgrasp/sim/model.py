@@ -1,6 +1,6 @@
 """Scene + gripper -> one compiled MuJoCo model with every id the rollouts need, resolved once.
 
-`build_model(scene, cfg)` takes a scene name (or an `MjSpec` from `mjxgrasp.sim.scenes`),
+`build_model(scene, cfg)` takes a scene name (or an `MjSpec` from `mjxgrasp.scene.catalogue`),
 adds the gripper, per-object sensors and the physics options of `SimConfig`, compiles, and
 returns a `SimModel`: the `MjModel` plus numpy index arrays into `qpos` and `sensordata`.
 Nothing is looked up by name inside jit.
@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import gripper as G
+from mjxgrasp.scene.meshes import is_mesh_scene
 from mjxgrasp.scene.objects import OBJECT_PREFIX, object_bodies, object_label
 from mjxgrasp.sim.protocol import SimConfig
 
@@ -99,8 +100,6 @@ def configure(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     o.impratio = cfg.impratio
     o.solver = mujoco.mjtSolver.mjSOL_NEWTON
     o.iterations = cfg.iterations
-    from mjxgrasp.sim.meshes import is_mesh_scene
-
     o.ls_iterations = (max(cfg.ls_iterations, cfg.mesh_ls_iterations) if is_mesh_scene(spec)
                        else cfg.ls_iterations)
     for g in spec.geoms:
@@ -117,7 +116,7 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     """Assemble scene + gripper + sensors + options and compile.
 
     Args:
-      scene: a scene name or scene file for `mjxgrasp.sim.scenes.build_scene`, or an
+      scene: a scene name or scene file for `mjxgrasp.scene.catalogue.build_scene`, or an
         `MjSpec` (consumed).
       cfg: `SimConfig` (defaults if None).
       seed: scene seed (only with a scene name).

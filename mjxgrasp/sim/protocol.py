@@ -60,7 +60,7 @@ class SimConfig:
       dt: [s] timestep.
       iterations, ls_iterations: [1] constraint solver (Newton) and line-search iterations.
       mesh_ls_iterations: [1] line-search iterations of a scene holding a mesh object
-        (`mjxgrasp.sim.meshes.mesh_kind`): it gets max(ls_iterations, mesh_ls_iterations);
+        (`mjxgrasp.scene.meshes.mesh_kind`): it gets max(ls_iterations, mesh_ls_iterations);
         scenes of the built-in objects get ls_iterations (module docstring).
       impratio: [1] friction-to-normal impedance ratio (elliptic cones; against creep).
       max_geom_pairs: [pairs] MJX broadphase: at most this many closest geom pairs per
