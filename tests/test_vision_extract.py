@@ -180,3 +180,21 @@ def test_distorted_pair_with_distortion_in_the_calibration(cup):
     p3n, detn = extract_3d(left, right, rig, stereo=SCENE_STEREO, return_details=True)
     errn = ground_truth_errors(p3n, rig, ex["frame"].depth_left, detn["left2d"], detn["matches"].left)
     assert np.median(errn["position"]) > 1.5 * np.median(err["position"])
+
+
+def test_perceive_frame_noise_is_drawn_from_the_given_generator(cup):
+    """The one perception of a rendered view: noise needs an explicit generator; the same
+    generator seed gives the same primitives, another seed other images."""
+    from mjxgrasp.vision.extract import perceive_frame
+
+    _, ex = cup
+    with pytest.raises(ValueError, match="rng"):
+        perceive_frame(ex["frame"], ex["rig"], noise=2.0)
+    a, da = perceive_frame(ex["frame"], ex["rig"], noise=2.0, rng=np.random.default_rng([5, 7]))
+    b, _ = perceive_frame(ex["frame"], ex["rig"], noise=2.0, rng=np.random.default_rng([5, 7]))
+    _, dc = perceive_frame(ex["frame"], ex["rig"], noise=2.0, rng=np.random.default_rng([6, 7]))
+    np.testing.assert_array_equal(a.position, b.position)
+    assert not np.array_equal(da["frame"].left, dc["frame"].left)
+    # the noise is the std asked for: grey-level differences to the clean image
+    diff = da["frame"].left.astype(float) - ex["frame"].left.astype(float)
+    assert 1.5 < diff.std() < 2.5

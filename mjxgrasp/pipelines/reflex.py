@@ -251,42 +251,21 @@ class World:
     def perceive(self, key=(0,), noise: float = 2.0):
         """3D primitives of the current state (gripper parked), world frame, with object_id.
 
-        The same stages as `vision.extract.scene_primitives` on the live state: stereo render
-        (MSAA), Gaussian image noise of std `noise` from `default_rng([*key, 7])` (`key`: a
-        tuple of ints), 2D
-        primitives, stereo matching (the scenes' depth range), object ids from segmentation.
+        `vision.extract.perceive_frame` (the perception `scene_primitives` uses) on the live
+        state: stereo render (MSAA), Gaussian image noise of std `noise` from
+        `default_rng([*key, 7])` (`key`: a tuple of ints), 2D primitives, stereo matching (the
+        scenes' depth range), object ids from segmentation.
         Returns (Primitives3D, StereoFrame).
         """
-        from mjxgrasp.io import make_primitives
-        from mjxgrasp.types import Primitives3D
-        from mjxgrasp.vision.extract import (SCENE_STEREO, add_image_noise, assemble,
-                                             object_ids_from_segmentation)
-        from mjxgrasp.vision.primitives import as_rgb_float, extract_primitives
+        from mjxgrasp.vision.extract import perceive_frame
         from mjxgrasp.vision.render import StereoRenderer
-        from mjxgrasp.vision.stereo import match
 
         if self._renderer is None:
             self._renderer = StereoRenderer(self.sim.mj_model, multisamples=self._multisamples)
         r = self._renderer
-        frame = r.render(self.data)
-        rig = r.rig(self.data)
-        if noise > 0:
-            rng = np.random.default_rng([*(int(k) for k in key), 7])
-            frame = dataclasses.replace(frame, left=add_image_noise(frame.left, noise, rng),
-                                        right=add_image_noise(frame.right, noise, rng))
-        # `vision.extract.extract_3d`, step by step: an empty table matches nothing, and
-        # `assemble` cannot build a set of no primitives
-        left2d = extract_primitives(as_rgb_float(frame.left, "left image"))
-        right2d = extract_primitives(as_rgb_float(frame.right, "right image"))
-        matches = match(left2d, right2d, rig, SCENE_STEREO)
-        if len(matches.left) == 0:
-            z = np.zeros((0, 3))
-            return make_primitives(z, z, np.zeros(0), np.zeros((0, 3, 3)), np.zeros((0, 2)),
-                                   np.zeros(0), viewpoint=rig.left_centre_world), frame
-        p3 = assemble(left2d, matches, rig)
-        oid = object_ids_from_segmentation(p3, rig, frame.depth_left, frame.seg_left)
-        fields = {k: getattr(p3, k) for k in p3.__dataclass_fields__}
-        return Primitives3D(**{**fields, "object_id": oid}), frame
+        p3, det = perceive_frame(r.render(self.data), r.rig(self.data), noise=noise,
+                                 rng=np.random.default_rng([*(int(k) for k in key), 7]))
+        return p3, det["frame"]
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjxgrasp.errors import InputError
+from mjxgrasp.io import make_primitives
 from mjxgrasp.types import Primitives2D, Primitives3D
 from mjxgrasp.vision.primitives import PrimitiveParams, as_rgb_float, extract_primitives
 from mjxgrasp.rig import StereoRig
@@ -58,7 +59,12 @@ def _check_pair(left, right, rig: StereoRig):
 
 
 def assemble(left2d: Primitives2D, matches: StereoMatches, rig: StereoRig) -> Primitives3D:
-    """Primitives3D (world frame of the rig) from matched left primitives."""
+    """Primitives3D (world frame of the rig) from matched left primitives (an empty set, zero
+    rows, where nothing matched: an empty table is a view too)."""
+    if len(matches.left) == 0:
+        z = np.zeros((0, 3))
+        return make_primitives(z, z, np.zeros(0), np.zeros((0, 3, 3)), np.zeros((0, 2)),
+                               np.zeros(0), viewpoint=rig.left_centre_world)
     pos_cam, dir_cam = reconstruct(matches, rig)
     idx = matches.left
     remap = np.full(len(left2d.xy), -1, dtype=np.int64)
@@ -190,6 +196,33 @@ def add_image_noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
+def perceive_frame(frame, rig: StereoRig, *, noise: float = 0.0, rng: np.random.Generator | None = None,
+                   params: PrimitiveParams | None = None, stereo: StereoParams | None = None):
+    """The one perception of a rendered view: a `render.StereoFrame` -> 3D primitives.
+
+    Gaussian image noise of std `noise` grey levels (from `rng`, left image first; none at 0),
+    `extract_3d` on the pair (`stereo` defaults to SCENE_STEREO, the scenes' depth range), then
+    each primitive's object from the left segmentation (`object_ids_from_segmentation`).
+    `scene_primitives` (a scene by name) and the reactive loop's live state both see through it.
+
+    Returns:
+      (Primitives3D with object_id, details) where details holds `frame` (the images as
+      perceived, noise included), `left2d`, `right2d` and `matches`.
+    """
+    if noise > 0:
+        import dataclasses
+
+        if rng is None:
+            raise ValueError("perceive_frame: noise > 0 needs an rng (a seeded numpy Generator)")
+        frame = dataclasses.replace(frame, left=add_image_noise(frame.left, noise, rng),
+                                    right=add_image_noise(frame.right, noise, rng))
+    p3, det = extract_3d(frame.left, frame.right, rig, params=params,
+                         stereo=SCENE_STEREO if stereo is None else stereo, return_details=True)
+    oid = object_ids_from_segmentation(p3, rig, frame.depth_left, frame.seg_left)
+    p3 = Primitives3D(**{**{k: getattr(p3, k) for k in p3.__dataclass_fields__}, "object_id": oid})
+    return p3, {"frame": frame, **det}
+
+
 def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height: int = 480,
                      params: PrimitiveParams | None = None, stereo: StereoParams | None = None,
                      multisamples: int = 4, noise: float | None = None):
@@ -208,15 +241,6 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
 
     frame, rig, model, _ = render_scene(scene_name, seed, width, height, multisamples)
     sigma = (SEED_NOISE if seed > 0 else 0.0) if noise is None else float(noise)
-    if sigma > 0:
-        import dataclasses
-
-        rng = np.random.default_rng([seed, 7])
-        frame = dataclasses.replace(frame, left=add_image_noise(frame.left, sigma, rng),
-                                    right=add_image_noise(frame.right, sigma, rng))
-    if stereo is None:
-        stereo = SCENE_STEREO
-    p3, det = extract_3d(frame.left, frame.right, rig, params=params, stereo=stereo, return_details=True)
-    oid = object_ids_from_segmentation(p3, rig, frame.depth_left, frame.seg_left)
-    p3 = Primitives3D(**{**{k: getattr(p3, k) for k in p3.__dataclass_fields__}, "object_id": oid})
-    return p3, {"frame": frame, "rig": rig, "model": model, **det}
+    p3, det = perceive_frame(frame, rig, noise=sigma, rng=np.random.default_rng([seed, 7]),
+                             params=params, stereo=stereo)
+    return p3, {"rig": rig, "model": model, **det}
