@@ -544,3 +544,73 @@ def test_a_mesh_body_s_inertia_is_its_collision_part_s_not_the_drawn_mesh_s():
     hull.density = m.body_mass[b] / hull.volume
     np.testing.assert_allclose(np.sort(m.body_inertia[b]),
                                np.sort(np.linalg.eigvalsh(hull.moment_inertia)), rtol=1e-6)
+
+
+# -------------------------------------------------------------------- thin parts
+
+def test_part_width_is_exact_on_shapes_of_known_width():
+    """Widths known in closed form: a 10 x 5 x 0.1 cm slab turned at random (facet against
+    vertex: 1 mm along its short side), a sliver tetrahedron whose two opposite edges are
+    1 mm apart (edge against edge: every facet is wider), a flat polygon (0)."""
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.random(random_state=3).as_matrix()
+    slab = np.array([[x, y, z] for x in (-.05, .05) for y in (-.025, .025) for z in (-5e-4, 5e-4)])
+    w, n = meshes.part_width(slab @ rot.T)
+    assert w == pytest.approx(1e-3, rel=1e-9) and abs(n @ rot[:, 2]) == pytest.approx(1.0)
+    tet = np.array([[-.03, 0, 0], [.03, 0, 0], [0, -.03, 1e-3], [0, .03, 1e-3]])
+    hull = scipy.spatial.ConvexHull(tet)
+    facet = min(np.ptp(tet @ e[:3]) for e in hull.equations)
+    assert facet > 1.5e-3  # the facets alone would miss it
+    assert meshes.part_width(tet)[0] == pytest.approx(1e-3, rel=1e-9)
+    flat = np.c_[np.random.default_rng(0).uniform(-.02, .02, (10, 2)), np.zeros(10)]
+    assert meshes.part_width(flat)[0] == 0.0
+
+
+def test_thin_parts_are_thickened_to_the_minimum_and_wide_ones_kept():
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.random(random_state=4).as_matrix()
+    slab = np.array([[x, y, z] for x in (-.05, .05) for y in (-.025, .025) for z in (-5e-4, 5e-4)])
+    t = meshes.thicken_part(slab @ rot.T) @ rot  # back in the slab's frame
+    # stretched about its mid-plane along its thin side only: 10 x 5 x 0.2 cm
+    np.testing.assert_allclose(np.ptp(t, 0), [0.1, 0.05, meshes.MIN_PART_WIDTH], rtol=1e-6)
+    np.testing.assert_allclose(t.mean(0), 0.0, atol=1e-12)
+    # a flat outline is extruded by +-1 mm: twice its vertices, its area x 2 mm of volume
+    rng = np.random.default_rng(1)
+    flat = np.c_[rng.uniform(-.02, .02, (10, 2)), np.full(10, 0.01)]
+    area = scipy.spatial.ConvexHull(flat[:, :2]).volume
+    ext = meshes.thicken_part(flat)
+    assert len(ext) == 2 * len(scipy.spatial.ConvexHull(flat[:, :2]).vertices)
+    assert scipy.spatial.ConvexHull(ext).volume == pytest.approx(area * meshes.MIN_PART_WIDTH)
+    # a flat outline of more vertices than the cap allows is refused, naming it
+    circle = np.c_[np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)),
+                   np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False)), np.zeros(40)] * 0.02
+    with pytest.raises(ValueError, match="flat .* 40 vertices"):
+        meshes.thicken_part(circle, where="disc: collision part 0")
+    cube = np.array([[x, y, z] for x in (0, .02) for y in (0, .02) for z in (0, .02)], float)
+    assert meshes.thicken_part(cube) is cube
+
+
+def test_a_thin_plate_s_collision_part_is_thickened_in_the_compiled_model(tmp_path, capsys):
+    """A 6 x 4 x 0.1 cm plate from a file: MuJoCo's compiled collision mesh is 2 mm thick,
+    the drawn mesh keeps its 1 mm, and `scenes --check` says so."""
+    from mjxgrasp.cli import main
+    from mjxgrasp.scene import catalogue
+
+    trimesh.creation.box([0.06, 0.04, 0.001]).export(str(tmp_path / "plate.stl"))
+    f = tmp_path / "thin.yaml"
+    f.write_text("objects:\n  - {name: card, mesh: plate.stl, mass: 0.01, pose: [0, 0, 0]}\n")
+    model = catalogue.build_scene(f).compile()
+    thick = {}
+    for g in range(model.ngeom):
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        m = model.geom_dataid[g]
+        v = model.mesh_vert[model.mesh_vertadr[m]:model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        # MuJoCo stores a mesh in its principal frame: the thin side is one of its axes
+        thick[bool(model.geom_contype[g] or model.geom_conaffinity[g])] = float(np.ptp(v, 0).min())
+    assert thick[True] == pytest.approx(meshes.MIN_PART_WIDTH, rel=1e-6)
+    assert thick[False] == pytest.approx(0.001, rel=1e-6)
+    assert main(["scenes", "--check", str(f)]) == 0
+    assert "1 collision part thinner than 2 mm thickened" in capsys.readouterr().out

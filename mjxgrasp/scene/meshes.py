@@ -66,6 +66,15 @@ Choices (none of them is given by the papers, which use no meshes):
   the object's, spread by the parts' volumes after the cap. A part with no such face is
   passed on as it is (none of `examples/` has one: their models are unchanged), so the cap
   lives outside the cached decomposition (`volume_kept` does not count it).
+- Thin parts: a convex part narrower than `MIN_PART_WIDTH` (2 mm; the built-in cup's wall is
+  4 mm) in some direction is a contact a fingertip can cross within a few steps, and a flat
+  part (zero width: a bent plate's facet, a card) has no volume to give it mass or inertia.
+  `thicken_part` stretches such a part about its mid-plane along its thinnest direction (the
+  exact width of a convex polytope: over its facet normals and the directions across every
+  pair of its edges) until it is `MIN_PART_WIDTH` wide; a flat part is extruded by +-1 mm
+  along its plane's normal (its outline, at most 16 vertices, else refused: a part of more
+  would exceed the vertex cap). The drawn surface is not changed; `scenes --check` says how
+  many parts were thickened. The mass stays the object's; only its spread over the parts moves.
 - Cache: parts are stored on disk as `.npz` under `cache_dir()` (`$MJXGRASP_CACHE/coacd`,
   default `~/.cache/mjxgrasp/coacd`), keyed by the SHA-256 of the mesh as decomposed (its
   float64 vertices and int faces, after scale and rotation) and every decomposition
@@ -101,6 +110,7 @@ from mjxgrasp.scene import objects
 MAX_PARTS = 16  # default cap of convex parts per object
 MESH_SCENE = "mjxgrasp_mesh_objects"  # numeric of a spec holding a mesh object (`mesh_kind`)
 MAX_FACE_VERTICES = 20  # vertices of one flat face of a part (MJX's _MAX_HULL_FACE_VERTICES)
+MIN_PART_WIDTH = 0.002  # m, the thinnest collision part (thinner ones are thickened)
 CONVEX_RATIO = 0.99  # mesh volume / hull volume at or above which a mesh is one part
 MAX_SIZE = 1.5  # m, largest extent of an object (bigger: a mesh in millimetres?)
 MIN_SIZE = 0.005  # m, smallest largest extent (smaller: a scale given twice?)
@@ -636,6 +646,67 @@ def cap_face_vertices(points: np.ndarray, max_face: int = MAX_FACE_VERTICES) -> 
         v = v[scipy.spatial.ConvexHull(v).vertices]
 
 
+def part_width(points: np.ndarray) -> tuple[float, np.ndarray]:
+    """(width [m], unit direction (3,)): the minimum width of the convex hull of `points`
+    (n, 3) and the direction it is measured along. Exact for a polytope: the minimum over its
+    facet normals (facet against vertex) and the directions normal to every pair of its
+    edges (edge against edge). A flat or degenerate set (rank < 3) has width 0 along its
+    least principal axis."""
+    pts = np.asarray(points, float)
+    c = pts - pts.mean(0)
+    _, sv, vt = np.linalg.svd(c, full_matrices=False)
+    if len(pts) < 4 or sv[-1] <= 1e-9 * max(sv[0], 1e-300):
+        return 0.0, vt[-1]
+    hull = scipy.spatial.ConvexHull(pts)
+    dirs = [hull.equations[:, :3]]
+    tri = hull.simplices
+    edges = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [0, 2]]]), 1), axis=0)
+    e = pts[edges[:, 1]] - pts[edges[:, 0]]
+    cross = np.cross(e[:, None, :], e[None, :, :]).reshape(-1, 3)
+    norm = np.linalg.norm(cross, axis=1)
+    keep = norm > 1e-12 * max(float(norm.max(initial=0.0)), 1e-300)
+    dirs.append(cross[keep] / norm[keep, None])
+    dirs = np.vstack(dirs)
+    proj = pts[hull.vertices] @ dirs.T
+    widths = proj.max(0) - proj.min(0)
+    i = int(np.argmin(widths))
+    return float(widths[i]), dirs[i]
+
+
+def thicken_part(points: np.ndarray, min_width: float = MIN_PART_WIDTH, where: str = "a part"):
+    """`points` (n, 3) as they are where their hull is at least `min_width` wide; else
+    stretched about the mid-plane of the thinnest direction until it is (a flat part: its
+    outline extruded by +-min_width / 2). Module docstring, "Thin parts"."""
+    pts = np.asarray(points, float)
+    width, n = part_width(pts)
+    if width >= min_width:
+        return pts
+    if width <= 0.0:
+        c = pts.mean(0)
+        basis = np.linalg.svd(pts - c, full_matrices=False)[2]
+        uv = (pts - c) @ basis[:2].T
+        outline = pts[scipy.spatial.ConvexHull(uv).vertices]
+        if 2 * len(outline) > objects._MAX_MESH_VERTS:
+            raise ValueError(f"{where} is flat (zero thickness) with an outline of {len(outline)} "
+                             f"vertices: more than {objects._MAX_MESH_VERTS // 2} cannot be "
+                             f"extruded to {1000 * min_width:g} mm within the vertex cap")
+        return np.vstack([outline - 0.5 * min_width * n, outline + 0.5 * min_width * n])
+    for _ in range(4):  # stretching one direction can leave another just under the limit
+        proj = pts @ n
+        mid = 0.5 * (proj.max() + proj.min())
+        pts = pts + ((proj - mid) * (min_width / width * (1 + 1e-9) - 1.0))[:, None] * n
+        width, n = part_width(pts)
+        if width >= min_width * (1 - 1e-9):
+            break
+    return pts
+
+
+def thin_parts(shapes, min_width: float = MIN_PART_WIDTH) -> int:
+    """How many mesh parts of `shapes` `mesh_kind` thickens (narrower than `min_width`)."""
+    return sum(1 for s in shapes for p in s.parts
+               if p[0] == "mesh" and part_width(p[1])[0] < min_width)
+
+
 def mesh_digest(mesh, params: DecompositionParams) -> str:
     """SHA-256 (hex) of the mesh geometry and every decomposition parameter: the cache key."""
     h = hashlib.sha256()
@@ -844,7 +915,8 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
     no mass); its parts collide in `GROUP_COLLISION` with the object's friction, condim 3,
     margin 0, the collision bits of `objects` and `mass` spread over them by volume. A shape
     without a surface is drawn by its parts (`GROUP_OBJECT`). Mesh parts are capped at
-    `MAX_FACE_VERTICES` a flat face (`cap_face_vertices`). The scene is marked
+    `MAX_FACE_VERTICES` a flat face (`cap_face_vertices`) and at least `MIN_PART_WIDTH`
+    wide (`thicken_part`). The scene is marked
     (`mark_mesh_scene`): it gets `SimConfig.mesh_ls_iterations` line-search steps (every
     object of a scene file is made here: a mesh, an object file, a primitive)."""
     lo, hi = shape_extent(shapes)
@@ -862,8 +934,9 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
             if drawn:
                 b.surface(f"visual{si}", s.vertices, s.faces, rgba=rgba, material=material)
             for p in s.parts:
-                if p[0] == "mesh":  # no flat face over MJX's vertex cap (module docstring)
-                    p = ("mesh", cap_face_vertices(p[1]))
+                if p[0] == "mesh":  # no flat face over MJX's vertex cap, none too thin
+                    q = cap_face_vertices(p[1]) if part_width(p[1])[0] > 0 else p[1]
+                    p = ("mesh", thicken_part(q, where=f"{name}: collision part {k}"))
                 kw = dict(rgba=rgba, material=None if drawn else material,
                           base=bool(_part_points(p)[:, 2].min() < 1e-3), volume=_part_volume(p))
                 if p[0] == "mesh":

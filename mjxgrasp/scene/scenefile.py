@@ -555,6 +555,11 @@ def _object(d, where: _Where, base: Path, index: int, max_parts: int,
     lo, hi = meshes.shape_extent(shape_list)
     n_parts = sum(len(s.parts) for s in shape_list)
     kept = min((dec.volume_kept for dec in decs), default=1.0)
+    thin = meshes.thin_parts(shape_list)
+    if thin:
+        notes.append(f"{thin} collision part{'s' if thin > 1 else ''} thinner than "
+                     f"{1000 * meshes.MIN_PART_WIDTH:g} mm thickened to it (the drawn mesh is "
+                     f"unchanged)")
     pose_val = d.get("pose", "drop")
     if pose_val == "drop":
         pose, ptxt = None, "drop"
