@@ -1,6 +1,6 @@
 """Scene + gripper -> one compiled MuJoCo model with every id the rollouts need, resolved once.
 
-`build_model(scene, cfg)` takes a scene name (or an `MjSpec` from `mjxgrasp.sim.scenes`),
+`build_model(scene, cfg)` takes a scene name (or an `MjSpec` from `mjxgrasp.scene.catalogue`),
 adds the gripper, per-object sensors and the physics options of `SimConfig`, compiles, and
 returns a `SimModel`: the `MjModel` plus numpy index arrays into `qpos` and `sensordata`.
 Nothing is looked up by name inside jit.
@@ -10,6 +10,9 @@ Physics options chosen here (docs/readings.md sec. 9):
 - elliptic friction cones with a high `impratio` (pinched objects creep less);
 - every geom's `solref` is set to (2 dt, 1): contacts as stiff as the timestep allows, so a
   15 N pinch does not sink into a thin wall. This overrides the scene's own solref.
+- a scene holding a scene-file object (a mesh, an object file or a scene file's primitive:
+  `meshes.mesh_kind` marks its spec with the numeric `meshes.MESH_SCENE`) gets max(`ls_iterations`, `mesh_ls_iterations`) line-search steps
+  (`protocol` module docstring: why); any other scene gets `ls_iterations`.
 
 Per-object sensors (K objects, bodies named `obj_<name>`): body position and orientation.
 (MJX's JAX backend has contact sensors with geom matching only, so which object is held is
@@ -25,6 +28,7 @@ import mujoco
 import numpy as np
 
 from mjxgrasp.sim import gripper as G
+from mjxgrasp.scene.meshes import is_mesh_scene
 from mjxgrasp.scene.objects import OBJECT_PREFIX, object_bodies, object_label
 from mjxgrasp.sim.protocol import SimConfig
 
@@ -96,7 +100,8 @@ def configure(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     o.impratio = cfg.impratio
     o.solver = mujoco.mjtSolver.mjSOL_NEWTON
     o.iterations = cfg.iterations
-    o.ls_iterations = cfg.ls_iterations
+    o.ls_iterations = (max(cfg.ls_iterations, cfg.mesh_ls_iterations) if is_mesh_scene(spec)
+                       else cfg.ls_iterations)
     for g in spec.geoms:
         g.solref = [2 * cfg.dt, 1.0]
     for j in spec.joints:
@@ -111,7 +116,7 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
     """Assemble scene + gripper + sensors + options and compile.
 
     Args:
-      scene: a scene name or scene file for `mjxgrasp.sim.scenes.build_scene`, or an
+      scene: a scene name or scene file for `mjxgrasp.scene.catalogue.build_scene`, or an
         `MjSpec` (consumed).
       cfg: `SimConfig` (defaults if None).
       seed: scene seed (only with a scene name).

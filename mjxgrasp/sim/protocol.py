@@ -24,6 +24,17 @@ Choices where the paper is silent (the robot of the paper is not modelled):
   iterations, slower 0.72 s phases). At 5 ms (120 steps) C still agrees 97.8%, but MJX's
   fingers squeeze through the 4 mm cup wall in 2 of 58 rim pinches (R_fl where C holds);
   shorter lifts or holds drop rim pinches (the cup slips); fewer iterations lose 1-2%.
+- a scene holding a scene-file object (a mesh: `meshes.mesh_kind`) gets at least
+  `mesh_ls_iterations` (10) line-search steps. With 6, the Newton solve of a light mesh body
+  (blob_2: 110 g, one 32-vertex hull) landing spinning on the table on one vertex contact
+  ran out of line-search steps (it needed 7) and stopped after its first iteration,
+  gradient 260 where a second iteration reaches 1e-13: the step multiplied the body's energy
+  by 43 (7 -> 249 rad/s) and it diverged (mjWARN_BADQACC) at a later landing. Each of the 5
+  divergences in 60 000 grasps on the mesh clutter of `examples/novel/` (0 in 40 000 on the
+  built-in scenes) began at the first step where a line search hit the cap (the body thrown
+  at once: 13-48 m/s, or 249 rad/s); 8 steps removed each of the 5 and 10 gave 0 in
+  60 000 (benchmarks/mesh_stability.py). The cap costs nothing where a line search
+  converges sooner; scenes of the built-in objects keep 6 (models and results unchanged).
 - `impratio` 1: with elliptic cones, impratio >= 3 made the Newton solver blow up pinched
   cups at < 20 line-search iterations (cup thrown metres away); at 1 the hold slip of a rim
   pinch is 2-7 mm, so `slip_max` (2 cm) separates held from slipping out.
@@ -48,6 +59,9 @@ class SimConfig:
     Fields (units in brackets):
       dt: [s] timestep.
       iterations, ls_iterations: [1] constraint solver (Newton) and line-search iterations.
+      mesh_ls_iterations: [1] line-search iterations of a scene holding a mesh object
+        (`mjxgrasp.scene.meshes.mesh_kind`): it gets max(ls_iterations, mesh_ls_iterations);
+        scenes of the built-in objects get ls_iterations (module docstring).
       impratio: [1] friction-to-normal impedance ratio (elliptic cones; against creep).
       max_geom_pairs: [pairs] MJX broadphase: at most this many closest geom pairs per
         collision function are tested (-1 = all). Dropped pairs that might touch are
@@ -78,6 +92,7 @@ class SimConfig:
     dt: float = 0.004
     iterations: int = 6
     ls_iterations: int = 6
+    mesh_ls_iterations: int = 10
     impratio: float = 1.0
     max_geom_pairs: int = -1
     max_contact_points: int = 48
@@ -107,7 +122,7 @@ class SimConfig:
         for name in ("dt", "t_approach", "t_settle", "t_grasp", "t_dwell", "t_lift", "t_hold"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 s, got {getattr(self, name)}")
-        for name in ("iterations", "ls_iterations"):
+        for name in ("iterations", "ls_iterations", "mesh_ls_iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         for name in ("max_geom_pairs", "max_contact_points"):

@@ -394,3 +394,215 @@ def test_an_implausible_size_gets_the_scale_that_fixes_it(size, scale, hints):
             meshes.check_size(np.array([size, size / 2, size / 3]) / scale * new, "o", new)
     for ok in (0.005, 0.1, 1.5):
         meshes.check_size(np.array([ok, 0.001, 0.001]), "o", 1.0)
+
+
+# -------------------------------------------------------------------- MJX's flat-face cap
+
+
+def _mjx_face_warnings(model) -> list[str]:
+    """The meshes of `model` for which MJX's own convex-mesh conversion warns of a flat face
+    with more than its `_MAX_HULL_FACE_VERTICES` vertices."""
+    import warnings
+
+    from mujoco.mjx._src import mesh as mjx_mesh
+
+    bad = []
+    for i in range(model.nmesh):
+        if model.mesh_graphadr[i] < 0:
+            continue
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            mjx_mesh.convex(model, i)
+        if any("coplanar face" in str(x.message) for x in w):
+            bad.append(model.mesh(i).name)
+    return bad
+
+
+def _cone(n=24, radius=0.03, height=0.05):
+    verts, rings = meshes.lathe([(0, 0.0), (radius, 0.0), (0, height)], n)
+    return meshes._closed(verts, meshes._ring_faces(rings, n))
+
+
+def test_no_part_has_a_flat_face_over_mjx_s_vertex_cap(tmp_path):
+    from mujoco.mjx._src import mesh as mjx_mesh
+
+    assert meshes.MAX_FACE_VERTICES == mjx_mesh._MAX_HULL_FACE_VERTICES
+    cone = _cone()
+    hull = cone.vertices[scipy.spatial.ConvexHull(cone.vertices).vertices]
+    assert len(hull) == 25 and meshes.hull_face_sizes(hull).max() == 24
+    # the cone as MuJoCo would collide it: MJX warns
+    spec = mujoco.MjSpec()
+    spec.add_mesh(name="raw", uservert=hull.ravel())
+    spec.worldbody.add_body().add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="raw")
+    assert _mjx_face_warnings(spec.compile()) == ["raw"]
+    # capped: a subset of its vertices, inside its hull, most of its volume, no warning
+    capped = meshes.cap_face_vertices(hull)
+    assert meshes.hull_face_sizes(capped).max() <= 20
+    assert np.linalg.norm(capped[:, None] - hull[None], axis=-1).min(1).max() == 0.0
+    assert 0.9 * cone.volume < scipy.spatial.ConvexHull(capped).volume < cone.volume
+    # a part with no face over the cap is returned as it is
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    assert meshes.cap_face_vertices(cube) is cube
+    # and a scene file's cone (convex: one part, its hull) compiles to a part MJX takes as is
+    cone.export(str(tmp_path / "cone.obj"))
+    f = tmp_path / "cone.yaml"
+    f.write_text("objects:\n  - {name: cone, mesh: cone.obj, density: 1000, pose: [0, 0, 0]}\n")
+    from mjxgrasp.scene import catalogue as scenes
+
+    model = scenes.build_scene(f).compile()
+    assert _mjx_face_warnings(model) == []
+    body = objects.object_bodies(model)[0][0]
+    # the mass is the mesh's (density x volume) whatever the cap took from the part
+    assert model.body_mass[body] == pytest.approx(1000 * cone.volume, rel=1e-6)
+
+
+# -------------------------------------------------------------------- physics of mesh objects
+
+# blob_2 (examples/novel: 110 g, one 32-vertex hull) as it was one step before it landed
+# spinning on the table in grasp 1948 of clutter_3's mixed set (10 000, seed 0), step 60:
+# freejoint qpos (x, y moved to the blob's own scene) and qvel
+_BLOB_QPOS = [0.0, 0.0, 0.00534788286654797, 0.200885622913311, -0.0878549706257202,
+              -0.02668910029567859, 0.9753020878520111]
+_BLOB_QVEL = [0.17673500417772867, 0.4259625669184599, -0.15988770130662283,
+              -1.1646821323850751, 5.007450763201988, 4.882747655536091]
+_BLOB = os.path.join(os.path.dirname(__file__), "..", "examples", "novel", "blob_2.yaml")
+
+
+def _blob_energy_after_landing(cfg=None, steps=4):
+    """(energy before, energies after each step [J], warnings) of blob_2 landing from the
+    state above, the gripper 40 cm up: its kinetic energy (principal inertia, COM
+    velocity) plus its potential energy."""
+    from mjxgrasp.sim.protocol import SimConfig
+
+    sim = build_model(_BLOB, cfg or SimConfig())
+    m = sim.mj_model
+    d = mujoco.MjData(m)
+    b = int(sim.object_body[0])
+    qa, va = m.jnt_qposadr[m.body_jntadr[b]], m.jnt_dofadr[m.body_jntadr[b]]
+    d.qpos[qa:qa + 7], d.qvel[va:va + 6] = _BLOB_QPOS, _BLOB_QVEL
+    d.qpos[sim.base_qadr[2]] = d.ctrl[2] = 0.4  # the gripper far above
+    mujoco.mj_forward(m, d)
+
+    def energy():
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 1)
+        return (0.5 * m.body_mass[b] * vel[3:] @ vel[3:] + 0.5 * m.body_inertia[b] @ vel[:3] ** 2
+                + m.body_mass[b] * -m.opt.gravity[2] * d.xipos[b, 2])
+
+    e0, out = energy(), []
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+        out.append(energy())
+    return e0, np.array(out), int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+
+
+def test_a_light_mesh_body_landing_spinning_on_the_table_loses_energy():
+    from mjxgrasp.sim.protocol import SimConfig
+
+    e0, e, warned = _blob_energy_after_landing()
+    # a frictional contact only dissipates: no step adds energy (1 uJ of rounding)
+    assert np.all(np.diff(np.concatenate([[e0], e])) < 1e-6) and not warned
+    # the regression: at the built-in scenes' 6 line-search steps the first contact step's
+    # Newton solve stops unconverged and throws the blob (40x its energy; it diverged at its
+    # next landing in the clutter)
+    e0, e, _ = _blob_energy_after_landing(SimConfig(mesh_ls_iterations=6))
+    assert e[1] > 10 * e0
+
+
+def test_mesh_scenes_get_the_mesh_line_search_and_built_in_scenes_keep_theirs():
+    from mjxgrasp.sim.protocol import SimConfig
+
+    cfg = SimConfig()
+    blob = build_model(_BLOB).mj_model
+    assert blob.opt.ls_iterations == cfg.mesh_ls_iterations == 10
+    assert blob.numeric(meshes.MESH_SCENE).data[0] == 1  # one mesh object
+    for scene in ("plate", "cup", "cup_knife", "box_cup_bottle"):
+        m = build_model(scene).mj_model
+        assert m.opt.ls_iterations == cfg.ls_iterations == 6, scene
+        names = [m.numeric(i).name for i in range(m.nnumeric)]
+        assert meshes.MESH_SCENE not in names, scene
+
+
+def test_a_mesh_body_s_inertia_is_its_collision_part_s_not_the_drawn_mesh_s():
+    sim = build_model(_BLOB)
+    m, b = sim.mj_model, int(sim.object_body[0])
+    geoms = range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
+    parts = [g for g in geoms if m.geom_contype[g]]
+    assert len(parts) == 1 and all(m.geom_contype[g] == 0 for g in geoms if g not in parts)
+    # the hull of the part's vertices, as trimesh computes its inertia (an independent oracle)
+    mid = m.geom_dataid[parts[0]]
+    v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+    hull = trimesh.convex.convex_hull(v)
+    hull.density = m.body_mass[b] / hull.volume
+    np.testing.assert_allclose(np.sort(m.body_inertia[b]),
+                               np.sort(np.linalg.eigvalsh(hull.moment_inertia)), rtol=1e-6)
+
+
+# -------------------------------------------------------------------- thin parts
+
+def test_part_width_is_exact_on_shapes_of_known_width():
+    """Widths known in closed form: a 10 x 5 x 0.1 cm slab turned at random (facet against
+    vertex: 1 mm along its short side), a sliver tetrahedron whose two opposite edges are
+    1 mm apart (edge against edge: every facet is wider), a flat polygon (0)."""
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.random(random_state=3).as_matrix()
+    slab = np.array([[x, y, z] for x in (-.05, .05) for y in (-.025, .025) for z in (-5e-4, 5e-4)])
+    w, n = meshes.part_width(slab @ rot.T)
+    assert w == pytest.approx(1e-3, rel=1e-9) and abs(n @ rot[:, 2]) == pytest.approx(1.0)
+    tet = np.array([[-.03, 0, 0], [.03, 0, 0], [0, -.03, 1e-3], [0, .03, 1e-3]])
+    hull = scipy.spatial.ConvexHull(tet)
+    facet = min(np.ptp(tet @ e[:3]) for e in hull.equations)
+    assert facet > 1.5e-3  # the facets alone would miss it
+    assert meshes.part_width(tet)[0] == pytest.approx(1e-3, rel=1e-9)
+    flat = np.c_[np.random.default_rng(0).uniform(-.02, .02, (10, 2)), np.zeros(10)]
+    assert meshes.part_width(flat)[0] == 0.0
+
+
+def test_thin_parts_are_thickened_to_the_minimum_and_wide_ones_kept():
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.random(random_state=4).as_matrix()
+    slab = np.array([[x, y, z] for x in (-.05, .05) for y in (-.025, .025) for z in (-5e-4, 5e-4)])
+    t = meshes.thicken_part(slab @ rot.T) @ rot  # back in the slab's frame
+    # stretched about its mid-plane along its thin side only: 10 x 5 x 0.2 cm
+    np.testing.assert_allclose(np.ptp(t, 0), [0.1, 0.05, meshes.MIN_PART_WIDTH], rtol=1e-6)
+    np.testing.assert_allclose(t.mean(0), 0.0, atol=1e-12)
+    # a flat outline is extruded by +-1 mm: twice its vertices, its area x 2 mm of volume
+    rng = np.random.default_rng(1)
+    flat = np.c_[rng.uniform(-.02, .02, (10, 2)), np.full(10, 0.01)]
+    area = scipy.spatial.ConvexHull(flat[:, :2]).volume
+    ext = meshes.thicken_part(flat)
+    assert len(ext) == 2 * len(scipy.spatial.ConvexHull(flat[:, :2]).vertices)
+    assert scipy.spatial.ConvexHull(ext).volume == pytest.approx(area * meshes.MIN_PART_WIDTH)
+    # a flat outline of more vertices than the cap allows is refused, naming it
+    circle = np.c_[np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)),
+                   np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False)), np.zeros(40)] * 0.02
+    with pytest.raises(ValueError, match="flat .* 40 vertices"):
+        meshes.thicken_part(circle, where="disc: collision part 0")
+    cube = np.array([[x, y, z] for x in (0, .02) for y in (0, .02) for z in (0, .02)], float)
+    assert meshes.thicken_part(cube) is cube
+
+
+def test_a_thin_plate_s_collision_part_is_thickened_in_the_compiled_model(tmp_path, capsys):
+    """A 6 x 4 x 0.1 cm plate from a file: MuJoCo's compiled collision mesh is 2 mm thick,
+    the drawn mesh keeps its 1 mm, and `scenes --check` says so."""
+    from mjxgrasp.cli import main
+    from mjxgrasp.scene import catalogue
+
+    trimesh.creation.box([0.06, 0.04, 0.001]).export(str(tmp_path / "plate.stl"))
+    f = tmp_path / "thin.yaml"
+    f.write_text("objects:\n  - {name: card, mesh: plate.stl, mass: 0.01, pose: [0, 0, 0]}\n")
+    model = catalogue.build_scene(f).compile()
+    thick = {}
+    for g in range(model.ngeom):
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        m = model.geom_dataid[g]
+        v = model.mesh_vert[model.mesh_vertadr[m]:model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        # MuJoCo stores a mesh in its principal frame: the thin side is one of its axes
+        thick[bool(model.geom_contype[g] or model.geom_conaffinity[g])] = float(np.ptp(v, 0).min())
+    assert thick[True] == pytest.approx(meshes.MIN_PART_WIDTH, rel=1e-6)
+    assert thick[False] == pytest.approx(0.001, rel=1e-6)
+    assert main(["scenes", "--check", str(f)]) == 0
+    assert "1 collision part thinner than 2 mm thickened" in capsys.readouterr().out
