@@ -19,7 +19,7 @@ from mjxgrasp.frames import make_grasps
 from mjxgrasp.scene import meshes, objects, scenefile
 from mjxgrasp.sim.model import build_model
 from mjxgrasp.types import EGA3, R_FE, R_G
-from tests.helpers import SHARED_CACHE
+from tests.helpers import ROOT, SHARED_CACHE
 
 
 @pytest.fixture(scope="module")
@@ -465,7 +465,7 @@ _BLOB_QPOS = [0.0, 0.0, 0.00534788286654797, 0.200885622913311, -0.0878549706257
               -0.02668910029567859, 0.9753020878520111]
 _BLOB_QVEL = [0.17673500417772867, 0.4259625669184599, -0.15988770130662283,
               -1.1646821323850751, 5.007450763201988, 4.882747655536091]
-_BLOB = os.path.join(os.path.dirname(__file__), "..", "examples", "novel", "blob_2.yaml")
+_BLOB = str(ROOT / "examples" / "novel" / "blob_2.yaml")
 
 
 def _blob_energy_after_landing(cfg=None, steps=4):
