@@ -132,11 +132,18 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     backend = "c" if cluster is not None and backend == "auto" else execute.resolve_backend(backend)
     if cluster is not None and backend != "c":
         raise ValueError(f"a cluster runs MuJoCo C on its workers, not {backend}")
+    from mjxgrasp.scene.catalogue import build_scene, scene_label
+    from mjxgrasp.sim.protocol import SimConfig
+
+    # the scene's name becomes its spec here, once: the cameras see it, the physics runs it
+    # (a cluster's workers build their own from the name)
+    spec = (build_scene(scene, seed=seed, table_contacts=(sim_cfg or SimConfig()).table_contacts)
+            if primitives is None or cluster is None else None)
     if primitives is None:
         from mjxgrasp.vision.extract import scene_primitives
 
         kw = {} if vision_noise is None else {"noise": vision_noise}
-        primitives, _ = scene_primitives(scene, seed=seed, **kw)
+        primitives, _ = scene_primitives(spec, seed=seed, **kw)
     counts = cue_filters.count_table(primitives, cfg)
     grasps = {c: cue_filters.generate(primitives, c, cfg, representative=representative)
               for c in cues}
@@ -155,7 +162,7 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
         runner = ClusterRunner(cluster, scene, sim_cfg, seed, chunk=chunk or C_CHUNK,
                                nthread=nthread or 1, early_exit=early_exit)
     else:
-        runner = execute.make_runner(build_model(scene, sim_cfg, seed=seed), backend,
+        runner = execute.make_runner(build_model(spec, sim_cfg, name=scene_label(scene)), backend,
                                      chunk=chunk, nthread=nthread, early_exit=early_exit)
     done, resumed = [0], []
 
@@ -167,8 +174,6 @@ def erg_scene(scene: str, *, seed: int = 0, cues: Sequence[str] = TABLE1_CUES,
     t0 = time.perf_counter()
     outs = execute.execute_unique(runner, grasps, counted, checkpoint=checkpoint,
                                   on_resume=resumed.append)
-    from mjxgrasp.scene.catalogue import scene_label
-
     return ErgRun(scene=scene_label(scene), seed=seed, primitives=primitives, counts=counts,
                   grasps=grasps, outcomes=outs, backend=backend, seconds=time.perf_counter() - t0,
                   executed=done[0], resumed=resumed[0], representative=representative)

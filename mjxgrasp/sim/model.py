@@ -112,7 +112,7 @@ def configure(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
             spec.add_numeric(name=name, data=[float(value)])
 
 
-def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
+def build_model(scene, cfg: SimConfig | None = None, seed: int = 0, *, name: str = "") -> SimModel:
     """Assemble scene + gripper + sensors + options and compile.
 
     Args:
@@ -120,11 +120,12 @@ def build_model(scene, cfg: SimConfig | None = None, seed: int = 0) -> SimModel:
         `MjSpec` (consumed).
       cfg: `SimConfig` (defaults if None).
       seed: scene seed (only with a scene name).
+      name: the scene's label where `scene` is an MjSpec (`SimModel.scene`, what results are
+        named by; a name's own label otherwise).
     Raises:
       ValueError: unknown scene, or a scene without `obj_*` bodies.
     """
     cfg = cfg or SimConfig()
-    name = ""
     if isinstance(scene, (str, os.PathLike)):
         from mjxgrasp.scene import catalogue as scenes
 

@@ -223,10 +223,13 @@ def perceive_frame(frame, rig: StereoRig, *, noise: float = 0.0, rng: np.random.
     return p3, {"frame": frame, **det}
 
 
-def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height: int = 480,
+def scene_primitives(scene, seed: int = 0, *, width: int = 640, height: int = 480,
                      params: PrimitiveParams | None = None, stereo: StereoParams | None = None,
                      multisamples: int = 4, noise: float | None = None):
     """Render a scene (no gripper) and extract its 3D primitives in the world frame.
+
+    `scene`: its `MjSpec`, name or scene file (`render.render_scene`); `seed` also seeds the
+    image noise.
 
     `stereo` defaults to SCENE_STEREO (depths 0.2-2 m, the scenes' working range). `noise`:
     std of Gaussian image noise in grey levels, drawn from a Generator seeded by `seed`
@@ -239,7 +242,7 @@ def scene_primitives(scene_name: str, seed: int = 0, *, width: int = 640, height
     """
     from mjxgrasp.vision.render import render_scene
 
-    frame, rig, model, _ = render_scene(scene_name, seed, width, height, multisamples)
+    frame, rig, model, _ = render_scene(scene, seed, width, height, multisamples)
     sigma = (SEED_NOISE if seed > 0 else 0.0) if noise is None else float(noise)
     p3, det = perceive_frame(frame, rig, noise=sigma, rng=np.random.default_rng([seed, 7]),
                              params=params, stereo=stereo)

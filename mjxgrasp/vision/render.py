@@ -140,18 +140,28 @@ class StereoRenderer:
         self.close()
 
 
-def render_scene(scene: str, seed: int = 0, width: int = 640, height: int = 480,
+def render_scene(scene, seed: int = 0, width: int = 640, height: int = 480,
                  multisamples: int = 4):
-    """Render a scene of `mjxgrasp.scene.catalogue` (no gripper) at rest from its stereo rig.
+    """Render a scene (no gripper) at rest from its stereo rig.
+
+    Args:
+      scene: a scene's `mujoco.MjSpec` (`mjxgrasp.scene.catalogue.build_scene`; a copy is
+        compiled, the spec is left as it was), or its name or scene file (built here, with
+        `seed`).
 
     Returns:
       (StereoFrame, StereoRig, MjModel, MjData) of the compiled scene.
     """
+    import os
+
     import mujoco
 
-    from mjxgrasp.scene.catalogue import build_scene
+    if isinstance(scene, (str, os.PathLike)):
+        from mjxgrasp.scene.catalogue import build_scene
 
-    model = build_scene(scene, seed=seed).compile()
+        model = build_scene(scene, seed=seed).compile()
+    else:
+        model = scene.copy().compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     with StereoRenderer(model, width, height, multisamples=multisamples) as r:
