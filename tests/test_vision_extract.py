@@ -198,3 +198,21 @@ def test_perceive_frame_noise_is_drawn_from_the_given_generator(cup):
     # the noise is the std asked for: grey-level differences to the clean image
     diff = da["frame"].left.astype(float) - ex["frame"].left.astype(float)
     assert 1.5 < diff.std() < 2.5
+
+
+def test_a_scene_s_spec_renders_as_its_name_and_is_left_usable():
+    """The pipelines build a scene once and hand its spec to the cameras and the physics:
+    rendering the spec gives the name's images (contact settings are not drawn) and leaves
+    the spec whole for `build_model`."""
+    from mjxgrasp.scene.catalogue import build_scene
+    from mjxgrasp.sim.model import build_model
+    from mjxgrasp.vision.render import render_scene
+
+    spec = build_scene("cup_knife", seed=2, table_contacts="base")
+    by_spec, by_name = render_scene(spec, 2)[0], render_scene("cup_knife", 2)[0]
+    for k in ("left", "right", "depth_left", "seg_left"):
+        np.testing.assert_array_equal(getattr(by_spec, k), getattr(by_name, k))
+    sim = build_model(spec, name="cup_knife")
+    ref = build_model("cup_knife", seed=2)
+    assert sim.scene == ref.scene and sim.object_names == ref.object_names
+    np.testing.assert_array_equal(sim.mj_model.body_pos, ref.mj_model.body_pos)
