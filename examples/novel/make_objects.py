@@ -47,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxgrasp.scene.procedural import blob, obj_text, prism, torus, triangulate  # noqa: F401
+
 HERE = Path(__file__).resolve().parent
 KINDS = ("mug", "bowl", "torus", "bracket", "blob", "drill")
 NEAR_TRAINING = {"mug": "cup"}  # novel kind -> the training kind it most resembles
@@ -55,98 +57,7 @@ CHECK_SEEDS = 3  # scene seeds whose drops a clutter scene must survive (the exp
 
 
 # ---------------------------------------------------------------- meshes, face by face
-
-
-def _closed(verts, faces):
-    """A trimesh.Trimesh of the faces, merged and wound outward."""
-    import trimesh
-
-    m = trimesh.Trimesh(np.asarray(verts, float), np.asarray(faces, np.int64), process=True)
-    trimesh.repair.fix_normals(m)
-    return m
-
-
-def triangulate(poly) -> list[tuple[int, int, int]]:
-    """Ear-clipping triangulation of a simple polygon (n, 2), counter-clockwise."""
-    poly = np.asarray(poly, float)
-    idx = list(range(len(poly)))
-    tris = []
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    while len(idx) > 3:
-        for t in range(len(idx)):
-            a, b, c = idx[t - 1], idx[t], idx[(t + 1) % len(idx)]
-            pa, pb, pc = poly[a], poly[b], poly[c]
-            if cross(pa, pb, pc) <= 1e-12:
-                continue  # a reflex corner is no ear
-            inside = any(cross(pa, pb, poly[q]) >= 0 and cross(pb, pc, poly[q]) >= 0
-                         and cross(pc, pa, poly[q]) >= 0 for q in idx if q not in (a, b, c))
-            if not inside:
-                tris.append((a, b, c))
-                idx.pop(t)
-                break
-        else:
-            raise ValueError("triangulate: not a simple counter-clockwise polygon")
-    tris.append(tuple(idx))
-    return tris
-
-
-def prism(poly, thickness: float, axes: str = "xyz"):
-    """A prism: the polygon (n, 2) in the plane of the first two of `axes`, extruded by
-    `thickness` along the third (from 0)."""
-    poly = np.asarray(poly, float)
-    if np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]) < 0:
-        poly = poly[::-1]
-    n = len(poly)
-    local = np.vstack([np.column_stack([poly, np.full(n, w)]) for w in (0.0, thickness)])
-    verts = np.zeros_like(local)
-    for k, ax in enumerate(axes):
-        verts[:, "xyz".index(ax)] = local[:, k]
-    caps = triangulate(poly)
-    faces = [(c, b, a) for a, b, c in caps] + [(a + n, b + n, c + n) for a, b, c in caps]
-    for i in range(n):
-        j = (i + 1) % n
-        faces += [(i, j, j + n), (i, j + n, i + n)]
-    return _closed(verts, faces)
-
-
-def torus(major: float, minor: float, n_major: int = 24, n_minor: int = 10):
-    """A ring lying flat on z = 0: tube of radius `minor` around a circle of radius `major`."""
-    u = 2 * np.pi * (np.arange(n_major) + 0.5) / n_major
-    v = 2 * np.pi * np.arange(n_minor) / n_minor
-    verts = [((major + minor * math.cos(b)) * math.cos(a),
-              (major + minor * math.cos(b)) * math.sin(a), minor + minor * math.sin(b))
-             for a in u for b in v]
-    faces = []
-    for i in range(n_major):
-        for j in range(n_minor):
-            nxt = ((i + 1) % n_major) * n_minor
-            a, b = i * n_minor + j, i * n_minor + (j + 1) % n_minor
-            c, d = nxt + (j + 1) % n_minor, nxt + j
-            faces += [(a, b, c), (a, c, d)]
-    return _closed(verts, faces)
-
-
-def blob(rng: np.random.Generator, bumps: int = 10):
-    """An irregular closed blob (module docstring): star-shaped, so never self-intersecting."""
-    import trimesh
-
-    sphere = trimesh.creation.icosphere(subdivisions=2)
-    u = np.asarray(sphere.vertices, float)
-    centres = rng.normal(size=(bumps, 3))
-    centres /= np.linalg.norm(centres, axis=1, keepdims=True)
-    amp = rng.uniform(-0.5, 0.6, bumps)
-    width = rng.uniform(0.12, 0.35, bumps)
-    r = 1.0 + (amp * np.exp(-(1.0 - u @ centres.T) / width)).sum(1)
-    radii = np.array([rng.uniform(0.032, 0.042), rng.uniform(0.028, 0.036),
-                      rng.uniform(0.024, 0.03)])
-    v = u * np.maximum(r, 0.4)[:, None] * radii
-    # a flat underside (the lowest fifth cut off by a plane): a round blob rolls for ever
-    z0 = v[:, 2].min() + 0.2 * np.ptp(v[:, 2])
-    v[:, 2] = np.maximum(v[:, 2], z0)
-    return _closed(v, np.asarray(sphere.faces))
+# the makers are the procedural generator's (`mjxgrasp.scene.procedural`)
 
 
 DRILL_SILHOUETTE = (  # (x, z) [m], counter-clockwise: battery, handle, housing, chuck
@@ -196,12 +107,6 @@ def objects(seed: int = 0) -> dict:
     out["drill"] = ("drill", prism(DRILL_SILHOUETTE, 0.045, "xzy"),
                     dict(density=600, friction=0.7, color=[0.10, 0.45, 0.35]))
     return out
-
-
-def obj_text(mesh) -> str:
-    """OBJ text of a mesh without the header comment trimesh writes (it names its version)."""
-    text = mesh.export(file_type="obj", include_normals=False, include_texture=False)
-    return "\n".join(line for line in text.splitlines() if not line.startswith("#")) + "\n"
 
 
 # ---------------------------------------------------------------- scene files
