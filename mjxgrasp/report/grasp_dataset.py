@@ -343,12 +343,10 @@ def outcome_arrays(grasps: Grasps, outcomes: Outcomes, sim, seed: int = 0) -> di
     }
 
 
-def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcomes | None = None,
-                  seed: int = 0) -> None:
-    """Write `grasps` (M,) and their `outcomes` (M,; None: no results) as a grasp dataset
-    (module docstring), `.npz`, or HDF5 for a path ending in `.h5`/`.hdf5` (the same keys as
-    datasets, strings as UTF-8 strings; needs h5py), atomically; `sim` is the `SimModel` of
-    the scene (object names, poses and boxes, the scene name) and `seed` its seed."""
+def grasp_arrays(grasps: Grasps, sim, outcomes: Outcomes | None = None, seed: int = 0) -> dict:
+    """The keys `export_grasps` writes (module docstring) for `grasps` (M,) and their
+    `outcomes` (M,; None: no results) executed in `sim` at scene `seed`: a caller may add keys
+    of its own before writing them (`npzfile.write(path, arrays, None)`)."""
     from mjxgrasp.frames import to_numpy
     from mjxgrasp.io import validate_grasps
     from mjxgrasp.sim import gripper as G
@@ -381,6 +379,16 @@ def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcom
         "object/transforms": object_poses(sim),
         "format": np.str_(FORMAT),
     }
+    return arrays
+
+
+def export_grasps(path: str | os.PathLike, grasps: Grasps, sim, outcomes: Outcomes | None = None,
+                  seed: int = 0) -> None:
+    """Write `grasps` (M,) and their `outcomes` (M,; None: no results) as a grasp dataset
+    (module docstring), `.npz`, or HDF5 for a path ending in `.h5`/`.hdf5` (the same keys as
+    datasets, strings as UTF-8 strings; needs h5py), atomically; `sim` is the `SimModel` of
+    the scene (object names, poses and boxes, the scene name) and `seed` its seed."""
+    arrays = grasp_arrays(grasps, sim, outcomes, seed)
     if dataset_kind(path) == "h5":
         _write_h5(path, arrays)
     else:

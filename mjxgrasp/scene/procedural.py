@@ -7,7 +7,7 @@ Kinds (`KINDS`; each maker draws its parameters from a numpy Generator, `PARAMS`
 `SIZES` the resulting largest extent):
 
   superquadric  a superellipsoid |x/a|^(2/e2) ... of semi-axes a, b (1.5-6 cm) and c (1.5-5
-                cm), exponents e1 (0.2-0.7: flat top and bottom, so it stands) and e2
+                cm), exponents e1 (0.15-0.5: flat top and bottom, so it stands) and e2
                 (0.3-1.6: star-free, boxy to round cross-sections); convex (one part).
                 Oracle: 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al.).
   revolved      a random smooth profile r(z) (4 control radii 1.5-4.5 cm, 4-18 cm high)
@@ -21,7 +21,8 @@ Kinds (`KINDS`; each maker draws its parameters from a numpy Generator, `PARAMS`
   extrusion     a random star-shaped polygon (5-9 corners, radii 2-6 cm) extruded 1-5 cm,
                 lying flat (`prism`). Oracle: the shoelace area times the thickness.
   bent_plate    a plate 2.5-5 mm thick, 3-8 cm wide, of 2-3 straight legs (3-8 cm) with
-                bends of 30-120 deg (mitred), the cross-section extruded across its width.
+                bends of 30-120 deg (mitred), the cross-section extruded across its width,
+                put down in its most probable resting pose (trimesh's `compute_stable_poses`).
                 Oracle: thickness x centre-line length x width (a mitred band's area is its
                 centre line times its thickness).
   blob          an icosphere pushed in and out by ten seeded Gaussian bumps, its lowest fifth
@@ -74,7 +75,7 @@ SPLIT_SHARES = (0.60, 0.15, 0.25)  # of the kinds
 
 # the makers' parameter ranges (uniform), as documented above
 PARAMS = {
-    "superquadric": dict(a=(0.015, 0.06), b=(0.015, 0.06), c=(0.015, 0.05), e1=(0.2, 0.7),
+    "superquadric": dict(a=(0.015, 0.06), b=(0.015, 0.06), c=(0.015, 0.05), e1=(0.15, 0.5),
                          e2=(0.3, 1.6)),
     "revolved": dict(height=(0.04, 0.18), radii=(0.015, 0.045), wall=(0.003, 0.006),
                      floor=(0.004, 0.010)),
@@ -392,6 +393,13 @@ def bent_plate(rng: np.random.Generator):
         pts.append(pts[-1] + length * np.array([math.cos(heading), math.sin(heading)]))
     poly = _band(pts, t)
     mesh = prism(poly, w, "xzy")
+    # put it down in its most probable resting pose (on a face of its hull over which its
+    # centre of mass lies: trimesh's quasi-static estimate, deterministic with one sample),
+    # so the drop does not have to topple it
+    import trimesh
+
+    poses, _ = trimesh.poses.compute_stable_poses(mesh, n_samples=1)
+    mesh.apply_transform(poses[0])
     return mesh, dict(thickness=t, width=w, legs=legs, leg=[float(x) for x in lengths],
                       bend=[float(math.degrees(b)) for b in bends],
                       turn=[float(x) for x in signs])
