@@ -8,7 +8,7 @@ with the same arguments skips the finished scenes (Ctrl-C loses none of them). S
 `--cluster ADDRESS` runs the physics on a Dask scheduler's workers (they must see `--out`).
 
 Writes, under --out: plan.json, scenes/ (meshes, textures, scene files), grasps/<scene>.npz
-(or <scene>.failed.json), runs.json, card.json and README.md (the card: kinds, splits,
+(or <scene>.failed.json), runs/ (one file a run), card.json and README.md (the card: kinds, splits,
 counts, held rates per kind, seeds, engine, versions, commit, time). With `--results PREFIX`
 the card is also copied to PREFIX.json / PREFIX.md with a PREFIX.meta.json
 (`results.write_meta`), e.g. results/objects/dataset_card.

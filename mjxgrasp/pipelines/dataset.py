@@ -45,7 +45,8 @@ scenes whose index is i mod n; shards may run at once on machines sharing the fo
 files') and writes `card.json` and `README.md`: kinds with their splits, parameter ranges and
 counts; per kind and per split objects, hypotheses aimed at them, executed, R_g, held, lifted
 and the held rate with its Wilson 95 % interval; seeds; the engine; versions; the commit; the
-build's time (each run's wall time, host and load in `runs.json`, the scenes' stage times).
+build's time (each run's wall time, host and load in `runs/`, one file a run, and the
+scenes' stage times).
 
 Kind-level splits: every object carries its kind's split (`procedural.kind_splits` over all
 the kinds, seeded by `split_seed`), train, validation or test, never a scene's: a hypothesis belongs to the split
@@ -358,7 +359,7 @@ def build_one(out, sp: ScenePlan, cfg: Config, *, splits: dict, sim_cfg=None, cl
         "rig/T_world_left": rig.T_world_left, "rig/image_size": np.array(rig.image_size),
         "object/kinds": np.array([o.kind for o in order]),
         "object/splits": np.array([splits[o.kind] for o in order]),
-        "object/index": np.array([int(o.name[1:6]) for o in order], np.int64),
+        "object/index": np.array([int(o.name.split("_")[0][1:]) for o in order], np.int64),
         "object/masses": np.array([o.mass for o in order]),
         "object/frictions": np.array([o.friction for o in order]),
         "object/volumes": np.array([o.volume for o in order]),
@@ -454,18 +455,14 @@ def build(out, cfg: Config, *, shard: tuple[int, int] = (0, 1), progress: Callab
                 progress(k + 1, len(mine), sp, dest, time.perf_counter() - ts)
     finally:
         wall = time.perf_counter() - t0
-        if built:
-            runs_path = out / "runs.json"
-            try:
-                runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
-            except ValueError:
-                runs = []
-            runs.append({"start_utc": start, "wall_s": round(wall, 2), "scenes_built": built,
+        if built:  # one file per run: shards running at once never overwrite each other's
+            stamp = start.replace(":", "").replace("+0000", "Z")
+            _write_json(out / "runs" / f"{stamp}_shard{shard[0]}of{shard[1]}_{os.getpid()}.json",
+                        {"start_utc": start, "wall_s": round(wall, 2), "scenes_built": built,
                          "shard": f"{shard[0]}/{shard[1]}", "host": platform.node(),
                          "cpu_count": os.cpu_count(), "platform": platform.platform(),
                          "load_average_start": load0,
                          "load_average_end": os.getloadavg() if load0 else None})
-            _write_json(runs_path, runs)
     card = write_card(out)
     return {"built": built, "skipped": skipped, "failed": failed, "scenes": len(mine),
             "seconds": wall, "card": card}
@@ -549,8 +546,7 @@ def write_card(out) -> dict:
         row["held_rate"] = _rate(row["held"], row["executed"])
         row["r_g_rate"] = _rate(row["r_g"], row["executed"])
     tot["scenes"] = tot["scenes_done"]
-    runs_path = out / "runs.json"
-    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
+    runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
     card = {
         "format": CARD_FORMAT,
         "layout": "one .npz per scene in the layout of `mjxgrasp export` (ACRONYM/GraspGen: "
@@ -565,6 +561,8 @@ def write_card(out) -> dict:
                              "[split_seed, 5]; a scene's drop: its placement seed (0.."
                              f"{DROP_TRIES - 1}, the first that comes to rest)"},
         "engine": {"names": sorted(engines), "mujoco": mujoco.__version__,
+                   "summary": {e: _engine_summary(e) for e in sorted(engines)},
+                   "cpu": _cpu_name(),
                    "early_exit": "the engine's default (on in MuJoCo C)"},
         "kinds": {k: {"split": splits[k], "params": procedural.PARAMS[k],
                       "largest_extent_m": procedural.SIZES[k]} for k in cfg["kinds"]},
@@ -584,6 +582,28 @@ def write_card(out) -> dict:
     _write_json(out / "card.json", card)
     _write_bytes(out / "README.md", card_markdown(card).encode())
     return card
+
+
+def _engine_summary(name: str) -> str:
+    from mjxgrasp.sim import engines
+
+    eng = engines.ENGINES.get(name)
+    return eng.summary if eng is not None else name
+
+
+def _cpu_name() -> str:
+    """The CPU model (from /proc/cpuinfo where there is one) and its core count."""
+    import platform
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores"
 
 
 def _pct(r: dict) -> str:
@@ -610,7 +630,8 @@ def card_markdown(card: dict) -> str:
         f"{', plus the grouped sets' if cfg['grouped'] and cfg['pairs'] is not None else ''})",
         f"- R_g {c['r_g']}, held {c['held']} ({_pct(c['held_rate'])}, Wilson 95 %), "
         f"lifted {c['lifted']}",
-        f"- engine: {', '.join(card['engine']['names'])} (MuJoCo {card['engine']['mujoco']}); "
+        f"- engine: {', '.join(f'{e} ({v})' for e, v in card['engine']['summary'].items())}, "
+        f"MuJoCo {card['engine']['mujoco']}, on {card['engine']['cpu']}; "
         f"seed {cfg['seed']}, split seed {cfg['split_seed']}, clutter fraction "
         f"{cfg['clutter_fraction']}",
         f"- time: {t['runs_wall_seconds']} s wall over {len(t['runs'])} run(s); per stage "

@@ -54,8 +54,8 @@ def test_resume_skips_finished_scenes(built):
     assert (f0.read_bytes(), f0.stat().st_mtime_ns) == before  # untouched
     again = D.build(out, CFG)
     assert again["built"] == 0 and again["skipped"] == 2
-    runs = json.loads((out / "runs.json").read_text())
-    assert [r["scenes_built"] for r in runs] == [1, 1]
+    runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
+    assert sorted(r["scenes_built"] for r in runs) == [1, 1]
 
 
 def test_files_read_back_with_their_grasps_and_outcomes(built):
