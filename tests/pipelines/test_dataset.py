@@ -154,3 +154,25 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1, err
     assert not (tmp_path / "d").exists()
+
+
+def test_ctrl_c_mid_scene_leaves_the_finished_ones(tmp_path, monkeypatch):
+    """A KeyboardInterrupt in the middle of the second scene: the first scene's file stays,
+    nothing half-written is left, and the next build does the second one only."""
+    real = D.select_hypotheses
+    calls = []
+
+    def interrupted(prims, cfg, index, geometry=None):
+        calls.append(index)
+        if index == 1:
+            raise KeyboardInterrupt
+        return real(prims, cfg, index, geometry)
+
+    monkeypatch.setattr(D, "select_hypotheses", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        D.build(tmp_path, CFG)
+    assert sorted(p.name for p in (tmp_path / "grasps").iterdir()) == ["scene_00000.npz"]
+    assert not [p for p in tmp_path.rglob("*") if ".tmp" in p.name]
+    monkeypatch.setattr(D, "select_hypotheses", real)
+    res = D.build(tmp_path, CFG)
+    assert (res["built"], res["skipped"]) == (1, 1) and res["card"]["complete"]
