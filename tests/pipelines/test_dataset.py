@@ -176,3 +176,35 @@ def test_ctrl_c_mid_scene_leaves_the_finished_ones(tmp_path, monkeypatch):
     monkeypatch.setattr(D, "select_hypotheses", real)
     res = D.build(tmp_path, CFG)
     assert (res["built"], res["skipped"]) == (1, 1) and res["card"]["complete"]
+
+
+def test_hypotheses_are_ergs_own():
+    """All pairs: exactly the ungrouped set `erg.cues.generate(prims, 'none')`; a sample: the
+    drawn pairs plus every pair of the grouped combinations; `grasps/cues` marks the pairs each
+    combination selects."""
+    import dataclasses
+
+    from mjxgrasp.erg import cues
+    from mjxgrasp.vision import synthetic
+
+    prims = synthetic.scene("cup")
+    g, member, total = D.select_hypotheses(prims, dataclasses.replace(CFG, pairs=None), 0)
+    none = cues.generate(prims, "none")
+    assert total == prims.n * (prims.n - 1) // 2 and g.m == none.m == 8 * total
+    assert np.array_equal(g.pair_i, none.pair_i) and np.array_equal(g.ega, none.ega)
+    np.testing.assert_allclose(g.position, none.position, atol=1e-6)
+    sample, smember, _ = D.select_hypotheses(prims, dataclasses.replace(CFG, pairs=5,
+                                                                        grouped=True), 3)
+    def pairs(h):  # a hypothesis' pair, unordered (an EGA may take its pair either way)
+        return list(zip(np.minimum(h.pair_i, h.pair_j).tolist(),
+                        np.maximum(h.pair_i, h.pair_j).tolist()))
+
+    have = set(pairs(sample))
+    for c, name in enumerate(cues.CUES):
+        sel = cues.select(prims, name)
+        want = set(zip(sel.pair_i.tolist(), sel.pair_j.tolist()))
+        mine = {p for p, m in zip(pairs(g), member[:, c]) if m}
+        assert mine == want, name
+        if name.startswith("gr"):
+            assert want <= have, name
+    assert len(have) >= 5 and smember[:, 0].all()
