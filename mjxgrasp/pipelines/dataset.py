@@ -620,7 +620,11 @@ def card_markdown(card: dict) -> str:
         "# Generated grasp dataset", "",
         "Procedural objects, single and in clutter, seen by the stereo rig; ERG hypotheses "
         "executed in simulated physics. Written by mjxgrasp/pipelines/dataset.py "
-        "(experiments/build_dataset.py); the numbers are read from the files.", "",
+        "(experiments/build_dataset.py); the numbers are read from the files. A scene file "
+        "`grasps/<scene>.npz` reads with `mjxgrasp.report.grasp_dataset.load_grasps_npz` "
+        "(export's keys) or `numpy.load` (all keys: images/, rig/, primitives/, object/kinds, "
+        "object/splits, ...); a hypothesis' object is `grasps/object`, its kind "
+        "`object/kinds[grasps/object]`.", "",
         f"- objects: {c['objects']} in {c['scenes_done']} scenes ({c['single_scenes']} single, "
         f"{c['clutter_scenes']} clutter) of {c['scenes_planned']} planned; failed drops: "
         f"{c['scenes_failed']}; complete: {card['complete']}",
