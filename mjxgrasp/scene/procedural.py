@@ -7,8 +7,9 @@ Kinds (`KINDS`; each maker draws its parameters from a numpy Generator, `PARAMS`
 `SIZES` the resulting largest extent):
 
   superquadric  a superellipsoid |x/a|^(2/e2) ... of semi-axes a, b (1.5-6 cm) and c (1.5-5
-                cm), exponents e1 (0.15-0.5: flat top and bottom, so it stands) and e2
-                (0.3-1.6: star-free, boxy to round cross-sections); convex (one part).
+                cm), exponents e1 (0.15-0.5: flat top and bottom, so it stands; rounder
+                ones rocked past the drop's 5 s) and e2 (0.3-1.6: boxy to round
+                cross-sections); convex (exponents under 2), so one collision part.
                 Oracle: 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al.).
   revolved      a random smooth profile r(z) (4 control radii 1.5-4.5 cm, 4-18 cm high)
                 turned about z, solid (a bottle, a vase) or, half of them, hollow with a wall
