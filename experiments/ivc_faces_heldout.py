@@ -22,8 +22,12 @@ and its projection into the face's plane lies inside the polygon grown by ON_TOL
   - at least ON_FRAC (70 %) of I lie on f (so a plane spanning two faces, a corner, the table
     or background contours is not a face even when its normal happens to fit).
 A plane is a real face if it is the real face of some f (the first such f in the list).
-Visible faces: the faces that at least VIS_PX (300) pixels of the target's rendered left depth
-map lie on (the same ON test); `need` = min(2, visible faces), at least 1.
+Visible faces: the faces that at least VIS_PX (300) pixels, and at least VIS_FRAC (10 %) of
+the target's pixels on any face, of the target's rendered left depth map lie on (the ON test at
+3 mm): a
+face seen edge-on (a sliver of a few hundred pixels) is not asked for; `need` = min(2,
+visible faces), at least 1. (VIS_FRAC was added after the first design run, where 9 of the
+design scenes asked for such a sliver; it was set on the design split only.)
   best_face:  plane 1 is a real face.
   top2_faces: the first `need` planes are real faces of `need` distinct faces (for a cylinder,
               whose only face is its top, the same as best_face).
@@ -68,6 +72,7 @@ ANGLE_TOL = 10.0
 OFFSET_TOL = 0.008
 ON_FRAC = 0.7
 VIS_PX = 300
+VIS_FRAC = 0.1
 COLUMNS = ["split", "seed", "kind", "run", "fixated", "faces", "visible", "need", "n_planes",
            "best_face", "top2_faces", "top2_share", "best_why", "best_angle", "best_offset_mm",
            "best_on_frac", "wireframe_points", "grasps", "held", "best_held", "first_held",
@@ -183,7 +188,8 @@ def run_scene(seed: int, run: int, rendered, spec, runner, split: str):
     frame, rig, model, data = rendered
     faces = generated.target_faces(model, data, spec.kind)
     vis = visible_faces(frame, rig, faces)
-    visible = sum(v >= VIS_PX for v in vis)
+    total = max(1, sum(vis))
+    visible = sum(v >= VIS_PX and v >= VIS_FRAC * total for v in vis)
     need = max(1, min(2, visible))
     row = dict(split=split, seed=seed, kind=spec.kind, run=run, fixated="", faces=len(faces),
                visible=visible, need=need, n_planes=0, best_face=False, top2_faces=False,
@@ -238,9 +244,17 @@ def picture(path: Path, row: dict, res, ex, faces, verdicts) -> None:
 
     frame, rig = ex["frame"], ex["rig"]
     wf, pl = res.wireframe, res.planes
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    from mjxgrasp.scene.generated import TARGET
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
+    ys, xs = np.nonzero(frame.seg_left == list(frame.object_names).index(TARGET))
+    h, w = frame.left.shape[:2]
+    x0, x1 = max(0, xs.min() - 60), min(w, xs.max() + 60)
+    y0, y1 = max(0, ys.min() - 60), min(h, ys.max() + 60)
     for ax in axes:
         ax.imshow(frame.left)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y1, y0)
         ax.set_axis_off()
         for f in faces:
             uv = rig.project(rig.world_to_left(np.vstack([f.polygon, f.polygon[:1]])))
@@ -264,7 +278,7 @@ def picture(path: Path, row: dict, res, ex, faces, verdicts) -> None:
     axes[1].set_title(f"best planes; best: {row['best_why'] or 'face'}; "
                       f"held {row['held']}/{row['grasps']}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=72)
     plt.close(fig)
 
 
@@ -390,7 +404,8 @@ def main(argv=None) -> int:
     config = {"split": args.split, "seeds": [seeds[0], seeds[-1]] if seeds else [],
               "n_seeds": len(seeds), "runs": args.runs,
               "face_test": {"on_tol_m": ON_TOL, "angle_tol_deg": ANGLE_TOL,
-                            "offset_tol_m": OFFSET_TOL, "on_frac": ON_FRAC, "visible_px": VIS_PX},
+                            "offset_tol_m": OFFSET_TOL, "on_frac": ON_FRAC, "visible_px": VIS_PX,
+                            "visible_frac": VIS_FRAC},
               "backend": "c", "grasps": "five best reachable planes (ivc.grasps defaults)",
               "noise": "vision.extract.SEED_NOISE, Generator (scene seed, run, 7)",
               "render": "640 x 480, 4 multisamples, generated.apply_lighting"}

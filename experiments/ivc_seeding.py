@@ -122,7 +122,8 @@ def run_rows(spec: str, run: int, rendered, runner, args) -> list[dict]:
         t0 = time.perf_counter()
         pl = planes_mod.find_planes(wf.points, wf.contour, res.point_prob, res.is_local_max,
                                     np.random.default_rng([run, si]), strategy=strategy,
-                                    cfg=params.planes, support=support)
+                                    cfg=params.planes, support=support,
+                                    viewpoint=ex["rig"].left_centre_world)
         dt = time.perf_counter() - t0
         real = real_faces(pl, wf, surfaces, 2, args.face_tol, args.face_frac)
         g = grasps_mod.plane_grasps(pl, params.grasps, up=(0.0, 0.0, 1.0))

@@ -28,9 +28,12 @@ def _edges(draw, size=(120, 160)):
     return img > 0, z, z + 1.0  # gradient +y everywhere
 
 
-def test_rectangle_is_one_closed_contour():
+UNCUT = ContourParams(corner_deg=180.0)  # the chains as linked, corners not cut
+
+
+def test_rectangle_is_one_closed_contour_when_corners_are_not_cut():
     img = _filled(lambda im, v: cv2.rectangle(im, (60, 50), (179, 129), v, -1))  # 120 x 80 px
-    c = extract_contours(img)
+    c = extract_contours(img, params=UNCUT)
     assert isinstance(c, Contours) and c.n == 1
     assert bool(c.closed[0])
     assert abs(c.arc_length[0] - 2 * (120 + 80)) < 0.02 * 400  # corners cut by the smoothing
@@ -44,10 +47,27 @@ def test_rectangle_is_one_closed_contour():
     assert abs(abs(np.sum(c.curvature[0, :m]) * 2.0) - 2 * np.pi) < 0.1
 
 
+def test_a_rectangle_is_cut_at_its_corners_into_its_four_sides():
+    img = _filled(lambda im, v: cv2.rectangle(im, (60, 50), (179, 129), v, -1))  # 120 x 80 px
+    c = extract_contours(img)
+    assert c.n == 4 and not c.closed.any()
+    w = ContourParams().corner_window_px
+    lengths = sorted(float(a) for a in c.arc_length)
+    # each side less the stretch dropped at both of its corners (the window and a sample)
+    for got, side in zip(lengths, (80, 80, 120, 120)):
+        assert side - 2 * w - 10 < got < side - 2 * w + 2, (got, side)
+    for k in range(4):
+        m = int(c.length[k])
+        xy = c.xy[k, :m]
+        assert np.ptp(xy[:, 0]) < 1.5 or np.ptp(xy[:, 1]) < 1.5  # straight, axis-parallel
+        assert np.abs(c.curvature[k, :m]).max() < 0.05
+    # a circle has no corner: one closed contour (test_circle_length_curvature_...)
+
+
 def test_long_contours_are_cut_into_open_pieces():
     img = _filled(lambda im, v: cv2.rectangle(im, (60, 50), (179, 129), v, -1))
-    whole = int(extract_contours(img).length[0])  # ~200 samples
-    c = extract_contours(img, params=ContourParams(max_points=64))
+    whole = int(extract_contours(img, params=UNCUT).length[0])  # ~200 samples
+    c = extract_contours(img, params=ContourParams(max_points=64, corner_deg=180.0))
     assert c.n == 4 and not c.closed.any()  # 64 + 64 + 64 + the rest
     assert c.xy.shape[1] == 64 and sorted(c.length.tolist()) == [whole - 192, 64, 64, 64]
 
@@ -90,7 +110,7 @@ def test_curvature_energy_and_length_filters():
         False, 1, 1))
     with pytest.raises(ValueError, match="no contours"):
         contours_from_edges(e2, gx, gy)
-    relaxed = contours_from_edges(e2, gx, gy, ContourParams(max_energy=10.0))
+    relaxed = contours_from_edges(e2, gx, gy, ContourParams(max_energy=10.0, corner_deg=180.0))
     assert relaxed.n >= 1 and relaxed.energy.max() > ContourParams().max_energy
 
 
@@ -137,7 +157,7 @@ def test_mask_and_errors():
     mask = np.zeros(img.shape[:2], bool)
     mask[60:161, 180:261] = True
     c = extract_contours(img, mask)
-    assert c.n == 1 and c.xy[0, : c.length[0], 0].min() > 170
+    assert c.n == 4 and all(c.xy[k, : c.length[k], 0].min() > 170 for k in range(4))  # 4 sides
     with pytest.raises(ValueError, match="no contours"):
         extract_contours(np.zeros((50, 60, 3), np.uint8))
     with pytest.raises(ValueError, match="mask shape"):
@@ -146,6 +166,8 @@ def test_mask_and_errors():
         extract_contours(np.zeros((5, 5, 4)))
     with pytest.raises(ValueError, match="canny_low"):
         ContourParams(canny_low=60, canny_high=50)
+    with pytest.raises(ValueError, match="corner_deg"):
+        ContourParams(corner_deg=0.0)
     a, b = extract_contours(img), extract_contours(img)  # deterministic
     np.testing.assert_array_equal(a.xy, b.xy)
     assert np.all(np.diff(a.arc_length) <= 0)  # sorted by decreasing length

@@ -283,12 +283,29 @@ def test_degenerate_single_edge_plane_is_dropped():
     is_max[::5] = True
     kept = pl.find_planes(pts, cid, prob, is_max, rng=0)
     assert kept.q == 0
-    loose = pl.find_planes(pts, cid, prob, is_max, rng=0, cfg=CFG.replace(min_ratio=0.0))
-    assert loose.q >= 1  # the plane exists; only the degeneracy rule removes it
+    loose = pl.find_planes(pts, cid, prob, is_max, rng=0,
+                           cfg=CFG.replace(min_ratio=0.0, min_width_sd=0.0))
+    assert loose.q >= 1  # the plane exists; only the degeneracy rules remove it
     assert loose.eigenvalues[0, 1] / loose.eigenvalues[0, 0] < CFG.min_ratio
     few = pl.find_planes(pts, cid, prob, is_max, rng=0,
-                         cfg=CFG.replace(min_ratio=0.0, min_inliers=70))
+                         cfg=CFG.replace(min_ratio=0.0, min_inliers=70, min_width_sd=0.0))
     assert few.q == 0
+
+
+def test_a_plane_of_small_extension_is_dropped():
+    """Two 4 cm edges 11 mm apart (a sliver, sqrt(lambda2) = 5.5 mm < min_width_sd): degenerate."""
+    rng = np.random.default_rng(4)
+    x = np.linspace(0, 0.04, 30)
+    pts = np.concatenate([np.c_[x, np.zeros(30), np.full(30, 0.1)],
+                          np.c_[x, np.full(30, 0.011), np.full(30, 0.1)]])
+    pts += rng.normal(0, 0.0003, pts.shape)
+    cid = np.repeat([0, 1], 30)
+    prob = np.full(60, 0.5)
+    is_max = np.zeros(60, bool)
+    is_max[::6] = True
+    assert pl.find_planes(pts, cid, prob, is_max, rng=0).q == 0
+    kept = pl.find_planes(pts, cid, prob, is_max, rng=0, cfg=CFG.replace(min_width_sd=0.0))
+    assert kept.q >= 1 and np.sqrt(kept.eigenvalues[0, 1]) < CFG.min_width_sd
 
 
 # ---------------------------------------------------------------------------- bundle invariants

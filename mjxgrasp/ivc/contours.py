@@ -22,6 +22,19 @@ energy and minimum length." It gives no numbers and no definitions; the choices 
   the chain (cyclically for closed ones) and resampled every `step_px` px of arc length. The
   tangent angle is the direction of travel, atan2 of the central difference; curvature is the
   derivative of the tangent angle along the arc, 1/px (one-sided at the ends of open contours).
+- Corners (issue 27). A chain is cut at its corners before the filters: a sample is a corner
+  when the tangent turns by at least `corner_deg` (40 deg) between `corner_window_px` (6 px)
+  before and after it, at the largest turn of each run of such samples; the samples within
+  `corner_window_px` of a corner are dropped (Canny and the smoothing round a corner there)
+  and each piece between corners is a contour of its own (a closed chain with corners becomes
+  open pieces). Reading: the paper's contours are "connected edge segments" that are matched
+  and then searched for p3 "on the remaining contours" of p1's; without the cut, an object's
+  outline is one closed contour running over every face it bounds (a box's top and sides,
+  junctions where the inner edges meet it are often a pixel apart and do not split it), so
+  no plane can be built from it and a plane through two of its stretches is refused. Cut, a
+  polyhedron's outline is its edges, which is what the plane search reasons with. Measured on
+  the design split of `scene.generated` (seeds 0-59) only. `corner_deg = 180` restores the
+  uncut chains.
 - Curvature energy. E = mean of curvature^2 over the samples (1/px^2): the bending energy per
   unit length; a circle of radius r has E = 1/r^2, a straight edge 0, a rectangle's corners add
   about (pi/2)^2 / (2 sqrt(pi) smooth_px) each to the integral, and the pixel grid adds a noise
@@ -65,6 +78,9 @@ class ContourParams:
       max_energy: 1/px^2, largest curvature energy kept (mean squared curvature).
       max_points: samples, longest piece; longer contours are cut.
       pad_multiple: samples, L is rounded up to a multiple of this.
+      corner_deg: deg, a chain is cut where its tangent turns by this much over
+        +-`corner_window_px` (180: never).
+      corner_window_px: px, half window of the corner turn, and the stretch dropped each side.
     """
 
     blur_sigma: float = 1.0
@@ -77,6 +93,8 @@ class ContourParams:
     max_energy: float = 1.0 / 36.0
     max_points: int = 256
     pad_multiple: int = 32
+    corner_deg: float = 40.0
+    corner_window_px: float = 6.0
 
     def __post_init__(self):
         if not 0 <= self.canny_low <= self.canny_high:
@@ -88,6 +106,9 @@ class ContourParams:
             raise ValueError("step_px and max_energy must be > 0")
         if self.max_points < 4 or self.pad_multiple < 1:
             raise ValueError("max_points must be >= 4 and pad_multiple >= 1")
+        if not 0.0 < self.corner_deg <= 180.0 or self.corner_window_px <= 0:
+            raise ValueError(f"need 0 < corner_deg <= 180 and corner_window_px > 0, got "
+                             f"{self.corner_deg}, {self.corner_window_px}")
 
 
 @_pytree
@@ -309,6 +330,55 @@ def resample(xy: np.ndarray, closed: bool, step: float, smooth: float):
     return out, tang, dt / ds, total
 
 
+def corner_pieces(tang: np.ndarray, closed: bool, step: float, corner_deg: float,
+                  window_px: float) -> list[tuple[np.ndarray, bool]]:
+    """Index runs of a resampled chain between its corners (module docstring).
+
+    Args:
+      tang: (m,) tangent angles of the samples, rad. closed: the chain is a cycle.
+      step: px between samples. corner_deg, window_px: see `ContourParams`.
+    Returns:
+      [(indices (k,) int, closed)], in order along the chain: the whole chain when it has
+      no corner; else the open pieces between corners (without `window_px` each side).
+    """
+    m = len(tang)
+    k = max(1, int(round(window_px / step)))
+    whole = [(np.arange(m), closed)]
+    if corner_deg >= 180.0 or m < 2 * k + 3:
+        return whole
+    i = np.arange(m)
+    if closed:
+        turn = np.abs(np.angle(np.exp(1j * (tang[(i + k) % m] - tang[(i - k) % m]))))
+        hot = turn >= np.radians(corner_deg)
+    else:
+        turn = np.abs(np.angle(np.exp(1j * (tang[np.minimum(i + k, m - 1)]
+                                            - tang[np.maximum(i - k, 0)]))))
+        hot = (turn >= np.radians(corner_deg)) & (i >= k) & (i < m - k)
+    if not hot.any() or hot.all():
+        return whole
+    order = np.roll(i, -int(np.argmin(hot))) if closed else i  # closed: start off a corner
+    hot_o, turn_o = hot[order], turn[order]
+    corners, run = [], []
+    for q in range(m + 1):
+        if q < m and hot_o[q]:
+            run.append(q)
+        elif run:
+            corners.append(run[int(np.argmax(turn_o[run]))])
+            run = []
+    if closed:
+        spans = list(zip(corners, corners[1:] + [corners[0] + m]))
+    else:
+        spans = list(zip([-k - 1] + corners, corners + [m + k]))
+    out = []
+    for lo, hi in spans:
+        pos = np.arange(lo + k + 1, hi - k)
+        if not closed:
+            pos = pos[(pos >= 0) & (pos < m)]
+        if pos.size >= 3:
+            out.append((order[pos % m], False))
+    return out
+
+
 def _sample_bilinear(img: np.ndarray, xy: np.ndarray) -> np.ndarray:
     import cv2
 
@@ -364,22 +434,39 @@ def contours_from_edges(edges: np.ndarray, gx: np.ndarray, gy: np.ndarray,
     for xy, closed in chains:
         if (len(xy) - 1) * np.sqrt(2.0) < p.min_length_px or len(xy) < 3:
             continue  # too short whatever its shape
-        pts, tang, curv, total = resample(xy, closed, p.step_px, p.smooth_px)
-        if total < p.min_length_px or len(pts) < 3:
-            continue
-        energy = float(np.mean(curv ** 2))
-        if energy > p.max_energy:
-            continue
-        g = np.arctan2(_sample_bilinear(gy, pts), _sample_bilinear(gx, pts))
-        if np.mean(np.sin(g - tang)) < 0:  # orientation rule: gradient on the +90 deg side
-            # run the other way: tangent + pi, curvature sign flips
-            pts, g = pts[::-1].copy(), g[::-1].copy()
-            tang = np.angle(-np.exp(1j * tang[::-1]))
-            curv = -curv[::-1]
-        kept.append((pts, tang, curv, g, closed, total, energy))
+        pts0, tang0, curv0, _ = resample(xy, closed, p.step_px, p.smooth_px)
+        for sel, piece_closed in corner_pieces(tang0, closed, p.step_px, p.corner_deg,
+                                               p.corner_window_px):
+            pts, tang, curv = pts0[sel], tang0[sel], curv0[sel]
+            total = float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) + (
+                float(np.hypot(*(pts[0] - pts[-1]))) if piece_closed else 0.0)
+            piece = _oriented(pts, tang, curv, piece_closed, total, gx, gy, p)
+            if piece is not None:
+                kept.append(piece)
     if not kept:
         raise InputError(f"no contours: none of {len(chains)} edge chains passed the length "
                          f"(>= {p.min_length_px} px) and curvature energy (<= {p.max_energy:.4g} /px^2) filters")
+    return _bundle(kept, p)
+
+
+def _oriented(pts, tang, curv, closed, total, gx, gy, p):
+    """A piece that passes the length and energy filters, oriented (module docstring); or None."""
+    if total < p.min_length_px or len(pts) < 3:
+        return None
+    energy = float(np.mean(curv ** 2))
+    if energy > p.max_energy:
+        return None
+    g = np.arctan2(_sample_bilinear(gy, pts), _sample_bilinear(gx, pts))
+    if np.mean(np.sin(g - tang)) < 0:  # orientation rule: gradient on the +90 deg side
+        # run the other way: tangent + pi, curvature sign flips
+        pts, g = pts[::-1].copy(), g[::-1].copy()
+        tang = np.angle(-np.exp(1j * tang[::-1]))
+        curv = -curv[::-1]
+    return (pts, tang, curv, g, closed, total, energy)
+
+
+def _bundle(kept, p):
+    """The padded bundle of the kept pieces (module docstring: padding)."""
     kept.sort(key=lambda k: (-k[5], k[0][0, 1], k[0][0, 0]))
     pieces = []
     for pts, tang, curv, g, closed, total, energy in kept:

@@ -6,6 +6,18 @@ Input (the contract of the wireframe and grasp-point stages):
   P(p_j); is_local_max (P,) bool, the point lies in a patch that is a local maximum of the
   probability map. The wireframe's left-image pixels are not needed by this stage.
 
+3D corners (issue 27): before the search, each contour is cut where its 3D course turns by at
+least `corner_deg` (35 deg; the largest turn of each run of such points), measured between
+the points `corner_points` places before and after along it, both 3-30 mm away; and where two
+consecutive points are more than `region_radius` apart (a jump of false matches). The pieces
+are the contours of everything below (regions, p3 "on the remaining contours", the contour
+rule of step 8). Reading: the paper's contours are image contours, cut at image corners
+(`ivc.contours`); but an image contour can be straight where the edge it shows bends in space
+(a box's top edge running away from the camera continued by a vertical edge below it), and a
+contour over two faces' edges hands p1, p2 and p3 to a plane across them. Cutting where the
+wireframe bends keeps each contour on one edge. `corner_deg = 180` keeps the contours whole.
+Measured on the design split of `scene.generated` only.
+
 Contour region of a point: the points of its own contour up to `region_half` places before
 and after it along the contour and within `region_radius` of it (the radius cuts the jumps
 that false matches make along a contour). Only p1 and p3 with at least `min_region` points in
@@ -47,8 +59,12 @@ order in which p1 is tried):
   9. PCA of the inliers: eigenvalues lambda1 >= lambda2 >= lambda3 of the (1/n) covariance, in
      m^2. Degenerate planes are dropped before they can claim points: fewer than `min_inliers`
      inliers, or lambda2 / lambda1 < `min_ratio` (a single straight edge, extent in one
-     direction only). So is a plane that coincides with the support plane (the table, given
-     as `support`; docs/readings.md sec. 8: the table is the support, never a graspable face): its normal
+     direction only), or sqrt(lambda2) < `min_width_sd` (6 mm; issue 27: the paper filters
+     "degenerate planes that have a small extension in one direction", an absolute size; a
+     plane of two short stretches a few mm apart is as compact as it is useless, and eq.
+     (1), divided by lambda1 + lambda2, ranks it first; the outline of the smallest face
+     of 3 cm has sqrt(lambda2) >= 12 mm; chosen on the design split of `scene.generated`).
+     So is a plane that coincides with the support plane (the table, given as `support`; docs/readings.md sec. 8: the table is the support, never a graspable face): its normal
      within `support_angle_deg` of the table's and its centre within `support_dist` of it, or
      at least `support_frac` of its inliers within `support_dist` of the table (a plane
      through an object's contact line, tilted about it, is made of table points all the
@@ -58,6 +74,17 @@ order in which p1 is tried):
      The points within `support_dist` of the support plane are the table's from the start:
      unavailable as p1, as if assigned to it (a seed on a contact line would only find planes
      through it tilted into the objects), still usable as p2, p3 and inliers.
+     Seen through (issue 27; only with a `viewpoint`, the left camera's centre): a face
+     the camera sees hides what lies behind it and is not itself hidden, so every
+     wireframe point whose viewing ray crosses the plane inside the face (the convex hull
+     of the inliers in the plane, shrunk by `visibility_margin`) must lie on it. A plane
+     with at least max(`min_seen_through`, `max_seen_through_frac` * inliers) points whose
+     ray crosses it there but which lie more than `visibility_tol` off it (in front: an
+     edge that would occlude it, as the shared edge of a plane spanning a box's corner or
+     an object standing on the table plane; behind: a contour seen through it) is dropped
+     too. Reading: the paper ranks by eq. (1) only; its planes are meant to be the
+     object's visible faces (sec. 6, Fig. 4), which this makes explicit. Measured on the
+     design split of `scene.generated` only.
      Otherwise the plane is kept and its inliers become unavailable as p1 (they may still
      serve as p2 or p3: the paper restricts only p1).
   10. After the last seed: normals are oriented away from the mean of all wireframe points
@@ -185,6 +212,17 @@ class PlaneConfig:
       support_dist: [m] ... and with its centre this close to it coincides with it; so does
         one with `support_frac` of its inliers this close (step 9).
       support_frac: [1] see support_dist.
+      corner_deg: [deg] a contour is cut where its 3D course turns by this much (180: never).
+      corner_points: [points] the turn is measured between this many places before and after.
+      min_width_sd: [m] sqrt(lambda2) below this -> degenerate, dropped (step 9).
+      max_tangent_deg: [deg] an inlier's contour runs at most this steeply through the plane
+        (step 8; 90: no limit).
+      visibility_tol: [m] a point this far off a plane, whose viewing ray crosses the plane
+        inside its face, contradicts it (step 9, seen through; only with a viewpoint).
+      visibility_margin: [m] the face (the inliers' hull) is shrunk by this for that test.
+      max_seen_through_frac, min_seen_through: [1], [points] a plane with at least
+        max(min_seen_through, max_seen_through_frac * inliers) contradicting points is
+        dropped.
     """
 
     tau: float = 0.005
@@ -211,6 +249,14 @@ class PlaneConfig:
     support_angle_deg: float = 10.0
     support_dist: float = 0.006
     support_frac: float = 0.8
+    corner_deg: float = 35.0
+    corner_points: int = 5
+    max_tangent_deg: float = 30.0
+    min_width_sd: float = 0.006
+    visibility_tol: float = 0.01
+    visibility_margin: float = 0.005
+    max_seen_through_frac: float = 0.2
+    min_seen_through: int = 6
 
     def __post_init__(self):
         for name in ("tau", "p2_max", "region_radius", "weight_scale"):
@@ -231,10 +277,19 @@ class PlaneConfig:
         if not (math.isfinite(self.support_dist) and self.support_dist >= 0):
             raise ValueError(f"PlaneConfig.support_dist must be finite and >= 0 [m], got "
                              f"{self.support_dist}")
-        for name in ("accept_frac", "dup_overlap", "support_frac"):
+        for name in ("visibility_tol", "visibility_margin", "min_width_sd"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"PlaneConfig.{name} must be finite and >= 0 [m], got {v}")
+        for name in ("accept_frac", "dup_overlap", "support_frac", "max_seen_through_frac"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"PlaneConfig.{name} must be in [0, 1], got {v}")
+        if not 0.0 < self.max_tangent_deg <= 90.0:
+            raise ValueError(f"PlaneConfig.max_tangent_deg must be in (0, 90], got "
+                             f"{self.max_tangent_deg}")
+        if not 0.0 < self.corner_deg <= 180.0:
+            raise ValueError(f"PlaneConfig.corner_deg must be in (0, 180], got {self.corner_deg}")
         if not 0.0 < self.pick_sep_deg < 90.0:
             raise ValueError(f"PlaneConfig.pick_sep_deg must be in (0, 90), got "
                              f"{self.pick_sep_deg}")
@@ -244,7 +299,8 @@ class PlaneConfig:
         for name, lo in (("region_half", 1), ("max_planes_per_seed", 1), ("ransac_iters", 1),
                          ("refit_iters", 1), ("min_inliers", 3), ("min_region", 1),
                          ("seed_budget", 0), ("p3_stride", 1),
-                         ("min_contour_inliers", 1)):
+                         ("min_contour_inliers", 1), ("min_seen_through", 0),
+                         ("corner_points", 1)):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= lo):
                 raise ValueError(f"PlaneConfig.{name} must be an int >= {lo}, got {v!r}")
@@ -463,8 +519,93 @@ def _ransac(points, r1, r2, g3, m3, rng, cfg):
     return normals, np.sum(normals * centres, axis=1)
 
 
+def split_at_corners(points, contour, cfg: PlaneConfig | None = None) -> np.ndarray:
+    """(P,) int contour ids after cutting at 3D corners and jumps (module docstring).
+
+    The pieces keep the order of the points; ids are 0, 1, ... in that order.
+    """
+    cfg = cfg or default_config()
+    points = np.asarray(points, np.float64)
+    contour = np.asarray(contour)
+    p = points.shape[0]
+    if p == 0:
+        return contour.astype(np.int64)
+    new = np.diff(contour) != 0  # (P - 1,): a new piece starts at i + 1
+    new |= np.linalg.norm(np.diff(points, axis=0), axis=1) > cfg.region_radius
+    if cfg.corner_deg < 180.0:
+        k = cfg.corner_points
+        i = np.arange(p)
+        lo, hi = i - k, i + k
+        ok = (lo >= 0) & (hi < p)
+        lo, hi = np.clip(lo, 0, p - 1), np.clip(hi, 0, p - 1)
+        ok &= (contour[lo] == contour) & (contour[hi] == contour)
+        d1, d2 = points - points[lo], points[hi] - points
+        n1, n2 = np.linalg.norm(d1, axis=1), np.linalg.norm(d2, axis=1)
+        ok &= (n1 >= 0.003) & (n2 >= 0.003) & (n1 <= 0.03) & (n2 <= 0.03)
+        cos = np.sum(d1 * d2, axis=1) / np.maximum(n1 * n2, 1e-12)
+        hot = ok & (cos <= math.cos(math.radians(cfg.corner_deg)))
+        turn = np.where(hot, -cos, -np.inf)
+        q = 0
+        while q < p:
+            if not hot[q]:
+                q += 1
+                continue
+            r = q
+            while r + 1 < p and hot[r + 1] and contour[r + 1] == contour[q]:
+                r += 1
+            c = q + int(np.argmax(turn[q:r + 1]))
+            if 0 < c:
+                new[c - 1] = True  # the corner point starts the next piece
+            q = r + 1
+    return np.concatenate(([0], np.cumsum(new))).astype(np.int64)
+
+
+def _tangents(pts, starts, ends, block, half: int = 2, min_len: float = 0.002):
+    """(P, 3) unit 3D tangents along the contours (the chord from `half` places before to
+    `half` after, clipped to the contour) and (P,) whether the chord is at least `min_len`."""
+    i = np.arange(pts.shape[0])
+    lo = np.maximum(i - half, starts[block])
+    hi = np.minimum(i + half, ends[block] - 1)
+    d = pts[hi] - pts[lo]
+    ln = np.linalg.norm(d, axis=1)
+    ok = ln >= min_len
+    return d / np.maximum(ln, 1e-12)[:, None], ok
+
+
+def seen_through(pts, normal, offset, inlier, vec, centre, viewpoint, cfg) -> np.ndarray:
+    """(k,) int: per plane, the points that contradict it as a visible face (step 9).
+
+    pts (P, 3); normal (k, 3), offset (k,) (normal . X = offset); inlier (k, P) bool; vec
+    (k, 3, 3) in-plane axes e1, e2 in columns 0, 1; centre (k, 3); viewpoint (3,) in the
+    points' frame.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    out = np.zeros(normal.shape[0], np.int64)
+    ray = pts - viewpoint  # (P, 3)
+    for q in range(normal.shape[0]):
+        n, o = normal[q], offset[q]
+        den = ray @ n
+        good = np.abs(den) > 1e-9
+        t = np.where(good, (o - viewpoint @ n) / np.where(good, den, 1.0), -1.0)
+        hit = good & (t > 0)
+        Y = viewpoint + t[:, None] * ray
+        axes = vec[q][:, :2]
+        uv = (Y - centre[q]) @ axes
+        own = (pts[inlier[q]] - centre[q]) @ axes
+        try:
+            hull = ConvexHull(own)
+        except (QhullError, ValueError):
+            continue
+        eq = hull.equations  # A uv + b <= 0 inside
+        inside = np.all(uv @ eq[:, :2].T + eq[:, 2] <= -cfg.visibility_margin, axis=1)
+        off = np.abs(pts @ n - o) > cfg.visibility_tol
+        out[q] = int(np.sum(hit & inside & off))
+    return out
+
+
 def search_planes(points, contour, prob, order, budget: int, rng: np.random.Generator,
-                  cfg: PlaneConfig | None = None, support=None) -> Planes:
+                  cfg: PlaneConfig | None = None, support=None, viewpoint=None) -> Planes:
     """The plane search of IVC sec. 6 for a given seed order (steps 1-10, module docstring).
 
     Args:
@@ -475,13 +616,15 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
       cfg: PlaneConfig.
       support: (4,) (n, d) of the support plane n . X + d = 0 (n unit, the points' frame), or
         None: planes that coincide with it are dropped (module docstring, step 9).
+      viewpoint: (3,) the camera centre in the points' frame, or None: planes the camera
+        would see through are dropped (module docstring, step 9).
     Returns:
       Planes, sorted by support, near-duplicates removed. Inputs are assumed valid (see
       `find_planes`, which validates them).
     """
     cfg = cfg or default_config()
     points = np.asarray(points, np.float64)
-    contour = np.asarray(contour)
+    contour = split_at_corners(points, contour, cfg)
     p = points.shape[0]
     starts = np.concatenate(([0], np.flatnonzero(np.diff(contour) != 0) + 1))
     ends = np.concatenate((starts[1:], [p]))
@@ -493,6 +636,9 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
         sup_d = float(np.asarray(support, np.float64)[3] + sup_n @ origin)  # centred frame
         on_support = np.abs(pts @ sup_n + sup_d) <= cfg.support_dist  # (P,)
         cos_support = math.cos(math.radians(cfg.support_angle_deg))
+    view = None if viewpoint is None else np.asarray(viewpoint, np.float64) - origin
+    tangent, tan_ok = _tangents(pts, starts, ends, block)
+    sin_tangent = math.sin(math.radians(cfg.max_tangent_deg))
     outer = (pts[:, :, None] * pts[:, None, :]).reshape(p, 9)
     nbr, nbr_ok = _regions(pts, block, cfg)
     n_region = nbr_ok.sum(axis=1)
@@ -563,6 +709,8 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
             inl = np.abs(pts @ n.T - o).T <= cfg.tau  # (k, P)
             on_contour = np.add.reduceat(inl.astype(np.int64), starts, axis=1)  # (k, runs)
             inl &= on_contour[:, block] >= cfg.min_contour_inliers
+            if cfg.max_tangent_deg < 90.0:
+                inl &= ~tan_ok[None, :] | (np.abs(n @ tangent.T) <= sin_tangent)
             w = inl.astype(np.float64)
             n, c, lam, vec = _pca_moments(w.sum(axis=1), w @ pts, w @ outer)
             o = np.sum(n * c, axis=1)
@@ -571,11 +719,17 @@ def search_planes(points, contour, prob, order, budget: int, rng: np.random.Gene
                 n, o, c, lam, vec, inl = n[good], o[good], c[good], lam[good], vec[good], inl[good]
         count = inl.sum(axis=1)
         ok = (count >= cfg.min_inliers) & (lam[:, 1] >= cfg.min_ratio * lam[:, 0])
+        ok &= lam[:, 1] >= cfg.min_width_sd ** 2
         if support is not None:
             parallel = (np.abs(n @ sup_n) >= cos_support) & \
                 (np.abs(c @ sup_n + sup_d) <= cfg.support_dist)
             made_of = (inl & on_support).sum(axis=1) >= cfg.support_frac * np.maximum(count, 1)
             ok &= ~(parallel | made_of)
+        if view is not None and ok.any():
+            sel = np.flatnonzero(ok)
+            bad = seen_through(pts, n[sel], o[sel], inl[sel], vec[sel], c[sel], view, cfg)
+            ok[sel] &= bad < np.maximum(cfg.min_seen_through,
+                                        cfg.max_seen_through_frac * count[sel])
         for q in np.flatnonzero(ok):
             found.append((n[q], c[q] + origin, lam[q], vec[q], inl[q], int(i)))
             assigned |= inl[q]
@@ -624,7 +778,7 @@ def _dedupe(normal, inlier, cfg) -> np.ndarray:
 
 def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | int,
                 strategy: str = "proposed", cfg: PlaneConfig | None = None,
-                support=None) -> Planes:
+                support=None, viewpoint=None) -> Planes:
     """Plane hypotheses of a wireframe, ranked by eq. (1) (IVC sec. 6).
 
     Args:
@@ -637,6 +791,8 @@ def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | 
       cfg: PlaneConfig; `default_config()` if None.
       support: (4,) the support plane (n, d), n . X + d = 0 in the points' frame (the table),
         or None (NaN counts as None): planes coinciding with it are dropped (step 9).
+      viewpoint: (3,) the (left) camera centre in the points' frame, or None: planes the
+        camera would see through are dropped (step 9, seen through).
     Returns:
       Planes, best first.
     Raises:
@@ -664,4 +820,9 @@ def find_planes(points, contour, prob, is_local_max, rng: np.random.Generator | 
             support = None
         elif abs(np.linalg.norm(support[:3]) - 1.0) > 1e-6:
             raise ValueError(f"support's normal must be a unit vector, got {support[:3]}")
-    return search_planes(points, contour, prob, order, budget, rng_ransac, cfg, support)
+    if viewpoint is not None:
+        viewpoint = np.asarray(viewpoint, np.float64).reshape(-1)
+        if viewpoint.shape != (3,) or not np.all(np.isfinite(viewpoint)):
+            raise ValueError(f"viewpoint must be a finite (3,) point, got {viewpoint}")
+    return search_planes(points, contour, prob, order, budget, rng_ransac, cfg, support,
+                         viewpoint)

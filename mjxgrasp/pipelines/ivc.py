@@ -57,6 +57,11 @@ class IvcParams:
       segment, contours, wireframe, planes, grasps: the stage configs.
       strategy: seeding of the plane search ('proposed', 'random', 'longest_first').
       min_prob: a probability-map patch is a seed candidate (local maximum) at or above this.
+        0.1 (issue 27; was 0.5): the paper seeds at "local maxima from the classification
+        result" with no threshold; at 0.5 the SVM's maps on objects unlike its training set
+        (the held-out generated scenes, `scene.generated`) left 13 of 60 design scenes with
+        no seed at all and so no plane; 0.1 only drops the flat near-zero background. Chosen
+        on the design split only.
       min_points: fewest wireframe points the plane search is run on.
     """
 
@@ -69,7 +74,7 @@ class IvcParams:
     planes: planes_mod.PlaneConfig = dataclasses.field(default_factory=planes_mod.PlaneConfig)
     grasps: grasps_mod.GraspConfig = dataclasses.field(default_factory=grasps_mod.GraspConfig)
     strategy: str = "proposed"
-    min_prob: float = 0.5
+    min_prob: float = 0.1
     min_points: int = 20
 
     def __post_init__(self):
@@ -192,7 +197,7 @@ def ivc_frame(left, right, rig: StereoRig, *, model=None, fixation=None,
     prob_map, point_prob, is_max = timed("grasp_points", grasp_points)
     planes = timed("planes", planes_mod.find_planes, wf.points, wf.contour, point_prob, is_max,
                    np.random.default_rng(seed), strategy=p.strategy, cfg=p.planes,
-                   support=table_in_world(seg, rig))
+                   support=table_in_world(seg, rig), viewpoint=rig.left_centre_world)
     grasps = timed("grasps", grasps_mod.plane_grasps, planes, p.grasps, up=up_of(seg, rig, up))
     return IvcResult(segmentation=seg, left_contours=lc, right_contours=rc, wireframe=wf,
                      prob_map=prob_map, point_prob=point_prob, is_local_max=is_max,
