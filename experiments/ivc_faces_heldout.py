@@ -357,6 +357,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scene-dir", default=str(ROOT / "build" / "heldout_scenes"))
     ap.add_argument("--pictures", help="folder for the pictures of scenes without a best face")
     ap.add_argument("--pictures-all", action="store_true")
+    ap.add_argument("--note", default="", help="recorded in the .meta.json (e.g. which pipeline "
+                                               "code ran, when it is not this checkout's)")
     args = ap.parse_args(argv)
     seeds = list(generated.SPLITS[args.split])
     if args.seeds:
@@ -408,7 +410,8 @@ def main(argv=None) -> int:
                             "visible_frac": VIS_FRAC},
               "backend": "c", "grasps": "five best reachable planes (ivc.grasps defaults)",
               "noise": "vision.extract.SEED_NOISE, Generator (scene seed, run, 7)",
-              "render": "640 x 480, 4 multisamples, generated.apply_lighting"}
+              "render": "640 x 480, 4 multisamples, generated.apply_lighting",
+              "note": args.note}
     write_meta(final, config)
     summ = summary_rows(rows, args.split)
     sp = write_csv(out.with_name(out.stem + "_summary.csv"), summ, SUMMARY_COLUMNS)

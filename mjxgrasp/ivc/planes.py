@@ -216,7 +216,9 @@ class PlaneConfig:
       corner_points: [points] the turn is measured between this many places before and after.
       min_width_sd: [m] sqrt(lambda2) below this -> degenerate, dropped (step 9).
       max_tangent_deg: [deg] an inlier's contour runs at most this steeply through the plane
-        (step 8; 90: no limit).
+        (step 8; 90, the default: no limit). Tried at 30 deg (issue 27): no gain in faces on
+        the design split, and on the IVC scenes the first grasp's R_g fell (canister 1 of 6
+        runs against 6 of 6 without it, clutter:1 0 against 4): off.
       visibility_tol: [m] a point this far off a plane, whose viewing ray crosses the plane
         inside its face, contradicts it (step 9, seen through; only with a viewpoint).
       visibility_margin: [m] the face (the inliers' hull) is shrunk by this for that test.
@@ -251,7 +253,7 @@ class PlaneConfig:
     support_frac: float = 0.8
     corner_deg: float = 35.0
     corner_points: int = 5
-    max_tangent_deg: float = 30.0
+    max_tangent_deg: float = 90.0
     min_width_sd: float = 0.006
     visibility_tol: float = 0.01
     visibility_margin: float = 0.005
