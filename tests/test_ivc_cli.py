@@ -70,8 +70,10 @@ def test_own_pair_with_no_stereo_match(tmp_path, capsys):
 
     calib = _rig(tmp_path)
     left, right = _table(), _table()
-    left[90:150, 120:200] = (30, 60, 200)  # a box in the left image, a disc in the right one
-    cv2.circle(right, (150, 120), 28, (30, 60, 200), -1)
+    # a box in the left image, a small disc in the right one (the box's sides, cut at its
+    # corners, are open contours that a larger disc's arcs partly match: 20 points at r = 28)
+    left[90:150, 120:200] = (30, 60, 200)
+    cv2.circle(right, (150, 120), 16, (30, 60, 200), -1)
     lp, rp = _pair(tmp_path, "nomatch", left, right)
     out = tmp_path / "out_nomatch"
     cli_fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
