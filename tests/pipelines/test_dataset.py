@@ -6,7 +6,6 @@ and remakes the same files."""
 
 import json
 import runpy
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +13,8 @@ import pytest
 from mjxgrasp.errors import InputError
 from mjxgrasp.pipelines import dataset as D
 from mjxgrasp.scene import procedural
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 CFG = D.Config(n_objects=4, clutter_fraction=0.5, seed=0, kinds=("superquadric", "flat"),
                pairs=2, grouped=False)  # scene_00000: 3 objects in clutter, scene_00001: 1
 
