@@ -85,8 +85,8 @@ def test_ivc_shows_its_stages_and_still_ends_with_one_error_line(tmp_path, capsy
         monkeypatch.setenv(PROGRESS_ENV, progress)
     calib = _rig(tmp_path)
     left, right = _table(), _table()
-    left[90:150, 120:200] = (30, 60, 200)
-    cv2.circle(right, (150, 120), 28, (30, 60, 200), -1)
+    left[90:150, 120:200] = (30, 60, 200)  # the pair of test_ivc_cli's no-match test
+    cv2.circle(right, (150, 120), 16, (30, 60, 200), -1)
     lp, rp = _pair(tmp_path, "nomatch", left, right)
     rc = cli.main(["ivc", "--left", str(lp), "--right", str(rp), "--calib", str(calib),
                    "--out", str(tmp_path / "o")])
