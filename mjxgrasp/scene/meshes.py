@@ -623,11 +623,12 @@ def cap_face_vertices(points: np.ndarray, max_face: int = MAX_FACE_VERTICES) -> 
     """`points` (n, 3) as they are where no flat face of their hull has more than `max_face`
     vertices; else the hull's vertices less, one a round from each face over the cap, the
     face's vertex whose removal loses the least hull volume, until none is over (module
-    docstring: MJX's `_MAX_HULL_FACE_VERTICES`). The result lies inside the hull."""
+    docstring: MJX's `_MAX_HULL_FACE_VERTICES`). The result lies inside the hull. A flat set
+    (no hull: `thicken_part` extrudes it) is returned as it is."""
     import trimesh
 
     pts = np.asarray(points, float)
-    if hull_face_sizes(pts).max(initial=0) <= max_face:
+    if _flatness(pts)[0] or hull_face_sizes(pts).max(initial=0) <= max_face:
         return pts
     v = pts[scipy.spatial.ConvexHull(pts).vertices]
     while True:
@@ -646,6 +647,12 @@ def cap_face_vertices(points: np.ndarray, max_face: int = MAX_FACE_VERTICES) -> 
         v = v[scipy.spatial.ConvexHull(v).vertices]
 
 
+def _flatness(pts: np.ndarray) -> tuple[bool, np.ndarray]:
+    """(whether `pts` (n, 3) span no volume (rank < 3), their least principal axis)."""
+    _, sv, vt = np.linalg.svd(pts - pts.mean(0), full_matrices=False)
+    return bool(len(pts) < 4 or sv[-1] <= 1e-9 * max(sv[0], 1e-300)), vt[-1]
+
+
 def part_width(points: np.ndarray) -> tuple[float, np.ndarray]:
     """(width [m], unit direction (3,)): the minimum width of the convex hull of `points`
     (n, 3) and the direction it is measured along. Exact for a polytope: the minimum over its
@@ -653,10 +660,9 @@ def part_width(points: np.ndarray) -> tuple[float, np.ndarray]:
     edges (edge against edge). A flat or degenerate set (rank < 3) has width 0 along its
     least principal axis."""
     pts = np.asarray(points, float)
-    c = pts - pts.mean(0)
-    _, sv, vt = np.linalg.svd(c, full_matrices=False)
-    if len(pts) < 4 or sv[-1] <= 1e-9 * max(sv[0], 1e-300):
-        return 0.0, vt[-1]
+    flat, normal = _flatness(pts)
+    if flat:
+        return 0.0, normal
     hull = scipy.spatial.ConvexHull(pts)
     dirs = [hull.equations[:, :3]]
     tri = hull.simplices
@@ -935,8 +941,8 @@ def mesh_kind(name: str, shapes, *, mass: float, friction, rgba=None, material=N
                 b.surface(f"visual{si}", s.vertices, s.faces, rgba=rgba, material=material)
             for p in s.parts:
                 if p[0] == "mesh":  # no flat face over MJX's vertex cap, none too thin
-                    q = cap_face_vertices(p[1]) if part_width(p[1])[0] > 0 else p[1]
-                    p = ("mesh", thicken_part(q, where=f"{name}: collision part {k}"))
+                    p = ("mesh", thicken_part(cap_face_vertices(p[1]),
+                                              where=f"{name}: collision part {k}"))
                 kw = dict(rgba=rgba, material=None if drawn else material,
                           base=bool(_part_points(p)[:, 2].min() < 1e-3), volume=_part_volume(p))
                 if p[0] == "mesh":

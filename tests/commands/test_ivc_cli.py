@@ -65,16 +65,21 @@ def test_own_pair_with_no_contour_where_the_object_can_be(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_own_pair_with_no_stereo_match(tmp_path, capsys):
+def _no_match_pair(tmp_path):
+    """(left, right) image files of a pair no contour of which matches: a box in the left
+    image, a small disc in the right one (the box's sides, cut at its corners, are open
+    contours that a larger disc's arcs partly match: 20 points at r = 28)."""
     import cv2
 
-    calib = _rig(tmp_path)
     left, right = _table(), _table()
-    # a box in the left image, a small disc in the right one (the box's sides, cut at its
-    # corners, are open contours that a larger disc's arcs partly match: 20 points at r = 28)
     left[90:150, 120:200] = (30, 60, 200)
     cv2.circle(right, (150, 120), 16, (30, 60, 200), -1)
-    lp, rp = _pair(tmp_path, "nomatch", left, right)
+    return _pair(tmp_path, "nomatch", left, right)
+
+
+def test_own_pair_with_no_stereo_match(tmp_path, capsys):
+    calib = _rig(tmp_path)
+    lp, rp = _no_match_pair(tmp_path)
     out = tmp_path / "out_nomatch"
     cli_fails(capsys, ["ivc", "--left", lp, "--right", rp, "--calib", calib, "--out", out],
            "no contour matches")

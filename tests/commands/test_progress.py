@@ -76,18 +76,14 @@ def test_ivc_shows_its_stages_and_still_ends_with_one_error_line(tmp_path, capsy
     """A user's pair with no stereo match: on a terminal the stages run are shown, counted
     (7 for a pair: no rendering, no execution), and the bar is cleared, so the error is the
     last line; elsewhere the error is the only line."""
-    import cv2
-    from .test_ivc_cli import _pair, _rig, _table
+    from .test_ivc_cli import _no_match_pair, _rig
 
     if progress is None:
         monkeypatch.delenv(PROGRESS_ENV, raising=False)
     else:
         monkeypatch.setenv(PROGRESS_ENV, progress)
     calib = _rig(tmp_path)
-    left, right = _table(), _table()
-    left[90:150, 120:200] = (30, 60, 200)  # the pair of test_ivc_cli's no-match test
-    cv2.circle(right, (150, 120), 16, (30, 60, 200), -1)
-    lp, rp = _pair(tmp_path, "nomatch", left, right)
+    lp, rp = _no_match_pair(tmp_path)
     rc = cli.main(["ivc", "--left", str(lp), "--right", str(rp), "--calib", str(calib),
                    "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
