@@ -150,6 +150,17 @@ def _pairs(pair_i, pair_j, n):
     return pi, pj
 
 
+def _bucket(k: int, least: int) -> int:
+    """The power of two >= k, at least `least`."""
+    return max(least, 1 << max(0, int(k) - 1).bit_length())
+
+
+def _pad_rows(x, rows: int) -> np.ndarray:
+    """(N, 3) float32 `x` with zero rows appended up to `rows`."""
+    x = np.asarray(x, np.float32)
+    return np.concatenate([x, np.zeros((rows - len(x), x.shape[1]), np.float32)])
+
+
 def egas(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None) -> Grasps:
     """The 8 hypotheses of each pair (pair_i[k], pair_j[k]), JAX float32.
 
@@ -164,10 +175,12 @@ def egas(prims: Primitives3D, pair_i, pair_j, cfg: GeometryConfig | None = None)
     n = int(np.shape(prims.position)[0])
     pi, pj = _pairs(pair_i, pair_j, n)
     p = pi.shape[0]
-    # pad P to a power of two (>= 64) so that varying pair counts reuse a few compilations
-    padded = max(64, 1 << max(0, p - 1).bit_length())
+    # pad P to a power of two (>= 64) and N to one (>= 256) so that varying pair and
+    # primitive counts reuse a few compilations (padding rows are never indexed)
+    padded = _bucket(p, 64)
     pad = np.zeros(padded - p, dtype=np.int64)
-    out = _egas_jax(jnp.asarray(prims.position, jnp.float32), jnp.asarray(prims.direction, jnp.float32),
+    out = _egas_jax(jnp.asarray(_pad_rows(prims.position, _bucket(n, 256))),
+                    jnp.asarray(_pad_rows(prims.direction, _bucket(n, 256))),
                     jnp.asarray(prims.viewpoint, jnp.float32),
                     jnp.asarray(np.concatenate([pi, pad]), jnp.int32),
                     jnp.asarray(np.concatenate([pj, pad]), jnp.int32), eps_sin=float(cfg.eps_sin),

@@ -258,41 +258,12 @@ def select_hypotheses(prims, cfg: Config, scene_index: int, geometry=None):
     keys = np.unique(keys)
     iu, ju = np.triu_indices(n, 1)  # row-major: the order of the ungrouped set
     pi, pj = iu[keys].astype(np.int64), ju[keys].astype(np.int64)
-    g = _egas(prims, pi, pj, gcfg)
+    g = frames.to_numpy(ega_mod.egas(prims, pi, pj, gcfg))
     member = np.zeros((len(keys), len(cue_filters.CUES)), bool)
     for c, name in enumerate(cue_filters.CUES):
         s = sels[name]
         member[:, c] = np.isin(pi * n + pj, s.pair_i * n + s.pair_j)
     return g, np.repeat(member, 8, axis=0), total
-
-
-def _bucket(n: int, least: int) -> int:
-    return max(least, 1 << max(0, int(n) - 1).bit_length())
-
-
-def _egas(prims, pi, pj, gcfg):
-    """`erg.egas` of the pairs (the same kernel, `egas_arrays`), its inputs padded to powers
-    of two (primitives >= 256, pairs >= 64) so that it compiles for a few shapes only (its
-    own padding covers the pairs, not the primitive count); the padding is cut off again."""
-    import jax.numpy as jnp
-
-    from mjxgrasp import frames
-    from mjxgrasp.erg import egas as ega_mod
-    from mjxgrasp.types import take
-
-    def rows(x, n):
-        x = np.asarray(x, np.float32)
-        return np.concatenate([x, np.repeat(x[:1], n - len(x), axis=0)]) if x.ndim == 2 else x
-
-    n, m = int(prims.n), len(pi)
-    nb, mb = _bucket(n, 256), _bucket(m, 64)
-    pad = np.zeros(mb - m, np.int64)
-    g = ega_mod.egas_arrays(jnp.asarray(rows(prims.position, nb)),
-                            jnp.asarray(rows(prims.direction, nb)),
-                            jnp.asarray(rows(prims.viewpoint, nb)),
-                            jnp.asarray(np.concatenate([pi, pad]), jnp.int32),
-                            jnp.asarray(np.concatenate([pj, pad]), jnp.int32), gcfg)
-    return take(frames.to_numpy(g), np.arange(8 * m))
 
 
 def _empty_grasps():
