@@ -85,17 +85,13 @@ SUMMARY_COLUMNS = ["split", "kind", "n", "best_face", "best_lo", "best_hi", "top
 # ---------------------------------------------------------------- the face test
 
 
-def _basis(n):
-    e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(n, e1)
-
-
 def on_face(X: np.ndarray, face, tol: float = ON_TOL) -> np.ndarray:
     """(N,) bool: the points X (N, 3) lie on `face` (module docstring)."""
     X = np.asarray(X, float).reshape(-1, 3)
     near = np.abs(X @ face.normal - face.offset) <= tol
-    e1, e2 = _basis(face.normal)
+    from mjxgrasp.scene.generated import face_basis
+
+    e1, e2 = face_basis(face.normal)
     poly = np.stack([face.polygon @ e1, face.polygon @ e2], 1)
     uv = np.stack([X @ e1, X @ e2], 1)
     c = poly.mean(0)

@@ -340,9 +340,7 @@ def target_faces(model, data, kind: str, min_area: float = 4e-4,
         idx = np.unique(hull.simplices[gr].ravel())
         P = pts[idx]
         c = P.mean(0)
-        e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(n, e1)
+        e1, e2 = face_basis(n)
         uv = np.stack([(P - c) @ e1, (P - c) @ e2], 1)
         try:
             h2 = ConvexHull(uv)
@@ -353,3 +351,10 @@ def target_faces(model, data, kind: str, min_area: float = 4e-4,
         faces.append(Face(n.copy(), float(-hull.equations[gr[0], 3]), P[h2.vertices],
                           float(h2.volume)))
     return faces
+
+
+def face_basis(n) -> tuple[np.ndarray, np.ndarray]:
+    """(e1, e2): unit vectors spanning the plane of unit normal `n` (a face's 2D frame)."""
+    e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
